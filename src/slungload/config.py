@@ -1,0 +1,656 @@
+"""Mission configuration: validated, immutable pydantic v2 data objects.
+
+The defaults are the mission of the paper (Section 5): a quadrotor hovering at the
+origin pulls the cable taut along a 7th-order minimum-snap path to ``cable.length``
+above the load resting at ``[-0.5, -0.2, 0]`` m (8 s, gains of Table 1), then
+transports the load to ``[1, -2, 3]`` m in 20 s (gains of Table 2).
+
+The quadrotor design-model parameters default to the parameter set quoted from
+Bouabdallah's papers ([S3] in ``spec/os4-model.md``); the rotor speed range is the
+byte range of the EPFL OS4 simulator V1.1 ([S1]): 23.9 .. 340.6 rad/s.
+
+Gain tables: the paper's text after eq. (42) says ``k_psi_R = K_psi_R / epsilon`` and
+``k_E_psi_R = K_E_psi_R / epsilon``; the tables do not say whether their entries are
+``K`` or ``k``. ``gains.table_values`` selects the reading ("K": divide by epsilon,
+the default; "k": use the entries as they are). The controller must take its gains
+from :meth:`Gains.pull_effective` / :meth:`Gains.transport_effective`.
+
+I/O: :func:`load_mission` (TOML file), :func:`mission_from_dict`,
+:func:`mission_to_toml` (commented TOML that loads back to an equal mission) and
+:func:`default_mission`. Every invalid input raises :class:`MissionError`, whose
+message is one line naming the offending field by its dotted path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
+from pydantic_core import PydanticCustomError
+
+__all__ = [
+    "Cable",
+    "Environment",
+    "Gains",
+    "Integration",
+    "Load",
+    "Mission",
+    "MissionError",
+    "PullGains",
+    "PullSection",
+    "Quadrotor",
+    "Surface",
+    "TransportGains",
+    "TransportSection",
+    "default_mission",
+    "load_mission",
+    "mission_from_dict",
+    "mission_to_toml",
+]
+
+
+class MissionError(ValueError):
+    """An invalid mission: the message is one line naming the field (dotted path)."""
+
+
+# --------------------------------------------------------------------------- types
+
+#: A finite float; strict (a string or a bool is an error), ints are accepted.
+StrictFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+StrictInt = Annotated[int, Strict()]
+StrictBool = Annotated[bool, Strict()]
+
+
+def _check_vec3(value: Any) -> Any:
+    if not isinstance(value, list | tuple):
+        raise PydanticCustomError(
+            "vector_type",
+            "must be a list of 3 numbers",
+        )
+    if len(value) != 3:
+        raise PydanticCustomError(
+            "vector_length",
+            "must be a list of 3 numbers, got {length}",
+            {"length": len(value)},
+        )
+    return tuple(value)
+
+
+#: A 3-vector of finite floats, given as a list (TOML array) of exactly 3 numbers.
+Vec3 = Annotated[tuple[StrictFloat, StrictFloat, StrictFloat], BeforeValidator(_check_vec3)]
+_PositiveFloat = Annotated[float, Strict(), Field(allow_inf_nan=False, gt=0.0)]
+#: A 3-vector of finite floats > 0.
+PositiveVec3 = Annotated[
+    tuple[_PositiveFloat, _PositiveFloat, _PositiveFloat], BeforeValidator(_check_vec3)
+]
+
+
+def _field(default: Any, unit: str, description: str, **constraints: Any) -> Any:
+    """A field whose description ends with its unit; the unit is also kept in metadata."""
+    return Field(
+        default,
+        description=f"{description} [{unit}]",
+        json_schema_extra={"unit": unit},
+        **constraints,
+    )
+
+
+_CONFIG = ConfigDict(extra="forbid", frozen=True)
+
+
+def _cross_error(field: str, message: str) -> PydanticCustomError:
+    """A cross-field error; ``field`` is the dotted path relative to the model."""
+    return PydanticCustomError(
+        "mission_constraint", "{message}", {"field": field, "message": message}
+    )
+
+
+# ------------------------------------------------------------------------ sections
+
+
+class Quadrotor(BaseModel):
+    """Quadrotor design-model parameters (defaults: Bouabdallah's papers' set [S3])."""
+
+    model_config = _CONFIG
+
+    position: Vec3 = _field(
+        (0.0, 0.0, 0.0), "m", "initial hover position r_Q(0) of the quadrotor, world frame, z up"
+    )
+    yaw: StrictFloat = _field(0.0, "rad", "desired yaw angle, held constant (eq. 34)")
+    mass: StrictFloat = _field(0.65, "kg", "quadrotor mass m_Q", gt=0.0)
+    inertia: PositiveVec3 = _field(
+        (7.5e-3, 7.5e-3, 1.3e-2),
+        "kg m^2",
+        "diagonal (Ixx, Iyy, Izz) of the quadrotor inertia matrix J_Q, body frame",
+    )
+    arm_length: StrictFloat = _field(
+        0.23, "m", "distance d from the centre of mass to each rotor axis (eq. 1)", gt=0.0
+    )
+    thrust_coefficient: StrictFloat = _field(
+        3.13e-5, "N s^2", "rotor thrust factor c_T: thrust = c_T * omega^2", gt=0.0
+    )
+    drag_coefficient: StrictFloat = _field(
+        7.5e-7, "N m s^2", "rotor drag factor c_D: reaction torque = c_D * omega^2", gt=0.0
+    )
+    rotor_speed_min: StrictFloat = _field(
+        23.9, "rad/s", "lowest rotor speed (OS4 simulator V1.1 byte range [S1])", ge=0.0
+    )
+    rotor_speed_max: StrictFloat = _field(
+        340.6, "rad/s", "highest rotor speed (OS4 simulator V1.1 byte range [S1])", gt=0.0
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> Quadrotor:
+        if self.rotor_speed_min >= self.rotor_speed_max:
+            raise _cross_error(
+                "rotor_speed_min",
+                f"must be < quadrotor.rotor_speed_max = {_fmt_num(self.rotor_speed_max)} rad/s "
+                f"(got {_fmt_num(self.rotor_speed_min)})",
+            )
+        return self
+
+
+class Load(BaseModel):
+    """The cable-suspended point-mass load."""
+
+    model_config = _CONFIG
+
+    mass: StrictFloat = _field(0.1, "kg", "load mass m_L", gt=0.0)
+    position: Vec3 = _field(
+        (-0.5, -0.2, 0.0), "m", "initial load position r_L(0), resting on the surface"
+    )
+
+
+class Cable(BaseModel):
+    """The massless inextensible cable."""
+
+    model_config = _CONFIG
+
+    length: StrictFloat = _field(1.0, "m", "cable length L", gt=0.0)
+
+
+class Surface(BaseModel):
+    """The horizontal surface the load rests on before pick-up."""
+
+    model_config = _CONFIG
+
+    height: StrictFloat = _field(0.0, "m", "height z of the horizontal surface")
+
+
+class PullSection(BaseModel):
+    """Cable-pulling phase: minimum-snap path from the start to L above the load."""
+
+    model_config = _CONFIG
+
+    duration: StrictFloat = _field(
+        8.0,
+        "s",
+        "duration of the 7th-order minimum-snap path from the start to cable.length above the load",
+        gt=0.0,
+    )
+
+
+class TransportSection(BaseModel):
+    """Transport phase: the load is carried to the target."""
+
+    model_config = _CONFIG
+
+    target: Vec3 = _field((1.0, -2.0, 3.0), "m", "final desired load position r_L^d")
+    duration: StrictFloat = _field(
+        20.0, "s", "duration of the load's minimum-snap path to the target", gt=0.0
+    )
+    hold: StrictFloat = _field(
+        0.0, "s", "extra time flown at the target after the path ends", ge=0.0
+    )
+
+
+_TableValues = Literal["K", "k"]
+
+
+def _scaled(value: float, epsilon: float, table_values: str) -> float:
+    return value / epsilon if table_values == "K" else value
+
+
+class PullGains(BaseModel):
+    """Quadrotor position and attitude gains of the cable-pulling phase (Table 1)."""
+
+    model_config = _CONFIG
+
+    k_p: StrictFloat = _field(40.0, "1/s^2", "quadrotor position gain k_p^Q", gt=0.0)
+    k_d: StrictFloat = _field(4.0, "1/s", "quadrotor velocity gain k_d^Q", gt=0.0)
+    k_psi_R: StrictFloat = _field(
+        1.7, "1/s", "attitude gain k_psi_R (or K_psi_R, see gains.table_values)", gt=0.0
+    )
+    k_E_psi_R: StrictFloat = _field(
+        2.05, "1/s", "attitude gain k_E_psi_R (or K_E_psi_R, see gains.table_values)", gt=0.0
+    )
+    C_psi_R: StrictFloat = _field(2.6, "1/s^2", "attitude Lyapunov weight C_psi_R", gt=0.0)
+    epsilon: StrictFloat = _field(
+        0.5,
+        "dimensionless",
+        "time-scale separation parameter epsilon, 0 < epsilon <= 1",
+        gt=0.0,
+        le=1.0,
+    )
+
+    def effective(self, table_values: _TableValues = "K") -> dict[str, float]:
+        """Gains the controller uses; k_psi_R, k_E_psi_R divided by epsilon under "K"."""
+        eps = self.epsilon
+        return {
+            "k_p": self.k_p,
+            "k_d": self.k_d,
+            "k_psi_R": _scaled(self.k_psi_R, eps, table_values),
+            "k_E_psi_R": _scaled(self.k_E_psi_R, eps, table_values),
+            "C_psi_R": self.C_psi_R,
+            "epsilon": eps,
+        }
+
+
+class TransportGains(BaseModel):
+    """Load position, cable direction and attitude gains of the transport phase (Table 2)."""
+
+    model_config = _CONFIG
+
+    k_p: StrictFloat = _field(10.0, "1/s^2", "load position gain k_p^r", gt=0.0)
+    k_d: StrictFloat = _field(6.0, "1/s", "load velocity gain k_d^r", gt=0.0)
+    k_psi_L: StrictFloat = _field(0.75, "1/s", "cable-direction gain k_psi_L", gt=0.0)
+    k_E_psi_L: StrictFloat = _field(3.6, "1/s", "cable-direction gain k_E_psi_L", gt=0.0)
+    C_psi_L: StrictFloat = _field(1.0, "1/s^2", "cable-direction Lyapunov weight C_psi_L", gt=0.0)
+    k_psi_R: StrictFloat = _field(
+        28.1, "1/s", "attitude gain k_psi_R (or K_psi_R, see gains.table_values)", gt=0.0
+    )
+    k_E_psi_R: StrictFloat = _field(
+        48.1, "1/s", "attitude gain k_E_psi_R (or K_E_psi_R, see gains.table_values)", gt=0.0
+    )
+    C_psi_R: StrictFloat = _field(0.07, "1/s^2", "attitude Lyapunov weight C_psi_R", gt=0.0)
+    epsilon: StrictFloat = _field(
+        0.1,
+        "dimensionless",
+        "time-scale separation parameter epsilon, 0 < epsilon <= 1",
+        gt=0.0,
+        le=1.0,
+    )
+
+    def effective(self, table_values: _TableValues = "K") -> dict[str, float]:
+        """Gains the controller uses; k_psi_R, k_E_psi_R divided by epsilon under "K"."""
+        eps = self.epsilon
+        return {
+            "k_p": self.k_p,
+            "k_d": self.k_d,
+            "k_psi_L": self.k_psi_L,
+            "k_E_psi_L": self.k_E_psi_L,
+            "C_psi_L": self.C_psi_L,
+            "k_psi_R": _scaled(self.k_psi_R, eps, table_values),
+            "k_E_psi_R": _scaled(self.k_E_psi_R, eps, table_values),
+            "C_psi_R": self.C_psi_R,
+            "epsilon": eps,
+        }
+
+
+class Gains(BaseModel):
+    """Controller gains of both phases and how to read the tables."""
+
+    model_config = _CONFIG
+
+    table_values: _TableValues = _field(
+        "K",
+        "no unit",
+        'how to read the tables\' k_psi_R, k_E_psi_R: "K" = they are K, the controller uses '
+        'K/epsilon (text after eq. 42); "k" = used as they are',
+    )
+    pull: PullGains = Field(
+        default_factory=PullGains, description="gains of the cable-pulling phase (Table 1)"
+    )
+    transport: TransportGains = Field(
+        default_factory=TransportGains, description="gains of the transport phase (Table 2)"
+    )
+
+    def pull_effective(self) -> dict[str, float]:
+        """Pull-phase gains the controller uses, under ``table_values``."""
+        return self.pull.effective(self.table_values)
+
+    def transport_effective(self) -> dict[str, float]:
+        """Transport-phase gains the controller uses, under ``table_values``."""
+        return self.transport.effective(self.table_values)
+
+
+class Integration(BaseModel):
+    """Numerical integration and hybrid-event settings."""
+
+    model_config = _CONFIG
+
+    control_period: StrictFloat = _field(
+        0.001,
+        "s",
+        "controller sample period; the controller output is held over each period",
+        gt=0.0,
+        le=0.1,
+    )
+    substeps: StrictInt = _field(1, "count", "RK4 steps per control period", ge=1)
+    event_time_tolerance: StrictFloat = _field(
+        1e-9, "s", "time tolerance of the slack/taut event location", gt=0.0, le=1e-3
+    )
+    chatter_max_events: StrictInt = _field(
+        50,
+        "count",
+        "most slack/taut switches allowed within chatter_window before the run is stopped",
+        ge=2,
+    )
+    chatter_window: StrictFloat = _field(
+        0.1, "s", "time window over which chatter_max_events is counted", gt=0.0
+    )
+    project_constraint: StrictBool = _field(
+        True, "bool", "project the taut state back onto |r_Q - r_L| = L after each step"
+    )
+    divergence_limit: StrictFloat = _field(
+        1000.0, "m", "stop the run when any position leaves this distance from the origin", gt=0.0
+    )
+    continuous_control: StrictBool = _field(
+        False,
+        "bool",
+        "evaluate the controller at every RK stage instead of holding it (for identity tests)",
+    )
+
+
+class Environment(BaseModel):
+    """The environment."""
+
+    model_config = _CONFIG
+
+    gravity: StrictFloat = _field(9.81, "m/s^2", "gravitational acceleration g", gt=0.0)
+
+
+# ------------------------------------------------------------------------- mission
+
+
+class Mission(BaseModel):
+    """The whole mission; each section is a TOML table."""
+
+    model_config = _CONFIG
+
+    quadrotor: Quadrotor = Field(
+        default_factory=Quadrotor, description="quadrotor design-model parameters"
+    )
+    load: Load = Field(default_factory=Load, description="the point-mass load")
+    cable: Cable = Field(default_factory=Cable, description="the cable")
+    surface: Surface = Field(default_factory=Surface, description="the surface under the load")
+    pull: PullSection = Field(default_factory=PullSection, description="cable-pulling phase")
+    transport: TransportSection = Field(
+        default_factory=TransportSection, description="transport phase"
+    )
+    gains: Gains = Field(default_factory=Gains, description="controller gains")
+    integration: Integration = Field(
+        default_factory=Integration, description="numerical integration settings"
+    )
+    environment: Environment = Field(default_factory=Environment, description="environment")
+
+    @model_validator(mode="after")
+    def _check(self) -> Mission:
+        h = self.surface.height
+        for name, z in (
+            ("load.position", self.load.position[2]),
+            ("transport.target", self.transport.target[2]),
+            ("quadrotor.position", self.quadrotor.position[2]),
+        ):
+            if z < h:
+                raise _cross_error(
+                    name,
+                    f"must not be under the surface (z >= {_fmt_num(h)} m), got z = {_fmt_num(z)}",
+                )
+        dist = math.dist(self.quadrotor.position, self.load.position)
+        if dist >= self.cable.length:
+            raise _cross_error(
+                "quadrotor.position",
+                f"the cable must start slack: distance to load.position must be < cable.length "
+                f"= {_fmt_num(self.cable.length)} m (got {dist:.6g} m)",
+            )
+        t_min = 10.0 * self.integration.control_period
+        for name, duration in (
+            ("pull.duration", self.pull.duration),
+            ("transport.duration", self.transport.duration),
+        ):
+            if duration < t_min:
+                raise _cross_error(
+                    name,
+                    f"must be at least 10 control periods (>= {_fmt_num(t_min)} s) "
+                    f"(got {_fmt_num(duration)})",
+                )
+        return self
+
+    def with_updates(self, dotted: Mapping[str, object]) -> Mission:
+        """A copy with the given dotted-path values replaced, validated again.
+
+        Example: ``m.with_updates({"load.mass": 0.2, "gains.pull.k_p": 30.0})``.
+        Raises :class:`MissionError` for an unknown path or an invalid value.
+        """
+        data = self.model_dump(mode="python")
+        for path, value in dotted.items():
+            parts = path.split(".")
+            node: Any = data
+            for i, part in enumerate(parts[:-1]):
+                child = node.get(part) if isinstance(node, dict) else None
+                if not isinstance(child, dict):
+                    raise MissionError(f"update: {'.'.join(parts[: i + 1])}: unknown section")
+                node = child
+            if (
+                not isinstance(node, dict)
+                or parts[-1] not in node
+                or isinstance(node[parts[-1]], dict)
+            ):
+                if isinstance(node, dict) and isinstance(node.get(parts[-1]), dict):
+                    raise MissionError(f"update: {path}: is a section; name a key inside it")
+                raise MissionError(f"update: {path}: unknown key")
+            node[parts[-1]] = value
+        return mission_from_dict(data, source="update")
+
+
+# ------------------------------------------------------------------ error messages
+
+
+def _fmt_num(x: Any) -> str:
+    return repr(x) if isinstance(x, float | int) else str(x)
+
+
+def _fmt_bound(x: Any) -> str:
+    if isinstance(x, float) and x.is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return _fmt_num(x)
+
+
+def _fmt_value(x: Any) -> str:
+    if isinstance(x, tuple):
+        x = list(x)
+    text = repr(x)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _field_info(loc: tuple[Any, ...]) -> FieldInfo | None:
+    """The FieldInfo of the innermost named field along ``loc``, starting at Mission."""
+    model: Any = Mission
+    info: FieldInfo | None = None
+    for part in loc:
+        if not isinstance(part, str):
+            continue
+        if model is None or part not in getattr(model, "model_fields", {}):
+            return None
+        info = model.model_fields[part]
+        ann = info.annotation
+        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+    return info
+
+
+def _unit_of(info: FieldInfo | None) -> str:
+    extra = info.json_schema_extra if info is not None else None
+    if isinstance(extra, dict):
+        unit = extra.get("unit")
+        if isinstance(unit, str) and unit not in ("no unit", "dimensionless", "count", "bool"):
+            return unit
+    return ""
+
+
+def _dotted(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "mission"
+
+
+def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
+    """(dotted path, message) for one pydantic error."""
+    loc = tuple(err.get("loc", ()))
+    kind = err.get("type", "")
+    ctx = err.get("ctx") or {}
+    got = err.get("input")
+    if kind == "mission_constraint":
+        loc = loc + tuple(str(ctx["field"]).split("."))
+        return _dotted(loc), str(ctx["message"])
+    info = _field_info(loc)
+    unit = _unit_of(info)
+    u = f" {unit}" if unit else ""
+    ubr = f" (in {unit})" if unit else ""
+    path = _dotted(loc)
+    bounds = {
+        "greater_than": ("> ", "gt"),
+        "greater_than_equal": (">= ", "ge"),
+        "less_than": ("< ", "lt"),
+        "less_than_equal": ("<= ", "le"),
+    }
+    if kind in bounds:
+        op, key = bounds[kind]
+        return path, f"must be {op}{_fmt_bound(ctx.get(key))}{u} (got {_fmt_value(got)})"
+    tname = type(got).__name__
+    if kind == "extra_forbidden":
+        return path, "unknown key"
+    if kind in ("float_type", "float_parsing"):
+        return path, f"must be a number{ubr}, not {tname} {_fmt_value(got)}"
+    if kind == "finite_number":
+        return path, f"must be a finite number{ubr} (got {_fmt_value(got)})"
+    if kind in ("int_type", "int_parsing", "int_from_float"):
+        return path, f"must be an integer, not {tname} {_fmt_value(got)}"
+    if kind in ("bool_type", "bool_parsing"):
+        return path, f"must be true or false, not {tname} {_fmt_value(got)}"
+    if kind == "literal_error":
+        return path, f"must be one of {ctx.get('expected')} (got {_fmt_value(got)})"
+    if kind == "vector_type":
+        return path, f"must be a list of 3 numbers{ubr}, not {tname} {_fmt_value(got)}"
+    if kind == "vector_length":
+        return path, (
+            f"must be a list of 3 numbers{ubr}, got {ctx.get('length')} ({_fmt_value(got)})"
+        )
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return path, f"must be a table (section), not {tname} {_fmt_value(got)}"
+    if kind == "missing":
+        return path, "missing"
+    msg = str(err.get("msg", kind))
+    return path, (msg[:1].lower() + msg[1:]) if msg else kind
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _format_validation_error(exc: ValidationError, source: str) -> str:
+    errors = exc.errors()
+    if not errors:
+        return _one_line(f"{source}: invalid mission")
+    path, message = _describe(errors[0])
+    more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
+    return _one_line(f"{source}: {path}: {message}{more}")
+
+
+# ------------------------------------------------------------------------------ I/O
+
+
+def default_mission() -> Mission:
+    """The paper's mission (Section 5, Tables 1 and 2)."""
+    return Mission()
+
+
+def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
+    """Validate a (TOML-like) nested dict; raise :class:`MissionError` on any problem."""
+    if not isinstance(d, Mapping):
+        raise MissionError(_one_line(f"{source}: must be a table, not {type(d).__name__}"))
+    try:
+        return Mission.model_validate(dict(d))
+    except ValidationError as exc:
+        raise MissionError(_format_validation_error(exc, source)) from None
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission TOML file; raise :class:`MissionError` on any problem."""
+    source = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise MissionError(_one_line(f"{source}: file not found")) from None
+    except OSError as exc:
+        raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise MissionError(_one_line(f"{source}: not UTF-8 text: {exc.reason}")) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise MissionError(_one_line(f"{source}: invalid TOML: {exc}")) from None
+    return mission_from_dict(data, source=source)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write non-finite float {v!r}")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def _toml_table(model: BaseModel, name: str, lines: list[str]) -> None:
+    cls = type(model)
+    lines.append(f"[{name}]")
+    if cls.__doc__:
+        lines.insert(len(lines) - 1, f"# {_one_line(cls.__doc__)}")
+    subtables: list[tuple[str, BaseModel]] = []
+    for key, info in cls.model_fields.items():
+        value = getattr(model, key)
+        if isinstance(value, BaseModel):
+            subtables.append((f"{name}.{key}", value))
+            continue
+        lines.append(f"# {_one_line(info.description or key)}")
+        lines.append(f"{key} = {_toml_value(value)}")
+    for sub_name, sub in subtables:
+        lines.append("")
+        _toml_table(sub, sub_name, lines)
+
+
+def mission_to_toml(m: Mission) -> str:
+    """The full mission as commented TOML; :func:`load_mission` reads it back equal."""
+    lines = [
+        "# slungload mission. Every key is listed; units in brackets.",
+    ]
+    for key in Mission.model_fields:
+        lines.append("")
+        _toml_table(getattr(m, key), key, lines)
+    return "\n".join(lines) + "\n"
