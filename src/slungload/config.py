@@ -364,6 +364,14 @@ class Integration(BaseModel):
         "bool",
         "evaluate the controller at every RK stage instead of holding it (for identity tests)",
     )
+    resting_speed: StrictFloat = _field(
+        1e-3,
+        "m/s",
+        "a cable jerk that would throw the load off the surface slower than this leaves it"
+        " resting; it then lifts off when the normal force reaches zero",
+        ge=0.0,
+        le=1.0,
+    )
 
 
 class Environment(BaseModel):

@@ -1,0 +1,1 @@
+"""Controllers: position (slack), load via S2 (taut), attitude on SO(3)."""

@@ -1,0 +1,172 @@
+"""The paper's design model (Sec. 2, assumptions 1-5, eqs. 1-10).
+
+Rotor ``i`` makes thrust ``F_i = c_T ω_i²`` and drag torque ``Q_i = c_D ω_i²``
+(assumption 1); with the numbering of eq. 1 (rotor 1 on +y, 2 on -x, 3 on -y, 4 on +x,
+rotors 1 and 3 spinning about +z)::
+
+    U = c_T Σ ω_i²,  τ_x = d(F_1 - F_3),  τ_y = d(F_2 - F_4),  τ_z = Σ (-1)^i Q_i
+
+The translational dynamics are eqs. 2 and 8 with the cable and surface of
+:mod:`slungload.models.contact`; the attitude obeys eq. 3 and ``J Ω̇ = -Ω × JΩ + τ``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from slungload.models.contact import constrained_accelerations
+from slungload.models.layout import (
+    MODEL_SLOW,
+    OMG,
+    P_ARM,
+    P_CD,
+    P_CT,
+    P_G,
+    P_JXX,
+    P_JYY,
+    P_JZZ,
+    P_ML,
+    P_MQ,
+    P_WMAX,
+    P_WMIN,
+    ROT,
+    RL,
+    RQ,
+    U_QZD,
+    U_UD,
+    VL,
+    VQ,
+)
+
+
+@njit(cache=True)
+def rotor_wrench(w, P):
+    """Total thrust U (N) and body torque τ (N m) from rotor speeds ω (rad/s), eq. 1."""
+    cT = P[P_CT]
+    cD = P[P_CD]
+    d = P[P_ARM]
+    f1 = cT * w[0] * w[0]
+    f2 = cT * w[1] * w[1]
+    f3 = cT * w[2] * w[2]
+    f4 = cT * w[3] * w[3]
+    U = f1 + f2 + f3 + f4
+    tau = np.empty(3)
+    tau[0] = d * (f1 - f3)
+    tau[1] = d * (f2 - f4)
+    k = cD / cT
+    tau[2] = k * (-f1 + f2 - f3 + f4)
+    return U, tau
+
+
+@njit(cache=True)
+def allocate(U, tau, P):
+    """Rotor speeds (rad/s) that realise thrust U and torque τ, eq. 1 inverted.
+
+    Each ω_i² is clipped to the rotor-speed limits, so the wrench is met only while no
+    rotor saturates. Returns ``(w, saturated)``.
+    """
+    cT = P[P_CT]
+    cD = P[P_CD]
+    d = P[P_ARM]
+    s13 = 0.5 * (U / cT - tau[2] / cD)
+    s24 = 0.5 * (U / cT + tau[2] / cD)
+    w2 = np.empty(4)
+    w2[0] = 0.5 * (s13 + tau[0] / (d * cT))
+    w2[2] = 0.5 * (s13 - tau[0] / (d * cT))
+    w2[1] = 0.5 * (s24 + tau[1] / (d * cT))
+    w2[3] = 0.5 * (s24 - tau[1] / (d * cT))
+    lo = P[P_WMIN] * P[P_WMIN]
+    hi = P[P_WMAX] * P[P_WMAX]
+    w = np.empty(4)
+    sat = False
+    for i in range(4):
+        v = w2[i]
+        if v < lo:
+            v = lo
+            sat = True
+        elif v > hi:
+            v = hi
+            sat = True
+        w[i] = np.sqrt(v)
+    return w, sat
+
+
+@njit(cache=True)
+def external_forces(x, w, u, P, model):
+    """Forces on quadrotor and load (N) and body torque (N m), cable and surface aside.
+
+    ``model == MODEL_SLOW`` is the paper's slow model (Sec. 4.4): the attitude is
+    ideal, so the thrust vector is the commanded ``U_d q_zQ^d`` (``u``) and no torque
+    acts. Returns ``(FQ, FL, tau)``.
+    """
+    g = P[P_G]
+    FQ = np.empty(3)
+    if model == MODEL_SLOW:
+        Ud = u[U_UD]
+        for i in range(3):
+            FQ[i] = Ud * u[U_QZD + i]
+        tau = np.zeros(3)
+    else:
+        U, tau = rotor_wrench(w, P)
+        # q_zQ = R e3 is the third column of R (row-major storage).
+        FQ[0] = U * x[ROT + 2]
+        FQ[1] = U * x[ROT + 5]
+        FQ[2] = U * x[ROT + 8]
+    FQ[2] -= P[P_MQ] * g
+    FL = np.zeros(3)
+    FL[2] = -P[P_ML] * g
+    return FQ, FL, tau
+
+
+@njit(cache=True)
+def rigid_body_rates(x, tau, P, dx):
+    """Attitude kinematics and dynamics: Ṙ = R Ω̂ (eq. 3), J Ω̇ = τ - Ω × JΩ (eq. 2)."""
+    Om = x[OMG : OMG + 3]
+    for i in range(3):
+        r0 = x[ROT + 3 * i]
+        r1 = x[ROT + 3 * i + 1]
+        r2 = x[ROT + 3 * i + 2]
+        # row i of R times hat(Ω)
+        dx[ROT + 3 * i] = r1 * Om[2] - r2 * Om[1]
+        dx[ROT + 3 * i + 1] = r2 * Om[0] - r0 * Om[2]
+        dx[ROT + 3 * i + 2] = r0 * Om[1] - r1 * Om[0]
+    J0 = P[P_JXX]
+    J1 = P[P_JYY]
+    J2 = P[P_JZZ]
+    dx[OMG] = (tau[0] - (J2 - J1) * Om[1] * Om[2]) / J0
+    dx[OMG + 1] = (tau[1] - (J0 - J2) * Om[2] * Om[0]) / J1
+    dx[OMG + 2] = (tau[2] - (J1 - J0) * Om[0] * Om[1]) / J2
+
+
+@njit(cache=True)
+def rhs(x, w, u, P, model, taut, ground, dx):
+    """Time derivative of the state for the given rotor speeds and hybrid mode.
+
+    Fills ``dx`` and returns ``(T, N)``, the tension and normal force (N) that the
+    active constraints need.
+    """
+    FQ, FL, tau = external_forces(x, w, u, P, model)
+    aQ, aL, T, N = constrained_accelerations(
+        FQ,
+        FL,
+        P[P_MQ],
+        P[P_ML],
+        x[RQ : RQ + 3],
+        x[VQ : VQ + 3],
+        x[RL : RL + 3],
+        x[VL : VL + 3],
+        taut,
+        ground,
+    )
+    for i in range(3):
+        dx[RQ + i] = x[VQ + i]
+        dx[VQ + i] = aQ[i]
+        dx[RL + i] = x[VL + i]
+        dx[VL + i] = aL[i]
+    if model == MODEL_SLOW:
+        for i in range(12):
+            dx[ROT + i] = 0.0
+    else:
+        rigid_body_rates(x, tau, P, dx)
+    return T, N

@@ -1,0 +1,142 @@
+"""Array layouts shared by the compiled core.
+
+The fast path works on plain float64 arrays so that a batch of runs is a stack of
+rows. This module is the one place that names each slot; every kernel, the
+reference integrator and the Python shell index through these constants.
+
+State vector ``x`` (length ``NX``), SI units, inertial frame z up:
+
+=========  =====  ==================================================
+slice      size   meaning
+=========  =====  ==================================================
+RQ         3      quadrotor position r_Q (m)
+VQ         3      quadrotor velocity (m/s)
+ROT        9      rotation R body->inertial, row-major (eq. 3)
+OMG        3      body angular velocity Omega (rad/s)
+RL         3      load position r_L (m)
+VL         3      load velocity (m/s)
+=========  =====  ==================================================
+"""
+
+from __future__ import annotations
+
+# --- state -----------------------------------------------------------------
+RQ = 0
+VQ = 3
+ROT = 6
+OMG = 15
+RL = 18
+VL = 21
+NX = 24
+
+# --- physical parameters (plant and the controller's model) ----------------
+P_MQ = 0  # quadrotor mass m_Q (kg)
+P_ML = 1  # load mass m_L (kg)
+P_LEN = 2  # cable length L (m)
+P_G = 3  # gravity g (m/s^2)
+P_JXX = 4  # inertia J_Q diagonal (kg m^2)
+P_JYY = 5
+P_JZZ = 6
+P_ARM = 7  # rotor arm d (m), eq. 1
+P_CT = 8  # thrust coefficient c_T (N s^2), eq. 1
+P_CD = 9  # drag-torque coefficient c_D (N m s^2), eq. 1
+P_WMIN = 10  # rotor speed limits (rad/s)
+P_WMAX = 11
+P_ZSURF = 12  # height of the surface under the load (m)
+NP = 13
+
+# --- controller gains (effective values, already divided by epsilon) -------
+G_KP_Q = 0  # pull: quadrotor position, eq. 33
+G_KD_Q = 1
+G_KR_1 = 2  # pull: attitude, eqs. 37-42
+G_KER_1 = 3
+G_CR_1 = 4
+G_KP_L = 5  # transport: load position, eq. 19
+G_KD_L = 6
+G_KL = 7  # transport: cable direction on S2, eqs. 22-31
+G_KEL = 8
+G_CL = 9
+G_KR_2 = 10  # transport: attitude
+G_KER_2 = 11
+G_CR_2 = 12
+NG = 13
+
+# --- mission ---------------------------------------------------------------
+M_RQ0 = 0  # quadrotor start (m), 3
+M_RL0 = 3  # load start (m), 3
+M_TPULL = 6  # pull duration (s)
+M_TARGET = 7  # load target (m), 3
+M_TTRANS = 10  # transport duration (s)
+M_HOLD = 11  # time flown at the target after arrival (s)
+M_YAW = 12  # desired yaw (rad)
+NM = 13
+
+# --- integration settings --------------------------------------------------
+S_DT = 0  # control period (s)
+S_SUB = 1  # RK4 steps per control period
+S_EVTOL = 2  # event time tolerance (s)
+S_CHAT_N = 3  # chattering guard: events allowed ...
+S_CHAT_W = 4  # ... within this window (s)
+S_PROJECT = 5  # 1: project the taut state on the constraint after each step
+S_DIVLIM = 6  # divergence limit on positions (m)
+S_CONT = 7  # 1: evaluate the controller at every RK stage (no hold)
+S_MODEL = 8  # plant model id, see MODEL_*
+S_VREST = 9  # below this lift-off speed (m/s) a jerk leaves the load resting
+NS = 10
+
+MODEL_DESIGN = 0  # the paper's design model, eqs. 1-10
+MODEL_SLOW = 1  # design model with ideal attitude (the paper's slow model, Sec. 4.4)
+
+# --- controller output u -----------------------------------------------------
+U_W = 0  # rotor speed commands (rad/s), 4
+U_UD = 4  # desired thrust magnitude U_d (N)
+U_QZD = 5  # desired thrust direction q_zQ^d, 3
+U_TAU = 8  # desired torque tau (N m), 3
+NU = 11
+
+# --- controller diagnostics ------------------------------------------------
+D_RQD = 0  # quadrotor reference r_Q^d (m), 3 (NaN when none)
+D_RLD = 3  # load reference r_L^d (m), 3 (NaN when none)
+D_PSIR = 6  # psi_R (Sec. 4.3)
+D_PSIL = 7  # psi_L, eq. 22 (NaN when slack)
+D_VR = 8  # V_psiR, eq. 37
+D_VRDOT = 9  # right side of eq. 40: -k C psi_R - k_E |E|^2
+D_VL = 10  # V_psiL, eq. 25 (NaN when slack)
+D_VLDOT = 11  # right side of eq. 27
+D_ER = 12  # |E_psiR|
+D_EL = 13  # |E_psiL|
+ND = 14
+
+# --- flags -----------------------------------------------------------------
+F_PHASE = 0  # 0 pull, 1 transport
+F_TAUT = 1  # 0 slack, 1 taut
+F_GROUND = 2  # 1 while the load rests on the surface
+NF = 3
+
+# --- events ------------------------------------------------------------------
+EV_TAUT = 1  # slack -> taut, inelastic collision eqs. 9-10
+EV_SLACK = 2  # taut -> slack, tension reaches zero
+EV_LIFTOFF = 3  # load leaves the surface
+EV_LANDING = 4  # load lands on the surface (inelastic)
+EV_PHASE = 5  # pull -> transport
+EVENT_NAMES = {
+    EV_TAUT: "taut",
+    EV_SLACK: "slack",
+    EV_LIFTOFF: "liftoff",
+    EV_LANDING: "landing",
+    EV_PHASE: "phase",
+}
+
+# --- run status ----------------------------------------------------------------
+ST_OK = 0
+ST_DIVERGED = 1
+ST_CHATTER = 2
+ST_CRASHED = 3
+ST_LOGFULL = 4
+STATUS_NAMES = {
+    ST_OK: "ok",
+    ST_DIVERGED: "diverged",
+    ST_CHATTER: "chattering",
+    ST_CRASHED: "crashed",
+    ST_LOGFULL: "log full",
+}

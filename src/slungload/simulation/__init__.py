@@ -1,0 +1,1 @@
+"""Hybrid integrators and the mission runner."""

@@ -1,0 +1,434 @@
+"""The compiled hybrid integrator (fast path).
+
+Fixed-step RK4, the controller output held over each control period (or evaluated at
+every stage, ``S_CONT``). Guards are watched on every step; a crossing is located
+inside the step by the Illinois method on the step length (to ``S_EVTOL`` seconds),
+the state is advanced to it, the reset map is applied and integration resumes with
+the rest of the step, so no simulated time is dropped.
+
+Guards (each positive while its mode holds):
+
+=============  ==========================  ======================================
+mode           guard                       event
+=============  ==========================  ======================================
+slack          ``L - |r_Q - r_L|``         taut: collision, eqs. 9-10
+taut           tension ``T``               slack (no state change)
+load on ground normal force ``N``          lift-off (no state change)
+load in air    ``z_L - z_s``               landing: inelastic, ``ż_L = 0``
+=============  ==========================  ======================================
+
+The pull phase ends at the taut event or at the end of its path, whichever comes
+first (docs/derivations.md, "the switch"). Everything here is plain functions on
+arrays (layouts in :mod:`slungload.models.layout`) so the reference integrator and a
+batch driver call the same code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from slungload.controllers.mission import control
+from slungload.models.contact import (
+    cable_geometry,
+    cable_impulse,
+    kinetic_energy,
+    project_taut,
+)
+from slungload.models.design import rhs
+from slungload.models.layout import (
+    EV_LANDING,
+    EV_LIFTOFF,
+    EV_PHASE,
+    EV_SLACK,
+    EV_TAUT,
+    F_GROUND,
+    F_PHASE,
+    F_TAUT,
+    M_HOLD,
+    M_TARGET,
+    M_TTRANS,
+    ND,
+    NU,
+    NX,
+    OMG,
+    P_LEN,
+    P_ML,
+    P_MQ,
+    P_ZSURF,
+    RL,
+    RQ,
+    S_CHAT_N,
+    S_CHAT_W,
+    S_CONT,
+    S_DIVLIM,
+    S_DT,
+    S_EVTOL,
+    S_MODEL,
+    S_PROJECT,
+    S_SUB,
+    S_VREST,
+    ST_CHATTER,
+    ST_DIVERGED,
+    ST_LOGFULL,
+    ST_OK,
+    U_W,
+    VL,
+    VQ,
+)
+from slungload.trajectories import min_derivative_coefficients
+
+# --- log row layout ----------------------------------------------------------
+L_T = 0
+L_PHASE = 1
+L_TAUT = 2
+L_GROUND = 3
+L_X = 4
+L_U = L_X + NX
+L_DIAG = L_U + NU
+L_TEN = L_DIAG + ND
+L_NRM = L_TEN + 1
+NLOG = L_NRM + 1
+
+# --- event record layout -------------------------------------------------------
+E_T = 0
+E_KIND = 1
+E_SPEED = 2  # separation speed along the cable before the jerk (m/s)
+E_DENERGY = 3  # kinetic energy lost (J)
+E_IMPULSE = 4  # impulse along the cable (N s)
+NE = 5
+
+N_GUARDS = 4
+MAX_EVENTS = 1000
+
+
+@njit(cache=True)
+def deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag):
+    """State derivative of the closed loop; returns ``(T, N)`` (N)."""
+    if S[S_CONT] != 0.0:
+        control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+    return rhs(x, u[U_W : U_W + 4], u, P, int(S[S_MODEL]), flags[F_TAUT], flags[F_GROUND], dx)
+
+
+@njit(cache=True)
+def rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+    """One classical RK4 step of length ``h`` (s); returns the new state."""
+    n = x.shape[0]
+    diag = np.empty(ND)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k1, diag)
+    xs = x + 0.5 * h * k1
+    deriv(t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k2, diag)
+    xs = x + 0.5 * h * k2
+    deriv(t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k3, diag)
+    xs = x + h * k3
+    deriv(t + h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k4, diag)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@njit(cache=True)
+def guards(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+    """Guard values (positive while the current mode holds; NaN when inactive)."""
+    g = np.full(N_GUARDS, np.nan)
+    dx = np.empty(x.shape[0])
+    diag = np.empty(ND)
+    T, N = deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag)
+    if flags[F_TAUT]:
+        g[1] = T
+    else:
+        d, _, _, _ = cable_geometry(x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3])
+        g[0] = P[P_LEN] - d
+    if flags[F_GROUND]:
+        g[2] = N
+    else:
+        g[3] = x[RL + 2] - P[P_ZSURF]
+    return g
+
+
+@njit(cache=True)
+def guard_kind(i):
+    """Event raised by guard ``i``."""
+    if i == 0:
+        return EV_TAUT
+    if i == 1:
+        return EV_SLACK
+    if i == 2:
+        return EV_LIFTOFF
+    return EV_LANDING
+
+
+@njit(cache=True)
+def immediate_event(x, flags, g):
+    """An event due at the current state itself (after an input change or a reset).
+
+    A guard already below zero fires at once, but only when the motion agrees: the
+    cable must be stretching to jerk taut and the load descending to land (otherwise
+    round-off at ``d = L`` or ``z_L = z_s`` would make events out of nothing).
+    Returns the event kind or 0.
+    """
+    if flags[F_TAUT] == 0 and g[0] < 0.0:
+        _, _, ddot, _ = cable_geometry(x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3])
+        if ddot > 0.0:
+            return EV_TAUT
+    if flags[F_TAUT] == 1 and g[1] < 0.0:
+        return EV_SLACK
+    if flags[F_GROUND] == 1 and g[2] < 0.0:
+        return EV_LIFTOFF
+    if flags[F_GROUND] == 0 and g[3] < 0.0 and x[VL + 2] <= 0.0:
+        return EV_LANDING
+    return 0
+
+
+@njit(cache=True)
+def apply_event(kind, x, flags, P, S, rec):
+    """Reset map of an event; updates ``x`` and ``flags`` in place, fills ``rec``."""
+    mQ = P[P_MQ]
+    mL = P[P_ML]
+    rec[E_SPEED] = 0.0
+    rec[E_DENERGY] = 0.0
+    rec[E_IMPULSE] = 0.0
+    vQ = x[VQ : VQ + 3]
+    vL = x[VL : VL + 3]
+    if kind == EV_TAUT or kind == EV_LANDING:
+        e0 = kinetic_energy(vQ, vL, mQ, mL)
+        if kind == EV_LANDING:
+            x[RL + 2] = P[P_ZSURF]
+            x[VL + 2] = 0.0
+            flags[F_GROUND] = 1
+        else:
+            flags[F_TAUT] = 1
+        if flags[F_TAUT]:
+            _, q, ddot, _ = cable_geometry(x[RQ : RQ + 3], vQ, x[RL : RL + 3], vL)
+            rec[E_SPEED] = ddot
+            if kind == EV_LANDING and ddot < 0.0:
+                flags[F_TAUT] = 0  # the landing jerk slackens the cable
+            else:
+                holds = flags[F_GROUND] == 1 and q[2] < 0.0
+                J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, holds)
+                if flags[F_GROUND] and not holds and vLn[2] < S[S_VREST]:
+                    # Too gentle to throw the load up: it stays in resting contact and
+                    # lifts off when N reaches zero (no Zeno train of micro-bounces).
+                    holds = True
+                    J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, holds)
+                rec[E_IMPULSE] = J
+                for i in range(3):
+                    x[VQ + i] = vQn[i]
+                    x[VL + i] = vLn[i]
+                if flags[F_GROUND] and not holds:
+                    flags[F_GROUND] = 0  # the jerk lifts the load off
+                rQ = x[RQ : RQ + 3]
+                rL = x[RL : RL + 3]
+                project_taut(rQ, x[VQ : VQ + 3], rL, x[VL : VL + 3], mQ, mL, P[P_LEN], flags[F_GROUND])
+        rec[E_DENERGY] = e0 - kinetic_energy(x[VQ : VQ + 3], x[VL : VL + 3], mQ, mL)
+    elif kind == EV_SLACK:
+        flags[F_TAUT] = 0
+    elif kind == EV_LIFTOFF:
+        flags[F_GROUND] = 0
+
+
+@njit(cache=True)
+def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+    """Step length ``θ ∈ (0, h]`` at which guard ``i`` crosses zero (Illinois method)."""
+    a = 0.0
+    fa = g0
+    b = h
+    xb = rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    gb = guards(t + h, xb, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    fb = gb[i]
+    side = 0
+    tol = S[S_EVTOL]
+    for _ in range(100):
+        if b - a <= tol:
+            break
+        c = (a * fb - b * fa) / (fb - fa)
+        if not (c > a and c < b):
+            c = 0.5 * (a + b)
+        xc = rk4_step(t, x, c, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+        gc = guards(t + c, xc, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+        fc = gc[i]
+        if fc < 0.0:
+            b = c
+            fb = fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a = c
+            fa = fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    return b
+
+
+@njit(cache=True)
+def write_row(log, row, t, x, flags, u, diag, T, N):
+    log[row, L_T] = t
+    log[row, L_PHASE] = flags[F_PHASE]
+    log[row, L_TAUT] = flags[F_TAUT]
+    log[row, L_GROUND] = flags[F_GROUND]
+    for i in range(NX):
+        log[row, L_X + i] = x[i]
+    for i in range(NU):
+        log[row, L_U + i] = u[i]
+    for i in range(ND):
+        log[row, L_DIAG + i] = diag[i]
+    log[row, L_TEN] = T
+    log[row, L_NRM] = N
+
+
+@njit(cache=True)
+def log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+    """Log a row: the held input, fresh diagnostics, the constraint forces."""
+    if row >= log.shape[0]:
+        return row
+    diag = np.empty(ND)
+    us = u.copy()
+    control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, us, diag)
+    dx = np.empty(x.shape[0])
+    T, N = deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag)
+    write_row(log, row, t, x, flags, u, diag, T, N)
+    return row + 1
+
+
+@njit(cache=True)
+def is_bad(x, limit):
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return True
+    for i in range(3):
+        if abs(x[RQ + i]) > limit or abs(x[RL + i]) > limit:
+            return True
+    for i in range(3):
+        if abs(x[OMG + i]) > 1e4:
+            return True
+    return False
+
+
+@njit(cache=True)
+def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
+    """Fly the whole mission from ``x0``; returns ``(status, n_rows, n_events, t, ctrans, t_switch)``.
+
+    ``log`` (rows x ``NLOG``) receives one row per control period plus a row just
+    before and just after each event; ``events`` (rows x ``NE``) one row per event.
+    """
+    x = x0.copy()
+    flags = flags0.copy()
+    dt = S[S_DT]
+    nsub = int(S[S_SUB])
+    h_sub = dt / nsub
+    project = S[S_PROJECT] != 0.0
+    Ttrans = M[M_TTRANS]
+    ctrans = np.zeros((3, 12))
+    t_switch = np.inf
+    t_end = np.inf
+    u = np.zeros(NU)
+    diag = np.empty(ND)
+    rec = np.zeros(NE)
+    row = 0
+    nev = 0
+    t = 0.0
+    tick = 0
+    status = ST_OK
+    zeros5 = np.zeros((5, 3))
+    target = M[M_TARGET : M_TARGET + 3].copy()
+    chat_n = int(S[S_CHAT_N])
+    chat_w = S[S_CHAT_W]
+
+    control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+    row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    done = False
+    while not done:
+        t_tick = (tick + 1) * dt
+        while t < t_tick - 1e-13 and not done:
+            t_stop = t_tick
+            if flags[F_PHASE] == 0 and Tpull < t_stop:
+                t_stop = Tpull
+            if t_end < t_stop:
+                t_stop = t_end
+            h = min(h_sub, t_stop - t)
+            g0 = guards(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+            kind = immediate_event(x, flags, g0)
+            theta = 0.0
+            if kind == 0:
+                xn = rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                g1 = guards(t + h, xn, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                best = h + 1.0
+                for i in range(N_GUARDS):
+                    if np.isfinite(g0[i]) and np.isfinite(g1[i]) and g0[i] >= 0.0 and g1[i] < 0.0:
+                        th = locate(
+                            t, x, h, i, g0[i], flags, u, t_switch, cpull, Tpull, ctrans, Ttrans,
+                            P, Pc, Gn, M, S,
+                        )
+                        if th < best:
+                            best = th
+                            kind = guard_kind(i)
+                if kind != 0:
+                    theta = best
+                    if theta < h:
+                        xn = rk4_step(
+                            t, x, theta, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans,
+                            P, Pc, Gn, M, S,
+                        )
+                else:
+                    theta = h
+                x = xn
+                t = t + theta
+                if theta == h and t_stop - t < 1e-12:
+                    t = t_stop  # land exactly on ticks and phase ends
+            if kind != 0:
+                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                apply_event(kind, x, flags, P, S, rec)
+                if nev < events.shape[0]:
+                    rec[E_T] = t
+                    rec[E_KIND] = kind
+                    events[nev] = rec
+                nev += 1
+                if nev >= events.shape[0]:
+                    status = ST_LOGFULL
+                    done = True
+                elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < chat_w:
+                    status = ST_CHATTER
+                    done = True
+                if kind == EV_TAUT and flags[F_PHASE] == 0:
+                    t_switch = t  # pull ends at the jerk: transport starts here
+                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+            elif flags[F_TAUT] and project:
+                project_taut(
+                    x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3],
+                    P[P_MQ], P[P_ML], P[P_LEN], flags[F_GROUND],
+                )
+            if flags[F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
+                if t_switch > t:
+                    t_switch = t
+                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                flags[F_PHASE] = 1
+                ctrans = min_derivative_coefficients(x[RL : RL + 3].copy(), target, 6, Ttrans, zeros5, zeros5)
+                t_end = t_switch + Ttrans + M[M_HOLD]
+                rec[:] = 0.0
+                rec[E_T] = t
+                rec[E_KIND] = EV_PHASE
+                if nev < events.shape[0]:
+                    events[nev] = rec
+                nev += 1
+                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+            if t >= t_end - 1e-12:
+                done = True
+            if is_bad(x, S[S_DIVLIM]):
+                status = ST_DIVERGED
+                done = True
+        if done:
+            break
+        tick += 1
+        control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+        if row < log.shape[0]:
+            row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+        else:
+            status = ST_LOGFULL
+            done = True
+    if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
+        row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    return status, min(row, log.shape[0]), min(nev, events.shape[0]), t, ctrans, t_switch

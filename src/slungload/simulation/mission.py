@@ -1,0 +1,211 @@
+"""Fly a mission: the thin shell around the compiled core.
+
+>>> from slungload import default_mission, fly
+>>> result = fly(default_mission())          # doctest: +SKIP
+>>> result.status, result.metrics()["transport"]["final_load_error_m"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from slungload.config import Mission
+from slungload.models import layout as ly
+from slungload.simulation import kernel as kn
+from slungload.simulation.packing import (
+    gain_vector,
+    initial_state,
+    mission_vector,
+    physical_parameters,
+    settings_vector,
+)
+from slungload.trajectories import MinDerivativePath
+
+
+@dataclass(frozen=True)
+class Event:
+    """One discrete event of the hybrid run."""
+
+    t: float  # s
+    kind: str  # taut, slack, liftoff, landing, phase
+    speed_along_cable: float  # separation speed before a jerk (m/s)
+    energy_lost: float  # J
+    impulse: float  # N s
+
+
+@dataclass
+class FlightResult:
+    """Everything a run produced. ``log`` rows follow ``kernel.L_*``."""
+
+    mission: Mission
+    model: str
+    status: str
+    t_final: float
+    t_switch: float
+    log: np.ndarray
+    events: list[Event]
+    pull_path: MinDerivativePath
+    transport_path: MinDerivativePath | None
+    arrays: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def column(self, name: str) -> np.ndarray:
+        return self.timeseries()[name]
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """The time series with the CSV column names (analysis.io.TIMESERIES_COLUMNS)."""
+        lg = self.log
+        x = lg[:, kn.L_X : kn.L_X + ly.NX]
+        d = lg[:, kn.L_DIAG : kn.L_DIAG + ly.ND]
+        u = lg[:, kn.L_U : kn.L_U + ly.NU]
+        ts: dict[str, np.ndarray] = {
+            "t": lg[:, kn.L_T],
+            "phase": lg[:, kn.L_PHASE].astype(int),
+            "mode": lg[:, kn.L_TAUT].astype(int),
+            "load_on_ground": lg[:, kn.L_GROUND].astype(int),
+        }
+        for body, r, v in (("Q", ly.RQ, ly.VQ), ("L", ly.RL, ly.VL)):
+            for i, a in enumerate("xyz"):
+                ts[f"{a}_{body}"] = x[:, r + i]
+            for i, a in enumerate("xyz"):
+                ts[f"v{a}_{body}"] = x[:, v + i]
+        for i, a in enumerate("xyz"):
+            ts[f"{a}_Qd"] = d[:, ly.D_RQD + i]
+        for i, a in enumerate("xyz"):
+            ts[f"{a}_Ld"] = d[:, ly.D_RLD + i]
+        w = u[:, ly.U_W : ly.U_W + 4]
+        for i in range(4):
+            ts[f"w{i + 1}"] = w[:, i]
+        P = self.arrays["P"]
+        ts["U"] = P[ly.P_CT] * np.sum(w**2, axis=1)
+        ts["tension"] = lg[:, kn.L_TEN]
+        ts["psi_L"] = d[:, ly.D_PSIL]
+        ts["psi_R"] = d[:, ly.D_PSIR]
+        # extra columns (not in the CSV) for analysis and tests
+        ts["normal_force"] = lg[:, kn.L_NRM]
+        ts["V_psi_R"] = d[:, ly.D_VR]
+        ts["Vdot_psi_R_rhs"] = d[:, ly.D_VRDOT]
+        ts["V_psi_L"] = d[:, ly.D_VL]
+        ts["Vdot_psi_L_rhs"] = d[:, ly.D_VLDOT]
+        ts["E_psi_R"] = d[:, ly.D_ER]
+        ts["E_psi_L"] = d[:, ly.D_EL]
+        ts["U_d"] = u[:, ly.U_UD]
+        for i in range(9):
+            ts[f"R{i // 3}{i % 3}"] = x[:, ly.ROT + i]
+        for i, a in enumerate("xyz"):
+            ts[f"Omega_{a}"] = x[:, ly.OMG + i]
+        return ts
+
+    def failure_report(self) -> str:
+        """One paragraph naming time, phase, mode and state where a run stopped."""
+        if self.ok:
+            return "ok"
+        last = self.log[-1]
+        x = last[kn.L_X : kn.L_X + ly.NX]
+        phase = "pull" if last[kn.L_PHASE] == 0 else "transport"
+        mode = "taut" if last[kn.L_TAUT] else "slack"
+        np.set_printoptions(precision=4, suppress=False)
+        return (
+            f"{self.status} at t = {self.t_final:.6f} s in the {phase} phase, cable {mode}, "
+            f"load {'on the surface' if last[kn.L_GROUND] else 'in the air'}: "
+            f"r_Q = {x[ly.RQ : ly.RQ + 3]}, v_Q = {x[ly.VQ : ly.VQ + 3]}, "
+            f"r_L = {x[ly.RL : ly.RL + 3]}, v_L = {x[ly.VL : ly.VL + 3]}, "
+            f"Omega = {x[ly.OMG : ly.OMG + 3]}"
+        )
+
+    def metrics(self) -> dict[str, Any]:
+        from slungload.analysis.metrics import compute_metrics
+
+        return compute_metrics(self)
+
+
+def pull_path(m: Mission) -> MinDerivativePath:
+    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load."""
+    start = np.asarray(m.quadrotor.position, float)
+    end = np.asarray(m.load.position, float) + np.array([0.0, 0.0, m.cable.length])
+    return MinDerivativePath(start=start, end=end, order=4, duration=m.pull.duration)
+
+
+def pack(m: Mission, model: str = "design") -> dict[str, np.ndarray]:
+    """All arrays the compiled core needs for mission ``m`` on ``model``."""
+    P = physical_parameters(m)
+    x0, flags0 = initial_state(m)
+    path = pull_path(m)
+    return {
+        "x0": x0,
+        "flags0": flags0,
+        "cpull": np.ascontiguousarray(path.coefficients, dtype=float),
+        "Tpull": np.array(m.pull.duration),
+        "P": P,
+        "Pc": P.copy(),  # the controller's model of the plant
+        "Gn": gain_vector(m),
+        "M": mission_vector(m),
+        "S": settings_vector(m, model),
+    }
+
+
+def log_capacity(m: Mission) -> int:
+    total = m.pull.duration + m.transport.duration + m.transport.hold
+    return int(np.ceil(total / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
+
+
+def fly(m: Mission, model: str = "design") -> FlightResult:
+    """Fly mission ``m`` on the fast compiled path and return the result."""
+    a = pack(m, model)
+    log = np.full((log_capacity(m), kn.NLOG), np.nan)
+    events = np.zeros((kn.MAX_EVENTS, kn.NE))
+    status, nrow, nev, t, ctrans, t_switch = kn.simulate(
+        a["x0"],
+        a["flags0"],
+        a["cpull"],
+        float(a["Tpull"]),
+        a["P"],
+        a["Pc"],
+        a["Gn"],
+        a["M"],
+        a["S"],
+        log,
+        events,
+    )
+    return build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
+
+
+def build_result(m, model, a, status, log, events, t, ctrans, t_switch) -> FlightResult:
+    evs = [
+        Event(
+            t=float(e[kn.E_T]),
+            kind=ly.EVENT_NAMES[int(e[kn.E_KIND])],
+            speed_along_cable=float(e[kn.E_SPEED]),
+            energy_lost=float(e[kn.E_DENERGY]),
+            impulse=float(e[kn.E_IMPULSE]),
+        )
+        for e in events
+    ]
+    tpath = None
+    if np.isfinite(t_switch):
+        i = int(np.searchsorted(log[:, kn.L_T], t_switch, side="right"))
+        start = log[max(i - 1, 0), kn.L_X + ly.RL : kn.L_X + ly.RL + 3]
+        tpath = MinDerivativePath(
+            start=np.array(start),
+            end=np.asarray(m.transport.target, float),
+            order=6,
+            duration=m.transport.duration,
+        )
+    return FlightResult(
+        mission=m,
+        model=model,
+        status=ly.STATUS_NAMES[int(status)],
+        t_final=float(t),
+        t_switch=float(t_switch),
+        log=log,
+        events=evs,
+        pull_path=pull_path(m),
+        transport_path=tpath,
+        arrays=a,
+    )
