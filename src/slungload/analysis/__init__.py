@@ -1,0 +1,1 @@
+"""Post-processing of simulation results: CSV/JSON output and the paper's figures."""

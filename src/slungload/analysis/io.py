@@ -1,0 +1,450 @@
+"""Crash-safe file output and the time-series CSV format.
+
+Every writer in this module goes through :func:`atomic_write_bytes`: the data is written
+to a temporary file in the destination directory, flushed and fsync'ed, and only then
+moved over the destination with :func:`os.replace`.  A crash (or an exception) at any
+point therefore leaves either the complete old file or the complete new file, never a
+half-written one, and no temporary file is left behind when the writer fails.
+
+Time-series CSV format
+----------------------
+One header row with :data:`TIMESERIES_COLUMNS`, then one row per sample.  ``phase`` is
+written as ``pull``/``transport``, ``mode`` as ``slack``/``taut``, ``load_on_ground`` as
+``0``/``1``; floats are written with ``repr`` (shortest string that round-trips exactly),
+NaN as an empty field.  Rows are written in the given order, so the two rows that share
+the same ``t`` around an event (just before / just after) are kept as they are.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "TIMESERIES_COLUMNS",
+    "PHASE_LABELS",
+    "MODE_LABELS",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "write_timeseries_csv",
+    "read_timeseries_csv",
+    "to_jsonable",
+    "write_json",
+    "prepare_output_dir",
+]
+
+#: Columns of a simulation time series, in CSV order.
+TIMESERIES_COLUMNS: tuple[str, ...] = (
+    "t",
+    "phase",
+    "mode",
+    "load_on_ground",
+    "x_Q",
+    "y_Q",
+    "z_Q",
+    "vx_Q",
+    "vy_Q",
+    "vz_Q",
+    "x_L",
+    "y_L",
+    "z_L",
+    "vx_L",
+    "vy_L",
+    "vz_L",
+    "x_Qd",
+    "y_Qd",
+    "z_Qd",
+    "x_Ld",
+    "y_Ld",
+    "z_Ld",
+    "w1",
+    "w2",
+    "w3",
+    "w4",
+    "U",
+    "tension",
+    "psi_L",
+    "psi_R",
+)
+
+#: Integer code -> CSV label of the ``phase`` column (0 = pull, 1 = transport).
+PHASE_LABELS: dict[int, str] = {0: "pull", 1: "transport"}
+#: Integer code -> CSV label of the ``mode`` column (0 = slack cable, 1 = taut).
+MODE_LABELS: dict[int, str] = {0: "slack", 1: "taut"}
+
+_LABEL_COLUMNS: dict[str, dict[int, str]] = {"phase": PHASE_LABELS, "mode": MODE_LABELS}
+_INT_COLUMNS: frozenset[str] = frozenset({"phase", "mode", "load_on_ground"})
+
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+# Read once at import time: os.umask() can only be queried by setting it, which is not
+# thread-safe, so do not do it on every write.
+_UMASK = _current_umask()
+
+
+# ----------------------------------------------------------------------------------------
+# atomic writes
+# ----------------------------------------------------------------------------------------
+
+
+def _fsync_dir(directory: Path) -> None:
+    """fsync a directory so that a rename in it is durable (best effort, POSIX only)."""
+    if os.name != "posix":
+        return
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically and return the path.
+
+    The bytes go to a temporary file in the same directory (so the final rename never
+    crosses a file system), which is flushed, fsync'ed and then moved over ``path`` with
+    :func:`os.replace`.  Until that rename an existing ``path`` is untouched; if anything
+    fails the temporary file is removed and the exception propagates.  The new file gets
+    the permissions of the file it replaces, or ``0o666 & ~umask`` for a new file.
+    """
+    path = Path(path)
+    data = bytes(data)
+    directory = path.parent
+    try:
+        mode = path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~_UMASK
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except FileNotFoundError:
+            pass
+        raise
+    _fsync_dir(directory)
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> Path:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`).
+
+    Newlines are written as given (no platform translation).
+    """
+    return atomic_write_bytes(path, text.encode(encoding))
+
+
+# ----------------------------------------------------------------------------------------
+# time-series CSV
+# ----------------------------------------------------------------------------------------
+
+
+try:  # Rust float formatting (ryu: shortest round-trip repr), ~10x faster than repr()
+    from pydantic_core import from_json as _from_json
+    from pydantic_core import to_json as _to_json
+except ImportError:  # pragma: no cover - pydantic is a dependency; keep a pure fallback
+    _from_json = None
+    _to_json = None
+
+
+def _float_strings_repr(col: np.ndarray) -> list[str]:
+    strings = list(map(repr, col.tolist()))
+    for i in np.flatnonzero(np.isnan(col)).tolist():
+        strings[i] = ""
+    return strings
+
+
+def _float_strings(values: np.ndarray) -> list[str]:
+    """Shortest round-trip (repr-exact) strings of a float column; NaN as '', +-inf as
+    'inf'/'-inf'."""
+    col = np.asarray(values, dtype=np.float64)
+    if col.size == 0:
+        return []
+    if _to_json is None:
+        return _float_strings_repr(col)
+    try:
+        text = _to_json(col.tolist(), inf_nan_mode="constants").decode("ascii")
+    except Exception:  # pragma: no cover - e.g. an old pydantic_core
+        return _float_strings_repr(col)
+    # "[1.5,NaN,-Infinity,...]": no other token contains these words
+    text = text[1:-1].replace("NaN", "").replace("Infinity", "inf")
+    return text.split(",")
+
+
+def _int_codes(name: str, values: np.ndarray) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.dtype.kind == "b":
+        return arr.astype(np.int64)
+    if arr.dtype.kind in "iu":
+        return arr.astype(np.int64)
+    if arr.dtype.kind == "f":
+        if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+            raise ValueError(f"column {name!r} must hold integer codes")
+        return arr.astype(np.int64)
+    raise ValueError(f"column {name!r} must hold integer codes, got dtype {arr.dtype}")
+
+
+def _coded_strings(name: str, values: np.ndarray) -> list[str]:
+    codes = _int_codes(name, values)
+    labels = _LABEL_COLUMNS.get(name)
+    if labels is None:  # load_on_ground
+        if codes.size and not np.all((codes == 0) | (codes == 1)):
+            raise ValueError(f"column {name!r} must be 0 or 1")
+        return list(map(str, codes.tolist()))
+    bad = ~np.isin(codes, list(labels))
+    if np.any(bad):
+        raise ValueError(
+            f"column {name!r} has unknown codes {sorted(set(codes[bad].tolist()))}; "
+            f"expected {sorted(labels)}"
+        )
+    return [labels[c] for c in codes.tolist()]
+
+
+def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Write a simulation time series as CSV (atomically) and return the path.
+
+    ``ts`` maps at least every name in :data:`TIMESERIES_COLUMNS` to a 1-D array; all
+    arrays must have the same length.  Extra keys are ignored.
+    """
+    missing = [c for c in TIMESERIES_COLUMNS if c not in ts]
+    if missing:
+        raise KeyError(f"time series lacks columns: {', '.join(missing)}")
+    arrays = {c: np.asarray(ts[c]) for c in TIMESERIES_COLUMNS}
+    for c, a in arrays.items():
+        if a.ndim != 1:
+            raise ValueError(f"column {c!r} must be 1-D, got shape {a.shape}")
+    lengths = {a.shape[0] for a in arrays.values()}
+    if len(lengths) != 1:
+        sizes = {c: a.shape[0] for c, a in arrays.items()}
+        raise ValueError(f"time-series columns differ in length: {sizes}")
+
+    columns: list[list[str]] = []
+    for c in TIMESERIES_COLUMNS:
+        if c in _INT_COLUMNS:
+            columns.append(_coded_strings(c, arrays[c]))
+        else:
+            columns.append(_float_strings(arrays[c]))
+
+    lines = [",".join(TIMESERIES_COLUMNS)]
+    lines.extend(map(",".join, zip(*columns, strict=True)))
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _parse_coded(name: str, fields: list[str]) -> np.ndarray:
+    labels = _LABEL_COLUMNS.get(name, {})
+    inverse = {v: k for k, v in labels.items()}
+    out = np.empty(len(fields), dtype=np.int64)
+    for i, f in enumerate(fields):
+        f = f.strip()
+        if f in inverse:
+            out[i] = inverse[f]
+        else:
+            try:
+                out[i] = int(f)
+            except ValueError:
+                raise ValueError(f"bad value {f!r} in column {name!r}, row {i + 1}") from None
+    return out
+
+
+def _parse_float(name: str, fields: list[str]) -> np.ndarray:
+    nan = math.nan
+    try:
+        values = [float(f) if f.strip() else nan for f in fields]
+    except ValueError:
+        raise ValueError(f"non-numeric value in column {name!r}") from None
+    return np.array(values, dtype=np.float64)
+
+
+_LABEL_TOKENS: tuple[tuple[str, str], ...] = tuple(
+    (label, str(code)) for labels in _LABEL_COLUMNS.values() for code, label in labels.items()
+)
+
+
+def _read_body_fast(body: str, header: list[str]) -> dict[str, np.ndarray] | None:
+    """Parse the data rows in one go with pydantic_core's (exact, Rust) JSON parser.
+
+    The CSV body is rewritten as a JSON array of rows: labels become their codes, empty
+    fields NaN, ``inf`` Infinity.  Returns None when the text does not fit that scheme
+    (ragged rows, odd tokens, non-integer codes); the caller then uses the slow parser,
+    which also produces the precise error message.
+    """
+    if _from_json is None:
+        return None
+    body = body.replace("\r", "").strip("\n")
+    if not body or "\n\n" in body:
+        return None
+    text = "[[" + body.replace("\n", "],[") + "]]"
+    for label, code in _LABEL_TOKENS:
+        text = text.replace(label, code)
+    # empty fields -> NaN (the second ",," pass catches runs like ",,,")
+    text = text.replace("[,", "[NaN,").replace(",]", ",NaN]")
+    text = text.replace(",,", ",NaN,").replace(",,", ",NaN,").replace("inf", "Infinity")
+    if len(header) == 1:
+        text = text.replace("[]", "[NaN]")
+    try:
+        arr = np.array(_from_json(text, allow_inf_nan=True), dtype=np.float64)
+    except Exception:
+        return None
+    if arr.ndim != 2 or arr.shape[1] != len(header):
+        return None
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        col = arr[:, j].copy()
+        if name in _INT_COLUMNS:
+            if not np.all(np.isfinite(col)) or np.any(col != np.round(col)):
+                return None
+            out[name] = col.astype(np.int64)
+        else:
+            out[name] = col
+    return out
+
+
+def read_timeseries_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_timeseries_csv`.
+
+    Returns a dict with one array per header column, in header order: ``phase``,
+    ``mode`` and ``load_on_ground`` as int64 codes, everything else as float64 (empty
+    fields -> NaN).  Values are bit-exact with what was written.
+    """
+    text = Path(path).read_text(encoding="utf-8")
+    head, _, body = text.partition("\n")
+    header = [h.strip() for h in head.split(",")]
+    if not head.strip():
+        raise ValueError(f"{path}: empty file, no header")
+    if len(set(header)) != len(header):
+        raise ValueError(f"{path}: duplicate column names in header")
+    if not body.strip():
+        return {
+            name: np.empty(0, dtype=np.int64 if name in _INT_COLUMNS else np.float64)
+            for name in header
+        }
+    fast = _read_body_fast(body, header)
+    if fast is not None:
+        return fast
+    rows = [line.split(",") for line in body.splitlines() if line.strip()]
+    ncol = len(header)
+    for i, row in enumerate(rows):
+        if len(row) != ncol:
+            raise ValueError(f"{path}: row {i + 2} has {len(row)} fields, expected {ncol}")
+    columns = list(zip(*rows, strict=True))
+    out: dict[str, np.ndarray] = {}
+    for name, fields in zip(header, columns, strict=True):
+        if name in _INT_COLUMNS:
+            out[name] = _parse_coded(name, list(fields))
+        else:
+            out[name] = _parse_float(name, list(fields))
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# JSON
+# ----------------------------------------------------------------------------------------
+
+
+def _float_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert ``obj`` recursively into plain JSON types.
+
+    numpy scalars and arrays become Python numbers and lists, NaN and +-inf become
+    ``None`` (JSON ``null``), tuples/sets become lists, paths become strings, mapping keys
+    become strings, dataclasses and pydantic models become dicts.  Anything else raises
+    :class:`TypeError`.
+    """
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _float_or_none(float(obj))
+    if isinstance(obj, (complex, np.complexfloating)):
+        raise TypeError(f"complex value {obj!r} is not JSON serialisable")
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return to_jsonable(obj.item())
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if isinstance(obj, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in obj.items():
+            if isinstance(k, np.generic):
+                k = k.item()
+            if not isinstance(k, (str, int, float, bool)) and k is not None:
+                raise TypeError(f"mapping key {k!r} is not JSON serialisable")
+            key = k if isinstance(k, str) else json.dumps(k)
+            out[key] = to_jsonable(v)
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, (set, frozenset)):
+        items = [to_jsonable(v) for v in obj]
+        try:
+            return sorted(items)
+        except TypeError:
+            return items
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return to_jsonable({f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)})
+    model_dump = getattr(obj, "model_dump", None)
+    if callable(model_dump):
+        return to_jsonable(model_dump())
+    raise TypeError(f"object of type {type(obj).__name__} is not JSON serialisable")
+
+
+def write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
+    """Write ``obj`` as JSON (indent 2, NaN/inf as ``null``) atomically; return the path.
+
+    The whole document is serialised before anything is written, so a serialisation
+    error leaves an existing file untouched.
+    """
+    buf = io.StringIO()
+    json.dump(to_jsonable(obj), buf, indent=2, allow_nan=False)
+    buf.write("\n")
+    return atomic_write_text(path, buf.getvalue())
+
+
+# ----------------------------------------------------------------------------------------
+# output directory
+# ----------------------------------------------------------------------------------------
+
+
+def prepare_output_dir(path: str | os.PathLike[str]) -> Path:
+    """Create the output directory ``path`` and its ``figures/`` subdirectory if needed.
+
+    Returns ``path`` as a :class:`~pathlib.Path`.  Existing contents are left alone.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"{out} exists and is not a directory")
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    return out
