@@ -1,0 +1,228 @@
+"""Geometry on S2 and SO(3): hat/vee maps and the configuration errors of the paper.
+
+Conventions (paper, Sec. 2 and 4.3; see also ``shared/spec/paper-notes.md``):
+
+* ``hat(x) @ y == cross(x, y)`` and ``vee`` is its inverse.
+* ``R`` maps body to inertial coordinates; ``R e3`` is the thrust direction ``q_z``.
+* Rotation errors use the attitude error function ``psi_R = 1/2 tr(I - R_d^T R)``
+  (Sec. 4.3) with ``e_R`` and ``e_Omega`` of eq. (36).
+* Cable-direction errors on S2 use ``psi_L = 1 - q_d . q`` (eq. 22) with ``e_q`` and
+  ``e_omega`` of eq. (24).
+
+Every function is ``numba.njit(cache=True)`` and takes/returns plain float64 arrays so
+that other compiled code (controllers, models) can call it without Python objects.
+All quantities are dimensionless except angular velocities (rad/s) and angles (rad).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = [
+    "hat",
+    "vee",
+    "cross",
+    "dot3",
+    "norm3",
+    "psi_R",
+    "e_R",
+    "e_Omega",
+    "e_R_dot",
+    "psi_L",
+    "e_q",
+    "e_omega",
+    "desired_rotation",
+    "rotation_error_angle",
+]
+
+
+@numba.njit(cache=True)
+def hat(x: np.ndarray) -> np.ndarray:
+    """Skew-symmetric matrix of a 3-vector, so that ``hat(x) @ y == x x y``.
+
+    Args:
+        x: shape (3,), any units.
+
+    Returns:
+        shape (3, 3) skew-symmetric matrix.
+    """
+    M = np.zeros((3, 3))
+    M[0, 1] = -x[2]
+    M[0, 2] = x[1]
+    M[1, 0] = x[2]
+    M[1, 2] = -x[0]
+    M[2, 0] = -x[1]
+    M[2, 1] = x[0]
+    return M
+
+
+@numba.njit(cache=True)
+def vee(M: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`hat`: reads ``[M[2,1], M[0,2], M[1,0]]``.
+
+    Only these three entries are read, so for a matrix that is not exactly skew the
+    result is not its skew part; callers that need robustness should pass
+    ``0.5 * (M - M.T)``.
+
+    Args:
+        M: shape (3, 3).
+
+    Returns:
+        shape (3,).
+    """
+    v = np.empty(3)
+    v[0] = M[2, 1]
+    v[1] = M[0, 2]
+    v[2] = M[1, 0]
+    return v
+
+
+@numba.njit(cache=True)
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (written out: np.cross is slow in numba)."""
+    c = np.empty(3)
+    c[0] = a[1] * b[2] - a[2] * b[1]
+    c[1] = a[2] * b[0] - a[0] * b[2]
+    c[2] = a[0] * b[1] - a[1] * b[0]
+    return c
+
+
+@numba.njit(cache=True)
+def dot3(a: np.ndarray, b: np.ndarray) -> float:
+    """Dot product of two 3-vectors."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@numba.njit(cache=True)
+def norm3(a: np.ndarray) -> float:
+    """Euclidean norm of a 3-vector."""
+    return np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@numba.njit(cache=True)
+def psi_R(R: np.ndarray, Rd: np.ndarray) -> float:
+    """Attitude error function ``psi_R = 1/2 tr(I - R_d^T R)`` (Sec. 4.3), in [0, 2].
+
+    Equals ``1 - cos(theta)`` where theta (rad) is the angle of ``R_d^T R``.
+
+    Args:
+        R: current attitude, shape (3, 3), body to inertial.
+        Rd: desired attitude, shape (3, 3).
+    """
+    # tr(Rd^T R) = sum_ij Rd_ij R_ij: avoids forming the product.
+    tr = 0.0
+    for i in range(3):
+        for j in range(3):
+            tr += Rd[i, j] * R[i, j]
+    return 0.5 * (3.0 - tr)
+
+
+@numba.njit(cache=True)
+def e_R(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
+    """Attitude error vector ``e_R = 1/2 (R_d^T R - R^T R_d)^vee`` (eq. 36).
+
+    Equals ``sin(theta) n`` for ``R_d^T R = exp(hat(theta n))``; dimensionless.
+    """
+    M = Rd.T @ R
+    # M - M^T is exactly skew, so vee of it is well defined.
+    v = np.empty(3)
+    v[0] = 0.5 * (M[2, 1] - M[1, 2])
+    v[1] = 0.5 * (M[0, 2] - M[2, 0])
+    v[2] = 0.5 * (M[1, 0] - M[0, 1])
+    return v
+
+
+@numba.njit(cache=True)
+def e_Omega(R: np.ndarray, Rd: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarray) -> np.ndarray:
+    """Angular-velocity error ``e_Omega = Omega - R^T R_d Omega_d`` (eq. 36), rad/s.
+
+    Args:
+        R, Rd: current and desired attitudes, shape (3, 3).
+        Omega: body angular velocity of ``R`` (rad/s, body frame), shape (3,).
+        Omega_d: body angular velocity of ``R_d`` (rad/s, desired body frame), shape (3,).
+    """
+    # Omega_d is expressed in the desired body frame; R^T Rd maps it into the body frame.
+    return Omega - R.T @ (Rd @ Omega_d)
+
+
+@numba.njit(cache=True)
+def e_R_dot(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray) -> np.ndarray:
+    """Time derivative of :func:`e_R`: ``1/2 (tr(R^T R_d) I - R^T R_d) e_Omega`` (1/s).
+
+    Used in the backstepping law (eq. 38, see paper-notes for the sign correction).
+    """
+    M = R.T @ Rd
+    tr = M[0, 0] + M[1, 1] + M[2, 2]
+    return 0.5 * (tr * eOmega - M @ eOmega)
+
+
+@numba.njit(cache=True)
+def psi_L(q: np.ndarray, qd: np.ndarray) -> float:
+    """Cable-direction error function ``psi_L = 1 - q_d . q`` (eq. 22), in [0, 2].
+
+    Args:
+        q: current unit cable direction (load to quadrotor), shape (3,).
+        qd: desired unit cable direction, shape (3,).
+    """
+    return 1.0 - dot3(qd, q)
+
+
+@numba.njit(cache=True)
+def e_q(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Direction error vector ``e_q = q x (q x q_d)`` (eq. 24); ``|e_q|^2 = psi_L(2-psi_L)``."""
+    return cross(q, cross(q, qd))
+
+
+@numba.njit(cache=True)
+def e_omega(q: np.ndarray, omega: np.ndarray, omega_d: np.ndarray) -> np.ndarray:
+    """Angular-velocity error on S2 ``e_omega = (omega - omega_d) x q`` (eq. 24), rad/s.
+
+    With ``qdot = omega x q`` and ``qd_dot = omega_d x q_d`` this gives
+    ``d/dt psi_L = e_q . e_omega`` (eq. 23).
+    """
+    return cross(omega - omega_d, q)
+
+
+@numba.njit(cache=True)
+def desired_rotation(b3: np.ndarray, yaw: float) -> np.ndarray:
+    """Desired attitude from thrust direction and yaw, eqs. (34)-(35).
+
+    ``q_c = [-sin(yaw), cos(yaw), 0]``, ``b1 = q_c x b3 / |q_c x b3|`` and
+    ``R_d = [b1, b3 x b1, b3]`` (columns).
+
+    Args:
+        b3: desired unit thrust direction ``q_z^d``, shape (3,). Must not be parallel
+            to ``q_c`` (a singularity of eq. 34).
+        yaw: desired yaw angle (rad).
+
+    Returns:
+        shape (3, 3) proper rotation matrix.
+    """
+    qc = np.empty(3)
+    qc[0] = -np.sin(yaw)
+    qc[1] = np.cos(yaw)
+    qc[2] = 0.0
+    c = cross(qc, b3)
+    n = norm3(c)
+    if n < 1e-12:
+        raise ValueError("desired_rotation: b3 is parallel to q_c (eq. 34 is singular)")
+    b1 = c / n
+    b2 = cross(b3, b1)
+    Rd = np.empty((3, 3))
+    for i in range(3):
+        Rd[i, 0] = b1[i]
+        Rd[i, 1] = b2[i]
+        Rd[i, 2] = b3[i]
+    return Rd
+
+
+@numba.njit(cache=True)
+def rotation_error_angle(R: np.ndarray, Rd: np.ndarray) -> float:
+    """Angle (rad, in [0, pi]) of the relative rotation ``R_d^T R``, for reports.
+
+    Uses ``atan2(|e_R|, cos)`` instead of ``arccos`` so small angles keep full precision.
+    """
+    c = 1.0 - psi_R(R, Rd)  # cos(theta)
+    s = norm3(e_R(R, Rd))  # sin(theta) >= 0
+    return np.arctan2(s, c)
