@@ -265,6 +265,22 @@ def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, 
 
 
 @njit(cache=True)
+def begin_transport(t, t_switch, x, flags, M, rec):
+    """Switch to the transport phase: the 11th-order load path from where the load is.
+
+    Returns the path coefficients (eqs. 15-16) and the end time of the mission (s).
+    """
+    flags[F_PHASE] = 1
+    zeros5 = np.zeros((5, 3))
+    target = M[M_TARGET : M_TARGET + 3].copy()
+    ctrans = min_derivative_coefficients(x[RL : RL + 3].copy(), target, 6, M[M_TTRANS], zeros5, zeros5)
+    rec[:] = 0.0
+    rec[E_T] = t
+    rec[E_KIND] = EV_PHASE
+    return ctrans, t_switch + M[M_TTRANS] + M[M_HOLD]
+
+
+@njit(cache=True)
 def write_row(log, row, t, x, flags, u, diag, T, N):
     log[row, L_T] = t
     log[row, L_PHASE] = flags[F_PHASE]
@@ -333,8 +349,6 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
     t = 0.0
     tick = 0
     status = ST_OK
-    zeros5 = np.zeros((5, 3))
-    target = M[M_TARGET : M_TARGET + 3].copy()
     chat_n = int(S[S_CHAT_N])
     chat_w = S[S_CHAT_W]
 
@@ -405,12 +419,7 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
                 if t_switch > t:
                     t_switch = t
                 row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
-                flags[F_PHASE] = 1
-                ctrans = min_derivative_coefficients(x[RL : RL + 3].copy(), target, 6, Ttrans, zeros5, zeros5)
-                t_end = t_switch + Ttrans + M[M_HOLD]
-                rec[:] = 0.0
-                rec[E_T] = t
-                rec[E_KIND] = EV_PHASE
+                ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
                 if nev < events.shape[0]:
                     events[nev] = rec
                 nev += 1

@@ -1,0 +1,137 @@
+"""Figures of merit of a run (the ``metrics.json`` of ``slungload run``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from slungload.controllers.conditions import eq28_cable_direction, eq41_attitude, eq51_load
+from slungload.models import layout as ly
+
+if TYPE_CHECKING:
+    from slungload.simulation.mission import FlightResult
+
+
+def _nanmax(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(a.max()) if a.size else None
+
+
+def _rms(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(np.sqrt(np.mean(a**2))) if a.size else None
+
+
+def tracking_errors(ts: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Norms of the quadrotor and load tracking errors (m), NaN where no reference."""
+    eq = np.sqrt(sum((ts[f"{a}_Q"] - ts[f"{a}_Qd"]) ** 2 for a in "xyz"))
+    el = np.sqrt(sum((ts[f"{a}_L"] - ts[f"{a}_Ld"]) ** 2 for a in "xyz"))
+    return eq, el
+
+
+def time_at_limit(t: np.ndarray, w: np.ndarray, w_max: float, w_min: float) -> float:
+    """Longest stretch (s) over which some rotor sits at a speed limit."""
+    at = np.any((w >= w_max * (1 - 1e-9)) | (w <= w_min * (1 + 1e-9)), axis=1)
+    longest = 0.0
+    start = None
+    for i, flag in enumerate(at):
+        if flag and start is None:
+            start = t[i]
+        if start is not None and (not flag or i == len(at) - 1):
+            longest = max(longest, t[i] - start)
+            start = None
+    return float(longest)
+
+
+def reference_alpha(result: FlightResult) -> float:
+    """``max |r̈_L^d + g e3|`` over the transport path (m/s²), for eq. 51."""
+    path = result.transport_path
+    g = result.mission.environment.gravity
+    if path is None:
+        return g
+    t = np.linspace(0.0, path.duration, 801)
+    acc = path(t, 2)[:, 2, :]
+    acc[:, 2] += g
+    return float(np.max(np.linalg.norm(acc, axis=1)))
+
+
+def compute_metrics(result: FlightResult) -> dict[str, Any]:
+    ts = result.timeseries()
+    m = result.mission
+    t = ts["t"]
+    phase = ts["phase"]
+    w = np.column_stack([ts[f"w{i}"] for i in range(1, 5)])
+    eq, el = tracking_errors(ts)
+    pull = phase == 0
+    tr = phase == 1
+    taut_events = [e for e in result.events if e.kind == "taut"]
+    first_taut = taut_events[0] if taut_events else None
+    slack_in_transport = [
+        e for e in result.events if e.kind == "slack" and e.t > result.t_switch
+    ]
+    gains_p = m.gains.pull_effective()
+    gains_t = m.gains.transport_effective()
+    wmax, wmin = m.quadrotor.rotor_speed_max, m.quadrotor.rotor_speed_min
+
+    conditions: dict[str, Any] = {}
+    if pull.any():
+        i0 = int(np.argmax(pull))
+        conditions["eq41_pull"] = eq41_attitude(
+            gains_p["C_psi_R"], ts["E_psi_R"][i0], ts["psi_R"][i0], "pull"
+        ).as_dict()
+    taut_tr = tr & (ts["mode"] == 1) & np.isfinite(ts["psi_L"])
+    if taut_tr.any():
+        i1 = int(np.argmax(taut_tr))
+        conditions["eq28"] = eq28_cable_direction(
+            gains_t["C_psi_L"], ts["E_psi_L"][i1], ts["psi_L"][i1]
+        ).as_dict()
+        conditions["eq41_transport"] = eq41_attitude(
+            gains_t["C_psi_R"], ts["E_psi_R"][i1], ts["psi_R"][i1], "transport"
+        ).as_dict()
+    conditions["eq51"] = eq51_load(
+        gains_t["k_p"], gains_t["k_d"], gains_t["k_psi_L"], gains_t["C_psi_L"],
+        gains_t["k_E_psi_L"], reference_alpha(result),
+    ).as_dict()
+    conditions["all_held"] = all(v["held"] for v in conditions.values() if isinstance(v, dict))
+
+    out: dict[str, Any] = {
+        "status": result.status if result.ok else f"{result.status}: {result.failure_report()}",
+        "model": result.model,
+        "gains": {"table_values": m.gains.table_values, "pull": gains_p, "transport": gains_t},
+        "t_final_s": result.t_final,
+        "t_switch_s": result.t_switch if np.isfinite(result.t_switch) else None,
+        "events": len(result.events),
+        "pull": {
+            "t_taut_s": first_taut.t if first_taut and first_taut.t <= result.t_switch else None,
+            "max_quad_error_m": _nanmax(eq[pull]),
+            "rms_quad_error_m": _rms(eq[pull]),
+            "max_rotor_speed_rad_s": _nanmax(w[pull].ravel()),
+            "hover_rotor_speed_rad_s": float(
+                np.sqrt(m.quadrotor.mass * m.environment.gravity / (4 * m.quadrotor.thrust_coefficient))
+            ),
+        },
+        "impact": {
+            "t_s": first_taut.t if first_taut else None,
+            "speed_along_cable_m_s": first_taut.speed_along_cable if first_taut else None,
+            "energy_lost_J": first_taut.energy_lost if first_taut else None,
+        },
+        "transport": {
+            "max_load_error_m": _nanmax(el[tr]),
+            "rms_load_error_m": _rms(el[tr]),
+            "final_load_error_m": float(el[tr][-1]) if tr.any() and np.isfinite(el[tr][-1]) else None,
+            "max_psi_L": _nanmax(ts["psi_L"][tr]),
+            "max_psi_R": _nanmax(ts["psi_R"][tr]),
+            "slack_episodes": len(slack_in_transport),
+            "max_rotor_speed_rad_s": _nanmax(w[tr].ravel()),
+            "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w[tr], wmax, wmin) if tr.any() else 0.0,
+            "arrived_on_time": bool(tr.any() and t[-1] >= result.t_switch + m.transport.duration - 1e-9),
+        },
+        "conditions": conditions,
+    }
+    out["pull"]["longest_time_at_rotor_limit_s"] = (
+        time_at_limit(t[pull], w[pull], wmax, wmin) if pull.any() else 0.0
+    )
+    out["max_rotor_speed_rad_s"] = _nanmax(w.ravel())
+    _ = ly  # layout kept imported for readers following the column names
+    return out

@@ -1,0 +1,123 @@
+"""Reference integrator: scipy ``solve_ivp`` (DOP853) with terminal, directed events.
+
+It flies the same closed loop as :func:`slungload.simulation.kernel.simulate` through
+the same compiled functions (plant, controller, guards, reset maps, phase switch);
+only the integration and the event location differ: DOP853 at tight tolerances over
+each control period, with the active guards as terminal events of direction -1
+(positive while a mode holds). It is slow and exists to validate the fast path. No
+constraint projection is applied here, so any drift is the integrator's own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from slungload.config import Mission
+from slungload.controllers.mission import control
+from slungload.models import layout as ly
+from slungload.simulation import kernel as kn
+from slungload.simulation.mission import FlightResult, build_result, pack
+
+
+def fly_reference(
+    m: Mission, model: str = "design", rtol: float = 1e-12, atol: float = 1e-13
+) -> FlightResult:
+    """Fly mission ``m`` with DOP853; same outputs as :func:`slungload.fly`."""
+    a = pack(m, model)
+    x = a["x0"].copy()
+    flags = a["flags0"].copy()
+    cpull, Tpull = a["cpull"], float(a["Tpull"])
+    P, Pc, Gn, M, S = a["P"], a["Pc"], a["Gn"], a["M"], a["S"]
+    dt = S[ly.S_DT]
+    ctrans = np.zeros((3, 12))
+    t_switch = np.inf
+    t_end = np.inf
+    u = np.zeros(ly.NU)
+    diag = np.empty(ly.ND)
+    rec = np.zeros(kn.NE)
+    rows: list[np.ndarray] = []
+    events: list[np.ndarray] = []
+    status = ly.ST_OK
+
+    def log(t: float) -> None:
+        row = np.full((1, kn.NLOG), np.nan)
+        kn.log_state(row, 0, t, x, flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS],
+                     P, Pc, Gn, M, S)
+        rows.append(row[0])
+
+    def args() -> tuple:
+        return (flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], P, Pc, Gn, M, S)
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        dx = np.empty_like(y)
+        kn.deriv(t, y, *args(), dx, diag)
+        return dx
+
+    def make_event(i: int):
+        def ev(t: float, y: np.ndarray) -> float:
+            return float(kn.guards(t, y, *args())[i])
+
+        ev.terminal = True
+        ev.direction = -1
+        return ev
+
+    t = 0.0
+    tick = 0
+    control(t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, u, diag)
+    log(t)
+    done = False
+    while not done:
+        t_tick = (tick + 1) * dt
+        while t < t_tick - 1e-13 and not done:
+            t_stop = t_tick
+            if flags[ly.F_PHASE] == 0 and Tpull < t_stop:
+                t_stop = Tpull
+            t_stop = min(t_stop, t_end)
+            g0 = kn.guards(t, x, *args())
+            kind = kn.immediate_event(x, flags, g0)
+            if kind == 0:
+                active = [i for i in range(kn.N_GUARDS) if np.isfinite(g0[i])]
+                sol = solve_ivp(f, (t, t_stop), x, method="DOP853", rtol=rtol, atol=atol,
+                                events=[make_event(i) for i in active])
+                hit = [(te[0], j) for j, te in enumerate(sol.t_events) if len(te)]
+                if sol.status == 1 and hit:
+                    te, j = min(hit)
+                    x = np.array(sol.y_events[j][0])
+                    t = float(te)
+                    kind = kn.guard_kind(active[j])
+                else:
+                    x = np.array(sol.y[:, -1])
+                    t = t_stop
+            if kind != 0:
+                log(t)
+                kn.apply_event(kind, x, flags, P, S, rec)
+                rec[kn.E_T] = t
+                rec[kn.E_KIND] = kind
+                events.append(rec.copy())
+                if len(events) > S[ly.S_CHAT_N] and t - events[-1 - int(S[ly.S_CHAT_N])][0] < S[ly.S_CHAT_W]:
+                    status = ly.ST_CHATTER
+                    done = True
+                if kind == ly.EV_TAUT and flags[ly.F_PHASE] == 0:
+                    t_switch = t
+                log(t)
+            if flags[ly.F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
+                t_switch = min(t_switch, t)
+                log(t)
+                ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
+                events.append(rec.copy())
+                log(t)
+            if t >= t_end - 1e-12:
+                done = True
+            if kn.is_bad(x, S[ly.S_DIVLIM]):
+                status = ly.ST_DIVERGED
+                done = True
+        if done:
+            break
+        tick += 1
+        control(t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, u, diag)
+        log(t)
+    if rows[-1][kn.L_T] != t or status != ly.ST_OK:
+        log(t)
+    ev = np.array(events) if events else np.zeros((0, kn.NE))
+    return build_result(m, model, a, status, np.array(rows), ev, t, ctrans, t_switch)
