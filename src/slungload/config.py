@@ -364,6 +364,14 @@ class Integration(BaseModel):
         "bool",
         "evaluate the controller at every RK stage instead of holding it (for identity tests)",
     )
+    taut_tolerance: StrictFloat = _field(
+        1e-3,
+        "m",
+        "at the end of the pull path a cable this close to its length is declared taut"
+        " (the deterministic switch, docs/derivations.md)",
+        ge=0.0,
+        le=0.1,
+    )
     resting_speed: StrictFloat = _field(
         1e-3,
         "m/s",

@@ -67,9 +67,7 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
     tr = phase == 1
     taut_events = [e for e in result.events if e.kind == "taut"]
     first_taut = taut_events[0] if taut_events else None
-    slack_in_transport = [
-        e for e in result.events if e.kind == "slack" and e.t > result.t_switch
-    ]
+    slack_in_transport = [e for e in result.events if e.kind == "slack" and e.t > result.t_switch]
     gains_p = m.gains.pull_effective()
     gains_t = m.gains.transport_effective()
     wmax, wmin = m.quadrotor.rotor_speed_max, m.quadrotor.rotor_speed_min
@@ -90,8 +88,12 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
             gains_t["C_psi_R"], ts["E_psi_R"][i1], ts["psi_R"][i1], "transport"
         ).as_dict()
     conditions["eq51"] = eq51_load(
-        gains_t["k_p"], gains_t["k_d"], gains_t["k_psi_L"], gains_t["C_psi_L"],
-        gains_t["k_E_psi_L"], reference_alpha(result),
+        gains_t["k_p"],
+        gains_t["k_d"],
+        gains_t["k_psi_L"],
+        gains_t["C_psi_L"],
+        gains_t["k_E_psi_L"],
+        reference_alpha(result),
     ).as_dict()
     conditions["all_held"] = all(v["held"] for v in conditions.values() if isinstance(v, dict))
 
@@ -108,7 +110,9 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
             "rms_quad_error_m": _rms(eq[pull]),
             "max_rotor_speed_rad_s": _nanmax(w[pull].ravel()),
             "hover_rotor_speed_rad_s": float(
-                np.sqrt(m.quadrotor.mass * m.environment.gravity / (4 * m.quadrotor.thrust_coefficient))
+                np.sqrt(
+                    m.quadrotor.mass * m.environment.gravity / (4 * m.quadrotor.thrust_coefficient)
+                )
             ),
         },
         "impact": {
@@ -119,13 +123,19 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
         "transport": {
             "max_load_error_m": _nanmax(el[tr]),
             "rms_load_error_m": _rms(el[tr]),
-            "final_load_error_m": float(el[tr][-1]) if tr.any() and np.isfinite(el[tr][-1]) else None,
+            "final_load_error_m": float(el[tr][-1])
+            if tr.any() and np.isfinite(el[tr][-1])
+            else None,
             "max_psi_L": _nanmax(ts["psi_L"][tr]),
             "max_psi_R": _nanmax(ts["psi_R"][tr]),
             "slack_episodes": len(slack_in_transport),
             "max_rotor_speed_rad_s": _nanmax(w[tr].ravel()),
-            "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w[tr], wmax, wmin) if tr.any() else 0.0,
-            "arrived_on_time": bool(tr.any() and t[-1] >= result.t_switch + m.transport.duration - 1e-9),
+            "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w[tr], wmax, wmin)
+            if tr.any()
+            else 0.0,
+            "arrived_on_time": bool(
+                tr.any() and t[-1] >= result.t_switch + m.transport.duration - 1e-9
+            ),
         },
         "conditions": conditions,
     }

@@ -42,8 +42,15 @@ def _lambda_min(M: np.ndarray) -> float:
     return float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
 
 
-def eq51_margin(C_rL: float, kp: float, kd: float, k_psi_L: float, C_psi_L: float,
-                k_E_psi_L: float, alpha: float) -> float:
+def eq51_margin(
+    C_rL: float,
+    kp: float,
+    kd: float,
+    k_psi_L: float,
+    C_psi_L: float,
+    k_E_psi_L: float,
+    alpha: float,
+) -> float:
     """``λ_min(M_ψL) - ‖M_rL,ψL‖²/(4 λ_min(M_rL))`` of eq. 51 for one ``C_rL`` (eq. 50)."""
     M_r = np.array([[kp * C_rL, -0.5 * C_rL * kd], [-0.5 * C_rL * kd, kd - C_rL]])
     M_psi = np.diag([k_psi_L * C_psi_L, k_E_psi_L])
@@ -54,8 +61,9 @@ def eq51_margin(C_rL: float, kp: float, kd: float, k_psi_L: float, C_psi_L: floa
     return _lambda_min(M_psi) - np.linalg.norm(M_x, 2) ** 2 / (4.0 * lam_r)
 
 
-def eq51_load(kp: float, kd: float, k_psi_L: float, C_psi_L: float, k_E_psi_L: float,
-              alpha: float) -> ConditionResult:
+def eq51_load(
+    kp: float, kd: float, k_psi_L: float, C_psi_L: float, k_E_psi_L: float, alpha: float
+) -> ConditionResult:
     """Eq. 51: is there a ``C_rL`` meeting both inequalities?
 
     ``α`` bounds ``|F|/(m_Q + m_L)`` over the phase (eq. 48 divides ``|F|`` by the

@@ -82,7 +82,8 @@ S_DIVLIM = 6  # divergence limit on positions (m)
 S_CONT = 7  # 1: evaluate the controller at every RK stage (no hold)
 S_MODEL = 8  # plant model id, see MODEL_*
 S_VREST = 9  # below this lift-off speed (m/s) a jerk leaves the load resting
-NS = 10
+S_TAUTTOL = 10  # at the end of the pull, a gap below this (m) counts as taut
+NS = 11
 
 MODEL_DESIGN = 0  # the paper's design model, eqs. 1-10
 MODEL_SLOW = 1  # design model with ideal attitude (the paper's slow model, Sec. 4.4)

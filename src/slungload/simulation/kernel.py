@@ -67,6 +67,7 @@ from slungload.models.layout import (
     S_MODEL,
     S_PROJECT,
     S_SUB,
+    S_TAUTTOL,
     S_VREST,
     ST_CHATTER,
     ST_DIVERGED,
@@ -121,9 +122,13 @@ def rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, G
     k4 = np.empty(n)
     deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k1, diag)
     xs = x + 0.5 * h * k1
-    deriv(t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k2, diag)
+    deriv(
+        t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k2, diag
+    )
     xs = x + 0.5 * h * k2
-    deriv(t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k3, diag)
+    deriv(
+        t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k3, diag
+    )
     xs = x + h * k3
     deriv(t + h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k4, diag)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
@@ -170,7 +175,9 @@ def immediate_event(x, flags, g):
     Returns the event kind or 0.
     """
     if flags[F_TAUT] == 0 and g[0] < 0.0:
-        _, _, ddot, _ = cable_geometry(x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3])
+        _, _, ddot, _ = cable_geometry(
+            x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3]
+        )
         if ddot > 0.0:
             return EV_TAUT
     if flags[F_TAUT] == 1 and g[1] < 0.0:
@@ -221,7 +228,9 @@ def apply_event(kind, x, flags, P, S, rec):
                     flags[F_GROUND] = 0  # the jerk lifts the load off
                 rQ = x[RQ : RQ + 3]
                 rL = x[RL : RL + 3]
-                project_taut(rQ, x[VQ : VQ + 3], rL, x[VL : VL + 3], mQ, mL, P[P_LEN], flags[F_GROUND])
+                project_taut(
+                    rQ, x[VQ : VQ + 3], rL, x[VL : VL + 3], mQ, mL, P[P_LEN], flags[F_GROUND]
+                )
         rec[E_DENERGY] = e0 - kinetic_energy(x[VQ : VQ + 3], x[VL : VL + 3], mQ, mL)
     elif kind == EV_SLACK:
         flags[F_TAUT] = 0
@@ -265,6 +274,24 @@ def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, 
 
 
 @njit(cache=True)
+def switch_closes_cable(t, x, flags, Tpull, P, S):
+    """The deterministic switch: at the end of the pull path a nearly taut cable is taut.
+
+    With perfect tracking the cable reaches ``L`` exactly at ``t = T_pull`` with no
+    relative speed, so whether the guard fires is a matter of round-off. At the end of
+    the pull phase a cable within ``S_TAUTTOL`` metres of its length is therefore
+    declared taut (eqs. 9-10 applied; the reset puts the bodies back on ``|r_Q - r_L| = L``).
+    Returns ``EV_TAUT`` or 0.
+    """
+    if flags[F_PHASE] != 0 or flags[F_TAUT] != 0 or t < Tpull - 1e-12:
+        return 0
+    d, _, _, _ = cable_geometry(x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3])
+    if P[P_LEN] - d <= S[S_TAUTTOL]:
+        return EV_TAUT
+    return 0
+
+
+@njit(cache=True)
 def begin_transport(t, t_switch, x, flags, M, rec):
     """Switch to the transport phase: the 11th-order load path from where the load is.
 
@@ -273,7 +300,9 @@ def begin_transport(t, t_switch, x, flags, M, rec):
     flags[F_PHASE] = 1
     zeros5 = np.zeros((5, 3))
     target = M[M_TARGET : M_TARGET + 3].copy()
-    ctrans = min_derivative_coefficients(x[RL : RL + 3].copy(), target, 6, M[M_TTRANS], zeros5, zeros5)
+    ctrans = min_derivative_coefficients(
+        x[RL : RL + 3].copy(), target, 6, M[M_TTRANS], zeros5, zeros5
+    )
     rec[:] = 0.0
     rec[E_T] = t
     rec[E_KIND] = EV_PHASE
@@ -324,12 +353,17 @@ def is_bad(x, limit):
     return False
 
 
-@njit(cache=True)
-def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
-    """Fly the whole mission from ``x0``; returns ``(status, n_rows, n_events, t, ctrans, t_switch)``.
+@njit(cache=True, nogil=True)
+def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
+    """Fly the whole mission from ``x0``.
+
+    Returns ``(status, n_rows, n_events, t_final, ctrans, t_switch)``.
 
     ``log`` (rows x ``NLOG``) receives one row per control period plus a row just
     before and just after each event; ``events`` (rows x ``NE``) one row per event.
+    ``progress[0]`` is set to the simulated time at every control period, so a caller
+    running this in a thread (it releases the GIL) can show progress;
+    ``progress[1]`` to the expected end time once the transport phase has begun.
     """
     x = x0.copy()
     flags = flags0.copy()
@@ -353,7 +387,9 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
     chat_w = S[S_CHAT_W]
 
     control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
-    row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    row = log_state(
+        log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+    )
     done = False
     while not done:
         t_tick = (tick + 1) * dt
@@ -368,14 +404,33 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
             kind = immediate_event(x, flags, g0)
             theta = 0.0
             if kind == 0:
-                xn = rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
-                g1 = guards(t + h, xn, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                xn = rk4_step(
+                    t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+                )
+                g1 = guards(
+                    t + h, xn, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+                )
                 best = h + 1.0
                 for i in range(N_GUARDS):
                     if np.isfinite(g0[i]) and np.isfinite(g1[i]) and g0[i] >= 0.0 and g1[i] < 0.0:
                         th = locate(
-                            t, x, h, i, g0[i], flags, u, t_switch, cpull, Tpull, ctrans, Ttrans,
-                            P, Pc, Gn, M, S,
+                            t,
+                            x,
+                            h,
+                            i,
+                            g0[i],
+                            flags,
+                            u,
+                            t_switch,
+                            cpull,
+                            Tpull,
+                            ctrans,
+                            Ttrans,
+                            P,
+                            Pc,
+                            Gn,
+                            M,
+                            S,
                         )
                         if th < best:
                             best = th
@@ -384,8 +439,21 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
                     theta = best
                     if theta < h:
                         xn = rk4_step(
-                            t, x, theta, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans,
-                            P, Pc, Gn, M, S,
+                            t,
+                            x,
+                            theta,
+                            flags,
+                            u,
+                            t_switch,
+                            cpull,
+                            Tpull,
+                            ctrans,
+                            Ttrans,
+                            P,
+                            Pc,
+                            Gn,
+                            M,
+                            S,
                         )
                 else:
                     theta = h
@@ -393,8 +461,27 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
                 t = t + theta
                 if theta == h and t_stop - t < 1e-12:
                     t = t_stop  # land exactly on ticks and phase ends
+            if kind == 0:
+                kind = switch_closes_cable(t, x, flags, Tpull, P, S)
             if kind != 0:
-                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                row = log_state(
+                    log,
+                    row,
+                    t,
+                    x,
+                    flags,
+                    u,
+                    t_switch,
+                    cpull,
+                    Tpull,
+                    ctrans,
+                    Ttrans,
+                    P,
+                    Pc,
+                    Gn,
+                    M,
+                    S,
+                )
                 apply_event(kind, x, flags, P, S, rec)
                 if nev < events.shape[0]:
                     rec[E_T] = t
@@ -409,21 +496,78 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
                     done = True
                 if kind == EV_TAUT and flags[F_PHASE] == 0:
                     t_switch = t  # pull ends at the jerk: transport starts here
-                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                row = log_state(
+                    log,
+                    row,
+                    t,
+                    x,
+                    flags,
+                    u,
+                    t_switch,
+                    cpull,
+                    Tpull,
+                    ctrans,
+                    Ttrans,
+                    P,
+                    Pc,
+                    Gn,
+                    M,
+                    S,
+                )
             elif flags[F_TAUT] and project:
                 project_taut(
-                    x[RQ : RQ + 3], x[VQ : VQ + 3], x[RL : RL + 3], x[VL : VL + 3],
-                    P[P_MQ], P[P_ML], P[P_LEN], flags[F_GROUND],
+                    x[RQ : RQ + 3],
+                    x[VQ : VQ + 3],
+                    x[RL : RL + 3],
+                    x[VL : VL + 3],
+                    P[P_MQ],
+                    P[P_ML],
+                    P[P_LEN],
+                    flags[F_GROUND],
                 )
             if flags[F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
                 if t_switch > t:
                     t_switch = t
-                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                row = log_state(
+                    log,
+                    row,
+                    t,
+                    x,
+                    flags,
+                    u,
+                    t_switch,
+                    cpull,
+                    Tpull,
+                    ctrans,
+                    Ttrans,
+                    P,
+                    Pc,
+                    Gn,
+                    M,
+                    S,
+                )
                 ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
                 if nev < events.shape[0]:
                     events[nev] = rec
                 nev += 1
-                row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                row = log_state(
+                    log,
+                    row,
+                    t,
+                    x,
+                    flags,
+                    u,
+                    t_switch,
+                    cpull,
+                    Tpull,
+                    ctrans,
+                    Ttrans,
+                    P,
+                    Pc,
+                    Gn,
+                    M,
+                    S,
+                )
             if t >= t_end - 1e-12:
                 done = True
             if is_bad(x, S[S_DIVLIM]):
@@ -432,12 +576,18 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events):
         if done:
             break
         tick += 1
+        progress[0] = t
+        progress[1] = t_end
         control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
         if row < log.shape[0]:
-            row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+            row = log_state(
+                log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+            )
         else:
             status = ST_LOGFULL
             done = True
     if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
-        row = log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+        row = log_state(
+            log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+        )
     return status, min(row, log.shape[0]), min(nev, events.shape[0]), t, ctrans, t_switch

@@ -7,6 +7,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -155,12 +158,23 @@ def log_capacity(m: Mission) -> int:
     return int(np.ceil(total / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
 
 
-def fly(m: Mission, model: str = "design") -> FlightResult:
-    """Fly mission ``m`` on the fast compiled path and return the result."""
+def fly(
+    m: Mission,
+    model: str = "design",
+    progress: Callable[[float, float], None] | None = None,
+    poll_s: float = 0.1,
+) -> FlightResult:
+    """Fly mission ``m`` on the fast compiled path and return the result.
+
+    ``model`` is ``"design"`` (eqs. 1-10) or ``"slow"`` (ideal attitude, Sec. 4.4).
+    ``progress(t_s, t_end_s)``, if given, is called about every ``poll_s`` seconds of
+    wall time while the compiled core runs in a worker thread (it releases the GIL).
+    """
     a = pack(m, model)
     log = np.full((log_capacity(m), kn.NLOG), np.nan)
     events = np.zeros((kn.MAX_EVENTS, kn.NE))
-    status, nrow, nev, t, ctrans, t_switch = kn.simulate(
+    prog = np.zeros(2)
+    args = (
         a["x0"],
         a["flags0"],
         a["cpull"],
@@ -172,7 +186,23 @@ def fly(m: Mission, model: str = "design") -> FlightResult:
         a["S"],
         log,
         events,
+        prog,
     )
+    if progress is None:
+        out = kn.simulate(*args)
+    else:
+        total = m.pull.duration + m.transport.duration + m.transport.hold
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            fut = pool.submit(kn.simulate, *args)
+            while True:
+                try:
+                    out = fut.result(timeout=poll_s)
+                    break
+                except FutureTimeout:
+                    end = prog[1] if np.isfinite(prog[1]) and prog[1] > 0 else total
+                    progress(float(prog[0]), float(end))
+        progress(float(out[3]), float(out[3]))
+    status, nrow, nev, t, ctrans, t_switch = out
     return build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
 
 

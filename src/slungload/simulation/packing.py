@@ -78,6 +78,7 @@ def settings_vector(m: Mission, model: str) -> np.ndarray:
     S[ly.S_CONT] = 1.0 if i.continuous_control else 0.0
     S[ly.S_MODEL] = MODEL_IDS[model]
     S[ly.S_VREST] = i.resting_speed
+    S[ly.S_TAUTTOL] = i.taut_tolerance
     return S
 
 

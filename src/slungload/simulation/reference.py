@@ -42,8 +42,9 @@ def fly_reference(
 
     def log(t: float) -> None:
         row = np.full((1, kn.NLOG), np.nan)
-        kn.log_state(row, 0, t, x, flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS],
-                     P, Pc, Gn, M, S)
+        kn.log_state(
+            row, 0, t, x, flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], P, Pc, Gn, M, S
+        )
         rows.append(row[0])
 
     def args() -> tuple:
@@ -78,8 +79,15 @@ def fly_reference(
             kind = kn.immediate_event(x, flags, g0)
             if kind == 0:
                 active = [i for i in range(kn.N_GUARDS) if np.isfinite(g0[i])]
-                sol = solve_ivp(f, (t, t_stop), x, method="DOP853", rtol=rtol, atol=atol,
-                                events=[make_event(i) for i in active])
+                sol = solve_ivp(
+                    f,
+                    (t, t_stop),
+                    x,
+                    method="DOP853",
+                    rtol=rtol,
+                    atol=atol,
+                    events=[make_event(i) for i in active],
+                )
                 hit = [(te[0], j) for j, te in enumerate(sol.t_events) if len(te)]
                 if sol.status == 1 and hit:
                     te, j = min(hit)
@@ -89,13 +97,18 @@ def fly_reference(
                 else:
                     x = np.array(sol.y[:, -1])
                     t = t_stop
+            if kind == 0:
+                kind = kn.switch_closes_cable(t, x, flags, Tpull, P, S)
             if kind != 0:
                 log(t)
                 kn.apply_event(kind, x, flags, P, S, rec)
                 rec[kn.E_T] = t
                 rec[kn.E_KIND] = kind
                 events.append(rec.copy())
-                if len(events) > S[ly.S_CHAT_N] and t - events[-1 - int(S[ly.S_CHAT_N])][0] < S[ly.S_CHAT_W]:
+                if (
+                    len(events) > S[ly.S_CHAT_N]
+                    and t - events[-1 - int(S[ly.S_CHAT_N])][0] < S[ly.S_CHAT_W]
+                ):
                     status = ly.ST_CHATTER
                     done = True
                 if kind == ly.EV_TAUT and flags[ly.F_PHASE] == 0:

@@ -1,0 +1,175 @@
+"""Command line: ``slungload run``, ``slungload mission``.
+
+The shell only: it validates every input before any work starts (one line naming the
+field on error, exit code 2, nothing written), flies the mission through
+:func:`slungload.fly`, and writes the outputs atomically.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Plan and fly a quadrotor that picks up a cable-suspended load and carries it.",
+)
+err = Console(stderr=True)
+out = Console()
+
+MODELS = ("design",)
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 1
+
+
+def _fail(message: str) -> None:
+    """Print one line and exit non-zero (bad input: nothing has been written)."""
+    err.print(f"error: {message}", highlight=False, markup=False, soft_wrap=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load(mission_file: Path | None) -> Mission:
+    try:
+        return load_mission(mission_file) if mission_file is not None else default_mission()
+    except MissionError as e:
+        _fail(str(e))
+        raise  # unreachable, for type checkers
+
+
+def _check_out_dir(path: Path) -> None:
+    if path.exists() and not path.is_dir():
+        _fail(f"--out: {path} exists and is not a directory")
+    parent = path.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        _fail(f"--out: cannot create {path}")
+
+
+def _fmt(v: Any, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v * scale:.{digits}g}{unit}"
+
+
+def summary_table(metrics: dict[str, Any]) -> Table:
+    """The short summary printed after a run."""
+    p, i, tr, c = metrics["pull"], metrics["impact"], metrics["transport"], metrics["conditions"]
+    t = Table(title=f"slungload run: {metrics['status'].split(':')[0]} ({metrics['model']} model)")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    rows = [
+        ("pull: cable taut at", _fmt(p["t_taut_s"], " s")),
+        ("pull: transport began at", _fmt(metrics["t_switch_s"], " s")),
+        ("pull: max quadrotor error", _fmt(p["max_quad_error_m"], " mm", 1e3)),
+        ("pull: rms quadrotor error", _fmt(p["rms_quad_error_m"], " mm", 1e3)),
+        ("pull: max rotor speed", _fmt(p["max_rotor_speed_rad_s"], " rad/s")),
+        ("impact: speed along cable", _fmt(i["speed_along_cable_m_s"], " m/s")),
+        ("impact: energy lost", _fmt(i["energy_lost_J"], " J")),
+        ("transport: max load error", _fmt(tr["max_load_error_m"], " mm", 1e3)),
+        ("transport: rms load error", _fmt(tr["rms_load_error_m"], " mm", 1e3)),
+        ("transport: final load error", _fmt(tr["final_load_error_m"], " mm", 1e3)),
+        ("transport: max psi_L / psi_R", f"{_fmt(tr['max_psi_L'])} / {_fmt(tr['max_psi_R'])}"),
+        ("transport: slack episodes", str(tr["slack_episodes"])),
+        ("transport: max rotor speed", _fmt(tr["max_rotor_speed_rad_s"], " rad/s")),
+    ]
+    for key in ("eq28", "eq41_pull", "eq41_transport", "eq51"):
+        if key in c:
+            rows.append(
+                (f"condition eq. {c[key]['equation']}", "held" if c[key]["held"] else "not held")
+            )
+    for r in rows:
+        t.add_row(*r)
+    return t
+
+
+@app.command()
+def run(
+    mission: Annotated[
+        Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
+    ] = None,
+    model: Annotated[str, typer.Option("--model", help="plant model: design")] = "design",
+    out_dir: Annotated[Path, typer.Option("--out", help="output directory")] = Path(
+        "slungload-run"
+    ),
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
+    if model not in MODELS:
+        _fail(f"--model: must be one of {', '.join(MODELS)} (got {model!r})")
+    m = _load(mission)
+    _check_out_dir(out_dir)
+
+    # Imported here so that `slungload mission` and input errors stay instant.
+    from slungload.analysis.figures import write_figures
+    from slungload.analysis.io import (
+        atomic_write_text,
+        prepare_output_dir,
+        write_json,
+        write_timeseries_csv,
+    )
+    from slungload.simulation.mission import fly
+
+    show = not quiet and err.is_terminal
+    if show:
+        with Progress(
+            TextColumn("[bold]flying[/]"),
+            BarColumn(),
+            TextColumn("t = {task.completed:.2f} / {task.total:.2f} s"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+        ) as bar:
+            task = bar.add_task("fly", total=m.pull.duration + m.transport.duration)
+
+            def report(t: float, t_end: float) -> None:
+                bar.update(task, completed=t, total=max(t_end, t))
+
+            result = fly(m, model=model, progress=report)
+    else:
+        result = fly(m, model=model)
+
+    metrics = result.metrics()
+    d = prepare_output_dir(out_dir)
+    atomic_write_text(d / "mission.toml", mission_to_toml(m))
+    ts = result.timeseries()
+    write_timeseries_csv(ts, d / "timeseries.csv")
+    write_json(metrics, d / "metrics.json")
+    if not no_figures:
+        hover = metrics["pull"]["hover_rotor_speed_rad_s"]
+        write_figures(ts, d / "figures", label=f"{model} model", hover_speed=hover)
+    out.print(summary_table(metrics))
+    out.print(
+        f"wrote {d}/ (metrics.json, timeseries.csv, mission.toml"
+        f"{'' if no_figures else ', figures/'})",
+        highlight=False,
+    )
+    if not result.ok:
+        err.print(f"run stopped: {result.failure_report()}", highlight=False, markup=False)
+        raise typer.Exit(EXIT_RUN_FAILED)
+
+
+@app.command("mission")
+def mission_cmd() -> None:
+    """Print the full default mission (the paper's) as TOML, ready to edit."""
+    sys.stdout.write(mission_to_toml(default_mission()))
+
+
+def main() -> None:  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
