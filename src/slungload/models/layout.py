@@ -83,7 +83,11 @@ S_CONT = 7  # 1: evaluate the controller at every RK stage (no hold)
 S_MODEL = 8  # plant model id, see MODEL_*
 S_VREST = 9  # below this lift-off speed (m/s) a jerk leaves the load resting
 S_TAUTTOL = 10  # at the end of the pull, a gap below this (m) counts as taut
-NS = 11
+S_CTRL = 11  # controller: CTRL_MISSION or CTRL_CUT
+NS = 12
+
+CTRL_MISSION = 0  # the paper's hybrid controller (controllers.mission)
+CTRL_CUT = 1  # thrust cut: rotors held at their lower speed limit
 
 MODEL_DESIGN = 0  # the paper's design model, eqs. 1-10
 MODEL_SLOW = 1  # design model with ideal attitude (the paper's slow model, Sec. 4.4)

@@ -37,6 +37,7 @@ from slungload.models.contact import (
 )
 from slungload.models.design import rhs
 from slungload.models.layout import (
+    CTRL_CUT,
     EV_LANDING,
     EV_LIFTOFF,
     EV_PHASE,
@@ -55,12 +56,14 @@ from slungload.models.layout import (
     P_LEN,
     P_ML,
     P_MQ,
+    P_WMIN,
     P_ZSURF,
     RL,
     RQ,
     S_CHAT_N,
     S_CHAT_W,
     S_CONT,
+    S_CTRL,
     S_DIVLIM,
     S_DT,
     S_EVTOL,
@@ -104,10 +107,23 @@ MAX_EVENTS = 1000
 
 
 @njit(cache=True)
+def controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag):
+    """The controller selected by ``S_CTRL``: the mission's, or the rotors held at
+    their lower limit (thrust cut; no diagnostics)."""
+    if S[S_CTRL] == CTRL_CUT:
+        u[:] = 0.0
+        for i in range(4):
+            u[U_W + i] = Pc[P_WMIN]
+        diag[:] = np.nan
+        return False
+    return control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+
+
+@njit(cache=True)
 def deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag):
     """State derivative of the closed loop; returns ``(T, N)`` (N)."""
     if S[S_CONT] != 0.0:
-        control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+        controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
     return rhs(x, u[U_W : U_W + 4], u, P, int(S[S_MODEL]), flags[F_TAUT], flags[F_GROUND], dx)
 
 
@@ -240,7 +256,9 @@ def apply_event(kind, x, flags, P, S, rec):
 
 @njit(cache=True)
 def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
-    """Step length ``θ ∈ (0, h]`` at which guard ``i`` crosses zero (Illinois method)."""
+    """Step length ``θ ∈ [0, h)`` at which guard ``i`` crosses zero (Illinois method).
+
+    The crossing is bracketed to ``S_EVTOL`` seconds; the left end is returned."""
     a = 0.0
     fa = g0
     b = h
@@ -270,7 +288,9 @@ def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, 
             if side == 1:
                 fb *= 0.5
             side = 1
-    return b
+    # The last point where the mode still held (guard >= 0): no penetration of the
+    # surface, no stretched cable, no negative tension is ever handed to a reset map.
+    return a
 
 
 @njit(cache=True)
@@ -332,7 +352,7 @@ def log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, 
         return row
     diag = np.empty(ND)
     us = u.copy()
-    control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, us, diag)
+    controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, us, diag)
     dx = np.empty(x.shape[0])
     T, N = deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag)
     write_row(log, row, t, x, flags, u, diag, T, N)
@@ -385,8 +405,12 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
     status = ST_OK
     chat_n = int(S[S_CHAT_N])
     chat_w = S[S_CHAT_W]
+    if flags[F_PHASE] == 1:
+        # started in transport (tests, studies): the load path begins here and now
+        t_switch = 0.0
+        ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
 
-    control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+    controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
     row = log_state(
         log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
     )
@@ -578,7 +602,7 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         tick += 1
         progress[0] = t
         progress[1] = t_end
-        control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag)
+        controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
         if row < log.shape[0]:
             row = log_state(
                 log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S

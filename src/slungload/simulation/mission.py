@@ -158,19 +158,37 @@ def log_capacity(m: Mission) -> int:
     return int(np.ceil(total / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
 
 
+CONTROLLERS = {"mission": ly.CTRL_MISSION, "cut": ly.CTRL_CUT}
+
+
 def fly(
     m: Mission,
     model: str = "design",
     progress: Callable[[float, float], None] | None = None,
     poll_s: float = 0.1,
+    initial_state: tuple[np.ndarray, np.ndarray] | None = None,
+    controller: str = "mission",
 ) -> FlightResult:
     """Fly mission ``m`` on the fast compiled path and return the result.
 
     ``model`` is ``"design"`` (eqs. 1-10) or ``"slow"`` (ideal attitude, Sec. 4.4).
     ``progress(t_s, t_end_s)``, if given, is called about every ``poll_s`` seconds of
     wall time while the compiled core runs in a worker thread (it releases the GIL).
+    ``initial_state = (x0, flags0)`` starts from any state (layouts in
+    :mod:`slungload.models.layout`; with ``flags0[F_PHASE] == 1`` the transport path
+    starts at t = 0 from the load's position). ``controller`` is ``"mission"`` (the
+    paper's laws) or ``"cut"`` (rotors held at their lower speed limit).
     """
     a = pack(m, model)
+    if initial_state is not None:
+        x0, flags0 = initial_state
+        if np.shape(x0) != (ly.NX,) or np.shape(flags0) != (ly.NF,):
+            raise ValueError(f"initial_state: shapes must be ({ly.NX},) and ({ly.NF},)")
+        a["x0"] = np.array(x0, dtype=float)
+        a["flags0"] = np.array(flags0, dtype=np.int64)
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r})")
+    a["S"][ly.S_CTRL] = CONTROLLERS[controller]
     log = np.full((log_capacity(m), kn.NLOG), np.nan)
     events = np.zeros((kn.MAX_EVENTS, kn.NE))
     prog = np.zeros(2)

@@ -14,7 +14,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from slungload.config import Mission
-from slungload.controllers.mission import control
 from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
 from slungload.simulation.mission import FlightResult, build_result, pack
@@ -65,7 +64,12 @@ def fly_reference(
 
     t = 0.0
     tick = 0
-    control(t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, u, diag)
+    if flags[ly.F_PHASE] == 1:
+        t_switch = 0.0
+        ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
+    kn.controller(
+        t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, S, u, diag
+    )
     log(t)
     done = False
     while not done:
@@ -128,7 +132,9 @@ def fly_reference(
         if done:
             break
         tick += 1
-        control(t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, u, diag)
+        kn.controller(
+            t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, S, u, diag
+        )
         log(t)
     if rows[-1][kn.L_T] != t or status != ly.ST_OK:
         log(t)

@@ -1,0 +1,54 @@
+"""Shared fixtures: one flight of the paper's mission per test session and state builders."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slungload import default_mission, fly
+from slungload.models import layout as ly
+
+
+@pytest.fixture(scope="session")
+def paper_mission():
+    return default_mission()
+
+
+@pytest.fixture(scope="session")
+def paper_flight(paper_mission):
+    """The paper's mission on the design model, published gains (Tables 1-2)."""
+    return fly(paper_mission)
+
+
+def rotation(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit axis (Rodrigues)."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def hanging_state(
+    rL=(0.0, 0.0, 0.5),
+    q=(0.0, 0.0, 1.0),
+    L: float = 1.0,
+    vL=(0.0, 0.0, 0.0),
+    omega_L=(0.0, 0.0, 0.0),
+    R=None,
+    Omega=(0.0, 0.0, 0.0),
+    phase: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A taut state: load at ``rL``, quadrotor at ``rL + L q`` moving rigidly with it."""
+    q = np.asarray(q, float)
+    q = q / np.linalg.norm(q)
+    x = np.zeros(ly.NX)
+    x[ly.RL : ly.RL + 3] = rL
+    x[ly.VL : ly.VL + 3] = vL
+    x[ly.RQ : ly.RQ + 3] = np.asarray(rL) + L * q
+    x[ly.VQ : ly.VQ + 3] = np.asarray(vL) + L * np.cross(omega_L, q)
+    x[ly.ROT : ly.ROT + 9] = (np.eye(3) if R is None else np.asarray(R)).ravel()
+    x[ly.OMG : ly.OMG + 3] = Omega
+    flags = np.zeros(ly.NF, dtype=np.int64)
+    flags[ly.F_PHASE] = phase
+    flags[ly.F_TAUT] = 1
+    return x, flags

@@ -1,0 +1,203 @@
+"""Cable and surface physics against first principles (eqs. 5, 6, 9, 10)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from slungload.models.contact import (
+    cable_impulse,
+    constrained_accelerations,
+    kinetic_energy,
+    project_taut,
+)
+from slungload.models.design import allocate, rhs, rotor_wrench
+from slungload.models import layout as ly
+from slungload.simulation.packing import physical_parameters
+from slungload.config import default_mission
+
+vec = st.lists(st.floats(-5, 5, allow_nan=False), min_size=3, max_size=3).map(np.array)
+mass = st.floats(0.01, 5.0)
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v)
+    return v / n if n > 1e-6 else np.array([0.0, 0.0, 1.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(vQ=vec, vL=vec, qv=vec, mQ=mass, mL=mass)
+def test_collision_keeps_momentum_and_cross_components_and_never_adds_energy(vQ, vL, qv, mQ, mL):
+    q = unit(qv)
+    J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, False)
+    ddot = (vQ - vL) @ q
+    # total momentum kept (the jerk is internal), so in particular along the cable
+    np.testing.assert_allclose(mQ * vQn + mL * vLn, mQ * vQ + mL * vL, atol=1e-12)
+    # components across the cable unchanged (eq. 10)
+    perp = np.eye(3) - np.outer(q, q)
+    np.testing.assert_allclose(perp @ vQn, perp @ vQ, atol=1e-12)
+    np.testing.assert_allclose(perp @ vLn, perp @ vL, atol=1e-12)
+    e0 = kinetic_energy(vQ, vL, mQ, mL)
+    e1 = kinetic_energy(vQn, vLn, mQ, mL)
+    assert e1 <= e0 + 1e-12
+    if ddot > 0:
+        # eq. 9: both end with the common speed v' along the cable
+        v_common = (mQ * vQ + mL * vL) @ q / (mQ + mL)
+        assert abs(vQn @ q - v_common) < 1e-12
+        assert abs(vLn @ q - v_common) < 1e-12
+        # energy lost is exactly the relative kinetic energy along the cable
+        mu = mQ * mL / (mQ + mL)
+        assert abs((e0 - e1) - 0.5 * mu * ddot**2) < 1e-10 * max(1.0, e0)
+    else:
+        assert J == 0.0  # a cable closing up does not push
+        np.testing.assert_array_equal(vQn, vQ)
+
+
+@settings(max_examples=100, deadline=None)
+@given(vQ=vec, vh=vec, qv=vec, mQ=mass, mL=mass)
+def test_collision_with_surface_holding_load_keeps_it_on_the_surface(vQ, vh, qv, mQ, mL):
+    q = unit(qv)
+    vL = np.array([vh[0], vh[1], 0.0])
+    J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, True)
+    assert vLn[2] == 0.0
+    assert kinetic_energy(vQn, vLn, mQ, mL) <= kinetic_energy(vQ, vL, mQ, mL) + 1e-12
+    if J > 0:
+        assert abs((vQn - vLn) @ q) < 1e-12  # the cable no longer stretches
+
+
+def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
+    """Accelerations and constraint forces from the full Newton-Euler/KKT system."""
+    r = rQ - rL
+    d = np.linalg.norm(r)
+    q = r / d
+    rel = vQ - vL
+    # unknowns: aQ (3), aL (3), T, N
+    A = np.zeros((8, 8))
+    b = np.zeros(8)
+    A[0:3, 0:3] = mQ * np.eye(3)
+    A[0:3, 6] = q  # m_Q a_Q + T q = F_Q
+    b[0:3] = FQ
+    A[3:6, 3:6] = mL * np.eye(3)
+    A[3:6, 6] = -q  # m_L a_L - T q - N e3 = F_L
+    A[3:6, 7] = -np.array([0.0, 0.0, 1.0])
+    b[3:6] = FL
+    if taut:  # d/dt² |r| = 0:  q·(a_Q - a_L) + (|ṙ|² - (ṙ·q)²)/d = 0
+        A[6, 0:3] = q
+        A[6, 3:6] = -q
+        b[6] = -(rel @ rel - (rel @ q) ** 2) / d
+    else:
+        A[6, 6] = 1.0
+    if ground:
+        A[7, 5] = 1.0
+    else:
+        A[7, 7] = 1.0
+    sol = np.linalg.solve(A, b)
+    return sol[0:3], sol[3:6], sol[6], sol[7]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    FQ=vec, FL=vec, mQ=mass, mL=mass, qv=vec, vQ=vec, vLh=vec,
+    taut=st.booleans(), ground=st.booleans(), L=st.floats(0.2, 3.0),
+)
+def test_tension_and_normal_force_match_a_direct_newton_solve(
+    FQ, FL, mQ, mL, qv, vQ, vLh, taut, ground, L
+):
+    q = unit(qv)
+    rL = np.array([0.3, -0.2, 0.0])
+    rQ = rL + L * q
+    vL = vLh.copy()
+    if ground:
+        vL[2] = 0.0
+    if taut:  # consistent with the velocity constraint of eq. 5
+        vQ = vQ - ((vQ - vL) @ q) * q
+    aQ, aL, T, N = constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+    aQ2, aL2, T2, N2 = newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+    scale = 1.0 + np.abs(FQ).max() + np.abs(FL).max() + (vQ @ vQ + vL @ vL) * (mQ + mL)
+    assert abs(T - T2) < 1e-9 * scale
+    assert abs(N - N2) < 1e-9 * scale
+    np.testing.assert_allclose(aQ, aQ2, atol=1e-9 * scale / mQ)
+    np.testing.assert_allclose(aL, aL2, atol=1e-9 * scale / mL)
+
+
+@settings(max_examples=100, deadline=None)
+@given(qv=vec, om=vec, w=st.lists(st.floats(50, 340), min_size=4, max_size=4))
+def test_design_model_obeys_corrected_eq6_and_tension(qv, om, w):
+    """(m_L+m_Q)(r̈_L + g e3) = (U q·q_z + m_Q L|q̇|²) q and T = m_L(...)/(m_Q+m_L)."""
+    m = default_mission()
+    P = physical_parameters(m)
+    q = unit(qv)
+    if q[2] < 0:
+        q = -q
+    L, mQ, mL, g = P[ly.P_LEN], P[ly.P_MQ], P[ly.P_ML], P[ly.P_G]
+    x = np.zeros(ly.NX)
+    x[ly.RL + 2] = 0.5
+    x[ly.RQ : ly.RQ + 3] = x[ly.RL : ly.RL + 3] + L * q
+    omp = om - (om @ q) * q
+    qdot = np.cross(omp, q)
+    x[ly.VQ : ly.VQ + 3] = L * qdot
+    R = np.linalg.qr(np.array([[1, 0.1, 0.2], [0.0, 1, 0.3], [0.1, 0.0, 1]]))[0]
+    R = R * np.sign(np.linalg.det(R))
+    x[ly.ROT : ly.ROT + 9] = R.ravel()
+    wv = np.array(w)
+    dx = np.empty(ly.NX)
+    T, N = rhs(x, wv, np.zeros(ly.NU), P, ly.MODEL_DESIGN, 1, 0, dx)
+    U, _ = rotor_wrench(wv, P)
+    qz = R[:, 2]
+    s = U * (q @ qz) + mQ * L * (qdot @ qdot)
+    aL = dx[ly.VL : ly.VL + 3]
+    np.testing.assert_allclose((mL + mQ) * (aL + [0, 0, g]), s * q, atol=1e-9)
+    assert abs(T - mL * s / (mQ + mL)) < 1e-9
+    # eq. 7: m_Q L ω̇_L = U q_L × q_z
+    aQ = dx[ly.VQ : ly.VQ + 3]
+    qddot = (aQ - aL) / L
+    np.testing.assert_allclose(mQ * L * np.cross(q, qddot), U * np.cross(q, qz), atol=1e-9)
+
+
+def test_allocation_inverts_eq1_and_roll_torque_has_the_paper_signs():
+    P = physical_parameters(default_mission())
+    U, tau = 7.0, np.array([0.05, -0.03, 0.004])
+    w, sat = allocate(U, tau, P)
+    assert not sat
+    U2, tau2 = rotor_wrench(w, P)
+    assert abs(U2 - U) < 1e-12
+    np.testing.assert_allclose(tau2, tau, atol=1e-14)
+    # eq. 1: rotor 1 faster than rotor 3 gives +x torque; 2 faster than 4 gives +y;
+    # rotors 2 and 4 faster give +z (rotors 1, 3 spin about +z, their drag acts -z)
+    base = np.full(4, 230.0)
+    assert rotor_wrench(base + [5, 0, -5, 0], P)[1][0] > 0
+    assert rotor_wrench(base + [0, 5, 0, -5], P)[1][1] > 0
+    assert rotor_wrench(base + [-5, 5, -5, 5], P)[1][2] > 0
+
+
+def test_allocation_clips_to_rotor_limits():
+    P = physical_parameters(default_mission())
+    w, sat = allocate(100.0, np.zeros(3), P)
+    assert sat and np.all(w == P[ly.P_WMAX])
+    w, sat = allocate(0.0, np.zeros(3), P)
+    assert sat and np.all(w == P[ly.P_WMIN])
+
+
+@settings(max_examples=100, deadline=None)
+@given(qv=vec, vQ=vec, vL=vec, dL=st.floats(-0.01, 0.01), mQ=mass, mL=mass, ground=st.booleans())
+def test_projection_restores_the_constraint_and_keeps_momentum(qv, vQ, vL, dL, mQ, mL, ground):
+    q = unit(qv)
+    L = 1.0
+    rL = np.array([0.0, 0.0, 0.0])
+    rQ = rL + (L + dL) * q
+    if ground:
+        vL = vL.copy()
+        vL[2] = 0.0
+    p0 = mQ * vQ + mL * vL
+    c0 = mQ * rQ + mL * rL
+    rQ, vQ, rL, vL = rQ.copy(), vQ.copy(), rL.copy(), vL.copy()
+    project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground)
+    qn = (rQ - rL) / np.linalg.norm(rQ - rL)
+    assert abs(np.linalg.norm(rQ - rL) - L) < 1e-12
+    assert abs((vQ - vL) @ qn) < 1e-9 * (1 + np.abs(p0).max())
+    if not ground:
+        np.testing.assert_allclose(mQ * vQ + mL * vL, p0, atol=1e-12)
+        np.testing.assert_allclose(mQ * rQ + mL * rL, c0, atol=1e-12)
+    else:
+        assert vL[2] == 0.0 and rL[2] == 0.0
