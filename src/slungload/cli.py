@@ -157,7 +157,12 @@ def run(
         highlight=False,
     )
     if not result.ok:
-        err.print(f"run stopped: {result.failure_report()}", highlight=False, markup=False)
+        err.print(
+            f"run stopped: {result.failure_report()}",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
         raise typer.Exit(EXIT_RUN_FAILED)
 
 

@@ -1,0 +1,403 @@
+"""The command line (``slungload run``, ``slungload mission``) through typer's CliRunner.
+
+Real flights are few and module-scoped: the paper's mission once with figures, the same
+mission with one edited value once without figures, and one short diverging mission.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from slungload.analysis.figures import FIGURE_FILES
+from slungload.analysis.io import TIMESERIES_COLUMNS, read_timeseries_csv
+from slungload.cli import app
+from slungload.config import default_mission, load_mission, mission_from_dict
+
+STATE_COLUMNS = [f"{p}{a}_{b}" for b in "QL" for p in ("", "v") for a in "xyz"]
+QUAD_DESIRED = ["x_Qd", "y_Qd", "z_Qd"]
+LOAD_DESIRED = ["x_Ld", "y_Ld", "z_Ld"]
+
+
+def invoke(*args: str):
+    """Run the CLI in-process; stdout and stderr are captured separately."""
+    return CliRunner().invoke(app, list(args))
+
+
+def lines(text: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.strip()]
+
+
+# ------------------------------------------------------------------------ bad input
+
+BAD_MISSIONS = {
+    "negative load mass": ("[load]\nmass = -0.1\n", "load.mass"),
+    "zero load mass": ("[load]\nmass = 0.0\n", "load.mass"),
+    "zero cable length": ("[cable]\nlength = 0.0\n", "cable.length"),
+    "negative cable length": ("[cable]\nlength = -1.0\n", "cable.length"),
+    "target under the surface": ("[transport]\ntarget = [1.0, -2.0, -0.5]\n", "transport.target"),
+    "zero pull duration": ("[pull]\nduration = 0.0\n", "pull.duration"),
+    "zero transport duration": ("[transport]\nduration = 0\n", "transport.duration"),
+    "mass is a string": ('[load]\nmass = "heavy"\n', "load.mass"),
+    "unknown top-level key": ("colour = 1\n", "colour"),
+    "unknown key in a table": ("[load]\nmass = 0.1\ncolour = 1\n", "load.colour"),
+    "unknown table": ("[payload]\nmass = 0.1\n", "payload"),
+    "target of two numbers": ("[transport]\ntarget = [1.0, 2.0]\n", "transport.target"),
+    "infinite gain": ("[gains.pull]\nk_p = inf\n", "gains.pull.k_p"),
+    "invalid TOML": ("[load\nmass = 0.1\n", "invalid TOML"),
+}
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"), list(BAD_MISSIONS.values()), ids=list(BAD_MISSIONS.keys())
+)
+def test_bad_mission_is_one_line_naming_the_field_and_writes_nothing(tmp_path, text, needle):
+    f = tmp_path / "bad.toml"
+    f.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    r = invoke("run", "--mission", str(f), "--out", str(out), "--no-figures", "--quiet")
+    assert r.exit_code == 2, r.output
+    assert r.stdout == ""
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert needle in err[0]
+    assert "Traceback" not in r.output
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_bad_field_message_is_exactly_the_field_path(tmp_path):
+    # the dotted path is a whole field of the message, followed by the reason
+    f = tmp_path / "bad.toml"
+    f.write_text("[load]\nmass = -0.1\n", encoding="utf-8")
+    r = invoke("run", "--mission", str(f), "--out", str(tmp_path / "out"))
+    assert r.exit_code == 2
+    line = lines(r.stderr)[0]
+    assert ": load.mass: " in line
+    assert line.startswith("error: ")
+    assert "-0.1" in line
+
+
+def test_missing_mission_file(tmp_path):
+    out = tmp_path / "out"
+    r = invoke("run", "--mission", str(tmp_path / "nope.toml"), "--out", str(out))
+    assert r.exit_code == 2
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert "not found" in err[0]
+    assert "nope.toml" in err[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("model", ["slow-ish", "Design", ""])
+def test_unknown_model(tmp_path, model):
+    out = tmp_path / "out"
+    r = invoke("run", "--model", model, "--out", str(out))
+    assert r.exit_code == 2
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert "--model" in err[0]
+    assert "design" in err[0]
+    assert not out.exists()
+
+
+def test_out_is_an_existing_file_which_stays_unchanged(tmp_path):
+    f = tmp_path / "results"
+    content = b"precious, do not touch\n"
+    f.write_bytes(content)
+    r = invoke("run", "--out", str(f), "--no-figures", "--quiet")
+    assert r.exit_code == 2
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert "--out" in err[0]
+    assert f.read_bytes() == content
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def test_out_under_an_existing_file(tmp_path):
+    f = tmp_path / "results"
+    f.write_bytes(b"x")
+    r = invoke("run", "--out", str(f / "sub"), "--no-figures", "--quiet")
+    assert r.exit_code == 2
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert "--out" in err[0]
+    assert f.read_bytes() == b"x"
+
+
+# ------------------------------------------------------------------ mission command
+
+
+@pytest.fixture(scope="module")
+def mission_text() -> str:
+    r = invoke("mission")
+    assert r.exit_code == 0, r.output
+    assert r.stderr == ""
+    return r.stdout
+
+
+def test_mission_prints_the_default_mission(mission_text, tmp_path):
+    assert mission_from_dict(tomllib.loads(mission_text)) == default_mission()
+    f = tmp_path / "m.toml"
+    f.write_text(mission_text, encoding="utf-8")
+    assert load_mission(f) == default_mission()
+
+
+def test_mission_lists_every_section(mission_text):
+    data = tomllib.loads(mission_text)
+    expected = set(default_mission().model_dump())
+    assert set(data) == expected
+
+
+def _edit_load_mass(text: str, value: float) -> str:
+    out, section, done = [], None, False
+    for ln in text.splitlines():
+        s = ln.strip()
+        if s.startswith("["):
+            section = s.strip("[]")
+        if section == "load" and s.startswith("mass ="):
+            ln, done = f"mass = {value!r}", True
+        out.append(ln)
+    assert done
+    return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------------- flights
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("default") / "run"
+    r = invoke("run", "--out", str(d), "--quiet")
+    return r, d
+
+
+@pytest.fixture(scope="module")
+def edited_run(tmp_path_factory, mission_text):
+    base = tmp_path_factory.mktemp("edited")
+    f = base / "heavier.toml"
+    f.write_text(_edit_load_mass(mission_text, 0.2), encoding="utf-8")
+    d = base / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet")
+    return r, d
+
+
+DIVERGING = """\
+[gains.transport]
+k_p = 1e6
+
+[integration]
+control_period = 0.05
+"""
+
+
+@pytest.fixture(scope="module")
+def diverged_run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("diverged")
+    f = base / "diverge.toml"
+    f.write_text(DIVERGING, encoding="utf-8")
+    d = base / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet")
+    return r, d
+
+
+@pytest.fixture(scope="module")
+def metrics(default_run):
+    r, d = default_run
+    assert r.exit_code == 0, r.output
+    return json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="module")
+def ts(default_run):
+    r, d = default_run
+    assert r.exit_code == 0, r.output
+    return read_timeseries_csv(d / "timeseries.csv")
+
+
+def test_run_writes_all_outputs(default_run):
+    r, d = default_run
+    assert r.exit_code == 0, r.output
+    assert {"metrics.json", "timeseries.csv", "mission.toml", "figures"} <= {
+        p.name for p in d.iterdir()
+    }
+    assert not [p.name for p in d.iterdir() if p.name.endswith(".tmp")]
+    figs = sorted(p.name for p in (d / "figures").iterdir())
+    assert figs == sorted(FIGURE_FILES.values())
+    assert len(figs) == 9
+    for name in figs:
+        data = (d / "figures" / name).read_bytes()
+        assert data.startswith(b"\x89PNG\r\n\x1a\n"), name
+        assert len(data) > 1000
+    assert "ok" in r.stdout
+    assert str(d) in r.stdout
+
+
+def test_run_metrics(metrics):
+    assert metrics["status"] == "ok"
+    assert metrics["model"] == "design"
+    for key in ("t_taut_s", "max_quad_error_m", "rms_quad_error_m", "max_rotor_speed_rad_s"):
+        assert isinstance(metrics["pull"][key], float), key
+    for key in ("t_s", "speed_along_cable_m_s", "energy_lost_J"):
+        assert isinstance(metrics["impact"][key], float), key
+    for key in (
+        "max_load_error_m",
+        "rms_load_error_m",
+        "final_load_error_m",
+        "max_psi_L",
+        "max_psi_R",
+        "max_rotor_speed_rad_s",
+    ):
+        assert isinstance(metrics["transport"][key], float), key
+    assert isinstance(metrics["transport"]["slack_episodes"], int)
+    for key in ("eq28", "eq41_pull", "eq41_transport", "eq51"):
+        assert isinstance(metrics["conditions"][key]["held"], bool), key
+    assert 0.0 <= metrics["transport"]["final_load_error_m"] < 0.01
+    assert metrics["pull"]["t_taut_s"] <= default_mission().pull.duration + 1e-12
+
+
+def test_run_csv_header_is_exact(default_run):
+    _, d = default_run
+    header = (d / "timeseries.csv").read_text(encoding="utf-8").partition("\n")[0]
+    assert tuple(header.split(",")) == TIMESERIES_COLUMNS
+    assert tuple(read_timeseries_csv(d / "timeseries.csv")) == TIMESERIES_COLUMNS
+
+
+def test_run_time_axis(ts, metrics):
+    m = default_mission()
+    t = ts["t"]
+    dt = np.diff(t)
+    assert np.all(np.isfinite(t))
+    assert t[0] == 0.0
+    assert np.all(dt >= 0.0)
+    assert dt.max() <= m.integration.control_period + 1e-9
+    t_switch = metrics["t_switch_s"]
+    assert 0.0 < t_switch <= m.pull.duration
+    assert t[-1] == pytest.approx(t_switch + m.transport.duration + m.transport.hold, abs=1e-9)
+    assert metrics["t_final_s"] == pytest.approx(t[-1], abs=1e-12)
+
+
+def test_run_events_have_rows_before_and_after(ts, metrics):
+    t = ts["t"]
+    event_times = [
+        metrics["t_switch_s"],
+        metrics["pull"]["t_taut_s"],
+        metrics["impact"]["t_s"],
+    ]
+    for te in event_times:
+        i = np.flatnonzero(t == te)
+        assert len(i) >= 2, te
+        assert np.any(np.diff(i) == 1), te
+    # any change of phase, cable mode or surface contact happens between two rows of
+    # the same time (the before/after pair of an event), never across a step
+    for col in ("phase", "mode", "load_on_ground"):
+        ch = np.flatnonzero(np.diff(ts[col]) != 0) + 1
+        assert np.all(t[ch] == t[ch - 1]), col
+    # the phase switch: last pull row and first transport row at t_switch
+    k = int(np.argmax(ts["phase"] == 1))
+    assert t[k] == t[k - 1] == metrics["t_switch_s"]
+    assert ts["phase"][k - 1] == 0
+
+
+def test_run_phases_and_desired_columns(ts):
+    phase = ts["phase"]
+    assert set(np.unique(phase).tolist()) == {0, 1}
+    # one pull segment followed by one transport segment
+    assert np.all(np.diff(phase) >= 0)
+    pull, tr = phase == 0, phase == 1
+    for c in QUAD_DESIRED:
+        assert np.all(np.isnan(ts[c][tr])), c
+        assert np.all(np.isfinite(ts[c][pull])), c
+    for c in LOAD_DESIRED:
+        assert np.all(np.isnan(ts[c][pull])), c
+        assert np.all(np.isfinite(ts[c][tr])), c
+    for c in STATE_COLUMNS:
+        assert np.all(np.isfinite(ts[c])), c
+    assert set(np.unique(ts["mode"]).tolist()) <= {0, 1}
+    assert set(np.unique(ts["load_on_ground"]).tolist()) <= {0, 1}
+
+
+def test_run_csv_phase_labels(default_run):
+    _, d = default_run
+    body = (d / "timeseries.csv").read_text(encoding="utf-8").splitlines()[1:]
+    i = TIMESERIES_COLUMNS.index("phase")
+    j = TIMESERIES_COLUMNS.index("mode")
+    assert {row.split(",")[i] for row in body} == {"pull", "transport"}
+    assert {row.split(",")[j] for row in body} <= {"slack", "taut"}
+
+
+def test_run_final_load_error_matches_csv(ts, metrics):
+    target = np.array(default_mission().transport.target)
+    last = np.array([ts["x_L"][-1], ts["y_L"][-1], ts["z_L"][-1]])
+    assert np.linalg.norm(last - target) < 0.01
+    assert metrics["transport"]["final_load_error_m"] == pytest.approx(
+        float(np.linalg.norm(last - target)), abs=1e-6
+    )
+
+
+def test_run_mission_toml_loads_back(default_run):
+    _, d = default_run
+    assert load_mission(d / "mission.toml") == default_mission()
+
+
+def test_edited_mission_is_flown_and_recorded(edited_run):
+    r, d = edited_run
+    assert r.exit_code == 0, r.output
+    written = load_mission(d / "mission.toml")
+    assert written.load.mass == 0.2
+    assert written == default_mission().with_updates({"load.mass": 0.2})
+    metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    assert metrics["status"] == "ok"
+
+
+def test_no_figures_writes_no_figures(edited_run):
+    r, d = edited_run
+    assert r.exit_code == 0, r.output
+    assert (d / "metrics.json").is_file()
+    assert (d / "timeseries.csv").is_file()
+    figs = d / "figures"
+    assert not figs.exists() or not any(figs.iterdir())
+    assert not list(d.rglob("*.png"))
+
+
+def test_heavier_load_changes_the_flight(edited_run, default_run):
+    # the edited value reaches the simulation, not only mission.toml
+    a = read_timeseries_csv(default_run[1] / "timeseries.csv")
+    b = read_timeseries_csv(edited_run[1] / "timeseries.csv")
+    n = min(len(a["t"]), len(b["t"]))
+    assert not np.array_equal(a["tension"][:n], b["tension"][:n], equal_nan=True)
+
+
+def test_diverged_run_stops_with_status_and_keeps_outputs(diverged_run):
+    r, d = diverged_run
+    assert r.exit_code == 1, r.output
+    metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    status = metrics["status"]
+    assert status.startswith(("diverged", "chattering")), status
+    assert "t = " in status
+    assert " phase" in status and ("pull" in status or "transport" in status)
+    assert "r_Q" in status and "r_L" in status
+    # the report is one line on stderr (not hard-wrapped when stderr is a log file)
+    # and says the same as metrics.json
+    err = lines(r.stderr)
+    assert len(err) == 1, r.stderr
+    assert err[0] == "run stopped: " + status.split(": ", 1)[1]
+    assert status.split(":")[0] in r.stdout  # the summary table's title
+    ts = read_timeseries_csv(d / "timeseries.csv")
+    assert len(ts["t"]) > 2
+    for c in STATE_COLUMNS:
+        assert np.all(np.isfinite(ts[c])), c
+    assert np.all(np.diff(ts["t"]) >= 0.0)
+    assert metrics["t_final_s"] == pytest.approx(ts["t"][-1], abs=1e-9)
+    t_stop = float(status.split("t = ")[1].split(" ")[0])
+    assert math.isclose(t_stop, ts["t"][-1], abs_tol=1e-5)
+    m = default_mission()
+    assert ts["t"][-1] < m.pull.duration + m.transport.duration
+    assert load_mission(d / "mission.toml") == default_mission().with_updates(
+        {"gains.transport.k_p": 1e6, "integration.control_period": 0.05}
+    )
