@@ -6,6 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from slungload.config import default_mission
+from slungload.models import layout as ly
 from slungload.models.contact import (
     cable_impulse,
     constrained_accelerations,
@@ -13,9 +15,7 @@ from slungload.models.contact import (
     project_taut,
 )
 from slungload.models.design import allocate, rhs, rotor_wrench
-from slungload.models import layout as ly
 from slungload.simulation.packing import physical_parameters
-from slungload.config import default_mission
 
 vec = st.lists(st.floats(-5, 5, allow_nan=False), min_size=3, max_size=3).map(np.array)
 mass = st.floats(0.01, 5.0)
@@ -98,8 +98,16 @@ def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
 
 @settings(max_examples=200, deadline=None)
 @given(
-    FQ=vec, FL=vec, mQ=mass, mL=mass, qv=vec, vQ=vec, vLh=vec,
-    taut=st.booleans(), ground=st.booleans(), L=st.floats(0.2, 3.0),
+    FQ=vec,
+    FL=vec,
+    mQ=mass,
+    mL=mass,
+    qv=vec,
+    vQ=vec,
+    vLh=vec,
+    taut=st.booleans(),
+    ground=st.booleans(),
+    L=st.floats(0.2, 3.0),
 )
 def test_tension_and_normal_force_match_a_direct_newton_solve(
     FQ, FL, mQ, mL, qv, vQ, vLh, taut, ground, L

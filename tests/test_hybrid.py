@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from conftest import hanging_state
 
 from slungload import fly
@@ -44,8 +43,9 @@ def test_thrust_cut_in_taut_mode_leaves_a_free_falling_pair_that_conserves_energ
     m = paper_mission.with_updates(
         {"quadrotor.rotor_speed_min": 0.0, "transport.duration": 0.5, "surface.height": -50.0}
     )
-    x0, f0 = hanging_state(rL=(0, 0, 10.0), q=(0.3, 0.0, 1.0), vL=(0.4, -0.2, 0.0),
-                           omega_L=(0.0, 1.5, 0.5))
+    x0, f0 = hanging_state(
+        rL=(0, 0, 10.0), q=(0.3, 0.0, 1.0), vL=(0.4, -0.2, 0.0), omega_L=(0.0, 1.5, 0.5)
+    )
     r = fly(m, initial_state=(x0, f0), controller="cut")
     assert r.ok
     ts = r.timeseries()
@@ -77,8 +77,9 @@ def test_thrust_cut_makes_the_cable_go_slack(paper_mission):
 
 def test_load_never_sinks_into_the_surface_and_lands_inelastically(paper_mission):
     m = paper_mission.with_updates({"quadrotor.rotor_speed_min": 0.0, "transport.duration": 1.5})
-    x0, f0 = hanging_state(rL=(0, 0, 0.8), q=(0.5, 0.0, 1.0), vL=(1.0, 0.0, 1.0),
-                           omega_L=(0, 2.0, 0))
+    x0, f0 = hanging_state(
+        rL=(0, 0, 0.8), q=(0.5, 0.0, 1.0), vL=(1.0, 0.0, 1.0), omega_L=(0, 2.0, 0)
+    )
     r = fly(m, initial_state=(x0, f0), controller="cut")
     ts = r.timeseries()
     assert np.min(ts["z_L"]) >= m.surface.height - 1e-12
@@ -126,16 +127,22 @@ def test_slack_to_taut_guard_is_located_to_the_tolerance(paper_mission):
 
 
 def test_chattering_guard_stops_the_run_with_a_status(paper_mission):
-    m = paper_mission.with_updates({"integration.chatter_max_events": 2,
-                                    "integration.chatter_window": 1.0})
+    m = paper_mission.with_updates(
+        {"integration.chatter_max_events": 2, "integration.chatter_window": 1.0}
+    )
     r = fly(m)
     assert r.status == "chattering"
     assert "chattering at t = 8" in r.failure_report()
 
 
 def test_divergence_stops_with_a_report_not_nans(paper_mission):
-    m = paper_mission.with_updates({"gains.transport.k_p": 5000.0, "gains.transport.k_d": 0.01,
-                                    "integration.divergence_limit": 50.0})
+    m = paper_mission.with_updates(
+        {
+            "gains.transport.k_p": 5000.0,
+            "gains.transport.k_d": 0.01,
+            "integration.divergence_limit": 50.0,
+        }
+    )
     r = fly(m)
     assert r.status in ("diverged", "chattering")
     ts = r.timeseries()

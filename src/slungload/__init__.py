@@ -5,6 +5,7 @@ Cable-Suspended Point-Mass Load from a Quadrotor" (hybrid slack/taut model, mini
 derivative paths, geometric controllers on S² and SO(3)).
 """
 
+from slungload import _numba_cache  # noqa: F401  (before any compiled function)
 from slungload.config import Mission, MissionError, default_mission, load_mission
 from slungload.simulation.mission import FlightResult, fly
 
