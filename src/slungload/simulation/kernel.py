@@ -405,6 +405,8 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
     status = ST_OK
     chat_n = int(S[S_CHAT_N])
     chat_w = S[S_CHAT_W]
+    dx_tick = np.empty(x.shape[0])
+    diag_tick = np.empty(ND)
     if flags[F_PHASE] == 1:
         # started in transport (tests, studies): the load path begins here and now
         t_switch = 0.0
@@ -604,9 +606,27 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         progress[1] = t_end
         controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
         if row < log.shape[0]:
-            row = log_state(
-                log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
+            # the controller has just filled diag for this very state: log it as is
+            T, N = deriv(
+                t,
+                x,
+                flags,
+                u,
+                t_switch,
+                cpull,
+                Tpull,
+                ctrans,
+                Ttrans,
+                P,
+                Pc,
+                Gn,
+                M,
+                S,
+                dx_tick,
+                diag_tick,
             )
+            write_row(log, row, t, x, flags, u, diag, T, N)
+            row += 1
         else:
             status = ST_LOGFULL
             done = True
