@@ -107,9 +107,10 @@ MAX_EVENTS = 1000
 
 
 @njit(cache=True)
-def controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag):
+def controller(t, x, flags, ctx, u, diag):
     """The controller selected by ``S_CTRL``: the mission's, or the rotors held at
     their lower limit (thrust cut; no diagnostics)."""
+    t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S = ctx
     if S[S_CTRL] == CTRL_CUT:
         u[:] = 0.0
         for i in range(4):
@@ -120,15 +121,17 @@ def controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S
 
 
 @njit(cache=True)
-def deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag):
+def deriv(t, x, flags, u, ctx, dx, diag):
     """State derivative of the closed loop; returns ``(T, N)`` (N)."""
+    P = ctx[5]
+    S = ctx[9]
     if S[S_CONT] != 0.0:
-        controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
+        controller(t, x, flags, ctx, u, diag)
     return rhs(x, u[U_W : U_W + 4], u, P, int(S[S_MODEL]), flags[F_TAUT], flags[F_GROUND], dx)
 
 
 @njit(cache=True)
-def rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+def rk4_step(t, x, h, flags, u, ctx):
     """One classical RK4 step of length ``h`` (s); returns the new state."""
     n = x.shape[0]
     diag = np.empty(ND)
@@ -136,27 +139,24 @@ def rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, G
     k2 = np.empty(n)
     k3 = np.empty(n)
     k4 = np.empty(n)
-    deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k1, diag)
+    deriv(t, x, flags, u, ctx, k1, diag)
     xs = x + 0.5 * h * k1
-    deriv(
-        t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k2, diag
-    )
+    deriv(t + 0.5 * h, xs, flags, u, ctx, k2, diag)
     xs = x + 0.5 * h * k2
-    deriv(
-        t + 0.5 * h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k3, diag
-    )
+    deriv(t + 0.5 * h, xs, flags, u, ctx, k3, diag)
     xs = x + h * k3
-    deriv(t + h, xs, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, k4, diag)
+    deriv(t + h, xs, flags, u, ctx, k4, diag)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 @njit(cache=True)
-def guards(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+def guards(t, x, flags, u, ctx):
     """Guard values (positive while the current mode holds; NaN when inactive)."""
+    P = ctx[5]
     g = np.full(N_GUARDS, np.nan)
     dx = np.empty(x.shape[0])
     diag = np.empty(ND)
-    T, N = deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag)
+    T, N = deriv(t, x, flags, u, ctx, dx, diag)
     if flags[F_TAUT]:
         g[1] = T
     else:
@@ -255,26 +255,26 @@ def apply_event(kind, x, flags, P, S, rec):
 
 
 @njit(cache=True)
-def locate(t, x, h, i, g0, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+def locate(t, x, h, i, g0, flags, u, ctx):
     """Step length ``θ ∈ [0, h)`` at which guard ``i`` crosses zero (Illinois method).
 
     The crossing is bracketed to ``S_EVTOL`` seconds; the left end is returned."""
+    tol = ctx[9][S_EVTOL]
     a = 0.0
     fa = g0
     b = h
-    xb = rk4_step(t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
-    gb = guards(t + h, xb, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    xb = rk4_step(t, x, h, flags, u, ctx)
+    gb = guards(t + h, xb, flags, u, ctx)
     fb = gb[i]
     side = 0
-    tol = S[S_EVTOL]
     for _ in range(100):
         if b - a <= tol:
             break
         c = (a * fb - b * fa) / (fb - fa)
         if not (c > a and c < b):
             c = 0.5 * (a + b)
-        xc = rk4_step(t, x, c, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
-        gc = guards(t + c, xc, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+        xc = rk4_step(t, x, c, flags, u, ctx)
+        gc = guards(t + c, xc, flags, u, ctx)
         fc = gc[i]
         if fc < 0.0:
             b = c
@@ -330,6 +330,14 @@ def begin_transport(t, t_switch, x, flags, M, rec):
 
 
 @njit(cache=True)
+def record_event(events, nev, rec):
+    """Store an event record if there is room; returns the new event count."""
+    if nev < events.shape[0]:
+        events[nev] = rec
+    return nev + 1
+
+
+@njit(cache=True)
 def write_row(log, row, t, x, flags, u, diag, T, N):
     log[row, L_T] = t
     log[row, L_PHASE] = flags[F_PHASE]
@@ -346,15 +354,15 @@ def write_row(log, row, t, x, flags, u, diag, T, N):
 
 
 @njit(cache=True)
-def log_state(log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S):
+def log_state(log, row, t, x, flags, u, ctx):
     """Log a row: the held input, fresh diagnostics, the constraint forces."""
     if row >= log.shape[0]:
         return row
     diag = np.empty(ND)
     us = u.copy()
-    controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, us, diag)
+    controller(t, x, flags, ctx, us, diag)
     dx = np.empty(x.shape[0])
-    T, N = deriv(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, dx, diag)
+    T, N = deriv(t, x, flags, u, ctx, dx, diag)
     write_row(log, row, t, x, flags, u, diag, T, N)
     return row + 1
 
@@ -411,11 +419,10 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         # started in transport (tests, studies): the load path begins here and now
         t_switch = 0.0
         ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
+    ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
 
-    controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
-    row = log_state(
-        log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
-    )
+    controller(t, x, flags, ctx, u, diag)
+    row = log_state(log, row, t, x, flags, u, ctx)
     done = False
     while not done:
         t_tick = (tick + 1) * dt
@@ -426,94 +433,32 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
             if t_end < t_stop:
                 t_stop = t_end
             h = min(h_sub, t_stop - t)
-            g0 = guards(t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+            g0 = guards(t, x, flags, u, ctx)
             kind = immediate_event(x, flags, g0)
-            theta = 0.0
             if kind == 0:
-                xn = rk4_step(
-                    t, x, h, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
-                )
-                g1 = guards(
-                    t + h, xn, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
-                )
-                best = h + 1.0
+                xn = rk4_step(t, x, h, flags, u, ctx)
+                g1 = guards(t + h, xn, flags, u, ctx)
+                theta = h
                 for i in range(N_GUARDS):
                     if np.isfinite(g0[i]) and np.isfinite(g1[i]) and g0[i] >= 0.0 and g1[i] < 0.0:
-                        th = locate(
-                            t,
-                            x,
-                            h,
-                            i,
-                            g0[i],
-                            flags,
-                            u,
-                            t_switch,
-                            cpull,
-                            Tpull,
-                            ctrans,
-                            Ttrans,
-                            P,
-                            Pc,
-                            Gn,
-                            M,
-                            S,
-                        )
-                        if th < best:
-                            best = th
+                        th = locate(t, x, h, i, g0[i], flags, u, ctx)
+                        if kind == 0 or th < theta:
+                            theta = th
                             kind = guard_kind(i)
-                if kind != 0:
-                    theta = best
-                    if theta < h:
-                        xn = rk4_step(
-                            t,
-                            x,
-                            theta,
-                            flags,
-                            u,
-                            t_switch,
-                            cpull,
-                            Tpull,
-                            ctrans,
-                            Ttrans,
-                            P,
-                            Pc,
-                            Gn,
-                            M,
-                            S,
-                        )
-                else:
-                    theta = h
+                if kind != 0 and theta < h:
+                    xn = rk4_step(t, x, theta, flags, u, ctx)
                 x = xn
                 t = t + theta
-                if theta == h and t_stop - t < 1e-12:
+                if kind == 0 and t_stop - t < 1e-12:
                     t = t_stop  # land exactly on ticks and phase ends
             if kind == 0:
                 kind = switch_closes_cable(t, x, flags, Tpull, P, S)
             if kind != 0:
-                row = log_state(
-                    log,
-                    row,
-                    t,
-                    x,
-                    flags,
-                    u,
-                    t_switch,
-                    cpull,
-                    Tpull,
-                    ctrans,
-                    Ttrans,
-                    P,
-                    Pc,
-                    Gn,
-                    M,
-                    S,
-                )
+                row = log_state(log, row, t, x, flags, u, ctx)
                 apply_event(kind, x, flags, P, S, rec)
-                if nev < events.shape[0]:
-                    rec[E_T] = t
-                    rec[E_KIND] = kind
-                    events[nev] = rec
-                nev += 1
+                rec[E_T] = t
+                rec[E_KIND] = kind
+                nev = record_event(events, nev, rec)
                 if nev >= events.shape[0]:
                     status = ST_LOGFULL
                     done = True
@@ -522,24 +467,8 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
                     done = True
                 if kind == EV_TAUT and flags[F_PHASE] == 0:
                     t_switch = t  # pull ends at the jerk: transport starts here
-                row = log_state(
-                    log,
-                    row,
-                    t,
-                    x,
-                    flags,
-                    u,
-                    t_switch,
-                    cpull,
-                    Tpull,
-                    ctrans,
-                    Ttrans,
-                    P,
-                    Pc,
-                    Gn,
-                    M,
-                    S,
-                )
+                    ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                row = log_state(log, row, t, x, flags, u, ctx)
             elif flags[F_TAUT] and project:
                 project_taut(
                     x[RQ : RQ + 3],
@@ -552,48 +481,12 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
                     flags[F_GROUND],
                 )
             if flags[F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
-                if t_switch > t:
-                    t_switch = t
-                row = log_state(
-                    log,
-                    row,
-                    t,
-                    x,
-                    flags,
-                    u,
-                    t_switch,
-                    cpull,
-                    Tpull,
-                    ctrans,
-                    Ttrans,
-                    P,
-                    Pc,
-                    Gn,
-                    M,
-                    S,
-                )
+                t_switch = min(t_switch, t)
+                row = log_state(log, row, t, x, flags, u, ctx)
                 ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
-                if nev < events.shape[0]:
-                    events[nev] = rec
-                nev += 1
-                row = log_state(
-                    log,
-                    row,
-                    t,
-                    x,
-                    flags,
-                    u,
-                    t_switch,
-                    cpull,
-                    Tpull,
-                    ctrans,
-                    Ttrans,
-                    P,
-                    Pc,
-                    Gn,
-                    M,
-                    S,
-                )
+                ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+                nev = record_event(events, nev, rec)
+                row = log_state(log, row, t, x, flags, u, ctx)
             if t >= t_end - 1e-12:
                 done = True
             if is_bad(x, S[S_DIVLIM]):
@@ -604,34 +497,15 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         tick += 1
         progress[0] = t
         progress[1] = t_end
-        controller(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, S, u, diag)
+        controller(t, x, flags, ctx, u, diag)
         if row < log.shape[0]:
             # the controller has just filled diag for this very state: log it as is
-            T, N = deriv(
-                t,
-                x,
-                flags,
-                u,
-                t_switch,
-                cpull,
-                Tpull,
-                ctrans,
-                Ttrans,
-                P,
-                Pc,
-                Gn,
-                M,
-                S,
-                dx_tick,
-                diag_tick,
-            )
+            T, N = deriv(t, x, flags, u, ctx, dx_tick, diag_tick)
             write_row(log, row, t, x, flags, u, diag, T, N)
             row += 1
         else:
             status = ST_LOGFULL
             done = True
     if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
-        row = log_state(
-            log, row, t, x, flags, u, t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S
-        )
+        row = log_state(log, row, t, x, flags, u, ctx)
     return status, min(row, log.shape[0]), min(nev, events.shape[0]), t, ctrans, t_switch

@@ -28,6 +28,7 @@ def fly_reference(
     flags = a["flags0"].copy()
     cpull, Tpull = a["cpull"], float(a["Tpull"])
     P, Pc, Gn, M, S = a["P"], a["Pc"], a["Gn"], a["M"], a["S"]
+    Ttrans = float(M[ly.M_TTRANS])
     dt = S[ly.S_DT]
     ctrans = np.zeros((3, 12))
     t_switch = np.inf
@@ -39,24 +40,22 @@ def fly_reference(
     events: list[np.ndarray] = []
     status = ly.ST_OK
 
+    def context() -> tuple:
+        return (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+
     def log(t: float) -> None:
         row = np.full((1, kn.NLOG), np.nan)
-        kn.log_state(
-            row, 0, t, x, flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], P, Pc, Gn, M, S
-        )
+        kn.log_state(row, 0, t, x, flags, u, ctx)
         rows.append(row[0])
-
-    def args() -> tuple:
-        return (flags, u, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], P, Pc, Gn, M, S)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         dx = np.empty_like(y)
-        kn.deriv(t, y, *args(), dx, diag)
+        kn.deriv(t, y, flags, u, ctx, dx, diag)
         return dx
 
     def make_event(i: int):
         def ev(t: float, y: np.ndarray) -> float:
-            return float(kn.guards(t, y, *args())[i])
+            return float(kn.guards(t, y, flags, u, ctx)[i])
 
         ev.terminal = True
         ev.direction = -1
@@ -67,9 +66,8 @@ def fly_reference(
     if flags[ly.F_PHASE] == 1:
         t_switch = 0.0
         ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
-    kn.controller(
-        t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, S, u, diag
-    )
+    ctx = context()
+    kn.controller(t, x, flags, ctx, u, diag)
     log(t)
     done = False
     while not done:
@@ -79,7 +77,7 @@ def fly_reference(
             if flags[ly.F_PHASE] == 0 and Tpull < t_stop:
                 t_stop = Tpull
             t_stop = min(t_stop, t_end)
-            g0 = kn.guards(t, x, *args())
+            g0 = kn.guards(t, x, flags, u, ctx)
             kind = kn.immediate_event(x, flags, g0)
             if kind == 0:
                 active = [i for i in range(kn.N_GUARDS) if np.isfinite(g0[i])]
@@ -109,19 +107,19 @@ def fly_reference(
                 rec[kn.E_T] = t
                 rec[kn.E_KIND] = kind
                 events.append(rec.copy())
-                if (
-                    len(events) > S[ly.S_CHAT_N]
-                    and t - events[-1 - int(S[ly.S_CHAT_N])][0] < S[ly.S_CHAT_W]
-                ):
+                n_chat = int(S[ly.S_CHAT_N])
+                if len(events) > n_chat and t - events[-1 - n_chat][kn.E_T] < S[ly.S_CHAT_W]:
                     status = ly.ST_CHATTER
                     done = True
                 if kind == ly.EV_TAUT and flags[ly.F_PHASE] == 0:
                     t_switch = t
+                    ctx = context()
                 log(t)
             if flags[ly.F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
                 t_switch = min(t_switch, t)
                 log(t)
                 ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
+                ctx = context()
                 events.append(rec.copy())
                 log(t)
             if t >= t_end - 1e-12:
@@ -132,9 +130,7 @@ def fly_reference(
         if done:
             break
         tick += 1
-        kn.controller(
-            t, x, flags, t_switch, cpull, Tpull, ctrans, M[ly.M_TTRANS], Pc, Gn, M, S, u, diag
-        )
+        kn.controller(t, x, flags, ctx, u, diag)
         log(t)
     if rows[-1][kn.L_T] != t or status != ly.ST_OK:
         log(t)
