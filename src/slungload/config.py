@@ -225,7 +225,18 @@ def _scaled(value: float, epsilon: float, table_values: str) -> float:
     return value / epsilon if table_values == "K" else value
 
 
-class PullGains(BaseModel):
+class _PhaseGains(BaseModel):
+    """Common part of the two gain tables: the reading of the attitude gains."""
+
+    def effective(self, table_values: _TableValues = "K") -> dict[str, float]:
+        """Gains the controller uses; k_psi_R, k_E_psi_R divided by epsilon under "K"."""
+        gains = self.model_dump()
+        for key in ("k_psi_R", "k_E_psi_R"):
+            gains[key] = _scaled(gains[key], self.epsilon, table_values)
+        return gains
+
+
+class PullGains(_PhaseGains):
     """Quadrotor position and attitude gains of the cable-pulling phase (Table 1)."""
 
     model_config = _CONFIG
@@ -247,20 +258,8 @@ class PullGains(BaseModel):
         le=1.0,
     )
 
-    def effective(self, table_values: _TableValues = "K") -> dict[str, float]:
-        """Gains the controller uses; k_psi_R, k_E_psi_R divided by epsilon under "K"."""
-        eps = self.epsilon
-        return {
-            "k_p": self.k_p,
-            "k_d": self.k_d,
-            "k_psi_R": _scaled(self.k_psi_R, eps, table_values),
-            "k_E_psi_R": _scaled(self.k_E_psi_R, eps, table_values),
-            "C_psi_R": self.C_psi_R,
-            "epsilon": eps,
-        }
 
-
-class TransportGains(BaseModel):
+class TransportGains(_PhaseGains):
     """Load position, cable direction and attitude gains of the transport phase (Table 2)."""
 
     model_config = _CONFIG
@@ -284,21 +283,6 @@ class TransportGains(BaseModel):
         gt=0.0,
         le=1.0,
     )
-
-    def effective(self, table_values: _TableValues = "K") -> dict[str, float]:
-        """Gains the controller uses; k_psi_R, k_E_psi_R divided by epsilon under "K"."""
-        eps = self.epsilon
-        return {
-            "k_p": self.k_p,
-            "k_d": self.k_d,
-            "k_psi_L": self.k_psi_L,
-            "k_E_psi_L": self.k_E_psi_L,
-            "C_psi_L": self.C_psi_L,
-            "k_psi_R": _scaled(self.k_psi_R, eps, table_values),
-            "k_E_psi_R": _scaled(self.k_E_psi_R, eps, table_values),
-            "C_psi_R": self.C_psi_R,
-            "epsilon": eps,
-        }
 
 
 class Gains(BaseModel):

@@ -124,8 +124,14 @@ def e_R(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
 
     Equals ``sin(theta) n`` for ``R_d^T R = exp(hat(theta n))``; dimensionless.
     """
-    M = Rd.T @ R
-    # M - M^T is exactly skew, so vee of it is well defined.
+    # (M - M^T)/2 is exactly skew, so its vee is well defined.
+    return skew_vee(Rd.T @ R)
+
+
+@numba.njit(cache=True)
+def skew_vee(M: np.ndarray) -> np.ndarray:
+    """``vee`` of the skew part ``(M - Mᵀ)/2``: robust against round-off in matrices that
+    are skew in exact arithmetic."""
     v = np.empty(3)
     v[0] = 0.5 * (M[2, 1] - M[1, 2])
     v[1] = 0.5 * (M[0, 2] - M[2, 0])

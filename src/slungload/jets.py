@@ -21,6 +21,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from slungload.geometry import skew_vee
+
 __all__ = [
     "jet_mul",
     "jet_div",
@@ -163,17 +165,6 @@ def to_derivatives(c: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _skew_vee(M: np.ndarray) -> np.ndarray:
-    # vee of the skew part of M: robust against round-off in matrices that are skew in
-    # exact arithmetic (R^T Rdot and R^T Rddot - hat(Omega)^2).
-    v = np.empty(3)
-    v[0] = 0.5 * (M[2, 1] - M[1, 2])
-    v[1] = 0.5 * (M[0, 2] - M[2, 0])
-    v[2] = 0.5 * (M[1, 0] - M[0, 1])
-    return v
-
-
-@numba.njit(cache=True)
 def rotation_jet_omega(
     R0: np.ndarray, R1: np.ndarray, R2: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -190,7 +181,7 @@ def rotation_jet_omega(
     Returns:
         ``(Omega, Omega_dot)``, shapes (3,), in rad/s and rad/s^2, body frame.
     """
-    Omega = _skew_vee(R0.T @ R1)
+    Omega = skew_vee(R0.T @ R1)
     W = np.zeros((3, 3))
     W[0, 1] = -Omega[2]
     W[0, 2] = Omega[1]
@@ -200,7 +191,7 @@ def rotation_jet_omega(
     W[2, 1] = Omega[0]
     # hat(Omega)^2 is symmetric, so after taking the skew part it only matters in exact
     # arithmetic; it is subtracted so the argument is skew as in the formula above.
-    Omega_dot = _skew_vee(2.0 * (R0.T @ R2) - W @ W)
+    Omega_dot = skew_vee(2.0 * (R0.T @ R2) - W @ W)
     return Omega, Omega_dot
 
 
