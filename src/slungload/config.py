@@ -654,3 +654,29 @@ def mission_to_toml(m: Mission) -> str:
         lines.append("")
         _toml_table(getattr(m, key), key, lines)
     return "\n".join(lines) + "\n"
+
+
+def gains_to_toml(g: Gains, header: str = "") -> str:
+    """A gain set as commented TOML (a ``[gains]`` table), readable by :func:`load_gains`
+    and usable as a mission file on its own (``run --mission`` or ``--gains``)."""
+    lines = [f"# {line}" for line in header.splitlines()] if header else []
+    _toml_table(g, "gains", lines)
+    return "\n".join(lines) + "\n"
+
+
+def load_gains(path: str | Path) -> Gains:
+    """Read the ``[gains]`` table of a TOML file (a gain file or a whole mission file).
+
+    Raises :class:`MissionError` (one line naming the file and the field) if the file is
+    missing, not TOML, has no ``[gains]`` table, or a gain is invalid.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise MissionError(f"{p}: file not found")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise MissionError(f"{p}: invalid TOML: {_one_line(str(e))}") from None
+    if "gains" not in data:
+        raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
+    return mission_from_dict({"gains": data["gains"]}, source=str(p)).gains

@@ -1,0 +1,47 @@
+"""Named gain sets: the published Tables 1-2 and tuned sets shipped with the package.
+
+``--gains NAME`` selects a built-in set, ``--gains FILE`` a TOML file with a
+``[gains]`` table (what ``slungload tune`` writes). Each built-in set other than
+``paper`` is a file in ``slungload/data/`` with a header saying how it was obtained.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from slungload.config import Gains, Mission, MissionError, load_gains
+
+#: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
+BUILTIN: dict[str, str | None] = {
+    "paper": None,
+}
+
+#: the set `slungload run` flies by default on each model (the best known for the
+#: paper's mission; "paper" until a tuned set is shipped)
+DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper"}
+
+
+def gain_set_names() -> list[str]:
+    return sorted(BUILTIN)
+
+
+def load_gain_set(spec: str) -> Gains:
+    """A built-in set by name, or the ``[gains]`` table of a TOML file."""
+    if spec in BUILTIN:
+        name = BUILTIN[spec]
+        if name is None:
+            return Gains()
+        with resources.as_file(resources.files("slungload") / "data" / name) as p:
+            return load_gains(p)
+    p = Path(spec)
+    if p.suffix.lower() != ".toml" and not p.exists():
+        raise MissionError(
+            f"--gains: must be one of {', '.join(gain_set_names())} or a TOML file (got {spec!r})"
+        )
+    return load_gains(p)
+
+
+def with_gains(m: Mission, g: Gains) -> Mission:
+    """``m`` flown with gain set ``g`` (validated again)."""
+    return Mission.model_validate({**m.model_dump(), "gains": g.model_dump()})
