@@ -14,7 +14,8 @@ from slungload.models.contact import (
     kinetic_energy,
     project_taut,
 )
-from slungload.models.design import allocate, rhs, rotor_wrench
+from slungload.models.design import allocate, rotor_wrench
+from slungload.models.plant import rhs
 from slungload.simulation.packing import physical_parameters
 
 vec = st.lists(st.floats(-5, 5, allow_nan=False), min_size=3, max_size=3).map(np.array)

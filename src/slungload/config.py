@@ -50,6 +50,7 @@ __all__ = [
     "Load",
     "Mission",
     "MissionError",
+    "OS4",
     "PullGains",
     "PullSection",
     "Quadrotor",
@@ -374,6 +375,48 @@ class Environment(BaseModel):
     gravity: StrictFloat = _field(9.81, "m/s^2", "gravitational acceleration g", gt=0.0)
 
 
+class OS4(BaseModel):
+    """The OS4 evaluation model: parameter set and the uncertain values (os4-model.md)."""
+
+    model_config = _CONFIG
+
+    parameter_set: Literal["papers", "simulator-v1.1"] = _field(
+        "papers",
+        "no unit",
+        'mass, arm, inertia and rotor inertia: "papers" = Bouabdallah\'s papers [S3],'
+        ' "simulator-v1.1" = the EPFL OS4 simulator V1.1 constants [S1]',
+    )
+    rotor_plane_height: StrictFloat = _field(
+        0.058,
+        "m",
+        "height h of the rotor plane above the centre of mass ([S1]; 0 also used)",
+        ge=0.0,
+        le=0.5,
+    )
+    motor: Literal["transfer-function", "first-order", "ideal"] = _field(
+        "transfer-function",
+        "no unit",
+        "motor dynamics: [S1]'s identified transfer function, a first-order lag, or none",
+    )
+    motor_time_constant: StrictFloat = _field(
+        0.12,
+        "s",
+        "time constant of the first-order motor (the TF's dominant pole, 1/8.36)",
+        gt=0.0,
+        le=2.0,
+    )
+    quantise: StrictBool = _field(
+        True, "bool", "quantise motor commands to the motor module's byte ([S1])"
+    )
+    rotor_speed_max: StrictFloat = _field(
+        340.6,
+        "rad/s",
+        "highest rotor speed: byte 125 of [S1] (its readme quotes 260)",
+        gt=50.0,
+        le=1000.0,
+    )
+
+
 # ------------------------------------------------------------------------- mission
 
 
@@ -397,6 +440,7 @@ class Mission(BaseModel):
         default_factory=Integration, description="numerical integration settings"
     )
     environment: Environment = Field(default_factory=Environment, description="environment")
+    os4: OS4 = Field(default_factory=OS4, description="the OS4 evaluation model")
 
     @model_validator(mode="after")
     def _check(self) -> Mission:

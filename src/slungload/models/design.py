@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from slungload.models.contact import constrained_accelerations
 from slungload.models.layout import (
     MODEL_SLOW,
     OMG,
@@ -30,13 +29,9 @@ from slungload.models.layout import (
     P_MQ,
     P_WMAX,
     P_WMIN,
-    RL,
     ROT,
-    RQ,
     U_QZD,
     U_UD,
-    VL,
-    VQ,
 )
 
 
@@ -137,36 +132,3 @@ def rigid_body_rates(x, tau, P, dx):
     dx[OMG] = (tau[0] - (J2 - J1) * Om[1] * Om[2]) / J0
     dx[OMG + 1] = (tau[1] - (J0 - J2) * Om[2] * Om[0]) / J1
     dx[OMG + 2] = (tau[2] - (J1 - J0) * Om[0] * Om[1]) / J2
-
-
-@njit(cache=True)
-def rhs(x, w, u, P, model, taut, ground, dx):
-    """Time derivative of the state for the given rotor speeds and hybrid mode.
-
-    Fills ``dx`` and returns ``(T, N)``, the tension and normal force (N) that the
-    active constraints need.
-    """
-    FQ, FL, tau = external_forces(x, w, u, P, model)
-    aQ, aL, T, N = constrained_accelerations(
-        FQ,
-        FL,
-        P[P_MQ],
-        P[P_ML],
-        x[RQ : RQ + 3],
-        x[VQ : VQ + 3],
-        x[RL : RL + 3],
-        x[VL : VL + 3],
-        taut,
-        ground,
-    )
-    for i in range(3):
-        dx[RQ + i] = x[VQ + i]
-        dx[VQ + i] = aQ[i]
-        dx[RL + i] = x[VL + i]
-        dx[VL + i] = aL[i]
-    if model == MODEL_SLOW:
-        for i in range(12):
-            dx[ROT + i] = 0.0
-    else:
-        rigid_body_rates(x, tau, P, dx)
-    return T, N

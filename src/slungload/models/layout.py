@@ -28,6 +28,8 @@ OMG = 15
 RL = 18
 VL = 21
 NX = 24
+MOT = 24  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 36
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -43,7 +45,36 @@ P_CD = 9  # drag-torque coefficient c_D (N m s^2), eq. 1
 P_WMIN = 10  # rotor speed limits (rad/s)
 P_WMAX = 11
 P_ZSURF = 12  # height of the surface under the load (m)
-NP = 13
+# --- OS4 evaluation model (models/os4.py; sources in docs/model-choices.md) ---
+P_RROT = 13  # rotor radius R (m)
+P_SIGMA = 14  # solidity N c/(pi R)
+P_THETA0 = 15  # blade pitch of incidence theta_0 (rad)
+P_THETATW = 16  # blade twist theta_tw (rad)
+P_LIFTSLOPE = 17  # lift slope a (1/rad)
+P_CDBLADE = 18  # blade profile drag coefficient C_d
+P_RHO = 19  # air density (kg/m^3)
+P_AHUB = 20  # body (centre hub) area A_c (m^2)
+P_CX = 21  # body drag coefficients
+P_CY = 22
+P_CZ = 23
+P_HROT = 24  # rotor plane above the centre of mass h (m)
+P_JROT = 25  # rotor (+ motor/gear) inertia J_r (kg m^2)
+P_BUOY = 26  # buoyancy rho g Vol (N)
+P_WINFLOW = 27  # per-rotor weight used for the inflow v1 (N), [S1]: m g / 4
+P_OMH = 28  # hover speed normalising lambda and mu (rad/s), [S1]: sqrt(w / b)
+P_MOTOR = 29  # MOTOR_* below
+P_TAUM = 30  # first-order motor time constant (s)
+P_QUANT = 31  # 1: commands quantised to the motor module's byte
+P_SLO = 32  # byte <-> speed: Omega = slo * bin - shi
+P_SHI = 33
+P_BINMIN = 34  # byte range of the motor command
+P_BINMAX = 35
+P_TF = 36  # identified motor transfer function b2, b1, b0, a2, a1, a0 (6 slots)
+NP = 42
+
+MOTOR_TF = 0  # [S1] identified 3rd-order transfer function per motor
+MOTOR_FIRST_ORDER = 1  # tau dOmega/dt = Omega_cmd - Omega
+MOTOR_IDEAL = 2  # the commanded speed at once
 
 # --- controller gains (effective values, already divided by epsilon) -------
 G_KP_Q = 0  # pull: quadrotor position, eq. 33
@@ -91,6 +122,7 @@ CTRL_CUT = 1  # thrust cut: rotors held at their lower speed limit
 
 MODEL_DESIGN = 0  # the paper's design model, eqs. 1-10
 MODEL_SLOW = 1  # design model with ideal attitude (the paper's slow model, Sec. 4.4)
+MODEL_OS4 = 2  # detailed OS4 evaluation model (models/os4.py)
 
 # --- controller output u -----------------------------------------------------
 U_W = 0  # rotor speed commands (rad/s), 4

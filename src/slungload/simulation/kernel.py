@@ -35,7 +35,6 @@ from slungload.models.contact import (
     kinetic_energy,
     project_taut,
 )
-from slungload.models.design import rhs
 from slungload.models.layout import (
     CTRL_CUT,
     EV_LANDING,
@@ -80,6 +79,7 @@ from slungload.models.layout import (
     VL,
     VQ,
 )
+from slungload.models.plant import actual_rotors, rhs
 from slungload.trajectories import min_derivative_coefficients
 
 # --- log row layout ----------------------------------------------------------
@@ -92,7 +92,9 @@ L_U = L_X + NX
 L_DIAG = L_U + NU
 L_TEN = L_DIAG + ND
 L_NRM = L_TEN + 1
-NLOG = L_NRM + 1
+L_WACT = L_NRM + 1  # actual rotor speeds (rad/s), 4
+L_THRUST = L_WACT + 4  # actual total thrust (N)
+NLOG = L_THRUST + 1
 
 # --- event record layout -------------------------------------------------------
 E_T = 0
@@ -338,7 +340,7 @@ def record_event(events, nev, rec):
 
 
 @njit(cache=True)
-def write_row(log, row, t, x, flags, u, diag, T, N):
+def write_row(log, row, t, x, flags, u, diag, T, N, ctx):
     log[row, L_T] = t
     log[row, L_PHASE] = flags[F_PHASE]
     log[row, L_TAUT] = flags[F_TAUT]
@@ -351,6 +353,10 @@ def write_row(log, row, t, x, flags, u, diag, T, N):
         log[row, L_DIAG + i] = diag[i]
     log[row, L_TEN] = T
     log[row, L_NRM] = N
+    w, U = actual_rotors(x, u[U_W : U_W + 4], u, ctx[5], int(ctx[9][S_MODEL]))
+    for i in range(4):
+        log[row, L_WACT + i] = w[i]
+    log[row, L_THRUST] = U
 
 
 @njit(cache=True)
@@ -363,7 +369,7 @@ def log_state(log, row, t, x, flags, u, ctx):
     controller(t, x, flags, ctx, us, diag)
     dx = np.empty(x.shape[0])
     T, N = deriv(t, x, flags, u, ctx, dx, diag)
-    write_row(log, row, t, x, flags, u, diag, T, N)
+    write_row(log, row, t, x, flags, u, diag, T, N, ctx)
     return row + 1
 
 
@@ -501,7 +507,7 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         if row < log.shape[0]:
             # the controller has just filled diag for this very state: log it as is
             T, N = deriv(t, x, flags, u, ctx, dx_tick, diag_tick)
-            write_row(log, row, t, x, flags, u, diag, T, N)
+            write_row(log, row, t, x, flags, u, diag, T, N, ctx)
             row += 1
         else:
             status = ST_LOGFULL

@@ -23,6 +23,7 @@ from slungload.simulation.packing import (
     initial_state,
     mission_vector,
     physical_parameters,
+    plant_parameters,
     settings_vector,
 )
 from slungload.trajectories import MinDerivativePath
@@ -82,11 +83,11 @@ class FlightResult:
             ts[f"{a}_Qd"] = d[:, ly.D_RQD + i]
         for i, a in enumerate("xyz"):
             ts[f"{a}_Ld"] = d[:, ly.D_RLD + i]
-        w = u[:, ly.U_W : ly.U_W + 4]
+        w = lg[:, kn.L_WACT : kn.L_WACT + 4]  # actual rotor speeds
         for i in range(4):
             ts[f"w{i + 1}"] = w[:, i]
-        P = self.arrays["P"]
-        ts["U"] = P[ly.P_CT] * np.sum(w**2, axis=1)
+            ts[f"w{i + 1}_cmd"] = u[:, ly.U_W + i]
+        ts["U"] = lg[:, kn.L_THRUST]
         ts["tension"] = lg[:, kn.L_TEN]
         ts["psi_L"] = d[:, ly.D_PSIL]
         ts["psi_R"] = d[:, ly.D_PSIR]
@@ -137,16 +138,15 @@ def pull_path(m: Mission) -> MinDerivativePath:
 
 def pack(m: Mission, model: str = "design") -> dict[str, np.ndarray]:
     """All arrays the compiled core needs for mission ``m`` on ``model``."""
-    P = physical_parameters(m)
-    x0, flags0 = initial_state(m)
+    x0, flags0 = initial_state(m, model)
     path = pull_path(m)
     return {
         "x0": x0,
         "flags0": flags0,
         "cpull": np.ascontiguousarray(path.coefficients, dtype=float),
         "Tpull": np.array(m.pull.duration),
-        "P": P,
-        "Pc": P.copy(),  # the controller's model of the plant
+        "P": plant_parameters(m, model),
+        "Pc": physical_parameters(m),  # the controller's (design) model of the plant
         "Gn": gain_vector(m),
         "M": mission_vector(m),
         "S": settings_vector(m, model),
@@ -182,8 +182,9 @@ def fly(
     a = pack(m, model)
     if initial_state is not None:
         x0, flags0 = initial_state
-        if np.shape(x0) != (ly.NX,) or np.shape(flags0) != (ly.NF,):
-            raise ValueError(f"initial_state: shapes must be ({ly.NX},) and ({ly.NF},)")
+        nx = a["x0"].shape[0]
+        if np.shape(x0) != (nx,) or np.shape(flags0) != (ly.NF,):
+            raise ValueError(f"initial_state: shapes must be ({nx},) and ({ly.NF},) on {model}")
         a["x0"] = np.array(x0, dtype=float)
         a["flags0"] = np.array(flags0, dtype=np.int64)
     if controller not in CONTROLLERS:

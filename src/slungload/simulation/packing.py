@@ -7,7 +7,7 @@ import numpy as np
 from slungload.config import Mission
 from slungload.models import layout as ly
 
-MODEL_IDS = {"design": ly.MODEL_DESIGN, "slow": ly.MODEL_SLOW}
+MODEL_IDS = {"design": ly.MODEL_DESIGN, "slow": ly.MODEL_SLOW, "os4": ly.MODEL_OS4}
 
 
 def physical_parameters(m: Mission) -> np.ndarray:
@@ -26,6 +26,59 @@ def physical_parameters(m: Mission) -> np.ndarray:
     P[ly.P_WMAX] = q.rotor_speed_max
     P[ly.P_ZSURF] = m.surface.height
     return P
+
+
+def os4_parameters(m: Mission) -> np.ndarray:
+    """Plant parameters (layout ``P_*``) of the OS4 evaluation model."""
+    from slungload.models import os4
+
+    o = m.os4
+    ps = os4.PARAMETER_SETS[o.parameter_set]
+    ae = os4.AERO
+    P = physical_parameters(m)
+    g = m.environment.gravity
+    P[ly.P_MQ] = ps["mass"]
+    P[ly.P_JXX : ly.P_JXX + 3] = ps["inertia"]
+    P[ly.P_ARM] = ps["arm"]
+    P[ly.P_CT] = ps["thrust_factor"]
+    P[ly.P_CD] = ps["drag_factor"]
+    R = ae["rotor_radius"]
+    P[ly.P_RROT] = R
+    P[ly.P_SIGMA] = ae["blades"] * ae["chord"] / (np.pi * R)
+    P[ly.P_THETA0] = ae["theta0"]
+    P[ly.P_THETATW] = ae["theta_tw"]
+    P[ly.P_LIFTSLOPE] = ae["lift_slope"]
+    P[ly.P_CDBLADE] = ae["blade_drag"]
+    P[ly.P_RHO] = ae["air_density"]
+    P[ly.P_AHUB] = ae["hub_area"]
+    P[ly.P_CX : ly.P_CZ + 1] = ae["body_drag"]
+    P[ly.P_HROT] = o.rotor_plane_height
+    P[ly.P_JROT] = ps["rotor_inertia"]
+    P[ly.P_BUOY] = ae["air_density"] * g * ae["volume"]
+    P[ly.P_WINFLOW] = ps["mass"] * g / 4.0
+    P[ly.P_OMH] = np.sqrt(P[ly.P_WINFLOW] / ps["thrust_factor"])
+    P[ly.P_MOTOR] = {
+        "transfer-function": ly.MOTOR_TF,
+        "first-order": ly.MOTOR_FIRST_ORDER,
+        "ideal": ly.MOTOR_IDEAL,
+    }[o.motor]
+    P[ly.P_TAUM] = o.motor_time_constant
+    P[ly.P_QUANT] = 1.0 if o.quantise else 0.0
+    P[ly.P_SLO] = ae["byte_slope"]
+    P[ly.P_SHI] = ae["byte_shift"]
+    P[ly.P_BINMIN] = ae["byte_range"][0]
+    P[ly.P_BINMAX] = min(
+        ae["byte_range"][1], (o.rotor_speed_max + ae["byte_shift"]) / ae["byte_slope"]
+    )
+    P[ly.P_WMIN] = ae["byte_slope"] * P[ly.P_BINMIN] - ae["byte_shift"]
+    P[ly.P_WMAX] = ae["byte_slope"] * P[ly.P_BINMAX] - ae["byte_shift"]
+    P[ly.P_TF : ly.P_TF + 6] = ae["motor_tf"]
+    return P
+
+
+def plant_parameters(m: Mission, model: str) -> np.ndarray:
+    """The plant's parameters for ``model`` (the controller always uses the design model's)."""
+    return os4_parameters(m) if model == "os4" else physical_parameters(m)
 
 
 def gain_vector(m: Mission) -> np.ndarray:
@@ -82,15 +135,25 @@ def settings_vector(m: Mission, model: str) -> np.ndarray:
     return S
 
 
-def initial_state(m: Mission) -> tuple[np.ndarray, np.ndarray]:
-    """Hover at the start point (R = I, at rest), load at rest on the surface."""
-    x = np.zeros(ly.NX)
+def initial_state(m: Mission, model: str = "design") -> tuple[np.ndarray, np.ndarray]:
+    """Hover at the start point (R = I, at rest), load at rest on the surface.
+
+    On OS4 the motors start in their steady state at the plant's own hover speed.
+    """
+    x = np.zeros(ly.NX_OS4 if model == "os4" else ly.NX)
     x[ly.RQ : ly.RQ + 3] = m.quadrotor.position
     yaw = m.quadrotor.yaw
     c, s = np.cos(yaw), np.sin(yaw)
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     x[ly.ROT : ly.ROT + 9] = R.ravel()
     x[ly.RL : ly.RL + 3] = m.load.position
+    if model == "os4":
+        from slungload.models.os4 import hover_thrust_factor, motor_state_for_speed
+
+        P = os4_parameters(m)
+        w_h = np.sqrt((P[ly.P_MQ] * P[ly.P_G] - P[ly.P_BUOY]) / (4 * hover_thrust_factor(P)))
+        for i in range(4):
+            x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(w_h, P)
     flags = np.zeros(ly.NF, dtype=np.int64)
     flags[ly.F_GROUND] = 1 if m.load.position[2] <= m.surface.height + 1e-12 else 0
     return x, flags

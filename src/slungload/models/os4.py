@@ -1,0 +1,314 @@
+"""The OS4 evaluation model (Bouabdallah 2007; EPFL OS4 simulator V1.1 [S1]).
+
+Blade-element rotor aerodynamics with inflow and advance ratio (thrust, hub force,
+drag moment, rolling moment), body drag, rotor-plane offset ``h`` above the centre
+of mass, the rotors' gyroscopic torque and their inertia reaction in yaw, buoyancy,
+and motor dynamics: the identified transfer function of [S1] with the byte
+quantisation and saturation of the motor modules, or a first-order motor, or ideal
+motors. Sources and the choices made are in docs/model-choices.md; formulas follow
+``shared/spec/os4-model.md``.
+
+Rotor numbering, positions and spins are the paper's (eq. 1): rotor 1 on +y, 2 on -x,
+3 on -y, 4 on +x, rotors 1 and 3 spinning about +z. [S1] numbers its rotors the other
+way round (its 1, 2, 3, 4 are the paper's 4, 3, 2, 1 — same positions and spins), so
+each of [S1]'s sums appears here as the same physical sum. Every moment is computed as
+``r × F`` in the body frame rather than [S1]'s small-angle Euler-rate form.
+
+The cable and the surface act through :mod:`slungload.models.contact`, exactly as on
+the design model (the cable attaches at the centre of mass, assumption 4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from slungload.models.layout import (
+    MOT,
+    MOTOR_FIRST_ORDER,
+    MOTOR_IDEAL,
+    OMG,
+    P_AHUB,
+    P_ARM,
+    P_BINMAX,
+    P_BINMIN,
+    P_BUOY,
+    P_CDBLADE,
+    P_CX,
+    P_CY,
+    P_CZ,
+    P_G,
+    P_HROT,
+    P_JROT,
+    P_LIFTSLOPE,
+    P_ML,
+    P_MOTOR,
+    P_MQ,
+    P_OMH,
+    P_QUANT,
+    P_RHO,
+    P_RROT,
+    P_SHI,
+    P_SIGMA,
+    P_SLO,
+    P_TAUM,
+    P_TF,
+    P_THETA0,
+    P_THETATW,
+    P_WINFLOW,
+    ROT,
+    VQ,
+)
+
+# rotor positions (in units of the arm d) and spin directions (+1: about +z), eq. 1
+ROTOR_XY = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])
+ROTOR_SPIN = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+@njit(cache=True)
+def motor_input(w_cmd, P):
+    """What reaches each motor for commanded speeds ``w_cmd`` (rad/s).
+
+    Transfer-function motor: the byte ``bin = (Ω_d + shi)/slo`` the motor module
+    receives, rounded if quantised and saturated to ``[bin_min, bin_max]`` ([S1]).
+    First-order and ideal motors: the speed command itself, saturated to the same range.
+    """
+    out = np.empty(4)
+    slo = P[P_SLO]
+    shi = P[P_SHI]
+    for i in range(4):
+        b = (w_cmd[i] + shi) / slo
+        if P[P_QUANT] != 0.0:
+            b = np.floor(b + 0.5)
+        b = min(max(b, P[P_BINMIN]), P[P_BINMAX])
+        out[i] = b if P[P_MOTOR] == 0.0 else slo * b - shi
+    return out
+
+
+@njit(cache=True)
+def rotor_speeds(x, P):
+    """Actual rotor speeds Ω_i (rad/s) from the motor states."""
+    w = np.empty(4)
+    m = int(P[P_MOTOR])
+    for i in range(4):
+        z = x[MOT + 3 * i : MOT + 3 * i + 3]
+        if m == 0:
+            y = P[P_TF + 2] * z[0] + P[P_TF + 1] * z[1] + P[P_TF] * z[2]
+            w[i] = P[P_SLO] * y - P[P_SHI]
+        else:
+            w[i] = z[0]
+    return w
+
+
+@njit(cache=True)
+def motor_rates(x, w_cmd, P, dx):
+    """Motor state derivatives (fills ``dx``); returns ``Ω̇_i`` (rad/s²).
+
+    Transfer function ``G(s) = (b2 s² + b1 s + b0)/(s³ + a2 s² + a1 s + a0)`` from the
+    byte command to the speed in byte units, in controllable canonical form
+    ``ż1 = z2, ż2 = z3, ż3 = -a0 z1 - a1 z2 - a2 z3 + bin``, ``y = b0 z1 + b1 z2 + b2 z3``.
+    """
+    u = motor_input(w_cmd, P)
+    wdot = np.empty(4)
+    m = int(P[P_MOTOR])
+    b2, b1, b0 = P[P_TF], P[P_TF + 1], P[P_TF + 2]
+    a2, a1, a0 = P[P_TF + 3], P[P_TF + 4], P[P_TF + 5]
+    for i in range(4):
+        k = MOT + 3 * i
+        if m == 0:
+            z1, z2, z3 = x[k], x[k + 1], x[k + 2]
+            z3dot = -a0 * z1 - a1 * z2 - a2 * z3 + u[i]
+            dx[k] = z2
+            dx[k + 1] = z3
+            dx[k + 2] = z3dot
+            wdot[i] = P[P_SLO] * (b0 * z2 + b1 * z3 + b2 * z3dot)
+        else:
+            if m == MOTOR_FIRST_ORDER:
+                wdot[i] = (u[i] - x[k]) / P[P_TAUM]
+            else:  # MOTOR_IDEAL: the state follows the command at once (no lag)
+                wdot[i] = 0.0
+            dx[k] = wdot[i]
+            dx[k + 1] = 0.0
+            dx[k + 2] = 0.0
+    return wdot
+
+
+@njit(cache=True)
+def blade_element_coefficients(vb, P):
+    """``(Ct, Chx, Chy, Cq, Crx, Cry)`` of every rotor for body velocity ``vb`` (m/s).
+
+    [S1]: ``V = |v_xy|``, inflow ``v1 = √(-V²/2 + √((V²/2)² + (w/(2ρA))²))``,
+    ``λ = (v1 + v_z)/(Ω_H R)``, ``μ = V/(Ω_H R)``, ``μ_x = v_x/(Ω_H R)``, ...
+    """
+    R = P[P_RROT]
+    A = np.pi * R * R
+    rho = P[P_RHO]
+    sa = P[P_SIGMA] * P[P_LIFTSLOPE]
+    a = P[P_LIFTSLOPE]
+    th0 = P[P_THETA0]
+    thtw = P[P_THETATW]
+    Cd = P[P_CDBLADE]
+    tip = P[P_OMH] * R
+    V2 = vb[0] * vb[0] + vb[1] * vb[1]
+    wi = P[P_WINFLOW] / (2.0 * rho * A)
+    v1 = np.sqrt(-0.5 * V2 + np.sqrt(0.25 * V2 * V2 + wi * wi))
+    lam = (v1 + vb[2]) / tip
+    mu2 = V2 / (tip * tip)
+    mux = vb[0] / tip
+    muy = vb[1] / tip
+    Ct = sa * ((1.0 / 6.0 + 0.25 * mu2) * th0 - (1.0 + mu2) * thtw / 8.0 - 0.25 * lam)
+    ch = Cd / (4.0 * a) + 0.25 * lam * (th0 - 0.5 * thtw)
+    Chx = sa * mux * ch
+    Chy = sa * muy * ch
+    Cq = sa * ((1.0 + mu2) * Cd / (8.0 * a) + lam * (th0 / 6.0 - thtw / 8.0 - 0.25 * lam))
+    cr = th0 / 6.0 - thtw / 8.0 - lam / 8.0
+    Crx = -sa * mux * cr
+    Cry = -sa * muy * cr
+    return Ct, Chx, Chy, Cq, Crx, Cry
+
+
+@njit(cache=True)
+def os4_wrench(x, w, wdot, P):
+    """Forces on quadrotor and load (N, inertial) and body torque (N m), OS4 model.
+
+    ``w``, ``wdot``: actual rotor speeds (rad/s) and their rates (rad/s²).
+    Returns ``(FQ, FL, tau)``.
+    """
+    Rm = x[ROT : ROT + 9].copy().reshape((3, 3))
+    v = x[VQ : VQ + 3]
+    Om = x[OMG : OMG + 3]
+    vb = Rm.T @ v
+    Ct, Chx, Chy, Cq, Crx, Cry = blade_element_coefficients(vb, P)
+    R = P[P_RROT]
+    A = np.pi * R * R
+    rho = P[P_RHO]
+    kF = rho * A * R * R  # force per (rad/s)^2 per unit coefficient
+    kM = kF * R  # moment
+    d = P[P_ARM]
+    h = P[P_HROT]
+    Fb = np.zeros(3)
+    tau = np.zeros(3)
+    hr = 0.0  # rotors' angular momentum about body z / J_r
+    hr_dot = 0.0
+    for i in range(4):
+        w2 = w[i] * abs(w[i])
+        T = Ct * kF * w2
+        Hx = Chx * kF * w2
+        Hy = Chy * kF * w2
+        s = ROTOR_SPIN[i]
+        rx = d * ROTOR_XY[i, 0]
+        ry = d * ROTOR_XY[i, 1]
+        # force (-Hx, -Hy, T) at r = (rx, ry, h):  r × F
+        Fb[0] -= Hx
+        Fb[1] -= Hy
+        Fb[2] += T
+        tau[0] += ry * T + h * Hy
+        tau[1] += -h * Hx - rx * T
+        tau[2] += -rx * Hy + ry * Hx
+        # drag and rolling moments react against the spin
+        tau[0] -= s * Crx * kM * w2
+        tau[1] -= s * Cry * kM * w2
+        tau[2] -= s * Cq * kM * w2
+        hr += s * w[i]
+        hr_dot += s * wdot[i]
+    Jr = P[P_JROT]
+    # gyroscopic torque -Ω × (J_r Σ s_i Ω_i e3) and the spin-up reaction in yaw
+    tau[0] -= Jr * hr * Om[1]
+    tau[1] += Jr * hr * Om[0]
+    tau[2] -= Jr * hr_dot
+    # rotor-disc friction against roll and pitch rates ([S1])
+    kf = 0.5 * P[P_CZ] * A * rho * d * d * 2.0
+    tau[0] -= kf * Om[0] * abs(Om[0])
+    tau[1] -= kf * Om[1] * abs(Om[1])
+    FQ = Rm @ Fb
+    Ac = P[P_AHUB]
+    FQ[0] -= 0.5 * rho * P[P_CX] * Ac * v[0] * abs(v[0])
+    FQ[1] -= 0.5 * rho * P[P_CY] * Ac * v[1] * abs(v[1])
+    FQ[2] -= 0.5 * rho * P[P_CZ] * (4.0 * A + Ac) * v[2] * abs(v[2])
+    FQ[2] += P[P_BUOY] - P[P_MQ] * P[P_G]
+    FL = np.zeros(3)
+    FL[2] = -P[P_ML] * P[P_G]
+    return FQ, FL, tau
+
+
+@njit(cache=True)
+def os4_forces(x, w_cmd, P, dx):
+    """Motor dynamics (fills the motor part of ``dx``) and the resulting wrench."""
+    wdot = motor_rates(x, w_cmd, P, dx)
+    w = rotor_speeds(x, P)
+    if P[P_MOTOR] == MOTOR_IDEAL:
+        w = motor_input(w_cmd, P)
+    return os4_wrench(x, w, wdot, P)
+
+
+@njit(cache=True)
+def hover_thrust_factor(P):
+    """Blade-element thrust per (rad/s)² per rotor at hover, N s² (compare with c_T)."""
+    Ct, _, _, _, _, _ = blade_element_coefficients(np.zeros(3), P)
+    R = P[P_RROT]
+    return Ct * P[P_RHO] * np.pi * R**4
+
+
+@njit(cache=True)
+def hover_drag_factor(P):
+    """Blade-element drag moment per (rad/s)² per rotor at hover, N m s² (vs c_D)."""
+    _, _, _, Cq, _, _ = blade_element_coefficients(np.zeros(3), P)
+    R = P[P_RROT]
+    return Cq * P[P_RHO] * np.pi * R**5
+
+
+@njit(cache=True)
+def motor_state_for_speed(w, P):
+    """Motor states at rest at speed ``w`` (rad/s): the steady state of the motor."""
+    z = np.zeros(3)
+    if P[P_MOTOR] == 0.0:
+        y = (w + P[P_SHI]) / P[P_SLO]
+        z[0] = y / P[P_TF + 2]
+    else:
+        z[0] = w
+    return z
+
+
+# --- named parameter sets ------------------------------------------------------
+#: Mass, arm, inertia, rotor inertia and lumped factors. [S1]: EPFL OS4 simulator V1.1
+#: constants (glob.m); [S3]: the set quoted from Bouabdallah's papers.
+PARAMETER_SETS: dict[str, dict[str, object]] = {
+    "papers": {
+        "mass": 0.65,  # kg [S3]
+        "arm": 0.23,  # m [S3]
+        "inertia": (7.5e-3, 7.5e-3, 1.3e-2),  # kg m^2 [S3]
+        "rotor_inertia": 6e-5,  # kg m^2 [S3]
+        "thrust_factor": 3.13e-5,  # N s^2 [S1], [S3]
+        "drag_factor": 7.5e-7,  # N m s^2 [S1], [S3]
+        "source": "Bouabdallah's papers, as quoted in [S3]",
+    },
+    "simulator-v1.1": {
+        "mass": 0.53,  # kg [S1]
+        "arm": 0.232,  # m [S1]
+        "inertia": (6.228e-3, 6.228e-3, 1.121e-2),  # kg m^2 [S1]
+        "rotor_inertia": 6e-5 + 4e-7 / 4,  # propeller + motor / gear ratio^2? [S1]: jp + jm/r
+        "thrust_factor": 3.13e-5,
+        "drag_factor": 7.5e-7,
+        "source": "EPFL OS4 simulator V1.1 (2006), glob.m [S1]",
+    },
+}
+
+#: Rotor, air and body constants shared by both sets ([S1] glob.m).
+AERO = {
+    "rotor_radius": 0.15,  # m
+    "blades": 2,
+    "chord": 0.0394,  # m
+    "theta0": 0.2618,  # rad
+    "theta_tw": 0.045,  # rad
+    "lift_slope": 5.7,  # 1/rad
+    "blade_drag": 0.052,
+    "air_density": 1.293,  # kg/m^3
+    "hub_area": 0.005,  # m^2
+    "body_drag": (1.32, 1.32, 1.32),  # Cx, Cy, Cz
+    "volume": 3.04e-4,  # m^3 (buoyancy)
+    "byte_slope": 2.7542,  # rad/s per byte
+    "byte_shift": 3.627,  # rad/s
+    "byte_range": (10.0, 125.0),
+    # identified motor G(s) = (b2 s^2 + b1 s + b0)/(s^3 + a2 s^2 + a1 s + a0), [S1] systema.mdl
+    "motor_tf": (3.3928, -340.09, 39451.0, 74.387, 5589.7, 42107.0),
+}

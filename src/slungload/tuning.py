@@ -1,0 +1,585 @@
+"""Gain tuning: a bounded, seeded, derivative-free search over the controller gains.
+
+The paper (Sec. 5) tuned its gains with Simulink's "response optimization" so that the
+pull-phase quadrotor error stays under 4 cm and the transport load error under 25 cm.
+:func:`tune` does the same job with :mod:`scipy.optimize`: it flies the mission on a
+plant model once per evaluation and minimises
+
+    objective = max tracking error of the phase (m)
+              + FAIL_PENALTY (+ FAIL_PENALTY x the fraction of the mission not flown)
+                                        if the run is not ok (diverged, chattering, ...)
+              + ROTOR_LIMIT_WEIGHT x (longest time a rotor sits at a speed limit
+                                      in the phase - ROTOR_LIMIT_GRACE_S)+
+              + CONDITION_WEIGHT x shortfall of each of the paper's sufficient
+                                    conditions of the phase that does not hold
+
+The "pull" objective uses the pull-phase maximum quadrotor error and eq. 41 (pull);
+"transport" the transport-phase maximum load error and eqs. 28 and 41 (transport).
+Eq. 51 is reported in the metrics but not penalised (it fails even for good gains).
+A condition's shortfall is ``(rhs - lhs) / rhs`` clipped to [0, 1] (1 when the phase
+never reached the state the condition is about).
+
+The search works on the logarithm of the gains, each bounded to
+``[start / BOUND_FACTOR, start * BOUND_FACTOR]`` and ``epsilon`` to (0.02, 1]. The
+method is Nelder-Mead with a seeded initial simplex (every vertex moves every gain by a
+random factor between 1.5 and 3 up or down), restarted from the best point while the
+budget lasts. Gains are rounded to :data:`SIGNIFICANT_DIGITS` significant digits
+before each flight, so the gains written are exactly the gains flown, and a repeated
+point is looked up, not flown again. Flights are deterministic: the same mission,
+start, seed and budget give the same result.
+
+``phase="both"`` tunes the pull gains, then the transport gains with the tuned pull
+gains (``max_evals`` flights each).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from slungload.config import Gains, Mission, MissionError, PullGains, TransportGains
+
+__all__ = [
+    "PHASES",
+    "StageResult",
+    "TuneResult",
+    "objective",
+    "tune",
+    "tune_command",
+    "write_gain_file",
+]
+
+PHASES = ("pull", "transport", "both")
+
+#: tuned gains of each phase, in the order of the gain tables
+PULL_KEYS: tuple[str, ...] = tuple(PullGains.model_fields)
+TRANSPORT_KEYS: tuple[str, ...] = tuple(TransportGains.model_fields)
+
+#: a run that is not ok costs at least this (m), plus as much again times the share
+#: of the mission it did not fly
+FAIL_PENALTY = 10.0
+#: cap on a tracking error entering the objective (m)
+ERROR_CAP = 10.0
+#: a rotor may sit at a speed limit this long without a penalty (s)
+ROTOR_LIMIT_GRACE_S = 0.05
+#: penalty per second at a rotor limit beyond the grace time (m/s)
+ROTOR_LIMIT_WEIGHT = 1.0
+#: penalty of a condition that does not hold, times its relative shortfall in [0, 1] (m)
+CONDITION_WEIGHT = 0.01
+#: each gain is searched within [start / BOUND_FACTOR, start * BOUND_FACTOR]
+BOUND_FACTOR = 20.0
+#: epsilon is searched within [EPSILON_MIN, 1]
+EPSILON_MIN = 0.02
+#: gains are rounded to this many significant digits before each flight
+SIGNIFICANT_DIGITS = 6
+
+#: conditions of each phase that enter the objective (keys of metrics["conditions"])
+PHASE_CONDITIONS = {"pull": ("eq41_pull",), "transport": ("eq28", "eq41_transport")}
+#: the tracking error of each phase (metrics[phase][key])
+PHASE_ERROR = {"pull": "max_quad_error_m", "transport": "max_load_error_m"}
+
+Progress = Callable[[int, float, float], None]
+
+
+class _BudgetExhausted(Exception):
+    pass
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """One phase's search (``phase="both"`` has two)."""
+
+    phase: str  # pull | transport
+    start_value: float  # objective of this phase at the stage's start gains
+    value: float  # objective of this phase at the stage's best gains
+    evaluations: int  # flights flown in this stage
+    gains: Gains  # best gains after this stage
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The outcome of :func:`tune`.
+
+    ``value`` and ``start_value`` are the objective of ``phase`` (for ``"both"`` the
+    sum of the pull and transport objectives, the failure penalty counted once) at the
+    best and at the start gains; ``metrics`` is ``fly(...).metrics()`` of the mission
+    with ``gains``, ``start_metrics`` the same at the start gains.
+    """
+
+    gains: Gains
+    value: float
+    start_value: float
+    metrics: dict[str, Any]
+    start_metrics: dict[str, Any]
+    evaluations: int
+    seed: int
+    model: str
+    phase: str
+    wall_time_s: float
+    start_gains: Gains
+    stages: list[StageResult] = field(default_factory=list)
+    history: list[float] = field(default_factory=list, repr=False)  # objective per flight
+    method: str = "Nelder-Mead (seeded simplex, restarts), log-gains, bounded"
+
+    @property
+    def improvement(self) -> float:
+        """``start_value / value`` (> 1: better)."""
+        return self.start_value / self.value if self.value > 0 else math.inf
+
+
+# ------------------------------------------------------------------------ objective
+
+
+def _shortfall(cond: dict[str, Any] | None) -> float:
+    """Relative shortfall of a condition ``lhs > rhs`` in [0, 1]; 0 when it holds."""
+    if not isinstance(cond, dict):
+        return 1.0
+    if cond.get("held"):
+        return 0.0
+    lhs, rhs = float(cond.get("lhs", 0.0)), float(cond.get("rhs", math.inf))
+    if not math.isfinite(rhs) or rhs <= 0.0 or not math.isfinite(lhs):
+        return 1.0
+    return float(min(max((rhs - lhs) / rhs, 0.0), 1.0))
+
+
+def _phase_terms(metrics: dict[str, Any], phase: str) -> float:
+    part = metrics.get(phase) or {}
+    err = part.get(PHASE_ERROR[phase])
+    err = ERROR_CAP if err is None or not math.isfinite(err) else min(float(err), ERROR_CAP)
+    limit = float(part.get("longest_time_at_rotor_limit_s") or 0.0)
+    rotor = ROTOR_LIMIT_WEIGHT * max(limit - ROTOR_LIMIT_GRACE_S, 0.0)
+    conds = metrics.get("conditions") or {}
+    cond = CONDITION_WEIGHT * sum(_shortfall(conds.get(k)) for k in PHASE_CONDITIONS[phase])
+    return err + rotor + cond
+
+
+def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
+    """The objective (m) of a flight's ``metrics`` for ``phase`` (see the module doc)."""
+    if phase not in PHASES:
+        raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
+    phases = ("pull", "transport") if phase == "both" else (phase,)
+    value = sum(_phase_terms(metrics, p) for p in phases)
+    if not str(metrics.get("status", "")).startswith("ok"):
+        total = mission.pull.duration + mission.transport.duration + mission.transport.hold
+        flown = float(metrics.get("t_final_s") or 0.0)
+        missed = min(max(1.0 - flown / total, 0.0), 1.0) if total > 0 else 1.0
+        value += FAIL_PENALTY * (1.0 + missed)
+    return float(value)
+
+
+# --------------------------------------------------------------------------- search
+
+
+def _round(x: float) -> float:
+    return float(f"{x:.{SIGNIFICANT_DIGITS}g}")
+
+
+def _bounds(keys: Sequence[str], start: dict[str, float]) -> list[tuple[float, float]]:
+    out = []
+    for k in keys:
+        s = math.log(start[k])
+        if k == "epsilon":
+            lo = min(math.log(EPSILON_MIN), s)
+            out.append((lo, 0.0))
+        else:
+            f = math.log(BOUND_FACTOR)
+            out.append((s - f, s + f))
+    return out
+
+
+def _gains_with(g: Gains, phase: str, values: dict[str, float]) -> Gains:
+    data = g.model_dump()
+    data[phase] = {**data[phase], **values}
+    return Gains.model_validate(data)
+
+
+class _Search:
+    """Evaluations of one stage: flights, the lookup of repeated points, the budget."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        model: str,
+        stage: str,
+        objective_phase: str,
+        base: Gains,
+        budget: int,
+        counter: list[int],
+        progress: Progress | None,
+        history: list[float],
+    ) -> None:
+        from slungload.gainsets import with_gains
+        from slungload.simulation.mission import fly
+
+        self._fly = fly
+        self._with_gains = with_gains
+        self.mission, self.model, self.stage = mission, model, stage
+        self.objective_phase = objective_phase
+        self.base = base
+        self.keys = PULL_KEYS if stage == "pull" else TRANSPORT_KEYS
+        self.budget = budget
+        self.flights = 0
+        self.counter = counter  # flights over all stages (for progress)
+        self.progress = progress
+        self.history = history
+        self.cache: dict[tuple[float, ...], float] = {}
+        self.best: tuple[float, Gains, dict[str, Any]] | None = None
+        self.first: tuple[float, dict[str, Any]] | None = None  # the stage's start flight
+
+    def gains_at(self, y: np.ndarray) -> tuple[tuple[float, ...], Gains]:
+        vals = tuple(_round(math.exp(float(v))) for v in y)
+        if "epsilon" in self.keys:  # rounding must not leave (0, 1]
+            i = self.keys.index("epsilon")
+            vals = vals[:i] + (min(vals[i], 1.0),) + vals[i + 1 :]
+        return vals, _gains_with(self.base, self.stage, dict(zip(self.keys, vals, strict=True)))
+
+    def evaluate_gains(self, key: tuple[float, ...], g: Gains) -> float:
+        if key in self.cache:
+            return self.cache[key]
+        if self.flights >= self.budget:
+            raise _BudgetExhausted
+        m = self._with_gains(self.mission, g)
+        metrics = self._fly(m, model=self.model).metrics()
+        value = objective(metrics, self.objective_phase, m)
+        self.flights += 1
+        self.counter[0] += 1
+        self.cache[key] = value
+        self.history.append(value)
+        if self.first is None:
+            self.first = (value, metrics)
+        if self.best is None or value < self.best[0]:
+            self.best = (value, g, metrics)
+        if self.progress is not None:
+            self.progress(self.counter[0], self.best[0], value)
+        return value
+
+    def __call__(self, y: np.ndarray) -> float:
+        key, g = self.gains_at(y)
+        return self.evaluate_gains(key, g)
+
+
+def _simplex(y0: np.ndarray, bounds: list[tuple[float, float]], rng: np.random.Generator):
+    """A seeded initial simplex: vertex i moves every gain by a factor 1.5..3 up or down."""
+    n = len(y0)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    steps = rng.uniform(math.log(1.5), math.log(3.0), size=(n, n))
+    signs = rng.choice([-1.0, 1.0], size=(n, n))
+    # vertex i moves gain i most (a well-spread simplex) and the others a third as far
+    scale = np.full((n, n), 1.0 / 3.0)
+    np.fill_diagonal(scale, 1.0)
+    verts = [y0] + [np.clip(y0 + signs[i] * steps[i] * scale[i], lo, hi) for i in range(n)]
+    return np.array(verts)
+
+
+def _run_stage(search: _Search, start: Gains, rng: np.random.Generator) -> None:
+    from scipy.optimize import minimize
+
+    start_vals = getattr(start, search.stage).model_dump()
+    bounds = _bounds(search.keys, start_vals)
+    y = np.array([math.log(start_vals[k]) for k in search.keys])
+    y = np.clip(y, [b[0] for b in bounds], [b[1] for b in bounds])
+    search.evaluate_gains(search.gains_at(y)[0], start)  # the start, as given
+    try:
+        while search.flights < search.budget:
+            before = search.flights
+            minimize(
+                search,
+                y,
+                method="Nelder-Mead",
+                bounds=bounds,
+                options={
+                    "initial_simplex": _simplex(y, bounds, rng),
+                    "maxfev": search.budget,
+                    "xatol": 1e-3,
+                    "fatol": 0.0,
+                    "adaptive": len(y) > 6,
+                },
+            )
+            if search.flights == before:  # converged on known points only
+                break
+            assert search.best is not None
+            best = getattr(search.best[1], search.stage).model_dump()
+            y = np.array([math.log(best[k]) for k in search.keys])
+    except _BudgetExhausted:
+        pass
+
+
+def tune(
+    mission: Mission,
+    model: str = "design",
+    phase: str = "both",
+    start: Gains | None = None,
+    max_evals: int = 200,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> TuneResult:
+    """Tune the gains of ``phase`` on ``mission`` flown on ``model`` (see the module doc).
+
+    ``start``: the gains to start from (default: the mission's). ``max_evals``: flights
+    per tuned phase (the start's flight included). ``progress(i, best, current)`` is
+    called after each flight ``i`` (1-based, counted over all phases) with the best and
+    the current objective value of the phase being tuned.
+    """
+    if phase not in PHASES:
+        raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
+    if int(max_evals) < 1:
+        raise ValueError(f"max_evals: must be > 0 (got {max_evals!r})")
+    from slungload.gainsets import with_gains
+
+    t0 = time.perf_counter()
+    start_gains = start if start is not None else mission.gains
+    base = with_gains(mission, start_gains)
+    start_gains = base.gains
+    rng = np.random.default_rng(seed)
+    counter = [0]
+    history: list[float] = []
+    stages: list[StageResult] = []
+    gains = start_gains
+    start_metrics: dict[str, Any] | None = None
+    for stage in ("pull", "transport") if phase == "both" else (phase,):
+        search = _Search(
+            base, model, stage, stage, gains, int(max_evals), counter, progress, history
+        )
+        _run_stage(search, gains, rng)
+        assert search.best is not None and search.first is not None
+        first_value, first_metrics = search.first
+        stages.append(
+            StageResult(stage, first_value, search.best[0], search.flights, search.best[1])
+        )
+        if start_metrics is None:
+            start_metrics = first_metrics
+        gains, metrics = search.best[1], search.best[2]
+    assert start_metrics is not None
+    value = objective(metrics, phase, with_gains(base, gains))
+    start_value = objective(start_metrics, phase, base)
+    if value > start_value:  # only possible for "both": keep the start then
+        gains, metrics, value = start_gains, start_metrics, start_value
+    return TuneResult(
+        gains=gains,
+        value=value,
+        start_value=start_value,
+        metrics=metrics,
+        start_metrics=start_metrics,
+        evaluations=counter[0],
+        seed=int(seed),
+        model=model,
+        phase=phase,
+        wall_time_s=time.perf_counter() - t0,
+        start_gains=start_gains,
+        stages=stages,
+        history=history,
+    )
+
+
+# ------------------------------------------------------------------------ gain file
+
+
+def _version() -> str:
+    try:
+        from slungload import __version__
+
+        return str(__version__)
+    except ImportError:  # pragma: no cover
+        return "unknown"
+
+
+def _mm(x: Any) -> str:
+    return "-" if x is None else f"{1e3 * float(x):.4g} mm"
+
+
+def gain_file_header(result: TuneResult, mission_source: str | None = None) -> str:
+    """The comment block of a tuned gain file: how the gains were obtained."""
+    date = datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+    lines = [
+        f"slungload {_version()} tuned gain set ({date})",
+        f"model: {result.model}; phase: {result.phase}; seed: {result.seed}; "
+        f"evaluations: {result.evaluations}; wall time: {result.wall_time_s:.1f} s",
+        f"method: {result.method}",
+        f"objective ({result.phase}): {result.start_value:.6g} -> {result.value:.6g}"
+        f" (start/best = {result.improvement:.3g})",
+    ]
+    for s in result.stages:
+        lines.append(
+            f"  {s.phase}: {s.start_value:.6g} -> {s.value:.6g} in {s.evaluations} flights"
+        )
+    for label, m in (("start", result.start_metrics), ("tuned", result.metrics)):
+        lines.append(
+            f"{label}: status {str(m.get('status', '?')).split(':')[0]}, pull max quadrotor "
+            f"error {_mm(m['pull']['max_quad_error_m'])}, transport max load error "
+            f"{_mm(m['transport']['max_load_error_m'])}"
+        )
+    if mission_source:
+        lines.append(f"mission: {mission_source}")
+    lines.append(
+        "Use with: slungload run --gains FILE (or --mission FILE: the other sections default)"
+    )
+    return "\n".join(lines)
+
+
+def write_gain_file(
+    result: TuneResult, path: str | Path, mission_source: str | None = None
+) -> Path:
+    """Write ``result.gains`` as a commented ``[gains]`` TOML file, atomically."""
+    from slungload.analysis.io import atomic_write_text
+    from slungload.config import gains_to_toml
+
+    return atomic_write_text(
+        path, gains_to_toml(result.gains, header=gain_file_header(result, mission_source))
+    )
+
+
+# ---------------------------------------------------------------------------- CLI
+
+EXIT_BAD_INPUT = 2
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+def _fail(message: str) -> None:
+    _console().print(f"error: {message}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load_start(spec: str) -> Gains:
+    from slungload.gainsets import load_gain_set
+
+    try:
+        return load_gain_set(spec)
+    except MissionError as e:
+        msg = str(e)
+        if msg.startswith("--gains:"):
+            msg = msg[len("--gains:") :].lstrip()
+        _fail(f"--start: {msg}")
+        raise  # unreachable
+
+
+def _check_out_file(path: Path) -> None:
+    if path.is_dir():
+        _fail(f"--out: {path} is a directory")
+    if not path.resolve().parent.is_dir():
+        _fail(f"--out: directory {path.parent} does not exist")
+
+
+def _summary(result: TuneResult, out: Path):
+    from rich.table import Table
+
+    t = Table(title=f"slungload tune: {result.phase} on the {result.model} model")
+    t.add_column("quantity")
+    t.add_column("start", justify="right")
+    t.add_column("tuned", justify="right")
+    t.add_row("objective", f"{result.start_value:.5g}", f"{result.value:.5g}")
+    sm, bm = result.start_metrics, result.metrics
+    t.add_row(
+        "pull: max quadrotor error",
+        _mm(sm["pull"]["max_quad_error_m"]),
+        _mm(bm["pull"]["max_quad_error_m"]),
+    )
+    t.add_row(
+        "transport: max load error",
+        _mm(sm["transport"]["max_load_error_m"]),
+        _mm(bm["transport"]["max_load_error_m"]),
+    )
+    for stage in ("pull", "transport"):
+        if result.phase not in (stage, "both"):
+            continue
+        a, b = getattr(result.start_gains, stage), getattr(result.gains, stage)
+        for k in PULL_KEYS if stage == "pull" else TRANSPORT_KEYS:
+            t.add_row(f"{stage}.{k}", f"{getattr(a, k):.6g}", f"{getattr(b, k):.6g}")
+    return t
+
+
+def tune_command(
+    mission: Annotated[
+        Path | None,
+        typer.Option("--mission", help="mission TOML file (default: the paper's)"),
+    ] = None,
+    model: Annotated[str, typer.Option("--model", help="plant model flown")] = "os4",
+    phase: Annotated[
+        str,
+        typer.Option(
+            "--phase", help="gains to tune: pull, transport or both (pull, then transport)"
+        ),
+    ] = "both",
+    start: Annotated[
+        str,
+        typer.Option("--start", help="start gains: a gain set name or a TOML file with [gains]"),
+    ] = "paper",
+    max_evals: Annotated[int, typer.Option("--max-evals", help="flights per tuned phase")] = 200,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the search")] = 0,
+    out: Annotated[Path, typer.Option("--out", help="gain file written")] = Path(
+        "tuned-gains.toml"
+    ),
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Tune the controller gains on a mission and write them as a gain file."""
+    from rich.console import Console
+
+    from slungload.config import default_mission, load_mission
+    from slungload.simulation.packing import MODEL_IDS
+
+    if model not in MODEL_IDS:
+        _fail(f"--model: must be one of {', '.join(sorted(MODEL_IDS))} (got {model!r})")
+    if phase not in PHASES:
+        _fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
+    if max_evals < 1:
+        _fail(f"--max-evals: must be > 0 (got {max_evals})")
+    try:
+        m = load_mission(mission) if mission is not None else default_mission()
+    except MissionError as e:
+        _fail(f"--mission: {e}")
+    g = _load_start(start)
+    _check_out_file(out)
+
+    err = _console()
+    n_stages = 2 if phase == "both" else 1
+    total = n_stages * max_evals
+    if not quiet and err.is_terminal:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        with Progress(
+            TextColumn("[bold]tuning[/]"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("best {task.fields[best]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err,
+            transient=True,
+        ) as bar:
+            task = bar.add_task("tune", total=total, best="-")
+
+            def report(i: int, best: float, current: float) -> None:
+                bar.update(task, completed=i, best=f"{best:.4g}")
+
+            result = tune(m, model, phase, g, max_evals, seed, report)
+    else:
+        result = tune(m, model, phase, g, max_evals, seed)
+    source = str(mission) if mission is not None else "the paper's (default)"
+    write_gain_file(result, out, mission_source=source)
+    o = Console()
+    o.print(_summary(result, out))
+    o.print(
+        f"wrote {out} ({result.evaluations} flights, {result.wall_time_s:.1f} s)",
+        highlight=False,
+        markup=False,
+    )
