@@ -67,9 +67,9 @@ def os4_parameters(m: Mission) -> np.ndarray:
     P[ly.P_SLO] = ae["byte_slope"]
     P[ly.P_SHI] = ae["byte_shift"]
     P[ly.P_BINMIN] = ae["byte_range"][0]
-    P[ly.P_BINMAX] = min(
-        ae["byte_range"][1], (o.rotor_speed_max + ae["byte_shift"]) / ae["byte_slope"]
-    )
+    # the highest whole byte not above rotor_speed_max (340.6 rad/s is byte 125 rounded)
+    top = np.floor((o.rotor_speed_max + ae["byte_shift"]) / ae["byte_slope"] + 0.05)
+    P[ly.P_BINMAX] = min(ae["byte_range"][1], top)
     P[ly.P_WMIN] = ae["byte_slope"] * P[ly.P_BINMIN] - ae["byte_shift"]
     P[ly.P_WMAX] = ae["byte_slope"] * P[ly.P_BINMAX] - ae["byte_shift"]
     P[ly.P_TF : ly.P_TF + 6] = ae["motor_tf"]

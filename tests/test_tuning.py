@@ -1,0 +1,264 @@
+"""Gain tuning (slungload.tuning) on a short mission from a deliberately poor start.
+
+One module-scoped search of ~40 flights (about 10 s warm) is shared by most tests; a
+second identical search checks determinism. The command-line tests register
+``tune_command`` on a throwaway typer app.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from slungload import default_mission, fly
+from slungload.config import Gains, gains_to_toml, load_gains, load_mission
+from slungload.gainsets import load_gain_set, with_gains
+from slungload.tuning import (
+    CONDITION_WEIGHT,
+    FAIL_PENALTY,
+    PULL_KEYS,
+    objective,
+    tune,
+    tune_command,
+    write_gain_file,
+)
+
+EVALS = 40
+SEED = 3
+
+
+@pytest.fixture(scope="module")
+def short_mission():
+    """6 s instead of 28 s: a 3 s pull and a 3 s lift to 0.6 m above the load."""
+    return default_mission().with_updates(
+        {"pull.duration": 3.0, "transport.duration": 3.0, "transport.target": [-0.3, -0.2, 0.8]}
+    )
+
+
+@pytest.fixture(scope="module")
+def poor_start(short_mission):
+    """Sluggish pull gains (k_p = 4, k_d = 0.8 instead of 40, 4): a large pull error."""
+    g = short_mission.gains.model_dump()
+    g["pull"].update(k_p=4.0, k_d=0.8)
+    return Gains.model_validate(g)
+
+
+@pytest.fixture(scope="module")
+def tuned(short_mission, poor_start):
+    calls = []
+    result = tune(
+        short_mission,
+        model="design",
+        phase="pull",
+        start=poor_start,
+        max_evals=EVALS,
+        seed=SEED,
+        progress=lambda i, best, cur: calls.append((i, best, cur)),
+    )
+    return result, calls
+
+
+def test_tuning_improves_the_pull_objective_by_at_least_2x(tuned, poor_start):
+    result, _ = tuned
+    assert result.start_value > 0
+    assert result.value * 2.0 <= result.start_value, (result.start_value, result.value)
+    assert result.gains.pull != poor_start.pull
+    # only the pull gains were tuned
+    assert result.gains.transport == poor_start.transport
+    assert result.gains.table_values == poor_start.table_values
+    # the pull error itself dropped, and the flight is ok
+    assert result.metrics["status"] == "ok"
+    assert (
+        result.metrics["pull"]["max_quad_error_m"]
+        < 0.5 * result.start_metrics["pull"]["max_quad_error_m"]
+    )
+
+
+def test_result_records_the_run(tuned, poor_start):
+    result, calls = tuned
+    assert result.seed == SEED and result.model == "design" and result.phase == "pull"
+    assert 1 < result.evaluations <= EVALS
+    assert len(result.history) == result.evaluations
+    assert min(result.history) == pytest.approx(result.value)
+    assert result.history[0] == pytest.approx(result.start_value)
+    assert result.start_gains == poor_start
+    assert result.wall_time_s > 0
+    assert [s.phase for s in result.stages] == ["pull"]
+    # progress: once per flight, 1-based, best non-increasing and never above current
+    assert [c[0] for c in calls] == list(range(1, result.evaluations + 1))
+    bests = [c[1] for c in calls]
+    assert all(b2 <= b1 for b1, b2 in zip(bests, bests[1:], strict=False))
+    assert all(b <= c + 1e-15 for _, b, c in calls)
+    assert bests[-1] == pytest.approx(result.value)
+
+
+def test_gains_stay_within_bounds(tuned, poor_start):
+    result, _ = tuned
+    for k in PULL_KEYS:
+        v, s = getattr(result.gains.pull, k), getattr(poor_start.pull, k)
+        if k == "epsilon":
+            assert 0.02 * (1 - 1e-6) <= v <= 1.0
+        else:
+            assert s / 20 * (1 - 1e-5) <= v <= s * 20 * (1 + 1e-5), k
+
+
+def test_best_metrics_equal_a_fresh_flight(tuned, short_mission):
+    result, _ = tuned
+    fresh = fly(with_gains(short_mission, result.gains), model="design").metrics()
+    assert fresh == result.metrics
+    assert objective(fresh, "pull", short_mission) == result.value
+
+
+def test_same_seed_same_result(tuned, short_mission, poor_start):
+    result, _ = tuned
+    again = tune(
+        short_mission, model="design", phase="pull", start=poor_start, max_evals=EVALS, seed=SEED
+    )
+    assert again.gains == result.gains
+    assert again.value == result.value
+    assert again.history == result.history
+
+
+def test_written_file_loads_back_and_is_a_mission(tuned, tmp_path):
+    result, _ = tuned
+    path = write_gain_file(result, tmp_path / "tuned.toml")
+    text = path.read_text()
+    assert load_gains(path) == result.gains
+    assert load_gain_set(str(path)) == result.gains
+    m = load_mission(path)  # a [gains]-only file is a mission: other sections default
+    assert m.gains == result.gains
+    assert m.model_dump(exclude={"gains"}) == default_mission().model_dump(exclude={"gains"})
+    header = [ln for ln in text.splitlines() if ln.startswith("#")]
+    head = "\n".join(header)
+    for needle in ("model: design", "phase: pull", f"seed: {SEED}", "evaluations:", "slungload "):
+        assert needle in head, needle
+    assert f"{result.start_value:.6g} -> {result.value:.6g}" in head
+    assert set(tomllib.loads(text)) == {"gains"}
+    # the body is exactly gains_to_toml of the gains
+    assert text.endswith(gains_to_toml(result.gains))
+
+
+def test_objective_penalties(short_mission):
+    ok = {
+        "status": "ok",
+        "t_final_s": 6.0,
+        "pull": {"max_quad_error_m": 0.01, "longest_time_at_rotor_limit_s": 0.0},
+        "transport": {"max_load_error_m": 0.02, "longest_time_at_rotor_limit_s": 0.0},
+        "conditions": {
+            "eq41_pull": {"held": True, "lhs": 2.0, "rhs": 1.0},
+            "eq28": {"held": True, "lhs": 2.0, "rhs": 1.0},
+            "eq41_transport": {"held": True, "lhs": 2.0, "rhs": 1.0},
+            "eq51": {"held": False, "lhs": -1.0, "rhs": 0.0},  # not penalised
+        },
+    }
+    assert objective(ok, "pull", short_mission) == pytest.approx(0.01)
+    assert objective(ok, "transport", short_mission) == pytest.approx(0.02)
+    assert objective(ok, "both", short_mission) == pytest.approx(0.03)
+    rotor = {**ok, "pull": {**ok["pull"], "longest_time_at_rotor_limit_s": 0.25}}
+    assert objective(rotor, "pull", short_mission) == pytest.approx(0.01 + 0.2)
+    cond = {
+        **ok,
+        "conditions": {**ok["conditions"], "eq41_pull": {"held": False, "lhs": 0.5, "rhs": 1.0}},
+    }
+    assert objective(cond, "pull", short_mission) == pytest.approx(0.01 + 0.5 * CONDITION_WEIGHT)
+    failed = {**ok, "status": "diverged: ...", "t_final_s": 3.0}
+    assert objective(failed, "pull", short_mission) == pytest.approx(0.01 + 1.5 * FAIL_PENALTY)
+    assert math.isfinite(objective({"status": "crashed", "t_final_s": 0.0}, "both", short_mission))
+
+
+def test_tune_rejects_bad_arguments(short_mission):
+    with pytest.raises(ValueError, match="phase"):
+        tune(short_mission, phase="lift")
+    with pytest.raises(ValueError, match="max_evals"):
+        tune(short_mission, phase="pull", max_evals=0)
+
+
+# ------------------------------------------------------------------------------ CLI
+
+
+def _app() -> typer.Typer:
+    app = typer.Typer()
+    app.command("tune")(tune_command)
+
+    @app.command("other")
+    def _other() -> None:  # a second command keeps "tune" a subcommand
+        pass
+
+    return app
+
+
+def _invoke(*args: str):
+    return CliRunner().invoke(_app(), ["tune", *args])
+
+
+@pytest.fixture
+def short_mission_file(tmp_path, short_mission):
+    from slungload.config import mission_to_toml
+
+    f = tmp_path / "short.toml"
+    f.write_text(mission_to_toml(short_mission))
+    return f
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--phase", "lift"], "--phase"),
+        (["--model", "nosuchmodel"], "--model"),
+        (["--max-evals", "0"], "--max-evals"),
+        (["--start", "missing-gains.toml"], "--start"),
+        (["--start", "nosuchset"], "--start"),
+        (["--mission", "missing-mission.toml"], "missing-mission.toml"),
+    ],
+)
+def test_cli_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, needle, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "gains.toml"
+    model = [] if "--model" in args else ["--model", "design"]
+    r = _invoke(*model, *args, "--out", str(out))
+    assert r.exit_code == 2, r.output
+    text = r.stderr if r.stderr_bytes is not None else r.output
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert len(lines) == 1, text
+    assert lines[0].startswith("error: ") and needle in lines[0], lines[0]
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_bad_mission_field_names_it(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text("[load]\nmass = -1.0\n")
+    out = tmp_path / "gains.toml"
+    r = _invoke("--model", "design", "--mission", str(f), "--out", str(out))
+    assert r.exit_code == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "load.mass" in lines[0]
+    assert not out.exists()
+
+
+def test_cli_tunes_and_writes_a_gain_file(tmp_path, short_mission_file):
+    out = tmp_path / "tuned.toml"
+    r = _invoke(
+        "--mission",
+        str(short_mission_file),
+        "--model",
+        "design",
+        "--phase",
+        "pull",
+        "--max-evals",
+        "4",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+    )
+    assert r.exit_code == 0, r.output
+    g = load_gains(out)
+    assert load_mission(out).gains == g
+    assert "objective" in r.stdout and str(out.name) in r.stdout
+    head = out.read_text()
+    assert "seed: 1" in head and "evaluations: 4" in head and "phase: pull" in head
