@@ -173,7 +173,7 @@ def _edit_load_mass(text: str, value: float) -> str:
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("default") / "run"
-    r = invoke("run", "--out", str(d), "--quiet")
+    r = invoke("run", "--model", "design", "--out", str(d), "--quiet")
     return r, d
 
 
@@ -183,7 +183,9 @@ def edited_run(tmp_path_factory, mission_text):
     f = base / "heavier.toml"
     f.write_text(_edit_load_mass(mission_text, 0.2), encoding="utf-8")
     d = base / "run"
-    r = invoke("run", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet")
+    r = invoke(
+        "run", "--model", "design", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet"
+    )
     return r, d
 
 
@@ -202,7 +204,9 @@ def diverged_run(tmp_path_factory):
     f = base / "diverge.toml"
     f.write_text(DIVERGING, encoding="utf-8")
     d = base / "run"
-    r = invoke("run", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet")
+    r = invoke(
+        "run", "--model", "design", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet"
+    )
     return r, d
 
 
@@ -401,3 +405,28 @@ def test_diverged_run_stops_with_status_and_keeps_outputs(diverged_run):
     assert load_mission(d / "mission.toml") == default_mission().with_updates(
         {"gains.transport.k_p": 1e6, "integration.control_period": 0.05}
     )
+
+
+def test_default_model_is_os4_and_the_gain_set_is_recorded(tmp_path):
+    d = tmp_path / "run"
+    r = invoke("run", "--out", str(d), "--no-figures", "--quiet", "--gains", "paper")
+    assert r.exit_code in (0, 1), r.output
+    m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    assert m["model"] == "os4"
+    assert m["gain_set"] == "paper"
+
+
+def test_gains_from_a_file_are_flown_and_a_bad_gain_set_is_one_line(tmp_path):
+    g = tmp_path / "g.toml"
+    g.write_text("[gains.pull]\nk_p = 30.0\n", encoding="utf-8")
+    d = tmp_path / "run"
+    r = invoke(
+        "run", "--model", "design", "--gains", str(g), "--out", str(d), "--no-figures", "--quiet"
+    )
+    assert r.exit_code == 0, r.output
+    m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    assert m["gains"]["pull"]["k_p"] == 30.0 and m["gain_set"] == str(g)
+    bad = tmp_path / "bad"
+    r = invoke("run", "--gains", "no-such-set", "--out", str(bad))
+    assert r.exit_code == 2 and len(lines(r.stderr)) == 1 and "--gains" in r.stderr
+    assert not bad.exists()

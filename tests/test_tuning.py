@@ -221,7 +221,7 @@ def test_cli_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, needle
     model = [] if "--model" in args else ["--model", "design"]
     r = _invoke(*model, *args, "--out", str(out))
     assert r.exit_code == 2, r.output
-    text = r.stderr if r.stderr_bytes is not None else r.output
+    text = r.stderr
     lines = [ln for ln in text.splitlines() if ln.strip()]
     assert len(lines) == 1, text
     assert lines[0].startswith("error: ") and needle in lines[0], lines[0]

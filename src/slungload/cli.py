@@ -26,7 +26,7 @@ app = typer.Typer(
 err = Console(stderr=True)
 out = Console()
 
-MODELS = ("design",)
+MODELS = ("os4", "design")
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 
@@ -43,6 +43,23 @@ def _load(mission_file: Path | None) -> Mission:
     except MissionError as e:
         _fail(str(e))
         raise  # unreachable, for type checkers
+
+
+def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model: str):
+    """The mission with the gains to fly, and the gain set's name for the record."""
+    from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
+
+    if spec is None and mission_file is not None:
+        import tomllib
+
+        if "gains" in tomllib.loads(mission_file.read_text(encoding="utf-8")):
+            return m, f"mission file {mission_file}"
+    name = spec if spec is not None else DEFAULT_FOR_MODEL.get(model, "paper")
+    try:
+        return with_gains(m, load_gain_set(name)), name
+    except MissionError as e:
+        _fail(str(e))
+        raise
 
 
 def _check_out_dir(path: Path) -> None:
@@ -66,7 +83,10 @@ def _fmt(v: Any, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:
 def summary_table(metrics: dict[str, Any]) -> Table:
     """The short summary printed after a run."""
     p, i, tr, c = metrics["pull"], metrics["impact"], metrics["transport"], metrics["conditions"]
-    t = Table(title=f"slungload run: {metrics['status'].split(':')[0]} ({metrics['model']} model)")
+    t = Table(
+        title=f"slungload run: {metrics['status'].split(':')[0]} ({metrics['model']} model, "
+        f"gains: {metrics.get('gain_set', '?')})"
+    )
     t.add_column("quantity")
     t.add_column("value", justify="right")
     rows = [
@@ -99,7 +119,18 @@ def run(
     mission: Annotated[
         Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
     ] = None,
-    model: Annotated[str, typer.Option("--model", help="plant model: design")] = "design",
+    model: Annotated[
+        str, typer.Option("--model", help="plant model: os4 (evaluation) or design")
+    ] = "os4",
+    gains: Annotated[
+        str | None,
+        typer.Option(
+            "--gains",
+            help="gain set: a built-in name (paper, ...) or a TOML file with a [gains] table;"
+            " default: the mission file's [gains] if it has one, else the best set known"
+            " for the model",
+        ),
+    ] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="output directory")] = Path(
         "slungload-run"
     ),
@@ -110,6 +141,7 @@ def run(
     if model not in MODELS:
         _fail(f"--model: must be one of {', '.join(MODELS)} (got {model!r})")
     m = _load(mission)
+    m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
 
     # Imported here so that `slungload mission` and input errors stay instant.
@@ -142,6 +174,7 @@ def run(
         result = fly(m, model=model)
 
     metrics = result.metrics()
+    metrics["gain_set"] = gain_set
     d = prepare_output_dir(out_dir)
     atomic_write_text(d / "mission.toml", mission_to_toml(m))
     ts = result.timeseries()

@@ -113,13 +113,14 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class Check:
-    """One comparison with the paper: ``meets`` is None when it could not be judged."""
+    """One comparison with the paper; ``meets`` is None when it is not judged (a remark
+    about the end of a mission the run did not complete)."""
 
     key: str
     quantity: str
     paper: str
     measured: str
-    meets: bool
+    meets: bool | None
     finding: str | None  # the sentence for "do not reproduce" when not met
 
 
@@ -312,7 +313,10 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
     out: list[Check] = []
 
     def add(key, quantity, paper, measured, meets, finding):
-        out.append(Check(key, quantity, paper, measured, bool(meets), None if meets else finding))
+        meets = None if meets is None else bool(meets)
+        out.append(
+            Check(key, quantity, paper, measured, meets, finding if meets is False else None)
+        )
 
     v = pull["max_quad_error_m"]
     add(
@@ -343,12 +347,14 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
     xyz = rep["final_load_error_xyz_m"]
     fin = tr["final_load_error_m"]
     ez = None if xyz is None else xyz[2]
+    completed = metrics["status"] == "ok" and tr["arrived_on_time"]
     add(
         "final_z_error",
         "transport: final load error (z component; norm)",
         f"non-zero steady z error, Fig. 7 (judged: |e_z| >= {_mm(P['visible_z_error_m'])})",
-        "-" if ez is None else f"{_mm(ez)}; {_mm(fin)}",
-        ez is not None and abs(ez) >= P["visible_z_error_m"],
+        ("-" if ez is None else f"{_mm(ez)}; {_mm(fin)}")
+        + ("" if completed else " (transport not completed: not judged)"),
+        None if not completed else ez is not None and abs(ez) >= P["visible_z_error_m"],
         f"{run}: the final z error of the load was {_mm(ez)} (norm {_mm(fin)}), where the "
         "paper's Fig. 7 shows a non-zero steady z error at the end of transport."
         if ez is not None
@@ -431,7 +437,9 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
         f"{run}: the cable went slack {n} times during transport; the paper's transport "
         "phase keeps it taut.",
     )
-    short = metrics["status"].split(":")[0]
+    short, _, detail = metrics["status"].partition(": ")
+    if detail.startswith(short):
+        detail = detail[len(short) :].lstrip()
     done = short == "ok" and tr["arrived_on_time"]
     add(
         "status",
@@ -439,7 +447,7 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
         "mission completed: the load carried to the target (Sec. 5.4)",
         short + ("" if tr["arrived_on_time"] else ", did not reach the end of transport"),
         done,
-        f"{run}: the flight stopped: {metrics['status']}."
+        f"{run}: the flight stopped ({short}){': ' + detail if detail else ''}."
         if short != "ok"
         else f"{run}: the flight ended before the end of the transport path.",
     )
@@ -685,7 +693,8 @@ def _comparison(records: list[RunRecord]) -> list[str]:
         p, t = mt.get("pull", {}), mt.get("transport", {})
         c = mt.get("conditions", {})
         held = [c[k]["held"] for k, _ in _CONDITIONS if k in c]
-        met = sum(ch.meets for ch in r.checks)
+        met = sum(ch.meets is True for ch in r.checks)
+        judged = sum(ch.meets is not None for ch in r.checks)
         rows.append(
             (
                 f"[{r.name}](#run-{r.name.lower()})",
@@ -697,7 +706,7 @@ def _comparison(records: list[RunRecord]) -> list[str]:
                 f"{_fmt(p.get('max_rotor_speed_rad_s'))} / {_fmt(t.get('max_rotor_speed_rad_s'))}",
                 _fmt(t.get("slack_episodes")),
                 f"{sum(held)} of {len(held)}",
-                f"{met} of {len(r.checks)}",
+                f"{met} of {judged}",
                 _fmt(r.wall_time_s, 3),
             )
         )
@@ -717,6 +726,10 @@ def _comparison(records: list[RunRecord]) -> list[str]:
         ),
         rows,
     )
+
+
+def _verdict(meets: bool | None) -> str:
+    return "not judged" if meets is None else "yes" if meets else "**no**"
 
 
 def _run_section(r: RunRecord) -> list[str]:
@@ -741,7 +754,7 @@ def _run_section(r: RunRecord) -> list[str]:
         "",
         *_table(
             ("quantity", "paper", "measured", "meets the paper"),
-            [(c.quantity, c.paper, c.measured, "yes" if c.meets else "**no**") for c in r.checks],
+            [(c.quantity, c.paper, c.measured, _verdict(c.meets)) for c in r.checks],
         ),
         "",
     ]
