@@ -3,7 +3,7 @@
 numba invalidates a cached function only when *its own* file changes; a compiled
 kernel that inlines a controller from another file would keep flying the old
 controller after that file is edited. So the cache lives in a directory named after
-a hash of every source file of the package: any edit anywhere selects a fresh cache.
+a hash of every source file of the compiled core: any edit there selects a fresh cache.
 This must run before any ``@njit(cache=True)`` function of the package is defined.
 """
 
@@ -17,10 +17,14 @@ import numba
 
 
 def source_hash(package_dir: Path) -> str:
+    """Hash of the compiled core: every module with ``njit`` code, and the array layouts
+    they compile in as constants (shell modules may change without a recompile)."""
     h = hashlib.sha1()
     for p in sorted(package_dir.rglob("*.py")):
-        h.update(str(p.relative_to(package_dir)).encode())
-        h.update(p.read_bytes())
+        text = p.read_bytes()
+        if b"njit" in text or p.name == "layout.py":
+            h.update(str(p.relative_to(package_dir)).encode())
+            h.update(text)
     return h.hexdigest()[:16]
 
 

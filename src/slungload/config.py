@@ -277,6 +277,16 @@ class TransportGains(_PhaseGains):
         48.1, "1/s", "attitude gain k_E_psi_R (or K_E_psi_R, see gains.table_values)", gt=0.0
     )
     C_psi_R: StrictFloat = _field(0.07, "1/s^2", "attitude Lyapunov weight C_psi_R", gt=0.0)
+    k_i: StrictFloat = _field(
+        0.0,
+        "1/s^3",
+        "integral gain on the load position error (not in the paper; its conclusion"
+        " suggests it for the steady z error); 0 = off",
+        ge=0.0,
+    )
+    integral_limit: StrictFloat = _field(
+        0.5, "m s", "anti-windup: bound on each component of the error integral", gt=0.0
+    )
     epsilon: StrictFloat = _field(
         0.1,
         "dimensionless",

@@ -347,14 +347,26 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
     xyz = rep["final_load_error_xyz_m"]
     fin = tr["final_load_error_m"]
     ez = None if xyz is None else xyz[2]
+    # a *steady* error presumes the run tracked: judged only for a completed flight that
+    # met the transport bound
+    load_err = tr["max_load_error_m"]
     completed = metrics["status"] == "ok" and tr["arrived_on_time"]
+    tracked = load_err is not None and load_err < P["transport_load_error_m"]
     add(
         "final_z_error",
         "transport: final load error (z component; norm)",
         f"non-zero steady z error, Fig. 7 (judged: |e_z| >= {_mm(P['visible_z_error_m'])})",
         ("-" if ez is None else f"{_mm(ez)}; {_mm(fin)}")
-        + ("" if completed else " (transport not completed: not judged)"),
-        None if not completed else ez is not None and abs(ez) >= P["visible_z_error_m"],
+        + (
+            ""
+            if completed and tracked
+            else " (transport not completed: not judged)"
+            if not completed
+            else " (transport bound not met: not judged)"
+        ),
+        None
+        if not (completed and tracked)
+        else ez is not None and abs(ez) >= P["visible_z_error_m"],
         f"{run}: the final z error of the load was {_mm(ez)} (norm {_mm(fin)}), where the "
         "paper's Fig. 7 shows a non-zero steady z error at the end of transport."
         if ez is not None
@@ -434,7 +446,8 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
         "0 (the paper's transport model keeps the cable taut)",
         str(n),
         n == 0,
-        f"{run}: the cable went slack {n} times during transport; the paper's transport "
+        f"{run}: the cable went slack {n} time{'' if n == 1 else 's'} during transport; "
+        "the paper's transport "
         "phase keeps it taut.",
     )
     short, _, detail = metrics["status"].partition(": ")
@@ -444,7 +457,7 @@ def _checks(run: str, metrics: dict[str, Any]) -> list[Check]:
     add(
         "status",
         "status",
-        "mission completed: the load carried to the target (Sec. 5.4)",
+        "flown to the end of the transport path (Sec. 5.4)",
         short + ("" if tr["arrived_on_time"] else ", did not reach the end of transport"),
         done,
         f"{run}: the flight stopped ({short}){': ' + detail if detail else ''}."
@@ -513,6 +526,7 @@ def _fly_one(
         if report is not None:
             report("writing", 1.0, 1.0)
         metrics = result.metrics()
+        metrics["gain_set"] = spec.gain_set  # as `slungload run` records it
         metrics["reproduction"] = _reproduction_block(result, metrics)
         short = result.status
         ts = result.timeseries()
@@ -814,7 +828,8 @@ def _markdown(
         "",
         "Every measured number below is read from the runs' `metrics.json` (all of them in "
         "`summary.json`); the other numbers are the mission's inputs, the paper's bounds and "
-        "the thresholds listed under *How the paper is judged*.",
+        "the thresholds listed under *How the paper is judged*. Wall times include the JIT "
+        "compilation when a process flies its first mission with a changed kernel.",
         "",
         "## Mission",
         "",

@@ -64,28 +64,43 @@ def reference_attitude_feedforward(refL, yaw, mQ, mL, L, g):
 
 
 @njit(cache=True)
-def load_thrust_command(rQ, vQ, rL, vL, refL, mQ, mL, L, g, kp, kd, k, kE, C):
+def integral_rate(rL, refL0, xi, xi_max):
+    """``ξ̇ = e_r = r_L - r_L^d`` (m), held at zero where ``|ξ_i|`` is at its bound and
+    the error would push it further (anti-windup by clamping)."""
+    rate = rL - refL0
+    for i in range(3):
+        if (xi[i] >= xi_max and rate[i] > 0.0) or (xi[i] <= -xi_max and rate[i] < 0.0):
+            rate[i] = 0.0
+    return rate
+
+
+@njit(cache=True)
+def load_thrust_command(rQ, vQ, rL, vL, refL, mQ, mL, L, g, kp, kd, k, kE, C, ki, xi, xi_rate):
     """Thrust vector that steers the load along ``r_L^d``, taut cable.
 
     ``refL`` is (7, 3): load reference position (m) and derivatives 1..6. Gains:
     ``kp`` (1/s²), ``kd`` (1/s) of eq. 19; ``k = k_ψL`` (1/s), ``kE = k_EψL`` (1/s),
-    ``C = C_ψL`` (1/s²). Returns ``(U_d, q_zd, psi_L, V_L, Vdot_rhs, |E|)``.
+    ``C = C_ψL`` (1/s²). Integral action (beyond the paper): ``ki`` (1/s³) on
+    ``ξ = ∫ e_r dt`` (m s), ``r̈_s = r̈_L^d - k_d ė_r - k_p e_r - k_i ξ``, with
+    ``xi_rate`` its current rate (``e_r``, or 0 where anti-windup holds it).
+    Returns ``(U_d, q_zd, psi_L, V_L, Vdot_rhs, |E|)``.
     """
     _, q, _, qdot = cable_geometry(rQ, vQ, rL, vL)
     om = np.cross(q, qdot)
     mp = mQ + mL
     e = rL - refL[0]
     ev = vL - refL[1]
-    G0 = mp * (refL[2] - kd * ev - kp * e)
+    G0 = mp * (refL[2] - kd * ev - kp * e - ki * xi)
     G0[2] += mp * g
     Gq = G0[0] * q[0] + G0[1] * q[1] + G0[2] * q[2]
     aL = (Gq / mp) * q
     aL[2] -= g
-    G1 = mp * (refL[3] - kd * (aL - refL[2]) - kp * ev)
+    G1 = mp * (refL[3] - kd * (aL - refL[2]) - kp * ev - ki * xi_rate)
     G1q = G1[0] * q[0] + G1[1] * q[1] + G1[2] * q[2]
     G0qd = G0[0] * qdot[0] + G0[1] * qdot[1] + G0[2] * qdot[2]
     aLdot = ((G1q + G0qd) * q + Gq * qdot) / mp
-    G2 = mp * (refL[4] - kd * (aLdot - refL[3]) - kp * (aL - refL[2]))
+    # (ξ̈ = ė_r, except at the anti-windup bound, where the law is not differentiable)
+    G2 = mp * (refL[4] - kd * (aLdot - refL[3]) - kp * (aL - refL[2]) - ki * ev)
     Gj = np.empty((3, 3))
     Gj[0] = G0
     Gj[1] = G1

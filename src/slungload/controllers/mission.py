@@ -20,7 +20,11 @@ import numpy as np
 from numba import njit
 
 from slungload.controllers.attitude import attitude_control
-from slungload.controllers.load import load_thrust_command, reference_attitude_feedforward
+from slungload.controllers.load import (
+    integral_rate,
+    load_thrust_command,
+    reference_attitude_feedforward,
+)
 from slungload.controllers.position import thrust_direction_command
 from slungload.geometry import desired_rotation
 from slungload.models.design import allocate
@@ -45,11 +49,13 @@ from slungload.models.layout import (
     G_KEL,
     G_KER_1,
     G_KER_2,
+    G_KI_L,
     G_KL,
     G_KP_L,
     G_KP_Q,
     G_KR_1,
     G_KR_2,
+    G_XI_MAX,
     M_YAW,
     OMG,
     P_G,
@@ -66,6 +72,7 @@ from slungload.models.layout import (
     U_W,
     VL,
     VQ,
+    XI,
 )
 from slungload.trajectories import evaluate
 
@@ -117,6 +124,8 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
             u[U_QZD + i] = Rd[i, 2]
     else:
         refL = evaluate(ctrans, Ttrans, t - t_switch, 6)
+        xi = x[XI : XI + 3]
+        xi_rate = integral_rate(rL, refL[0], xi, Gn[G_XI_MAX])
         Ud, qzd, psiL, VL_, VLdot, EL = load_thrust_command(
             rQ,
             vQ,
@@ -132,6 +141,9 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
             Gn[G_KL],
             Gn[G_KEL],
             Gn[G_CL],
+            Gn[G_KI_L],
+            xi,
+            xi_rate,
         )
         Rd = desired_rotation(qzd, yaw)
         Omd, Omd_dot = reference_attitude_feedforward(refL, yaw, mQ, mL, L, g)

@@ -15,6 +15,8 @@ ROT        9      rotation R body->inertial, row-major (eq. 3)
 OMG        3      body angular velocity Omega (rad/s)
 RL         3      load position r_L (m)
 VL         3      load velocity (m/s)
+XI         3      integral of the load position error (m s)
+MOT        12     OS4 only: motor states
 =========  =====  ==================================================
 """
 
@@ -27,9 +29,10 @@ ROT = 6
 OMG = 15
 RL = 18
 VL = 21
-NX = 24
-MOT = 24  # OS4 only: 3 motor states per rotor (12), see models/os4.py
-NX_OS4 = 36
+XI = 24  # integral of the load position error (m s), integral action, 3
+NX = 27
+MOT = 27  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 39
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -90,7 +93,9 @@ G_CL = 9
 G_KR_2 = 10  # transport: attitude
 G_KER_2 = 11
 G_CR_2 = 12
-NG = 13
+G_KI_L = 13  # transport: integral gain on the load position error (1/s^3), 0 = off
+G_XI_MAX = 14  # anti-windup: bound on each component of the integral (m s)
+NG = 15
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

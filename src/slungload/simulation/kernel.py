@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload.controllers.load import integral_rate
 from slungload.controllers.mission import control
 from slungload.models.contact import (
     cable_geometry,
@@ -45,6 +46,8 @@ from slungload.models.layout import (
     F_GROUND,
     F_PHASE,
     F_TAUT,
+    G_KI_L,
+    G_XI_MAX,
     M_HOLD,
     M_TARGET,
     M_TTRANS,
@@ -78,9 +81,10 @@ from slungload.models.layout import (
     U_W,
     VL,
     VQ,
+    XI,
 )
 from slungload.models.plant import actual_rotors, rhs
-from slungload.trajectories import min_derivative_coefficients
+from slungload.trajectories import evaluate, min_derivative_coefficients
 
 # --- log row layout ----------------------------------------------------------
 L_T = 0
@@ -129,7 +133,17 @@ def deriv(t, x, flags, u, ctx, dx, diag):
     S = ctx[9]
     if S[S_CONT] != 0.0:
         controller(t, x, flags, ctx, u, diag)
-    return rhs(x, u[U_W : U_W + 4], u, P, int(S[S_MODEL]), flags[F_TAUT], flags[F_GROUND], dx)
+    T, N = rhs(x, u[U_W : U_W + 4], u, P, int(S[S_MODEL]), flags[F_TAUT], flags[F_GROUND], dx)
+    # the controller's integrator (integral action on the load error, transport, taut)
+    Gn = ctx[7]
+    for i in range(3):
+        dx[XI + i] = 0.0
+    if Gn[G_KI_L] > 0.0 and flags[F_PHASE] == 1 and flags[F_TAUT] == 1:
+        ref0 = evaluate(ctx[3], ctx[4], t - ctx[0], 0)[0]
+        rate = integral_rate(x[RL : RL + 3], ref0, x[XI : XI + 3], Gn[G_XI_MAX])
+        for i in range(3):
+            dx[XI + i] = rate[i]
+    return T, N
 
 
 @njit(cache=True)

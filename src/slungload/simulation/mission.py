@@ -168,18 +168,25 @@ def fly(
     poll_s: float = 0.1,
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,
     controller: str = "mission",
+    plant: Mission | None = None,
 ) -> FlightResult:
     """Fly mission ``m`` on the fast compiled path and return the result.
 
-    ``model`` is ``"design"`` (eqs. 1-10) or ``"slow"`` (ideal attitude, Sec. 4.4).
+    ``model`` is ``"os4"`` (the evaluation model), ``"design"`` (eqs. 1-10) or
+    ``"slow"`` (the design model with ideal attitude, Sec. 4.4).
     ``progress(t_s, t_end_s)``, if given, is called about every ``poll_s`` seconds of
     wall time while the compiled core runs in a worker thread (it releases the GIL).
     ``initial_state = (x0, flags0)`` starts from any state (layouts in
     :mod:`slungload.models.layout`; with ``flags0[F_PHASE] == 1`` the transport path
     starts at t = 0 from the load's position). ``controller`` is ``"mission"`` (the
     paper's laws) or ``"cut"`` (rotors held at their lower speed limit).
+    ``plant``: a mission whose physical parameters (masses, cable, inertia, rotor
+    factors, OS4 settings) the plant uses instead of ``m``'s, which the controller
+    keeps as its model (mismatch studies).
     """
     a = pack(m, model)
+    if plant is not None:
+        a["P"] = plant_parameters(plant, model)
     if initial_state is not None:
         x0, flags0 = initial_state
         nx = a["x0"].shape[0]

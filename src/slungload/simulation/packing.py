@@ -99,6 +99,8 @@ def gain_vector(m: Mission) -> np.ndarray:
     G[ly.G_KR_2] = tg["k_psi_R"]
     G[ly.G_KER_2] = tg["k_E_psi_R"]
     G[ly.G_CR_2] = tg["C_psi_R"]
+    G[ly.G_KI_L] = tg["k_i"]
+    G[ly.G_XI_MAX] = tg["integral_limit"]
     return G
 
 
