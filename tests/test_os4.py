@@ -108,7 +108,7 @@ def integrate_motor(P, w_from, w_to, t_end=1.5):
 
 
 def test_identified_motor_step_has_its_steady_gain_and_time_constant():
-    m = default_mission().with_updates({"os4.quantise": False})
+    m = default_mission().with_updates({"os4.quantise": False, "os4.motor_dc_gain": "identified"})
     P = os4_parameters(m)
     t, w = integrate_motor(P, 200.0, 250.0)
     # the steady state is the DC gain 39451/42107 = 0.937 of the byte step
@@ -121,6 +121,10 @@ def test_identified_motor_step_has_its_steady_gain_and_time_constant():
     frac = (w - w[0]) / (w[-1] - w[0])
     t63 = t[np.argmax(frac >= 0.632)]
     assert 0.05 < t63 < 0.2, t63
+    # with the default unity steady gain the motor reaches the commanded speed
+    Pu = os4_parameters(default_mission().with_updates({"os4.quantise": False}))
+    _, wu = integrate_motor(Pu, 200.0, 250.0)
+    assert wu[-1] == pytest.approx(250.0, abs=0.05)
 
 
 def test_first_order_motor_has_the_stated_time_constant_and_unit_gain():

@@ -195,6 +195,12 @@ def test_diverging_run_reported_and_others_kept(repro):
     assert rep.runs[0].ok
     dnr = section(md, DNR)
     assert f"design-wild: the flight stopped ({wild.status})" in dnr
+    # a remark about the end of a completed transport is not judged on a run that blew up
+    z = next(c for c in wild.checks if c.key == "final_z_error")
+    assert z.meets is None and z.finding is None
+    sec = section(md, "## Run design-wild")
+    assert table_cell(sec, "transport: final load error (z component; norm)", 3) == "not judged"
+    assert not [s for s in dnr.splitlines() if s.startswith("- design-wild: the final z")]
 
 
 def test_unmet_bound_gives_a_sentence_and_met_bound_none(repro):

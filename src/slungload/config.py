@@ -408,6 +408,12 @@ class OS4(BaseModel):
         "no unit",
         "motor dynamics: [S1]'s identified transfer function, a first-order lag, or none",
     )
+    motor_dc_gain: Literal["unity", "identified"] = _field(
+        "unity",
+        "no unit",
+        'steady gain of the transfer-function motor: "unity" = the commanded speed is'
+        ' reached ("achieved with a delay", paper Sec. 5), "identified" = [S1]\'s 0.937',
+    )
     motor_time_constant: StrictFloat = _field(
         0.12,
         "s",

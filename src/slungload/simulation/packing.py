@@ -72,7 +72,10 @@ def os4_parameters(m: Mission) -> np.ndarray:
     P[ly.P_BINMAX] = min(ae["byte_range"][1], top)
     P[ly.P_WMIN] = ae["byte_slope"] * P[ly.P_BINMIN] - ae["byte_shift"]
     P[ly.P_WMAX] = ae["byte_slope"] * P[ly.P_BINMAX] - ae["byte_shift"]
-    P[ly.P_TF : ly.P_TF + 6] = ae["motor_tf"]
+    tf = np.array(ae["motor_tf"], float)
+    if o.motor_dc_gain == "unity":
+        tf[:3] *= tf[5] / tf[2]  # numerator scaled so that G(0) = 1
+    P[ly.P_TF : ly.P_TF + 6] = tf
     return P
 
 
