@@ -2,7 +2,7 @@
 
     python benchmarks/bench_mission.py [--repeat N] [--skip-cold]
 
-Reports, for the design model:
+Reports, for the design and the OS4 model:
 - cold first run: a fresh process with an empty numba cache (compilation included);
 - cached first run: a fresh process with the cache already written;
 - warm run: the compiled kernel alone, median of N runs in one process;
@@ -25,7 +25,7 @@ CHILD = """
 import time
 t0 = time.perf_counter()
 from slungload import default_mission, fly
-r = fly(default_mission())
+r = fly(default_mission(), model="design")
 assert r.ok, r.status
 print(time.perf_counter() - t0)
 """
@@ -33,8 +33,9 @@ print(time.perf_counter() - t0)
 
 def first_run(cache_dir: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True
+    )
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -50,8 +51,10 @@ def main() -> None:
     from slungload.simulation import kernel as kn
     from slungload.simulation.mission import log_capacity, pack
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, numpy {np.__version__}"
+    )
     if not args.skip_cold:
         with tempfile.TemporaryDirectory() as d:
             cold = first_run(d)
@@ -60,29 +63,46 @@ def main() -> None:
         print(f"first run, compile cache present: {cached:8.2f} s")
 
     m = default_mission()
-    fly(m)  # compile / load
-    a = pack(m)
-    log = np.full((log_capacity(m), kn.NLOG), np.nan)
-    events = np.zeros((kn.MAX_EVENTS, kn.NE))
-    prog = np.zeros(2)
-    kernel_times, fly_times = [], []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        kn.simulate(a["x0"], a["flags0"], a["cpull"], float(a["Tpull"]), a["P"], a["Pc"],
-                    a["Gn"], a["M"], a["S"], log, events, prog)
-        kernel_times.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        r = fly(m)
-        fly_times.append(time.perf_counter() - t0)
-    sim_s = r.t_final
-    k = statistics.median(kernel_times)
-    f = statistics.median(fly_times)
-    steps = int(round(sim_s / m.integration.control_period))
-    print(f"paper mission, design model, {sim_s:.0f} s simulated, {steps} control periods "
-          f"at {1 / m.integration.control_period:.0f} Hz")
-    print(f"warm kernel (median of {args.repeat}):   {k * 1e3:8.1f} ms  "
-          f"({sim_s / k:,.0f}x real time, {steps / k:,.0f} steps/s)")
-    print(f"warm fly() call (median):          {f * 1e3:8.1f} ms")
+    for model in ("design", "os4"):
+        fly(m, model=model)  # compile / load
+        a = pack(m, model)
+        log = np.full((log_capacity(m), kn.NLOG), np.nan)
+        events = np.zeros((kn.MAX_EVENTS, kn.NE))
+        prog = np.zeros(2)
+        kernel_times, fly_times = [], []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            kn.simulate(
+                a["x0"],
+                a["flags0"],
+                a["cpull"],
+                float(a["Tpull"]),
+                a["P"],
+                a["Pc"],
+                a["Gn"],
+                a["M"],
+                a["S"],
+                log,
+                events,
+                prog,
+            )
+            kernel_times.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            r = fly(m, model=model)
+            fly_times.append(time.perf_counter() - t0)
+        sim_s = r.t_final
+        k = statistics.median(kernel_times)
+        f = statistics.median(fly_times)
+        steps = int(round(sim_s / m.integration.control_period))
+        print(
+            f"paper mission, {model} model, published gains: {sim_s:.1f} s simulated, "
+            f"{steps} control periods at {1 / m.integration.control_period:.0f} Hz"
+        )
+        print(
+            f"  warm kernel (median of {args.repeat}): {k * 1e3:8.1f} ms  "
+            f"({sim_s / k:,.0f}x real time, {steps / k:,.0f} steps/s)"
+        )
+        print(f"  warm fly() call (median):       {f * 1e3:8.1f} ms")
 
 
 if __name__ == "__main__":
