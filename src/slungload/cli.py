@@ -205,6 +205,15 @@ def mission_cmd() -> None:
     sys.stdout.write(mission_to_toml(default_mission()))
 
 
+def _register_commands() -> None:
+    from slungload.analysis.report import reproduce_command
+
+    app.command("reproduce")(reproduce_command)
+
+
+_register_commands()
+
+
 def main() -> None:  # pragma: no cover
     app()
 
