@@ -19,8 +19,8 @@ from slungload.config import Gains, gains_to_toml, load_gains, load_mission
 from slungload.gainsets import load_gain_set, with_gains
 from slungload.tuning import (
     CONDITION_WEIGHT,
-    FAIL_PENALTY,
     PULL_KEYS,
+    fail_penalty,
     objective,
     tune,
     tune_command,
@@ -166,8 +166,27 @@ def test_objective_penalties(short_mission):
     }
     assert objective(cond, "pull", short_mission) == pytest.approx(0.01 + 0.5 * CONDITION_WEIGHT)
     failed = {**ok, "status": "diverged: ...", "t_final_s": 3.0}
-    assert objective(failed, "pull", short_mission) == pytest.approx(0.01 + 1.5 * FAIL_PENALTY)
-    assert math.isfinite(objective({"status": "crashed", "t_final_s": 0.0}, "both", short_mission))
+    expected = 0.01 + 1.5 * fail_penalty(short_mission)  # half the mission not flown
+    assert objective(failed, "pull", short_mission) == pytest.approx(expected)
+    # a failed run costs more than any run that is ok, however large its error
+    assert fail_penalty(short_mission) >= 2 * short_mission.integration.divergence_limit
+    huge = {**ok, "transport": {**ok["transport"], "max_load_error_m": 50.0}}
+    assert objective(huge, "transport", short_mission) == pytest.approx(50.0)
+    crashed = objective({"status": "crashed", "t_final_s": 0.0}, "both", short_mission)
+    assert math.isfinite(crashed) and crashed > objective(huge, "both", short_mission)
+
+
+def test_both_tunes_pull_then_transport_and_keeps_other_fields(short_mission, poor_start):
+    g = poor_start.model_dump()
+    g["transport"].update(k_i=0.5, integral_limit=0.3)  # not searched: kept as given
+    start = Gains.model_validate(g)
+    r = tune(short_mission, model="design", phase="both", start=start, max_evals=4, seed=0)
+    assert [s.phase for s in r.stages] == ["pull", "transport"]
+    assert [s.evaluations for s in r.stages] == [4, 4] and r.evaluations == 8
+    assert r.gains.transport.k_i == 0.5 and r.gains.transport.integral_limit == 0.3
+    assert r.stages[1].gains.pull == r.stages[0].gains.pull == r.gains.pull
+    assert r.start_value == objective(r.start_metrics, "both", short_mission)
+    assert r.value == objective(r.metrics, "both", short_mission) <= r.start_value
 
 
 def test_tune_rejects_bad_arguments(short_mission):

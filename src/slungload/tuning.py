@@ -6,8 +6,10 @@ pull-phase quadrotor error stays under 4 cm and the transport load error under 2
 plant model once per evaluation and minimises
 
     objective = max tracking error of the phase (m)
-              + FAIL_PENALTY (+ FAIL_PENALTY x the fraction of the mission not flown)
-                                        if the run is not ok (diverged, chattering, ...)
+              + P (1 + the fraction of the mission not flown)
+                        if the run is not ok (diverged, chattering, ...), where
+                        P = FAIL_PENALTY_FACTOR x integration.divergence_limit exceeds
+                        the error of any run that is ok
               + ROTOR_LIMIT_WEIGHT x (longest time a rotor sits at a speed limit
                                       in the phase - ROTOR_LIMIT_GRACE_S)+
               + CONDITION_WEIGHT x shortfall of each of the paper's sufficient
@@ -51,6 +53,7 @@ __all__ = [
     "PHASES",
     "StageResult",
     "TuneResult",
+    "fail_penalty",
     "objective",
     "tune",
     "tune_command",
@@ -59,15 +62,27 @@ __all__ = [
 
 PHASES = ("pull", "transport", "both")
 
-#: tuned gains of each phase, in the order of the gain tables
-PULL_KEYS: tuple[str, ...] = tuple(PullGains.model_fields)
-TRANSPORT_KEYS: tuple[str, ...] = tuple(TransportGains.model_fields)
+#: tuned gains of each phase (Tables 1 and 2); any other field (e.g. the transport
+#: integral gain k_i, off by default) keeps its start value
+PULL_KEYS: tuple[str, ...] = ("k_p", "k_d", "k_psi_R", "k_E_psi_R", "C_psi_R", "epsilon")
+TRANSPORT_KEYS: tuple[str, ...] = (
+    "k_p",
+    "k_d",
+    "k_psi_L",
+    "k_E_psi_L",
+    "C_psi_L",
+    "k_psi_R",
+    "k_E_psi_R",
+    "C_psi_R",
+    "epsilon",
+)
+assert set(PULL_KEYS) <= set(PullGains.model_fields)
+assert set(TRANSPORT_KEYS) <= set(TransportGains.model_fields)
 
-#: a run that is not ok costs at least this (m), plus as much again times the share
-#: of the mission it did not fly
-FAIL_PENALTY = 10.0
-#: cap on a tracking error entering the objective (m)
-ERROR_CAP = 10.0
+#: a run that is not ok costs at least FAIL_PENALTY_FACTOR x integration.divergence_limit
+#: (m; more than the error of any run that stays within the limit), plus as much again
+#: times the share of the mission it did not fly
+FAIL_PENALTY_FACTOR = 2.0
 #: a rotor may sit at a speed limit this long without a penalty (s)
 ROTOR_LIMIT_GRACE_S = 0.05
 #: penalty per second at a rotor limit beyond the grace time (m/s)
@@ -150,10 +165,10 @@ def _shortfall(cond: dict[str, Any] | None) -> float:
     return float(min(max((rhs - lhs) / rhs, 0.0), 1.0))
 
 
-def _phase_terms(metrics: dict[str, Any], phase: str) -> float:
+def _phase_terms(metrics: dict[str, Any], phase: str, worst: float) -> float:
     part = metrics.get(phase) or {}
     err = part.get(PHASE_ERROR[phase])
-    err = ERROR_CAP if err is None or not math.isfinite(err) else min(float(err), ERROR_CAP)
+    err = worst if err is None or not math.isfinite(err) else min(float(err), worst)
     limit = float(part.get("longest_time_at_rotor_limit_s") or 0.0)
     rotor = ROTOR_LIMIT_WEIGHT * max(limit - ROTOR_LIMIT_GRACE_S, 0.0)
     conds = metrics.get("conditions") or {}
@@ -161,17 +176,23 @@ def _phase_terms(metrics: dict[str, Any], phase: str) -> float:
     return err + rotor + cond
 
 
+def fail_penalty(mission: Mission) -> float:
+    """The least extra cost (m) of a run that is not ok."""
+    return FAIL_PENALTY_FACTOR * mission.integration.divergence_limit
+
+
 def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
     """The objective (m) of a flight's ``metrics`` for ``phase`` (see the module doc)."""
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     phases = ("pull", "transport") if phase == "both" else (phase,)
-    value = sum(_phase_terms(metrics, p) for p in phases)
+    worst = 2.0 * mission.integration.divergence_limit  # no error of a run within the limit
+    value = sum(_phase_terms(metrics, p, worst) for p in phases)
     if not str(metrics.get("status", "")).startswith("ok"):
         total = mission.pull.duration + mission.transport.duration + mission.transport.hold
         flown = float(metrics.get("t_final_s") or 0.0)
         missed = min(max(1.0 - flown / total, 0.0), 1.0) if total > 0 else 1.0
-        value += FAIL_PENALTY * (1.0 + missed)
+        value += fail_penalty(mission) * (1.0 + missed)
     return float(value)
 
 
@@ -515,7 +536,7 @@ def tune_command(
     ] = "both",
     start: Annotated[
         str,
-        typer.Option("--start", help="start gains: a gain set name or a TOML file with [gains]"),
+        typer.Option("--start", help="start gains: a gain set name or a gain TOML file"),
     ] = "paper",
     max_evals: Annotated[int, typer.Option("--max-evals", help="flights per tuned phase")] = 200,
     seed: Annotated[int, typer.Option("--seed", help="seed of the search")] = 0,
