@@ -207,7 +207,9 @@ def mission_cmd() -> None:
 
 def _register_commands() -> None:
     from slungload.analysis.report import reproduce_command
+    from slungload.tuning import tune_command
 
+    app.command("tune")(tune_command)
     app.command("reproduce")(reproduce_command)
 
 
