@@ -54,6 +54,7 @@ __all__ = [
     "PullGains",
     "PullSection",
     "Quadrotor",
+    "Sensors",
     "Surface",
     "TransportGains",
     "TransportSection",
@@ -377,6 +378,33 @@ class Integration(BaseModel):
     )
 
 
+class Sensors(BaseModel):
+    """What the controller measures: the true state, delayed and with white noise."""
+
+    model_config = _CONFIG
+
+    delay: StrictFloat = _field(
+        0.0,
+        "s",
+        "sensor delay, rounded to whole control periods ([S1]: 4.5-8 ms)",
+        ge=0.0,
+        le=0.2,
+    )
+    noise_position: StrictFloat = _field(
+        0.0, "m", "standard deviation of the position noise (quadrotor and load)", ge=0.0
+    )
+    noise_velocity: StrictFloat = _field(
+        0.0, "m/s", "standard deviation of the velocity noise (quadrotor and load)", ge=0.0
+    )
+    noise_attitude: StrictFloat = _field(
+        0.0, "rad", "standard deviation of the attitude noise (small rotation)", ge=0.0
+    )
+    noise_rate: StrictFloat = _field(
+        0.0, "rad/s", "standard deviation of the body-rate noise ([S1]: 1e-2)", ge=0.0
+    )
+    seed: StrictInt = _field(0, "no unit", "seed of the sensor noise", ge=0)
+
+
 class Environment(BaseModel):
     """The environment."""
 
@@ -457,6 +485,7 @@ class Mission(BaseModel):
     )
     environment: Environment = Field(default_factory=Environment, description="environment")
     os4: OS4 = Field(default_factory=OS4, description="the OS4 evaluation model")
+    sensors: Sensors = Field(default_factory=Sensors, description="sensor delay and noise")
 
     @model_validator(mode="after")
     def _check(self) -> Mission:

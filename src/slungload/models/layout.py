@@ -120,7 +120,13 @@ S_MODEL = 8  # plant model id, see MODEL_*
 S_VREST = 9  # below this lift-off speed (m/s) a jerk leaves the load resting
 S_TAUTTOL = 10  # at the end of the pull, a gap below this (m) counts as taut
 S_CTRL = 11  # controller: CTRL_MISSION or CTRL_CUT
-NS = 12
+S_DELAY = 12  # sensor delay in control periods
+S_NPOS = 13  # sensor noise standard deviations: position (m), velocity (m/s),
+S_NVEL = 14  # attitude (rad), body rate (rad/s)
+S_NATT = 15
+S_NRATE = 16
+S_SEED = 17  # seed of the sensor noise
+NS = 18
 
 CTRL_MISSION = 0  # the paper's hybrid controller (controllers.mission)
 CTRL_CUT = 1  # thrust cut: rotors held at their lower speed limit

@@ -84,6 +84,7 @@ from slungload.models.layout import (
     XI,
 )
 from slungload.models.plant import actual_rotors, rhs
+from slungload.models.sensors import measure, sensors_active, start_sensors
 from slungload.trajectories import evaluate, min_derivative_coefficients
 
 # --- log row layout ----------------------------------------------------------
@@ -440,8 +441,10 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         t_switch = 0.0
         ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
     ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S)
+    sensed = sensors_active(S)
+    sensor_buf = start_sensors(x, S)
 
-    controller(t, x, flags, ctx, u, diag)
+    controller(t, measure(x, sensor_buf, 0, S), flags, ctx, u, diag)
     row = log_state(log, row, t, x, flags, u, ctx)
     done = False
     while not done:
@@ -517,12 +520,14 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, log, events, progress):
         tick += 1
         progress[0] = t
         progress[1] = t_end
-        controller(t, x, flags, ctx, u, diag)
+        controller(t, measure(x, sensor_buf, tick, S), flags, ctx, u, diag)
         if row < log.shape[0]:
-            # the controller has just filled diag for this very state: log it as is
-            T, N = deriv(t, x, flags, u, ctx, dx_tick, diag_tick)
-            write_row(log, row, t, x, flags, u, diag, T, N, ctx)
-            row += 1
+            if sensed:  # log the errors of the true state, not of the measured one
+                row = log_state(log, row, t, x, flags, u, ctx)
+            else:  # the controller has just filled diag for this very state
+                T, N = deriv(t, x, flags, u, ctx, dx_tick, diag_tick)
+                write_row(log, row, t, x, flags, u, diag, T, N, ctx)
+                row += 1
         else:
             status = ST_LOGFULL
             done = True

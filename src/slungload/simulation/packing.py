@@ -137,6 +137,13 @@ def settings_vector(m: Mission, model: str) -> np.ndarray:
     S[ly.S_MODEL] = MODEL_IDS[model]
     S[ly.S_VREST] = i.resting_speed
     S[ly.S_TAUTTOL] = i.taut_tolerance
+    sn = m.sensors
+    S[ly.S_DELAY] = round(sn.delay / i.control_period)
+    S[ly.S_NPOS] = sn.noise_position
+    S[ly.S_NVEL] = sn.noise_velocity
+    S[ly.S_NATT] = sn.noise_attitude
+    S[ly.S_NRATE] = sn.noise_rate
+    S[ly.S_SEED] = sn.seed
     return S
 
 

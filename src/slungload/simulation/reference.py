@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 
 from slungload.config import Mission
 from slungload.models import layout as ly
+from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
 from slungload.simulation.mission import FlightResult, build_result, pack
 
@@ -67,7 +68,8 @@ def fly_reference(
         t_switch = 0.0
         ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
     ctx = context()
-    kn.controller(t, x, flags, ctx, u, diag)
+    sensor_buf = start_sensors(x, S)
+    kn.controller(t, measure(x, sensor_buf, 0, S), flags, ctx, u, diag)
     log(t)
     done = False
     while not done:
@@ -130,7 +132,7 @@ def fly_reference(
         if done:
             break
         tick += 1
-        kn.controller(t, x, flags, ctx, u, diag)
+        kn.controller(t, measure(x, sensor_buf, tick, S), flags, ctx, u, diag)
         log(t)
     if rows[-1][kn.L_T] != t or status != ly.ST_OK:
         log(t)
