@@ -15,11 +15,15 @@ from slungload.config import Gains, Mission, MissionError, load_gains
 #: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
 BUILTIN: dict[str, str | None] = {
     "paper": None,
+    # `slungload tune --model os4 --phase both` on the paper's mission, two rounds of
+    # 150 flights per phase from a slow hand-picked start (the header of the file says
+    # what it measured); see docs/reproduction.md
+    "os4-tuned": "os4-tuned.toml",
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
 #: paper's mission; "paper" until a tuned set is shipped)
-DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper"}
+DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-tuned"}
 
 
 def gain_set_names() -> list[str]:

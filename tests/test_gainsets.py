@@ -1,0 +1,35 @@
+"""Built-in gain sets and what the shipped OS4 set achieves (measured, not promised)."""
+
+from __future__ import annotations
+
+import pytest
+
+from slungload import default_mission, fly
+from slungload.config import MissionError
+from slungload.gainsets import BUILTIN, DEFAULT_FOR_MODEL, load_gain_set, with_gains
+
+
+def test_every_builtin_set_loads_and_paper_is_tables_1_and_2():
+    for name in BUILTIN:
+        load_gain_set(name)
+    g = load_gain_set("paper")
+    assert g.pull.k_p == 40 and g.transport.k_psi_R == 28.1 and g.table_values == "K"
+    assert DEFAULT_FOR_MODEL["os4"] == "os4-tuned"
+    with pytest.raises(MissionError, match="--gains"):
+        load_gain_set("nope")
+
+
+def test_shipped_os4_set_beats_the_published_gains_on_os4():
+    m = default_mission()
+    tuned = fly(with_gains(m, load_gain_set("os4-tuned")), model="os4").metrics()
+    paper = fly(with_gains(m, load_gain_set("paper")), model="os4").metrics()
+    assert tuned["status"] == "ok"
+    # the paper's transport bound holds; its 4 cm pull bound does not (5.2 cm measured,
+    # docs/reproduction.md), so pin what the set does rather than what we wish
+    assert tuned["transport"]["max_load_error_m"] < 0.25
+    assert tuned["pull"]["max_quad_error_m"] < 0.06
+    assert tuned["pull"]["max_quad_error_m"] < 0.1 * paper["pull"]["max_quad_error_m"]
+    assert tuned["transport"]["max_load_error_m"] < 0.1 * paper["transport"]["max_load_error_m"]
+    # rotors never sit at their limits for more than a moment
+    assert tuned["pull"]["longest_time_at_rotor_limit_s"] <= 0.05
+    assert tuned["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
