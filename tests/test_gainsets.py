@@ -14,7 +14,7 @@ def test_every_builtin_set_loads_and_paper_is_tables_1_and_2():
         load_gain_set(name)
     g = load_gain_set("paper")
     assert g.pull.k_p == 40 and g.transport.k_psi_R == 28.1 and g.table_values == "K"
-    assert DEFAULT_FOR_MODEL["os4"] == "os4-tuned"
+    assert DEFAULT_FOR_MODEL["os4"] == "os4-tuned-integral"
     with pytest.raises(MissionError, match="--gains"):
         load_gain_set("nope")
 
@@ -33,3 +33,13 @@ def test_shipped_os4_set_beats_the_published_gains_on_os4():
     # rotors never sit at their limits for more than a moment
     assert tuned["pull"]["longest_time_at_rotor_limit_s"] <= 0.05
     assert tuned["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
+
+
+def test_integral_action_on_the_shipped_set_brings_the_final_error_under_a_centimetre():
+    m = default_mission()
+    r = fly(with_gains(m, load_gain_set("os4-tuned-integral")), model="os4")
+    mt = r.metrics()
+    assert mt["gains"]["transport"]["k_i"] == 15.0
+    assert mt["transport"]["final_load_error_m"] < 0.01
+    assert mt["transport"]["max_load_error_m"] < 0.05
+    assert mt["transport"]["longest_time_at_rotor_limit_s"] <= 0.05

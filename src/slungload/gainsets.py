@@ -19,11 +19,13 @@ BUILTIN: dict[str, str | None] = {
     # 150 flights per phase from a slow hand-picked start (the header of the file says
     # what it measured); see docs/reproduction.md
     "os4-tuned": "os4-tuned.toml",
+    # os4-tuned plus integral action on the load error (k_i = 15 1/s^3, scanned)
+    "os4-tuned-integral": "os4-tuned-integral.toml",
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
 #: paper's mission; "paper" until a tuned set is shipped)
-DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-tuned"}
+DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-tuned-integral"}
 
 
 def gain_set_names() -> list[str]:
