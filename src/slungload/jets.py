@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from slungload.geometry import skew_vee
+from slungload.geometry import hat, skew_vee
 
 __all__ = [
     "jet_mul",
@@ -182,13 +182,7 @@ def rotation_jet_omega(
         ``(Omega, Omega_dot)``, shapes (3,), in rad/s and rad/s^2, body frame.
     """
     Omega = skew_vee(R0.T @ R1)
-    W = np.zeros((3, 3))
-    W[0, 1] = -Omega[2]
-    W[0, 2] = Omega[1]
-    W[1, 0] = Omega[2]
-    W[1, 2] = -Omega[0]
-    W[2, 0] = -Omega[1]
-    W[2, 1] = Omega[0]
+    W = hat(Omega)
     # hat(Omega)^2 is symmetric, so after taking the skew part it only matters in exact
     # arithmetic; it is subtracted so the argument is skew as in the formula above.
     Omega_dot = skew_vee(2.0 * (R0.T @ R2) - W @ W)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload.geometry import hat
 from slungload.models.layout import (
     OMG,
     RL,
@@ -65,13 +66,7 @@ def measure(x, buf, tick, S):
         for i in range(3):
             a[i] = sa * np.random.standard_normal()
         th = np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-        K = np.zeros((3, 3))
-        K[0, 1] = -a[2]
-        K[0, 2] = a[1]
-        K[1, 0] = a[2]
-        K[1, 2] = -a[0]
-        K[2, 0] = -a[1]
-        K[2, 1] = a[0]
+        K = hat(a)
         E = np.eye(3)
         if th > 0.0:
             E = E + (np.sin(th) / th) * K + ((1.0 - np.cos(th)) / (th * th)) * (K @ K)
