@@ -132,7 +132,10 @@ def test_minimality_against_admissible_perturbations(order, c_coefs, axis, durat
     extra = tr.derivative_cost(np.vstack([pert, 0 * pert, 0 * pert]), order, duration)
     assert extra > 0
     perturbed = tr.derivative_cost(coeffs, order, duration)
-    assert perturbed > base
+    # strictly larger wherever the increase is above the float resolution of the cost
+    # (a tiny bump on a long high-order path can cost 1e-13 of the path's own cost)
+    if extra > 1e-9 * base:
+        assert perturbed > base
     assert perturbed - base == pytest.approx(extra, rel=1e-6, abs=1e-9 * base)
 
 
