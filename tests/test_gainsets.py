@@ -24,10 +24,9 @@ def test_shipped_os4_set_beats_the_published_gains_on_os4():
     tuned = fly(with_gains(m, load_gain_set("os4-tuned")), model="os4").metrics()
     paper = fly(with_gains(m, load_gain_set("paper")), model="os4").metrics()
     assert tuned["status"] == "ok"
-    # the paper's transport bound holds; its 4 cm pull bound does not (5.2 cm measured,
-    # docs/reproduction.md), so pin what the set does rather than what we wish
+    # both of the paper's bounds hold (measured 22.5 mm and 99 mm, docs/reproduction.md)
     assert tuned["transport"]["max_load_error_m"] < 0.25
-    assert tuned["pull"]["max_quad_error_m"] < 0.06
+    assert tuned["pull"]["max_quad_error_m"] < 0.04
     assert tuned["pull"]["max_quad_error_m"] < 0.1 * paper["pull"]["max_quad_error_m"]
     assert tuned["transport"]["max_load_error_m"] < 0.1 * paper["transport"]["max_load_error_m"]
     # rotors never sit at their limits for more than a moment

@@ -15,9 +15,9 @@ from slungload.config import Gains, Mission, MissionError, load_gains
 #: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
 BUILTIN: dict[str, str | None] = {
     "paper": None,
-    # `slungload tune --model os4 --phase both` on the paper's mission, two rounds of
-    # 150 flights per phase from a slow hand-picked start (the header of the file says
-    # what it measured); see docs/reproduction.md
+    # `slungload tune --model os4` on the paper's mission, three rounds from a slow
+    # hand-picked start (the header of the file says what each measured);
+    # see docs/reproduction.md
     "os4-tuned": "os4-tuned.toml",
     # os4-tuned plus integral action on the load error (k_i = 15 1/s^3, scanned)
     "os4-tuned-integral": "os4-tuned-integral.toml",
