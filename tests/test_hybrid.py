@@ -73,6 +73,10 @@ def test_thrust_cut_makes_the_cable_go_slack(paper_mission):
     assert ts["mode"][-1] == 0, kinds  # slack at the end
     assert np.max(np.abs(ts["tension"][ts["mode"] == 1])) < 1e-9  # free fall: no load on the cable
     assert cable_length(ts)[-1] < m.cable.length - 0.1
+    # a landing slackens the cable without a tension event: still a slack episode
+    assert "slack" not in kinds
+    assert r.metrics()["transport"]["slack_episodes"] >= 1
+    assert r.metrics()["transport"]["landings"] == kinds.count("landing")
 
 
 def test_load_never_sinks_into_the_surface_and_lands_inelastically(paper_mission):

@@ -67,7 +67,11 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
     tr = phase == 1
     taut_events = [e for e in result.events if e.kind == "taut"]
     first_taut = taut_events[0] if taut_events else None
-    slack_in_transport = [e for e in result.events if e.kind == "slack" and e.t > result.t_switch]
+    # every taut -> slack change in transport counts, whatever caused it (tension reaching
+    # zero, or a landing that slackens the cable)
+    mode_tr = ts["mode"][phase == 1]
+    slack_episodes = int(np.sum((mode_tr[:-1] == 1) & (mode_tr[1:] == 0)))
+    landings = [e for e in result.events if e.kind == "landing" and e.t >= result.t_switch]
     gains_p = m.gains.pull_effective()
     gains_t = m.gains.transport_effective()
     wmax, wmin = m.quadrotor.rotor_speed_max, m.quadrotor.rotor_speed_min
@@ -128,7 +132,8 @@ def compute_metrics(result: FlightResult) -> dict[str, Any]:
             else None,
             "max_psi_L": _nanmax(ts["psi_L"][tr]),
             "max_psi_R": _nanmax(ts["psi_R"][tr]),
-            "slack_episodes": len(slack_in_transport),
+            "slack_episodes": slack_episodes,
+            "landings": len(landings),
             "max_rotor_speed_rad_s": _nanmax(w[tr].ravel()),
             "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w[tr], wmax, wmin)
             if tr.any()
