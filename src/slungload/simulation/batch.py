@@ -1,0 +1,48 @@
+"""Fly many missions at once on the compiled fast path, on all cores.
+
+The compiled kernel releases the GIL, so a pool of threads runs one flight per core
+with no copies of the model or pickling; each flight owns its arrays, and a batch
+gives exactly the results the single runs give (tests/test_batch.py).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+from slungload.config import Mission
+from slungload.simulation.mission import FlightResult, fly
+
+
+def fly_batch(
+    missions: Sequence[Mission],
+    model: str = "design",
+    jobs: int | None = None,
+    plants: Sequence[Mission | None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[FlightResult]:
+    """Fly every mission of ``missions`` on ``model``; results in the same order.
+
+    ``jobs``: worker threads (default: the number of cores). ``plants``: per-mission
+    plant parameters (see :func:`slungload.fly`). ``progress(done, total)`` is called
+    as flights finish. A flight that diverges is returned with its status; it does not
+    stop the others.
+    """
+    n = len(missions)
+    if plants is not None and len(plants) != n:
+        raise ValueError(f"plants: must have one entry per mission ({n}), got {len(plants)}")
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ValueError(f"jobs: must be >= 1 (got {jobs})")
+    results: list[FlightResult | None] = [None] * n
+
+    def one(i: int) -> int:
+        results[i] = fly(missions[i], model=model, plant=None if plants is None else plants[i])
+        return i
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for done, _ in enumerate(pool.map(one, range(n)), start=1):
+            if progress is not None:
+                progress(done, n)
+    return [r for r in results if r is not None]
