@@ -49,7 +49,7 @@ def main() -> None:
 
     from slungload import default_mission, fly
     from slungload.simulation import kernel as kn
-    from slungload.simulation.mission import log_capacity, pack
+    from slungload.simulation.mission import kernel_args, pack
 
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -65,27 +65,11 @@ def main() -> None:
     m = default_mission()
     for model in ("design", "os4"):
         fly(m, model=model)  # compile / load
-        a = pack(m, model)
-        log = np.full((log_capacity(m), kn.NLOG), np.nan)
-        events = np.zeros((kn.MAX_EVENTS, kn.NE))
-        prog = np.zeros(2)
+        kargs = kernel_args(m, pack(m, model))
         kernel_times, fly_times = [], []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            kn.simulate(
-                a["x0"],
-                a["flags0"],
-                a["cpull"],
-                float(a["Tpull"]),
-                a["P"],
-                a["Pc"],
-                a["Gn"],
-                a["M"],
-                a["S"],
-                log,
-                events,
-                prog,
-            )
+            kn.simulate(*kargs)
             kernel_times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             r = fly(m, model=model)

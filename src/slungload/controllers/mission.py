@@ -119,9 +119,6 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
         CR = Gn[G_CR_1]
         for i in range(3):
             diag[D_RQD + i] = ref[0, i]
-        u[U_UD] = U
-        for i in range(3):
-            u[U_QZD + i] = Rd[i, 2]
     else:
         refL = evaluate(ctrans, Ttrans, t - t_switch, 6)
         xi = x[XI : XI + 3]
@@ -157,10 +154,11 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
         diag[D_VL] = VL_
         diag[D_VLDOT] = VLdot
         diag[D_EL] = EL
-        u[U_UD] = Ud
-        for i in range(3):
-            u[U_QZD + i] = qzd[i]
 
+    # both laws end in a thrust U along the third column of R_d
+    u[U_UD] = U
+    for i in range(3):
+        u[U_QZD + i] = Rd[i, 2]
     tau, psiR, VR, VRdot, ER = attitude_control(R, Om, Rd, Omd, Omd_dot, kR, kER, CR, J)
     diag[D_PSIR] = psiR
     diag[D_VR] = VR

@@ -161,6 +161,28 @@ def log_capacity(m: Mission) -> int:
 CONTROLLERS = {"mission": ly.CTRL_MISSION, "cut": ly.CTRL_CUT}
 
 
+def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
+    """The arguments of :func:`kernel.simulate` for the packed mission ``a``, with fresh
+    log, event and progress buffers (the last three entries)."""
+    log = np.full((log_capacity(m), kn.NLOG), np.nan)
+    events = np.zeros((kn.MAX_EVENTS, kn.NE))
+    prog = np.zeros(2)
+    return (
+        a["x0"],
+        a["flags0"],
+        a["cpull"],
+        float(a["Tpull"]),
+        a["P"],
+        a["Pc"],
+        a["Gn"],
+        a["M"],
+        a["S"],
+        log,
+        events,
+        prog,
+    )
+
+
 def fly(
     m: Mission,
     model: str = "design",
@@ -197,23 +219,8 @@ def fly(
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r})")
     a["S"][ly.S_CTRL] = CONTROLLERS[controller]
-    log = np.full((log_capacity(m), kn.NLOG), np.nan)
-    events = np.zeros((kn.MAX_EVENTS, kn.NE))
-    prog = np.zeros(2)
-    args = (
-        a["x0"],
-        a["flags0"],
-        a["cpull"],
-        float(a["Tpull"]),
-        a["P"],
-        a["Pc"],
-        a["Gn"],
-        a["M"],
-        a["S"],
-        log,
-        events,
-        prog,
-    )
+    args = kernel_args(m, a)
+    log, events, prog = args[-3:]
     if progress is None:
         out = kn.simulate(*args)
     else:
