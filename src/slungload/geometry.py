@@ -22,6 +22,8 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
+from slungload._jit import njit_noalloc
+
 __all__ = [
     "hat",
     "vee",
@@ -63,13 +65,13 @@ def _fma(typingctx, a, b, c):
     return sig, codegen
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def fma(a: float, b: float, c: float) -> float:
     """``a * b + c`` with a single rounding (exact, the same on every machine)."""
     return _fma(float(a), float(b), float(c))
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def rot_apply_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     """``R v`` for ``R`` stored row-major in ``x[k : k + 9]``, as a 3-tuple.
 
@@ -84,7 +86,7 @@ def rot_apply_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     )
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def rot_apply_transpose_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     """``Rᵀ v`` for ``R`` stored row-major in ``x[k : k + 9]``, as a 3-tuple.
 
@@ -147,7 +149,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return c
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def cross_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     """:func:`cross` written into ``c`` (3,), which must not be ``a`` or ``b``."""
     c[0] = a[1] * b[2] - a[2] * b[1]
@@ -155,19 +157,19 @@ def cross_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     c[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def dot3(a: np.ndarray, b: np.ndarray) -> float:
     """Dot product of two 3-vectors."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def norm3(a: np.ndarray) -> float:
     """Euclidean norm of a 3-vector."""
     return np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def psi_R(R: np.ndarray, Rd: np.ndarray) -> float:
     """Attitude error function ``psi_R = 1/2 tr(I - R_d^T R)`` (Sec. 4.3), in [0, 2].
 
@@ -196,7 +198,7 @@ def e_R(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def e_R_into(R: np.ndarray, Rd: np.ndarray, out: np.ndarray) -> None:
     """:func:`e_R` written into ``out`` (3,), without temporaries: the entries of
     ``M = R_dᵀ R`` that the skew part needs are summed directly."""
@@ -204,7 +206,7 @@ def e_R_into(R: np.ndarray, Rd: np.ndarray, out: np.ndarray) -> None:
     skew_vee_tmul_into(Rd, R, out)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def skew_vee_tmul_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
     """``skew_vee(Aᵀ B)`` written into ``out`` (3,), for 3x3 ``A``, ``B``."""
     for c in range(3):
@@ -214,7 +216,7 @@ def skew_vee_tmul_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
         out[c] = 0.5 * (tmul_entry(A, B, i, j) - tmul_entry(A, B, j, i))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def skew_vee_tmul_row_into(A: np.ndarray, B: np.ndarray, out: np.ndarray, r: int) -> None:
     """:func:`skew_vee_tmul_into` written into row ``r`` of ``out`` (rows of 3): a row
     index instead of a slice, which would cost an atomic reference count."""
@@ -224,7 +226,7 @@ def skew_vee_tmul_row_into(A: np.ndarray, B: np.ndarray, out: np.ndarray, r: int
         out[r, c] = 0.5 * (tmul_entry(A, B, i, j) - tmul_entry(A, B, j, i))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def tmul_entry(A: np.ndarray, B: np.ndarray, i: int, j: int) -> float:
     """Entry ``(i, j)`` of ``Aᵀ B`` for 3x3 ``A``, ``B`` (no product formed).
 
@@ -258,7 +260,7 @@ def e_Omega(R: np.ndarray, Rd: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarra
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def e_Omega_into(
     R: np.ndarray, Rd: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarray, out: np.ndarray
 ) -> None:
@@ -282,7 +284,7 @@ def e_R_dot(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def e_R_dot_into(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray, out: np.ndarray) -> None:
     """:func:`e_R_dot` written into ``out`` (3,), 1/s; ``M = Rᵀ R_d`` entry by entry."""
     tr = 0.0
@@ -295,7 +297,7 @@ def e_R_dot_into(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray, out: np.ndar
         out[i] = 0.5 * (tr * eOmega[i] - Me)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def e_R_dot_row_into(R: np.ndarray, Rd: np.ndarray, w: np.ndarray, r_in: int, r_out: int) -> None:
     """:func:`e_R_dot_into` with ``eOmega`` row ``r_in`` of ``w`` (rows of 3), written
     into row ``r_out`` of ``w`` (not ``r_in``)."""
@@ -309,7 +311,7 @@ def e_R_dot_row_into(R: np.ndarray, Rd: np.ndarray, w: np.ndarray, r_in: int, r_
         w[r_out, i] = 0.5 * (tr * w[r_in, i] - Me)
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def psi_L(q: np.ndarray, qd: np.ndarray) -> float:
     """Cable-direction error function ``psi_L = 1 - q_d . q`` (eq. 22), in [0, 2].
 
@@ -356,7 +358,7 @@ def desired_rotation(b3: np.ndarray, yaw: float) -> np.ndarray:
     return Rd
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def desired_rotation_into(b3: np.ndarray, yaw: float, Rd: np.ndarray) -> None:
     """:func:`desired_rotation` written into ``Rd`` (3, 3), eqs. (34)-(35)."""
     qc0 = -np.sin(yaw)

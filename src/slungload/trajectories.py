@@ -22,6 +22,8 @@ import numba
 import numpy as np
 from numpy.polynomial import polynomial as P
 
+from slungload._jit import njit_noalloc
+
 __all__ = [
     "min_derivative_coefficients",
     "evaluate",
@@ -104,7 +106,7 @@ def min_derivative_coefficients(
     return coeffs
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _solve_in_place(A: np.ndarray, B: np.ndarray) -> None:
     """Solve ``A X = B`` (n x n, n x 3) by Gaussian elimination with partial pivoting;
     ``B`` receives ``X`` and ``A`` is overwritten.
@@ -140,7 +142,7 @@ def _solve_in_place(A: np.ndarray, B: np.ndarray) -> None:
             B[c, j] = acc / A[c, c]
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _binom(i: int, k: int) -> float:
     # Binomial coefficient as float (exact for the small sizes used here).
     r = 1.0
@@ -169,7 +171,7 @@ def evaluate(coeffs: np.ndarray, duration: float, t: float, n_derivatives: int) 
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def evaluate_into(
     coeffs: np.ndarray, duration: float, t: float, n_derivatives: int, out: np.ndarray
 ) -> None:
@@ -207,7 +209,7 @@ def evaluate_into(
             out[k, a] = out[k, a] * scale
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def evaluate_position_t(coeffs: np.ndarray, duration: float, t: float):
     """The position row of :func:`evaluate_into` (same arithmetic) as a 3-tuple."""
     nc = coeffs.shape[1]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.geometry import e_R_dot_row_into, psi_R, skew_vee_tmul_row_into, tmul_entry
 
 #: rows of 3 of scratch that :func:`attitude_control_into` needs
@@ -39,7 +40,7 @@ def attitude_control(R, Om, Rd, Omd, Omd_dot, k, kE, C, J):
     return tau, psi, V, Vdot, En
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def attitude_control_into(R, Om, Rd, Omd, Omd_dot, k, kE, C, J, tau, work):
     """:func:`attitude_control` writing the torque into ``tau`` (3,); ``work`` holds
     ``ATTITUDE_ROWS`` rows of 3. Returns ``(psi, V, Vdot_rhs, |E|)``."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.controllers.attitude import ATTITUDE_ROWS, attitude_control_into
 from slungload.controllers.load import (
     FEEDFORWARD_ROWS,
@@ -98,7 +99,7 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag, work):
     """:func:`control` with its scratch given: ``work`` holds ``CONTROL_ROWS`` rows of 3
     (a caller evaluating the controller at every step keeps one buffer)."""

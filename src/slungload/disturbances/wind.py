@@ -34,6 +34,8 @@ import numpy as np
 from numba import njit
 from scipy.linalg import expm, solve_continuous_lyapunov
 
+from slungload._jit import njit_noalloc
+
 FT = 0.3048  # m per ft
 MIN_ALTITUDE_M = 3.0  # below ~10 ft the low-altitude scales degenerate (L_w = h -> 0)
 MAX_ALTITUDE_M = 1000.0 * FT  # validity limit of the low-altitude form
@@ -181,7 +183,7 @@ def wind_at(t, series, dt):
     return out
 
 
-@njit(cache=True)
+@njit_noalloc
 def wind_at_t(t, series, dt):
     """:func:`wind_at` as a 3-tuple (nothing allocated)."""
     n = series.shape[0]
@@ -213,7 +215,7 @@ def drag_force(v_body, v_air, rho, cd_area):
     return out
 
 
-@njit(cache=True)
+@njit_noalloc
 def drag_force_t(vb0, vb1, vb2, v_air, rho, cd_area):
     """:func:`drag_force` of the body velocity ``(vb0, vb1, vb2)`` as a 3-tuple."""
     r0 = vb0 - v_air[0]

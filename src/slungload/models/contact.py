@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
+
 
 @njit(cache=True)
 def cable_geometry(rQ, vQ, rL, vL):
@@ -25,7 +27,7 @@ def cable_geometry(rQ, vQ, rL, vL):
     return d, np.array(q), ddot, np.array(qdot)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def cable_geometry_t(rQ, vQ, rL, vL):
     """:func:`cable_geometry` with ``q`` and ``q̇`` as 3-tuples (nothing allocated)."""
     r0 = rQ[0] - rL[0]
@@ -69,7 +71,7 @@ def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     return np.array(aQ), np.array(aL), T, N
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL`` in, ``aQ``, ``aL``
     out (m/s²), so the right-hand side allocates nothing."""
@@ -123,7 +125,7 @@ def cable_impulse(vQ, vL, q, mQ, mL, surface_holds):
     return J, vQ - (J / mQ) * q, vL + (J / mL) * pq
 
 
-@njit(cache=True)
+@njit_noalloc
 def kinetic_energy(vQ, vL, mQ, mL):
     """Translational kinetic energy of quadrotor and load (J)."""
     return 0.5 * mQ * (vQ[0] ** 2 + vQ[1] ** 2 + vQ[2] ** 2) + 0.5 * mL * (
@@ -131,7 +133,7 @@ def kinetic_energy(vQ, vL, mQ, mL):
     )
 
 
-@njit(cache=True)
+@njit_noalloc
 def project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground):
     """Put a taut state back on the constraint manifold of eq. 5.
 

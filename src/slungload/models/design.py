@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.models.layout import (
     MODEL_SLOW,
     OMG,
@@ -42,7 +43,7 @@ def rotor_wrench(w, P):
     return U, np.array(tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def rotor_wrench_t(w, P):
     """:func:`rotor_wrench` with τ as a 3-tuple (nothing allocated)."""
     cT = P[P_CT]
@@ -69,7 +70,7 @@ def allocate(U, tau, P):
     return w, sat
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def allocate_into(U, tau, P, w):
     """:func:`allocate` writing the speeds into ``w`` (4,); returns ``saturated``."""
     cT = P[P_CT]
@@ -111,7 +112,7 @@ def external_forces(x, w, u, P, model):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def external_forces_t(x, w, u, P, model):
     """:func:`external_forces` returning 3-tuples (nothing allocated)."""
     g = P[P_G]
@@ -127,7 +128,7 @@ def external_forces_t(x, w, u, P, model):
     return FQ, FL, tau
 
 
-@njit(cache=True)
+@njit_noalloc
 def rigid_body_rates(x, tau, P, dx):
     """Attitude kinematics and dynamics: Ṙ = R Ω̂ (eq. 3), J Ω̇ = τ - Ω × JΩ (eq. 2)."""
     Om = x[OMG : OMG + 3]

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.geometry import rot_apply_t, rot_apply_transpose_t
 from slungload.models.layout import (
     MOT,
@@ -79,7 +80,7 @@ def motor_input(w_cmd, P):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def motor_input_into(w_cmd, P, out):
     """:func:`motor_input` written into ``out`` (4,)."""
     slo = P[P_SLO]
@@ -100,7 +101,7 @@ def rotor_speeds(x, P):
     return w
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def rotor_speeds_into(x, P, w):
     """:func:`rotor_speeds` written into ``w`` (4,)."""
     m = int(P[P_MOTOR])
@@ -126,7 +127,7 @@ def motor_rates(x, w_cmd, P, dx):
     return wdot
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def motor_rates_into(x, w_cmd, P, dx, wdot, u):
     """:func:`motor_rates` writing ``Ω̇_i`` into ``wdot`` (4,); ``u`` (4,) receives
     :func:`motor_input`."""
@@ -153,7 +154,7 @@ def motor_rates_into(x, w_cmd, P, dx, wdot, u):
             dx[k + 2] = 0.0
 
 
-@njit(cache=True)
+@njit_noalloc
 def blade_element_coefficients(vb, P):
     """``(Ct, Chx, Chy, Cq, Crx, Cry)`` of every rotor for body velocity ``vb`` (m/s).
 
@@ -202,7 +203,7 @@ def os4_wrench(x, w, wdot, P, v_wind, health):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def os4_wrench_t(x, w, wdot, P, v_wind, health):
     """:func:`os4_wrench` returning 3-tuples (nothing allocated); ``R`` is read from the
     row-major state directly."""
@@ -281,7 +282,7 @@ def os4_forces(x, w_cmd, P, dx, v_wind, health):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def os4_forces_into(x, w_cmd, P, dx, v_wind, health, work):
     """:func:`os4_forces` with its scratch given (``OS4_WORK`` floats); returns the
     wrench as 3-tuples."""

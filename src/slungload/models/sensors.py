@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.geometry import hat
 from slungload.models.layout import (
     OMG,
@@ -30,7 +31,7 @@ from slungload.models.layout import (
 )
 
 
-@njit(cache=True)
+@njit_noalloc
 def sensors_active(S):
     return S[S_DELAY] > 0 or S[S_NPOS] > 0 or S[S_NVEL] > 0 or S[S_NATT] > 0 or S[S_NRATE] > 0
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into
 from slungload.disturbances.wind import wind_at_t
@@ -145,7 +146,7 @@ def workspace():
     return rows, np.zeros(NFW)
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def controller_ws(t, x, flags, ctx, u, diag, wk):
     """:func:`controller` with the scratch of workspace ``wk``."""
     t_switch, cpull, Tpull, ctrans, Ttrans, _, Pc, Gn, M, S, _ = ctx
@@ -171,7 +172,7 @@ def controller(t, x, flags, ctx, u, diag):
     return controller_ws(t, x, flags, ctx, u, diag, workspace())
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def wind_ws(t, ctx, wk):
     """The wind at ``t`` (:func:`slungload.disturbances.wind.wind_at`) as a 3-tuple,
     remembered for the last time asked: the RK stages, guards and log rows of a step
@@ -187,7 +188,7 @@ def wind_ws(t, ctx, wk):
     return rows[R_WIND + 1, 0], rows[R_WIND + 1, 1], rows[R_WIND + 1, 2]
 
 
-@njit(cache=True)
+@njit_noalloc
 def _refresh_wind(t, ctx, rows):
     w0, w1, w2 = wind_at_t(t, ctx[10], ctx[9][S_WDT])
     rows[R_WIND, 0] = t
@@ -196,7 +197,7 @@ def _refresh_wind(t, ctx, rows):
     rows[R_WIND + 1, 2] = w2
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     """:func:`deriv` with the scratch of workspace ``wk``."""
     P = ctx[5]
@@ -242,7 +243,7 @@ def deriv(t, x, flags, u, ctx, dx, diag):
     return deriv_ws(t, x, flags, u, ctx, dx, diag, workspace())
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
     """One classical RK4 step of length ``h`` (s) into ``out``, given the first stage
     ``k1 = deriv(t, x)`` (the guards at the start of the step and the log row before it
@@ -280,7 +281,7 @@ def rk4_step(t, x, h, flags, u, ctx):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def guard_values(x, flags, P, T, N, g):
     """Guard values (positive while the current mode holds; NaN when inactive) from
     the constraint forces ``T``, ``N`` of the derivative at this state."""
@@ -299,7 +300,7 @@ def guard_values(x, flags, P, T, N, g):
         g[3] = x[RL + 2] - P[P_ZSURF]
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     """:func:`guards` into ``g``; ``dx`` receives the derivative when one is needed.
 
@@ -321,7 +322,7 @@ def guards(t, x, flags, u, ctx):
     return g
 
 
-@njit(cache=True)
+@njit_noalloc
 def guard_kind(i):
     """Event raised by guard ``i``."""
     if i == 0:
@@ -333,7 +334,7 @@ def guard_kind(i):
     return EV_LANDING
 
 
-@njit(cache=True)
+@njit_noalloc
 def immediate_event(x, flags, g):
     """An event due at the current state itself (after an input change or a reset).
 
@@ -407,7 +408,7 @@ def apply_event(kind, x, flags, P, S, rec):
         flags[F_GROUND] = 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
     """Step length ``θ ∈ [0, h)`` at which guard ``i`` crosses zero (Illinois method).
 
@@ -466,7 +467,7 @@ def locate(t, x, h, i, g0, flags, u, ctx):
     )
 
 
-@njit(cache=True)
+@njit_noalloc
 def switch_closes_cable(t, x, flags, Tpull, P, S):
     """The deterministic switch: at the end of the pull path a nearly taut cable is taut.
 
@@ -504,7 +505,7 @@ def begin_transport(t, t_switch, x, flags, M, rec):
     return ctrans, t_switch + M[M_TTRANS] + M[M_HOLD]
 
 
-@njit(cache=True)
+@njit_noalloc
 def record_event(events, nev, rec):
     """Store an event record if there is room; returns the new event count."""
     if nev < events.shape[0]:
@@ -513,7 +514,7 @@ def record_event(events, nev, rec):
     return nev + 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
     """Write log row ``row``: state, input, diagnostics, constraint forces, and the
     actual rotor speeds and thrust (:func:`slungload.models.plant.actual_rotors`)."""
@@ -544,7 +545,7 @@ def write_row(log, row, t, x, flags, u, diag, T, N, ctx):
     write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, workspace())
 
 
-@njit(cache=True, error_model="numpy")
+@njit_noalloc(error_model="numpy")
 def log_state_ws(log, row, t, x, flags, u, ctx, dx, wk):
     """:func:`log_state`, the derivative at the logged state left in ``dx``.
 
@@ -569,7 +570,7 @@ def log_state(log, row, t, x, flags, u, ctx):
     return row
 
 
-@njit(cache=True)
+@njit_noalloc
 def is_bad(x, limit):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
