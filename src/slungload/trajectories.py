@@ -58,14 +58,33 @@ def min_derivative_coefficients(
         ``s = t / T``.
     """
     n = order
+    coeffs = np.zeros((3, 2 * n))
+    min_derivative_coefficients_into(
+        p0, pf, n, duration, d0, df, coeffs,
+        np.zeros((n, n)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
+    )  # fmt: skip
+    return coeffs
+
+
+@njit_noalloc
+def min_derivative_coefficients_into(p0, pf, order, duration, d0, df, coeffs, A, rhs, start, end):
+    """:func:`min_derivative_coefficients` written into ``coeffs`` (3, 2n), with its
+    scratch given: ``A`` (n, n), ``rhs``, ``start`` and ``end`` (n, 3) each; ``d0`` and
+    ``df`` need rows ``0..n-2`` only."""
+    n = order
     m = 2 * n
-    coeffs = np.zeros((3, m))
+    for a in range(3):
+        for i in range(m):
+            coeffs[a, i] = 0.0
+    for k in range(n):
+        for a in range(3):
+            rhs[k, a] = 0.0
+        for j in range(n):
+            A[k, j] = 0.0
     # d^k x/ds^k = T^k d^k x/dt^k.
     Tk = 1.0
     # At s = 0 the system is diagonal: c_k = x^(k)(0) / k!  (solved directly, no
     # need to put these rows into the linear solve).
-    start = np.zeros((n, 3))
-    end = np.zeros((n, 3))
     for a in range(3):
         start[0, a] = p0[a]
         end[0, a] = pf[a]
@@ -82,8 +101,6 @@ def min_derivative_coefficients(
             coeffs[a, k] = start[k, a] / fact
     # At s = 1: sum_i C(i, k) c_i = x^(k)(1) / k!  (rows divided by k! to keep the
     # entries binomial coefficients, which conditions the system better).
-    A = np.zeros((n, n))
-    rhs = np.zeros((n, 3))
     fact = 1.0
     for k in range(n):
         if k > 0:
@@ -103,7 +120,6 @@ def min_derivative_coefficients(
     for j in range(n):
         for a in range(3):
             coeffs[a, n + j] = rhs[j, a]
-    return coeffs
 
 
 @njit_noalloc

@@ -114,15 +114,23 @@ def cable_impulse(vQ, vL, q, mQ, mL, surface_holds):
     the surface takes the vertical part, so only the horizontal part of ``q_L`` moves
     the load. Returns ``(J, vQ', vL')``, J in N s (0 when the cable is not stretching).
     """
+    J, vQn, vLn = cable_impulse_t(vQ, vL, (q[0], q[1], q[2]), mQ, mL, surface_holds)
+    return J, np.array(vQn), np.array(vLn)
+
+
+@njit_noalloc
+def cable_impulse_t(vQ, vL, q, mQ, mL, surface_holds):
+    """:func:`cable_impulse` with ``q`` and the new velocities as 3-tuples."""
     ddot = (vQ[0] - vL[0]) * q[0] + (vQ[1] - vL[1]) * q[1] + (vQ[2] - vL[2]) * q[2]
     if ddot <= 0.0:
-        return 0.0, vQ.copy(), vL.copy()
-    pq = q.copy()
-    if surface_holds:
-        pq[2] = 0.0
-    w = 1.0 / mQ + (pq[0] * q[0] + pq[1] * q[1] + pq[2] * q[2]) / mL
+        return 0.0, (vQ[0], vQ[1], vQ[2]), (vL[0], vL[1], vL[2])
+    pz = 0.0 if surface_holds else q[2]
+    w = 1.0 / mQ + (q[0] * q[0] + q[1] * q[1] + pz * q[2]) / mL
     J = ddot / w
-    return J, vQ - (J / mQ) * q, vL + (J / mL) * pq
+    a = J / mQ
+    b = J / mL
+    vQn = (vQ[0] - a * q[0], vQ[1] - a * q[1], vQ[2] - a * q[2])
+    return J, vQn, (vL[0] + b * q[0], vL[1] + b * q[1], vL[2] + b * pz)
 
 
 @njit_noalloc

@@ -14,7 +14,6 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
-from slungload.geometry import hat
 from slungload.models.layout import (
     OMG,
     RL,
@@ -48,17 +47,22 @@ def start_sensors(x0, S):
     return buf
 
 
+#: rows of 3 of scratch that :func:`measure_into` needs
+MEASURE_ROWS = 9
+
+
 @njit(cache=True)
 def measure(x, buf, tick, S):
     """The state the controller sees at control period ``tick``."""
     xm = np.empty(x.shape[0])
-    measure_into(x, buf, tick, S, xm)
+    measure_into(x, buf, tick, S, xm, np.empty((MEASURE_ROWS, 3)))
     return xm
 
 
-@njit(cache=True, error_model="numpy")
-def measure_into(x, buf, tick, S, xm):
-    """:func:`measure` written into ``xm`` (the state's length)."""
+@njit_noalloc(error_model="numpy")
+def measure_into(x, buf, tick, S, xm, scratch):
+    """:func:`measure` written into ``xm`` (the state's length); ``scratch`` has
+    ``MEASURE_ROWS`` rows of 3."""
     n = buf.shape[0]
     k = tick % n
     k1 = (tick + 1) % n
@@ -76,13 +80,20 @@ def measure_into(x, buf, tick, S, xm):
             xm[VL + i] += sv * np.random.standard_normal()
     sa = S[S_NATT]
     if sa > 0.0:
-        a = np.empty(3)
+        a0 = sa * np.random.standard_normal()
+        a1 = sa * np.random.standard_normal()
+        a2 = sa * np.random.standard_normal()
+        th = np.sqrt(a0**2 + a1**2 + a2**2)
+        K = scratch[0:3]  # hat(a)
+        E = scratch[3:6]
+        Rn = scratch[6:9]
+        K[0, 0], K[0, 1], K[0, 2] = 0.0, -a2, a1
+        K[1, 0], K[1, 1], K[1, 2] = a2, 0.0, -a0
+        K[2, 0], K[2, 1], K[2, 2] = -a1, a0, 0.0
         for i in range(3):
-            a[i] = sa * np.random.standard_normal()
-        th = np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-        K = hat(a)
+            for j in range(3):
+                E[i, j] = 1.0 if i == j else 0.0
         # E = exp(K) by Rodrigues' formula; R <- R E (a rotation about a random axis)
-        E = np.eye(3)
         if th > 0.0:
             s1 = np.sin(th) / th
             s2 = (1.0 - np.cos(th)) / (th * th)
@@ -90,16 +101,16 @@ def measure_into(x, buf, tick, S, xm):
                 for j in range(3):
                     KK = K[i, 0] * K[0, j] + K[i, 1] * K[1, j] + K[i, 2] * K[2, j]
                     E[i, j] = E[i, j] + s1 * K[i, j] + s2 * KK
-        R = np.empty(9)
         for i in range(3):
             for j in range(3):
-                R[3 * i + j] = (
+                Rn[i, j] = (
                     xm[ROT + 3 * i] * E[0, j]
                     + xm[ROT + 3 * i + 1] * E[1, j]
                     + xm[ROT + 3 * i + 2] * E[2, j]
                 )
-        for i in range(9):
-            xm[ROT + i] = R[i]
+        for i in range(3):
+            for j in range(3):
+                xm[ROT + 3 * i + j] = Rn[i, j]
     sr = S[S_NRATE]
     if sr > 0.0:
         for i in range(3):

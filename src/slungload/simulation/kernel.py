@@ -33,9 +33,8 @@ from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
-    cable_geometry,
     cable_geometry_t,
-    cable_impulse,
+    cable_impulse_t,
     kinetic_energy,
     project_taut,
 )
@@ -59,6 +58,7 @@ from slungload.models.layout import (
     ND,
     NU,
     NX,
+    NX_OS4,
     OMG,
     P_FAULT_ROTOR,
     P_FAULT_T,
@@ -95,8 +95,8 @@ from slungload.models.layout import (
     XI,
 )
 from slungload.models.plant import PLANT_WORK, actual_rotors_into, rhs_into, rotor_health_t
-from slungload.models.sensors import measure_into, sensors_active, start_sensors
-from slungload.trajectories import evaluate_position_t, min_derivative_coefficients
+from slungload.models.sensors import MEASURE_ROWS, measure_into, sensors_active, start_sensors
+from slungload.trajectories import evaluate_position_t, min_derivative_coefficients_into
 
 # --- log row layout ----------------------------------------------------------
 L_T = 0
@@ -125,25 +125,72 @@ MAX_EVENTS = 1000
 
 # --- workspace -------------------------------------------------------------------
 # Nothing on the fast path allocates: one workspace per run holds every scratch array,
-# sliced (never reshaped: a reshape in compiled code costs more than the arithmetic).
-# It is a pair (rows of 3, flat floats); layouts:
+# sliced (never reshaped: a reshape in compiled code costs more than the arithmetic),
+# and the run's own state between control periods, so that a flight can be advanced
+# one period at a time (:func:`fly_period`) by the kernel's loop or from Python. It is
+# a tuple; its entries (``W_*``) and their layouts:
+W_ROWS = 0  # rows of 3 (layout R_*)
+W_FLAT = 1  # flat floats (layout F_*)
+W_VEC = 2  # vectors of the longest state, NX_OS4 (layout V_*; the first n are used)
+W_STAGES = 3  # the RK4 stages, 4 such vectors
+W_GUARDS = 4  # guard values, 3 rows of N_GUARDS: at the start, the end and a trial
+W_REC = 5  # an event record, NE
+W_RUN = 6  # the run's state between periods (layout RUN_*)
+W_CTRANS = 7  # the transport path's coefficients (3, 12), eqs. 15-16
+W_TRAJ = 8  # the path solve's scratch: start, end, rhs and zero derivatives (4, 6, 3)
+W_TRAJA = 9  # the path solve's matrix (6, 6)
+
 R_CTRL = 0  # controller scratch, CONTROL_ROWS rows
 R_WIND = R_CTRL + CONTROL_ROWS  # [time, -, -] and the wind at that time (2 rows)
-NR = R_WIND + 2
+R_MEAS = R_WIND + 2  # sensor scratch, MEASURE_ROWS rows
+NR = R_MEAS + MEASURE_ROWS
 F_PLANT = 0  # plant scratch, PLANT_WORK floats
 F_DIAG = F_PLANT + PLANT_WORK  # diagnostics nobody reads (RK stages, guards), ND
 F_LDIAG = F_DIAG + ND  # diagnostics of a logged row, ND
 F_US = F_LDIAG + ND  # a copy of the input, NU
 F_WACT = F_US + NU  # actual rotor speeds, 4
 NFW = F_WACT + 4
+V_K1 = 0  # derivative at (t, x): first RK stage, start guards, log row
+V_XN = 1  # the state at the end of a step
+V_XC = 2  # a trial state of the event location
+V_XM = 3  # the measured state
+V_DX = 4  # a derivative nobody reads
+NV = 5
+RUN_T = 0  # time (s)
+RUN_TICK = 1  # control periods flown
+RUN_ROW = 2  # log rows written
+RUN_NEV = 3  # events recorded
+RUN_TSWITCH = 4  # start of the transport phase (s; inf before)
+RUN_TEND = 5  # end of the mission (s; inf before the transport)
+RUN_FAULT = 6  # 1 while the motor fault is still to come
+RUN_K1OK = 7  # 1 if V_K1 is the derivative at the current (t, x, flags, u)
+RUN_T0 = 8  # tension and normal force of that derivative (N)
+RUN_N0 = 9
+RUN_STATUS = 10  # ST_*
+NRUN = 11
 
 
 @njit(cache=True)
 def workspace():
-    """A fresh workspace ``(rows, flat)`` for the ``*_ws`` functions (layout above)."""
+    """A fresh workspace for the ``*_ws`` functions and :func:`fly_period` (layout above;
+    the run state as at the start of a flight, see :func:`start_run`)."""
     rows = np.zeros((NR, 3))
     rows[R_WIND, 0] = np.nan  # no wind cached yet
-    return rows, np.zeros(NFW)
+    run = np.zeros(NRUN)
+    run[RUN_TSWITCH] = np.inf
+    run[RUN_TEND] = np.inf
+    return (
+        rows,
+        np.zeros(NFW),
+        np.zeros((NV, NX_OS4)),
+        np.zeros((4, NX_OS4)),
+        np.zeros((3, N_GUARDS)),
+        np.zeros(NE),
+        run,
+        np.zeros((3, 12)),
+        np.zeros((4, 6, 3)),
+        np.zeros((6, 6)),
+    )
 
 
 @njit_noalloc(error_model="numpy")
@@ -358,7 +405,7 @@ def immediate_event(x, flags, g):
     return 0
 
 
-@njit(cache=True)
+@njit_noalloc
 def apply_event(kind, x, flags, P, S, rec):
     """Reset map of an event; updates ``x`` and ``flags`` in place, fills ``rec``."""
     mQ = P[P_MQ]
@@ -377,19 +424,19 @@ def apply_event(kind, x, flags, P, S, rec):
         else:
             flags[F_TAUT] = 1
         if flags[F_TAUT]:
-            _, q, ddot, _ = cable_geometry(x[RQ : RQ + 3], vQ, x[RL : RL + 3], vL)
+            _, q, ddot, _ = cable_geometry_t(x[RQ : RQ + 3], vQ, x[RL : RL + 3], vL)
             rec[E_SPEED] = ddot
             if kind == EV_LANDING and ddot < 0.0:
                 flags[F_TAUT] = 0  # the landing jerk slackens the cable
             else:
                 holds = flags[F_GROUND] == 1 and q[2] < 0.0
-                J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, holds)
+                J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds)
                 if flags[F_GROUND] and not holds and vLn[2] < S[S_VREST]:
                     # Too gentle to throw the load up: it stays in resting contact and
                     # lifts off when N reaches zero (no Zeno train of micro-bounces).
                     holds = flags[F_GROUND] != 0  # True (not a literal: one compiled
-                    # cable_impulse)
-                    J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, holds)
+                    # cable_impulse_t)
+                    J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds)
                 rec[E_IMPULSE] = J
                 for i in range(3):
                     x[VQ + i] = vQn[i]
@@ -491,18 +538,28 @@ def begin_transport(t, t_switch, x, flags, M, rec):
 
     Returns the path coefficients (eqs. 15-16) and the end time of the mission (s).
     """
+    wk = workspace()
+    t_end = begin_transport_ws(t, t_switch, x, flags, M, rec, wk)
+    return wk[W_CTRANS], t_end
+
+
+@njit_noalloc
+def begin_transport_ws(t, t_switch, x, flags, M, rec, wk):
+    """:func:`begin_transport` with the coefficients written into ``wk[W_CTRANS]``;
+    returns the end time of the mission (s)."""
     flags[F_PHASE] = 1
-    zeros5 = np.zeros((5, 3))
-    target = M[M_TARGET : M_TARGET + 3].copy()
+    tj = wk[W_TRAJ]
     order = np.int64(6)  # not a literal: the kernel shares the compiled version with
     # the Python callers of min_derivative_coefficients
-    ctrans = min_derivative_coefficients(
-        x[RL : RL + 3].copy(), target, order, M[M_TTRANS], zeros5, zeros5
-    )
-    rec[:] = 0.0
+    min_derivative_coefficients_into(
+        x[RL : RL + 3], M[M_TARGET : M_TARGET + 3], order, M[M_TTRANS], tj[3], tj[3],
+        wk[W_CTRANS], wk[W_TRAJA], tj[2], tj[0], tj[1],
+    )  # fmt: skip
+    for i in range(rec.shape[0]):
+        rec[i] = 0.0
     rec[E_T] = t
     rec[E_KIND] = EV_PHASE
-    return ctrans, t_switch + M[M_TTRANS] + M[M_HOLD]
+    return t_switch + M[M_TTRANS] + M[M_HOLD]
 
 
 @njit_noalloc
@@ -584,6 +641,237 @@ def is_bad(x, limit):
     return False
 
 
+@njit_noalloc
+def start_run(x, flags, P, M, wk):
+    """Set the run state of ``wk`` for a flight starting at ``t = 0`` from ``(x, flags)``.
+
+    A flight started in the transport phase (tests, studies) begins its load path here
+    and now (no phase event is recorded)."""
+    run = wk[W_RUN]
+    for i in range(NRUN):
+        run[i] = 0.0
+    run[RUN_TSWITCH] = np.inf
+    run[RUN_TEND] = np.inf
+    run[RUN_FAULT] = 1.0 if P[P_FAULT_ROTOR] > 0.0 and flags[F_FAULT] == 0 else 0.0
+    run[RUN_STATUS] = ST_OK
+    wk[W_ROWS][R_WIND, 0] = np.nan
+    if flags[F_PHASE] == 1:
+        run[RUN_TSWITCH] = 0.0
+        run[RUN_TEND] = begin_transport_ws(0.0, 0.0, x, flags, M, wk[W_REC], wk)
+
+
+@njit_noalloc
+def run_context(stat, wk):
+    """The context tuple of the ``*_ws`` functions from the mission's arrays
+    ``stat = (cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)`` and the run state."""
+    cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = stat
+    return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
+
+
+@njit_noalloc
+def fly_period(x, flags, u, stat, log, events, wk):
+    """Fly from the run's time to the end of its control period with the input ``u`` held.
+
+    The step of the hybrid integrator (module doc): RK4 substeps, each ending at the
+    period's end, the end of the pull path, the end of the mission, the stop time or
+    the motor fault, whichever comes first; the guards at both ends; a crossing located
+    inside the step, the state advanced to it and the reset map applied (logged before
+    and after); the deterministic switch; the projection onto the taut cable; the phase
+    switch to the transport path; and the checks for divergence and a crash.
+
+    ``x``, ``flags``, ``log``, ``events`` and the run state in ``wk`` are updated in
+    place. Returns True when the flight is over (status ``wk[W_RUN][RUN_STATUS]``: not
+    ok, or the mission or stop time is over); the period counter is not advanced.
+    """
+    cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = stat
+    run = wk[W_RUN]
+    V = wk[W_VEC]
+    k1 = V[V_K1]
+    xn = V[V_XN]
+    xc = V[V_XC]
+    dxg = V[V_DX]
+    stages = wk[W_STAGES]
+    G = wk[W_GUARDS]
+    g0 = G[0]
+    g1 = G[1]
+    gc = G[2]
+    rec = wk[W_REC]
+    diag_s = wk[W_FLAT][F_DIAG : F_DIAG + ND]
+    n = x.shape[0]
+    dt = S[S_DT]
+    h_sub = dt / int(S[S_SUB])
+    project = S[S_PROJECT] != 0.0
+    chat_n = int(S[S_CHAT_N])
+    chat_w = S[S_CHAT_W]
+    t_fault = P[P_FAULT_T]
+    t = run[RUN_T]
+    row = np.int64(run[RUN_ROW])
+    nev = np.int64(run[RUN_NEV])
+    t_end = run[RUN_TEND]
+    fault_pending = run[RUN_FAULT] != 0.0
+    k1_ok = run[RUN_K1OK] != 0.0
+    T0 = run[RUN_T0]
+    N0 = run[RUN_N0]
+    status = ST_OK
+    ctx = run_context(stat, wk)
+    t_tick = (np.int64(run[RUN_TICK]) + 1) * dt
+    done = False
+    while t < t_tick - 1e-13 and not done:
+        if fault_pending and t >= t_fault - 1e-12:
+            fault_pending = False
+            flags[F_FAULT] = 1
+            k1_ok = False
+            for i in range(NE):
+                rec[i] = 0.0
+            rec[E_T] = t
+            rec[E_KIND] = EV_FAULT
+            nev = record_event(events, nev, rec)
+        t_stop = t_tick
+        if flags[F_PHASE] == 0 and Tpull < t_stop:
+            t_stop = Tpull
+        if t_end < t_stop:
+            t_stop = t_end
+        if S[S_TMAX] < t_stop:
+            t_stop = S[S_TMAX]
+        if fault_pending and t_fault < t_stop:
+            t_stop = t_fault
+        h = min(h_sub, t_stop - t)
+        if not k1_ok:
+            T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
+        k1_ok = False
+        guard_values(x, flags, P, T0, N0, g0)
+        kind = immediate_event(x, flags, g0)
+        if kind == 0:
+            rk4_from(t, x, h, flags, u, ctx, k1, xn, stages, wk)
+            guards_ws(t + h, xn, flags, u, ctx, g1, dxg, wk)
+            theta = h
+            for i in range(N_GUARDS):
+                if np.isfinite(g0[i]) and np.isfinite(g1[i]) and g0[i] >= 0.0 and g1[i] < 0.0:
+                    th = locate_ws(
+                        t, x, h, i, g0[i], g1[i], flags, u, ctx, k1, xc, gc, stages, dxg, wk
+                    )
+                    if kind == 0 or th < theta:
+                        theta = th
+                        kind = guard_kind(i)
+            if kind != 0 and theta < h:
+                rk4_from(t, x, theta, flags, u, ctx, k1, xn, stages, wk)
+            for i in range(n):
+                x[i] = xn[i]
+            t = t + theta
+            if kind == 0 and t_stop - t < 1e-12:
+                t = t_stop  # land exactly on ticks and phase ends
+        if kind == 0:
+            kind = switch_closes_cable(t, x, flags, Tpull, P, S)
+        if kind != 0:
+            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            apply_event(kind, x, flags, P, S, rec)
+            rec[E_T] = t
+            rec[E_KIND] = kind
+            nev = record_event(events, nev, rec)
+            if nev >= events.shape[0]:
+                status = ST_LOGFULL
+                done = True
+            elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < chat_w:
+                status = ST_CHATTER
+                done = True
+            if kind == EV_TAUT and flags[F_PHASE] == 0:
+                run[RUN_TSWITCH] = t  # pull ends at the jerk: transport starts here
+                ctx = run_context(stat, wk)
+            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+        elif flags[F_TAUT] and project:
+            project_taut(
+                x[RQ : RQ + 3],
+                x[VQ : VQ + 3],
+                x[RL : RL + 3],
+                x[VL : VL + 3],
+                P[P_MQ],
+                P[P_ML],
+                P[P_LEN],
+                flags[F_GROUND],
+            )
+        if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= Tpull - 1e-12):
+            run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
+            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)
+            ctx = run_context(stat, wk)
+            nev = record_event(events, nev, rec)
+            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+        if t >= t_end - 1e-12 or t >= S[S_TMAX] - 1e-12:
+            done = True
+        if is_bad(x, S[S_DIVLIM]):
+            status = ST_DIVERGED
+            done = True
+        elif x[RQ + 2] < P[P_ZSURF] - S[S_CRASH]:
+            status = ST_CRASHED  # the quadrotor hit the surface
+            done = True
+    run[RUN_T] = t
+    run[RUN_ROW] = row
+    run[RUN_NEV] = nev
+    run[RUN_TEND] = t_end
+    run[RUN_FAULT] = 1.0 if fault_pending else 0.0
+    run[RUN_K1OK] = 0.0
+    run[RUN_STATUS] = status
+    return done
+
+
+@njit_noalloc
+def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
+    """The kernel's loop over control periods: measure, control, log, fly the period
+    (:func:`fly_period`) until the flight is over; returns the status.
+
+    The derivative the log row evaluates is the first RK stage of the next step when
+    nothing has changed since (not with the controller at every stage, ``S_CONT``:
+    there the derivative sets the input)."""
+    S = stat[7]
+    run = wk[W_RUN]
+    V = wk[W_VEC]
+    k1 = V[V_K1]
+    xm = V[V_XM]
+    dxg = V[V_DX]
+    diag_s = wk[W_FLAT][F_DIAG : F_DIAG + ND]
+    meas = wk[W_ROWS][R_MEAS : R_MEAS + MEASURE_ROWS]
+    reuse = S[S_CONT] == 0.0
+    sensed = sensors_active(S)
+    ctx = run_context(stat, wk)
+    tick = np.int64(run[RUN_TICK])
+    t = run[RUN_T]
+    measure_into(x, sensor_buf, tick, S, xm, meas)
+    controller_ws(t, xm, flags, ctx, u, diag, wk)
+    row, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
+    run[RUN_ROW] = row
+    while not fly_period(x, flags, u, stat, log, events, wk):
+        tick += 1
+        run[RUN_TICK] = tick
+        t = run[RUN_T]
+        progress[0] = t
+        progress[1] = run[RUN_TEND]
+        ctx = run_context(stat, wk)
+        measure_into(x, sensor_buf, tick, S, xm, meas)
+        controller_ws(t, xm, flags, ctx, u, diag, wk)
+        row = np.int64(run[RUN_ROW])
+        if row < log.shape[0]:
+            if sensed:  # log the errors of the true state, not of the measured one
+                row, T0, N0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
+            else:  # the controller has just filled diag for this very state
+                T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
+                write_row_ws(log, row, t, x, flags, u, diag, T0, N0, ctx, wk)
+                row += 1
+            run[RUN_ROW] = row
+            run[RUN_T0] = T0
+            run[RUN_N0] = N0
+            run[RUN_K1OK] = 1.0 if reuse else 0.0  # (t, x, flags, u) stay until the step
+        else:
+            run[RUN_STATUS] = ST_LOGFULL
+            break
+    status = np.int64(run[RUN_STATUS])
+    row = np.int64(run[RUN_ROW])
+    t = run[RUN_T]
+    if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
+        row, _, _ = log_state_ws(log, row, t, x, flags, u, run_context(stat, wk), dxg, wk)
+        run[RUN_ROW] = row
+    return status
+
+
 @njit(cache=True, nogil=True)
 def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress):
     """Fly the whole mission from ``x0``.
@@ -600,166 +888,26 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     ``progress[0]`` is set to the simulated time at every control period, so a caller
     running this in a thread (it releases the GIL) can show progress;
     ``progress[1]`` to the expected end time once the transport phase has begun.
+
+    Everything is allocated here, once; the loop (:func:`fly_loop`) allocates nothing.
     """
-    n = x0.shape[0]
     x = x0.copy()
     flags = flags0.copy()
-    dt = S[S_DT]
-    nsub = int(S[S_SUB])
-    h_sub = dt / nsub
-    project = S[S_PROJECT] != 0.0
-    Ttrans = M[M_TTRANS]
-    ctrans = np.zeros((3, 12))
-    t_switch = np.inf
-    t_end = np.inf
+    wk = workspace()
     u = np.zeros(NU)
     diag = np.empty(ND)
-    rec = np.zeros(NE)
-    row = np.int64(0)  # np.int64, not literals: one compiled version of each callee
-    nev = np.int64(0)
-    t = 0.0
-    tick = np.int64(0)
-    status = ST_OK
-    chat_n = int(S[S_CHAT_N])
-    chat_w = S[S_CHAT_W]
-    # every buffer of the run, allocated once
-    wk = workspace()
-    diag_s = wk[1][F_DIAG : F_DIAG + ND]
-    k1 = np.empty(n)  # derivative at (t, x): first RK stage, start guards, log row
-    xn = np.empty(n)
-    xc = np.empty(n)
-    xm = np.empty(n)
-    dxg = np.empty(n)
-    stages = np.empty((4, n))
-    g0 = np.empty(N_GUARDS)
-    g1 = np.empty(N_GUARDS)
-    gc = np.empty(N_GUARDS)
-    T0 = 0.0
-    N0 = 0.0
-    # k1 of the next step is the derivative the log row just evaluated, if nothing has
-    # changed since (not with the controller at every stage: there deriv sets u)
-    reuse = S[S_CONT] == 0.0
-    k1_ok = False
-    if flags[F_PHASE] == 1:
-        # started in transport (tests, studies): the load path begins here and now
-        t_switch = 0.0
-        ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
-    ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, W)
-    fault_pending = P[P_FAULT_ROTOR] > 0.0 and flags[F_FAULT] == 0
-    t_fault = P[P_FAULT_T]
-    sensed = sensors_active(S)
     sensor_buf = start_sensors(x, S)
-
-    measure_into(x, sensor_buf, tick, S, xm)
-    controller_ws(t, xm, flags, ctx, u, diag, wk)
-    row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-    done = False
-    while not done:
-        t_tick = (tick + 1) * dt
-        while t < t_tick - 1e-13 and not done:
-            if fault_pending and t >= t_fault - 1e-12:
-                fault_pending = False
-                flags[F_FAULT] = 1
-                k1_ok = False
-                rec[:] = 0.0
-                rec[E_T] = t
-                rec[E_KIND] = EV_FAULT
-                nev = record_event(events, nev, rec)
-            t_stop = t_tick
-            if flags[F_PHASE] == 0 and Tpull < t_stop:
-                t_stop = Tpull
-            if t_end < t_stop:
-                t_stop = t_end
-            if S[S_TMAX] < t_stop:
-                t_stop = S[S_TMAX]
-            if fault_pending and t_fault < t_stop:
-                t_stop = t_fault
-            h = min(h_sub, t_stop - t)
-            if not k1_ok:
-                T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
-            k1_ok = False
-            guard_values(x, flags, P, T0, N0, g0)
-            kind = immediate_event(x, flags, g0)
-            if kind == 0:
-                rk4_from(t, x, h, flags, u, ctx, k1, xn, stages, wk)
-                guards_ws(t + h, xn, flags, u, ctx, g1, dxg, wk)
-                theta = h
-                for i in range(N_GUARDS):
-                    if np.isfinite(g0[i]) and np.isfinite(g1[i]) and g0[i] >= 0.0 and g1[i] < 0.0:
-                        th = locate_ws(
-                            t, x, h, i, g0[i], g1[i], flags, u, ctx, k1, xc, gc, stages, dxg, wk
-                        )
-                        if kind == 0 or th < theta:
-                            theta = th
-                            kind = guard_kind(i)
-                if kind != 0 and theta < h:
-                    rk4_from(t, x, theta, flags, u, ctx, k1, xn, stages, wk)
-                x, xn = xn, x  # the new state; the old buffer is scratch for the next step
-                t = t + theta
-                if kind == 0 and t_stop - t < 1e-12:
-                    t = t_stop  # land exactly on ticks and phase ends
-            if kind == 0:
-                kind = switch_closes_cable(t, x, flags, Tpull, P, S)
-            if kind != 0:
-                row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-                apply_event(kind, x, flags, P, S, rec)
-                rec[E_T] = t
-                rec[E_KIND] = kind
-                nev = record_event(events, nev, rec)
-                if nev >= events.shape[0]:
-                    status = ST_LOGFULL
-                    done = True
-                elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < chat_w:
-                    status = ST_CHATTER
-                    done = True
-                if kind == EV_TAUT and flags[F_PHASE] == 0:
-                    t_switch = t  # pull ends at the jerk: transport starts here
-                    ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, W)
-                row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-            elif flags[F_TAUT] and project:
-                project_taut(
-                    x[RQ : RQ + 3],
-                    x[VQ : VQ + 3],
-                    x[RL : RL + 3],
-                    x[VL : VL + 3],
-                    P[P_MQ],
-                    P[P_ML],
-                    P[P_LEN],
-                    flags[F_GROUND],
-                )
-            if flags[F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
-                t_switch = min(t_switch, t)
-                row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-                ctrans, t_end = begin_transport(t, t_switch, x, flags, M, rec)
-                ctx = (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, W)
-                nev = record_event(events, nev, rec)
-                row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-            if t >= t_end - 1e-12 or t >= S[S_TMAX] - 1e-12:
-                done = True
-            if is_bad(x, S[S_DIVLIM]):
-                status = ST_DIVERGED
-                done = True
-            elif x[RQ + 2] < P[P_ZSURF] - S[S_CRASH]:
-                status = ST_CRASHED  # the quadrotor hit the surface
-                done = True
-        if done:
-            break
-        tick += 1
-        progress[0] = t
-        progress[1] = t_end
-        measure_into(x, sensor_buf, tick, S, xm)
-        controller_ws(t, xm, flags, ctx, u, diag, wk)
-        if row < log.shape[0]:
-            if sensed:  # log the errors of the true state, not of the measured one
-                row, T0, N0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
-            else:  # the controller has just filled diag for this very state
-                T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
-                write_row_ws(log, row, t, x, flags, u, diag, T0, N0, ctx, wk)
-                row += 1
-            k1_ok = reuse  # (t, x, flags, u) stay as they are until the next step
-        else:
-            status = ST_LOGFULL
-            done = True
-    if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
-        row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-    return status, min(row, log.shape[0]), min(nev, events.shape[0]), t, ctrans, t_switch
+    start_run(x, flags, P, M, wk)
+    stat = (cpull, Tpull, M[M_TTRANS], P, Pc, Gn, M, S, W)
+    status = fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk)
+    run = wk[W_RUN]
+    row = np.int64(run[RUN_ROW])
+    nev = np.int64(run[RUN_NEV])
+    return (
+        status,
+        min(row, log.shape[0]),
+        min(nev, events.shape[0]),
+        run[RUN_T],
+        wk[W_CTRANS].copy(),
+        run[RUN_TSWITCH],
+    )
