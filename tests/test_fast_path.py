@@ -113,3 +113,60 @@ def test_runs_repeat_bit_for_bit():
     r1 = fly(m, model="os4")
     r2 = fly(m, model="os4")
     np.testing.assert_array_equal(r1.log, r2.log)
+
+
+def test_allocation_free_functions_refuse_to_allocate():
+    # njit_noalloc compiles without reference counting, which is only safe for code
+    # that allocates nothing: numba must refuse an allocation at compile time.
+    from numba.core.errors import NumbaError
+
+    from slungload._jit import njit_noalloc
+
+    @njit_noalloc(cache=False)
+    def allocates(n):
+        return np.empty(n)[0]
+
+    with pytest.raises(NumbaError):
+        allocates(3)
+
+
+def test_flight_periods_and_the_kernel_share_the_run_state():
+    # the kernel's loop and a Flight advanced period by period fly the same periods:
+    # after a transport start (phase 1 from t = 0) both end at the same time with the
+    # same transport path and the same state
+    from slungload.simulation.stepper import Flight
+
+    m = default_mission()
+    m = m.model_copy(update={"integration": m.integration.model_copy(update={"stop_time": 0.5})})
+    a = pack(m, "os4")
+    flags = a["flags0"].copy()
+    flags[ly.F_PHASE] = 1
+    flags[ly.F_TAUT] = 1
+    flags[ly.F_GROUND] = 0
+    x = a["x0"].copy()
+    x[ly.RQ : ly.RQ + 3] = x[ly.RL : ly.RL + 3] + [0.0, 0.0, m.cable.length]
+    x[ly.RL + 2] += 0.2
+    x[ly.RQ + 2] += 0.2
+    r = fly(m, model="os4", initial_state=(x, flags))
+    f = Flight(m, "os4", initial_state=(x, flags))
+    assert np.isfinite(f.t_end) and f.t_switch == 0.0
+    u = np.zeros(ly.NU)
+    diag = np.empty(ly.ND)
+    while not f.done:
+        kn.controller(f.t, f.measured(), f.flags, f.ctx(), u, diag)
+        f.step(u.copy())
+    assert f.t == r.t_final == pytest.approx(0.5)
+    np.testing.assert_array_equal(f.ctrans, r.transport_path.coefficients)
+    np.testing.assert_array_equal(f.x[: ly.NX], r.log[-1, kn.L_X : kn.L_X + ly.NX])
+
+
+def test_log_capacity_follows_the_stop_time():
+    from slungload.simulation.mission import log_capacity
+
+    m = default_mission()
+    short = m.model_copy(
+        update={"integration": m.integration.model_copy(update={"stop_time": 1.0})}
+    )
+    assert log_capacity(short) < log_capacity(m) - 20000
+    r = fly(short, model="design")
+    assert r.ok and r.t_final == pytest.approx(1.0) and len(r.log) >= 1000

@@ -668,7 +668,7 @@ def run_context(stat, wk):
     return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
 
 
-@njit_noalloc
+@njit_noalloc(nogil=True)
 def fly_period(x, flags, u, stat, log, events, wk):
     """Fly from the run's time to the end of its control period with the input ``u`` held.
 
@@ -814,7 +814,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
     return done
 
 
-@njit_noalloc
+@njit_noalloc(nogil=True)
 def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     """The kernel's loop over control periods: measure, control, log, fly the period
     (:func:`fly_period`) until the flight is over; returns the status.
@@ -872,7 +872,6 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     return status
 
 
-@njit(cache=True, nogil=True)
 def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress):
     """Fly the whole mission from ``x0``.
 
@@ -886,28 +885,31 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     ``log`` (rows x ``NLOG``) receives one row per control period plus a row just
     before and just after each event; ``events`` (rows x ``NE``) one row per event.
     ``progress[0]`` is set to the simulated time at every control period, so a caller
-    running this in a thread (it releases the GIL) can show progress;
-    ``progress[1]`` to the expected end time once the transport phase has begun.
+    running this in a thread can show progress; ``progress[1]`` to the expected end
+    time once the transport phase has begun.
 
-    Everything is allocated here, once; the loop (:func:`fly_loop`) allocates nothing.
+    Everything is allocated here, once; the compiled loop (:func:`fly_loop`) allocates
+    nothing and releases the GIL, so flights run in threads in parallel. (A plain
+    function: compiled, it would re-optimise the whole loop it calls, seconds of the
+    first run's compilation for nothing.)
     """
-    x = x0.copy()
-    flags = flags0.copy()
+    x = np.array(x0, dtype=np.float64)
+    flags = np.array(flags0, dtype=np.int64)
     wk = workspace()
     u = np.zeros(NU)
     diag = np.empty(ND)
     sensor_buf = start_sensors(x, S)
     start_run(x, flags, P, M, wk)
-    stat = (cpull, Tpull, M[M_TTRANS], P, Pc, Gn, M, S, W)
+    stat = (cpull, float(Tpull), float(M[M_TTRANS]), P, Pc, Gn, M, S, W)
     status = fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk)
     run = wk[W_RUN]
-    row = np.int64(run[RUN_ROW])
-    nev = np.int64(run[RUN_NEV])
+    row = int(run[RUN_ROW])
+    nev = int(run[RUN_NEV])
     return (
-        status,
+        int(status),
         min(row, log.shape[0]),
         min(nev, events.shape[0]),
-        run[RUN_T],
+        float(run[RUN_T]),
         wk[W_CTRANS].copy(),
-        run[RUN_TSWITCH],
+        float(run[RUN_TSWITCH]),
     )

@@ -163,7 +163,12 @@ def pack(m: Mission, model: str = "design", plant: Mission | None = None) -> dic
 
 
 def log_capacity(m: Mission) -> int:
+    """Rows of log a flight of ``m`` can need: one per control period to the end of the
+    mission or the stop time (``integration.stop_time``), whichever is first, plus
+    rows around the events."""
     total = m.pull.duration + m.transport.duration + m.transport.hold
+    if m.integration.stop_time > 0.0:
+        total = min(total, m.integration.stop_time)
     return int(np.ceil(total / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
 
 
