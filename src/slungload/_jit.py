@@ -11,6 +11,11 @@ at compile time, anything that would allocate, so the decorator also enforces wh
 ``*_into``/``*_ws``/``*_t`` names promise. The callers (who own the arrays) keep them
 alive for the call.
 
+One rule comes with it: such a function must not return an array (or a tuple holding
+one) to Python or to a reference-counting caller, which would release a reference it
+was never given. Scalars and tuples of scalars are what they return; a tuple of arrays
+(``kernel.run_context``) is built only for other functions of this kind.
+
 ``_nrt`` is numba's own switch for this (its test-suite compiles with it); it is the
 one private option the package relies on, and every function it applies to is covered
 by the tests.
