@@ -32,7 +32,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm, solve_continuous_lyapunov
 
 from slungload._jit import njit_noalloc
 
@@ -80,6 +79,8 @@ def _discretise(A, B, dt):
     M[:n, :n] = -A
     M[:n, n:] = B @ B.T
     M[n:, n:] = A.T
+    from scipy.linalg import expm  # here: scipy.linalg costs 0.2-0.3 s of every import
+
     E = expm(M * dt)
     Ad = E[n:, n:].T
     Qd = Ad @ E[:n, n:]
@@ -117,6 +118,8 @@ def _propagate(Ad, S, C, x0, noise):
 
 def _component(rng, n, dt, tau, sigma, order):
     A, B, C = _filter_ss(tau, order)
+    from scipy.linalg import solve_continuous_lyapunov
+
     P = solve_continuous_lyapunov(A, -B @ B.T)  # stationary state covariance
     C = C * (sigma / math.sqrt((C @ P @ C.T)[0, 0]))  # stationary output variance = σ²
     Ad, Qd = _discretise(A, B, dt)
