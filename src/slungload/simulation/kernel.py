@@ -316,18 +316,6 @@ def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
         out[i] = x[i] + b * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
-def rk4_step(t, x, h, flags, u, ctx):
-    """One classical RK4 step of length ``h`` (s); returns the new state."""
-    n = x.shape[0]
-    wk = workspace()
-    k1 = np.empty(n)
-    deriv_ws(t, x, flags, u, ctx, k1, wk[1][F_DIAG : F_DIAG + ND], wk)
-    out = np.empty(n)
-    rk4_from(t, x, h, flags, u, ctx, k1, out, np.empty((4, n)), wk)
-    return out
-
-
 @njit_noalloc(error_model="numpy")
 def guard_values(x, flags, P, T, N, g):
     """Guard values (positive while the current mode holds; NaN when inactive) from
@@ -493,25 +481,6 @@ def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
     # The last point where the mode still held (guard >= 0): no penetration of the
     # surface, no stretched cable, no negative tension is ever handed to a reset map.
     return a
-
-
-@njit(cache=True)
-def locate(t, x, h, i, g0, flags, u, ctx):
-    """Step length ``θ ∈ [0, h)`` at which guard ``i`` crosses zero (Illinois method),
-    from ``g0``, its value at ``(t, x)`` (:func:`locate_ws` with fresh scratch)."""
-    n = x.shape[0]
-    wk = workspace()
-    k1 = np.empty(n)
-    deriv_ws(t, x, flags, u, ctx, k1, wk[1][F_DIAG : F_DIAG + ND], wk)
-    stages = np.empty((4, n))
-    xb = np.empty(n)
-    dx = np.empty(n)
-    gb = np.empty(N_GUARDS)
-    rk4_from(t, x, h, flags, u, ctx, k1, xb, stages, wk)
-    guards_ws(t + h, xb, flags, u, ctx, gb, dx, wk)
-    return locate_ws(
-        t, x, h, i, g0, gb[i], flags, u, ctx, k1, xb, np.empty(N_GUARDS), stages, dx, wk
-    )
 
 
 @njit_noalloc
@@ -872,6 +841,13 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     return status
 
 
+def mission_arrays(cpull, Tpull, P, Pc, Gn, M, S, W) -> tuple:
+    """The tuple ``stat = (cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)`` that
+    :func:`fly_period`, :func:`fly_loop` and :func:`run_context` take: the mission's
+    arrays, which stay the same over a flight."""
+    return (cpull, float(Tpull), float(M[M_TTRANS]), P, Pc, Gn, M, S, W)
+
+
 def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress):
     """Fly the whole mission from ``x0``.
 
@@ -900,7 +876,7 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     diag = np.empty(ND)
     sensor_buf = start_sensors(x, S)
     start_run(x, flags, P, M, wk)
-    stat = (cpull, float(Tpull), float(M[M_TTRANS]), P, Pc, Gn, M, S, W)
+    stat = mission_arrays(cpull, Tpull, P, Pc, Gn, M, S, W)
     status = fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk)
     run = wk[W_RUN]
     row = int(run[RUN_ROW])

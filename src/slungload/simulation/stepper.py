@@ -75,10 +75,9 @@ class Flight:
         self.events = np.zeros((kn.MAX_EVENTS, kn.NE))
         self.u = np.zeros(ly.NU)
         self.stream = stream
-        self.stat = (
-            a["cpull"], float(a["Tpull"]), float(a["M"][ly.M_TTRANS]),
-            a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"],
-        )  # fmt: skip
+        self.stat = kn.mission_arrays(
+            a["cpull"], a["Tpull"], a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"]
+        )
         self.wk = kn.workspace()
         self._run = self.wk[kn.W_RUN]
         self._sensor_buf = start_sensors(self.x, a["S"])
