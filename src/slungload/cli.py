@@ -13,7 +13,6 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
@@ -165,6 +164,7 @@ def run(
             _fail(str(e))
 
     # Imported here so that `slungload mission` and input errors stay instant.
+    from slungload._progress import progress_bar
     from slungload.analysis.figures import write_figures
     from slungload.analysis.io import (
         atomic_write_text,
@@ -174,24 +174,17 @@ def run(
     )
     from slungload.simulation.mission import fly
 
-    show = not quiet and err.is_terminal
-    if show:
-        with Progress(
-            TextColumn("[bold]flying[/]"),
-            BarColumn(),
-            TextColumn("t = {task.completed:.2f} / {task.total:.2f} s"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        ) as bar:
-            task = bar.add_task("fly", total=m.pull.duration + m.transport.duration)
+    with progress_bar(
+        err, "flying", m.pull.duration + m.transport.duration, quiet=quiet,
+        detail="t = {task.completed:.2f} / {task.total:.2f} s",
+    ) as update:  # fmt: skip
+        report = None
+        if update is not None:
 
             def report(t: float, t_end: float) -> None:
-                bar.update(task, completed=t, total=max(t_end, t))
+                update(t, total=max(t_end, t))
 
-            result = fly(m, model=model, progress=report)
-    else:
-        result = fly(m, model=model)
+        result = fly(m, model=model, progress=report)
 
     metrics = result.metrics()
     metrics["gain_set"] = gain_set

@@ -567,34 +567,18 @@ def tune_command(
     err = _console()
     n_stages = 2 if phase == "both" else 1
     total = n_stages * max_evals
-    if not quiet and err.is_terminal:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+    from slungload._progress import progress_bar
 
-        with Progress(
-            TextColumn("[bold]tuning[/]"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("best {task.fields[best]}"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=err,
-            transient=True,
-        ) as bar:
-            task = bar.add_task("tune", total=total, best="-")
+    with progress_bar(
+        err, "tuning", total, quiet=quiet, count=True, detail="best {task.fields[best]}", best="-"
+    ) as update:
+        report = None
+        if update is not None:
 
             def report(i: int, best: float, current: float) -> None:
-                bar.update(task, completed=i, best=f"{best:.4g}")
+                update(i, best=f"{best:.4g}")
 
-            result = tune(m, model, phase, g, max_evals, seed, report)
-    else:
-        result = tune(m, model, phase, g, max_evals, seed)
+        result = tune(m, model, phase, g, max_evals, seed, report)
     source = str(mission) if mission is not None else "the paper's (default)"
     write_gain_file(result, out, mission_source=source)
     o = Console()

@@ -927,32 +927,18 @@ def reproduce_command(
 
     err = Console(stderr=True)
     t0 = time.perf_counter()
-    if err.is_terminal:
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from slungload._progress import progress_bar
 
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.fields[detail]}"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        ) as bar:
-            task = bar.add_task("", total=1.0, detail="")
+    with progress_bar(err, "", 1.0, detail="{task.fields[detail_text]}", detail_text="") as update:
+        show = None
+        if update is not None:
 
             def show(i: int, n: int, name: str, stage: str, t: float, te: float) -> None:
                 frac = min(t / te, 1.0) if te > 0 else 0.0
-                detail = f"t = {t:.1f} / {te:.1f} s" if stage == "flying" else stage
-                bar.update(
-                    task,
-                    description=f"run {i + 1}/{n} {name}",
-                    completed=frac,
-                    detail=detail,
-                )
+                text = f"t = {t:.1f} / {te:.1f} s" if stage == "flying" else stage
+                update(frac, description=f"run {i + 1}/{n} {name}", detail_text=text)
 
-            rep = reproduce(m, pairs, out_dir, progress=show, write_csv=csv)
-    else:
-        rep = reproduce(m, pairs, out_dir, write_csv=csv)
+        rep = reproduce(m, pairs, out_dir, progress=show, write_csv=csv)
     runs = ", ".join(f"{r.name} {r.status}" for r in rep.runs)
     Console().print(
         f"wrote {rep.report_path} ({len(rep.runs)} runs: {runs}; "

@@ -85,37 +85,12 @@ def montecarlo_command(
     except StudyMismatch as e:
         _fail(str(e))
 
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
+    from slungload._progress import progress_bar
     from slungload.study.montecarlo import run_study
 
-    show = not quiet and err.is_terminal
     try:
-        if show:
-            with Progress(
-                TextColumn("[bold]montecarlo[/]"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TimeRemainingColumn(),
-                console=err,
-                transient=True,
-            ) as bar:
-                task = bar.add_task("runs", total=n)
-
-                def report(done: int, total: int) -> None:
-                    bar.update(task, completed=done, total=total)
-
-                rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, report)
-        else:
-            rows, info = run_study(study, n, out_dir, jobs, backend, scheduler)
+        with progress_bar(err, "montecarlo", n, quiet=quiet, count=True) as update:
+            rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, update)
     except KeyboardInterrupt:
         err.print(
             f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"
