@@ -221,6 +221,13 @@ def test_bad_arguments() -> None:
         PickUpTransportEnv(frame_skip=0)
     with pytest.raises(ValueError, match="render_mode"):
         PickUpTransportEnv(render_mode="human")
+    # the vector env's sub-environment options are the single env's, checked by it
+    with pytest.raises(ValueError, match="frame_skip"):
+        PickUpTransportVectorEnv(num_envs=2, frame_skip=0)
+    with pytest.raises(TypeError, match="frame_skips"):
+        PickUpTransportVectorEnv(num_envs=2, frame_skips=5)
+    with pytest.raises(ValueError, match="num_envs"):
+        PickUpTransportVectorEnv(num_envs=0)
 
 
 def test_import_without_gymnasium_names_the_extra() -> None:

@@ -15,7 +15,7 @@ example loop; the class docstring below is the reference.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, TypedDict
 
 import gymnasium as gym
 import numpy as np
@@ -46,6 +46,23 @@ ERROR_CLIP_M = 10.0
 
 ActionMode = Literal["wrench", "rotors"]
 ModelName = Literal["design", "os4"]
+
+
+class EnvOptions(TypedDict, total=False):
+    """The keyword arguments of :class:`PickUpTransportEnv` (their defaults and meaning
+    are its constructor's), as :class:`~slungload.envs.vector.PickUpTransportVectorEnv`
+    takes them for every sub-environment."""
+
+    mission: Mission | None
+    model: ModelName
+    action_mode: ActionMode
+    frame_skip: int
+    horizon_s: float | None
+    init_noise_m: float
+    effort_weight: float
+    airborne_bonus: float
+    failure_penalty: float
+    render_mode: str | None
 
 
 class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):

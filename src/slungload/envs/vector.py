@@ -16,14 +16,13 @@ import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from copy import deepcopy
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array, iterate
 
-from slungload.config import Mission
-from slungload.envs.pickup import ActionMode, ModelName, PickUpTransportEnv
+from slungload.envs.pickup import EnvOptions, PickUpTransportEnv
 
 
 class PickUpTransportVectorEnv(VectorEnv):
@@ -34,9 +33,10 @@ class PickUpTransportVectorEnv(VectorEnv):
         num_threads: worker threads (default ``min(num_envs, os.cpu_count())``); 1 steps
             them one after the other in the calling thread.
         copy: return copies of the batched observations (as ``SyncVectorEnv``).
-        mission, model, action_mode, frame_skip, horizon_s, init_noise_m,
-        effort_weight, airborne_bonus, failure_penalty, render_mode: as for
-            :class:`PickUpTransportEnv`, the same for every sub-environment.
+        **env_options: the keyword arguments of :class:`PickUpTransportEnv`
+            (:class:`~slungload.envs.pickup.EnvOptions`: ``mission``, ``model``,
+            ``action_mode``, ``frame_skip``, ``horizon_s``, ...), the same for every
+            sub-environment; an unknown one is refused by that constructor.
 
     Spaces: ``observation_space`` ``Box(num_envs, 31)`` and ``action_space``
     ``Box(-1, 1, (num_envs, 4))`` (``batch_space`` of the single spaces). ``step``
@@ -54,36 +54,15 @@ class PickUpTransportVectorEnv(VectorEnv):
         num_envs: int = 2,
         num_threads: int | None = None,
         copy: bool = True,
-        mission: Mission | None = None,
-        model: ModelName = "design",
-        action_mode: ActionMode = "wrench",
-        frame_skip: int = 10,
-        horizon_s: float | None = None,
-        init_noise_m: float = 0.02,
-        effort_weight: float = 0.01,
-        airborne_bonus: float = 0.5,
-        failure_penalty: float = 100.0,
-        render_mode: str | None = None,
+        **env_options: Unpack[EnvOptions],
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
             raise TypeError(f"num_envs: must be an int (got {num_envs!r})")
         if num_envs < 1:
             raise ValueError(f"num_envs: must be >= 1 (got {num_envs})")
-        kw = dict(
-            mission=mission,
-            model=model,
-            action_mode=action_mode,
-            frame_skip=frame_skip,
-            horizon_s=horizon_s,
-            init_noise_m=init_noise_m,
-            effort_weight=effort_weight,
-            airborne_bonus=airborne_bonus,
-            failure_penalty=failure_penalty,
-            render_mode=render_mode,
-        )
-        self.envs = [PickUpTransportEnv(**kw) for _ in range(int(num_envs))]
+        self.envs = [PickUpTransportEnv(**env_options) for _ in range(int(num_envs))]
         self.num_envs = int(num_envs)
-        self.render_mode = render_mode
+        self.render_mode = self.envs[0].render_mode
         self.copy = copy
         n_threads = min(self.num_envs, os.cpu_count() or 1) if num_threads is None else num_threads
         if n_threads < 1:
