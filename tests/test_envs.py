@@ -241,3 +241,46 @@ def test_import_without_gymnasium_names_the_extra() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "pip install 'slungload[gym]'" in out.stdout
+
+
+def _reference_step(f, u: np.ndarray, env: PickUpTransportEnv, failed: str) -> str:
+    """An env step flown period by period in Python (the env flies them in one
+    compiled call): returns the failure after it."""
+    failure = failed
+    for _ in range(env.frame_skip):
+        if failure or f.done or f.t >= env.episode_s - 1e-9:
+            break
+        f.step(u)
+        f.measured()  # (what a controller would do each period; idempotent on the buffer)
+        failure = env._failure_of(f)
+        if failure:
+            break
+    return failure
+
+
+@pytest.mark.parametrize("mission", [SHORT, NOISY], ids=["clean", "noisy-delayed"])
+def test_held_action_periods_match_period_by_period(mission) -> None:
+    """The env's frame (frame_skip periods in one compiled call, stopping after the first
+    failing one) leaves the flight exactly where stepping period by period does, and the
+    sensors (delay buffer, noise) see the same: bit-identical states, ticks and
+    observations, through a crash."""
+    import copy
+
+    env = PickUpTransportEnv(mission=mission, action_mode="wrench", frame_skip=7)
+    env.reset(seed=11)
+    ref = copy.deepcopy(env.flight)
+    rng = np.random.default_rng(5)
+    failed = ""
+    for k in range(400):
+        # hover-ish early, then a hard roll that tips it over and crashes
+        a = rng.uniform(-0.2, 0.2, 4) if k < 60 else np.array([1.0, 1.0, 0.0, 0.0])
+        u = env.action_to_input(np.clip(a, -1, 1))
+        obs, _, terminated, truncated, info = env.step(a)
+        failed = _reference_step(ref, u, env, failed)
+        f = env.flight
+        assert f.tick == ref.tick and np.array_equal(f.x, ref.x), k
+        assert np.array_equal(f.measured(), ref.measured())
+        assert info["failure"] == failed
+        if terminated or truncated:
+            break
+    assert terminated and info["failure"] in ("ground", "tilt")

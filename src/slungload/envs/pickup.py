@@ -265,9 +265,9 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
                     x0[ly.RL : ly.RL + 3] = rl
                     break
         self.flight = Flight(mission, self.model, initial_state=(x0, flags0))
-        self._delay = self.flight.arrays["S"][ly.S_DELAY] > 0
         self._failed = ""
-        obs, info = self._observe(), self._info("")
+        targets = self._targets()
+        obs, info = self._observe(targets), self._info("", targets)
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -278,20 +278,16 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
         u = self.action_to_input(a)
         failure = self._failed  # stepping on after a failure: still failed, nothing flown
-        for _ in range(self.frame_skip):
-            if failure or f.done or f.t >= self.episode_s - 1e-9:
-                break
-            f.step(u)
-            if self._delay:
-                f.measured()  # keep the delay buffer filled every control period
+        if not failure:
+            # the periods in one compiled call, stopping after the first that fails
+            f.fly(u, self.frame_skip, self.episode_s - 1e-9, self._z_crash, upright=True)
             failure = self._failure()
-            if failure:
-                break
         self._failed = failure
         terminated = bool(failure)
         truncated = not terminated and (f.done or f.t >= self.episode_s - 1e-9)
-        obs = self._observe()
-        info = self._info(failure)
+        targets = self._targets()  # (the references at the step's end, evaluated once)
+        obs = self._observe(targets)
+        info = self._info(failure, targets)
         e = info["tracking_error_m"]
         reward = -e - self.effort_weight * float(np.mean(a * a))
         if f.phase == "transport" and not f.flags[ly.F_GROUND]:
@@ -306,7 +302,10 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # --- helpers ------------------------------------------------------------------
     def _failure(self) -> str:
-        f = self.flight
+        return self._failure_of(self.flight)
+
+    def _failure_of(self, f: Flight) -> str:
+        """The failure (termination) of flight ``f``'s current state, or ``""``."""
         if f.status == ly.ST_CRASHED or not f.x[ly.RQ + 2] >= self._z_crash:
             return "ground"
         if f.status != ly.ST_OK:
@@ -322,10 +321,10 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
             return rq[0], None
         return rl[0] + np.array([0.0, 0.0, self._L]), rl[0]
 
-    def _observe(self) -> np.ndarray:
+    def _observe(self, targets: tuple[np.ndarray, np.ndarray | None]) -> np.ndarray:
         f = self.flight
         xm = f.measured()
-        q_target, l_ref = self._targets()
+        q_target, l_ref = targets
         r_q = xm[ly.RQ : ly.RQ + 3]
         o = np.zeros(OBS_DIM)
         o[OBS_QUAD_ERROR] = r_q - q_target
@@ -342,12 +341,12 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         o[OBS_TIME] = f.t / self.episode_s
         with np.errstate(over="ignore", invalid="ignore"):
             o32 = o.astype(np.float32)
-        o32 = np.nan_to_num(o32, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.clip(o32, self._obs_low, self._obs_high)
+        o32[~np.isfinite(o32)] = 0.0
+        return np.clip(o32, self._obs_low, self._obs_high, out=o32)
 
-    def _info(self, failure: str) -> dict[str, Any]:
+    def _info(self, failure: str, targets: tuple[np.ndarray, np.ndarray | None]) -> dict[str, Any]:
         f = self.flight
-        q_target, l_ref = self._targets()
+        q_target, l_ref = targets
         eq = _error(f.x[ly.RQ : ly.RQ + 3], q_target)
         info: dict[str, Any] = {
             "status": ly.STATUS_NAMES.get(int(f.status), str(f.status)),

@@ -1,7 +1,8 @@
-"""Many pick-up-and-transport flights stepped together, in a thread pool.
+"""Many pick-up-and-transport flights stepped together.
 
 :class:`PickUpTransportVectorEnv` holds ``num_envs`` :class:`PickUpTransportEnv` and
-steps them in a :class:`~concurrent.futures.ThreadPoolExecutor`; it behaves exactly as
+steps them one after the other, or in a :class:`~concurrent.futures.ThreadPoolExecutor`
+(``num_threads``); it behaves exactly as
 ``gymnasium.vector.SyncVectorEnv`` over the same sub-environments (next-step autoreset,
 ``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i``, ``options["reset_mask"]``),
 so its observations, rewards and flags equal those of ``num_envs`` single environments
@@ -26,12 +27,17 @@ from slungload.envs.pickup import EnvOptions, PickUpTransportEnv
 
 
 class PickUpTransportVectorEnv(VectorEnv):
-    """``num_envs`` :class:`PickUpTransportEnv` stepped in a thread pool.
+    """``num_envs`` :class:`PickUpTransportEnv` stepped together (optionally in a thread
+    pool).
 
     Args:
         num_envs: number of sub-environments.
-        num_threads: worker threads (default ``min(num_envs, os.cpu_count())``); 1 steps
-            them one after the other in the calling thread.
+        num_threads: worker threads (``None``: ``min(num_envs, os.cpu_count())``); 1, the
+            default, steps them one after the other in the calling thread. Threads
+            contend for the GIL over the Python of every step (observation, reward,
+            info), which outweighs the compiled flight they run in parallel: on this
+            project's 2-core machine 2 threads halved the throughput even at
+            ``frame_skip = 50`` (docs/gym.md).
         copy: return copies of the batched observations (as ``SyncVectorEnv``).
         **env_options: the keyword arguments of :class:`PickUpTransportEnv`
             (:class:`~slungload.envs.pickup.EnvOptions`: ``mission``, ``model``,
@@ -52,7 +58,7 @@ class PickUpTransportVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 2,
-        num_threads: int | None = None,
+        num_threads: int | None = 1,
         copy: bool = True,
         **env_options: Unpack[EnvOptions],
     ) -> None:

@@ -59,15 +59,21 @@ def measure(x, buf, tick, S):
     return xm
 
 
+@njit_noalloc
+def record_state(x, buf, tick):
+    """Put the true state of control period ``tick`` into the delay buffer ``buf``
+    (what the sensors see of it comes out ``S_DELAY`` periods later)."""
+    k = tick % buf.shape[0]
+    for i in range(x.shape[0]):
+        buf[k, i] = x[i]
+
+
 @njit_noalloc(error_model="numpy")
 def measure_into(x, buf, tick, S, xm, scratch):
     """:func:`measure` written into ``xm`` (the state's length); ``scratch`` has
     ``MEASURE_ROWS`` rows of 3."""
-    n = buf.shape[0]
-    k = tick % n
-    k1 = (tick + 1) % n
-    for i in range(x.shape[0]):
-        buf[k, i] = x[i]
+    record_state(x, buf, tick)
+    k1 = (tick + 1) % buf.shape[0]
     for i in range(x.shape[0]):
         xm[i] = buf[k1, i]
     sp = S[S_NPOS]

@@ -3,7 +3,8 @@
 :class:`Flight` holds the hybrid state and flies the plant over one control period
 with a held input (:func:`slungload.simulation.kernel.fly_period`, the very period
 :func:`slungload.simulation.kernel.simulate` flies); between periods, Python code
-decides the input. :func:`fly_with` flies a mission with any controller of the
+decides the input (:meth:`Flight.fly` flies several periods with the input held in one
+compiled call, as the Gymnasium environment's frames do). :func:`fly_with` flies a mission with any controller of the
 interface in :mod:`slungload.controllers.interface` and returns the same
 :class:`~slungload.simulation.mission.FlightResult` as :func:`slungload.fly` (so the
 metrics, figures and CSV are the same); the Gymnasium environment
@@ -21,10 +22,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from slungload._jit import njit_noalloc
 from slungload.config import Mission
 from slungload.models import layout as ly
 from slungload.models.design import allocate
-from slungload.models.sensors import measure, start_sensors
+from slungload.models.sensors import measure, record_state, start_sensors
 from slungload.simulation import kernel as kn
 from slungload.simulation.mission import FlightResult, build_result, log_capacity, pack
 from slungload.trajectories import evaluate
@@ -41,6 +43,40 @@ def _seeded_measure(x, buf, tick, S, stream):
     return measure(x, buf, tick, S)
 
 
+@njit_noalloc(nogil=True)
+def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, upright, buf):
+    """Fly up to ``n`` control periods with the input ``u`` held, each the kernel's
+    (:func:`slungload.simulation.kernel.fly_period`), in one compiled call; returns the
+    number flown.
+
+    Before each period it stops at the flight's end (status not ok, the mission's end
+    or ``t_max``, s) or at ``t_stop`` (s); after each, when the status is not ok, the
+    quadrotor is below ``z_floor`` (m) or, if ``upright``, tilted past 90° (``R[2, 2]
+    < 0``). With a sensor delay the state of every period flown goes into the delay
+    buffer ``buf`` (:func:`slungload.models.sensors.record_state`), as measuring it
+    would.
+    """
+    run = wk[kn.W_RUN]
+    delayed = buf.shape[0] > 1
+    flown = 0
+    for _ in range(n):
+        t = run[kn.RUN_T]
+        if run[kn.RUN_STATUS] != ly.ST_OK or t >= min(run[kn.RUN_TEND], t_max) - 1e-12:
+            break
+        if t >= t_stop:
+            break
+        kn.fly_period(x, flags, u, stat, log, events, wk)
+        run[kn.RUN_TICK] += 1
+        flown += 1
+        if delayed:
+            record_state(x, buf, np.int64(run[kn.RUN_TICK]))
+        if run[kn.RUN_STATUS] != ly.ST_OK or not x[ly.RQ + 2] >= z_floor:
+            break
+        if upright and not x[ly.ROT + 8] >= 0.0:
+            break
+    return flown
+
+
 class Flight:
     """The hybrid state of one flight and the means to advance it period by period.
 
@@ -48,7 +84,8 @@ class Flight:
     ``initial_state``). :meth:`measured` is the state the controller sees (sensor
     delay and noise of ``[sensors]``); :meth:`step` flies one control period holding
     the input ``u`` (layout ``U_*``: rotor speeds in ``u[U_W:U_W+4]``) with the
-    kernel's own period (:func:`slungload.simulation.kernel.fly_period`); :meth:`result`
+    kernel's own period (:func:`slungload.simulation.kernel.fly_period`), :meth:`fly`
+    several; the sensors' delay buffer sees every period flown; :meth:`result`
     builds the :class:`FlightResult`. The run's state (time, log rows, events, phase
     switch) lives in the kernel's workspace ``wk``.
     """
@@ -180,9 +217,31 @@ class Flight:
         """Fly one control period with the input ``u`` (layout ``U_*``) held."""
         if self.done:
             raise RuntimeError("Flight.step: the flight is over")
+        self.fly(u, 1)
+
+    def fly(
+        self,
+        u: np.ndarray,
+        periods: int,
+        t_stop: float = np.inf,
+        z_floor: float = -np.inf,
+        upright: bool = False,
+    ) -> int:
+        """Fly up to ``periods`` control periods with ``u`` held, in one compiled call
+        (:func:`fly_periods`: the same periods as as many :meth:`step` calls, without
+        Python between them); returns the number flown, 0 once the flight is over.
+
+        Stops early at the flight's end, at ``t_stop`` (s; before a period starting
+        there), or after a period that leaves the quadrotor below ``z_floor`` (m) or,
+        with ``upright``, tilted past 90°."""
         self.u = np.asarray(u, dtype=float)
-        kn.fly_period(self.x, self.flags, self.u, self.stat, self.log, self.events, self.wk)
-        self._run[kn.RUN_TICK] += 1
+        return int(
+            fly_periods(
+                self.x, self.flags, self.u, self.stat, self.log, self.events, self.wk,
+                int(periods), float(self.t_max), float(t_stop), float(z_floor), bool(upright),
+                self._sensor_buf,
+            )
+        )  # fmt: skip
 
     def result(self) -> FlightResult:
         """The flight so far as a :class:`FlightResult`."""
