@@ -217,16 +217,6 @@ def skew_vee_tmul_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit_noalloc(error_model="numpy")
-def skew_vee_tmul_row_into(A: np.ndarray, B: np.ndarray, out: np.ndarray, r: int) -> None:
-    """:func:`skew_vee_tmul_into` written into row ``r`` of ``out`` (rows of 3): a row
-    index instead of a slice, which would cost an atomic reference count."""
-    for c in range(3):
-        i = (c + 2) % 3
-        j = (c + 1) % 3
-        out[r, c] = 0.5 * (tmul_entry(A, B, i, j) - tmul_entry(A, B, j, i))
-
-
-@njit_noalloc(error_model="numpy")
 def tmul_entry(A: np.ndarray, B: np.ndarray, i: int, j: int) -> float:
     """Entry ``(i, j)`` of ``Aᵀ B`` for 3x3 ``A``, ``B`` (no product formed).
 
@@ -295,20 +285,6 @@ def e_R_dot_into(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray, out: np.ndar
         for j in range(3):
             Me += tmul_entry(R, Rd, i, j) * eOmega[j]
         out[i] = 0.5 * (tr * eOmega[i] - Me)
-
-
-@njit_noalloc(error_model="numpy")
-def e_R_dot_row_into(R: np.ndarray, Rd: np.ndarray, w: np.ndarray, r_in: int, r_out: int) -> None:
-    """:func:`e_R_dot_into` with ``eOmega`` row ``r_in`` of ``w`` (rows of 3), written
-    into row ``r_out`` of ``w`` (not ``r_in``)."""
-    tr = 0.0
-    for i in range(3):
-        tr += tmul_entry(R, Rd, i, i)
-    for i in range(3):
-        Me = 0.0
-        for j in range(3):
-            Me += tmul_entry(R, Rd, i, j) * w[r_in, j]
-        w[r_out, i] = 0.5 * (tr * w[r_in, i] - Me)
 
 
 @njit_noalloc

@@ -206,9 +206,8 @@ def jet_normalize_into(u: np.ndarray, c: np.ndarray, work: np.ndarray) -> None:
     Scratch arrays in this package are rows of 3 sliced from one buffer: slicing costs
     nothing, while a ``reshape`` in compiled code costs as much as the arithmetic here.
     """
-    # |u| in column 0 of work and 1/|u| in column 1, indexed rather than sliced (a slice
-    # costs an atomic reference count); the arithmetic is that of jet_dot_into,
-    # jet_sqrt_into and jet_scale_into
+    # |u| in column 0 of work and 1/|u| in column 1 (one scratch for both); the
+    # arithmetic is that of jet_dot_into, jet_sqrt_into and jet_scale_into
     n = u.shape[0]
     for k in range(n):  # |u|² = u·u
         s = 0.0

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
-from slungload.geometry import e_R_dot_row_into, psi_R, skew_vee_tmul_row_into, tmul_entry
+from slungload.geometry import e_R_dot_into, psi_R, skew_vee_tmul_into, tmul_entry
 
 #: rows of 3 of scratch that :func:`attitude_control_into` needs
 ATTITUDE_ROWS = 6
@@ -44,12 +44,10 @@ def attitude_control(R, Om, Rd, Omd, Omd_dot, k, kE, C, J):
 def attitude_control_into(R, Om, Rd, Omd, Omd_dot, k, kE, C, J, tau, work):
     """:func:`attitude_control` writing the torque into ``tau`` (3,); ``work`` holds
     ``ATTITUDE_ROWS`` rows of 3. Returns ``(psi, V, Vdot_rhs, |E|)``."""
-    # the rows of ``work`` are indexed, not sliced: a slice costs an atomic reference
-    # count, more than its arithmetic
-    v = work
+    v = work  # rows of 3
     ER, WD, EOM, EE, ERDOT, RFF = 0, 1, 2, 3, 4, 5  # e_R, R^T R_d Ω_d, e_Ω, E, ė_R, R^T R_d Ω̇_d
     psi = psi_R(R, Rd)
-    skew_vee_tmul_row_into(Rd, R, v, ER)  # e_R
+    skew_vee_tmul_into(Rd, R, v[ER])  # e_R
     for i in range(3):
         v[WD, i] = 0.0
         v[RFF, i] = 0.0
@@ -63,7 +61,7 @@ def attitude_control_into(R, Om, Rd, Omd, Omd_dot, k, kE, C, J, tau, work):
     for i in range(3):
         v[EE, i] = v[EOM, i] + (k / s) * v[ER, i]
     psidot = v[ER, 0] * v[EOM, 0] + v[ER, 1] * v[EOM, 1] + v[ER, 2] * v[EOM, 2]
-    e_R_dot_row_into(R, Rd, v, EOM, ERDOT)
+    e_R_dot_into(R, Rd, v[EOM], v[ERDOT])
     # B = -Ω × (RᵀR_dΩ_d) + RᵀR_dΩ̇_d, then Ω̇ and τ = J Ω̇ + Ω × JΩ
     B0 = -(Om[1] * v[WD, 2] - Om[2] * v[WD, 1]) + v[RFF, 0]
     B1 = -(Om[2] * v[WD, 0] - Om[0] * v[WD, 2]) + v[RFF, 1]

@@ -162,8 +162,8 @@ def load_thrust_command_into(
     Gj = work[0:3]  # Taylor coefficients of G
     qj = work[3:6]
     jwork = work[30:33]
-    # 3-vectors as tuples: a row sliced from the scratch costs an atomic reference
-    # count, more than its arithmetic
+    # 3-vectors as tuples, kept in registers (chosen when a sliced row still cost an
+    # atomic reference count, see slungload._jit)
     _, q, _, qdot = cable_geometry_t(rQ, vQ, rL, vL)
     om = _cross_t(q, qdot)
     mp = mQ + mL

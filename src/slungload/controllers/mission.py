@@ -107,8 +107,8 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     mL = Pc[P_ML]
     L = Pc[P_LEN]
     g = Pc[P_G]
-    # the state's 3-vectors and the inertia as tuples: a view handed to a call that is
-    # not inlined costs an atomic reference count
+    # the state's 3-vectors and the inertia as tuples (kept in registers; chosen when
+    # each view still cost an atomic reference count, see slungload._jit)
     J = (Pc[P_JXX], Pc[P_JXX + 1], Pc[P_JXX + 2])
     yaw = M[M_YAW]
     rQ = (x[RQ], x[RQ + 1], x[RQ + 2])

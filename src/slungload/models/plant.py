@@ -108,8 +108,8 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
         # the cable, as in the paper (docs/model-choices.md)
         D = drag_force_t(x[VL], x[VL + 1], x[VL + 2], v_wind, rho, P[P_CDA_L])
         FL = (FL[0] + D[0], FL[1] + D[1], FL[2] + D[2])
-    # positions and velocities as tuples: views handed to a call that is not inlined
-    # cost atomic reference counting
+    # positions and velocities as tuples, kept in registers (chosen when each view
+    # still cost an atomic reference count, see slungload._jit)
     aQ, aL, T, N = constrained_accelerations_t(
         FQ,
         FL,

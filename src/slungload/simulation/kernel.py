@@ -225,8 +225,8 @@ def wind_ws(t, ctx, wk):
     remembered for the last time asked: the RK stages, guards and log rows of a step
     share their times. A series of one sample is the same wind at every time.
 
-    (A tuple, not a view: an array returned by a function that is not inlined costs
-    two atomic reference-count updates, more than the rest of this.)"""
+    (A tuple, not a view: a compiled function without reference counting must not
+    hand an array back, see slungload._jit.)"""
     rows = wk[0]
     t_c = rows[R_WIND, 0]
     if t_c != t:
@@ -273,7 +273,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     for i in range(3):
         dx[XI + i] = 0.0
     if Gn[G_KI_L] > 0.0 and flags[F_PHASE] == 1 and flags[F_TAUT] == 1:
-        # scalars and tuples, no views (each would cost an atomic reference count)
+        # scalars and tuples (from before the reference counts were switched off)
         ref = evaluate_position_t(ctx[3], ctx[4], t - ctx[0])
         r0, r1, r2 = integral_rate_t(
             x[RL], x[RL + 1], x[RL + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XI_MAX]

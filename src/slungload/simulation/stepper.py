@@ -4,11 +4,11 @@
 with a held input (:func:`slungload.simulation.kernel.fly_period`, the very period
 :func:`slungload.simulation.kernel.simulate` flies); between periods, Python code
 decides the input (:meth:`Flight.fly` flies several periods with the input held in one
-compiled call, as the Gymnasium environment's frames do). :func:`fly_with` flies a mission with any controller of the
-interface in :mod:`slungload.controllers.interface` and returns the same
-:class:`~slungload.simulation.mission.FlightResult` as :func:`slungload.fly` (so the
-metrics, figures and CSV are the same); the Gymnasium environment
-(:mod:`slungload.envs`) steps a :class:`Flight` too.
+compiled call, as the Gymnasium environment's frames do). :func:`fly_with` flies a
+mission with any controller of the interface in :mod:`slungload.controllers.interface`
+and returns the same :class:`~slungload.simulation.mission.FlightResult` as
+:func:`slungload.fly` (so the metrics, figures and CSV are the same); the Gymnasium
+environment (:mod:`slungload.envs`) steps a :class:`Flight` too.
 
 The mission's phases are handled here as in the kernel: the pull ends at the
 slack→taut jerk or at the end of the pull path, and the transport path starts from the
