@@ -170,3 +170,23 @@ def test_log_capacity_follows_the_stop_time():
     assert log_capacity(short) < log_capacity(m) - 20000
     r = fly(short, model="design")
     assert r.ok and r.t_final == pytest.approx(1.0) and len(r.log) >= 1000
+
+
+def test_flight_fly_checks_its_input_and_stops_at_the_end():
+    from slungload.simulation.stepper import Flight
+
+    m = default_mission()
+    m = m.model_copy(update={"integration": m.integration.model_copy(update={"stop_time": 0.05})})
+    f = Flight(m, "design")
+    u = np.zeros(ly.NU)
+    with pytest.raises(ValueError, match="periods"):
+        f.fly(u, -1)
+    with pytest.raises(ValueError, match=r"u: must have shape"):
+        f.fly(np.zeros(4), 3)
+    assert f.tick == 0 and f.t == 0.0  # nothing flown
+    assert f.fly(u, 10) == 10 and f.tick == 10
+    # the stop time (50 periods) ends it: the rest are not flown, and then none
+    assert f.fly(u, 100) == 40 and f.done
+    assert f.fly(u, 5) == 0
+    with pytest.raises(RuntimeError, match="over"):
+        f.step(u)

@@ -234,7 +234,12 @@ class Flight:
         Stops early at the flight's end, at ``t_stop`` (s; before a period starting
         there), or after a period that leaves the quadrotor below ``z_floor`` (m) or,
         with ``upright``, tilted past 90°."""
-        self.u = np.asarray(u, dtype=float)
+        if isinstance(periods, bool) or not isinstance(periods, int | np.integer) or periods < 0:
+            raise ValueError(f"periods: must be a whole number >= 0 (got {periods!r})")
+        u = np.ascontiguousarray(u, dtype=float)
+        if u.shape != (ly.NU,):  # (the compiled period reads it unchecked)
+            raise ValueError(f"u: must have shape ({ly.NU},), layout U_* (got {u.shape})")
+        self.u = u
         return int(
             fly_periods(
                 self.x, self.flags, self.u, self.stat, self.log, self.events, self.wk,
