@@ -783,6 +783,18 @@ def fly_period(x, flags, u, stat, log, events, wk):
     return done
 
 
+@njit_noalloc
+def sensed_state(x, buf, tick, S, xm, scratch, sensed):
+    """What the controller sees at period ``tick``: ``xm`` filled by
+    :func:`slungload.models.sensors.measure_into`, or, with no delay and no noise
+    (``sensed`` False), the true state ``x`` itself (no copy, no buffer). Returns one of
+    the two arrays it is given (for other compiled code only, see slungload._jit)."""
+    if not sensed:
+        return x
+    measure_into(x, buf, tick, S, xm, scratch)
+    return xm
+
+
 @njit_noalloc(nogil=True)
 def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     """The kernel's loop over control periods: measure, control, log, fly the period
@@ -804,8 +816,8 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     ctx = run_context(stat, wk)
     tick = np.int64(run[RUN_TICK])
     t = run[RUN_T]
-    measure_into(x, sensor_buf, tick, S, xm, meas)
-    controller_ws(t, xm, flags, ctx, u, diag, wk)
+    xs = sensed_state(x, sensor_buf, tick, S, xm, meas, sensed)
+    controller_ws(t, xs, flags, ctx, u, diag, wk)
     row, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
     run[RUN_ROW] = row
     while not fly_period(x, flags, u, stat, log, events, wk):
@@ -815,8 +827,8 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
         progress[0] = t
         progress[1] = run[RUN_TEND]
         ctx = run_context(stat, wk)
-        measure_into(x, sensor_buf, tick, S, xm, meas)
-        controller_ws(t, xm, flags, ctx, u, diag, wk)
+        xs = sensed_state(x, sensor_buf, tick, S, xm, meas, sensed)
+        controller_ws(t, xs, flags, ctx, u, diag, wk)
         row = np.int64(run[RUN_ROW])
         if row < log.shape[0]:
             if sensed:  # log the errors of the true state, not of the measured one
