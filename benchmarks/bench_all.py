@@ -138,6 +138,23 @@ def mission_figures(repeat: int, skip_cold: bool) -> dict[str, Any]:
     return res
 
 
+def os4_real_time_factor(repeat: int = 5) -> float:
+    """The paper's mission on OS4 (best gains), simulated seconds per wall second of the
+    warm kernel, median of ``repeat``."""
+    from slungload.simulation import kernel as kn
+    from slungload.simulation.mission import kernel_args, pack
+
+    m = mission_for("os4")
+    a = pack(m, "os4")
+    times, t_final = [], 0.0
+    for _ in range(repeat):
+        args = kernel_args(m, a)
+        t0 = time.perf_counter()
+        t_final = kn.simulate(*args)[3]
+        times.append(time.perf_counter() - t0)
+    return t_final / statistics.median(times)
+
+
 def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str, Any]]:
     import numpy as np
 
@@ -222,17 +239,21 @@ def main() -> None:
         from peers import measure_peers
 
         print("peers:", flush=True)
-        peers = measure_peers(repeats=3)
+        # slungload's OS4 mission timed again just before and after each peer: the
+        # machine's speed drifts, and the ratio is only fair between neighbouring runs
+        peers = measure_peers(repeats=3, reference=os4_real_time_factor)
         res["peers"] = peers
-        ours = res["mission"]["os4"]["real_time_factor"]
         for p in peers:
             if p.get("error"):
                 print(f"  {p.get('peer')}: failed: {p['error'][:200]}")
                 continue
+            ours = p["reference"]
             print(
                 f"  {p['peer']} {p['version']} ({p['case']}): {p['sim_s_per_wall_s']:.2f} "
                 f"simulated s per wall s, {p['steps_per_wall_s']:,.0f} steps/s; slungload OS4 "
-                f"is {ours / p['sim_s_per_wall_s']:,.0f}x faster per simulated second"
+                f"{ours:.0f}x real time around it ({p['reference_before']:.0f}x before, "
+                f"{p['reference_after']:.0f}x after), "
+                f"{ours / p['sim_s_per_wall_s']:,.0f}x faster per simulated second"
             )
     if args.json:
         args.json.write_text(json.dumps(res, indent=1) + "\n")

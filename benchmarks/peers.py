@@ -51,6 +51,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -330,11 +331,18 @@ def _run_peer(name: str, python: Path, repeats: int, sim_seconds: float) -> list
     return rows
 
 
-def measure_peers(repeats: int = 3, sim_seconds: float = 10.0) -> list[dict[str, Any]]:
+def measure_peers(
+    repeats: int = 3,
+    sim_seconds: float = 10.0,
+    reference: Callable[[], float] | None = None,
+) -> list[dict[str, Any]]:
     """Install (if needed) and time every peer; one dict per measured case.
 
     A peer that cannot be installed or run yields a dict with ``peer`` and ``error`` instead,
-    and the others are still measured.
+    and the others are still measured. ``reference()``, if given, is timed just before
+    and just after each peer (slungload's simulated seconds per wall second, say): this
+    machine's speed drifts, and a ratio is only fair between runs minutes apart. Each row
+    then holds ``reference_before``, ``reference_after`` and their mean ``reference``.
     """
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     results: list[dict[str, Any]] = []
@@ -344,9 +352,16 @@ def measure_peers(repeats: int = 3, sim_seconds: float = 10.0) -> list[dict[str,
         except Exception as e:  # any install failure is reported, not raised
             results.append({"peer": name, "error": f"install failed: {e}"})
             continue
-        for row in _run_peer(name, python, repeats, sim_seconds):
+        before = reference() if reference is not None else None
+        rows = _run_peer(name, python, repeats, sim_seconds)
+        after = reference() if reference is not None else None
+        for row in rows:
             row.setdefault("repeats", repeats)
             row["load_average_1min_before"] = load
+            if before is not None and after is not None:
+                row.update(
+                    reference_before=before, reference_after=after, reference=(before + after) / 2
+                )
             results.append(row)
     return results
 
