@@ -1,12 +1,13 @@
 """Benchmark: Gymnasium environment steps per second (prints figures, asserts nothing).
 
     python benchmarks/bench_gym.py [--steps 3000] [--repeat 3] [--models design os4]
+                                   [--frame-skip 10]
 
-The default mission, 10 ms steps (``frame_skip = 10`` control periods of 1 ms), hover
-actions (zeros: thrust ``m_Q g``, no torque), episodes reset as they end; best of
-``--repeat``. Reports the single environment and the vector environment with 2 and 4
-sub-environments on 1 and 2 threads (steps counted over all sub-environments), and
-the time of a reset. Needs the ``gym`` extra.
+The default mission, ``--frame-skip`` control periods of 1 ms per step (10: 10 ms
+steps), hover actions (zeros: thrust ``m_Q g``, no torque), episodes reset as they end;
+best of ``--repeat``. Reports the single environment (and the time of a reset) and the
+vector environment with 2 sub-environments on 1 and on 2 threads and with 4 on 2
+threads (steps counted over all sub-environments). Needs the ``gym`` extra.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ import time
 import numpy as np
 
 
-def single(model: str, steps: int) -> tuple[float, float]:
+def single(model: str, steps: int, frame_skip: int) -> tuple[float, float]:
     from slungload.envs import PickUpTransportEnv
 
-    env = PickUpTransportEnv(model=model)
+    env = PickUpTransportEnv(model=model, frame_skip=frame_skip)
     t0 = time.perf_counter()
     env.reset(seed=0)
     t_reset = time.perf_counter() - t0
@@ -34,10 +35,12 @@ def single(model: str, steps: int) -> tuple[float, float]:
     return steps / (time.perf_counter() - t0), t_reset
 
 
-def vector(model: str, steps: int, n: int, threads: int) -> float:
+def vector(model: str, steps: int, n: int, threads: int, frame_skip: int) -> float:
     from slungload.envs import PickUpTransportVectorEnv
 
-    venv = PickUpTransportVectorEnv(num_envs=n, num_threads=threads, model=model)
+    venv = PickUpTransportVectorEnv(
+        num_envs=n, num_threads=threads, model=model, frame_skip=frame_skip
+    )
     venv.reset(seed=0)
     a = np.zeros((n, 4), np.float32)
     k = max(1, steps // n)
@@ -54,14 +57,16 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000, help="env steps per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--models", nargs="+", default=["design", "os4"])
+    ap.add_argument("--frame-skip", type=int, default=10, help="control periods per step")
     args = ap.parse_args()
-    print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}")
+    fs = args.frame_skip
+    print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; frame_skip {fs}")
     for model in args.models:
-        single(model, 50)  # compile / load, warm
-        best = max(single(model, args.steps) for _ in range(args.repeat))
+        single(model, 50, fs)  # compile / load, warm
+        best = max(single(model, args.steps, fs) for _ in range(args.repeat))
         print(f"{model}: PickUpTransportEnv {best[0]:8,.0f} steps/s (reset {1e3 * best[1]:.1f} ms)")
         for n, threads in [(2, 1), (2, 2), (4, 2)]:
-            rate = max(vector(model, args.steps, n, threads) for _ in range(args.repeat))
+            rate = max(vector(model, args.steps, n, threads, fs) for _ in range(args.repeat))
             print(f"{model}: vector env, {n} envs, {threads} thread(s) {rate:8,.0f} steps/s")
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -15,33 +17,53 @@ from slungload._progress import progress_bar
 DAY = 86400.0
 
 
-def _cache(root: Path, name: str, age_days: float, now: float) -> Path:
-    d = root / f"slungload-{name}"
+def _cache(root: Path, key: int, age_days: float, now: float, marker: bool = True) -> Path:
+    """A fake cache ``slungload-<16 hex>`` last used ``age_days`` ago."""
+    d = root / f"slungload-{key:016x}"
     (d / "simulation_x").mkdir(parents=True)
     (d / "simulation_x" / "kernel.fly_loop-1.py311.nbi").write_bytes(b"")
     t = now - age_days * DAY
+    if marker:
+        (d / nc.MARKER).touch()
+        os.utime(d / nc.MARKER, (t, t))
     os.utime(d, (t, t))
     return d
 
 
 def test_prune_removes_only_stale_caches_beyond_the_newest(tmp_path):
     now = time.time()
-    current = _cache(tmp_path, "current", 100.0, now)  # in use, however old
-    recent = _cache(tmp_path, "recent", 1.0, now)
-    old = [_cache(tmp_path, f"old{i}", 20.0 + i, now) for i in range(4)]
-    other = tmp_path / "not-ours"
-    other.mkdir()
-    os.utime(other, (now - 400 * DAY, now - 400 * DAY))
+    current = _cache(tmp_path, 1, 100.0, now)  # in use, however old
+    recent = _cache(tmp_path, 2, 1.0, now)
+    old = [_cache(tmp_path, 10 + i, 20.0 + i, now) for i in range(4)]
+    unmarked = _cache(tmp_path, 99, 30.0, now, marker=False)  # made before the marker
     removed = nc.prune_stale(tmp_path, keep=current, now=now)
     # kept: current, recent and the newest stale one (KEEP = 3 in all)
-    assert sorted(removed) == sorted(old[1:])
-    assert current.exists() and recent.exists() and old[0].exists() and other.exists()
-    assert not any(p.exists() for p in old[1:])
+    assert sorted(removed) == sorted(old[1:] + [unmarked])
+    assert current.exists() and recent.exists() and old[0].exists()
+    assert not any(p.exists() for p in old[1:] + [unmarked])
+
+
+def test_prune_touches_nothing_but_its_own_caches(tmp_path):
+    # a NUMBA_CACHE_DIR shared with other files: look-alikes of every kind stay
+    now = time.time()
+    current = _cache(tmp_path, 1, 0.0, now)
+    ancient = now - 400 * DAY
+    lookalikes = [tmp_path / "slungload-mc", tmp_path / "slungload-paper-checkout"]
+    lookalikes.append(tmp_path / f"slungload-{7:016x}")  # the name, but no cache in it
+    for d in lookalikes:
+        (d / "data").mkdir(parents=True)
+        (d / "data" / "runs.csv").write_text("x\n")
+        os.utime(d, (ancient, ancient))
+    f = tmp_path / f"slungload-{8:016x}"
+    f.write_text("a file")
+    os.utime(f, (ancient, ancient))
+    assert nc.prune_stale(tmp_path, keep=current, now=now) == []
+    assert all(d.exists() for d in lookalikes) and f.exists()
 
 
 def test_prune_keeps_what_was_used_recently_up_to_a_count(tmp_path):
     now = time.time()
-    dirs = [_cache(tmp_path, f"v{i:02d}", 0.1 * i, now) for i in range(nc.MAX_KEEP + 3)]
+    dirs = [_cache(tmp_path, i, 0.1 * i, now) for i in range(nc.MAX_KEEP + 3)]
     removed = nc.prune_stale(tmp_path, keep=dirs[-1], now=now)  # the oldest is in use
     # kept: the one in use and the MAX_KEEP - 1 most recently used
     assert sorted(removed) == sorted(dirs[nc.MAX_KEEP - 1 : -1])
@@ -50,14 +72,30 @@ def test_prune_keeps_what_was_used_recently_up_to_a_count(tmp_path):
 
 def test_kernels_cached_and_the_first_run_notice(tmp_path, monkeypatch):
     assert not nc.kernels_cached(tmp_path)
-    d = _cache(tmp_path, "v", 0.0, time.time())
-    assert nc.kernels_cached(d)
-    monkeypatch.setattr(nc, "CACHE_DIR", tmp_path / "empty")
-    (tmp_path / "empty").mkdir()
+    # the index of the flight loop, for this checkout's sources and this Python
+    src = os.path.join(os.path.dirname(os.path.abspath(nc.__file__)), "simulation")
+    sub = tmp_path / f"simulation_{hashlib.sha1(src.encode()).hexdigest()}"
+    sub.mkdir()
+    py = f"py{sys.version_info.major}{sys.version_info.minor}"
+    (sub / "kernel.fly_loop-1.py27.nbi").write_bytes(b"")  # another Python's
+    assert not nc.kernels_cached(tmp_path)
+    (sub / f"kernel.fly_loop-1.{py}.nbi").write_bytes(b"")
+    assert nc.kernels_cached(tmp_path)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.setattr(nc, "CACHE_DIR", empty)
     notice = nc.first_run_notice()
-    assert notice is not None and "compiling" in notice and str(tmp_path / "empty") in notice
-    monkeypatch.setattr(nc, "CACHE_DIR", d)
+    assert notice is not None and "compiling" in notice and str(empty) in notice
+    assert "not writable" not in notice
+    monkeypatch.setattr(nc, "CACHE_DIR", tmp_path / "missing")  # could not be made
+    assert "not writable" in nc.first_run_notice()
+    monkeypatch.setattr(nc, "CACHE_DIR", tmp_path)
     assert nc.first_run_notice() is None
+
+
+def test_the_cache_in_use_is_marked_at_import():
+    assert (nc.CACHE_DIR / nc.MARKER).is_file()
+    assert time.time() - (nc.CACHE_DIR / nc.MARKER).stat().st_mtime < 3600.0
 
 
 def _console(terminal: bool) -> tuple[Console, io.StringIO]:

@@ -7,18 +7,23 @@ a hash of every source file of the compiled core: any edit there selects a fresh
 This must run before any ``@njit(cache=True)`` function of the package is defined.
 
 Each edit of the core leaves its directory behind (7-15 MB); a researcher changing a
-controller makes dozens (this project's development left 900 MB in a week). The
-directory in use is touched at every import; of the others, those unused for
-``STALE_DAYS`` and all beyond the ``MAX_KEEP`` most recently used are removed, but the
+controller makes dozens (this project's development left 900 MB in a week). Every
+import marks the directory in use (a marker file, touched); the command line
+(:func:`prune_stale`, at the start of every ``slungload`` command) removes the others
+unused for ``STALE_DAYS`` and all beyond the ``MAX_KEEP`` most recently used, but the
 ``KEEP`` most recently used always stay (a second checkout used now and then keeps its
-cache).
+cache). Only directories this module made are touched: named ``slungload-`` and 16 hex
+digits, holding its marker (or, made before the marker, numba's index files), so a
+``$NUMBA_CACHE_DIR`` shared with other files loses nothing else.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -54,13 +59,15 @@ def configure() -> Path:
     numba.config.CACHE_DIR = str(target)
     try:
         target.mkdir(parents=True, exist_ok=True)
-        os.utime(target)  # in use now (see prune_stale)
-        prune_stale(root, keep=target)
+        (target / MARKER).touch()  # in use now (see prune_stale)
     except OSError:  # a read-only or shared cache: numba copes, and so do we
         pass
     return target
 
 
+#: the file that marks a directory as one of these caches; its time is the last use
+MARKER = ".slungload-numba-cache"
+_NAME = re.compile(r"slungload-[0-9a-f]{16}")
 #: caches unused for this long are removed (days) ...
 STALE_DAYS = 14.0
 #: ... except the newest this many (the one in use included) ...
@@ -69,29 +76,54 @@ KEEP = 3
 MAX_KEEP = 10
 
 
-def prune_stale(root: Path, keep: Path, now: float | None = None) -> list[Path]:
-    """Remove the ``slungload-*`` caches under ``root`` unused for ``STALE_DAYS`` days
-    or beyond the ``MAX_KEEP`` most recently used, never ``keep`` or the ``KEEP`` most
-    recently used (``keep`` counted); returns those removed."""
+def _last_use(d: Path) -> float | None:
+    """When cache ``d`` was last used (its marker's time), or None if ``d`` is not one
+    of these caches (an older cache without the marker counts if numba's index files
+    are in it)."""
+    if not (d.is_dir() and _NAME.fullmatch(d.name)):
+        return None
+    marker = d / MARKER
+    if marker.is_file():
+        return marker.stat().st_mtime
+    if any(d.glob("*/*.nbi")):
+        return d.stat().st_mtime
+    return None
+
+
+def prune_stale(
+    root: Path | None = None, keep: Path | None = None, now: float | None = None
+) -> list[Path]:
+    """Remove the caches under ``root`` (default: the one of :data:`CACHE_DIR`) unused
+    for ``STALE_DAYS`` days or beyond the ``MAX_KEEP`` most recently used, never ``keep``
+    (default :data:`CACHE_DIR`) or the ``KEEP`` most recently used (``keep`` counted);
+    returns those removed. Nothing but these caches is ever removed."""
+    keep = CACHE_DIR if keep is None else keep
+    root = keep.parent if root is None else root
     now = time.time() if now is None else now
-    dirs = sorted(
-        (p for p in root.glob("slungload-*") if p.is_dir() and p != keep),
-        key=lambda p: p.stat().st_mtime,
-        reverse=True,
-    )
+    try:
+        found = [(t, p) for p in root.iterdir() if p != keep and (t := _last_use(p)) is not None]
+    except OSError:
+        return []
+    found.sort(key=lambda tp: tp[0], reverse=True)
     removed = []
-    for i, p in enumerate(dirs[KEEP - 1 :], start=KEEP):  # ``keep`` is one of the KEEP
-        if i >= MAX_KEEP or now - p.stat().st_mtime > STALE_DAYS * 86400.0:
+    for i, (t, p) in enumerate(found[KEEP - 1 :], start=KEEP):  # ``keep`` is one of the KEEP
+        if i >= MAX_KEEP or now - t > STALE_DAYS * 86400.0:
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed
 
 
 def kernels_cached(cache_dir: Path | None = None) -> bool:
-    """True if the compiled flight loop of this source is in the cache, so a flight
-    starts in about a second; False before the first flight compiles it (a minute)."""
+    """True if the compiled flight loop of this source, for this Python and this
+    checkout, is in the cache, so a flight starts in about a second; False before the
+    first flight compiles it (a minute)."""
     d = CACHE_DIR if cache_dir is None else cache_dir
-    return any(d.rglob("kernel.fly_loop-*.nbi"))
+    # numba's layout: one subdirectory per source directory, named after it and a hash
+    # of its absolute path as imported, files ``<module>.<function>-<line>.py<XY>.nbi``
+    src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "simulation")
+    sub = f"{os.path.basename(src)}_{hashlib.sha1(src.encode()).hexdigest()}"
+    py = f"py{sys.version_info.major}{sys.version_info.minor}"
+    return any((d / sub).glob(f"kernel.fly_loop-*.{py}.nbi"))
 
 
 def first_run_notice() -> str | None:
@@ -99,6 +131,12 @@ def first_run_notice() -> str | None:
     be compiled (else None): otherwise a progress bar sits at t = 0 for a minute."""
     if kernels_cached():
         return None
+    if not os.access(CACHE_DIR, os.W_OK):
+        return (
+            "compiling the simulation kernels, about a minute on 2 cores: the cache "
+            f"directory {CACHE_DIR} is not writable, so every run compiles them again "
+            "(set NUMBA_CACHE_DIR to a writable directory)"
+        )
     return (
         "compiling the simulation kernels: once per version of the package, about a "
         f"minute on 2 cores (cached in {CACHE_DIR})"

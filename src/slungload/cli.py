@@ -26,6 +26,17 @@ err = Console(stderr=True)
 out = Console()
 
 MODELS = ("os4", "design")
+
+
+@app.callback()
+def _housekeeping() -> None:
+    # at the start of every command: the compile caches of earlier versions go
+    # (slungload._numba_cache.prune_stale; never the one in use)
+    from slungload._numba_cache import prune_stale
+
+    prune_stale()
+
+
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 

@@ -7,7 +7,7 @@ Importing this package registers ``"slungload/PickUpTransport-v0"``:
   constructor's: ``mission``, ``model``, ``action_mode``, ``frame_skip``, ...);
 - ``gymnasium.make_vec("slungload/PickUpTransport-v0", num_envs=N, **kwargs)``:
   :class:`~slungload.envs.vector.PickUpTransportVectorEnv` (the vector entry point;
-  sub-environments stepped in a thread pool).
+  sub-environments stepped one after the other, or in a thread pool with ``num_threads``).
 
 The environment ends its episodes itself (truncation at the mission's end or at
 ``horizon_s``), so no ``max_episode_steps`` is registered. See ``docs/gym.md``.
