@@ -100,8 +100,6 @@ def first_run(model: str, cache_dir: str) -> float:
 
 def mission_figures(repeat: int, skip_cold: bool) -> dict[str, Any]:
     from slungload import default_mission, fly
-    from slungload.simulation import kernel as kn
-    from slungload.simulation.mission import kernel_args, pack
 
     res: dict[str, Any] = {}
     for model in ("design", "os4"):
@@ -112,19 +110,12 @@ def mission_figures(repeat: int, skip_cold: bool) -> dict[str, Any]:
                 row["first_run_cold_s"] = first_run(model, d)
                 row["first_run_cached_s"] = first_run(model, d)
         r = fly(m, model=model)
-        a = pack(m, model)
-        times = []
-        for _ in range(repeat):
-            args = kernel_args(m, a)
-            t0 = time.perf_counter()
-            kn.simulate(*args)
-            times.append(time.perf_counter() - t0)
+        k, _ = warm_kernel(model, repeat)
         fly_times = []
         for _ in range(max(3, repeat // 2)):
             t0 = time.perf_counter()
             fly(m, model=model)
             fly_times.append(time.perf_counter() - t0)
-        k = statistics.median(times)
         steps = round(r.t_final / m.integration.control_period)
         row.update(
             simulated_s=r.t_final,
@@ -138,21 +129,29 @@ def mission_figures(repeat: int, skip_cold: bool) -> dict[str, Any]:
     return res
 
 
-def os4_real_time_factor(repeat: int = 5) -> float:
-    """The paper's mission on OS4 (best gains), simulated seconds per wall second of the
-    warm kernel, median of ``repeat``."""
+def warm_kernel(model: str, repeat: int) -> tuple[float, float]:
+    """The compiled kernel alone flying the paper's mission on ``model`` (best gains),
+    ``repeat`` times on freshly allocated buffers: the median wall time (s) and the
+    simulated time (s)."""
     from slungload.simulation import kernel as kn
     from slungload.simulation.mission import kernel_args, pack
 
-    m = mission_for("os4")
-    a = pack(m, "os4")
+    m = mission_for(model)
+    a = pack(m, model)
     times, t_final = [], 0.0
     for _ in range(repeat):
         args = kernel_args(m, a)
         t0 = time.perf_counter()
         t_final = kn.simulate(*args)[3]
         times.append(time.perf_counter() - t0)
-    return t_final / statistics.median(times)
+    return statistics.median(times), t_final
+
+
+def os4_real_time_factor(repeat: int = 5) -> float:
+    """The paper's mission on OS4 (best gains), simulated seconds per wall second of the
+    warm kernel, median of ``repeat``."""
+    wall, simulated = warm_kernel("os4", repeat)
+    return simulated / wall
 
 
 def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str, Any]]:

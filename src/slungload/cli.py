@@ -26,6 +26,8 @@ err = Console(stderr=True)
 out = Console()
 
 MODELS = ("os4", "design")
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 1
 
 
 @app.callback()
@@ -35,10 +37,6 @@ def _housekeeping() -> None:
     from slungload._numba_cache import prune_stale
 
     prune_stale()
-
-
-EXIT_BAD_INPUT = 2
-EXIT_RUN_FAILED = 1
 
 
 def _fail(message: str) -> None:

@@ -278,13 +278,14 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
         u = self.action_to_input(a)
         failure = self._failed  # stepping on after a failure: still failed, nothing flown
+        t_episode = self.episode_s - 1e-9  # (a period starting there is not flown)
         if not failure:
             # the periods in one compiled call, stopping after the first that fails
-            f.fly(u, self.frame_skip, self.episode_s - 1e-9, self._z_crash, upright=True)
+            f.fly(u, self.frame_skip, t_episode, self._z_crash, upright=True)
             failure = self._failure()
         self._failed = failure
         terminated = bool(failure)
-        truncated = not terminated and (f.done or f.t >= self.episode_s - 1e-9)
+        truncated = not terminated and (f.done or f.t >= t_episode)
         targets = self._targets()  # (the references at the step's end, evaluated once)
         obs = self._observe(targets)
         info = self._info(failure, targets)

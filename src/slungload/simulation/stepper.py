@@ -43,27 +43,32 @@ def _seeded_measure(x, buf, tick, S, stream):
     return measure(x, buf, tick, S)
 
 
+@njit_noalloc
+def flight_over(run, t_max):
+    """The flight of run state ``run`` (``wk[W_RUN]``) has ended: its status is not ok,
+    or its time has reached the mission's end or ``t_max`` (s)."""
+    t = run[kn.RUN_T]
+    return run[kn.RUN_STATUS] != ly.ST_OK or t >= min(run[kn.RUN_TEND], t_max) - 1e-12
+
+
 @njit_noalloc(nogil=True)
 def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, upright, buf):
     """Fly up to ``n`` control periods with the input ``u`` held, each the kernel's
     (:func:`slungload.simulation.kernel.fly_period`), in one compiled call; returns the
     number flown.
 
-    Before each period it stops at the flight's end (status not ok, the mission's end
-    or ``t_max``, s) or at ``t_stop`` (s); after each, when the status is not ok, the
-    quadrotor is below ``z_floor`` (m) or, if ``upright``, tilted past 90° (``R[2, 2]
-    < 0``). With a sensor delay the state of every period flown goes into the delay
-    buffer ``buf`` (:func:`slungload.models.sensors.record_state`), as measuring it
-    would.
+    Before each period it stops at the flight's end (:func:`flight_over`: status not
+    ok, the mission's end or ``t_max``, s) or at ``t_stop`` (s); after each, when the
+    status is not ok, the quadrotor is below ``z_floor`` (m) or, if ``upright``, tilted
+    past 90° (``R[2, 2] < 0``). With a sensor delay the state of every period flown
+    goes into the delay buffer ``buf`` (:func:`slungload.models.sensors.record_state`),
+    as measuring it would.
     """
     run = wk[kn.W_RUN]
     delayed = buf.shape[0] > 1
     flown = 0
     for _ in range(n):
-        t = run[kn.RUN_T]
-        if run[kn.RUN_STATUS] != ly.ST_OK or t >= min(run[kn.RUN_TEND], t_max) - 1e-12:
-            break
-        if t >= t_stop:
+        if flight_over(run, t_max) or run[kn.RUN_T] >= t_stop:
             break
         kn.fly_period(x, flags, u, stat, log, events, wk)
         run[kn.RUN_TICK] += 1
@@ -174,7 +179,7 @@ class Flight:
     def done(self) -> bool:
         """The flight has ended: its status is not ok, or the mission (or the stop
         time) is over."""
-        return self.status != ly.ST_OK or self.t >= min(self.t_end, self.t_max) - 1e-12
+        return bool(flight_over(self._run, float(self.t_max)))
 
     @property
     def phase(self) -> str:
