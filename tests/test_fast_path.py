@@ -130,6 +130,41 @@ def test_allocation_free_functions_refuse_to_allocate():
         allocates(3)
 
 
+def test_inlining_is_not_inherited_by_callees():
+    # numba lets a function compiled from inside a forceinline function inherit the
+    # flag; njit_noalloc's explicit default keeps a callee's inlining its own, not a
+    # matter of which caller compiled it first (slungload._jit)
+    import numba
+
+    from slungload._jit import njit_noalloc
+
+    @njit_noalloc(cache=False)
+    def callee(a):
+        return a + 1.0
+
+    @numba.njit(cache=False)
+    def plain_callee(a):
+        return a + 2.0
+
+    @njit_noalloc(cache=False, forceinline=True)
+    def hot(a):
+        return callee(a) + plain_callee(a)
+
+    def always_inline(d):
+        import llvmlite.binding as llvm
+
+        sig = d.signatures[0]
+        name = d.overloads[sig].fndesc.llvm_func_name
+        fn = llvm.parse_assembly(d.inspect_llvm(sig)).get_function(name)
+        return b"alwaysinline" in b" ".join(fn.attributes)
+
+    assert hot(1.0) == 5.0
+    assert always_inline(hot)
+    assert not always_inline(callee)
+    # what the explicit default prevents: a plain njit callee inherits the flag
+    assert always_inline(plain_callee)
+
+
 def test_flight_periods_and_the_kernel_share_the_run_state():
     # the kernel's loop and a Flight advanced period by period fly the same periods:
     # after a transport start (phase 1 from t = 0) both end at the same time with the

@@ -62,7 +62,7 @@ def reference_attitude_feedforward(refL, yaw, mQ, mL, L, g):
     return Omd, Omd_dot
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def reference_attitude_feedforward_into(refL, yaw, mQ, mL, L, g, Omd, Omd_dot, work):
     """:func:`reference_attitude_feedforward` written into ``Omd``, ``Omd_dot`` (3,);
     ``work`` holds ``FEEDFORWARD_ROWS`` rows of 3."""
@@ -153,7 +153,7 @@ def _cross_t(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def load_thrust_command_into(
     rQ, vQ, rL, vL, refL, mQ, mL, L, g, kp, kd, k, kE, C, ki, xi, xi_rate, qzd, work
 ):

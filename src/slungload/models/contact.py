@@ -71,7 +71,7 @@ def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     return np.array(aQ), np.array(aL), T, N
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL`` in, ``aQ``, ``aL``
     out (m/s²), so the right-hand side allocates nothing."""

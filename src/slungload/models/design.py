@@ -128,7 +128,7 @@ def external_forces_t(x, w, u, P, model):
     return FQ, FL, tau
 
 
-@njit_noalloc
+@njit_noalloc(forceinline=True)
 def rigid_body_rates(x, tau, P, dx):
     """Attitude kinematics and dynamics: Ṙ = R Ω̂ (eq. 3), J Ω̇ = τ - Ω × JΩ (eq. 2)."""
     Om = x[OMG : OMG + 3]

@@ -193,7 +193,7 @@ def workspace():
     )
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def controller_ws(t, x, flags, ctx, u, diag, wk):
     """:func:`controller` with the scratch of workspace ``wk``."""
     t_switch, cpull, Tpull, ctrans, Ttrans, _, Pc, Gn, M, S, _ = ctx
@@ -244,7 +244,7 @@ def _refresh_wind(t, ctx, rows):
     rows[R_WIND + 1, 2] = w2
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     """:func:`deriv` with the scratch of workspace ``wk``."""
     P = ctx[5]
@@ -290,7 +290,7 @@ def deriv(t, x, flags, u, ctx, dx, diag):
     return deriv_ws(t, x, flags, u, ctx, dx, diag, workspace())
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
     """One classical RK4 step of length ``h`` (s) into ``out``, given the first stage
     ``k1 = deriv(t, x)`` (the guards at the start of the step and the log row before it
@@ -317,6 +317,14 @@ def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
 
 
 @njit_noalloc(error_model="numpy")
+def rk4_outlined(t, x, h, flags, u, ctx, k1, out, stages, wk):
+    """:func:`rk4_from`, not inlined: for call sites off the hot path (a step cut at
+    an event), which would otherwise each carry a copy of the step and its four
+    derivatives (see slungload._jit on ``forceinline``)."""
+    rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk)
+
+
+@njit_noalloc(error_model="numpy")
 def guard_values(x, flags, P, T, N, g):
     """Guard values (positive while the current mode holds; NaN when inactive) from
     the constraint forces ``T``, ``N`` of the derivative at this state."""
@@ -335,7 +343,7 @@ def guard_values(x, flags, P, T, N, g):
         g[3] = x[RL + 2] - P[P_ZSURF]
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     """:func:`guards` into ``g``; ``dx`` receives the derivative when one is needed.
 
@@ -540,7 +548,7 @@ def record_event(events, nev, rec):
     return nev + 1
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", forceinline=True)
 def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
     """Write log row ``row``: state, input, diagnostics, constraint forces, and the
     actual rotor speeds and thrust (:func:`slungload.models.plant.actual_rotors`)."""
@@ -637,7 +645,7 @@ def run_context(stat, wk):
     return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
 
 
-@njit_noalloc(nogil=True)
+@njit_noalloc(nogil=True, forceinline=True)
 def fly_period(x, flags, u, stat, log, events, wk):
     """Fly from the run's time to the end of its control period with the input ``u`` held.
 
@@ -723,7 +731,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
                         theta = th
                         kind = guard_kind(i)
             if kind != 0 and theta < h:
-                rk4_from(t, x, theta, flags, u, ctx, k1, xn, stages, wk)
+                rk4_outlined(t, x, theta, flags, u, ctx, k1, xn, stages, wk)
             for i in range(n):
                 x[i] = xn[i]
             t = t + theta
@@ -820,7 +828,11 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     controller_ws(t, xs, flags, ctx, u, diag, wk)
     row, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
     run[RUN_ROW] = row
-    while not fly_period(x, flags, u, stat, log, events, wk):
+    while True:
+        # one call site: fly_period is inlined, and ``while not fly_period(...)``
+        # compiles to two (loop rotation), each a copy of the whole period
+        if fly_period(x, flags, u, stat, log, events, wk):
+            break
         tick += 1
         run[RUN_TICK] = tick
         t = run[RUN_T]
