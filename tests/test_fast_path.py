@@ -207,6 +207,36 @@ def test_log_capacity_follows_the_stop_time():
     assert r.ok and r.t_final == pytest.approx(1.0) and len(r.log) >= 1000
 
 
+@pytest.mark.parametrize("model", ["design", "os4"])
+def test_every_logged_row_is_written_whole(model):
+    # the log is not filled before a flight (mission.new_log): every row the kernel
+    # reports written must have every column written, period rows and the rows around
+    # events alike; the published gains crash on OS4 (jerk, lift-off, crash rows)
+    from slungload.simulation.stepper import Flight
+
+    m = default_mission()
+    sentinel = 1.2345e300
+    args = kernel_args(m, pack(m, model))
+    log = args[-3]
+    log[:] = sentinel
+    status, nrow, nev, *_ = kn.simulate(*args)
+    assert nrow > 5000 and nev >= 2
+    assert not np.any(log[:nrow] == sentinel)
+    assert np.all(log[nrow:] == sentinel)  # and nothing beyond
+    # the stepper's rows (Flight.log_row between periods, the rows fly_period writes
+    # itself and the closing row), rotors at rest: the quadrotor falls and crashes
+    f = Flight(m, model)
+    f.log[:] = sentinel
+    rest = np.zeros(ly.NU)
+    for _ in range(2000):
+        f.log_row()
+        if f.fly(rest, 1) == 0:
+            break
+    r = f.result()
+    assert r.status == "crashed" and len(r.log) > 100
+    assert not np.any(r.log == sentinel)
+
+
 def test_flight_fly_checks_its_input_and_stops_at_the_end():
     from slungload.simulation.stepper import Flight
 

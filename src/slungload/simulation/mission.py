@@ -175,10 +175,20 @@ def log_capacity(m: Mission) -> int:
 CONTROLLERS = {"mission": ly.CTRL_MISSION, "cut": ly.CTRL_CUT}
 
 
+def new_log(m: Mission) -> np.ndarray:
+    """An uninitialised log for a flight of ``m`` (:func:`log_capacity` rows of
+    ``kernel.NLOG``). The kernel writes each row whole (every column, tested) and only
+    the rows it reports written are ever read, so the buffer is not filled first:
+    filling the 31,000 rows of the paper's mission took 4.5-6 ms a flight, 5-10 % of a
+    warm run and most of a Gymnasium reset, and touched the pages the flight never
+    reaches (the capacity's room for events)."""
+    return np.empty((log_capacity(m), kn.NLOG))
+
+
 def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
     """The arguments of :func:`kernel.simulate` for the packed mission ``a``, with fresh
     log, event and progress buffers (the last three entries)."""
-    log = np.full((log_capacity(m), kn.NLOG), np.nan)
+    log = new_log(m)
     events = np.zeros((kn.MAX_EVENTS, kn.NE))
     prog = np.zeros(2)
     return (

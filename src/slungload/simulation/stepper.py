@@ -28,7 +28,7 @@ from slungload.models import layout as ly
 from slungload.models.design import allocate
 from slungload.models.sensors import measure, record_state, start_sensors
 from slungload.simulation import kernel as kn
-from slungload.simulation.mission import FlightResult, build_result, log_capacity, pack
+from slungload.simulation.mission import FlightResult, build_result, new_log, pack
 from slungload.trajectories import evaluate
 
 
@@ -113,7 +113,7 @@ class Flight:
         self.x = a["x0"].copy()
         self.flags = a["flags0"].copy()
         self.dt = mission.integration.control_period
-        self.log = np.full((log_capacity(mission), kn.NLOG), np.nan)
+        self.log = new_log(mission)
         self.events = np.zeros((kn.MAX_EVENTS, kn.NE))
         self.u = np.zeros(ly.NU)
         self.stream = stream
