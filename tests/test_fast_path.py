@@ -207,6 +207,40 @@ def test_log_capacity_follows_the_stop_time():
     assert r.ok and r.t_final == pytest.approx(1.0) and len(r.log) >= 1000
 
 
+def test_functions_inlined_call_only_functions_that_set_their_own_inlining():
+    # a plain @njit callee of a forceinline function would inherit the flag (above):
+    # every package function called from one must be an njit_noalloc function
+    import ast
+    from pathlib import Path
+
+    import slungload
+
+    defs: dict[str, list[list[str]]] = {}
+    trees = []
+    for p in Path(slungload.__file__).parent.rglob("*.py"):
+        tree = ast.parse(p.read_text())
+        trees.append(tree)
+        for n in tree.body:
+            if isinstance(n, ast.FunctionDef):
+                defs.setdefault(n.name, []).append([ast.unparse(d) for d in n.decorator_list])
+    inlined, offenders = 0, []
+    for tree in trees:
+        for n in tree.body:
+            if not isinstance(n, ast.FunctionDef):
+                continue
+            if not any("forceinline=True" in ast.unparse(d) for d in n.decorator_list):
+                continue
+            inlined += 1
+            for c in ast.walk(n):
+                name = getattr(c.func, "id", None) if isinstance(c, ast.Call) else None
+                decorated = defs.get(name, [])
+                if decorated and not any("njit_noalloc" in d for ds in decorated for d in ds):
+                    if any("njit" in d for ds in decorated for d in ds):
+                        offenders.append(f"{n.name} -> {name}")
+    assert inlined >= 10  # the kernel's, the model's and the controller's hot functions
+    assert offenders == []
+
+
 @pytest.mark.parametrize("model", ["design", "os4"])
 def test_every_logged_row_is_written_whole(model):
     # the log is not filled before a flight (mission.new_log): every row the kernel
