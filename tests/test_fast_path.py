@@ -122,7 +122,7 @@ def test_allocation_free_functions_refuse_to_allocate():
 
     from slungload._jit import njit_noalloc
 
-    @njit_noalloc(cache=False)
+    @njit_noalloc(cache=False, python=True)
     def allocates(n):
         return np.empty(n)[0]
 
@@ -146,7 +146,7 @@ def test_inlining_is_not_inherited_by_callees():
     def plain_callee(a):
         return a + 2.0
 
-    @njit_noalloc(cache=False, forceinline=True)
+    @njit_noalloc(cache=False, forceinline=True, python=True)
     def hot(a):
         return callee(a) + plain_callee(a)
 
@@ -163,6 +163,65 @@ def test_inlining_is_not_inherited_by_callees():
     assert not always_inline(callee)
     # what the explicit default prevents: a plain njit callee inherits the flag
     assert always_inline(plain_callee)
+
+
+def test_functions_for_the_compiled_core_only_refuse_a_python_call():
+    # compiled without a Python entry point (slungload._jit): compiled callers use them,
+    # a call from Python raises a clear error (numba itself would jump to a null entry
+    # point and crash the interpreter), and python=True keeps the entry point
+    from slungload._jit import CoreDispatcher, njit_noalloc
+
+    @njit_noalloc(cache=False)
+    def core_only(a):
+        return 2.0 * a
+
+    @njit_noalloc(cache=False, python=True)
+    def entry(a):
+        return core_only(a) + 1.0
+
+    assert entry(1.5) == 4.0
+    with pytest.raises(TypeError, match=r"core_only is compiled for the compiled core only"):
+        core_only(1.5)
+    assert core_only.py_func(1.5) == 3.0
+    assert isinstance(core_only, CoreDispatcher) and not isinstance(entry, CoreDispatcher)
+    assert core_only.signatures  # compiled, for its compiled caller
+
+
+def test_python_calls_only_functions_with_a_python_entry_point():
+    # the package's plain Python functions (and the benchmarks', examples' and studies')
+    # call njit_noalloc functions only if these keep their entry point (python=True):
+    # the others raise when called from Python (test above), on paths the tests may not
+    # reach (a test's own calls are run)
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    dirs = ("src", "benchmarks", "examples", "studies")
+    trees = {p: ast.parse(p.read_text()) for d in dirs for p in sorted((root / d).rglob("*.py"))}
+    core_only, jitted = set(), set()
+    for tree in trees.values():
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef):
+                decs = [ast.unparse(d) for d in fn.decorator_list]
+                if any("njit" in d or "overload" in d or "intrinsic" in d for d in decs):
+                    jitted.add(fn)
+                if any("njit_noalloc" in d and "python=True" not in d for d in decs):
+                    core_only.add(fn.name)
+    assert len(core_only) > 40  # the scan sees the package
+    bad = []
+    for path, tree in trees.items():
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef) or fn in jitted:
+                continue
+            inner = {n for f in ast.walk(fn) if f is not fn and isinstance(f, ast.FunctionDef)
+                     for n in ast.walk(f)}  # fmt: skip
+            for call in ast.walk(fn):
+                if isinstance(call, ast.Call) and call not in inner:
+                    f = call.func
+                    name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", None)
+                    if name in core_only:
+                        bad.append(f"{path.name}:{call.lineno} {fn.name} calls {name}")
+    assert not bad, bad
 
 
 def test_flight_periods_and_the_kernel_share_the_run_state():

@@ -17,8 +17,8 @@ was never given. Scalars and tuples of scalars are what they return; a tuple of 
 (``kernel.run_context``) is built only for other functions of this kind.
 
 ``_nrt`` is numba's own switch for this (its test-suite compiles with it); it is the
-one private option the package relies on, and every function it applies to is covered
-by the tests.
+one private option the package relies on (with the dispatcher subclass below), and
+every function it applies to is covered by the tests.
 
 Inlining on the hot path (``forceinline=True``, numba's option that gives the function
 LLVM's ``alwaysinline``). numba passes each array argument of a call that is not
@@ -36,6 +36,20 @@ sites go through an outlined wrapper (``kernel.rk4_outlined``).
 The decorator sets ``forceinline=False`` explicitly: numba lets a function compiled
 from within a ``forceinline`` function inherit the flag, so otherwise whether a callee
 is inlined everywhere would depend on which caller happened to compile it first.
+
+No entry point from Python, unless asked (``python=True``). numba gives every compiled
+function a CPython wrapper (unboxing its arguments from Python objects) and a C
+wrapper, and optimises and emits both with the function, though a function called only
+from other compiled functions never runs either; for a tuple-of-arrays signature the
+CPython wrapper is as large as a small function. Without them a three-line function
+compiles in half the time (0.12 → 0.06 s), and the cold first run of the OS4 mission
+takes 2-21 % (median 7 %) less CPU time, in seven alternating pairs. numba would let
+Python call such a function and jump to its missing entry point (a crash), so the
+decorator makes it a ``CoreDispatcher`` (a subclass of numba's ``CPUDispatcher`` that
+only overrides the call from Python): the call raises a ``TypeError`` naming the ways
+out, the function's ``py_func`` (its plain Python version) or ``python=True``. The
+functions that the package's Python code or the tests call are marked
+``python=True``, which a test checks by scanning the sources.
 """
 
 from __future__ import annotations
@@ -43,14 +57,42 @@ from __future__ import annotations
 from typing import Any
 
 import numba
+from numba.core.registry import CPUDispatcher
+
+
+class CoreDispatcher(CPUDispatcher):
+    """A numba dispatcher compiled without a Python entry point (module doc): other
+    compiled functions call it; Python gets a clear error instead of a crash."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        f = self.py_func
+        raise TypeError(
+            f"{f.__module__}.{f.__qualname__} is compiled for the compiled core only "
+            "(no Python entry point, see slungload._jit): call its .py_func for the "
+            "Python version, or decorate it with njit_noalloc(python=True)"
+        )
 
 
 def njit_noalloc(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit(cache=True, **kwargs)`` without reference counting (see module doc).
 
     Use as ``@njit_noalloc`` or ``@njit_noalloc(error_model="numpy")``; add
-    ``forceinline=True`` for a function on the hot path with few call sites (module doc)."""
+    ``forceinline=True`` for a function on the hot path with few call sites, and
+    ``python=True`` for one that Python code calls (module doc)."""
+    python = kwargs.pop("python", False)
     kwargs.setdefault("cache", True)
     kwargs.setdefault("forceinline", False)
     kwargs["_nrt"] = False
-    return numba.njit(*args, **kwargs)
+    kwargs["no_cfunc_wrapper"] = True
+    kwargs["no_cpython_wrapper"] = not python
+    if args and callable(args[0]):
+        return _finish(numba.njit(**kwargs)(args[0]), python)
+    jit = numba.njit(*args, **kwargs)
+    return lambda f: _finish(jit(f), python)
+
+
+def _finish(disp: Any, python: bool) -> Any:
+    # (numba.config.DISABLE_JIT gives back the plain function: nothing to do)
+    if not python and type(disp) is CPUDispatcher:
+        disp.__class__ = CoreDispatcher
+    return disp

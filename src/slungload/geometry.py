@@ -65,13 +65,13 @@ def _fma(typingctx, a, b, c):
     return sig, codegen
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def fma(a: float, b: float, c: float) -> float:
     """``a * b + c`` with a single rounding (exact, the same on every machine)."""
     return _fma(float(a), float(b), float(c))
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def rot_apply_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     """``R v`` for ``R`` stored row-major in ``x[k : k + 9]``, as a 3-tuple.
 
@@ -86,7 +86,7 @@ def rot_apply_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     )
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def rot_apply_transpose_t(x: np.ndarray, k: int, v0: float, v1: float, v2: float):
     """``Rᵀ v`` for ``R`` stored row-major in ``x[k : k + 9]``, as a 3-tuple.
 
@@ -157,19 +157,19 @@ def cross_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     c[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def dot3(a: np.ndarray, b: np.ndarray) -> float:
     """Dot product of two 3-vectors."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def norm3(a: np.ndarray) -> float:
     """Euclidean norm of a 3-vector."""
     return np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def psi_R(R: np.ndarray, Rd: np.ndarray) -> float:
     """Attitude error function ``psi_R = 1/2 tr(I - R_d^T R)`` (Sec. 4.3), in [0, 2].
 
@@ -287,7 +287,7 @@ def e_R_dot_into(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray, out: np.ndar
         out[i] = 0.5 * (tr * eOmega[i] - Me)
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def psi_L(q: np.ndarray, qd: np.ndarray) -> float:
     """Cable-direction error function ``psi_L = 1 - q_d . q`` (eq. 22), in [0, 2].
 

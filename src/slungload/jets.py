@@ -326,7 +326,7 @@ def _column(b1: np.ndarray, b2: np.ndarray, b3: np.ndarray, i: int) -> np.ndarra
     return b3
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", python=True)
 def rotation_jet_omega_cols_into(
     b1: np.ndarray,
     b2: np.ndarray,
@@ -381,7 +381,7 @@ def desired_rotation_jet(b3_jet: np.ndarray, yaw: float) -> np.ndarray:
 DESIRED_ROTATION_ROWS = 3
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", python=True)
 def desired_rotation_jet_cols_into(
     b3_jet: np.ndarray, yaw: float, b1: np.ndarray, b2: np.ndarray, work: np.ndarray
 ) -> None:

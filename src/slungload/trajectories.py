@@ -122,7 +122,7 @@ def min_derivative_coefficients_into(p0, pf, order, duration, d0, df, coeffs, A,
             coeffs[a, n + j] = rhs[j, a]
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def _solve_in_place(A: np.ndarray, B: np.ndarray) -> None:
     """Solve ``A X = B`` (n x n, n x 3) by Gaussian elimination with partial pivoting;
     ``B`` receives ``X`` and ``A`` is overwritten.
@@ -187,7 +187,7 @@ def evaluate(coeffs: np.ndarray, duration: float, t: float, n_derivatives: int) 
     return out
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc(error_model="numpy", python=True)
 def evaluate_into(
     coeffs: np.ndarray, duration: float, t: float, n_derivatives: int, out: np.ndarray
 ) -> None:

@@ -133,7 +133,7 @@ def cable_impulse_t(vQ, vL, q, mQ, mL, surface_holds):
     return J, vQn, (vL[0] + b * q[0], vL[1] + b * q[1], vL[2] + b * pz)
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def kinetic_energy(vQ, vL, mQ, mL):
     """Translational kinetic energy of quadrotor and load (J)."""
     return 0.5 * mQ * (vQ[0] ** 2 + vQ[1] ** 2 + vQ[2] ** 2) + 0.5 * mL * (
@@ -141,7 +141,7 @@ def kinetic_energy(vQ, vL, mQ, mL):
     )
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground):
     """Put a taut state back on the constraint manifold of eq. 5.
 

@@ -299,7 +299,7 @@ def os4_forces_into(x, w_cmd, P, dx, v_wind, health, work):
 @njit(cache=True)
 def hover_thrust_factor(P):
     """Blade-element thrust per (rad/s)² per rotor at hover, N s² (compare with c_T)."""
-    Ct, _, _, _, _, _ = blade_element_coefficients(np.zeros(3), P)
+    Ct, _, _, _, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
     R = P[P_RROT]
     return Ct * P[P_RHO] * np.pi * R**4
 
@@ -307,7 +307,7 @@ def hover_thrust_factor(P):
 @njit(cache=True)
 def hover_drag_factor(P):
     """Blade-element drag moment per (rad/s)² per rotor at hover, N m s² (vs c_D)."""
-    _, _, _, Cq, _, _ = blade_element_coefficients(np.zeros(3), P)
+    _, _, _, Cq, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
     R = P[P_RROT]
     return Cq * P[P_RHO] * np.pi * R**5
 

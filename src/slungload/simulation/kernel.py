@@ -343,7 +343,7 @@ def guard_values(x, flags, P, T, N, g):
         g[3] = x[RL + 2] - P[P_ZSURF]
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(error_model="numpy", forceinline=True, python=True)
 def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     """:func:`guards` into ``g``; ``dx`` receives the derivative when one is needed.
 
@@ -365,7 +365,7 @@ def guards(t, x, flags, u, ctx):
     return g
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def guard_kind(i):
     """Event raised by guard ``i``."""
     if i == 0:
@@ -377,7 +377,7 @@ def guard_kind(i):
     return EV_LANDING
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def immediate_event(x, flags, g):
     """An event due at the current state itself (after an input change or a reset).
 
@@ -401,7 +401,7 @@ def immediate_event(x, flags, g):
     return 0
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def apply_event(kind, x, flags, P, S, rec):
     """Reset map of an event; updates ``x`` and ``flags`` in place, fills ``rec``."""
     mQ = P[P_MQ]
@@ -491,7 +491,7 @@ def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
     return a
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def switch_closes_cable(t, x, flags, Tpull, P, S):
     """The deterministic switch: at the end of the pull path a nearly taut cable is taut.
 
@@ -568,7 +568,9 @@ def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
     vw = wind_ws(t, ctx, wk)
     health = rotor_health_t(ctx[5], flags[F_FAULT])
     w = wk[1][F_WACT : F_WACT + 4]
-    U = actual_rotors_into(x, u[U_W : U_W + 4], u, ctx[5], int(S[S_MODEL]), vw, health, w)
+    # the commands as a tuple, as deriv_ws passes them: one compiled signature
+    w_cmd = (u[U_W], u[U_W + 1], u[U_W + 2], u[U_W + 3])
+    U = actual_rotors_into(x, w_cmd, u, ctx[5], int(S[S_MODEL]), vw, health, w)
     for i in range(4):
         log[row, L_WACT + i] = w[i]
     log[row, L_THRUST] = U
@@ -604,7 +606,7 @@ def log_state(log, row, t, x, flags, u, ctx):
     return row
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def is_bad(x, limit):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
@@ -618,7 +620,7 @@ def is_bad(x, limit):
     return False
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def start_run(x, flags, P, M, wk):
     """Set the run state of ``wk`` for a flight starting at ``t = 0`` from ``(x, flags)``.
 
@@ -803,7 +805,7 @@ def sensed_state(x, buf, tick, S, xm, scratch, sensed):
     return xm
 
 
-@njit_noalloc(nogil=True)
+@njit_noalloc(nogil=True, python=True)
 def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     """The kernel's loop over control periods: measure, control, log, fly the period
     (:func:`fly_period`) until the flight is over; returns the status.

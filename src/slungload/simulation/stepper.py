@@ -43,7 +43,7 @@ def _seeded_measure(x, buf, tick, S, stream):
     return measure(x, buf, tick, S)
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def flight_over(run, t_max):
     """The flight of run state ``run`` (``wk[W_RUN]``) has ended: its status is not ok,
     or its time has reached the mission's end or ``t_max`` (s)."""
@@ -51,7 +51,7 @@ def flight_over(run, t_max):
     return run[kn.RUN_STATUS] != ly.ST_OK or t >= min(run[kn.RUN_TEND], t_max) - 1e-12
 
 
-@njit_noalloc(nogil=True)
+@njit_noalloc(nogil=True, python=True)
 def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, upright, buf):
     """Fly up to ``n`` control periods with the input ``u`` held, each the kernel's
     (:func:`slungload.simulation.kernel.fly_period`), in one compiled call; returns the
