@@ -2,7 +2,8 @@
 asserts nothing).
 
     python benchmarks/bench_all.py [--repeat 5] [--sizes 1 100 10000] [--horizon 2.5]
-                                   [--jobs 2] [--skip-cold] [--skip-peers] [--json PATH]
+                                   [--jobs 2] [--batch-models os4 design] [--skip-cold]
+                                   [--skip-peers] [--json PATH]
 
 1. The machine.
 2. The paper's mission (28 s on the design model, 27.9 s on OS4 where the transport
@@ -11,7 +12,8 @@ asserts nothing).
    process with an empty compile cache (compilation included), a first run with the
    cache present, and the warm kernel (median of ``--repeat``).
 3. Batch throughput in rollout-steps per second: ``N`` rollouts of the paper's mission
-   on OS4, each with its own load mass (a different plant), flown to a horizon of
+   on each of ``--batch-models`` (default: OS4, then the design model, each with its
+   best gain set), each with its own load mass (a different plant), flown to a horizon of
    ``--horizon`` seconds (a rollout-step is one control period, 1 ms), by
    :func:`slungload.simulation.batch.fly_batch` on ``--jobs`` threads, keeping only
    each run's status; and the kernel alone on the same pre-packed inputs.
@@ -154,7 +156,9 @@ def os4_real_time_factor(repeat: int = 5) -> float:
     return simulated / wall
 
 
-def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str, Any]]:
+def batch_figures(
+    sizes: list[int], horizon: float, jobs: int, model: str = "os4"
+) -> list[dict[str, Any]]:
     import numpy as np
 
     from slungload import fly
@@ -162,19 +166,19 @@ def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str,
     from slungload.simulation.batch import fly_batch
     from slungload.simulation.mission import kernel_args, pack
 
-    base = mission_for("os4").with_updates({"integration.stop_time": horizon})
-    fly(base, model="os4")  # compiled / loaded
+    base = mission_for(model).with_updates({"integration.stop_time": horizon})
+    fly(base, model=model)  # compiled / loaded
     out = []
     rng = np.random.default_rng(0)
     for n in sizes:
         masses = rng.uniform(0.05, 0.2, n)
         missions = [base.with_updates({"load.mass": float(mass)}) for mass in masses]
         t0 = time.perf_counter()
-        statuses = fly_batch(missions, model="os4", jobs=jobs, reduce=lambda r: r.status)
+        statuses = fly_batch(missions, model=model, jobs=jobs, reduce=lambda r: r.status)
         wall = time.perf_counter() - t0
         steps = n * round(horizon / base.integration.control_period)
         # the kernel alone: same inputs, packed beforehand, flown by the same threads
-        packed = [pack(mm, "os4") for mm in missions]
+        packed = [pack(mm, model) for mm in missions]
 
         def kernel_only(i: int, missions=missions, packed=packed) -> int:
             return int(kn.simulate(*kernel_args(missions[i], packed[i]))[0])
@@ -185,6 +189,7 @@ def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str,
         kwall = time.perf_counter() - t0
         out.append(
             {
+                "model": model,
                 "rollouts": n,
                 "horizon_s": horizon,
                 "rollout_steps": steps,
@@ -197,8 +202,8 @@ def batch_figures(sizes: list[int], horizon: float, jobs: int) -> list[dict[str,
             }
         )
         print(
-            f"  batch of {n:6d} x {horizon:g} s: fly_batch {steps / wall:12,.0f} steps/s, "
-            f"kernel alone {steps / kwall:12,.0f} steps/s",
+            f"  {model:6s} batch of {n:6d} x {horizon:g} s: "
+            f"fly_batch {steps / wall:12,.0f} steps/s, kernel alone {steps / kwall:12,.0f} steps/s",
             flush=True,
         )
     return out
@@ -210,6 +215,9 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 100, 10000])
     ap.add_argument("--horizon", type=float, default=2.5, help="rollout horizon (s)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument(
+        "--batch-models", nargs="+", default=["os4", "design"], choices=["os4", "design"]
+    )
     ap.add_argument("--skip-cold", action="store_true")
     ap.add_argument("--skip-peers", action="store_true")
     ap.add_argument("--json", type=Path, default=None)
@@ -231,8 +239,12 @@ def main() -> None:
             f"{r['simulated_s']:.1f} s simulated ({r['real_time_factor']:,.0f}x real time, "
             f"{r['steps_per_s']:,.0f} steps/s); fly() {1e3 * r['warm_fly_s']:.1f} ms"
         )
-    print("batches (OS4):", flush=True)
-    res["batch"] = batch_figures(args.sizes, args.horizon, args.jobs)
+    print("batches:", flush=True)
+    res["batch"] = [
+        row
+        for model in args.batch_models
+        for row in batch_figures(args.sizes, args.horizon, args.jobs, model)
+    ]
     if not args.skip_peers:
         sys.path.insert(0, str(Path(__file__).parent))
         from peers import measure_peers

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slungload import fly
+from slungload import default_mission, fly
 from slungload.analysis.metrics import tracking_errors
 from slungload.controllers.conditions import (
     eq28_cable_direction,
@@ -98,3 +98,27 @@ def test_eq51_holds_for_strong_inner_gains_and_not_for_table2():
     assert strong.held
     # the margin is monotone in the inner-loop gains
     assert eq51_margin(0.5, 10, 6, 100, 10, 1000, 9.9) > eq51_margin(0.5, 10, 6, 1, 1, 1, 9.9)
+
+
+def test_pull_path_is_solved_once_per_start_end_and_duration_and_shared_read_only():
+    # missions that differ elsewhere (a batch over load masses) share one solved path;
+    # sharing is safe because its arrays are read-only, and pack hands the kernel a copy
+    from slungload.simulation.mission import pack, pull_path
+    from slungload.trajectories import MinDerivativePath
+
+    m = default_mission()
+    path = pull_path(m)
+    assert pull_path(m.with_updates({"load.mass": 0.31})) is path
+    with pytest.raises(ValueError):
+        path.coefficients[0, 0] = 1.0
+    end = np.asarray(m.load.position, float) + np.array([0.0, 0.0, m.cable.length])
+    fresh = MinDerivativePath(
+        start=np.asarray(m.quadrotor.position, float), end=end, order=4, duration=m.pull.duration
+    )
+    np.testing.assert_array_equal(path.coefficients, fresh.coefficients)
+    longer = pull_path(m.with_updates({"cable.length": m.cable.length + 0.1}))
+    assert longer is not path
+    assert longer.end[2] == pytest.approx(path.end[2] + 0.1)
+    a = pack(m, "os4")
+    assert a["cpull"].flags.writeable and not np.shares_memory(a["cpull"], path.coefficients)
+    np.testing.assert_array_equal(a["cpull"], path.coefficients)

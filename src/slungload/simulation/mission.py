@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
@@ -132,10 +133,24 @@ class FlightResult:
 
 
 def pull_path(m: Mission) -> MinDerivativePath:
-    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load."""
-    start = np.asarray(m.quadrotor.position, float)
-    end = np.asarray(m.load.position, float) + np.array([0.0, 0.0, m.cable.length])
-    return MinDerivativePath(start=start, end=end, order=4, duration=m.pull.duration)
+    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load.
+
+    The same start, end and duration give the same (read-only) path object: a batch
+    of missions that differ elsewhere solves it once, and a flight's result reuses it."""
+    start = tuple(float(v) for v in m.quadrotor.position)
+    load = m.load.position
+    # (+ 0.0 as in the vector sum this replaced: -0.0 becomes 0.0)
+    end = (float(load[0]) + 0.0, float(load[1]) + 0.0, float(load[2]) + float(m.cable.length))
+    return _pull_path(start, end, float(m.pull.duration))
+
+
+@functools.lru_cache(maxsize=256)
+def _pull_path(start: tuple, end: tuple, duration: float) -> MinDerivativePath:
+    path = MinDerivativePath(start=np.array(start), end=np.array(end), order=4, duration=duration)
+    arrays = (path.start, path.end, path.start_derivatives, path.end_derivatives)
+    for a in (*arrays, path.coefficients):
+        a.flags.writeable = False
+    return path
 
 
 def pack(m: Mission, model: str = "design", plant: Mission | None = None) -> dict[str, np.ndarray]:
@@ -146,14 +161,15 @@ def pack(m: Mission, model: str = "design", plant: Mission | None = None) -> dic
     load position error), the wind and the motor fault.
     """
     p = m if plant is None else plant
-    x0, flags0 = initial_state(p, model)
+    P = plant_parameters(p, model)
+    x0, flags0 = initial_state(p, model, P)
     path = pull_path(m)
     return {
         "x0": x0,
         "flags0": flags0,
-        "cpull": np.ascontiguousarray(path.coefficients, dtype=float),
+        "cpull": np.array(path.coefficients, dtype=float),  # a copy: the path is shared
         "Tpull": np.array(m.pull.duration),
-        "P": plant_parameters(p, model),
+        "P": P,
         "Pc": physical_parameters(m),  # the controller's (design) model of the plant
         "Gn": gain_vector(m),
         "M": mission_vector(m),

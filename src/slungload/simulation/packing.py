@@ -186,10 +186,13 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
     return S
 
 
-def initial_state(m: Mission, model: str = "design") -> tuple[np.ndarray, np.ndarray]:
+def initial_state(
+    m: Mission, model: str = "design", P: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Hover at the start point (R = I, at rest), load at rest on the surface.
 
-    On OS4 the motors start in their steady state at the plant's own hover speed.
+    On OS4 the motors start in their steady state at the plant's own hover speed;
+    ``P``, if given, is ``plant_parameters(m, model)`` already computed.
     """
     x = np.zeros(ly.NX_OS4 if model == "os4" else ly.NX)
     x[ly.RQ : ly.RQ + 3] = m.quadrotor.position
@@ -201,7 +204,8 @@ def initial_state(m: Mission, model: str = "design") -> tuple[np.ndarray, np.nda
     if model == "os4":
         from slungload.models.os4 import hover_thrust_factor, motor_state_for_speed
 
-        P = os4_parameters(m)
+        if P is None:
+            P = os4_parameters(m)
         w_h = np.sqrt((P[ly.P_MQ] * P[ly.P_G] - P[ly.P_BUOY]) / (4 * hover_thrust_factor(P)))
         for i in range(4):
             x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(w_h, P)
