@@ -165,6 +165,42 @@ def test_inlining_is_not_inherited_by_callees():
     assert always_inline(plain_callee)
 
 
+def test_error_model_is_not_inherited_by_callees():
+    # numba lets a callee compiled first from a plain njit caller take its error model
+    # (Python's: a division by zero raises); njit_noalloc's explicit "numpy" keeps a
+    # function's semantics and code its own whichever caller compiles it first
+    import numba
+
+    from slungload._jit import njit_noalloc
+
+    @njit_noalloc(cache=False)
+    def ratio(a, b):
+        return a / b
+
+    @numba.njit(cache=False)
+    def plain_caller(a, b):
+        return ratio(a, b)
+
+    @numba.njit(cache=False)
+    def plain_ratio(a, b):
+        return a / b
+
+    @numba.njit(cache=False, error_model="numpy")
+    def numpy_caller(a, b):
+        return plain_ratio(a, b)
+
+    @numba.njit(cache=False)
+    def alone(a, b):
+        return a / b
+
+    assert plain_caller(1.0, 0.0) == np.inf
+    # what the explicit default prevents: a plain callee takes its first caller's model,
+    # though on its own a plain njit function raises
+    assert numpy_caller(1.0, 0.0) == np.inf
+    with pytest.raises(ZeroDivisionError):
+        alone(1.0, 0.0)
+
+
 def test_functions_for_the_compiled_core_only_refuse_a_python_call():
     # compiled without a Python entry point (slungload._jit): compiled callers use them,
     # a call from Python raises a clear error (numba itself would jump to a null entry

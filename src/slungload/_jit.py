@@ -35,7 +35,15 @@ sites go through an outlined wrapper (``kernel.rk4_outlined``).
 
 The decorator sets ``forceinline=False`` explicitly: numba lets a function compiled
 from within a ``forceinline`` function inherit the flag, so otherwise whether a callee
-is inlined everywhere would depend on which caller happened to compile it first.
+is inlined everywhere would depend on which caller happened to compile it first. The
+same holds for the error model, which it sets to ``"numpy"`` unless asked otherwise
+(a division by zero gives inf or NaN, which the kernel's divergence check reports,
+instead of raising). It was inherited before: ``os4.blade_element_coefficients`` had
+the kernel's ``"numpy"`` while the hover factors, compiled first from a plain ``njit``
+function at packing time, used another signature; when they came to share its
+signature it took Python's error model (zero checks and their exception paths), and
+LLVM stopped inlining it into the OS4 derivative and the log row (the warm OS4 mission
+about 5-10 % slower until this default).
 
 No entry point from Python, unless asked (``python=True``). numba gives every compiled
 function a CPython wrapper (unboxing its arguments from Python objects) and a C
@@ -82,6 +90,7 @@ def njit_noalloc(*args: Any, **kwargs: Any) -> Any:
     python = kwargs.pop("python", False)
     kwargs.setdefault("cache", True)
     kwargs.setdefault("forceinline", False)
+    kwargs.setdefault("error_model", "numpy")
     kwargs["_nrt"] = False
     kwargs["no_cfunc_wrapper"] = True
     kwargs["no_cpython_wrapper"] = not python
