@@ -84,9 +84,10 @@ class CoreDispatcher(CPUDispatcher):
 def njit_noalloc(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit(cache=True, **kwargs)`` without reference counting (see module doc).
 
-    Use as ``@njit_noalloc`` or ``@njit_noalloc(error_model="numpy")``; add
+    Use as ``@njit_noalloc`` or ``@njit_noalloc(nogil=True)``; add
     ``forceinline=True`` for a function on the hot path with few call sites, and
-    ``python=True`` for one that Python code calls (module doc)."""
+    ``python=True`` for one that Python code calls (module doc). The error model is
+    numpy's unless given (module doc)."""
     python = kwargs.pop("python", False)
     kwargs.setdefault("cache", True)
     kwargs.setdefault("forceinline", False)

@@ -149,7 +149,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def cross_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     """:func:`cross` written into ``c`` (3,), which must not be ``a`` or ``b``."""
     c[0] = a[1] * b[2] - a[2] * b[1]
@@ -198,7 +198,7 @@ def e_R(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def e_R_into(R: np.ndarray, Rd: np.ndarray, out: np.ndarray) -> None:
     """:func:`e_R` written into ``out`` (3,), without temporaries: the entries of
     ``M = R_dᵀ R`` that the skew part needs are summed directly."""
@@ -206,7 +206,7 @@ def e_R_into(R: np.ndarray, Rd: np.ndarray, out: np.ndarray) -> None:
     skew_vee_tmul_into(Rd, R, out)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def skew_vee_tmul_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
     """``skew_vee(Aᵀ B)`` written into ``out`` (3,), for 3x3 ``A``, ``B``."""
     for c in range(3):
@@ -216,7 +216,7 @@ def skew_vee_tmul_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
         out[c] = 0.5 * (tmul_entry(A, B, i, j) - tmul_entry(A, B, j, i))
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def tmul_entry(A: np.ndarray, B: np.ndarray, i: int, j: int) -> float:
     """Entry ``(i, j)`` of ``Aᵀ B`` for 3x3 ``A``, ``B`` (no product formed).
 
@@ -250,7 +250,7 @@ def e_Omega(R: np.ndarray, Rd: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarra
     return out
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def e_Omega_into(
     R: np.ndarray, Rd: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarray, out: np.ndarray
 ) -> None:
@@ -274,7 +274,7 @@ def e_R_dot(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def e_R_dot_into(R: np.ndarray, Rd: np.ndarray, eOmega: np.ndarray, out: np.ndarray) -> None:
     """:func:`e_R_dot` written into ``out`` (3,), 1/s; ``M = Rᵀ R_d`` entry by entry."""
     tr = 0.0
@@ -334,7 +334,7 @@ def desired_rotation(b3: np.ndarray, yaw: float) -> np.ndarray:
     return Rd
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def desired_rotation_into(b3: np.ndarray, yaw: float, Rd: np.ndarray) -> None:
     """:func:`desired_rotation` written into ``Rd`` (3, 3), eqs. (34)-(35)."""
     qc0 = -np.sin(yaw)

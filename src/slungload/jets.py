@@ -57,7 +57,7 @@ def jet_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_mul_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     """:func:`jet_mul` written into ``c`` (same length as ``a``)."""
     n = a.shape[0]
@@ -79,7 +79,7 @@ def jet_div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_div_into(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     """:func:`jet_div` written into ``c``; ``c`` may be ``a`` itself (order ``k`` of
     ``a`` is read before ``c_k`` is written and never again)."""
@@ -102,7 +102,7 @@ def jet_sqrt(a: np.ndarray) -> np.ndarray:
     return s
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_sqrt_into(a: np.ndarray, s: np.ndarray) -> None:
     """:func:`jet_sqrt` written into ``s``; ``s`` may be ``a`` itself."""
     n = a.shape[0]
@@ -122,7 +122,7 @@ def jet_dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_dot_into(u: np.ndarray, v: np.ndarray, c: np.ndarray) -> None:
     """:func:`jet_dot` written into ``c`` (K+1,)."""
     n = u.shape[0]
@@ -142,7 +142,7 @@ def jet_cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_cross_into(u: np.ndarray, v: np.ndarray, c: np.ndarray) -> None:
     """:func:`jet_cross` written into ``c`` (K+1, 3), which must not be ``u`` or ``v``."""
     n = u.shape[0]
@@ -173,7 +173,7 @@ def jet_scale(s: np.ndarray, u: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_scale_into(s: np.ndarray, u: np.ndarray, c: np.ndarray) -> None:
     """:func:`jet_scale` written into ``c`` (K+1, 3), which must not be ``u``."""
     n = u.shape[0]
@@ -198,7 +198,7 @@ def jet_normalize(u: np.ndarray) -> np.ndarray:
     return c
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def jet_normalize_into(u: np.ndarray, c: np.ndarray, work: np.ndarray) -> None:
     """:func:`jet_normalize` written into ``c`` (K+1, 3), not ``u``; ``work`` is a
     scratch of at least K+1 rows of 3 (its first two columns hold the scalar jets).
@@ -297,7 +297,7 @@ def rotation_jet_omega(
     return Omega, Omega_dot
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def omega_from_products(M1: np.ndarray, M2: np.ndarray, Omega: np.ndarray, Omega_dot: np.ndarray):
     """The formulas of :func:`rotation_jet_omega` from ``M1 = R0ᵀ R1`` and ``M2 = R0ᵀ R2``
     (3, 3), written into ``Omega`` and ``Omega_dot`` (3,)."""
@@ -316,7 +316,7 @@ def omega_from_products(M1: np.ndarray, M2: np.ndarray, Omega: np.ndarray, Omega
         Omega_dot[c] = 0.5 * (a - b)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def _column(b1: np.ndarray, b2: np.ndarray, b3: np.ndarray, i: int) -> np.ndarray:
     """Column ``i`` of ``R_d = [b1, b2, b3]`` as a vector jet."""
     if i == 0:
@@ -326,7 +326,7 @@ def _column(b1: np.ndarray, b2: np.ndarray, b3: np.ndarray, i: int) -> np.ndarra
     return b3
 
 
-@njit_noalloc(error_model="numpy", python=True)
+@njit_noalloc(python=True)
 def rotation_jet_omega_cols_into(
     b1: np.ndarray,
     b2: np.ndarray,
@@ -381,7 +381,7 @@ def desired_rotation_jet(b3_jet: np.ndarray, yaw: float) -> np.ndarray:
 DESIRED_ROTATION_ROWS = 3
 
 
-@njit_noalloc(error_model="numpy", python=True)
+@njit_noalloc(python=True)
 def desired_rotation_jet_cols_into(
     b3_jet: np.ndarray, yaw: float, b1: np.ndarray, b2: np.ndarray, work: np.ndarray
 ) -> None:

@@ -187,7 +187,7 @@ def evaluate(coeffs: np.ndarray, duration: float, t: float, n_derivatives: int) 
     return out
 
 
-@njit_noalloc(error_model="numpy", python=True)
+@njit_noalloc(python=True)
 def evaluate_into(
     coeffs: np.ndarray, duration: float, t: float, n_derivatives: int, out: np.ndarray
 ) -> None:
@@ -237,7 +237,7 @@ def evaluate_into(
             out[k, a] = out[k, a] * scale
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def evaluate_position_t(coeffs: np.ndarray, duration: float, t: float):
     """The position row of :func:`evaluate_into` (same arithmetic) as a 3-tuple."""
     nc = coeffs.shape[1]

@@ -40,7 +40,7 @@ def attitude_control(R, Om, Rd, Omd, Omd_dot, k, kE, C, J):
     return tau, psi, V, Vdot, En
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def attitude_control_into(R, Om, Rd, Omd, Omd_dot, k, kE, C, J, tau, work):
     """:func:`attitude_control` writing the torque into ``tau`` (3,); ``work`` holds
     ``ATTITUDE_ROWS`` rows of 3. Returns ``(psi, V, Vdot_rhs, |E|)``."""

@@ -62,7 +62,7 @@ def reference_attitude_feedforward(refL, yaw, mQ, mL, L, g):
     return Omd, Omd_dot
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def reference_attitude_feedforward_into(refL, yaw, mQ, mL, L, g, Omd, Omd_dot, work):
     """:func:`reference_attitude_feedforward` written into ``Omd``, ``Omd_dot`` (3,);
     ``work`` holds ``FEEDFORWARD_ROWS`` rows of 3."""
@@ -102,7 +102,7 @@ def integral_rate(rL, refL0, xi, xi_max):
     return rate
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def integral_rate_into(rL, refL0, xi, xi_max, rate):
     """:func:`integral_rate` written into ``rate`` (3,)."""
     for i in range(3):
@@ -112,7 +112,7 @@ def integral_rate_into(rL, refL0, xi, xi_max, rate):
         rate[i] = r
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def integral_rate_t(rL0, rL1, rL2, refL0, xi0, xi1, xi2, xi_max):
     """:func:`integral_rate` of scalars (``refL0`` a 3-tuple), as a 3-tuple: no views."""
     r0 = _clamped_rate(rL0 - refL0[0], xi0, xi_max)
@@ -121,7 +121,7 @@ def integral_rate_t(rL0, rL1, rL2, refL0, xi0, xi1, xi2, xi_max):
     return r0, r1, r2
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def _clamped_rate(r, xi, xi_max):
     if (xi >= xi_max and r > 0.0) or (xi <= -xi_max and r < 0.0):
         return 0.0
@@ -147,13 +147,13 @@ def load_thrust_command(rQ, vQ, rL, vL, refL, mQ, mL, L, g, kp, kd, k, kE, C, ki
     return Ud, qzd, psi, V, Vdot, En
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def _cross_t(a, b):
     """``a × b`` of two 3-tuples, as a 3-tuple."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def load_thrust_command_into(
     rQ, vQ, rL, vL, refL, mQ, mL, L, g, kp, kd, k, kE, C, ki, xi, xi_rate, qzd, work
 ):

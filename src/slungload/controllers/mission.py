@@ -99,7 +99,7 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
     )  # fmt: skip
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag, work):
     """:func:`control` with its scratch given: ``work`` holds ``CONTROL_ROWS`` rows of 3
     (a caller evaluating the controller at every step keeps one buffer)."""

@@ -42,7 +42,7 @@ def thrust_direction_command(rQ, vQ, R, Om, ref, yaw, mQ, g, kp, kd):
     return U, Rd, Omd, Omd_dot
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def thrust_direction_command_into(rQ, vQ, R, Om, ref, yaw, mQ, g, kp, kd, Rd, Omd, Omd_dot, work):
     """:func:`thrust_direction_command` writing ``R_d`` (3, 3), ``Ω_d`` and ``Ω̇_d`` (3,)
     into the arrays given; ``work`` holds ``POSITION_ROWS`` rows of 3. Returns ``U`` (N)."""

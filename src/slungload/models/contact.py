@@ -27,7 +27,7 @@ def cable_geometry(rQ, vQ, rL, vL):
     return d, np.array(q), ddot, np.array(qdot)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def cable_geometry_t(rQ, vQ, rL, vL):
     """:func:`cable_geometry` with ``q`` and ``q̇`` as 3-tuples (nothing allocated)."""
     r0 = rQ[0] - rL[0]
@@ -71,7 +71,7 @@ def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     return np.array(aQ), np.array(aL), T, N
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL`` in, ``aQ``, ``aL``
     out (m/s²), so the right-hand side allocates nothing."""

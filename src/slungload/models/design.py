@@ -43,7 +43,7 @@ def rotor_wrench(w, P):
     return U, np.array(tau)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def rotor_wrench_t(w, P):
     """:func:`rotor_wrench` with τ as a 3-tuple (nothing allocated)."""
     cT = P[P_CT]
@@ -70,7 +70,7 @@ def allocate(U, tau, P):
     return w, sat
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def allocate_into(U, tau, P, w):
     """:func:`allocate` writing the speeds into ``w`` (4,); returns ``saturated``."""
     cT = P[P_CT]
@@ -112,7 +112,7 @@ def external_forces(x, w, u, P, model):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def external_forces_t(x, w, u, P, model):
     """:func:`external_forces` returning 3-tuples (nothing allocated)."""
     g = P[P_G]

@@ -80,7 +80,7 @@ def motor_input(w_cmd, P):
     return out
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def motor_input_into(w_cmd, P, out):
     """:func:`motor_input` written into ``out`` (4,)."""
     slo = P[P_SLO]
@@ -101,7 +101,7 @@ def rotor_speeds(x, P):
     return w
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def rotor_speeds_into(x, P, w):
     """:func:`rotor_speeds` written into ``w`` (4,)."""
     m = int(P[P_MOTOR])
@@ -127,7 +127,7 @@ def motor_rates(x, w_cmd, P, dx):
     return wdot
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def motor_rates_into(x, w_cmd, P, dx, wdot, u):
     """:func:`motor_rates` writing ``Ω̇_i`` into ``wdot`` (4,); ``u`` (4,) receives
     :func:`motor_input`."""
@@ -203,7 +203,7 @@ def os4_wrench(x, w, wdot, P, v_wind, health):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def os4_wrench_t(x, w, wdot, P, v_wind, health):
     """:func:`os4_wrench` returning 3-tuples (nothing allocated); ``R`` is read from the
     row-major state directly."""
@@ -282,7 +282,7 @@ def os4_forces(x, w_cmd, P, dx, v_wind, health):
     return np.array(FQ), np.array(FL), np.array(tau)
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def os4_forces_into(x, w_cmd, P, dx, v_wind, health, work):
     """:func:`os4_forces` with its scratch given (``OS4_WORK`` floats); returns the
     wrench as 3-tuples."""

@@ -61,7 +61,7 @@ def rotor_health(P, faulted):
     return np.array(rotor_health_t(P, faulted))
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def rotor_health_t(P, faulted):
     """:func:`rotor_health` as a 4-tuple (nothing allocated)."""
     k = int(P[P_FAULT_ROTOR])
@@ -82,7 +82,7 @@ def rhs(x, w, u, P, model, taut, ground, dx, v_wind, health):
     return rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, np.empty(PLANT_WORK))
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
     """:func:`rhs` with its scratch given (``PLANT_WORK`` floats): forces, torques and
     accelerations travel as 3-tuples, so nothing is allocated."""
@@ -148,7 +148,7 @@ def actual_rotors(x, w_cmd, u, P, model, v_wind, health):
     return w, U
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def actual_rotors_into(x, w_cmd, u, P, model, v_wind, health, w):
     """:func:`actual_rotors` writing the speeds into ``w`` (4,); returns ``U`` (N)."""
     if model == MODEL_OS4:

@@ -68,7 +68,7 @@ def record_state(x, buf, tick):
         buf[k, i] = x[i]
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def measure_into(x, buf, tick, S, xm, scratch):
     """:func:`measure` written into ``xm`` (the state's length); ``scratch`` has
     ``MEASURE_ROWS`` rows of 3."""

@@ -193,7 +193,7 @@ def workspace():
     )
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def controller_ws(t, x, flags, ctx, u, diag, wk):
     """:func:`controller` with the scratch of workspace ``wk``."""
     t_switch, cpull, Tpull, ctrans, Ttrans, _, Pc, Gn, M, S, _ = ctx
@@ -219,7 +219,7 @@ def controller(t, x, flags, ctx, u, diag):
     return controller_ws(t, x, flags, ctx, u, diag, workspace())
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def wind_ws(t, ctx, wk):
     """The wind at ``t`` (:func:`slungload.disturbances.wind.wind_at`) as a 3-tuple,
     remembered for the last time asked: the RK stages, guards and log rows of a step
@@ -244,7 +244,7 @@ def _refresh_wind(t, ctx, rows):
     rows[R_WIND + 1, 2] = w2
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     """:func:`deriv` with the scratch of workspace ``wk``."""
     P = ctx[5]
@@ -290,7 +290,7 @@ def deriv(t, x, flags, u, ctx, dx, diag):
     return deriv_ws(t, x, flags, u, ctx, dx, diag, workspace())
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
     """One classical RK4 step of length ``h`` (s) into ``out``, given the first stage
     ``k1 = deriv(t, x)`` (the guards at the start of the step and the log row before it
@@ -316,7 +316,7 @@ def rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk):
         out[i] = x[i] + b * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def rk4_outlined(t, x, h, flags, u, ctx, k1, out, stages, wk):
     """:func:`rk4_from`, not inlined: for call sites off the hot path (a step cut at
     an event), which would otherwise each carry a copy of the step and its four
@@ -324,7 +324,7 @@ def rk4_outlined(t, x, h, flags, u, ctx, k1, out, stages, wk):
     rk4_from(t, x, h, flags, u, ctx, k1, out, stages, wk)
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def guard_values(x, flags, P, T, N, g):
     """Guard values (positive while the current mode holds; NaN when inactive) from
     the constraint forces ``T``, ``N`` of the derivative at this state."""
@@ -343,7 +343,7 @@ def guard_values(x, flags, P, T, N, g):
         g[3] = x[RL + 2] - P[P_ZSURF]
 
 
-@njit_noalloc(error_model="numpy", forceinline=True, python=True)
+@njit_noalloc(forceinline=True, python=True)
 def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     """:func:`guards` into ``g``; ``dx`` receives the derivative when one is needed.
 
@@ -451,7 +451,7 @@ def apply_event(kind, x, flags, P, S, rec):
         flags[F_GROUND] = 0
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
     """Step length ``θ ∈ [0, h)`` at which guard ``i`` crosses zero (Illinois method).
 
@@ -548,7 +548,7 @@ def record_event(events, nev, rec):
     return nev + 1
 
 
-@njit_noalloc(error_model="numpy", forceinline=True)
+@njit_noalloc(forceinline=True)
 def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
     """Write log row ``row``: state, input, diagnostics, constraint forces, and the
     actual rotor speeds and thrust (:func:`slungload.models.plant.actual_rotors`)."""
@@ -581,7 +581,7 @@ def write_row(log, row, t, x, flags, u, diag, T, N, ctx):
     write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, workspace())
 
 
-@njit_noalloc(error_model="numpy")
+@njit_noalloc
 def log_state_ws(log, row, t, x, flags, u, ctx, dx, wk):
     """:func:`log_state`, the derivative at the logged state left in ``dx``.
 
