@@ -430,3 +430,39 @@ def test_gains_from_a_file_are_flown_and_a_bad_gain_set_is_one_line(tmp_path):
     r = invoke("run", "--gains", "no-such-set", "--out", str(bad))
     assert r.exit_code == 2 and len(lines(r.stderr)) == 1 and "--gains" in r.stderr
     assert not bad.exists()
+
+
+def test_every_help_text_is_printed_whole():
+    """No option's help loses words in ``--help`` (rich's markup used to drop "[gains]"
+    and "[seed, i]", taking them for style tags)."""
+    import typer
+
+    group = typer.main.get_command(app)
+    assert len(group.commands) >= 6
+    for name, command in group.commands.items():
+        result = CliRunner().invoke(app, [name, "--help"], env={"COLUMNS": "300"})
+        assert result.exit_code == 0, result.output
+        shown = " ".join(result.output.split())
+        texts = [command.help or ""] + [getattr(p, "help", None) or "" for p in command.params]
+        for text in texts:
+            missing = [w for w in text.split() if w not in shown]
+            assert not missing, f"{name} --help drops {missing}"
+
+
+def test_run_montecarlo_and_tune_accept_the_models_of_the_core(tmp_path):
+    """One list of models (``packing.MODEL_IDS``): each command's refusal names them all,
+    and ``run`` flies the ideal-attitude model that ``montecarlo`` and ``tune`` take."""
+    from slungload.simulation.packing import MODEL_IDS
+
+    for command in ("run", "montecarlo", "tune"):
+        r = invoke(command, "--model", "nope", "--out", str(tmp_path / command))
+        assert r.exit_code == 2, (command, r.output)
+        err = lines(r.stderr)
+        assert len(err) == 1 and "--model" in err[0], (command, r.stderr)
+        assert all(name in err[0] for name in MODEL_IDS), (command, err[0])
+    f = tmp_path / "short.toml"
+    f.write_text("[integration]\nstop_time = 0.3\n", encoding="utf-8")
+    d = tmp_path / "slow"
+    r = invoke("run", "--model", "slow", "--mission", str(f), "--out", str(d), "--no-figures")
+    assert r.exit_code == 0, r.output
+    assert json.loads((d / "metrics.json").read_text())["model"] == "slow"

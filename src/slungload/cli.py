@@ -16,16 +16,20 @@ from rich.console import Console
 from rich.table import Table
 
 from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
+from slungload.simulation.packing import MODEL_IDS
 
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
+    # plain help: rich's markup would take "[gains]" or "[seed, i]" in a help text for a
+    # style tag and drop it
+    rich_markup_mode=None,
     help="Plan and fly a quadrotor that picks up a cable-suspended load and carries it.",
 )
 err = Console(stderr=True)
 out = Console()
 
-MODELS = ("os4", "design")
+MODELS = tuple(MODEL_IDS)  # one list: the models the compiled core knows
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 
@@ -133,7 +137,11 @@ def run(
         Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
     ] = None,
     model: Annotated[
-        str, typer.Option("--model", help="plant model: os4 (evaluation) or design")
+        str,
+        typer.Option(
+            "--model",
+            help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
+        ),
     ] = "os4",
     gains: Annotated[
         str | None,

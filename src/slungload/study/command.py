@@ -7,7 +7,9 @@ from typing import Annotated
 
 import typer
 
-MODELS = ("os4", "design", "slow")
+from slungload.simulation.packing import MODEL_IDS
+
+MODELS = tuple(MODEL_IDS)
 
 
 def montecarlo_command(
@@ -19,7 +21,13 @@ def montecarlo_command(
             " (default: the paper's mission and the default uncertainties)",
         ),
     ] = None,
-    model: Annotated[str, typer.Option("--model", help="plant model: os4, design or slow")] = "os4",
+    model: Annotated[
+        str,
+        typer.Option(
+            "--model",
+            help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
+        ),
+    ] = "os4",
     gains: Annotated[
         str | None,
         typer.Option(
