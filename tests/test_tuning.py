@@ -194,6 +194,67 @@ def test_tune_rejects_bad_arguments(short_mission):
         tune(short_mission, phase="lift")
     with pytest.raises(ValueError, match="max_evals"):
         tune(short_mission, phase="pull", max_evals=0)
+    with pytest.raises(ValueError, match="robust: must be >= 0"):
+        tune(short_mission, phase="pull", robust=-1)
+    with pytest.raises(ValueError, match="robust_seed"):
+        tune(short_mission, phase="pull", robust=2, robust_seed=-1)
+
+
+# ------------------------------------------------------------------ robust tuning
+
+ROBUST = 3
+ROBUST_SEED = 5
+
+
+@pytest.fixture(scope="module")
+def robust_samples(short_mission):
+    from slungload.study.montecarlo import sampled_missions
+
+    return sampled_missions(short_mission, ROBUST_SEED, ROBUST)
+
+
+def test_robust_objective_is_the_mean_over_the_studys_plants(short_mission, robust_samples):
+    """The robust objective flies the gains on the plants of the Monte Carlo study's runs
+    (each flown on its own here, as ``slungload montecarlo`` flies them) and averages
+    their objectives; its success count is that of the study's rows."""
+    from slungload.study.montecarlo import run_one
+    from slungload.tuning import robust_objective
+
+    g = short_mission.gains
+    assert [i for i, _, _ in robust_samples] == list(range(ROBUST))
+    value, summary = robust_objective(robust_samples, g, "design", "transport", jobs=2)
+    one_by_one = [
+        objective(fly(with_gains(f, g), model="design", plant=p).metrics(), "transport", f)
+        for _, f, p in robust_samples
+    ]
+    assert value == pytest.approx(sum(one_by_one) / ROBUST, rel=1e-12)
+    # the plants differ (else this is the nominal objective thrice)
+    assert len(set(one_by_one)) == ROBUST
+    rows = [run_one(short_mission, "design", ROBUST_SEED, i) for i in range(ROBUST)]
+    assert summary["runs"] == ROBUST
+    assert summary["success"] == sum(r["success"] for r in rows)
+    assert sum(summary["statuses"].values()) == ROBUST
+
+
+def test_robust_tuning_reports_what_it_flew(short_mission, poor_start, robust_samples):
+    from slungload.tuning import gain_file_header, robust_objective
+
+    r = tune(
+        short_mission, model="design", phase="pull", start=poor_start, max_evals=8, seed=SEED,
+        robust=ROBUST, robust_seed=ROBUST_SEED, jobs=2,
+    )  # fmt: skip
+    assert r.robust == ROBUST and r.robust_seed == ROBUST_SEED
+    assert len(r.history) == r.evaluations <= 8
+    assert r.value == min(r.history) <= r.start_value == r.history[0]
+    # the values are the robust objective of the gains kept (not the nominal one)
+    again, summary = robust_objective(robust_samples, r.gains, "design", "pull")
+    assert again == r.value and summary == r.robust_best
+    start, start_summary = robust_objective(robust_samples, poor_start, "design", "pull")
+    assert start == r.start_value and start_summary == r.robust_start
+    nominal = fly(with_gains(short_mission, r.gains), model="design").metrics()
+    assert r.metrics == nominal and objective(nominal, "pull", short_mission) != r.value
+    head = gain_file_header(r)
+    assert f"{ROBUST} sampled plants" in head and f"seed {ROBUST_SEED}" in head
 
 
 # ------------------------------------------------------------------------------ CLI
@@ -229,6 +290,9 @@ def short_mission_file(tmp_path, short_mission):
         (["--phase", "lift"], "--phase"),
         (["--model", "nosuchmodel"], "--model"),
         (["--max-evals", "0"], "--max-evals"),
+        (["--robust", "-1"], "--robust"),
+        (["--robust", "2", "--robust-seed", "-3"], "--robust-seed"),
+        (["--robust", "2", "--jobs", "0"], "--jobs"),
         (["--start", "missing-gains.toml"], "--start"),
         (["--start", "nosuchset"], "--start"),
         (["--mission", "missing-mission.toml"], "missing-mission.toml"),

@@ -32,6 +32,15 @@ start, seed and budget give the same result.
 
 ``phase="both"`` tunes the pull gains, then the transport gains with the tuned pull
 gains (``max_evals`` flights each).
+
+Robust tuning (``robust=K``, beyond the paper): each evaluation flies the gains on the
+``K`` sampled plants of runs ``0 .. K-1`` of a Monte Carlo study of the mission
+(:mod:`slungload.study.montecarlo`, the mission's ``[montecarlo]`` distributions,
+study seed ``robust_seed``) instead of the nominal mission, and the objective is the
+mean of the runs' objectives. Every evaluation sees the same plants (common random
+numbers), so the search stays deterministic; a failed run costs the penalty above,
+so the mean falls as runs stop failing. Check the result on runs the search did not
+see (another study seed, ``slungload montecarlo``).
 """
 
 from __future__ import annotations
@@ -141,8 +150,14 @@ class TuneResult:
     wall_time_s: float
     start_gains: Gains
     stages: list[StageResult] = field(default_factory=list)
-    history: list[float] = field(default_factory=list, repr=False)  # objective per flight
+    history: list[float] = field(default_factory=list, repr=False)  # objective per evaluation
     method: str = "Nelder-Mead (seeded simplex, restarts), log-gains, bounded"
+    robust: int = 0  # sampled plants per evaluation (0: the nominal mission)
+    robust_seed: int = 0  # study seed of those plants
+    #: over the sampled plants, at the start and the best gains: ``runs``, ``success``
+    #: (runs that meet the study's success rule), ``statuses`` (count per status)
+    robust_start: dict[str, Any] | None = None
+    robust_best: dict[str, Any] | None = None
 
     @property
     def improvement(self) -> float:
@@ -199,6 +214,43 @@ def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
 # --------------------------------------------------------------------------- search
 
 
+def robust_objective(
+    samples: Sequence[tuple[int, Mission, Mission]],
+    g: Gains,
+    model: str,
+    phase: str,
+    jobs: int | None = None,
+) -> tuple[float, dict[str, Any]]:
+    """The mean :func:`objective` of gains ``g`` over the sampled ``(index, flown,
+    plant)`` runs (:func:`slungload.study.montecarlo.sampled_missions`), and a summary:
+    ``runs``, ``success`` (the study's rule) and ``statuses``."""
+    from slungload.gainsets import with_gains
+    from slungload.simulation.batch import fly_batch
+    from slungload.study.montecarlo import succeeded
+
+    if not samples:
+        raise ValueError("robust: no valid sampled plant to fly")
+    flown = [with_gains(f, g) for _, f, _ in samples]
+    metrics = fly_batch(
+        flown,
+        model=model,
+        jobs=jobs,
+        plants=[p for _, _, p in samples],
+        reduce=lambda r: r.metrics(),
+    )
+    values = [objective(mt, phase, f) for mt, f in zip(metrics, flown, strict=True)]
+    statuses: dict[str, int] = {}
+    for mt in metrics:
+        key = str(mt.get("status", "?")).split(":")[0]
+        statuses[key] = statuses.get(key, 0) + 1
+    summary = {
+        "runs": len(samples),
+        "success": sum(succeeded(mt, f) for mt, f in zip(metrics, flown, strict=True)),
+        "statuses": statuses,
+    }
+    return float(np.mean(values)), summary
+
+
 def _round(x: float) -> float:
     return float(f"{x:.{SIGNIFICANT_DIGITS}g}")
 
@@ -236,6 +288,8 @@ class _Search:
         counter: list[int],
         progress: Progress | None,
         history: list[float],
+        samples: Sequence[tuple[int, Mission, Mission]] | None = None,
+        jobs: int | None = None,
     ) -> None:
         from slungload.gainsets import with_gains
         from slungload.simulation.mission import fly
@@ -254,6 +308,8 @@ class _Search:
         self.cache: dict[tuple[float, ...], float] = {}
         self.best: tuple[float, Gains, dict[str, Any]] | None = None
         self.first: tuple[float, dict[str, Any]] | None = None  # the stage's start flight
+        self.samples = samples  # robust tuning: the sampled plants (None: nominal)
+        self.jobs = jobs
 
     def gains_at(self, y: np.ndarray) -> tuple[tuple[float, ...], Gains]:
         vals = tuple(_round(math.exp(float(v))) for v in y)
@@ -267,9 +323,14 @@ class _Search:
             return self.cache[key]
         if self.flights >= self.budget:
             raise _BudgetExhausted
-        m = self._with_gains(self.mission, g)
-        metrics = self._fly(m, model=self.model).metrics()
-        value = objective(metrics, self.objective_phase, m)
+        if self.samples is None:
+            m = self._with_gains(self.mission, g)
+            metrics = self._fly(m, model=self.model).metrics()
+            value = objective(metrics, self.objective_phase, m)
+        else:  # metrics: the summary over the sampled plants
+            value, metrics = robust_objective(
+                self.samples, g, self.model, self.objective_phase, self.jobs
+            )
         self.flights += 1
         self.counter[0] += 1
         self.cache[key] = value
@@ -342,24 +403,41 @@ def tune(
     max_evals: int = 200,
     seed: int = 0,
     progress: Progress | None = None,
+    robust: int = 0,
+    robust_seed: int = 0,
+    jobs: int | None = None,
 ) -> TuneResult:
     """Tune the gains of ``phase`` on ``mission`` flown on ``model`` (see the module doc).
 
-    ``start``: the gains to start from (default: the mission's). ``max_evals``: flights
-    per tuned phase (the start's flight included). ``progress(i, best, current)`` is
-    called after each flight ``i`` (1-based, counted over all phases) with the best and
-    the current objective value of the phase being tuned.
+    ``start``: the gains to start from (default: the mission's). ``max_evals``:
+    evaluations per tuned phase (the start's included). ``progress(i, best, current)``
+    is called after each evaluation ``i`` (1-based, counted over all phases) with the
+    best and the current objective value of the phase being tuned. ``robust``: sampled
+    plants per evaluation (0: the nominal mission; see the module doc), drawn with study
+    seed ``robust_seed`` and flown on ``jobs`` threads (default: the cores).
     """
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     if int(max_evals) < 1:
         raise ValueError(f"max_evals: must be > 0 (got {max_evals!r})")
+    if int(robust) < 0:
+        raise ValueError(f"robust: must be >= 0 sampled plants (got {robust!r})")
+    if int(robust_seed) < 0:
+        raise ValueError(f"robust_seed: must be >= 0 (got {robust_seed!r})")
     from slungload.gainsets import with_gains
+    from slungload.simulation.mission import fly
 
     t0 = time.perf_counter()
     start_gains = start if start is not None else mission.gains
     base = with_gains(mission, start_gains)
     start_gains = base.gains
+    samples = None
+    if robust:
+        from slungload.study.montecarlo import sampled_missions
+
+        samples = sampled_missions(base, int(robust_seed), int(robust))
+        if not samples:
+            raise ValueError(f"robust: none of the {robust} sampled plants is a valid mission")
     rng = np.random.default_rng(seed)
     counter = [0]
     history: list[float] = []
@@ -368,8 +446,9 @@ def tune(
     start_metrics: dict[str, Any] | None = None
     for stage in ("pull", "transport") if phase == "both" else (phase,):
         search = _Search(
-            base, model, stage, stage, gains, int(max_evals), counter, progress, history
-        )
+            base, model, stage, stage, gains, int(max_evals), counter, progress, history,
+            samples, jobs,
+        )  # fmt: skip
         _run_stage(search, gains, rng)
         assert search.best is not None and search.first is not None
         first_value, first_metrics = search.first
@@ -380,10 +459,22 @@ def tune(
             start_metrics = first_metrics
         gains, metrics = search.best[1], search.best[2]
     assert start_metrics is not None
-    value = objective(metrics, phase, with_gains(base, gains))
-    start_value = objective(start_metrics, phase, base)
+    robust_start = robust_best = None
+    if samples is None:
+        value = objective(metrics, phase, with_gains(base, gains))
+        start_value = objective(start_metrics, phase, base)
+    else:
+        if phase == "both":  # the two stages' objectives are not comparable: fly both again
+            value, robust_best = robust_objective(samples, gains, model, phase, jobs)
+            start_value, robust_start = robust_objective(samples, start_gains, model, phase, jobs)
+        else:
+            value, robust_best = stages[0].value, metrics
+            start_value, robust_start = stages[0].start_value, start_metrics
+        # the nominal mission's metrics, as for nominal tuning
+        metrics = fly(with_gains(base, gains), model=model).metrics()
+        start_metrics = fly(base, model=model).metrics()
     if value > start_value:  # only possible for "both": keep the start then
-        gains, metrics, value = start_gains, start_metrics, start_value
+        gains, metrics, value, robust_best = start_gains, start_metrics, start_value, robust_start
     return TuneResult(
         gains=gains,
         value=value,
@@ -398,6 +489,10 @@ def tune(
         start_gains=start_gains,
         stages=stages,
         history=history,
+        robust=int(robust),
+        robust_seed=int(robust_seed),
+        robust_start=robust_start,
+        robust_best=robust_best,
     )
 
 
@@ -430,13 +525,20 @@ def gain_file_header(result: TuneResult, mission_source: str | None = None) -> s
     ]
     for s in result.stages:
         lines.append(
-            f"  {s.phase}: {s.start_value:.6g} -> {s.value:.6g} in {s.evaluations} flights"
+            f"  {s.phase}: {s.start_value:.6g} -> {s.value:.6g} in {s.evaluations} evaluations"
         )
     for label, m in (("start", result.start_metrics), ("tuned", result.metrics)):
         lines.append(
             f"{label}: status {str(m.get('status', '?')).split(':')[0]}, pull max quadrotor "
             f"error {_mm(m['pull']['max_quad_error_m'])}, transport max load error "
             f"{_mm(m['transport']['max_load_error_m'])}"
+        )
+    if result.robust and result.robust_start and result.robust_best:
+        a, b = result.robust_start, result.robust_best
+        lines.append(
+            f"robust: each evaluation flew {b['runs']} sampled plants (runs 0..{result.robust - 1}"
+            f" of the mission's [montecarlo] study, seed {result.robust_seed}; objective: their"
+            f" mean); success {a['success']}/{a['runs']} -> {b['success']}/{b['runs']}"
         )
     if mission_source:
         lines.append(f"mission: {mission_source}")
@@ -513,6 +615,13 @@ def _summary(result: TuneResult, out: Path):
         _mm(sm["transport"]["max_load_error_m"]),
         _mm(bm["transport"]["max_load_error_m"]),
     )
+    if result.robust and result.robust_start and result.robust_best:
+        a, b = result.robust_start, result.robust_best
+        t.add_row(
+            f"robust: success on {b['runs']} sampled plants",
+            f"{a['success']}/{a['runs']}",
+            f"{b['success']}/{b['runs']}",
+        )
     for stage in ("pull", "transport"):
         if result.phase not in (stage, "both"):
             continue
@@ -538,8 +647,27 @@ def tune_command(
         str,
         typer.Option("--start", help="start gains: a gain set name or a gain TOML file"),
     ] = "paper",
-    max_evals: Annotated[int, typer.Option("--max-evals", help="flights per tuned phase")] = 200,
+    max_evals: Annotated[
+        int,
+        typer.Option(
+            "--max-evals", help="evaluations per tuned phase (each a flight, or --robust flights)"
+        ),
+    ] = 200,
     seed: Annotated[int, typer.Option("--seed", help="seed of the search")] = 0,
+    robust: Annotated[
+        int,
+        typer.Option(
+            "--robust",
+            help="sampled plants per evaluation (>= 0): minimise the mean objective over"
+            " runs 0..K-1 of the mission's Monte Carlo study; 0 = the nominal mission",
+        ),
+    ] = 0,
+    robust_seed: Annotated[
+        int, typer.Option("--robust-seed", help="study seed of the sampled plants (>= 0)")
+    ] = 0,
+    jobs: Annotated[
+        int | None, typer.Option("--jobs", help="threads for --robust (>= 1; default: cores)")
+    ] = None,
     out: Annotated[Path, typer.Option("--out", help="gain file written")] = Path(
         "tuned-gains.toml"
     ),
@@ -557,6 +685,12 @@ def tune_command(
         _fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     if max_evals < 1:
         _fail(f"--max-evals: must be > 0 (got {max_evals})")
+    if robust < 0:
+        _fail(f"--robust: must be >= 0 sampled plants (got {robust})")
+    if robust_seed < 0:
+        _fail(f"--robust-seed: must be >= 0 (got {robust_seed})")
+    if jobs is not None and jobs < 1:
+        _fail(f"--jobs: must be >= 1 (got {jobs})")
     try:
         m = load_mission(mission) if mission is not None else default_mission()
     except MissionError as e:
@@ -578,13 +712,17 @@ def tune_command(
             def report(i: int, best: float, current: float) -> None:
                 update(i, best=f"{best:.4g}")
 
-        result = tune(m, model, phase, g, max_evals, seed, report)
+        try:
+            result = tune(m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs)
+        except ValueError as e:  # no valid sampled plant
+            _fail(f"--robust: {str(e).removeprefix('robust: ')}")
+            raise  # unreachable
     source = str(mission) if mission is not None else "the paper's (default)"
     write_gain_file(result, out, mission_source=source)
     o = Console()
     o.print(_summary(result, out))
     o.print(
-        f"wrote {out} ({result.evaluations} flights, {result.wall_time_s:.1f} s)",
+        f"wrote {out} ({result.evaluations} evaluations, {result.wall_time_s:.1f} s)",
         highlight=False,
         markup=False,
     )

@@ -251,14 +251,35 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
     for k in METRIC_KEYS:
         v = _get(met, k)
         row[_col(k)] = float(v) if isinstance(v, float | np.floating) else v
-    fe = row["transport_final_load_error_m"]
-    row["success"] = bool(
-        result.ok
-        and row["transport_arrived_on_time"]
+    row["success"] = succeeded(met, m)
+    return row
+
+
+def succeeded(metrics: dict[str, Any], m: Mission) -> bool:
+    """The study's rule for a run's success, from its :func:`FlightResult.metrics`: status
+    ``ok``, arrived on time, final load error below ``m.montecarlo.success_final_error``."""
+    transport = metrics.get("transport") or {}
+    fe = transport.get("final_load_error_m")
+    return bool(
+        metrics.get("status") == "ok"
+        and transport.get("arrived_on_time")
         and fe is not None
         and fe < m.montecarlo.success_final_error
     )
-    return row
+
+
+def sampled_missions(m: Mission, seed: int, n: int) -> list[tuple[int, Mission, Mission]]:
+    """``(index, flown, plant)`` of runs ``0 .. n-1`` of the study seeded ``seed``
+    (:func:`sample_inputs`, :func:`run_missions`), leaving out the samples that are not
+    valid missions: the same plants for every gain set flown on them."""
+    out = []
+    for i in range(n):
+        try:
+            flown, plant = run_missions(m, sample_inputs(m, seed, i))
+        except MissionError:
+            continue
+        out.append((i, flown, plant))
+    return out
 
 
 def run_chunk(m: Mission, model: str, seed: int, indices: Sequence[int]) -> list[dict[str, Any]]:
