@@ -3,9 +3,10 @@
     python studies/robustness.py [--n 200] [--sweep-runs 10] [--jobs 1] [--out DIR]
 
 Part A: Monte Carlo with the default uncertainties (``[montecarlo]`` defaults) for the
-published gains and the tuned sets. Part B: one uncertainty at a time, the others at
-their nominal values, at growing sizes, to find where the controller breaks (the first
-size at which fewer than half of the runs succeed). Every study is resumable (each is a
+published gains and the tuned sets (``os4-robust`` itself tuned on sampled plants).
+Part B, for each set of ``SWEEP_GAINS``: one uncertainty at a time, the others at their
+nominal values, at growing sizes, to find where the controller breaks (the first size
+at which fewer than half of the runs succeed). Every study is resumable (each is a
 :func:`slungload.study.montecarlo.run_study` directory under ``--out``) and seeded.
 Writes ``DIR/results.json`` and prints the Markdown tables of docs/robustness.md.
 """
@@ -23,8 +24,10 @@ from slungload.config import Mission
 from slungload.gainsets import load_gain_set, with_gains
 from slungload.study.montecarlo import Study, run_study, summarise
 
-GAIN_SETS = ("paper", "os4-tuned", "os4-tuned-integral")
-SWEEP_GAINS = "os4-tuned-integral"
+GAIN_SETS = ("paper", "os4-tuned", "os4-tuned-integral", "os4-robust")
+#: the sets swept in part B (os4-robust was tuned on runs of study seed 0: keep the
+#: study's seed different)
+SWEEP_GAINS = ("os4-tuned-integral", "os4-robust")
 MODEL = "os4"
 
 #: Everything fixed at its nominal value: no error, no wind, no noise, no delay.
@@ -139,7 +142,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("studies/out/robustness"))
     ap.add_argument("--skip-sweeps", action="store_true")
     args = ap.parse_args()
-    results: dict[str, Any] = {"model": MODEL, "seed": args.seed, "default": {}, "sweeps": {}}
+    results: dict[str, Any] = {
+        "model": MODEL, "seed": args.seed, "default": {}, "nominal": {}, "sweeps": {}
+    }  # fmt: skip
     t0 = time.perf_counter()
 
     for gs in GAIN_SETS:
@@ -155,30 +160,38 @@ def main() -> None:
         )
 
     if not args.skip_sweeps:
-        base = with_distributions(
-            with_gains(default_mission(), load_gain_set(SWEEP_GAINS)), NOMINAL
-        )
-        st = Study(mission=base, model=MODEL, seed=args.seed, gain_set=SWEEP_GAINS)
-        rows, _ = run_study(st, 1, args.out / "nominal", jobs=args.jobs)
-        results["nominal"] = compact(summarise(rows, st))
-        for name, unit, levels, make in SWEEPS:
-            out = []
-            for v in levels:
-                m = with_distributions(base, make(v))
-                st = Study(mission=m, model=MODEL, seed=args.seed, gain_set=SWEEP_GAINS)
-                tag = "".join(c if c.isalnum() else "-" for c in name)
-                rows, _ = run_study(st, args.sweep_runs, args.out / f"sweep-{tag}-{v}", args.jobs)
-                out.append({"level": v, **compact(summarise(rows, st))})
-                print(
-                    f"[{time.perf_counter() - t0:7.0f} s] {name} = {v} {unit}: "
-                    f"{out[-1]['success_rate']:.0%}",
-                    flush=True,
-                )
-            breaks = next((o["level"] for o in out if o["success_rate"] < 0.5), None)
-            results["sweeps"][name] = {"unit": unit, "levels": out, "breaks_at": breaks}
+        for gs in SWEEP_GAINS:
+            results["nominal"][gs], results["sweeps"][gs] = sweeps(gs, args, t0)
     results["wall_s"] = time.perf_counter() - t0
     write_json(results, args.out / "results.json")
     print(markdown(results))
+
+
+def sweeps(gs: str, args: argparse.Namespace, t0: float) -> tuple[dict, dict]:
+    """Part B for gain set ``gs``: the nominal run, and each uncertainty alone at its levels."""
+    base = with_distributions(with_gains(default_mission(), load_gain_set(gs)), NOMINAL)
+    # (the sets' directories: the first set swept keeps the layout of earlier studies)
+    root = args.out if gs == SWEEP_GAINS[0] else args.out / gs
+    st = Study(mission=base, model=MODEL, seed=args.seed, gain_set=gs)
+    rows, _ = run_study(st, 1, root / "nominal", jobs=args.jobs)
+    nominal = compact(summarise(rows, st))
+    found: dict[str, Any] = {}
+    for name, unit, levels, make in SWEEPS:
+        out = []
+        for v in levels:
+            m = with_distributions(base, make(v))
+            st = Study(mission=m, model=MODEL, seed=args.seed, gain_set=gs)
+            tag = "".join(c if c.isalnum() else "-" for c in name)
+            rows, _ = run_study(st, args.sweep_runs, root / f"sweep-{tag}-{v}", args.jobs)
+            out.append({"level": v, **compact(summarise(rows, st))})
+            print(
+                f"[{time.perf_counter() - t0:7.0f} s] {gs}: {name} = {v} {unit}: "
+                f"{out[-1]['success_rate']:.0%}",
+                flush=True,
+            )
+        breaks = next((o["level"] for o in out if o["success_rate"] < 0.5), None)
+        found[name] = {"unit": unit, "levels": out, "breaks_at": breaks}
+    return nominal, found
 
 
 def _mm(v: float | None) -> str:
@@ -200,13 +213,15 @@ def markdown(r: dict[str, Any]) -> str:
             f"{_mm(fe['p50'])} / {_mm(fe['p95'])} / {_mm(fe['max'])} | "
             f"{_mm(me['p50'])} / {_mm(me['p95'])} | {st} |"
         )
-    if r.get("sweeps"):
+    for gs, found in r.get("sweeps", {}).items():
         lines += [
+            "",
+            f"{gs}:",
             "",
             "| uncertainty | level: success, final error p50 (mm) | breaks at |",
             "|---|---|---|",
         ]
-        for name, sw in r["sweeps"].items():
+        for name, sw in found.items():
             cells = "; ".join(
                 f"{o['level']}{sw['unit']}: {100 * o['success_rate']:.0f} %, "
                 f"{_mm(o['final_error_m']['p50'])}"

@@ -48,9 +48,9 @@ def test_integral_action_on_the_shipped_set_brings_the_final_error_under_a_centi
 
 
 def test_robust_set_survives_more_unseen_plants_than_the_nominal_tuned_set():
-    """os4-robust was tuned on runs 0..19 of the study seeded 0; on runs 0..19 of the
-    study seeded 2026, which it never saw, it ends ok in 15 (os4-tuned-integral: 4) and
-    meets the success rule in 7 (3), measured; and it still flies the nominal mission."""
+    """os4-robust was tuned on runs of the studies seeded 0 and 1; on runs 0..19 of the
+    study seeded 2026, which it never saw, it ends ok in 19 (os4-tuned-integral: 4) and
+    meets the success rule in 17 (3), measured; and it still flies the nominal mission."""
     from slungload.study.montecarlo import run_one
 
     m = default_mission()
@@ -60,8 +60,8 @@ def test_robust_set_survives_more_unseen_plants_than_the_nominal_tuned_set():
         rows = [run_one(mg, "os4", 2026, i) for i in range(20)]
         ok[name] = sum(r["status"] == "ok" for r in rows)
         success[name] = sum(r["success"] for r in rows)
-    assert ok["os4-robust"] >= ok["os4-tuned-integral"] + 5, ok
-    assert success["os4-robust"] > success["os4-tuned-integral"], success
+    assert ok["os4-robust"] >= ok["os4-tuned-integral"] + 10, ok
+    assert success["os4-robust"] >= success["os4-tuned-integral"] + 8, success
     nominal = fly(with_gains(m, load_gain_set("os4-robust")), model="os4").metrics()
     assert nominal["status"] == "ok"
     assert nominal["transport"]["max_load_error_m"] < 0.25  # the paper's transport bound

@@ -21,8 +21,8 @@ BUILTIN: dict[str, str | None] = {
     "os4-tuned": "os4-tuned.toml",
     # os4-tuned plus integral action on the load error (k_i = 15 1/s^3, scanned)
     "os4-tuned-integral": "os4-tuned-integral.toml",
-    # `slungload tune --robust 20` from os4-tuned-integral: tuned on sampled plants of the
-    # Monte Carlo study, more runs survive the uncertainties; see docs/robustness.md
+    # two rounds of `slungload tune --robust` from os4-tuned-integral, on sampled plants
+    # of the Monte Carlo study: most runs survive the uncertainties; docs/robustness.md
     "os4-robust": "os4-robust.toml",
 }
 
