@@ -257,6 +257,41 @@ def test_robust_tuning_reports_what_it_flew(short_mission, poor_start, robust_sa
     assert f"{ROBUST} sampled plants" in head and f"seed {ROBUST_SEED}" in head
 
 
+def test_bound_excess_measures_the_errors_against_the_papers_bounds():
+    from slungload.tuning import bound_excess, paper_bounds
+
+    assert paper_bounds() == {"pull": 0.04, "transport": 0.25}
+    ok = {"status": "ok", "pull": {"max_quad_error_m": 0.05}, "transport": {}}
+    assert bound_excess(ok, "pull") == pytest.approx(0.25)
+    assert bound_excess({**ok, "pull": {"max_quad_error_m": 0.03}}, "pull") == 0.0
+    # transport never reached: a whole bound; a flight that is not ok: one more
+    assert bound_excess(ok, "both") == pytest.approx(1.25)
+    assert bound_excess({**ok, "status": "crashed: ..."}, "pull") == pytest.approx(1.25)
+
+
+def test_nominal_bounds_add_the_nominal_flights_excess(short_mission, robust_samples):
+    """With the nominal mission, the robust objective is the plants' mean plus
+    fail_penalty x the excess of a fresh nominal flight over the paper's bounds."""
+    from slungload.tuning import bound_excess, robust_objective
+
+    g = short_mission.gains
+    # a nominal mission that misses the bounds (50 ms of sensor delay: it crashes)
+    late = short_mission.with_updates({"sensors.delay": 0.05})
+    plain, _ = robust_objective(robust_samples, g, "design", "pull")
+    bounded, summary = robust_objective(robust_samples, g, "design", "pull", nominal=late)
+    nominal = fly(late, model="design").metrics()
+    excess = bound_excess(nominal, "pull")
+    assert excess >= 1.0
+    assert summary["nominal_excess"] == excess
+    assert summary["nominal_error_m"]["pull"] == nominal["pull"]["max_quad_error_m"]
+    assert bounded == pytest.approx(plain + fail_penalty(late) * excess, rel=1e-12)
+    # the short mission itself is within the bounds: nothing is added
+    within, summary = robust_objective(robust_samples, g, "design", "pull", nominal=short_mission)
+    assert summary["nominal_excess"] == 0.0 and within == plain
+    with pytest.raises(ValueError, match="nominal_bounds"):
+        tune(short_mission, phase="pull", nominal_bounds=True)
+
+
 # ------------------------------------------------------------------------------ CLI
 
 
@@ -293,6 +328,7 @@ def short_mission_file(tmp_path, short_mission):
         (["--robust", "-1"], "--robust"),
         (["--robust", "2", "--robust-seed", "-3"], "--robust-seed"),
         (["--robust", "2", "--jobs", "0"], "--jobs"),
+        (["--nominal-bounds"], "--nominal-bounds"),
         (["--start", "missing-gains.toml"], "--start"),
         (["--start", "nosuchset"], "--start"),
         (["--mission", "missing-mission.toml"], "missing-mission.toml"),

@@ -158,6 +158,7 @@ class TuneResult:
     #: (runs that meet the study's success rule), ``statuses`` (count per status)
     robust_start: dict[str, Any] | None = None
     robust_best: dict[str, Any] | None = None
+    nominal_bounds: bool = False  # robust: the nominal mission's errors were bounded too
 
     @property
     def improvement(self) -> float:
@@ -214,16 +215,45 @@ def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
 # --------------------------------------------------------------------------- search
 
 
+def paper_bounds() -> dict[str, float]:
+    """The paper's tracking bounds (m) per phase (Sec. 5.3-5.4: 4 cm pull, 25 cm
+    transport; :data:`slungload.analysis.report.PAPER`)."""
+    from slungload.analysis.report import PAPER
+
+    return {"pull": PAPER["pull_quad_error_m"], "transport": PAPER["transport_load_error_m"]}
+
+
+def bound_excess(metrics: dict[str, Any], phase: str) -> float:
+    """How far a flight's errors exceed :func:`paper_bounds`: the sum over the phases of
+    ``phase`` of ``max(error / bound - 1, 0)``, 1 for a phase with no error (not reached)
+    and 1 more if the flight is not ok."""
+    bounds = paper_bounds()
+    excess = 0.0 if str(metrics.get("status", "")).startswith("ok") else 1.0
+    for p in ("pull", "transport") if phase == "both" else (phase,):
+        err = (metrics.get(p) or {}).get(PHASE_ERROR[p])
+        if err is None or not math.isfinite(err):
+            excess += 1.0
+        else:
+            excess += max(float(err) / bounds[p] - 1.0, 0.0)
+    return excess
+
+
 def robust_objective(
     samples: Sequence[tuple[int, Mission, Mission]],
     g: Gains,
     model: str,
     phase: str,
     jobs: int | None = None,
+    nominal: Mission | None = None,
 ) -> tuple[float, dict[str, Any]]:
     """The mean :func:`objective` of gains ``g`` over the sampled ``(index, flown,
     plant)`` runs (:func:`slungload.study.montecarlo.sampled_missions`), and a summary:
-    ``runs``, ``success`` (the study's rule) and ``statuses``."""
+    ``runs``, ``success`` (the study's rule) and ``statuses``.
+
+    With ``nominal`` (the nominal mission), the gains also fly it, and the objective
+    adds :func:`fail_penalty` times its :func:`bound_excess`: exceeding a paper's bound
+    by a tenth costs a tenth of a failed flight. The summary then holds its errors
+    (``nominal_error_m``) and the excess (``nominal_excess``)."""
     from slungload.gainsets import with_gains
     from slungload.simulation.batch import fly_batch
     from slungload.study.montecarlo import succeeded
@@ -231,24 +261,36 @@ def robust_objective(
     if not samples:
         raise ValueError("robust: no valid sampled plant to fly")
     flown = [with_gains(f, g) for _, f, _ in samples]
-    metrics = fly_batch(
-        flown,
-        model=model,
-        jobs=jobs,
-        plants=[p for _, _, p in samples],
-        reduce=lambda r: r.metrics(),
-    )
+    plants: list[Mission | None] = [p for _, _, p in samples]
+    if nominal is not None:
+        flown.append(with_gains(nominal, g))
+        plants.append(None)
+    metrics = fly_batch(flown, model=model, jobs=jobs, plants=plants, reduce=lambda r: r.metrics())
+    extra = None
+    if nominal is not None:
+        nominal_metrics, metrics, flown = metrics[-1], metrics[:-1], flown[:-1]
+        excess = bound_excess(nominal_metrics, phase)
+        extra = {
+            "nominal_error_m": {
+                p: (nominal_metrics.get(p) or {}).get(PHASE_ERROR[p]) for p in PHASE_ERROR
+            },
+            "nominal_excess": excess,
+        }
     values = [objective(mt, phase, f) for mt, f in zip(metrics, flown, strict=True)]
     statuses: dict[str, int] = {}
     for mt in metrics:
         key = str(mt.get("status", "?")).split(":")[0]
         statuses[key] = statuses.get(key, 0) + 1
-    summary = {
+    summary: dict[str, Any] = {
         "runs": len(samples),
         "success": sum(succeeded(mt, f) for mt, f in zip(metrics, flown, strict=True)),
         "statuses": statuses,
     }
-    return float(np.mean(values)), summary
+    value = float(np.mean(values))
+    if extra is not None:
+        summary.update(extra)
+        value += fail_penalty(nominal) * extra["nominal_excess"]  # type: ignore[arg-type]
+    return value, summary
 
 
 def _round(x: float) -> float:
@@ -290,6 +332,7 @@ class _Search:
         history: list[float],
         samples: Sequence[tuple[int, Mission, Mission]] | None = None,
         jobs: int | None = None,
+        nominal: Mission | None = None,
     ) -> None:
         from slungload.gainsets import with_gains
         from slungload.simulation.mission import fly
@@ -310,6 +353,7 @@ class _Search:
         self.first: tuple[float, dict[str, Any]] | None = None  # the stage's start flight
         self.samples = samples  # robust tuning: the sampled plants (None: nominal)
         self.jobs = jobs
+        self.nominal = nominal  # robust tuning: also the paper's bounds on this mission
 
     def gains_at(self, y: np.ndarray) -> tuple[tuple[float, ...], Gains]:
         vals = tuple(_round(math.exp(float(v))) for v in y)
@@ -329,7 +373,7 @@ class _Search:
             value = objective(metrics, self.objective_phase, m)
         else:  # metrics: the summary over the sampled plants
             value, metrics = robust_objective(
-                self.samples, g, self.model, self.objective_phase, self.jobs
+                self.samples, g, self.model, self.objective_phase, self.jobs, self.nominal
             )
         self.flights += 1
         self.counter[0] += 1
@@ -406,6 +450,7 @@ def tune(
     robust: int = 0,
     robust_seed: int = 0,
     jobs: int | None = None,
+    nominal_bounds: bool = False,
 ) -> TuneResult:
     """Tune the gains of ``phase`` on ``mission`` flown on ``model`` (see the module doc).
 
@@ -415,6 +460,9 @@ def tune(
     best and the current objective value of the phase being tuned. ``robust``: sampled
     plants per evaluation (0: the nominal mission; see the module doc), drawn with study
     seed ``robust_seed`` and flown on ``jobs`` threads (default: the cores).
+    ``nominal_bounds`` (with ``robust``): each evaluation also flies the nominal mission
+    and pays for the excess of its errors over the paper's bounds
+    (:func:`robust_objective`).
     """
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
@@ -424,6 +472,8 @@ def tune(
         raise ValueError(f"robust: must be >= 0 sampled plants (got {robust!r})")
     if int(robust_seed) < 0:
         raise ValueError(f"robust_seed: must be >= 0 (got {robust_seed!r})")
+    if nominal_bounds and not robust:
+        raise ValueError("nominal_bounds: needs robust > 0 (nominal tuning has no bounds)")
     from slungload.gainsets import with_gains
     from slungload.simulation.mission import fly
 
@@ -447,7 +497,7 @@ def tune(
     for stage in ("pull", "transport") if phase == "both" else (phase,):
         search = _Search(
             base, model, stage, stage, gains, int(max_evals), counter, progress, history,
-            samples, jobs,
+            samples, jobs, base if nominal_bounds else None,
         )  # fmt: skip
         _run_stage(search, gains, rng)
         assert search.best is not None and search.first is not None
@@ -465,8 +515,11 @@ def tune(
         start_value = objective(start_metrics, phase, base)
     else:
         if phase == "both":  # the two stages' objectives are not comparable: fly both again
-            value, robust_best = robust_objective(samples, gains, model, phase, jobs)
-            start_value, robust_start = robust_objective(samples, start_gains, model, phase, jobs)
+            nominal = base if nominal_bounds else None
+            value, robust_best = robust_objective(samples, gains, model, phase, jobs, nominal)
+            start_value, robust_start = robust_objective(
+                samples, start_gains, model, phase, jobs, nominal
+            )
         else:
             value, robust_best = stages[0].value, metrics
             start_value, robust_start = stages[0].start_value, start_metrics
@@ -493,6 +546,7 @@ def tune(
         robust_seed=int(robust_seed),
         robust_start=robust_start,
         robust_best=robust_best,
+        nominal_bounds=bool(nominal_bounds),
     )
 
 
@@ -540,6 +594,12 @@ def gain_file_header(result: TuneResult, mission_source: str | None = None) -> s
             f" of the mission's [montecarlo] study, seed {result.robust_seed}; objective: their"
             f" mean); success {a['success']}/{a['runs']} -> {b['success']}/{b['runs']}"
         )
+        if result.nominal_bounds:
+            lines.append(
+                "nominal bounds: each evaluation also flew the nominal mission and paid"
+                " fail_penalty x its excess over the paper's bounds (40 mm pull, 250 mm"
+                " transport)"
+            )
     if mission_source:
         lines.append(f"mission: {mission_source}")
     lines.append(
@@ -668,6 +728,14 @@ def tune_command(
     jobs: Annotated[
         int | None, typer.Option("--jobs", help="threads for --robust (>= 1; default: cores)")
     ] = None,
+    nominal_bounds: Annotated[
+        bool,
+        typer.Option(
+            "--nominal-bounds",
+            help="with --robust: also fly the nominal mission and penalise its errors over"
+            " the paper's bounds (40 mm pull, 250 mm transport)",
+        ),
+    ] = False,
     out: Annotated[Path, typer.Option("--out", help="gain file written")] = Path(
         "tuned-gains.toml"
     ),
@@ -691,6 +759,8 @@ def tune_command(
         _fail(f"--robust-seed: must be >= 0 (got {robust_seed})")
     if jobs is not None and jobs < 1:
         _fail(f"--jobs: must be >= 1 (got {jobs})")
+    if nominal_bounds and robust == 0:
+        _fail("--nominal-bounds: needs --robust K with K >= 1")
     try:
         m = load_mission(mission) if mission is not None else default_mission()
     except MissionError as e:
@@ -713,7 +783,10 @@ def tune_command(
                 update(i, best=f"{best:.4g}")
 
         try:
-            result = tune(m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs)
+            result = tune(
+                m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs,
+                nominal_bounds,
+            )  # fmt: skip
         except ValueError as e:  # no valid sampled plant
             _fail(f"--robust: {str(e).removeprefix('robust: ')}")
             raise  # unreachable
