@@ -47,10 +47,11 @@ def test_integral_action_on_the_shipped_set_brings_the_final_error_under_a_centi
     assert mt["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
 
 
-def test_robust_set_survives_more_unseen_plants_than_the_nominal_tuned_set():
-    """os4-robust was tuned on runs of the studies seeded 0 and 1; on runs 0..19 of the
-    study seeded 2026, which it never saw, it ends ok in 19 (os4-tuned-integral: 4) and
-    meets the success rule in 17 (3), measured; and it still flies the nominal mission."""
+def test_robust_set_survives_more_unseen_plants_and_meets_the_papers_bounds():
+    """os4-robust was tuned on runs of the studies seeded 0, 1 and 2; on runs 0..19 of the
+    study seeded 2026, which it never saw, it ends ok in 18 (os4-tuned-integral: 4) and
+    meets the success rule in 13 (3), measured; on the nominal mission it meets both of
+    the paper's bounds (its last round held them, tune --nominal-bounds)."""
     from slungload.study.montecarlo import run_one
 
     m = default_mission()
@@ -64,5 +65,6 @@ def test_robust_set_survives_more_unseen_plants_than_the_nominal_tuned_set():
     assert success["os4-robust"] >= success["os4-tuned-integral"] + 8, success
     nominal = fly(with_gains(m, load_gain_set("os4-robust")), model="os4").metrics()
     assert nominal["status"] == "ok"
-    assert nominal["transport"]["max_load_error_m"] < 0.25  # the paper's transport bound
+    assert nominal["pull"]["max_quad_error_m"] < 0.04  # the paper's bounds
+    assert nominal["transport"]["max_load_error_m"] < 0.25
     assert nominal["transport"]["final_load_error_m"] < 0.01

@@ -21,8 +21,9 @@ BUILTIN: dict[str, str | None] = {
     "os4-tuned": "os4-tuned.toml",
     # os4-tuned plus integral action on the load error (k_i = 15 1/s^3, scanned)
     "os4-tuned-integral": "os4-tuned-integral.toml",
-    # two rounds of `slungload tune --robust` from os4-tuned-integral, on sampled plants
-    # of the Monte Carlo study: most runs survive the uncertainties; docs/robustness.md
+    # three rounds of `slungload tune --robust` from os4-tuned-integral, on sampled plants
+    # of the Monte Carlo study (the last within the paper's bounds on the nominal
+    # mission): most runs survive the uncertainties; docs/robustness.md
     "os4-robust": "os4-robust.toml",
 }
 
