@@ -381,3 +381,17 @@ def test_cli_tunes_and_writes_a_gain_file(tmp_path, short_mission_file):
     assert "objective" in r.stdout and str(out.name) in r.stdout
     head = out.read_text()
     assert "seed: 1" in head and "evaluations: 4" in head and "phase: pull" in head
+
+
+def test_cli_robust_tuning_writes_how_it_was_tuned(tmp_path, short_mission_file):
+    out = tmp_path / "robust.toml"
+    r = _invoke(
+        "--mission", str(short_mission_file), "--model", "design", "--phase", "pull",
+        "--max-evals", "2", "--robust", "2", "--robust-seed", "4", "--nominal-bounds",
+        "--jobs", "2", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "robust: success on 2 sampled plants" in " ".join(r.stdout.split())
+    head = out.read_text()
+    assert "flew 2 sampled plants" in head and "seed 4" in head and "nominal bounds" in head
+    assert load_mission(out).gains == load_gains(out)
