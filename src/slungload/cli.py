@@ -15,8 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from slungload._cli_options import ModelOption, model_error
 from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
-from slungload.simulation.packing import MODEL_IDS
 
 app = typer.Typer(
     add_completion=False,
@@ -29,7 +29,6 @@ app = typer.Typer(
 err = Console(stderr=True)
 out = Console()
 
-MODELS = tuple(MODEL_IDS)  # one list: the models the compiled core knows
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 
@@ -136,13 +135,7 @@ def run(
     mission: Annotated[
         Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
     ] = None,
-    model: Annotated[
-        str,
-        typer.Option(
-            "--model",
-            help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
-        ),
-    ] = "os4",
+    model: ModelOption = "os4",
     gains: Annotated[
         str | None,
         typer.Option(
@@ -166,8 +159,8 @@ def run(
     ] = False,
 ) -> None:
     """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
-    if model not in MODELS:
-        _fail(f"--model: must be one of {', '.join(MODELS)} (got {model!r})")
+    if bad := model_error(model):
+        _fail(bad)
     m = _load(mission)
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -56,6 +57,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from slungload._cli_options import ModelOption, model_error
 from slungload.config import Gains, Mission, MissionError, PullGains, TransportGains
 
 __all__ = [
@@ -266,31 +268,20 @@ def robust_objective(
         flown.append(with_gains(nominal, g))
         plants.append(None)
     metrics = fly_batch(flown, model=model, jobs=jobs, plants=plants, reduce=lambda r: r.metrics())
-    extra = None
+    summary: dict[str, Any] = {"runs": len(samples)}
+    penalty = 0.0
     if nominal is not None:
         nominal_metrics, metrics, flown = metrics[-1], metrics[:-1], flown[:-1]
         excess = bound_excess(nominal_metrics, phase)
-        extra = {
-            "nominal_error_m": {
-                p: (nominal_metrics.get(p) or {}).get(PHASE_ERROR[p]) for p in PHASE_ERROR
-            },
-            "nominal_excess": excess,
+        penalty = fail_penalty(nominal) * excess
+        summary["nominal_error_m"] = {
+            p: (nominal_metrics.get(p) or {}).get(PHASE_ERROR[p]) for p in PHASE_ERROR
         }
+        summary["nominal_excess"] = excess
     values = [objective(mt, phase, f) for mt, f in zip(metrics, flown, strict=True)]
-    statuses: dict[str, int] = {}
-    for mt in metrics:
-        key = str(mt.get("status", "?")).split(":")[0]
-        statuses[key] = statuses.get(key, 0) + 1
-    summary: dict[str, Any] = {
-        "runs": len(samples),
-        "success": sum(succeeded(mt, f) for mt, f in zip(metrics, flown, strict=True)),
-        "statuses": statuses,
-    }
-    value = float(np.mean(values))
-    if extra is not None:
-        summary.update(extra)
-        value += fail_penalty(nominal) * extra["nominal_excess"]  # type: ignore[arg-type]
-    return value, summary
+    summary["success"] = sum(succeeded(mt, f) for mt, f in zip(metrics, flown, strict=True))
+    summary["statuses"] = dict(Counter(str(mt.get("status", "?")).split(":")[0] for mt in metrics))
+    return float(np.mean(values)) + penalty, summary
 
 
 def _round(x: float) -> float:
@@ -696,7 +687,7 @@ def tune_command(
         Path | None,
         typer.Option("--mission", help="mission TOML file (default: the paper's)"),
     ] = None,
-    model: Annotated[str, typer.Option("--model", help="plant model flown")] = "os4",
+    model: ModelOption = "os4",
     phase: Annotated[
         str,
         typer.Option(
@@ -745,10 +736,9 @@ def tune_command(
     from rich.console import Console
 
     from slungload.config import default_mission, load_mission
-    from slungload.simulation.packing import MODEL_IDS
 
-    if model not in MODEL_IDS:
-        _fail(f"--model: must be one of {', '.join(sorted(MODEL_IDS))} (got {model!r})")
+    if bad := model_error(model):
+        _fail(bad)
     if phase not in PHASES:
         _fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     if max_evals < 1:

@@ -7,9 +7,7 @@ from typing import Annotated
 
 import typer
 
-from slungload.simulation.packing import MODEL_IDS
-
-MODELS = tuple(MODEL_IDS)
+from slungload._cli_options import ModelOption, model_error
 
 
 def montecarlo_command(
@@ -21,13 +19,7 @@ def montecarlo_command(
             " (default: the paper's mission and the default uncertainties)",
         ),
     ] = None,
-    model: Annotated[
-        str,
-        typer.Option(
-            "--model",
-            help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
-        ),
-    ] = "os4",
+    model: ModelOption = "os4",
     gains: Annotated[
         str | None,
         typer.Option(
@@ -60,8 +52,8 @@ def montecarlo_command(
     --out (runs already in OUT/runs.jsonl are not flown again; a larger --n extends it)."""
     from slungload.cli import _check_out_dir, _fail, _load, _select_gains, err, out
 
-    if model not in MODELS:
-        _fail(f"--model: must be one of {', '.join(MODELS)} (got {model!r})")
+    if bad := model_error(model):
+        _fail(bad)
     if n < 1:
         _fail(f"--n: must be >= 1 (got {n})")
     if seed < 0:
