@@ -177,15 +177,19 @@ def batch_figures(
         statuses = fly_batch(missions, model=model, jobs=jobs, reduce=lambda r: r.status)
         wall = time.perf_counter() - t0
         steps = n * round(horizon / base.integration.control_period)
-        # the kernel alone: same inputs, packed beforehand, flown by the same threads
+        # the kernel alone: same inputs, packed beforehand, flown the way fly_batch flies them
         packed = [pack(mm, model) for mm in missions]
 
         def kernel_only(i: int, missions=missions, packed=packed) -> int:
             return int(kn.simulate(*kernel_args(missions[i], packed[i]))[0])
 
         t0 = time.perf_counter()
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            list(pool.map(kernel_only, range(n)))
+        if jobs == 1 or n == 1:  # as fly_batch does: no pool for one thread
+            for i in range(n):
+                kernel_only(i)
+        else:
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                list(pool.map(kernel_only, range(n)))
         kwall = time.perf_counter() - t0
         out.append(
             {

@@ -56,3 +56,34 @@ def test_stop_time_ends_the_run_there_with_the_full_runs_prefix():
     n = cut.log.shape[0] - 1  # the last row is the closing one at t = 2.5
     np.testing.assert_array_equal(cut.log[:n], full.log[:n])
     assert full.log[n, 0] == 2.5
+
+
+def test_one_job_flies_in_the_callers_thread_with_the_same_results():
+    import threading
+
+    base = default_mission().with_updates({"integration.stop_time": 1.0})
+    missions = [base.with_updates({"load.mass": mass}) for mass in (0.05, 0.2)]
+    seen = []
+
+    def keep(r):
+        seen.append(threading.get_ident())
+        return r.log
+
+    done = []
+    one = fly_batch(missions, jobs=1, reduce=keep, progress=lambda i, n: done.append((i, n)))
+    assert set(seen) == {threading.get_ident()} and done == [(1, 2), (2, 2)]
+    seen.clear()
+    two = fly_batch(missions, jobs=2, reduce=keep)
+    assert threading.get_ident() not in seen  # the pool's threads flew them
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_bad_job_count_is_refused_before_anything_flies():
+    import pytest
+
+    flown = []
+    for jobs in (0, -1):
+        with pytest.raises(ValueError, match="jobs: must be >= 1"):
+            fly_batch([default_mission()], jobs=jobs, reduce=flown.append)
+    assert flown == []

@@ -36,20 +36,26 @@ def fly_batch(
     n = len(missions)
     if plants is not None and len(plants) != n:
         raise ValueError(f"plants: must have one entry per mission ({n}), got {len(plants)}")
-    jobs = jobs or os.cpu_count() or 1
+    if jobs is None:
+        jobs = os.cpu_count() or 1
     if jobs < 1:
         raise ValueError(f"jobs: must be >= 1 (got {jobs})")
     results: list[Any] = [None] * n
-    done_flags = [False] * n
 
-    def one(i: int) -> int:
+    def one(i: int) -> None:
         r = fly(missions[i], model=model, plant=None if plants is None else plants[i])
         results[i] = r if reduce is None else reduce(r)
-        done_flags[i] = True
-        return i
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    if jobs == 1 or n <= 1:
+        # in the caller's thread: a pool's start and hand-offs cost more than a short
+        # flight (a 1 s rollout on OS4 takes about 1 ms)
+        for i in range(n):
+            one(i)
+            if progress is not None:
+                progress(i + 1, n)
+        return results
+    with ThreadPoolExecutor(max_workers=min(jobs, n)) as pool:
         for done, _ in enumerate(pool.map(one, range(n)), start=1):
             if progress is not None:
                 progress(done, n)
-    return [r for r, ok in zip(results, done_flags, strict=True) if ok]
+    return results
