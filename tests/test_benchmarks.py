@@ -39,3 +39,32 @@ def test_bench_all_runs_without_the_slow_parts(tmp_path):
     )  # fmt: skip
     assert "paper's mission:" in out and "batch of" in out
     assert js.is_file() and '"batch"' in js.read_text()
+
+
+def _can_profile() -> bool:
+    import shutil
+
+    if shutil.which("perf") is None or shutil.which("gdb") is None:
+        return False
+    try:
+        paranoid = int(Path("/proc/sys/kernel/perf_event_paranoid").read_text())
+    except (OSError, ValueError):
+        return False
+    import os
+
+    return os.geteuid() == 0 or paranoid <= 2
+
+
+@pytest.mark.skipif(not _can_profile(), reason="needs perf and gdb, and the right to use them")
+def test_profile_kernel_names_the_compiled_functions():
+    out = _run("profile_kernel.py", "--model", "design", "--horizon", "0.2", "--seconds", "1")
+    shares = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[1] == "%":
+            shares[parts[2]] = float(parts[0])
+    # the kernel's loop and the plant's derivative are compiled functions of their own
+    # (gdb named the sampled addresses), and they take a real share of the time
+    assert shares.get("slungload.simulation.kernel.fly_loop", 0.0) > 5.0, out
+    assert shares.get("slungload.models.plant.rhs_into", 0.0) > 2.0, out
+    assert sum(shares.values()) <= 100.5
