@@ -12,7 +12,8 @@ all samples per function. A function inlined into its caller (``forceinline``, s
 slungload._jit) is counted in the caller.
 
 Needs ``perf`` and ``gdb`` on the PATH and the right to attach to a child process
-(``kernel.perf_event_paranoid`` <= 2, ``kernel.yama.ptrace_scope`` <= 1, or root).
+(root, or ``kernel.perf_event_paranoid`` <= 2 and ``kernel.yama.ptrace_scope`` = 0: gdb
+attaches to a process it did not start).
 """
 
 from __future__ import annotations
@@ -133,6 +134,11 @@ def main() -> None:
     finally:
         child.kill()
         child.wait()
+    if "@@" not in out:
+        sys.exit(
+            "gdb could not read the child's symbols (attaching needs root or "
+            "kernel.yama.ptrace_scope = 0)"
+        )
     by_function: collections.Counter[str] = collections.Counter()
     for line in out.splitlines():
         if line.startswith("@@"):

@@ -42,17 +42,22 @@ def test_bench_all_runs_without_the_slow_parts(tmp_path):
 
 
 def _can_profile() -> bool:
+    """perf and gdb are there, and may sample and attach to a sibling process."""
+    import os
     import shutil
 
     if shutil.which("perf") is None or shutil.which("gdb") is None:
         return False
-    try:
-        paranoid = int(Path("/proc/sys/kernel/perf_event_paranoid").read_text())
-    except (OSError, ValueError):
-        return False
-    import os
+    if os.geteuid() == 0:
+        return True
 
-    return os.geteuid() == 0 or paranoid <= 2
+    def setting(name: str, default: int) -> int:
+        try:
+            return int(Path("/proc/sys/kernel", name).read_text())
+        except (OSError, ValueError):
+            return default
+
+    return setting("perf_event_paranoid", 3) <= 2 and setting("yama/ptrace_scope", 0) == 0
 
 
 @pytest.mark.skipif(not _can_profile(), reason="needs perf and gdb, and the right to use them")
