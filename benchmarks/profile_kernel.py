@@ -42,7 +42,8 @@ if horizon > 0:
 a = pack(m, model)
 kn.simulate(*kernel_args(m, a))  # compiled or loaded from the cache
 print("ready", flush=True)
-while True:
+deadline = time.monotonic() + float(sys.argv[4])  # ends even if its parent dies first
+while time.monotonic() < deadline:
     kn.simulate(*kernel_args(m, a))
 """
 
@@ -89,7 +90,8 @@ def main() -> None:
     perf, gdb = _need("perf"), _need("gdb")
     bench = str(Path(__file__).resolve().parent)
     child = subprocess.Popen(
-        [sys.executable, "-c", CHILD, args.model, str(args.horizon), bench],
+        [sys.executable, "-c", CHILD, args.model, str(args.horizon), bench]
+        + [str(args.seconds + 300.0)],
         stdout=subprocess.PIPE,
         text=True,
     )
