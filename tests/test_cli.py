@@ -466,3 +466,46 @@ def test_run_montecarlo_and_tune_accept_the_models_of_the_core(tmp_path):
     r = invoke("run", "--model", "slow", "--mission", str(f), "--out", str(d), "--no-figures")
     assert r.exit_code == 0, r.output
     assert json.loads((d / "metrics.json").read_text())["model"] == "slow"
+
+
+# ------------------------------------------- outputs and controllers checked up front
+
+
+def _unwritable_dir():
+    # /proc takes no new entries, for root as for anyone (permission bits would not
+    # stop root)
+    import sys
+    from pathlib import Path
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("needs Linux's /proc")
+    return Path("/proc")
+
+
+def test_an_unwritable_out_is_refused_before_the_flight():
+    r = invoke("run", "--out", str(_unwritable_dir() / "slungload-run"), "--quiet")
+    assert r.exit_code == 2, r.output
+    err = lines(r.stderr)
+    assert len(err) == 1 and err[0].startswith("error: --out: cannot write in /proc"), r.stderr
+    assert "flying" not in r.output and "wrote" not in r.output
+
+
+def test_a_file_named_figures_in_out_is_refused_before_the_flight(tmp_path):
+    (tmp_path / "figures").write_bytes(b"x")
+    r = invoke("run", "--out", str(tmp_path), "--quiet")
+    assert r.exit_code == 2, r.output
+    want = f"error: --out: {tmp_path / 'figures'} exists and is not a directory"
+    assert lines(r.stderr) == [want]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figures"]
+
+
+def test_a_controller_that_cannot_be_built_is_refused_before_anything_is_written(tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text('[controller]\nname = "no_such_module_here:Ctl"\n')
+    for cmd in ("run", "montecarlo"):
+        out = tmp_path / cmd
+        r = invoke(cmd, "--mission", str(f), "--out", str(out), "--quiet")
+        assert r.exit_code == 2, r.output
+        err = lines(r.stderr)
+        assert len(err) == 1 and err[0].startswith("error: --mission: controller.name"), r.stderr
+        assert not out.exists()

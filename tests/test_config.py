@@ -212,17 +212,20 @@ def test_toml_round_trip_of_modified_mission(tmp_path: Path) -> None:
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
+# valid missions only: the target within the divergence limit (1000 m) with the cable
+# above it, and at most MAX_CONTROL_PERIODS (5,000 s at 1 kHz) of flight
+inside = st.floats(min_value=-400.0, max_value=400.0)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     quad_mass=st.floats(min_value=1e-6, max_value=1e3, allow_subnormal=False),
     load_mass=st.floats(min_value=1e-6, max_value=1e3, allow_subnormal=False),
-    length=st.floats(min_value=0.54, max_value=1e3),
-    pull=st.floats(min_value=0.01, max_value=1e4),
-    transport=st.floats(min_value=0.01, max_value=1e4),
-    hold=st.floats(min_value=0.0, max_value=1e4),
-    target_xy=st.tuples(finite, finite),
+    length=st.floats(min_value=0.54, max_value=500.0),
+    pull=st.floats(min_value=0.01, max_value=1.5e3),
+    transport=st.floats(min_value=0.01, max_value=1.5e3),
+    hold=st.floats(min_value=0.0, max_value=1.5e3),
+    target_xy=st.tuples(inside, inside),
     yaw=finite,
 )
 def test_toml_round_trip_property(
@@ -445,3 +448,29 @@ def test_mission_from_dict_uses_source_and_same_errors() -> None:
     with pytest.raises(MissionError) as info:
         mission_from_dict({"cable": {"length": 0}}, source="cli")
     assert str(info.value) == "cli: cable.length: must be > 0 m (got 0)"
+
+
+@pytest.mark.parametrize(
+    ("update", "field", "needle"),
+    [
+        ({"transport.target": [1.0, -2.0, 1e300]}, "transport.target", "divergence_limit"),
+        # the quadrotor flies cable.length above the target: 999.5 + 1 m is outside 1000 m
+        ({"transport.target": [1.0, -2.0, 999.5]}, "transport.target", "cable.length above"),
+        ({"integration.divergence_limit": 0.4}, "load.position", "divergence_limit = 0.4 m"),
+        ({"pull.duration": 1e9}, "pull.duration", "control periods"),
+        ({"sensors.seed": 2**32}, "sensors.seed", "4294967296"),
+    ],
+)
+def test_missions_the_kernel_cannot_fly_are_refused_naming_the_field(update, field, needle):
+    with pytest.raises(MissionError) as info:
+        default_mission().with_updates(update)
+    msg = str(info.value)
+    assert msg.startswith(f"update: {field}: ") and needle in msg, msg
+
+
+def test_the_bounds_leave_room_for_real_missions() -> None:
+    m = default_mission()
+    # an hour of flight at 1 kHz, a cut stop time on a longer one, the largest 32-bit seed
+    m.with_updates({"transport.duration": 3600.0})
+    m.with_updates({"transport.duration": 1e6, "integration.stop_time": 60.0})
+    m.with_updates({"sensors.seed": 2**32 - 1, "transport.target": [1.0, -2.0, 990.0]})

@@ -211,6 +211,15 @@ def test_pull_only_writes_pull_figures(tmp_path: Path) -> None:
     assert plt.get_fignums() == []
 
 
+def test_an_earlier_runs_figures_that_this_run_lacks_are_removed(tmp_path: Path) -> None:
+    out = tmp_path / "figures"
+    write_figures(make_mission(), out)
+    (out / "notes.txt").write_text("mine")  # not a figure of ours: left alone
+    paths = write_figures(make_mission(with_transport=False), out)
+    assert [p.name for p in paths] == PULL_NAMES
+    assert sorted(x.name for x in out.iterdir()) == sorted([*PULL_NAMES, "notes.txt"])
+
+
 def test_truncated_pull_run(tmp_path: Path) -> None:
     """A run that diverged after 2 s of pulling: some rows, all later values NaN."""
     ts = make_mission(with_transport=False)

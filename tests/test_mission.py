@@ -122,3 +122,25 @@ def test_pull_path_is_solved_once_per_start_end_and_duration_and_shared_read_onl
     a = pack(m, "os4")
     assert a["cpull"].flags.writeable and not np.shares_memory(a["cpull"], path.coefficients)
     np.testing.assert_array_equal(a["cpull"], path.coefficients)
+
+
+def test_a_failure_report_gives_the_last_finite_state_not_nans():
+    import dataclasses
+
+    from slungload.models import layout as ly
+    from slungload.simulation import kernel as kn
+
+    r = fly(default_mission().with_updates({"integration.stop_time": 0.2}))
+    log = r.log.copy()
+    log[-1, kn.L_X : kn.L_X + ly.NX] = np.nan  # as a state that has blown up
+    bad = dataclasses.replace(r, status="diverged", log=log)
+    report = bad.failure_report()
+    t_prev = log[-2, kn.L_T]
+    assert f"the last finite one (t = {t_prev:.6f} s)" in report, report
+    assert "nan" not in report
+    rq = np.array2string(log[-2, kn.L_X + ly.RQ : kn.L_X + ly.RQ + 3], precision=4)
+    assert f"r_Q = {rq}" in report
+    # a finite last state is reported as it is
+    assert "last finite" not in dataclasses.replace(r, status="crashed").failure_report()
+    log[:, kn.L_X : kn.L_X + ly.NX] = np.nan
+    assert "never finite" in dataclasses.replace(r, status="diverged", log=log).failure_report()

@@ -213,3 +213,92 @@ def test_cli_writes_everything_and_refuses_bad_input(tmp_path, mission):
     fresh = tmp_path / "never"
     r = runner.invoke(app, [*args, "--out", str(fresh), "--n", "-3"])
     assert r.exit_code == 2 and not fresh.exists()
+
+
+def test_feeds_say_which_inputs_each_distribution_sets(mission):
+    from slungload.study.montecarlo import FEEDS, sample_inputs
+
+    base = sample_inputs(mission, 7, 3)
+    for name, (keys, value, _) in FEEDS.items():
+        fixed = mission.with_updates({f"montecarlo.{name}": {"kind": "fixed", "value": 0.37}})
+        got = sample_inputs(fixed, 7, 3)
+        changed = {k for k in got if got[k] != base[k]}
+        if name.startswith("fault_"):  # drawn always, used only when a fault occurs
+            assert changed <= set(keys), (name, changed)
+            continue
+        assert changed == set(keys), (name, changed)
+        assert all(got[k] == value(mission, 0.37) for k in keys), name
+    # the neutral values leave the nominal mission as it is (the steady wind aside, which
+    # the study always sets: its neutral speed is 0)
+    from slungload.study.montecarlo import run_missions
+
+    inputs = dict(base, fault_rotor=0)
+    for keys, value, neutral in FEEDS.values():
+        inputs.update({k: value(mission, neutral(mission)) for k in keys})
+    flown, plant = run_missions(mission, inputs)
+    assert flown.sensors.model_copy(update={"seed": 0}) == mission.sensors.model_copy(
+        update={"seed": 0}
+    )
+    for a, b in ((plant, mission), (flown, mission)):
+        assert a.load == b.load and a.cable == b.cable and a.os4 == b.os4
+        assert a.quadrotor == b.quadrotor and a.motor_fault.rotor == 0
+        assert a.wind.gust_wind_speed == b.wind.gust_wind_speed
+    assert plant.wind.steady == (0.0, 0.0, 0.0)
+
+
+def test_a_distribution_that_reaches_invalid_missions_is_refused_before_flying(tmp_path):
+    from slungload.cli import app
+    from slungload.config import mission_to_toml
+    from slungload.study.montecarlo import support_error
+
+    m = default_mission()
+    assert support_error(m) is None  # the default uncertainties are all valid
+    bad = {
+        "cable_length_factor": {"kind": "fixed", "value": -1.0},
+        "load_mass_factor": {"kind": "uniform", "low": -0.5, "high": 1.0},
+        "sensor_delay": {"kind": "uniform", "low": -0.1, "high": 0.0},
+    }
+    for name, dist in bad.items():
+        msg = support_error(m.with_updates({f"montecarlo.{name}": dist}))
+        assert msg is not None and msg.startswith(f"montecarlo.{name}: "), msg
+    # a fault's loss is checked only where faults can happen
+    over = {"montecarlo.fault_thrust_loss": {"kind": "uniform", "low": 0.1, "high": 1.5}}
+    assert support_error(m.with_updates(over)) is None
+    over["montecarlo.fault_probability"] = 0.5
+    assert support_error(m.with_updates(over)).startswith("montecarlo.fault_thrust_loss: ")
+    f = tmp_path / "m.toml"
+    bad_m = m.with_updates({"montecarlo.cable_length_factor": bad["cable_length_factor"]})
+    f.write_text(mission_to_toml(bad_m))
+    out = tmp_path / "mc"
+    r = CliRunner().invoke(app, ["montecarlo", "--mission", str(f), "--n", "2", "--out", str(out)])
+    assert r.exit_code == 2 and "montecarlo.cable_length_factor" in r.stderr, r.output
+    assert not out.exists()
+
+
+def test_a_bad_scheduler_or_study_record_is_refused_before_anything_is_written(tmp_path):
+    pytest.importorskip("dask.distributed")
+    from slungload.cli import app
+    from slungload.study.montecarlo import SchedulerUnreachable, connect
+
+    runner = CliRunner()
+    out = tmp_path / "mc"
+    args = ["montecarlo", "--n", "1", "--backend", "dask", "--out", str(out)]
+    r = runner.invoke(app, [*args, "--scheduler", "not-an-address"])
+    assert r.exit_code == 2 and r.stderr.startswith("error: --scheduler: "), r.output
+    assert not out.exists()
+    # nobody listens on port 1: refused after the timeout, still before any file
+    with pytest.raises(SchedulerUnreachable, match="no scheduler answers"):
+        connect("tcp://127.0.0.1:1", timeout_s=0.5)
+    out.mkdir()
+    (out / "study.json").write_text("{ torn")
+    r = runner.invoke(app, ["montecarlo", "--n", "1", "--out", str(out)])
+    assert r.exit_code == 2 and "cannot be read as a study record" in r.stderr, r.output
+    assert sorted(p.name for p in out.iterdir()) == ["study.json"]
+
+
+def test_a_corrupt_line_in_the_checkpoint_loses_only_its_own_run(tmp_path):
+    f = tmp_path / "runs.jsonl"
+    rows = [json.dumps({"index": i, "status": "ok"}) for i in range(4)]
+    rows[1] = '{"index": 1, "sta'  # a whole line, but not a row
+    f.write_text("\n".join(rows) + "\n" + '{"index": 9')  # and a torn last line
+    assert sorted(read_checkpoint(f)) == [0, 2, 3]

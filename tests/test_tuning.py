@@ -395,3 +395,20 @@ def test_cli_robust_tuning_writes_how_it_was_tuned(tmp_path, short_mission_file)
     head = out.read_text()
     assert "flew 2 sampled plants" in head and "seed 4" in head and "nominal bounds" in head
     assert load_mission(out).gains == load_gains(out)
+
+
+def test_tune_refuses_a_negative_seed_and_an_unwritable_gain_file(tmp_path):
+    import sys
+
+    from typer.testing import CliRunner
+
+    from slungload.cli import app
+
+    r = CliRunner().invoke(app, ["tune", "--seed", "-1", "--out", str(tmp_path / "g.toml")])
+    assert r.exit_code == 2 and r.stderr.strip() == "error: --seed: must be >= 0 (got -1)"
+    with pytest.raises(ValueError, match="seed: must be >= 0"):
+        tune(default_mission(), "design", "pull", seed=-1)
+    if sys.platform.startswith("linux"):
+        r = CliRunner().invoke(app, ["tune", "--out", "/proc/slungload-gains.toml"])
+        assert r.exit_code == 2 and r.stderr.startswith("error: --out: cannot write in /proc")
+    assert not (tmp_path / "g.toml").exists()

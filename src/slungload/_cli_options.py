@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -25,3 +29,46 @@ def model_error(model: str) -> str | None:
     if model in MODELS:
         return None
     return f"--model: must be one of {', '.join(MODELS)} (got {model!r})"
+
+
+def _probe_writable(directory: Path) -> str | None:
+    """Why no entry can be made in the existing ``directory``, else None (it creates and
+    removes an empty directory there: permission bits alone do not tell, e.g. for root
+    or on a read-only file system)."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".slungload-probe-", dir=directory))
+    except OSError as e:
+        return e.strerror or str(e)
+    return None
+
+
+def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()) -> str | None:
+    """The one-line message if ``path`` cannot be (or hold) the output directory, else
+    None: it must be a directory or creatable, writable, and its ``subdirs`` (e.g. the
+    figures) directories or absent. Checked before any work, so that a run is never
+    flown to be lost at the end; nothing is left behind."""
+    if path.exists() and not path.is_dir():
+        return f"{option}: {path} exists and is not a directory"
+    for sub in subdirs:
+        if (path / sub).exists() and not (path / sub).is_dir():
+            return f"{option}: {path / sub} exists and is not a directory"
+    existing = path.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"{option}: cannot create {path} ({existing} is not a directory)"
+    if why := _probe_writable(existing):
+        return f"{option}: cannot write in {existing} ({why})"
+    return None
+
+
+def out_file_error(path: Path, option: str = "--out") -> str | None:
+    """The one-line message if the file ``path`` cannot be written, else None."""
+    if path.is_dir():
+        return f"{option}: {path} is a directory"
+    parent = path.absolute().parent
+    if not parent.is_dir():
+        return f"{option}: directory {path.parent} does not exist"
+    if why := _probe_writable(parent):
+        return f"{option}: cannot write in {parent} ({why})"
+    return None

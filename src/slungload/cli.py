@@ -15,7 +15,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from slungload._cli_options import ModelOption, model_error
+from slungload._cli_options import ModelOption, model_error, out_dir_error
 from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
 
 app = typer.Typer(
@@ -49,11 +49,17 @@ def _fail(message: str) -> None:
 
 
 def _load(mission_file: Path | None) -> Mission:
+    """The mission to fly, its controller resolved (a ``[controller] name`` that cannot be
+    imported or built is refused here, before anything is flown or written)."""
+    from slungload.controllers.registry import make_controller
+
     try:
-        return load_mission(mission_file) if mission_file is not None else default_mission()
+        m = load_mission(mission_file) if mission_file is not None else default_mission()
+        make_controller(m)
     except MissionError as e:
-        _fail(str(e))
+        _fail(f"--mission: {e}")
         raise  # unreachable, for type checkers
+    return m
 
 
 def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model: str):
@@ -74,13 +80,10 @@ def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model
 
 
 def _check_out_dir(path: Path) -> None:
-    if path.exists() and not path.is_dir():
-        _fail(f"--out: {path} exists and is not a directory")
-    parent = path.resolve().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        _fail(f"--out: cannot create {path}")
+    """Refuse an output directory that cannot hold the results (and ``figures/``) before
+    anything is flown."""
+    if bad := out_dir_error(path, subdirs=("figures",)):
+        _fail(bad)
 
 
 def _fmt(v: Any, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:

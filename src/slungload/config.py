@@ -117,6 +117,10 @@ def _field(default: Any, unit: str, description: str, **constraints: Any) -> Any
 
 _CONFIG = ConfigDict(extra="forbid", frozen=True)
 
+#: the most control periods a flight may have: its log (63 floats a period) is held in
+#: memory, 2.5 GB at this bound (83 min of flight at 1 kHz)
+MAX_CONTROL_PERIODS = 5_000_000
+
 
 def _cross_error(field: str, message: str) -> PydanticCustomError:
     """A cross-field error; ``field`` is the dotted path relative to the model."""
@@ -436,7 +440,9 @@ class Sensors(BaseModel):
     noise_rate: StrictFloat = _field(
         0.0, "rad/s", "standard deviation of the body-rate noise ([S1]: 1e-2)", ge=0.0
     )
-    seed: StrictInt = _field(0, "no unit", "seed of the sensor noise", ge=0)
+    seed: StrictInt = _field(
+        0, "no unit", "seed of the sensor noise (numba keeps 32 bits of it)", ge=0, lt=2**32
+    )
 
 
 class Environment(BaseModel):
@@ -761,6 +767,33 @@ class Mission(BaseModel):
                 "quadrotor.position",
                 f"the cable must start slack: distance to load.position must be < cable.length "
                 f"= {_fmt_num(self.cable.length)} m (got {dist:.6g} m)",
+            )
+        lim = self.integration.divergence_limit
+        for name, point, margin in (
+            ("quadrotor.position", self.quadrotor.position, 0.0),
+            ("load.position", self.load.position, 0.0),
+            # the quadrotor flies cable.length above the load's target
+            ("transport.target", self.transport.target, self.cable.length),
+        ):
+            far = max(abs(c) for c in point) + margin
+            if not far < lim:
+                raise _cross_error(
+                    name,
+                    f"must lie inside integration.divergence_limit = {_fmt_num(lim)} m on every "
+                    f"axis, where the run would be stopped as diverged (got {_fmt_num(far)} m"
+                    + (", cable.length above it included)" if margin else ")"),
+                )
+        flown = self.pull.duration + self.transport.duration + self.transport.hold
+        if self.integration.stop_time > 0.0:
+            flown = min(flown, self.integration.stop_time)
+        periods = flown / self.integration.control_period
+        if periods > MAX_CONTROL_PERIODS:
+            raise _cross_error(
+                "pull.duration",
+                f"the flight (pull.duration + transport.duration + transport.hold) must have "
+                f"at most {MAX_CONTROL_PERIODS:,} control periods, whose log rows are held in "
+                f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
+                f"{_fmt_num(self.integration.control_period)} s)",
             )
         t_min = 10.0 * self.integration.control_period
         for name, duration in (

@@ -463,6 +463,8 @@ def tune(
         raise ValueError(f"robust: must be >= 0 sampled plants (got {robust!r})")
     if int(robust_seed) < 0:
         raise ValueError(f"robust_seed: must be >= 0 (got {robust_seed!r})")
+    if int(seed) < 0:
+        raise ValueError(f"seed: must be >= 0 (got {seed!r})")
     if nominal_bounds and not robust:
         raise ValueError("nominal_bounds: needs robust > 0 (nominal tuning has no bounds)")
     from slungload.gainsets import with_gains
@@ -641,10 +643,10 @@ def _load_start(spec: str) -> Gains:
 
 
 def _check_out_file(path: Path) -> None:
-    if path.is_dir():
-        _fail(f"--out: {path} is a directory")
-    if not path.resolve().parent.is_dir():
-        _fail(f"--out: directory {path.parent} does not exist")
+    from slungload._cli_options import out_file_error
+
+    if bad := out_file_error(path):
+        _fail(bad)
 
 
 def _summary(result: TuneResult, out: Path):
@@ -743,6 +745,8 @@ def tune_command(
         _fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     if max_evals < 1:
         _fail(f"--max-evals: must be > 0 (got {max_evals})")
+    if seed < 0:
+        _fail(f"--seed: must be >= 0 (got {seed})")
     if robust < 0:
         _fail(f"--robust: must be >= 0 sampled plants (got {robust})")
     if robust_seed < 0:
@@ -777,8 +781,9 @@ def tune_command(
                 m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs,
                 nominal_bounds,
             )  # fmt: skip
-        except ValueError as e:  # no valid sampled plant
-            _fail(f"--robust: {str(e).removeprefix('robust: ')}")
+        except ValueError as e:  # no valid sampled plant (the inputs are checked above)
+            msg = str(e)
+            _fail(f"--robust: {msg.removeprefix('robust: ')}" if msg.startswith("robust") else msg)
             raise  # unreachable
     source = str(mission) if mission is not None else "the paper's (default)"
     write_gain_file(result, out, mission_source=source)

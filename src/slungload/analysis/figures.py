@@ -399,7 +399,8 @@ def write_figures(
     Returns
     -------
     The paths written, in figure order.  Figures without data (e.g. the transport
-    figures 3, 7, 8, 10 when the run never left the pull phase) are skipped.
+    figures 3, 7, 8, 10 when the run never left the pull phase) are skipped, and a file
+    of theirs left in ``outdir`` by an earlier run is removed.
     """
     s = _Series(ts)
     out = Path(outdir)
@@ -421,4 +422,8 @@ def write_figures(
         finally:
             plt.close(fig)
         written.append(path)
+    # an earlier run's figure that this run has no data for would contradict it
+    for name in FIGURE_FILES.values():
+        if out / name not in written:
+            (out / name).unlink(missing_ok=True)
     return written

@@ -503,7 +503,7 @@ def _fly_one(
     write_csv: bool,
     report: Callable[[str, float, float], None] | None,
 ) -> RunRecord:
-    from slungload.analysis.figures import FIGURE_FILES, write_figures
+    from slungload.analysis.figures import write_figures
     from slungload.analysis.io import (
         atomic_write_text,
         prepare_output_dir,
@@ -553,11 +553,6 @@ def _fly_one(
         "wall_time_s": wall,
         "figures": [p.name for p in figures],
     }
-    # files of an earlier reproduction into the same directory would contradict this one
-    drawn = {p.name for p in figures}
-    for name in FIGURE_FILES.values():
-        if name not in drawn:
-            (d / "figures" / name).unlink(missing_ok=True)
     if csv_path is None:
         (d / "timeseries.csv").unlink(missing_ok=True)
     write_json(metrics, d / "metrics.json")
@@ -881,13 +876,10 @@ def _fail(message: str) -> None:
 
 
 def _check_out_dir(path: Path) -> None:
-    if path.exists() and not path.is_dir():
-        _fail(f"--out: {path} exists and is not a directory")
-    parent = path.absolute().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        _fail(f"--out: cannot create {path} ({parent} is not a directory)")
+    from slungload._cli_options import out_dir_error
+
+    if bad := out_dir_error(path):
+        _fail(bad)
 
 
 def reproduce_command(

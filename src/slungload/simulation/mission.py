@@ -113,16 +113,28 @@ class FlightResult:
         if self.ok:
             return "ok"
         last = self.log[-1]
-        x = last[kn.L_X : kn.L_X + ly.NX]
         phase = "pull" if last[kn.L_PHASE] == 0 else "transport"
         mode = "taut" if last[kn.L_TAUT] else "slack"
-        np.set_printoptions(precision=4, suppress=False)
+        # a state that has turned NaN says nothing: report the last one that was finite
+        finite = np.flatnonzero(np.isfinite(self.log[:, kn.L_X : kn.L_X + ly.NX]).all(axis=1))
+        row, where = last, ""
+        if finite.size == 0:
+            where = "; the state was never finite"
+        elif finite[-1] != self.log.shape[0] - 1:
+            row = self.log[finite[-1]]
+            where = (
+                f"; the state is no longer finite, the last finite one (t = {row[kn.L_T]:.6f} s)"
+            )
+        x = row[kn.L_X : kn.L_X + ly.NX]
+
+        def v(a: int) -> str:
+            return np.array2string(x[a : a + 3], precision=4, suppress_small=False)
+
         return (
             f"{self.status} at t = {self.t_final:.6f} s in the {phase} phase, cable {mode}, "
-            f"load {'on the surface' if last[kn.L_GROUND] else 'in the air'}: "
-            f"r_Q = {x[ly.RQ : ly.RQ + 3]}, v_Q = {x[ly.VQ : ly.VQ + 3]}, "
-            f"r_L = {x[ly.RL : ly.RL + 3]}, v_L = {x[ly.VL : ly.VL + 3]}, "
-            f"Omega = {x[ly.OMG : ly.OMG + 3]}"
+            f"load {'on the surface' if last[kn.L_GROUND] else 'in the air'}{where}: "
+            f"r_Q = {v(ly.RQ)}, v_Q = {v(ly.VQ)}, r_L = {v(ly.RL)}, v_L = {v(ly.VL)}, "
+            f"Omega = {v(ly.OMG)}"
         )
 
     def metrics(self, conditions: bool = True) -> dict[str, Any]:

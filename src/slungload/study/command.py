@@ -77,7 +77,16 @@ def montecarlo_command(
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
 
-    from slungload.study.montecarlo import Study, StudyMismatch, check_study_dir
+    from slungload.study.montecarlo import (
+        SchedulerUnreachable,
+        Study,
+        StudyMismatch,
+        check_study_dir,
+        support_error,
+    )
+
+    if bad := support_error(m):
+        _fail(bad)
 
     study = Study(mission=m, model=model, seed=seed, gain_set=gain_set)
     try:
@@ -91,6 +100,9 @@ def montecarlo_command(
     try:
         with progress_bar(err, "montecarlo", n, quiet=quiet, count=True) as update:
             rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, update)
+    except SchedulerUnreachable as e:  # raised before anything is written
+        _fail(str(e))
+        raise  # unreachable
     except KeyboardInterrupt:
         err.print(
             f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"

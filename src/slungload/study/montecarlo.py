@@ -218,6 +218,81 @@ def run_missions(m: Mission, inputs: dict[str, float | int]) -> tuple[Mission, M
     return flown, plant
 
 
+#: the inputs of :func:`sample_inputs` that each distribution of ``[montecarlo]`` sets:
+#: ``(keys, value(m, v), neutral(m))``: how a drawn ``v`` becomes the inputs' value (a
+#: factor multiplies the nominal mission's value), and the draw that leaves the nominal
+#: mission as it is; a test checks the table against :func:`sample_inputs` itself
+FEEDS: dict[
+    str, tuple[tuple[str, ...], Callable[[Mission, float], float], Callable[[Mission], float]]
+] = {
+    "load_mass_factor": (("load_mass",), lambda m, v: m.load.mass * v, lambda m: 1.0),
+    "cable_length_factor": (("cable_length",), lambda m, v: m.cable.length * v, lambda m: 1.0),
+    "load_position_error": (("load_dx", "load_dy"), lambda m, v: v, lambda m: 0.0),
+    "wind_speed": (("wind_speed",), lambda m, v: v, lambda m: 0.0),
+    "gust_wind_speed": (("gust_wind_speed",), lambda m, v: v, lambda m: m.wind.gust_wind_speed),
+    "load_drag_area": (("load_drag_area",), lambda m, v: v, lambda m: m.load.drag_area),
+    "airframe_drag_area": (
+        ("airframe_drag_area",),
+        lambda m, v: v,
+        lambda m: m.quadrotor.drag_area,
+    ),
+    "sensor_delay": (("sensor_delay",), lambda m, v: v, lambda m: m.sensors.delay),
+    "noise_position": (("noise_position",), lambda m, v: v, lambda m: m.sensors.noise_position),
+    "noise_velocity": (("noise_velocity",), lambda m, v: v, lambda m: m.sensors.noise_velocity),
+    "noise_attitude": (("noise_attitude",), lambda m, v: v, lambda m: m.sensors.noise_attitude),
+    "noise_rate": (("noise_rate",), lambda m, v: v, lambda m: m.sensors.noise_rate),
+    "motor_time_factor": (("motor_time_factor",), lambda m, v: v, lambda m: m.os4.motor_time_scale),
+    "fault_thrust_loss": (("fault_thrust_loss",), lambda m, v: v, lambda m: 0.0),
+    "fault_time": (("fault_time",), lambda m, v: v, lambda m: 0.0),
+}
+
+
+def _support(d: Any) -> tuple[float, ...]:
+    """The values a distribution can take at its ends (its mean for a normal one)."""
+    if d.kind == "fixed":
+        return (d.value,)
+    if d.kind in ("uniform", "loguniform"):
+        return (d.low, d.high)
+    return (d.mean,)
+
+
+def support_error(m: Mission) -> str | None:
+    """The one-line message naming the distribution of ``m.montecarlo`` that reaches, at
+    an end of its range, a value that makes no valid mission (every run there would be
+    an invalid sample), else None. Each is tried alone, the other quantities left as in
+    the nominal mission; a normal distribution only at its mean; the fault's loss and
+    time with a fault on rotor 1, if faults can happen. Checked before a study flies."""
+    mc = m.montecarlo
+    neutral = dict(sample_inputs(m, 0, 0))  # the raw draws: wind direction, seeds
+    for keys, value, nominal in FEEDS.values():
+        for k in keys:
+            neutral[k] = value(m, nominal(m))
+    neutral["fault_rotor"] = 0
+    for name, (keys, value, _) in FEEDS.items():
+        is_fault = name.startswith("fault_")
+        if is_fault and mc.fault_probability == 0.0:
+            continue
+        d = getattr(mc, name)
+        for v in _support(d):
+            inputs = dict(neutral)
+            if is_fault:
+                inputs.update(
+                    fault_rotor=1,
+                    fault_thrust_loss=_support(mc.fault_thrust_loss)[0],
+                    fault_time=_support(mc.fault_time)[0],
+                )
+            for k in keys:
+                inputs[k] = value(m, v)
+            try:
+                run_missions(m, inputs)
+            except MissionError as e:
+                return (
+                    f"montecarlo.{name}: its {d.kind} distribution reaches {v:g}, which makes "
+                    f"no valid mission ({e})"
+                )
+    return None
+
+
 # ------------------------------------------------------------------ one run
 
 
@@ -314,33 +389,59 @@ def local_backend(
             raise
 
 
-def dask_backend(
-    study: Study,
-    indices: Sequence[int],
-    scheduler: str,
-    on_row: Callable[[dict[str, Any]], None],
-    chunk: int = 8,
-) -> None:
-    """Send the runs, in chunks of ``chunk``, to the Dask cluster at ``scheduler``
-    (``tcp://host:port``). Needs ``pip install slungload[dask]`` here and slungload on
-    the workers."""
+class SchedulerUnreachable(ValueError):
+    """The Dask scheduler's address is malformed or nobody answers there."""
+
+
+def connect(scheduler: str, timeout_s: float = 20.0) -> Any:
+    """A ``dask.distributed.Client`` of the cluster at ``scheduler`` (``tcp://host:port``);
+    raises :class:`SchedulerUnreachable` naming ``--scheduler`` if the address is
+    malformed or the scheduler does not answer within ``timeout_s``."""
     try:
         from dask.distributed import Client
-        from dask.distributed import as_completed as dask_completed
+        from distributed.comm import parse_address
+        from distributed.comm.addressing import parse_host_port
     except ImportError as e:  # pragma: no cover - depends on the install
         raise RuntimeError(
             "--backend dask needs dask.distributed: pip install 'slungload[dask]'"
         ) from e
+    try:
+        scheme, location = parse_address(scheduler)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+    except ValueError as e:
+        raise SchedulerUnreachable(
+            f"--scheduler: {scheduler!r} is not an address like tcp://HOST:PORT ({e})"
+        ) from None
+    try:
+        return Client(scheduler, timeout=f"{timeout_s}s")
+    except (OSError, TimeoutError) as e:
+        raise SchedulerUnreachable(
+            f"--scheduler: no scheduler answers at {scheduler} ({e})"
+        ) from None
+
+
+def dask_backend(
+    study: Study,
+    indices: Sequence[int],
+    client: Any,
+    on_row: Callable[[dict[str, Any]], None],
+    chunk: int = 8,
+) -> None:
+    """Send the runs, in chunks of ``chunk``, to the Dask cluster of ``client``
+    (:func:`connect`). Needs ``pip install slungload[dask]`` here and slungload on the
+    workers."""
+    from dask.distributed import as_completed as dask_completed
+
     m, model, seed = study.mission, study.model, study.seed
     chunks = [list(indices[i : i + chunk]) for i in range(0, len(indices), chunk)]
-    with Client(scheduler, timeout="20s") as client:
-        futures = [
-            client.submit(run_chunk, m, model, seed, c, pure=False, key=f"slungload-{c[0]}")
-            for c in chunks
-        ]
-        for fut in dask_completed(futures):
-            for row in fut.result():
-                on_row(row)
+    futures = [
+        client.submit(run_chunk, m, model, seed, c, pure=False, key=f"slungload-{c[0]}")
+        for c in chunks
+    ]
+    for fut in dask_completed(futures):
+        for row in fut.result():
+            on_row(row)
 
 
 # ------------------------------------------------------------------ the study
@@ -355,19 +456,20 @@ STUDY_FILE = "study.json"
 
 
 def read_checkpoint(path: Path) -> dict[int, dict[str, Any]]:
-    """Rows already flown (a torn last line from an interruption is ignored)."""
+    """Rows already flown. A torn last line from an interruption is ignored, and so is a
+    whole line that is not a row (its run is flown again; the rows after it are kept)."""
     rows: dict[int, dict[str, Any]] = {}
     if not path.exists():
         return rows
-    with path.open(encoding="utf-8") as f:
+    with path.open(encoding="utf-8", errors="replace") as f:
         for line in f:
             if not line.endswith("\n"):
                 break  # torn write: the run is flown again
             try:
                 row = json.loads(line)
-            except json.JSONDecodeError:
-                break
-            rows[int(row["index"])] = row
+                rows[int(row["index"])] = row
+            except (json.JSONDecodeError, TypeError, KeyError, ValueError):
+                continue
     return rows
 
 
@@ -376,7 +478,14 @@ def check_study_dir(out: Path, study: Study) -> None:
     f = out / STUDY_FILE
     if not f.exists():
         return
-    have = json.loads(f.read_text(encoding="utf-8"))
+    try:
+        have = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise StudyMismatch(
+            f"--out: {f} cannot be read as a study record ({e}); choose another --out or delete it"
+        ) from None
+    if not isinstance(have, dict):
+        raise StudyMismatch(f"--out: {f} is not a study record; choose another --out or delete it")
     want = study.identity()
     for key in ("format", "model", "seed", "gain_set", "mission_toml"):
         if have.get(key) != want[key]:
@@ -414,8 +523,6 @@ def run_study(
     ``out/runs.jsonl`` at once, so an interrupted study resumes where it stopped.
     ``info`` holds the counts and the wall time of this call.
     """
-    from slungload.analysis.io import atomic_write_text
-
     if n < 1:
         raise ValueError(f"n: must be >= 1 (got {n})")
     if backend not in ("local", "dask"):
@@ -423,6 +530,25 @@ def run_study(
     if backend == "dask" and not scheduler:
         raise ValueError("scheduler: the dask backend needs --scheduler ADDRESS")
     jobs = jobs or os.cpu_count() or 1
+    # the cluster first: a scheduler that does not answer leaves no study behind
+    client = connect(scheduler or "") if backend == "dask" else None
+    try:
+        return _run_study(study, n, out, jobs, client, progress)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _run_study(
+    study: Study,
+    n: int,
+    out: Path,
+    jobs: int,
+    client: Any,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    from slungload.analysis.io import atomic_write_text
+
     out.mkdir(parents=True, exist_ok=True)
     check_study_dir(out, study)
     if not (out / STUDY_FILE).exists():
@@ -449,10 +575,10 @@ def run_study(
                     progress(count[0], n)
 
         if todo:
-            if backend == "local":
+            if client is None:
                 local_backend(study, todo, jobs, on_row)
             else:
-                dask_backend(study, todo, scheduler or "", on_row)
+                dask_backend(study, todo, client, on_row)
     wall = time.perf_counter() - t0
     rows = [done[i] for i in range(n)]
     info = {"flown_now": len(todo), "resumed": n - len(todo), "wall_s": wall}
