@@ -144,3 +144,22 @@ def test_a_failure_report_gives_the_last_finite_state_not_nans():
     assert "last finite" not in dataclasses.replace(r, status="crashed").failure_report()
     log[:, kn.L_X : kn.L_X + ly.NX] = np.nan
     assert "never finite" in dataclasses.replace(r, status="diverged", log=log).failure_report()
+
+
+def test_a_divergence_report_names_the_limit_crossed():
+    import dataclasses
+
+    from slungload.models import layout as ly
+    from slungload.simulation import kernel as kn
+
+    r = fly(default_mission().with_updates({"integration.stop_time": 0.2}))
+    lim = r.mission.integration.divergence_limit
+    log = r.log.copy()
+    log[-1, kn.L_X + ly.RL + 1] = -2.0 * lim
+    report = dataclasses.replace(r, status="diverged", log=log).failure_report()
+    assert f"a position left integration.divergence_limit = {lim:g} m" in report, report
+    log = r.log.copy()
+    log[-1, kn.L_X + ly.OMG + 2] = 2.0 * kn.OMEGA_LIMIT
+    report = dataclasses.replace(r, status="diverged", log=log).failure_report()
+    assert "a body rate passed 10000 rad/s" in report, report
+    assert "passed" not in dataclasses.replace(r, status="crashed", log=log).failure_report()

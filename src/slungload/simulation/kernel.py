@@ -122,6 +122,8 @@ NE = 5
 
 N_GUARDS = 4
 MAX_EVENTS = 1000
+#: a body rate above this (rad/s) counts as divergence (:func:`is_bad`)
+OMEGA_LIMIT = 1e4
 
 # --- workspace -------------------------------------------------------------------
 # Nothing on the fast path allocates: one workspace per run holds every scratch array,
@@ -615,7 +617,7 @@ def is_bad(x, limit):
         if abs(x[RQ + i]) > limit or abs(x[RL + i]) > limit:
             return True
     for i in range(3):
-        if abs(x[OMG + i]) > 1e4:
+        if abs(x[OMG + i]) > OMEGA_LIMIT:
             return True
     return False
 

@@ -126,6 +126,8 @@ class FlightResult:
                 f"; the state is no longer finite, the last finite one (t = {row[kn.L_T]:.6f} s)"
             )
         x = row[kn.L_X : kn.L_X + ly.NX]
+        if self.status == "diverged":
+            where += self._divergence_reason(last[kn.L_X : kn.L_X + ly.NX])
 
         def v(a: int) -> str:
             return np.array2string(x[a : a + 3], precision=4, suppress_small=False)
@@ -136,6 +138,18 @@ class FlightResult:
             f"r_Q = {v(ly.RQ)}, v_Q = {v(ly.VQ)}, r_L = {v(ly.RL)}, v_L = {v(ly.VL)}, "
             f"Omega = {v(ly.OMG)}"
         )
+
+    def _divergence_reason(self, x: np.ndarray) -> str:
+        """Which of :func:`kernel.is_bad`'s limits the state ``x`` crossed."""
+        if not np.all(np.isfinite(x)):
+            return ""  # said already
+        lim = self.mission.integration.divergence_limit
+        pos = np.abs(np.concatenate([x[ly.RQ : ly.RQ + 3], x[ly.RL : ly.RL + 3]]))
+        if np.any(pos > lim):
+            return f"; a position left integration.divergence_limit = {lim:g} m"
+        if np.any(np.abs(x[ly.OMG : ly.OMG + 3]) > kn.OMEGA_LIMIT):
+            return f"; a body rate passed {kn.OMEGA_LIMIT:g} rad/s"
+        return ""
 
     def metrics(self, conditions: bool = True) -> dict[str, Any]:
         """:func:`slungload.analysis.metrics.compute_metrics` of this run."""
