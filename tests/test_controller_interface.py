@@ -152,3 +152,88 @@ def test_a_thrust_cut_crashes_the_quadrotor_the_same_way_on_every_integrator(sho
     while not f.done:
         f.step(u)
     assert f.result().status == "crashed" and f.t == pytest.approx(fast.t_final, abs=1e-12)
+
+
+def test_commands_must_be_finite_numbers():
+    for bad, field in (
+        ({"rotor_speeds": np.full(4, np.nan)}, "rotor_speeds: must be finite"),
+        ({"rotor_speeds": np.array(["a"] * 4)}, "rotor_speeds: must be 4 numbers"),
+        ({"thrust": np.inf, "torque": np.zeros(3)}, "thrust: must be finite"),
+        ({"thrust": np.ones(3), "torque": np.zeros(3)}, r"thrust: must have shape \(\)"),
+        ({"thrust": "6", "torque": np.zeros(3)}, "thrust: must be a number"),
+        ({"thrust": 6.0, "torque": [0.0, np.nan, 0.0]}, "torque: must be finite"),
+    ):
+        with pytest.raises(ValueError, match=f"Command.{field}"):
+            Command(**bad)
+    Command(thrust=6, torque=[0, 0, 0])  # plain ints and lists are numbers too
+
+
+class _Blows:
+    """Hovers, then returns NaN speeds (or, with ``none``, nothing) after 0.1 s."""
+
+    def __init__(self, none=False):
+        self.none = none
+
+    def command(self, obs):
+        if obs.t < 0.1:
+            return Command(rotor_speeds=np.full(4, 300.0))
+        return None if self.none else Command(rotor_speeds=np.full(4, np.nan))
+
+
+def test_an_invalid_command_stops_the_flight_naming_the_time_and_what_was_wrong(short):
+    from slungload.simulation.stepper import ControllerError
+
+    with pytest.raises(
+        ControllerError,
+        match=r"_Blows.command at t = 0\.100000 s \(pull phase\): "
+        r"Command.rotor_speeds: must be finite",
+    ):
+        fly_with(short, _Blows())
+    with pytest.raises(ControllerError, match="returned NoneType, not a Command"):
+        fly_with(short, _Blows(none=True))
+
+
+def test_a_study_records_a_controller_error_as_its_runs_status(short, tmp_path, monkeypatch):
+    from slungload.study.montecarlo import run_one
+
+    (tmp_path / "blows_ctrl.py").write_text(
+        "from test_controller_interface import _Blows as Blows\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    m = short.with_updates({"controller.name": "blows_ctrl:Blows"})
+    row = run_one(m, "design", 0, 0)
+    assert row["status"] == "controller error" and not row["success"]
+    assert "must be finite" in row["failure"]
+
+
+def test_initial_states_are_checked_on_both_paths(short):
+    slk = short.with_updates({"controller.name": "sreenath-lee-kumar"})
+    for m in (short, slk):
+        for bad, msg in (
+            ((np.zeros(26), np.zeros(4)), "shapes must be"),
+            ((np.zeros(3), np.zeros(2)), "shapes must be"),
+            ((np.full(ly.NX, np.nan), np.zeros(4)), "x0 must be finite"),
+            ((np.zeros(ly.NX), np.array([0, 2, 0, 0])), "flags0 must be 0 or 1"),
+            (np.zeros(3), "must be a pair"),
+        ):
+            with pytest.raises(ValueError, match=f"initial_state: {msg}"):
+                fly(m, initial_state=bad)
+    with pytest.raises(ValueError, match="initial_state: shapes must be"):
+        Flight(short, "design", initial_state=(np.zeros(26), np.zeros(4)))
+
+
+def test_the_baselines_gains_and_controller_options_are_checked(short):
+    for opts, msg in (
+        ({"k_R": -6.0}, "controller.options.k_R: must be > 0"),
+        ({"k_xQ": float("nan")}, "controller.options.k_xQ: must be finite"),
+    ):
+        with pytest.raises(MissionError, match=msg):
+            fly(
+                short.with_updates(
+                    {"controller.name": "sreenath-lee-kumar", "controller.options": opts}
+                )
+            )
+    with pytest.raises(MissionError, match='controller.name: must be "module:Class"'):
+        fly(short.with_updates({"controller.name": ":Foo"}))
+    with pytest.raises(MissionError, match="is not a class or a function"):
+        fly(short.with_updates({"controller.name": "os:sep"}))

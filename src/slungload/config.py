@@ -593,6 +593,9 @@ class ControllerChoice(BaseModel):
             raise _cross_error(
                 "options", "the paper's controller takes its gains from [gains], not options"
             )
+        for key, value in self.options.items():
+            if not math.isfinite(value):
+                raise _cross_error(f"options.{key}", f"must be finite (got {value})")
         return self
 
 

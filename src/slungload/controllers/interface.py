@@ -32,7 +32,7 @@ Example (hover thrust along the pull path's first point, no attitude control)::
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -86,12 +86,27 @@ class Command:
             raise ValueError("Command: give either rotor_speeds, or thrust and torque")
         if has_wrench and (self.thrust is None or self.torque is None):
             raise ValueError("Command: thrust and torque go together")
-        if has_w and np.shape(self.rotor_speeds) != (4,):
-            raise ValueError(
-                f"Command.rotor_speeds: must have shape (4,) (got {np.shape(self.rotor_speeds)})"
-            )
-        if has_wrench and np.shape(self.torque) != (3,):
-            raise ValueError(f"Command.torque: must have shape (3,) (got {np.shape(self.torque)})")
+        if has_w:
+            _finite("rotor_speeds", self.rotor_speeds, (4,), "rad/s")
+        if has_wrench:
+            _finite("thrust", self.thrust, (), "N")
+            _finite("torque", self.torque, (3,), "N m")
+
+
+def _finite(name: str, value: Any, shape: tuple[int, ...], unit: str) -> None:
+    """Refuse a command field that is not real numbers of ``shape``, all finite: a NaN
+    command would fly on as a state of NaN."""
+    what = "a number" if shape == () else f"{shape[0]} numbers"
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"Command.{name}: must be {what} ({unit}), got {value!r}") from None
+    if a.shape != shape:
+        raise ValueError(f"Command.{name}: must have shape {shape} (got {a.shape})")
+    if isinstance(value, str) or np.asarray(value).dtype.kind not in "iuf":
+        raise ValueError(f"Command.{name}: must be {what} ({unit}), got {value!r}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"Command.{name}: must be finite ({unit}), got {a}")
 
 
 @runtime_checkable

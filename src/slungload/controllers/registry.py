@@ -29,15 +29,22 @@ def make_controller(m: Mission) -> Any | None:
                 f"controller.options: unknown gain {bad[0]!r} of the baseline "
                 f"(accepted: {', '.join(sorted(known))})"
             )
+        for key, value in c.options.items():
+            if not value > 0.0:  # each gain is a stiffness or a damping of its loop
+                raise MissionError(f"controller.options.{key}: must be > 0 (got {value})")
         return SreenathLeeKumar(SLKGains(**c.options))
     module, _, attr = c.name.partition(":")
+    if not module or not attr:
+        raise MissionError(f'controller.name: must be "module:Class" (got {c.name!r})')
     try:
         factory = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as e:
         raise MissionError(f"controller.name: cannot import {c.name!r} ({e})") from None
+    if not callable(factory):
+        raise MissionError(f"controller.name: {c.name} is not a class or a function")
     try:
         obj = factory(**c.options)
-    except TypeError as e:
+    except (TypeError, ValueError) as e:
         raise MissionError(f"controller.options: {c.name} rejected them ({e})") from None
     if not callable(getattr(obj, "command", None)):
         raise MissionError(f"controller.name: {c.name} has no method command(obs)")

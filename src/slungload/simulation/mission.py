@@ -250,6 +250,36 @@ def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
     )
 
 
+def set_initial_state(
+    a: dict[str, np.ndarray] | None,
+    initial_state: tuple[np.ndarray, np.ndarray] | None,
+    model: str,
+) -> None:
+    """Check ``initial_state = (x0, flags0)`` against the layouts of ``model`` (finite
+    state, flags of 0 and 1) and, with packed arrays ``a``, start the flight from it."""
+    if initial_state is None:
+        return
+    try:
+        x0, flags0 = initial_state
+    except (TypeError, ValueError):
+        raise ValueError("initial_state: must be a pair (x0, flags0)") from None
+    nx = ly.NX_OS4 if model == "os4" else ly.NX
+    if np.shape(x0) != (nx,) or np.shape(flags0) != (ly.NF,):
+        raise ValueError(
+            f"initial_state: shapes must be ({nx},) and ({ly.NF},) on {model} "
+            f"(got {np.shape(x0)} and {np.shape(flags0)})"
+        )
+    x = np.array(x0, dtype=float)
+    flags = np.array(flags0)
+    if not np.all(np.isfinite(x)):
+        raise ValueError("initial_state: x0 must be finite")
+    if not np.all((flags == 0) | (flags == 1)):
+        raise ValueError(f"initial_state: flags0 must be 0 or 1 (got {flags})")
+    if a is not None:
+        a["x0"] = x
+        a["flags0"] = flags.astype(np.int64)
+
+
 def fly(
     m: Mission,
     model: str = "design",
@@ -274,6 +304,8 @@ def fly(
     factors, OS4 settings), initial state, wind and motor fault the plant uses instead
     of ``m``'s, which the controller keeps as its model (mismatch studies).
     """
+    if initial_state is not None:
+        set_initial_state(None, initial_state, model)  # checked before either path flies
     if controller == "mission" and m.controller.name != "paper":
         # a controller of the interface (controllers.interface), flown period by period
         from slungload.controllers.registry import make_controller
@@ -281,13 +313,7 @@ def fly(
 
         return fly_with(m, make_controller(m), model, plant, initial_state)
     a = pack(m, model, plant)
-    if initial_state is not None:
-        x0, flags0 = initial_state
-        nx = a["x0"].shape[0]
-        if np.shape(x0) != (nx,) or np.shape(flags0) != (ly.NF,):
-            raise ValueError(f"initial_state: shapes must be ({nx},) and ({ly.NF},) on {model}")
-        a["x0"] = np.array(x0, dtype=float)
-        a["flags0"] = np.array(flags0, dtype=np.int64)
+    set_initial_state(a, initial_state, model)
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r})")
     a["S"][ly.S_CTRL] = CONTROLLERS[controller]

@@ -28,7 +28,13 @@ from slungload.models import layout as ly
 from slungload.models.design import allocate
 from slungload.models.sensors import measure, record_state, start_sensors
 from slungload.simulation import kernel as kn
-from slungload.simulation.mission import FlightResult, build_result, new_log, pack
+from slungload.simulation.mission import (
+    FlightResult,
+    build_result,
+    new_log,
+    pack,
+    set_initial_state,
+)
 from slungload.trajectories import evaluate
 
 
@@ -106,9 +112,7 @@ class Flight:
         self.mission = mission
         self.model = model
         a = pack(mission, model, plant)
-        if initial_state is not None:
-            a["x0"] = np.array(initial_state[0], dtype=float)
-            a["flags0"] = np.array(initial_state[1], dtype=np.int64)
+        set_initial_state(a, initial_state, model)
         self.arrays = a
         self.x = a["x0"].copy()
         self.flags = a["flags0"].copy()
@@ -306,6 +310,27 @@ def command_to_input(cmd: Any, Pc: np.ndarray) -> np.ndarray:
     return u
 
 
+class ControllerError(ValueError):
+    """A controller returned something that is not a valid :class:`Command`."""
+
+
+def _command(controller: Any, obs: Any) -> Any:
+    """``controller.command(obs)``, checked: a :class:`ControllerError` names the time,
+    the phase and what was wrong, instead of a state of NaN further on."""
+    from slungload.controllers.interface import Command
+
+    where = f"{type(controller).__name__}.command at t = {obs.t:.6f} s ({obs.phase} phase)"
+    try:
+        cmd = controller.command(obs)
+    except ValueError as e:  # an invalid Command built inside the controller
+        if str(e).startswith("Command"):
+            raise ControllerError(f"{where}: {e}") from e
+        raise
+    if not isinstance(cmd, Command):
+        raise ControllerError(f"{where}: returned {type(cmd).__name__}, not a Command")
+    return cmd
+
+
 def fly_with(
     mission: Mission,
     controller: Any,
@@ -325,7 +350,7 @@ def fly_with(
     Pc = f.arrays["Pc"]
     while True:
         obs = observation(f, f.measured())
-        f.u = command_to_input(controller.command(obs), Pc)
+        f.u = command_to_input(_command(controller, obs), Pc)
         f.log_row()
         if f.done:
             break

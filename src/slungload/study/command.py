@@ -153,7 +153,10 @@ def write_outputs(study, rows, info, out_dir: Path, figures: bool = True) -> dic
         fig_dir.mkdir(exist_ok=True)
         title = f"{s['runs']} runs, {study.model} model, gains {study.gain_set}, seed {study.seed}"
         error_histograms(rows, fig_dir / "error_histograms.png", title)
-        valid = {r["index"] for r in rows if r["status"] != "invalid sample"}
+        # runs that never flew to the end of a flight cannot be replayed as paths
+        valid = {
+            r["index"] for r in rows if r["status"] not in ("invalid sample", "controller error")
+        }
         worst = [
             (i, replay(study.mission, study.model, study.seed, i))
             for i in s["worst_runs"]

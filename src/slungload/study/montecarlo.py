@@ -308,6 +308,7 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
     Never raises for a bad sample or a failed flight: the row says so in ``status``.
     """
     from slungload.simulation.mission import fly
+    from slungload.simulation.stepper import ControllerError
 
     inputs = sample_inputs(m, seed, index)
     row: dict[str, Any] = {"index": index, "seed": seed}
@@ -319,7 +320,13 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
         for k in METRIC_KEYS:
             row[_col(k)] = None
         return row
-    result = fly(flown, model=model, plant=plant)
+    try:
+        result = fly(flown, model=model, plant=plant)
+    except ControllerError as e:  # a user controller's invalid command, in this run only
+        row.update(status="controller error", success=False, failure=str(e))
+        for k in METRIC_KEYS:
+            row[_col(k)] = None
+        return row
     met = result.metrics(conditions=False)
     row["status"] = result.status
     row["failure"] = "" if result.ok else result.failure_report()
