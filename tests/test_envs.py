@@ -284,3 +284,46 @@ def test_held_action_periods_match_period_by_period(mission) -> None:
         if terminated or truncated:
             break
     assert terminated and info["failure"] in ("ground", "tilt")
+
+
+def test_bad_numbers_actions_and_thread_counts_are_refused_before_flying() -> None:
+    for kw, msg in (
+        ({"init_noise_m": 50.0}, "init_noise_m: must be >= 0 m and below cable.length"),
+        ({"init_noise_m": float("inf")}, "init_noise_m"),
+        ({"init_noise_m": "0.1"}, "init_noise_m"),
+        ({"horizon_s": "2"}, "horizon_s"),
+        ({"effort_weight": float("nan")}, "effort_weight: must be a finite number"),
+    ):
+        with pytest.raises(ValueError, match=msg):
+            PickUpTransportEnv(mission=SHORT, **kw)
+    env = PickUpTransportEnv(mission=SHORT)
+    env.reset(seed=0)
+    t0 = env.flight.t
+    for bad, msg in (
+        (np.full(4, np.nan), "action: must be finite"),
+        (np.zeros((2, 2)), r"action: must have shape \(4,\)"),
+        (["a", "b", "c", "d"], "action: must be 4 numbers"),
+    ):
+        with pytest.raises(ValueError, match=msg):
+            env.step(bad)
+    assert env.flight.t == t0  # nothing was flown
+    v = PickUpTransportVectorEnv(num_envs=2, mission=SHORT)
+    v.reset(seed=0)
+    times = [e.flight.t for e in v.envs]
+    for bad in (np.zeros((3, 4)), np.zeros(8)):
+        with pytest.raises(ValueError, match=r"actions: must have shape \(2, 4\)"):
+            v.step(bad)
+    assert [e.flight.t for e in v.envs] == times
+    with pytest.raises(TypeError, match="num_threads: must be an int"):
+        PickUpTransportVectorEnv(num_envs=2, num_threads=1.5)
+
+
+def test_a_nan_state_ends_the_episode_as_a_divergence_not_a_ground_hit() -> None:
+    env = PickUpTransportEnv(mission=SHORT)
+    env.reset(seed=0)
+    f = env.flight
+    f.x[ly.RQ + 2] = np.nan
+    from slungload.simulation import kernel as kn
+
+    f._run[kn.RUN_STATUS] = ly.ST_DIVERGED  # as the kernel marks a NaN state
+    assert env._failure_of(f) == "status"

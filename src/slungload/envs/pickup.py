@@ -15,6 +15,7 @@ example loop; the class docstring below is the reference.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal, TypedDict
 
 import gymnasium as gym
@@ -63,6 +64,27 @@ class EnvOptions(TypedDict, total=False):
     airborne_bonus: float
     failure_penalty: float
     render_mode: str | None
+
+
+def _real(value: Any) -> float:
+    """``value`` as a float if it is a real number (not a bool or a string), else NaN, which
+    every range check refuses."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        return math.nan
+    return float(value)
+
+
+def _action(action: Any) -> np.ndarray:
+    """An action as 4 floats clipped to [-1, 1]; anything else, or NaN, is refused."""
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"action: must be 4 numbers in [-1, 1] (got {action!r})") from None
+    if a.shape != (4,):
+        raise ValueError(f"action: must have shape (4,) (got {a.shape})")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action: must be finite (got {a})")
+    return np.clip(a, -1.0, 1.0)
 
 
 class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -179,10 +201,22 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
             raise TypeError(f"frame_skip: must be an int (got {frame_skip!r})")
         if frame_skip < 1:
             raise ValueError(f"frame_skip: must be >= 1 (got {frame_skip})")
-        if horizon_s is not None and not horizon_s > 0.0:
+        if horizon_s is not None and not _real(horizon_s) > 0.0:
             raise ValueError(f"horizon_s: must be > 0 s or None (got {horizon_s!r})")
-        if not init_noise_m >= 0.0:
-            raise ValueError(f"init_noise_m: must be >= 0 m (got {init_noise_m!r})")
+        m0 = default_mission() if mission is None else mission
+        L = m0.cable.length if isinstance(m0, Mission) else math.inf
+        if not 0.0 <= _real(init_noise_m) < L:
+            raise ValueError(
+                f"init_noise_m: must be >= 0 m and below cable.length = {L:g} m "
+                f"(got {init_noise_m!r})"
+            )
+        for name, value in (
+            ("effort_weight", effort_weight),
+            ("airborne_bonus", airborne_bonus),
+            ("failure_penalty", failure_penalty),
+        ):
+            if not math.isfinite(_real(value)):
+                raise ValueError(f"{name}: must be a finite number (got {value!r})")
         if render_mode is not None:
             raise ValueError(
                 f"render_mode: must be None (got {render_mode!r}); "
@@ -233,7 +267,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
     # --- actions ------------------------------------------------------------------
     def action_to_input(self, action: np.ndarray) -> np.ndarray:
         """The kernel input (layout ``U_*``; rotor speeds in rad/s) of an action."""
-        a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
+        a = _action(action)
         if self.action_mode == "rotors":
             w = self._w_min + 0.5 * (a + 1.0) * (self._w_max - self._w_min)
             cmd = Command(rotor_speeds=w)
@@ -264,6 +298,11 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
                     x0[ly.RQ : ly.RQ + 3] = rq
                     x0[ly.RL : ly.RL + 3] = rl
                     break
+            else:  # never silently the unperturbed start
+                raise ValueError(
+                    f"init_noise_m: {n:g} m left the cable slack in none of 100 draws; "
+                    "choose a smaller perturbation"
+                )
         self.flight = Flight(mission, self.model, initial_state=(x0, flags0))
         self._failed = ""
         targets = self._targets()
@@ -275,7 +314,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         f = self.flight
         if f is None:
             raise RuntimeError("PickUpTransportEnv.step: call reset() first")
-        a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
+        a = _action(action)
         u = self.action_to_input(a)
         failure = self._failed  # stepping on after a failure: still failed, nothing flown
         t_episode = self.episode_s - 1e-9  # (a period starting there is not flown)
@@ -307,10 +346,12 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _failure_of(self, f: Flight) -> str:
         """The failure (termination) of flight ``f``'s current state, or ``""``."""
-        if f.status == ly.ST_CRASHED or not f.x[ly.RQ + 2] >= self._z_crash:
+        if f.status == ly.ST_CRASHED:
             return "ground"
-        if f.status != ly.ST_OK:
+        if f.status != ly.ST_OK:  # diverged (a NaN state too), chattering, log full
             return "status"
+        if not f.x[ly.RQ + 2] >= self._z_crash:
+            return "ground"
         if not f.x[ly.ROT + 8] >= 0.0:
             return "tilt"
         return ""

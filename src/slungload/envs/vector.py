@@ -66,13 +66,17 @@ class PickUpTransportVectorEnv(VectorEnv):
             raise TypeError(f"num_envs: must be an int (got {num_envs!r})")
         if num_envs < 1:
             raise ValueError(f"num_envs: must be >= 1 (got {num_envs})")
+        if num_threads is not None and (
+            isinstance(num_threads, bool) or not isinstance(num_threads, int | np.integer)
+        ):
+            raise TypeError(f"num_threads: must be an int or None (got {num_threads!r})")
+        if num_threads is not None and num_threads < 1:
+            raise ValueError(f"num_threads: must be >= 1 (got {num_threads})")
         self.envs = [PickUpTransportEnv(**env_options) for _ in range(int(num_envs))]
         self.num_envs = int(num_envs)
         self.render_mode = self.envs[0].render_mode
         self.copy = copy
         n_threads = min(self.num_envs, os.cpu_count() or 1) if num_threads is None else num_threads
-        if n_threads < 1:
-            raise ValueError(f"num_threads: must be >= 1 (got {n_threads})")
         self.num_threads = int(n_threads)
         self._pool = (
             ThreadPoolExecutor(self.num_threads, thread_name_prefix="slungload-env")
@@ -158,6 +162,9 @@ class PickUpTransportVectorEnv(VectorEnv):
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-environment with its action (next-step autoreset)."""
+        shape = (self.num_envs, *self.single_action_space.shape)
+        if np.shape(actions) != shape:  # before any sub-environment flies
+            raise ValueError(f"actions: must have shape {shape} (got {np.shape(actions)})")
         acts = list(iterate(self.action_space, actions))
         results = self._map(self._step_one, list(enumerate(acts)))
         infos: dict[str, Any] = {}
