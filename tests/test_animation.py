@@ -409,3 +409,34 @@ def test_run_animate_without_the_extra_fails_before_flying(mission_file, tmp_pat
     assert r.exit_code == 2
     assert len(lines(r.stderr)) == 1 and ANIMATE_EXTRA_HINT in r.stderr
     assert not out.exists()
+
+
+def test_a_run_that_ends_on_nan_states_is_drawn_to_its_last_finite_state(run_dir, tmp_path):
+    from slungload.analysis.animation import AnimationInputError, load_run
+
+    csv = run_dir / "timeseries.csv"
+    full = load_run(run_dir)
+    rows = csv.read_text(encoding="utf-8").splitlines()
+    header = rows[0].split(",")
+    ix = header.index("x_Q")
+    tail = []
+    for r in rows[-3:]:  # the last three rows: finite time, NaN position (a divergence)
+        cells = r.split(",")
+        cells[ix] = "nan"
+        tail.append(",".join(cells))
+    csv.write_text("\n".join(rows[:-3] + tail) + "\n", encoding="utf-8")
+    cut = load_run(run_dir)
+    assert cut.ts["t"].size == full.ts["t"].size - 3
+    assert np.all(np.isfinite(cut.ts["x_Q"]))
+    assert any("non-finite" in note for note in cut.notes)
+    out = tmp_path / "cut.gif"
+    r = invoke(
+        "animate", run_dir, "--out", out, "--fps", "2", "--size", "96x64", "--no-html", "--quiet"
+    )
+    assert r.exit_code == 0, r.output
+    assert out.stat().st_size > 0
+    # times that go backwards are refused
+    rows = csv.read_text(encoding="utf-8").splitlines()
+    csv.write_text("\n".join([rows[0], *reversed(rows[1:])]) + "\n", encoding="utf-8")
+    with pytest.raises(AnimationInputError, match="times go backwards"):
+        load_run(run_dir)

@@ -182,13 +182,18 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
     ts.setdefault("load_on_ground", np.zeros(n, dtype=np.int64))
 
     notes: list[str] = []
-    # The CSV is time-ordered, except that a diverging run may end on non-finite rows.
-    finite_t = np.isfinite(ts["t"])
-    if not np.all(finite_t):
-        ts = {k: v[finite_t] for k, v in ts.items()}
+    # The CSV is time-ordered, except that a diverging run may end on rows whose time or
+    # positions are not finite: the animation stops at the last finite state.
+    pos = np.stack([ts[c] for c in ("x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L")], axis=1)
+    finite = np.isfinite(ts["t"]) & np.all(np.isfinite(pos), axis=1)
+    if not np.all(finite):
+        ts = {k: v[finite] for k, v in ts.items()}
         n = ts["t"].size
         if n == 0:
-            raise AnimationInputError(f"RUN_DIR: {csv} has no finite time stamps")
+            raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
+        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
+    if n > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
+        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
 
     has_attitude = all(c in ts for c in ATTITUDE_COLUMNS)
     attitude = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
