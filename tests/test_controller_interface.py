@@ -237,3 +237,21 @@ def test_the_baselines_gains_and_controller_options_are_checked(short):
         fly(short.with_updates({"controller.name": ":Foo"}))
     with pytest.raises(MissionError, match="is not a class or a function"):
         fly(short.with_updates({"controller.name": "os:sep"}))
+
+
+def test_fly_and_fly_with_refuse_what_is_not_a_mission(short):
+    with pytest.raises(TypeError, match="m: must be a slungload Mission"):
+        fly("mission.toml")
+    with pytest.raises(TypeError, match="plant: must be a slungload Mission or None"):
+        fly(short, plant={})
+    with pytest.raises(TypeError, match="plant: must be a slungload Mission"):
+        fly_with(short, _Blows(), plant={})
+
+
+def test_a_directory_is_not_a_mission_or_gain_file(tmp_path):
+    from slungload.config import load_gains, load_mission
+
+    with pytest.raises(MissionError, match="is a directory, not a mission file"):
+        load_mission(tmp_path)
+    with pytest.raises(MissionError, match="is a directory, not a gain file"):
+        load_gains(tmp_path)

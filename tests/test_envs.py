@@ -293,6 +293,7 @@ def test_bad_numbers_actions_and_thread_counts_are_refused_before_flying() -> No
         ({"init_noise_m": "0.1"}, "init_noise_m"),
         ({"horizon_s": "2"}, "horizon_s"),
         ({"effort_weight": float("nan")}, "effort_weight: must be a finite number"),
+        ({"frame_skip": 10**9}, "frame_skip: must be at most the mission's 4000 control"),
     ):
         with pytest.raises(ValueError, match=msg):
             PickUpTransportEnv(mission=SHORT, **kw)

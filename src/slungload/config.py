@@ -980,6 +980,8 @@ def load_mission(path: str | Path) -> Mission:
         raw = Path(path).read_bytes()
     except FileNotFoundError:
         raise MissionError(_one_line(f"{source}: file not found")) from None
+    except IsADirectoryError:
+        raise MissionError(_one_line(f"{source}: is a directory, not a mission file")) from None
     except OSError as exc:
         raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
     try:
@@ -1056,6 +1058,8 @@ def load_gains(path: str | Path) -> Gains:
     missing, not TOML, has no ``[gains]`` table, or a gain is invalid.
     """
     p = Path(path)
+    if p.is_dir():
+        raise MissionError(f"{p}: is a directory, not a gain file")
     if not p.is_file():
         raise MissionError(f"{p}: file not found")
     try:

@@ -225,6 +225,15 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         self.mission = default_mission() if mission is None else mission
         if not isinstance(self.mission, Mission):
             raise TypeError(f"mission: must be a slungload Mission (got {type(mission)})")
+        periods = round(
+            (self.mission.pull.duration + self.mission.transport.duration)
+            / self.mission.integration.control_period
+        )
+        if frame_skip > periods:
+            raise ValueError(
+                f"frame_skip: must be at most the mission's {periods} control periods "
+                f"(got {frame_skip})"
+            )
         self.model = model
         self.action_mode = action_mode
         self.frame_skip = int(frame_skip)

@@ -304,6 +304,10 @@ def fly(
     factors, OS4 settings), initial state, wind and motor fault the plant uses instead
     of ``m``'s, which the controller keeps as its model (mismatch studies).
     """
+    if not isinstance(m, Mission):
+        raise TypeError(f"m: must be a slungload Mission (got {type(m).__name__})")
+    if plant is not None and not isinstance(plant, Mission):
+        raise TypeError(f"plant: must be a slungload Mission or None (got {type(plant).__name__})")
     if initial_state is not None:
         set_initial_state(None, initial_state, model)  # checked before either path flies
     if controller == "mission" and m.controller.name != "paper":

@@ -344,6 +344,9 @@ def fly_with(
     :func:`slungload.fly`; the log's Lyapunov columns are NaN (the controller's own)."""
     if not callable(getattr(controller, "command", None)):
         raise TypeError("controller: needs a method command(obs) -> Command")
+    for name, value in (("mission", mission), ("plant", plant)):
+        if not isinstance(value, Mission) and not (name == "plant" and value is None):
+            raise TypeError(f"{name}: must be a slungload Mission (got {type(value).__name__})")
     f = Flight(mission, model, plant, initial_state)
     if callable(getattr(controller, "reset", None)):
         controller.reset(mission)
