@@ -74,7 +74,10 @@ def test_fault_is_an_exact_step_boundary_and_an_event():
     expected = cT * (h * w[:, 0] ** 2 + (w[:, 1:] ** 2).sum(axis=1))
     after = ts["t"] > 3.2345 + 1e-9
     np.testing.assert_allclose(ts["U"][after], expected[after], rtol=1e-12)
-    np.testing.assert_allclose(ts["U"][ts["t"] < 3.2], expected[ts["t"] < 3.2], rtol=1e-12)
+    # intact up to the fault's time itself (rows at 3.2345 s logged before the event too)
+    intact = ts["t"] < 3.2345 - 1e-9
+    assert np.sum(intact & (ts["t"] > 3.2)) >= 30  # the periods just before the fault
+    np.testing.assert_allclose(ts["U"][intact], expected[intact], rtol=1e-12)
 
 
 def test_without_drag_area_the_design_model_ignores_the_wind():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import hanging_state
 
 from slungload import fly
@@ -15,7 +16,7 @@ def cable_length(ts):
 
 def test_taut_constraint_drift_is_tiny_without_projection_and_nil_with_it(paper_mission):
     m_free = paper_mission.with_updates({"integration.project_constraint": False})
-    drift = {}
+    drift, speed = {}, {}
     for name, m in (("free", m_free), ("projected", paper_mission)):
         r = fly(m)
         assert r.ok
@@ -23,9 +24,13 @@ def test_taut_constraint_drift_is_tiny_without_projection_and_nil_with_it(paper_
         taut = ts["mode"] == 1
         assert taut.sum() > 10000
         drift[name] = np.max(np.abs(cable_length(ts)[taut] - m.cable.length))
-        # relative speed along the cable stays zero too
+        # the relative speed along the cable stays zero too (d' = 0)
+        d = np.column_stack([ts[f"{a}_Q"] - ts[f"{a}_L"] for a in "xyz"])[taut]
+        v = np.column_stack([ts[f"v{a}_Q"] - ts[f"v{a}_L"] for a in "xyz"])[taut]
+        speed[name] = np.max(np.abs(np.sum(d * v, axis=1) / np.linalg.norm(d, axis=1)))
     assert drift["free"] < 1e-8, drift  # RK4 truncation alone, 20 s at 1 kHz
     assert drift["projected"] < 1e-13, drift
+    assert speed["free"] < 1e-6 and speed["projected"] < 1e-12, speed
     assert drift["free"] > drift["projected"]
 
 
@@ -136,6 +141,28 @@ def test_slack_to_taut_guard_is_located_to_the_tolerance(paper_mission):
     assert np.all(np.abs(d - m.cable.length) < 1e-9)
     assert taut[0].speed_along_cable > 0
     assert taut[0].t < 4.0  # overshoot: the quad would rise 1 m above the load
+    # the jerk is perfectly inelastic along the cable (eqs. 9-10): the rows before and
+    # after it keep the momentum, lose the relative speed along q and the energy
+    # (1/2) mu v^2, mu = mQ mL / (mQ + mL), which the event records
+    before, after = i[0], i[1]
+    mQ, mL = m.quadrotor.mass, m.load.mass
+    vQ = np.column_stack([ts[f"v{a}_Q"] for a in "xyz"])
+    vL = np.column_stack([ts[f"v{a}_L"] for a in "xyz"])
+    rQ = np.column_stack([ts[f"{a}_Q"] for a in "xyz"])
+    rL = np.column_stack([ts[f"{a}_L"] for a in "xyz"])
+    q = (rQ[after] - rL[after]) / np.linalg.norm(rQ[after] - rL[after])
+    np.testing.assert_allclose(
+        mQ * vQ[after] + mL * vL[after], mQ * vQ[before] + mL * vL[before], atol=1e-12
+    )
+    assert abs(np.dot(vQ[after] - vL[after], q)) < 1e-12
+    v_rel = np.dot(vQ[before] - vL[before], q)
+    assert v_rel == pytest.approx(taut[0].speed_along_cable, rel=1e-12)
+
+    def ke(k):
+        return 0.5 * mQ * vQ[k] @ vQ[k] + 0.5 * mL * vL[k] @ vL[k]
+
+    assert taut[0].energy_lost == pytest.approx(ke(before) - ke(after), rel=1e-9)
+    assert taut[0].energy_lost == pytest.approx(0.5 * mQ * mL / (mQ + mL) * v_rel**2, rel=1e-9)
 
 
 def test_chattering_guard_stops_the_run_with_a_status(paper_mission):
@@ -148,20 +175,24 @@ def test_chattering_guard_stops_the_run_with_a_status(paper_mission):
 
 
 def test_divergence_stops_with_a_report_not_nans(paper_mission):
+    # a far too stiff load loop held over 50 ms periods: the oscillation grows until a
+    # position leaves the 5 m box (it does not crash first)
     m = paper_mission.with_updates(
         {
-            "gains.transport.k_p": 5000.0,
-            "gains.transport.k_d": 0.01,
-            "integration.divergence_limit": 50.0,
+            "gains.transport.k_p": 1e6,
+            "integration.control_period": 0.05,
+            "integration.divergence_limit": 5.0,
         }
     )
     r = fly(m)
-    assert r.status in ("diverged", "chattering", "crashed")
+    assert r.status == "diverged"
     ts = r.timeseries()
     state = np.column_stack([ts[k] for k in ("x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L")])
+    assert np.isfinite(state).all()
+    assert np.max(np.abs(state[-1])) > 5.0 and np.max(np.abs(state[:-2])) <= 5.0
     rep = r.failure_report()
-    assert "t = " in rep and "phase" in rep and "r_Q" in rep
-    assert np.isfinite(state[:-1]).all()
+    assert f"diverged at t = {r.t_final:.6f} s in the transport phase" in rep
+    assert "a position left integration.divergence_limit = 5 m" in rep and "nan" not in rep
 
 
 def test_slow_model_flies_the_commanded_thrust_vector(paper_mission):

@@ -143,9 +143,15 @@ def test_quantised_commands_move_in_byte_steps():
     P = os4_parameters(default_mission())
     from slungload.models.os4 import motor_input
 
-    b = motor_input(np.array([230.0, 230.5, 231.0, 400.0]), P)
-    assert np.all(b == np.round(b))
-    assert b[3] == P[ly.P_BINMAX]
+    slo, shi = P[ly.P_SLO], P[ly.P_SHI]
+    # the byte nearest to (w + shi)/slo: just below and just above a half-byte boundary,
+    # and one byte's worth of speed apart
+    w_half = (85.5 * slo) - shi
+    b = motor_input(np.array([w_half - 1e-6, w_half + 1e-6, w_half + slo, 400.0]), P)
+    np.testing.assert_array_equal(b[:3], [85.0, 86.0, 87.0])
+    assert b[3] == P[ly.P_BINMAX]  # saturated at the top byte
+    lo = motor_input(np.array([0.0, 0.0, 0.0, 0.0]), P)
+    assert np.all(lo == P[ly.P_BINMIN])
 
 
 @pytest.mark.parametrize("v", [(2.0, 0, 0), (0, -1.5, 0), (0, 0, 1.0), (0, 0, -2.0), (1, 1, -1)])

@@ -112,7 +112,8 @@ def test_progress_bar_on_a_terminal_counts_and_shows_fields(monkeypatch):
         up(3, best="0.125")
         up(10, total=10)
     text = buf.getvalue()
-    assert "tuning" in text and "best" in text
+    # the count and the field's value as last set (not the template's "-")
+    assert "tuning" in text and "10/10" in text and "best 0.125" in text, text
 
 
 def test_no_bar_when_quiet_or_not_a_terminal_and_the_notice_unless_quiet(monkeypatch):
