@@ -509,3 +509,39 @@ def test_a_controller_that_cannot_be_built_is_refused_before_anything_is_written
         err = lines(r.stderr)
         assert len(err) == 1 and err[0].startswith("error: --mission: controller.name"), r.stderr
         assert not out.exists()
+
+
+def test_run_metrics_are_those_of_its_csv(ts, metrics):
+    """The error, Lyapunov and impact metrics of metrics.json, recomputed independently
+    from timeseries.csv (pull rows for the quadrotor, transport rows for the load)."""
+    pull, tr = ts["phase"] == 0, ts["phase"] == 1
+    eq = np.sqrt(sum((ts[f"{a}_Q"] - ts[f"{a}_Qd"]) ** 2 for a in "xyz"))[pull]
+    el = np.sqrt(sum((ts[f"{a}_L"] - ts[f"{a}_Ld"]) ** 2 for a in "xyz"))[tr]
+    p, t = metrics["pull"], metrics["transport"]
+    assert p["max_quad_error_m"] == pytest.approx(eq.max(), rel=1e-9)
+    assert p["rms_quad_error_m"] == pytest.approx(np.sqrt(np.mean(eq**2)), rel=1e-9)
+    assert t["max_load_error_m"] == pytest.approx(el.max(), rel=1e-9)
+    assert t["rms_load_error_m"] == pytest.approx(np.sqrt(np.mean(el**2)), rel=1e-9)
+    assert p["rms_quad_error_m"] < p["max_quad_error_m"]  # a real error history, not a constant
+    for key in ("psi_L", "psi_R"):
+        v = ts[key][tr]
+        assert t[f"max_{key}"] == pytest.approx(np.nanmax(v), rel=1e-9)
+        assert 0.0 <= t[f"max_{key}"] < 2.0  # psi = 1 - q.q_d and tr(I - R_d^T R)/2 lie in [0, 2]
+    # the cable's jerk taut: a row just before and just after, the energy lost between them
+    m = default_mission()
+    mQ, mL = m.quadrotor.mass, m.load.mass
+    rows = np.flatnonzero(ts["t"] == metrics["impact"]["t_s"])
+    assert rows.size >= 2
+    before, after = rows[0], rows[-1]
+
+    def ke(k):
+        return 0.5 * mQ * sum(ts[f"v{a}_Q"][k] ** 2 for a in "xyz") + 0.5 * mL * sum(
+            ts[f"v{a}_L"][k] ** 2 for a in "xyz"
+        )
+
+    # (the paper's pull path brings the cable taut at almost no relative speed, with the
+    # load on the surface: the loss is ~1e-12 J, so it is checked against the CSV's
+    # rounding only absolutely; test_hybrid checks a hard jerk of a free load to 1e-9)
+    assert 0.0 <= metrics["impact"]["energy_lost_J"] < 1e-9
+    assert metrics["impact"]["energy_lost_J"] == pytest.approx(ke(before) - ke(after), abs=1e-9)
+    assert 0.0 <= metrics["impact"]["speed_along_cable_m_s"] < 1e-3
