@@ -41,9 +41,11 @@ def test_reduce_keeps_only_what_it_returns_in_mission_order():
         {"pull.duration": 2.0, "transport.duration": 2.0, "transport.target": [0.0, 0.0, 1.5]}
     )
     missions = [base.with_updates({"load.mass": mass}) for mass in (0.05, 0.3, 0.1)]
-    finals = fly_batch(missions, jobs=2, reduce=lambda r: (r.mission.load.mass, r.log[-1, 0]))
+    finals = fly_batch(missions, jobs=2, reduce=lambda r: (r.mission.load.mass, r.log[-1]))
     assert [f[0] for f in finals] == [0.05, 0.3, 0.1]
-    assert all(f[1] == fly(m).log[-1, 0] for f, m in zip(finals, missions, strict=True))
+    for (_, last), m in zip(finals, missions, strict=True):
+        np.testing.assert_array_equal(last, fly(m).log[-1])  # the whole final row
+    assert not np.array_equal(finals[0][1], finals[1][1])  # and they differ by mission
 
 
 def test_stop_time_ends_the_run_there_with_the_full_runs_prefix():

@@ -375,6 +375,10 @@ def test_heavier_load_changes_the_flight(edited_run, default_run):
     b = read_timeseries_csv(edited_run[1] / "timeseries.csv")
     n = min(len(a["t"]), len(b["t"]))
     assert not np.array_equal(a["tension"][:n], b["tension"][:n], equal_nan=True)
+    # at the end the load hangs still under the quadrotor: the tension is its weight
+    g = default_mission().environment.gravity
+    for ts, mass in ((a, 0.1), (b, 0.2)):
+        assert ts["tension"][-1] == pytest.approx(mass * g, rel=0.02)
 
 
 def test_diverged_run_stops_with_status_and_keeps_outputs(diverged_run):

@@ -167,9 +167,13 @@ def test_body_drag_and_hub_forces_oppose_motion(P, v):
     # without rotors only body drag acts: exactly opposite in each axis
     F0, _, _ = os4_wrench(x, np.zeros(4), np.zeros(4), P, np.zeros(3), np.ones(4))
     F0[2] -= P[ly.P_BUOY] - P[ly.P_MQ] * P[ly.P_G]
+    # F_i = -1/2 rho C_i A_i |v_i| v_i: the hub area sideways, hub and rotor discs along z
+    A = np.pi * P[ly.P_RROT] ** 2
+    areas = (P[ly.P_AHUB], P[ly.P_AHUB], 4.0 * A + P[ly.P_AHUB])
     for i in range(3):
-        if v[i] != 0:
-            assert np.sign(F0[i]) == -np.sign(v[i])
+        c = P[ly.P_CX + i]
+        expected = -0.5 * P[ly.P_RHO] * c * areas[i] * abs(v[i]) * v[i]
+        assert F0[i] == pytest.approx(expected, rel=1e-12, abs=1e-15), i
 
 
 def test_spinning_rotors_give_a_gyroscopic_torque_and_spin_up_reaction(P):
@@ -196,8 +200,17 @@ def test_os4_starts_in_hover_equilibrium():
     dx = np.zeros(ly.NX_OS4)
     FQ, _, tau = os4_wrench(x0, w, np.zeros(4), P, np.zeros(3), np.ones(4))
     assert abs(FQ[2]) < 1e-9 and np.abs(tau).max() < 1e-12
-    motor_rates(x0, w, P, dx)  # commanding the same speed is not steady (TF gain 0.937)
-    assert np.isfinite(dx).all()
+    # the motors start at rest at the hover speed: with the default unit DC gain G(0) = 1
+    # commanding that speed (its exact byte, unquantised) holds them, another does not
+    tf = P[ly.P_TF : ly.P_TF + 6]
+    assert m.os4.motor_dc_gain == "unity" and tf[2] / tf[5] == pytest.approx(1.0, rel=1e-12)
+    exact = P.copy()
+    exact[ly.P_QUANT] = 0.0
+    motor_rates(x0, w, exact, dx)
+    scale = np.abs(x0[ly.MOT : ly.MOT + 12]).max()
+    assert np.abs(dx[ly.MOT : ly.MOT + 12]).max() < 1e-9 * scale
+    motor_rates(x0, w + 10.0, exact, dx)  # a faster command: the motors speed up
+    assert np.all(dx[ly.MOT + 2 : ly.MOT + 12 : 3] > 0.0)
 
 
 def test_paper_mission_on_os4_with_fast_motors_meets_the_papers_bounds():
