@@ -42,6 +42,12 @@ def test_noise_has_the_set_spread_keeps_rotations_proper_and_repeats_with_the_se
     R = a[123, ly.ROT : ly.ROT + 9].reshape(3, 3)
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
     assert abs(np.linalg.det(R) - 1) < 1e-12
+    # R = exp(hat(n)) with n ~ N(0, 0.02² I) rad: the rotation vectors have that spread
+    from scipy.spatial.transform import Rotation
+
+    rv = Rotation.from_matrix(a[:, ly.ROT : ly.ROT + 9].reshape(-1, 3, 3)).as_rotvec()
+    np.testing.assert_allclose(np.std(rv, axis=0), 0.02, rtol=0.05)
+    assert np.all(np.abs(np.mean(rv, axis=0)) < 0.002)
     S2 = settings_vector(m.with_updates({"sensors.seed": 8}), "design")
     buf = start_sensors(x, S2)
     assert not np.array_equal(measure(x, buf, 0, S2), a[0])
