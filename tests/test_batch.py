@@ -89,3 +89,17 @@ def test_a_bad_job_count_is_refused_before_anything_flies():
         with pytest.raises(ValueError, match="jobs: must be >= 1"):
             fly_batch([default_mission()], jobs=jobs, reduce=flown.append)
     assert flown == []
+
+
+def test_every_entry_is_checked_before_the_first_flight():
+    import pytest
+
+    flown = []
+    m = default_mission().with_updates({"integration.stop_time": 0.1})
+    with pytest.raises(TypeError, match=r"missions\[2\]: must be a slungload Mission"):
+        fly_batch([m, m, "x"], jobs=1, reduce=flown.append)
+    with pytest.raises(TypeError, match=r"plants\[1\]: must be a Mission or None"):
+        fly_batch([m, m], jobs=1, plants=[None, {}], reduce=flown.append)
+    with pytest.raises(TypeError, match="jobs: must be an int"):
+        fly_batch([m], jobs="2", reduce=flown.append)
+    assert flown == []

@@ -384,3 +384,32 @@ def test_flight_fly_checks_its_input_and_stops_at_the_end():
     assert f.fly(u, 5) == 0
     with pytest.raises(RuntimeError, match="over"):
         f.step(u)
+
+
+def test_the_reference_integrator_checks_its_tolerances_and_its_solver(monkeypatch):
+    from slungload import default_mission
+    from slungload.simulation import reference
+    from slungload.simulation.reference import ReferenceSolverError, fly_reference
+
+    m = default_mission().with_updates({"integration.stop_time": 0.02})
+    for kw, msg in (
+        ({"rtol": float("nan")}, r"rtol: must be \(0, 1\)"),
+        ({"rtol": -1.0}, r"rtol: must be \(0, 1\)"),
+        ({"atol": 0.0}, "atol: must be > 0"),
+        ({"atol": float("inf")}, "atol: must be > 0"),
+    ):
+        with pytest.raises(ValueError, match=msg):
+            fly_reference(m, **kw)
+    with pytest.raises(TypeError, match="rtol: must be a number"):
+        fly_reference(m, rtol="a")
+
+    class Failed:  # what solve_ivp returns when it gives up
+        status, message = -1, "Required step size is less than spacing between numbers."
+        t = np.array([0.0, 1e-4])
+
+    def failing(*args, **kwargs):
+        return Failed()
+
+    monkeypatch.setattr(reference, "solve_ivp", failing)
+    with pytest.raises(ReferenceSolverError, match=r"DOP853 failed at t = 0\.000100 s"):
+        fly_reference(m)

@@ -345,3 +345,19 @@ def test_command_writes_report_and_csv(tmp_path):
     assert (out / "report.md").is_file()
     assert (out / "design-paper" / "timeseries.csv").is_file()
     assert "timeseries.csv](design-paper/timeseries.csv)" in (out / "report.md").read_text()
+
+
+def test_a_run_directory_that_is_a_file_is_refused_before_anything_is_flown(tmp_path):
+    from typer.testing import CliRunner
+
+    from slungload.cli import app
+
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "design-paper").write_text("not a directory")
+    (out / "report.md").write_text("old")
+    r = CliRunner().invoke(app, ["reproduce", "--run", "design:paper", "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "design-paper exists and is not a directory" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["design-paper", "report.md"]
+    assert (out / "report.md").read_text() == "old"

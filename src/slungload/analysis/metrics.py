@@ -104,7 +104,9 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             gains_t["k_E_psi_L"],
             reference_alpha(result),
         ).as_dict()
-    conditions["all_held"] = all(v["held"] for v in conditions.values() if isinstance(v, dict))
+    # None when no condition was evaluated: "all held" of nothing would claim too much
+    checked = [v["held"] for v in conditions.values() if isinstance(v, dict)]
+    conditions["all_held"] = all(checked) if checked else None
 
     out: dict[str, Any] = {
         "status": result.status if result.ok else f"{result.status}: {result.failure_report()}",

@@ -875,10 +875,10 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
-def _check_out_dir(path: Path) -> None:
+def _check_out_dir(path: Path, subdirs: Sequence[str] = ()) -> None:
     from slungload._cli_options import out_dir_error
 
-    if bad := out_dir_error(path):
+    if bad := out_dir_error(path, subdirs=subdirs):
         _fail(bad)
 
 
@@ -911,11 +911,12 @@ def reproduce_command(
         raise
     try:
         pairs = [parse_run(r) for r in run] if run else default_runs(m)
-        resolve_runs(m, pairs)
+        specs = resolve_runs(m, pairs)
     except MissionError as e:
         _fail(str(e))
         raise
-    _check_out_dir(out_dir)
+    # each run writes OUT/<run>/ and its figures/: all must be directories or absent
+    _check_out_dir(out_dir, [f"{s.name}/figures" for s in specs] + [s.name for s in specs])
 
     err = Console(stderr=True)
     t0 = time.perf_counter()

@@ -36,6 +36,15 @@ def fly_batch(
     n = len(missions)
     if plants is not None and len(plants) != n:
         raise ValueError(f"plants: must have one entry per mission ({n}), got {len(plants)}")
+    # every entry before the first flight, not when its turn comes
+    for i, m in enumerate(missions):
+        if not isinstance(m, Mission):
+            raise TypeError(f"missions[{i}]: must be a slungload Mission (got {type(m).__name__})")
+    for i, p in enumerate(plants or ()):
+        if p is not None and not isinstance(p, Mission):
+            raise TypeError(f"plants[{i}]: must be a Mission or None (got {type(p).__name__})")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)):
+        raise TypeError(f"jobs: must be an int or None (got {jobs!r})")
     if jobs is None:
         jobs = os.cpu_count() or 1
     if jobs < 1:

@@ -10,6 +10,8 @@ constraint projection is applied here, so any drift is the integrator's own.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -20,6 +22,10 @@ from slungload.simulation import kernel as kn
 from slungload.simulation.mission import FlightResult, build_result, pack
 
 
+class ReferenceSolverError(RuntimeError):
+    """scipy's solver could not integrate a step of the reference flight."""
+
+
 def fly_reference(
     m: Mission,
     model: str = "design",
@@ -28,7 +34,15 @@ def fly_reference(
     plant: Mission | None = None,
 ) -> FlightResult:
     """Fly mission ``m`` with DOP853; same outputs as :func:`slungload.fly` (``plant``
-    as there)."""
+    as there). ``rtol`` must lie in (0, 1) and ``atol`` be > 0, both finite (a NaN
+    tolerance makes the solver's step control never converge). Raises
+    :class:`ReferenceSolverError` naming the time if the solver fails."""
+    for name, value, high in (("rtol", rtol, 1.0), ("atol", atol, math.inf)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+            raise TypeError(f"{name}: must be a number (got {value!r})")
+        if not (0.0 < value < high and math.isfinite(value)):
+            rng = "(0, 1)" if high == 1.0 else "> 0 and finite"
+            raise ValueError(f"{name}: must be {rng} (got {value!r})")
     a = pack(m, model, plant)
     x = a["x0"].copy()
     flags = a["flags0"].copy()
@@ -108,6 +122,11 @@ def fly_reference(
                     atol=atol,
                     events=[make_event(i) for i in active],
                 )
+                if sol.status == -1:  # the solver gave up: never report this flight ok
+                    raise ReferenceSolverError(
+                        f"fly_reference: DOP853 failed at t = {float(sol.t[-1]):.6f} s "
+                        f"(step from t = {t:.6f} s): {sol.message}"
+                    )
                 hit = [(te[0], j) for j, te in enumerate(sol.t_events) if len(te)]
                 if sol.status == 1 and hit:
                     te, j = min(hit)
