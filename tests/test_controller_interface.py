@@ -255,3 +255,19 @@ def test_a_directory_is_not_a_mission_or_gain_file(tmp_path):
         load_mission(tmp_path)
     with pytest.raises(MissionError, match="is a directory, not a gain file"):
         load_gains(tmp_path)
+
+
+def test_an_unreadable_gain_file_is_a_one_line_error(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from slungload.config import load_gains
+
+    f = tmp_path / "g.toml"
+    f.write_text("[gains.pull]\nk_p = 1.0\n")
+
+    def denied(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "read_text", denied)  # (chmod does not stop root)
+    with pytest.raises(MissionError, match="g.toml: cannot read: Permission denied"):
+        load_gains(f)

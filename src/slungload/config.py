@@ -1066,6 +1066,8 @@ def load_gains(path: str | Path) -> Gains:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise MissionError(f"{p}: invalid TOML: {_one_line(str(e))}") from None
+    except OSError as e:  # e.g. no permission to read it
+        raise MissionError(f"{p}: cannot read: {e.strerror or e}") from None
     if "gains" not in data:
         raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
     return mission_from_dict({"gains": data["gains"]}, source=str(p)).gains
