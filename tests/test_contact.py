@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from slungload.config import default_mission
@@ -29,6 +29,14 @@ def unit(v: np.ndarray) -> np.ndarray:
 
 @settings(max_examples=200, deadline=None)
 @given(vQ=vec, vL=vec, qv=vec, mQ=mass, mL=mass)
+# a cable at the boundary: d' is +2e-255 in the code's sums and -6e-17 in the test's
+@example(
+    vQ=np.array([0.875, 0.0, 1.0]),
+    vL=np.array([0.0, 0.875, 0.0]),
+    qv=np.array([1.0, 1.0, 5.5642614553166245e-255]),
+    mQ=1.0,
+    mL=1.0,
+)
 def test_collision_keeps_momentum_and_cross_components_and_never_adds_energy(vQ, vL, qv, mQ, mL):
     q = unit(qv)
     J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, False)
@@ -42,7 +50,10 @@ def test_collision_keeps_momentum_and_cross_components_and_never_adds_energy(vQ,
     e0 = kinetic_energy(vQ, vL, mQ, mL)
     e1 = kinetic_energy(vQn, vLn, mQ, mL)
     assert e1 <= e0 + 1e-12
-    if ddot > 0:
+    if abs(ddot) < 1e-12:
+        # at the boundary the sign of d' is rounding: either branch, with no real impulse
+        assert abs(J) < 1e-12
+    elif ddot > 0:
         # eq. 9: both end with the common speed v' along the cable
         v_common = (mQ * vQ + mL * vL) @ q / (mQ + mL)
         assert abs(vQn @ q - v_common) < 1e-12
