@@ -412,3 +412,23 @@ def test_tune_refuses_a_negative_seed_and_an_unwritable_gain_file(tmp_path):
         r = CliRunner().invoke(app, ["tune", "--out", "/proc/slungload-gains.toml"])
         assert r.exit_code == 2 and r.stderr.startswith("error: --out: cannot write in /proc")
     assert not (tmp_path / "g.toml").exists()
+
+
+def test_tune_checks_the_types_of_its_arguments_before_flying():
+    m = default_mission()
+    calls = []
+    for kw, err, msg in (
+        ({"max_evals": 2.9}, TypeError, "max_evals: must be an int"),
+        ({"seed": 1.5}, TypeError, "seed: must be an int"),
+        ({"robust": True}, TypeError, "robust: must be an int"),
+        ({"start": "paper"}, TypeError, "start: must be a Gains or None"),
+        ({"progress": 5}, TypeError, "progress: must be callable"),
+        ({"nominal_bounds": "no"}, TypeError, "nominal_bounds: must be True or False"),
+    ):
+        with pytest.raises(err, match=msg):
+            tune(m, "design", "pull", **kw)
+    with pytest.raises(TypeError, match="mission: must be a slungload Mission"):
+        tune({}, "design", "pull", progress=lambda *a: calls.append(a))
+    with pytest.raises(TypeError, match="with_gains: needs a Mission and a Gains"):
+        with_gains(m, {"pull": {}})
+    assert calls == []

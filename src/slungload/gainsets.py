@@ -54,4 +54,8 @@ def load_gain_set(spec: str) -> Gains:
 
 def with_gains(m: Mission, g: Gains) -> Mission:
     """``m`` flown with gain set ``g`` (validated again)."""
+    if not isinstance(m, Mission) or not isinstance(g, Gains):
+        raise TypeError(
+            f"with_gains: needs a Mission and a Gains (got {type(m).__name__}, {type(g).__name__})"
+        )
     return Mission.model_validate({**m.model_dump(), "gains": g.model_dump()})

@@ -455,15 +455,31 @@ def tune(
     and pays for the excess of its errors over the paper's bounds
     (:func:`robust_objective`).
     """
+    if not isinstance(mission, Mission):
+        raise TypeError(f"mission: must be a slungload Mission (got {type(mission).__name__})")
+    if start is not None and not isinstance(start, Gains):
+        raise TypeError(f"start: must be a Gains or None (got {type(start).__name__})")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress: must be callable or None (got {progress!r})")
+    if not isinstance(nominal_bounds, bool):
+        raise TypeError(f"nominal_bounds: must be True or False (got {nominal_bounds!r})")
+    for name, value in (
+        ("max_evals", max_evals),
+        ("robust", robust),
+        ("robust_seed", robust_seed),
+        ("seed", seed),
+    ):  # whole numbers: 2.9 evaluations would be cut to 2 without a word
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise TypeError(f"{name}: must be an int (got {value!r})")
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
-    if int(max_evals) < 1:
+    if max_evals < 1:
         raise ValueError(f"max_evals: must be > 0 (got {max_evals!r})")
-    if int(robust) < 0:
+    if robust < 0:
         raise ValueError(f"robust: must be >= 0 sampled plants (got {robust!r})")
-    if int(robust_seed) < 0:
+    if robust_seed < 0:
         raise ValueError(f"robust_seed: must be >= 0 (got {robust_seed!r})")
-    if int(seed) < 0:
+    if seed < 0:
         raise ValueError(f"seed: must be >= 0 (got {seed!r})")
     if nominal_bounds and not robust:
         raise ValueError("nominal_bounds: needs robust > 0 (nominal tuning has no bounds)")
