@@ -1,12 +1,22 @@
-"""Shared fixtures: one flight of the paper's mission per test session and state builders."""
+"""Shared fixtures: one flight of the paper's mission per test session and state builders;
+the property tests' Hypothesis profile."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from slungload import default_mission, fly
 from slungload.models import layout as ly
+
+# Property tests draw the same examples on every run, so a run (and CI) is repeatable;
+# HYPOTHESIS_PROFILE=explore draws fresh ones, to look for new counterexamples.
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 @pytest.fixture(scope="session")
