@@ -432,3 +432,28 @@ def test_tune_checks_the_types_of_its_arguments_before_flying():
     with pytest.raises(TypeError, match="with_gains: needs a Mission and a Gains"):
         with_gains(m, {"pull": {}})
     assert calls == []
+
+
+def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path, monkeypatch):
+    import slungload.tuning as tuning
+    from slungload.config import mission_to_toml
+
+    seen = []
+
+    def capture(m, model, phase, start, *args, **kwargs):
+        seen.append(start)
+        raise SystemExit(0)  # stop before any flight
+
+    monkeypatch.setattr(tuning, "tune", capture)
+    own = default_mission().with_updates({"gains.pull.k_p": 30.0})
+    with_gains_file = tmp_path / "own.toml"
+    with_gains_file.write_text(mission_to_toml(own))
+    without = tmp_path / "bare.toml"
+    without.write_text("[load]\nmass = 0.1\n")
+    out = str(tmp_path / "g.toml")
+    _invoke("--mission", str(with_gains_file), "--out", out, "--quiet")
+    _invoke("--mission", str(with_gains_file), "--start", "paper", "--out", out, "--quiet")
+    _invoke("--mission", str(without), "--out", out, "--quiet")
+    paper = load_gain_set("paper").pull.k_p
+    assert paper != 30.0
+    assert [g.pull.k_p for g in seen] == [30.0, paper, paper]

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import time
+import tomllib
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -713,9 +714,13 @@ def tune_command(
         ),
     ] = "both",
     start: Annotated[
-        str,
-        typer.Option("--start", help="start gains: a gain set name or a gain TOML file"),
-    ] = "paper",
+        str | None,
+        typer.Option(
+            "--start",
+            help="start gains: a gain set name or a gain TOML file (default: the mission"
+            " file's [gains] if it has one, else paper)",
+        ),
+    ] = None,
     max_evals: Annotated[
         int,
         typer.Option(
@@ -775,7 +780,14 @@ def tune_command(
         m = load_mission(mission) if mission is not None else default_mission()
     except MissionError as e:
         _fail(f"--mission: {e}")
-    g = _load_start(start)
+    if (
+        start is None
+        and mission is not None
+        and "gains" in tomllib.loads(mission.read_text(encoding="utf-8"))
+    ):
+        g = m.gains  # as `slungload run` flies a mission file's own gains
+    else:
+        g = _load_start(start or "paper")
     _check_out_file(out)
 
     err = _console()
