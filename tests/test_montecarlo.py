@@ -302,3 +302,11 @@ def test_a_corrupt_line_in_the_checkpoint_loses_only_its_own_run(tmp_path):
     rows[1] = '{"index": 1, "sta'  # a whole line, but not a row
     f.write_text("\n".join(rows) + "\n" + '{"index": 9')  # and a torn last line
     assert sorted(read_checkpoint(f)) == [0, 2, 3]
+
+
+def test_run_study_refuses_zero_jobs_before_making_its_directory(study, tmp_path):
+    out = tmp_path / "never"
+    for jobs in (0, -2, 1.5):
+        with pytest.raises(ValueError, match="jobs: must be an int >= 1 or None"):
+            run_study(study, 1, out, jobs=jobs)
+    assert not out.exists()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
@@ -72,3 +73,11 @@ def out_file_error(path: Path, option: str = "--out") -> str | None:
     if why := _probe_writable(parent):
         return f"{option}: cannot write in {parent} ({why})"
     return None
+
+
+def sets_gains(mission_file: Path | None) -> bool:
+    """The ``--mission`` file (already loaded and validated) has a ``[gains]`` table of its
+    own: `run`, `montecarlo` and `tune` then start from its gains, not a gain set's."""
+    if mission_file is None:
+        return False
+    return "gains" in tomllib.loads(mission_file.read_text(encoding="utf-8"))

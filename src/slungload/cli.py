@@ -15,7 +15,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from slungload._cli_options import ModelOption, model_error, out_dir_error
+from slungload._cli_options import ModelOption, model_error, out_dir_error, sets_gains
 from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
 
 app = typer.Typer(
@@ -66,11 +66,8 @@ def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model
     """The mission with the gains to fly, and the gain set's name for the record."""
     from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
 
-    if spec is None and mission_file is not None:
-        import tomllib
-
-        if "gains" in tomllib.loads(mission_file.read_text(encoding="utf-8")):
-            return m, f"mission file {mission_file}"
+    if spec is None and sets_gains(mission_file):
+        return m, f"mission file {mission_file}"
     name = spec if spec is not None else DEFAULT_FOR_MODEL.get(model, "paper")
     try:
         return with_gains(m, load_gain_set(name)), name

@@ -786,9 +786,7 @@ class Mission(BaseModel):
                     f"axis, where the run would be stopped as diverged (got {_fmt_num(far)} m"
                     + (", cable.length above it included)" if margin else ")"),
                 )
-        flown = self.pull.duration + self.transport.duration + self.transport.hold
-        if self.integration.stop_time > 0.0:
-            flown = min(flown, self.integration.stop_time)
+        flown = self.longest_flight_s
         periods = flown / self.integration.control_period
         if periods > MAX_CONTROL_PERIODS:
             raise _cross_error(
@@ -810,6 +808,15 @@ class Mission(BaseModel):
                     f"(got {_fmt_num(duration)})",
                 )
         return self
+
+    @property
+    def longest_flight_s(self) -> float:
+        """The longest a flight of this mission lasts (s): pull, transport and hold, or
+        ``integration.stop_time`` if that comes first."""
+        total = self.pull.duration + self.transport.duration + self.transport.hold
+        if self.integration.stop_time > 0.0:
+            total = min(total, self.integration.stop_time)
+        return total
 
     def with_updates(self, dotted: Mapping[str, object]) -> Mission:
         """A copy with the given dotted-path values replaced, validated again.

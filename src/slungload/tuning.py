@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -58,7 +57,8 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from slungload._cli_options import ModelOption, model_error
+from slungload._checks import is_int
+from slungload._cli_options import ModelOption, model_error, sets_gains
 from slungload.config import Gains, Mission, MissionError, PullGains, TransportGains
 
 __all__ = [
@@ -456,8 +456,9 @@ def tune(
     and pays for the excess of its errors over the paper's bounds
     (:func:`robust_objective`).
     """
-    if not isinstance(mission, Mission):
-        raise TypeError(f"mission: must be a slungload Mission (got {type(mission).__name__})")
+    from slungload.simulation.mission import fly, require_mission
+
+    require_mission(mission, "mission")
     if start is not None and not isinstance(start, Gains):
         raise TypeError(f"start: must be a Gains or None (got {type(start).__name__})")
     if progress is not None and not callable(progress):
@@ -470,7 +471,7 @@ def tune(
         ("robust_seed", robust_seed),
         ("seed", seed),
     ):  # whole numbers: 2.9 evaluations would be cut to 2 without a word
-        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        if not is_int(value):
             raise TypeError(f"{name}: must be an int (got {value!r})")
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
@@ -485,7 +486,6 @@ def tune(
     if nominal_bounds and not robust:
         raise ValueError("nominal_bounds: needs robust > 0 (nominal tuning has no bounds)")
     from slungload.gainsets import with_gains
-    from slungload.simulation.mission import fly
 
     t0 = time.perf_counter()
     start_gains = start if start is not None else mission.gains
@@ -780,11 +780,7 @@ def tune_command(
         m = load_mission(mission) if mission is not None else default_mission()
     except MissionError as e:
         _fail(f"--mission: {e}")
-    if (
-        start is None
-        and mission is not None
-        and "gains" in tomllib.loads(mission.read_text(encoding="utf-8"))
-    ):
+    if start is None and sets_gains(mission):
         g = m.gains  # as `slungload run` flies a mission file's own gains
     else:
         g = _load_start(start or "paper")

@@ -69,6 +69,10 @@ class Observation:
         return d / np.linalg.norm(d)
 
 
+class InvalidCommand(ValueError):
+    """A :class:`Command` built with fields that are not finite numbers of their shape."""
+
+
 @dataclass(frozen=True)
 class Command:
     """What a controller returns: either ``rotor_speeds`` (rad/s, 4, in the rotor order
@@ -83,9 +87,9 @@ class Command:
         has_w = self.rotor_speeds is not None
         has_wrench = self.thrust is not None or self.torque is not None
         if has_w == has_wrench:
-            raise ValueError("Command: give either rotor_speeds, or thrust and torque")
+            raise InvalidCommand("Command: give either rotor_speeds, or thrust and torque")
         if has_wrench and (self.thrust is None or self.torque is None):
-            raise ValueError("Command: thrust and torque go together")
+            raise InvalidCommand("Command: thrust and torque go together")
         if has_w:
             _finite("rotor_speeds", self.rotor_speeds, (4,), "rad/s")
         if has_wrench:
@@ -97,16 +101,16 @@ def _finite(name: str, value: Any, shape: tuple[int, ...], unit: str) -> None:
     """Refuse a command field that is not real numbers of ``shape``, all finite: a NaN
     command would fly on as a state of NaN."""
     what = "a number" if shape == () else f"{shape[0]} numbers"
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"Command.{name}: must be {what} ({unit}), got {value!r}") from None
-    if a.shape != shape:
-        raise ValueError(f"Command.{name}: must have shape {shape} (got {a.shape})")
-    if isinstance(value, str) or np.asarray(value).dtype.kind not in "iuf":
-        raise ValueError(f"Command.{name}: must be {what} ({unit}), got {value!r}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"Command.{name}: must be finite ({unit}), got {a}")
+    try:  # strings, None or mixed lists give a non-numeric dtype, ragged ones an error
+        raw = np.asarray(value)
+    except ValueError:
+        raw = np.asarray(None)
+    if raw.dtype.kind not in "iuf":
+        raise InvalidCommand(f"Command.{name}: must be {what} ({unit}), got {value!r}")
+    if raw.shape != shape:
+        raise InvalidCommand(f"Command.{name}: must have shape {shape} (got {raw.shape})")
+    if not np.all(np.isfinite(raw)):
+        raise InvalidCommand(f"Command.{name}: must be finite ({unit}), got {raw}")
 
 
 @runtime_checkable

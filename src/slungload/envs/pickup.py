@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from slungload._checks import is_int, is_real
 from slungload.config import Mission, default_mission
 from slungload.controllers.interface import Command
 from slungload.models import layout as ly
@@ -67,11 +68,9 @@ class EnvOptions(TypedDict, total=False):
 
 
 def _real(value: Any) -> float:
-    """``value`` as a float if it is a real number (not a bool or a string), else NaN, which
-    every range check refuses."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        return math.nan
-    return float(value)
+    """``value`` as a float if it is a real number (:func:`slungload._checks.is_real`), else
+    NaN, which every range check refuses."""
+    return float(value) if is_real(value) else math.nan
 
 
 def _action(action: Any) -> np.ndarray:
@@ -197,14 +196,16 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"model: must be 'design' or 'os4' (got {model!r})")
         if action_mode not in ("wrench", "rotors"):
             raise ValueError(f"action_mode: must be 'wrench' or 'rotors' (got {action_mode!r})")
-        if isinstance(frame_skip, bool) or not isinstance(frame_skip, int | np.integer):
+        if not is_int(frame_skip):
             raise TypeError(f"frame_skip: must be an int (got {frame_skip!r})")
         if frame_skip < 1:
             raise ValueError(f"frame_skip: must be >= 1 (got {frame_skip})")
         if horizon_s is not None and not _real(horizon_s) > 0.0:
             raise ValueError(f"horizon_s: must be > 0 s or None (got {horizon_s!r})")
-        m0 = default_mission() if mission is None else mission
-        L = m0.cable.length if isinstance(m0, Mission) else math.inf
+        self.mission = default_mission() if mission is None else mission
+        if not isinstance(self.mission, Mission):
+            raise TypeError(f"mission: must be a slungload Mission (got {type(mission)})")
+        L = self.mission.cable.length
         if not 0.0 <= _real(init_noise_m) < L:
             raise ValueError(
                 f"init_noise_m: must be >= 0 m and below cable.length = {L:g} m "
@@ -222,9 +223,6 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"render_mode: must be None (got {render_mode!r}); "
                 "use `slungload animate RUN_DIR` to render a flight's log"
             )
-        self.mission = default_mission() if mission is None else mission
-        if not isinstance(self.mission, Mission):
-            raise TypeError(f"mission: must be a slungload Mission (got {type(mission)})")
         periods = round(
             (self.mission.pull.duration + self.mission.transport.duration)
             / self.mission.integration.control_period
@@ -276,7 +274,10 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
     # --- actions ------------------------------------------------------------------
     def action_to_input(self, action: np.ndarray) -> np.ndarray:
         """The kernel input (layout ``U_*``; rotor speeds in rad/s) of an action."""
-        a = _action(action)
+        return self._input_of(_action(action))
+
+    def _input_of(self, a: np.ndarray) -> np.ndarray:
+        """:meth:`action_to_input` of an action :func:`_action` has checked and clipped."""
         if self.action_mode == "rotors":
             w = self._w_min + 0.5 * (a + 1.0) * (self._w_max - self._w_min)
             cmd = Command(rotor_speeds=w)
@@ -324,7 +325,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         if f is None:
             raise RuntimeError("PickUpTransportEnv.step: call reset() first")
         a = _action(action)
-        u = self.action_to_input(a)
+        u = self._input_of(a)
         failure = self._failed  # stepping on after a failure: still failed, nothing flown
         t_episode = self.episode_s - 1e-9  # (a period starting there is not flown)
         if not failure:

@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array, iterate
 
+from slungload._checks import is_int
 from slungload.envs.pickup import EnvOptions, PickUpTransportEnv
 
 
@@ -62,13 +63,11 @@ class PickUpTransportVectorEnv(VectorEnv):
         copy: bool = True,
         **env_options: Unpack[EnvOptions],
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+        if not is_int(num_envs):
             raise TypeError(f"num_envs: must be an int (got {num_envs!r})")
         if num_envs < 1:
             raise ValueError(f"num_envs: must be >= 1 (got {num_envs})")
-        if num_threads is not None and (
-            isinstance(num_threads, bool) or not isinstance(num_threads, int | np.integer)
-        ):
+        if num_threads is not None and not is_int(num_threads):
             raise TypeError(f"num_threads: must be an int or None (got {num_threads!r})")
         if num_threads is not None and num_threads < 1:
             raise ValueError(f"num_threads: must be >= 1 (got {num_threads})")

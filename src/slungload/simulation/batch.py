@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+from slungload._checks import is_int
 from slungload.config import Mission
 from slungload.simulation.mission import FlightResult, fly
 
@@ -43,7 +44,7 @@ def fly_batch(
     for i, p in enumerate(plants or ()):
         if p is not None and not isinstance(p, Mission):
             raise TypeError(f"plants[{i}]: must be a Mission or None (got {type(p).__name__})")
-    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)):
+    if jobs is not None and not is_int(jobs):
         raise TypeError(f"jobs: must be an int or None (got {jobs!r})")
     if jobs is None:
         jobs = os.cpu_count() or 1

@@ -208,10 +208,7 @@ def log_capacity(m: Mission) -> int:
     """Rows of log a flight of ``m`` can need: one per control period to the end of the
     mission or the stop time (``integration.stop_time``), whichever is first, plus
     rows around the events."""
-    total = m.pull.duration + m.transport.duration + m.transport.hold
-    if m.integration.stop_time > 0.0:
-        total = min(total, m.integration.stop_time)
-    return int(np.ceil(total / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
+    return int(np.ceil(m.longest_flight_s / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
 
 
 CONTROLLERS = {"mission": ly.CTRL_MISSION, "cut": ly.CTRL_CUT}
@@ -250,13 +247,23 @@ def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
     )
 
 
+def require_mission(value: object, name: str, optional: bool = False) -> None:
+    """Refuse an argument ``name`` that is not a :class:`Mission` (or, if ``optional``,
+    None) before anything is packed or flown."""
+    if isinstance(value, Mission) or (optional and value is None):
+        return
+    allowed = "a slungload Mission or None" if optional else "a slungload Mission"
+    raise TypeError(f"{name}: must be {allowed} (got {type(value).__name__})")
+
+
 def set_initial_state(
     a: dict[str, np.ndarray] | None,
     initial_state: tuple[np.ndarray, np.ndarray] | None,
     model: str,
 ) -> None:
     """Check ``initial_state = (x0, flags0)`` against the layouts of ``model`` (finite
-    state, flags of 0 and 1) and, with packed arrays ``a``, start the flight from it."""
+    state, flags of 0 and 1; None: the mission's own start) and, with packed arrays
+    ``a``, start the flight from it."""
     if initial_state is None:
         return
     try:
@@ -304,12 +311,9 @@ def fly(
     factors, OS4 settings), initial state, wind and motor fault the plant uses instead
     of ``m``'s, which the controller keeps as its model (mismatch studies).
     """
-    if not isinstance(m, Mission):
-        raise TypeError(f"m: must be a slungload Mission (got {type(m).__name__})")
-    if plant is not None and not isinstance(plant, Mission):
-        raise TypeError(f"plant: must be a slungload Mission or None (got {type(plant).__name__})")
-    if initial_state is not None:
-        set_initial_state(None, initial_state, model)  # checked before either path flies
+    require_mission(m, "m")
+    require_mission(plant, "plant", optional=True)
+    set_initial_state(None, initial_state, model)  # checked before either path flies
     if controller == "mission" and m.controller.name != "paper":
         # a controller of the interface (controllers.interface), flown period by period
         from slungload.controllers.registry import make_controller

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from slungload._checks import is_real
 from slungload.config import Mission
 from slungload.models import layout as ly
 from slungload.models.sensors import measure, start_sensors
@@ -38,7 +39,7 @@ def fly_reference(
     tolerance makes the solver's step control never converge). Raises
     :class:`ReferenceSolverError` naming the time if the solver fails."""
     for name, value, high in (("rtol", rtol, 1.0), ("atol", atol, math.inf)):
-        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        if not is_real(value):
             raise TypeError(f"{name}: must be a number (got {value!r})")
         if not (0.0 < value < high and math.isfinite(value)):
             rng = "(0, 1)" if high == 1.0 else "> 0 and finite"

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from slungload._checks import is_int
 from slungload._jit import njit_noalloc
 from slungload.config import Mission
 from slungload.models import layout as ly
@@ -33,6 +34,7 @@ from slungload.simulation.mission import (
     build_result,
     new_log,
     pack,
+    require_mission,
     set_initial_state,
 )
 from slungload.trajectories import evaluate
@@ -243,7 +245,7 @@ class Flight:
         Stops early at the flight's end, at ``t_stop`` (s; before a period starting
         there), or after a period that leaves the quadrotor below ``z_floor`` (m) or,
         with ``upright``, tilted past 90°."""
-        if isinstance(periods, bool) or not isinstance(periods, int | np.integer) or periods < 0:
+        if not is_int(periods) or periods < 0:
             raise ValueError(f"periods: must be a whole number >= 0 (got {periods!r})")
         u = np.ascontiguousarray(u, dtype=float)
         if u.shape != (ly.NU,):  # (the compiled period reads it unchecked)
@@ -317,15 +319,13 @@ class ControllerError(ValueError):
 def _command(controller: Any, obs: Any) -> Any:
     """``controller.command(obs)``, checked: a :class:`ControllerError` names the time,
     the phase and what was wrong, instead of a state of NaN further on."""
-    from slungload.controllers.interface import Command
+    from slungload.controllers.interface import Command, InvalidCommand
 
     where = f"{type(controller).__name__}.command at t = {obs.t:.6f} s ({obs.phase} phase)"
     try:
         cmd = controller.command(obs)
-    except ValueError as e:  # an invalid Command built inside the controller
-        if str(e).startswith("Command"):
-            raise ControllerError(f"{where}: {e}") from e
-        raise
+    except InvalidCommand as e:  # built inside the controller; its own errors pass through
+        raise ControllerError(f"{where}: {e}") from e
     if not isinstance(cmd, Command):
         raise ControllerError(f"{where}: returned {type(cmd).__name__}, not a Command")
     return cmd
@@ -344,9 +344,8 @@ def fly_with(
     :func:`slungload.fly`; the log's Lyapunov columns are NaN (the controller's own)."""
     if not callable(getattr(controller, "command", None)):
         raise TypeError("controller: needs a method command(obs) -> Command")
-    for name, value in (("mission", mission), ("plant", plant)):
-        if not isinstance(value, Mission) and not (name == "plant" and value is None):
-            raise TypeError(f"{name}: must be a slungload Mission (got {type(value).__name__})")
+    require_mission(mission, "mission")
+    require_mission(plant, "plant", optional=True)
     f = Flight(mission, model, plant, initial_state)
     if callable(getattr(controller, "reset", None)):
         controller.reset(mission)

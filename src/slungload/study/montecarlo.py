@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from slungload._checks import is_int
 from slungload.config import Mission, MissionError, mission_to_toml
 
 #: Version of the row layout written to the checkpoint and tables.
@@ -536,6 +537,8 @@ def run_study(
         raise ValueError(f"backend: must be local or dask (got {backend!r})")
     if backend == "dask" and not scheduler:
         raise ValueError("scheduler: the dask backend needs --scheduler ADDRESS")
+    if jobs is not None and (not is_int(jobs) or jobs < 1):
+        raise ValueError(f"jobs: must be an int >= 1 or None (got {jobs!r})")  # as fly_batch
     jobs = jobs or os.cpu_count() or 1
     # the cluster first: a scheduler that does not answer leaves no study behind
     client = connect(scheduler or "") if backend == "dask" else None
