@@ -279,6 +279,28 @@ def test_with_updates_validates_again() -> None:
         m.with_updates({"nosuch.key": 1.0})
 
 
+def test_with_updates_merges_a_partial_section() -> None:
+    """A section given as a mapping changes only the keys it names, at any depth; the
+    other keys keep this mission's values, not the defaults."""
+    m = default_mission().with_updates(
+        {"load.drag_area": 0.01, "montecarlo.wind_speed.high": 4.0, "controller.options": {}}
+    )
+    u = m.with_updates({"load": {"mass": 0.3}, "montecarlo": {"wind_speed": {"low": 1.0}}})
+    assert u.load.mass == 0.3 and u.load.drag_area == 0.01
+    ws = u.montecarlo.wind_speed
+    assert (ws.kind, ws.low, ws.high) == ("uniform", 1.0, 4.0)
+    assert u.cable == m.cable  # sections not named are untouched
+    # a free table is a value, replaced whole
+    b = m.with_updates({"controller.name": "sreenath-lee-kumar", "controller.options": {"a": 1.0}})
+    assert b.with_updates({"controller.options": {"b": 2.0}}).controller.options == {"b": 2.0}
+    with pytest.raises(MissionError, match=r"load\.foo"):
+        m.with_updates({"load": {"foo": 1.0}})
+    with pytest.raises(MissionError, match=r"load: is a section"):
+        m.with_updates({"load": 0.3})
+    with pytest.raises(MissionError, match=r"update: load\.mass: unknown section"):
+        m.with_updates({"load.mass.x": 1.0})
+
+
 # ------------------------------------------------------------------------- errors
 
 

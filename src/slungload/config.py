@@ -821,28 +821,48 @@ class Mission(BaseModel):
     def with_updates(self, dotted: Mapping[str, object]) -> Mission:
         """A copy with the given dotted-path values replaced, validated again.
 
-        Example: ``m.with_updates({"load.mass": 0.2, "gains.pull.k_p": 30.0})``.
-        Raises :class:`MissionError` for an unknown path or an invalid value.
+        Example: ``m.with_updates({"load.mass": 0.2, "gains.pull.k_p": 30.0})``. A
+        section given as a mapping updates only the keys it names, at any depth:
+        ``{"load": {"mass": 0.2}}`` keeps the load's other values (a free table such as
+        ``controller.options`` is replaced whole). Raises :class:`MissionError` for an
+        unknown path or an invalid value.
         """
         data = self.model_dump(mode="python")
         for path, value in dotted.items():
             parts = path.split(".")
             node: Any = data
+            cls: Any = Mission
             for i, part in enumerate(parts[:-1]):
                 child = node.get(part) if isinstance(node, dict) else None
-                if not isinstance(child, dict):
+                if not isinstance(child, dict) or _section_class(cls, part) is None:
                     raise MissionError(f"update: {'.'.join(parts[: i + 1])}: unknown section")
-                node = child
-            if (
-                not isinstance(node, dict)
-                or parts[-1] not in node
-                or (isinstance(node[parts[-1]], dict) and not isinstance(value, Mapping))
-            ):
-                if isinstance(node, dict) and isinstance(node.get(parts[-1]), dict):
-                    raise MissionError(f"update: {path}: is a section; name a key inside it")
+                node, cls = child, _section_class(cls, part)
+            key = parts[-1]
+            if key not in node:
                 raise MissionError(f"update: {path}: unknown key")
-            node[parts[-1]] = value
+            section = _section_class(cls, key)
+            if section is not None and not isinstance(value, Mapping):
+                raise MissionError(f"update: {path}: is a section; name a key inside it")
+            node[key] = _merged(node[key], value, section)
         return mission_from_dict(data, source="update")
+
+
+def _section_class(cls: Any, key: str) -> Any:
+    """The model class of section ``key`` of model ``cls``, or None for a plain value."""
+    field = cls.model_fields.get(key)
+    ann = getattr(field, "annotation", None)
+    return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+
+
+def _merged(current: Any, value: Any, section: Any) -> Any:
+    """``value`` laid over ``current``: key by key for a section (model class
+    ``section``), whole for anything else. Unknown keys are kept for validation to name."""
+    if section is None or not isinstance(value, Mapping) or not isinstance(current, dict):
+        return value
+    out = dict(current)
+    for k, v in value.items():
+        out[k] = _merged(out[k], v, _section_class(section, k)) if k in out else v
+    return out
 
 
 # ------------------------------------------------------------------ error messages
