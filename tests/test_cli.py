@@ -369,6 +369,22 @@ def test_no_figures_writes_no_figures(edited_run):
     assert not list(d.rglob("*.png"))
 
 
+def test_no_figures_removes_an_earlier_runs_figures(tmp_path):
+    """--no-figures into an earlier run's directory: its figures, which would contradict
+    the new run's data, are removed; other files stay."""
+    from slungload.analysis.figures import FIGURE_FILES
+
+    figs = tmp_path / "figures"
+    figs.mkdir()
+    for name in FIGURE_FILES.values():
+        (figs / name).write_bytes(b"old")
+    (figs / "notes.txt").write_text("mine", encoding="utf-8")
+    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in figs.iterdir()) == ["notes.txt"]
+    assert (tmp_path / "metrics.json").is_file()
+
+
 def test_heavier_load_changes_the_flight(edited_run, default_run):
     # the edited value reaches the simulation, not only mission.toml
     a = read_timeseries_csv(default_run[1] / "timeseries.csv")

@@ -175,7 +175,7 @@ def run(
 
     # Imported here so that `slungload mission` and input errors stay instant.
     from slungload._progress import progress_bar
-    from slungload.analysis.figures import write_figures
+    from slungload.analysis.figures import remove_figures, write_figures
     from slungload.analysis.io import (
         atomic_write_text,
         prepare_output_dir,
@@ -206,6 +206,8 @@ def run(
     if not no_figures:
         hover = metrics["pull"]["hover_rotor_speed_rad_s"]
         write_figures(ts, d / "figures", label=f"{model} model", hover_speed=hover)
+    else:  # an earlier run's figures in this directory would contradict this run
+        remove_figures(d / "figures")
     out.print(summary_table(metrics))
     out.print(
         f"wrote {d}/ (metrics.json, timeseries.csv, mission.toml"

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from mpl_toolkits.mplot3d import Axes3D  # noqa: E402, F401  (registers the 3d p
 
 from slungload.analysis.io import atomic_write_bytes  # noqa: E402
 
-__all__ = ["FIGURE_FILES", "write_figures"]
+__all__ = ["FIGURE_FILES", "remove_figures", "write_figures"]
 
 #: Figure number -> file name written by :func:`write_figures`.
 FIGURE_FILES: dict[int, str] = {
@@ -423,7 +423,16 @@ def write_figures(
             plt.close(fig)
         written.append(path)
     # an earlier run's figure that this run has no data for would contradict it
-    for name in FIGURE_FILES.values():
-        if out / name not in written:
-            (out / name).unlink(missing_ok=True)
+    remove_figures(out, keep=written)
     return written
+
+
+def remove_figures(outdir: str | os.PathLike[str], keep: Iterable[Path] = ()) -> None:
+    """Remove the figure files of :data:`FIGURE_FILES` from ``outdir`` but those in
+    ``keep``: an earlier run's figures, which would contradict a new run's data. Other
+    files are left alone."""
+    out = Path(outdir)
+    kept = set(keep)
+    for name in FIGURE_FILES.values():
+        if out / name not in kept:
+            (out / name).unlink(missing_ok=True)
