@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -162,7 +161,9 @@ def test_csv_empty_time_series(tmp_path: Path) -> None:
     assert all(v.size == 0 for v in back.values())
 
 
-def test_csv_fast_for_30k_rows(tmp_path: Path) -> None:
+def test_csv_30k_rows_take_the_fast_parser(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run's log (30k rows, NaN runs, labels) is read by the fast parser, bit-exact;
+    its speed is the business of benchmarks, not of this test."""
     n = 30_000
     rng = np.random.default_rng(1)
     ts = {c: rng.standard_normal(n) for c in TIMESERIES_COLUMNS}
@@ -171,12 +172,43 @@ def test_csv_fast_for_30k_rows(tmp_path: Path) -> None:
     ts["mode"] = np.ones(n, int)
     ts["load_on_ground"] = np.zeros(n, int)
     ts["psi_L"][::3] = np.nan
-    start = time.perf_counter()
     write_timeseries_csv(ts, tmp_path / "big.csv")
-    elapsed = time.perf_counter() - start
-    assert elapsed < 2.0, elapsed  # ~0.2 s on a normal machine; generous for CI
+
+    def no_slow_path(*args: object) -> None:
+        raise AssertionError("the slow parser was used")
+
+    monkeypatch.setattr(sio, "_read_body_slow", no_slow_path)
     back = read_timeseries_csv(tmp_path / "big.csv")
     assert_same_bits(back["psi_L"], ts["psi_L"])
+    np.testing.assert_array_equal(back["phase"], ts["phase"])
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("x_Q", "true", "non-numeric value in column 'x_Q'"),
+        ("x_Q", "null", "non-numeric value in column 'x_Q'"),
+        ("x_Q", "false", "non-numeric value in column 'x_Q'"),
+        ("phase", "7", r"column 'phase' has unknown codes \[7\]"),
+        ("mode", "-1", r"column 'mode' has unknown codes \[-1\]"),
+        ("load_on_ground", "2", "column 'load_on_ground' must be 0 or 1"),
+    ],
+)
+def test_csv_reader_refuses_what_the_writer_would_not_write(
+    tmp_path: Path, codec: str, field: str, value: str, message: str
+) -> None:
+    """JSON's words in a number column, and codes the writer refuses, are errors on both
+    parsers (the fast one had read null as NaN, true as 1 and any integer as a phase)."""
+    path = tmp_path / "ts.csv"
+    write_timeseries_csv(make_timeseries(), path)
+    lines = path.read_text().splitlines()
+    j = lines[0].split(",").index(field)
+    row = lines[2].split(",")
+    row[j] = value
+    lines[2] = ",".join(row)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=message):
+        read_timeseries_csv(path)
 
 
 # ----------------------------------------------------------------------------------------

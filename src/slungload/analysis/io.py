@@ -25,6 +25,7 @@ import io
 import json
 import math
 import os
+import re
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -216,19 +217,30 @@ def _int_codes(name: str, values: np.ndarray) -> np.ndarray:
     raise ValueError(f"column {name!r} must hold integer codes, got dtype {arr.dtype}")
 
 
-def _coded_strings(name: str, values: np.ndarray) -> list[str]:
-    codes = _int_codes(name, values)
+def _code_error(name: str, codes: np.ndarray) -> str | None:
+    """Why the integer ``codes`` of column ``name`` are not ones the log can hold (the
+    writer and the reader both check), or None."""
     labels = _LABEL_COLUMNS.get(name)
     if labels is None:  # load_on_ground
         if codes.size and not np.all((codes == 0) | (codes == 1)):
-            raise ValueError(f"column {name!r} must be 0 or 1")
-        return list(map(str, codes.tolist()))
+            return f"column {name!r} must be 0 or 1"
+        return None
     bad = ~np.isin(codes, list(labels))
     if np.any(bad):
-        raise ValueError(
+        return (
             f"column {name!r} has unknown codes {sorted(set(codes[bad].tolist()))}; "
             f"expected {sorted(labels)}"
         )
+    return None
+
+
+def _coded_strings(name: str, values: np.ndarray) -> list[str]:
+    codes = _int_codes(name, values)
+    if msg := _code_error(name, codes):
+        raise ValueError(msg)
+    labels = _LABEL_COLUMNS.get(name)
+    if labels is None:
+        return list(map(str, codes.tolist()))
     return [labels[c] for c in codes.tolist()]
 
 
@@ -287,6 +299,8 @@ def _parse_float(name: str, fields: list[str]) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
+_LETTER = re.compile(r"[A-DF-Za-df-z]")
+
 _LABEL_TOKENS: tuple[tuple[str, str], ...] = tuple(
     (label, str(code)) for labels in _LABEL_COLUMNS.values() for code, label in labels.items()
 )
@@ -308,6 +322,10 @@ def _read_body_fast(body: str, header: list[str]) -> dict[str, np.ndarray] | Non
     text = "[[" + body.replace("\n", "],[") + "]]"
     for label, code in _LABEL_TOKENS:
         text = text.replace(label, code)
+    # the writer's numbers use no letter but the exponent's and inf: JSON's own words
+    # (true, null, NaN, ...) would parse here but not as the writer's numbers
+    if _LETTER.search(text.replace("inf", "")):
+        return None
     # empty fields -> NaN (the second ",," pass catches runs like ",,,")
     text = text.replace("[,", "[NaN,").replace(",]", ",NaN]")
     text = text.replace(",,", ",NaN,").replace(",,", ",NaN,").replace("inf", "Infinity")
@@ -351,8 +369,15 @@ def read_timeseries_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
             for name in header
         }
     fast = _read_body_fast(body, header)
-    if fast is not None:
-        return fast
+    out = fast if fast is not None else _read_body_slow(path, body, header)
+    for name in _INT_COLUMNS:
+        if name in out and (msg := _code_error(name, out[name])):
+            raise ValueError(f"{path}: {msg}")
+    return out
+
+
+def _read_body_slow(path: object, body: str, header: list[str]) -> dict[str, np.ndarray]:
+    """The rows parsed field by field, with a precise error for what does not parse."""
     rows = [line.split(",") for line in body.splitlines() if line.strip()]
     ncol = len(header)
     for i, row in enumerate(rows):
