@@ -372,6 +372,8 @@ def test_cli_tunes_and_writes_a_gain_file(tmp_path, short_mission_file):
         "4",
         "--seed",
         "1",
+        "--start",
+        "paper",
         "--out",
         str(out),
     )
@@ -381,6 +383,16 @@ def test_cli_tunes_and_writes_a_gain_file(tmp_path, short_mission_file):
     assert "objective" in r.stdout and str(out.name) in r.stdout
     head = out.read_text()
     assert "seed: 1" in head and "evaluations: 4" in head and "phase: pull" in head
+    # the file says how to tune it again, and that command gives the same gains
+    import shlex
+
+    (line,) = [x for x in head.splitlines() if x.startswith("# repeat with: ")]
+    cmd = shlex.split(line.removeprefix("# repeat with: "))
+    assert cmd[:2] == ["slungload", "tune"] and "--start" in cmd and "--max-evals" in cmd
+    again = tmp_path / "again.toml"
+    r2 = _invoke(*cmd[2:], "--out", str(again), "--quiet")
+    assert r2.exit_code == 0, r2.output
+    assert load_gains(again) == g
 
 
 def test_cli_robust_tuning_writes_how_it_was_tuned(tmp_path, short_mission_file):
@@ -394,6 +406,7 @@ def test_cli_robust_tuning_writes_how_it_was_tuned(tmp_path, short_mission_file)
     assert "robust: success on 2 sampled plants" in " ".join(r.stdout.split())
     head = out.read_text()
     assert "flew 2 sampled plants" in head and "seed 4" in head and "nominal bounds" in head
+    assert "--robust 2 --robust-seed 4 --nominal-bounds" in head
     assert load_mission(out).gains == load_gains(out)
 
 

@@ -46,6 +46,7 @@ see (another study seed, ``slungload montecarlo``).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -67,6 +68,7 @@ __all__ = [
     "TuneResult",
     "fail_penalty",
     "objective",
+    "repeat_command",
     "tune",
     "tune_command",
     "write_gain_file",
@@ -162,6 +164,7 @@ class TuneResult:
     robust_start: dict[str, Any] | None = None
     robust_best: dict[str, Any] | None = None
     nominal_bounds: bool = False  # robust: the nominal mission's errors were bounded too
+    max_evals: int = 0  # the evaluation budget per tuned phase that was asked for
 
     @property
     def improvement(self) -> float:
@@ -557,6 +560,7 @@ def tune(
         robust_start=robust_start,
         robust_best=robust_best,
         nominal_bounds=bool(nominal_bounds),
+        max_evals=int(max_evals),
     )
 
 
@@ -576,8 +580,32 @@ def _mm(x: Any) -> str:
     return "-" if x is None else f"{1e3 * float(x):.4g} mm"
 
 
-def gain_file_header(result: TuneResult, mission_source: str | None = None) -> str:
-    """The comment block of a tuned gain file: how the gains were obtained."""
+def repeat_command(
+    result: TuneResult, mission: str | os.PathLike[str] | None, start: str | None
+) -> str:
+    """The ``slungload tune`` command line that repeats ``result``: ``mission`` the
+    mission file (None: the paper's), ``start`` the ``--start`` given (None: the
+    default). The wall time aside, the same command gives the same gains."""
+    import shlex
+
+    cmd = ["slungload", "tune", "--model", result.model, "--phase", result.phase]
+    if mission is not None:
+        cmd += ["--mission", os.fspath(mission)]
+    if start is not None:
+        cmd += ["--start", start]
+    cmd += ["--max-evals", str(result.max_evals), "--seed", str(result.seed)]
+    if result.robust:
+        cmd += ["--robust", str(result.robust), "--robust-seed", str(result.robust_seed)]
+        if result.nominal_bounds:
+            cmd.append("--nominal-bounds")
+    return shlex.join(cmd)
+
+
+def gain_file_header(
+    result: TuneResult, mission_source: str | None = None, command: str | None = None
+) -> str:
+    """The comment block of a tuned gain file: how the gains were obtained, and
+    ``command`` (:func:`repeat_command`) to obtain them again."""
     date = datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     lines = [
         f"slungload {_version()} tuned gain set ({date})",
@@ -612,6 +640,8 @@ def gain_file_header(result: TuneResult, mission_source: str | None = None) -> s
             )
     if mission_source:
         lines.append(f"mission: {mission_source}")
+    if command:
+        lines.append(f"repeat with: {command}")
     lines.append(
         "Use with: slungload run --gains FILE (or --mission FILE: the other sections default)"
     )
@@ -619,14 +649,19 @@ def gain_file_header(result: TuneResult, mission_source: str | None = None) -> s
 
 
 def write_gain_file(
-    result: TuneResult, path: str | Path, mission_source: str | None = None
+    result: TuneResult,
+    path: str | Path,
+    mission_source: str | None = None,
+    command: str | None = None,
 ) -> Path:
-    """Write ``result.gains`` as a commented ``[gains]`` TOML file, atomically."""
+    """Write ``result.gains`` as a commented ``[gains]`` TOML file, atomically
+    (:func:`gain_file_header` says how they were obtained)."""
     from slungload.analysis.io import atomic_write_text
     from slungload.config import gains_to_toml
 
     return atomic_write_text(
-        path, gains_to_toml(result.gains, header=gain_file_header(result, mission_source))
+        path,
+        gains_to_toml(result.gains, header=gain_file_header(result, mission_source, command)),
     )
 
 
@@ -810,7 +845,7 @@ def tune_command(
             _fail(f"--robust: {msg.removeprefix('robust: ')}" if msg.startswith("robust") else msg)
             raise  # unreachable
     source = str(mission) if mission is not None else "the paper's (default)"
-    write_gain_file(result, out, mission_source=source)
+    write_gain_file(result, out, source, repeat_command(result, mission, start))
     o = Console()
     o.print(_summary(result, out))
     o.print(
