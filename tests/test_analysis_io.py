@@ -216,6 +216,23 @@ def test_csv_reader_refuses_what_the_writer_would_not_write(
 # ----------------------------------------------------------------------------------------
 
 
+def test_atomic_write_through_a_symlink_keeps_the_link(tmp_path: Path) -> None:
+    """Writing to a link replaces the file it points to (atomically, beside it), and the
+    link stays a link; a dangling link gets its target created."""
+    store = tmp_path / "store"
+    store.mkdir()
+    (store / "metrics.json").write_text("old")
+    link = tmp_path / "metrics.json"
+    link.symlink_to(store / "metrics.json")
+    assert atomic_write_text(link, "new") == link
+    assert link.is_symlink() and (store / "metrics.json").read_text() == "new"
+    assert sorted(p.name for p in store.iterdir()) == ["metrics.json"]
+    dangling = tmp_path / "later.txt"
+    dangling.symlink_to(store / "later.txt")
+    atomic_write_text(dangling, "made")
+    assert dangling.is_symlink() and (store / "later.txt").read_text() == "made"
+
+
 def test_atomic_write_creates_and_replaces(tmp_path: Path) -> None:
     p = tmp_path / "f.txt"
     atomic_write_text(p, "one\n")

@@ -131,16 +131,18 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     crosses a file system), which is flushed, fsync'ed and then moved over ``path`` with
     :func:`os.replace`.  Until that rename an existing ``path`` is untouched; if anything
     fails the temporary file is removed and the exception propagates.  The new file gets
-    the permissions of the file it replaces, or ``0o666 & ~umask`` for a new file.
+    the permissions of the file it replaces, or ``0o666 & ~umask`` for a new file. A
+    symbolic link stays a link: the file it points to is the one replaced.
     """
     path = Path(path)
     data = bytes(data)
-    directory = path.parent
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    directory = target.parent
     try:
-        mode = path.stat().st_mode & 0o7777
+        mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         mode = 0o666 & ~_UMASK
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     tmp = Path(tmp_name)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -148,7 +150,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, mode)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         try:
             tmp.unlink()
