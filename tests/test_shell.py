@@ -126,3 +126,51 @@ def test_no_bar_when_quiet_or_not_a_terminal_and_the_notice_unless_quiet(monkeyp
     with progress_bar(con, "flying", 1.0, quiet=True) as up:
         assert up is None
     assert buf.getvalue() == ""
+
+
+SIGTERM_SCRIPT = """
+import os, signal, sys, time
+from pathlib import Path
+from slungload.analysis.io import atomic_output
+if sys.argv[2] == "handler":
+    from slungload._cli_options import exit_on_sigterm
+    exit_on_sigterm()
+with atomic_output(Path(sys.argv[1])) as tmp:
+    tmp.write_bytes(b"half a video")
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(30)
+"""
+
+
+def test_sigterm_during_an_atomic_write_leaves_no_temporary_file(tmp_path):
+    """With the commands' handler, SIGTERM mid-write exits 143 and removes the temporary
+    file, the old output untouched; without it (Python's default) the file stays."""
+    import subprocess
+
+    for mode, code, left in (("handler", 143, 1), ("default", -15, 2)):
+        d = tmp_path / mode
+        d.mkdir()
+        (d / "flight.mp4").write_bytes(b"old")
+        r = subprocess.run(
+            [sys.executable, "-c", SIGTERM_SCRIPT, str(d / "flight.mp4"), mode],
+            capture_output=True, timeout=120,
+        )  # fmt: skip
+        assert r.returncode == code, r.stderr
+        assert len(list(d.iterdir())) == left
+        assert (d / "flight.mp4").read_bytes() == b"old"
+
+
+def test_a_terminated_study_exits_143_with_the_resume_hint(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from slungload._cli_options import Terminated
+    from slungload.cli import app
+    from slungload.study import montecarlo
+
+    def stopped(*args: object, **kw: object) -> None:
+        raise Terminated(143)
+
+    monkeypatch.setattr(montecarlo, "run_study", stopped)
+    r = CliRunner().invoke(app, ["montecarlo", "--n", "2", "--out", str(tmp_path / "mc")])
+    assert r.exit_code == 143, r.output
+    assert "interrupted: finished runs are kept" in r.stderr

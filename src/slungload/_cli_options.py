@@ -81,3 +81,26 @@ def sets_gains(mission_file: Path | None) -> bool:
     if mission_file is None:
         return False
     return "gains" in tomllib.loads(mission_file.read_text(encoding="utf-8"))
+
+
+class Terminated(SystemExit):
+    """SIGTERM arrived (``kill``, a job scheduler's stop): raised in the main thread, so
+    that clean-ups run as after Ctrl-C. Exit code 143 (128 + SIGTERM)."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated(128 + signum)
+
+
+def exit_on_sigterm() -> None:
+    """Make SIGTERM raise :class:`Terminated` instead of killing the process where it
+    stands, which left the temporary file of an atomic write behind (and a Monte Carlo
+    study without its resume hint). Installed at the start of every command; a handler
+    that a host program set, or a call off the main thread, is left alone."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _raise_terminated)

@@ -37,8 +37,10 @@ EXIT_RUN_FAILED = 1
 def _housekeeping() -> None:
     # at the start of every command: the compile caches of earlier versions go
     # (slungload._numba_cache.prune_stale; never the one in use)
+    from slungload._cli_options import exit_on_sigterm
     from slungload._numba_cache import prune_stale
 
+    exit_on_sigterm()  # so that `kill` leaves no temporary file behind
     prune_stale()
 
 

@@ -27,15 +27,13 @@ before anything is written.
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import json
 import math
 import os
 import re
-import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -502,35 +500,6 @@ def plan_animation(
 # ----------------------------------------------------------------------------------------
 
 
-@contextlib.contextmanager
-def atomic_output(path: Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` (same suffix); move it over ``path`` on
-    success, remove it on any error.  For writers that want a file name, not bytes."""
-    from slungload.analysis.io import _UMASK, _fsync_dir
-
-    path = Path(path)
-    try:
-        mode = path.stat().st_mode & 0o7777
-    except FileNotFoundError:
-        mode = 0o666 & ~_UMASK
-    fd, name = tempfile.mkstemp(
-        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
-    )
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    _fsync_dir(path.parent)
-
-
 class _Scene:
     """The matplotlib figure of a run: static scene drawn once, moving artists updated."""
 
@@ -755,6 +724,8 @@ def render_animation(
     time spent) and ``bytes``.
     """
     from PIL import Image
+
+    from slungload.analysis.io import atomic_output
 
     start = time.perf_counter()
     times = frame_times(run.t, plan.fps, plan.speed)

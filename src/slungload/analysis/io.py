@@ -20,6 +20,7 @@ row-major, dimensionless); files written before they were added lack them, and
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
@@ -27,7 +28,7 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ __all__ = [
     "TIMESERIES_COLUMNS",
     "PHASE_LABELS",
     "MODE_LABELS",
+    "atomic_output",
     "atomic_write_bytes",
     "atomic_write_text",
     "write_timeseries_csv",
@@ -124,40 +126,46 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically and return the path.
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (same suffix, so a writer that picks its
+    format by the name still works); on success it is fsync'ed and moved over ``path``
+    with :func:`os.replace`, on any error (or SIGTERM, see :mod:`slungload.cli`) removed.
 
-    The bytes go to a temporary file in the same directory (so the final rename never
-    crosses a file system), which is flushed, fsync'ed and then moved over ``path`` with
-    :func:`os.replace`.  Until that rename an existing ``path`` is untouched; if anything
-    fails the temporary file is removed and the exception propagates.  The new file gets
-    the permissions of the file it replaces, or ``0o666 & ~umask`` for a new file. A
-    symbolic link stays a link: the file it points to is the one replaced.
+    Until that rename an existing ``path`` is untouched. The new file gets the
+    permissions of the file it replaces, or ``0o666 & ~umask`` for a new file. A symbolic
+    link stays a link: the file it points to is the one replaced.
     """
     path = Path(path)
-    data = bytes(data)
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    directory = target.parent
     try:
         mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         mode = 0o666 & ~_UMASK
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    tmp = Path(tmp_name)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
+        yield tmp
+        with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.chmod(tmp, mode)
         os.replace(tmp, target)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-        except FileNotFoundError:
-            pass
         raise
-    _fsync_dir(directory)
+    _fsync_dir(target.parent)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_output`) and return the path."""
+    path = Path(path)
+    data = bytes(data)
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(data)
     return path
 
 

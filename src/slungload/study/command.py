@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from slungload._cli_options import ModelOption, model_error
+from slungload._cli_options import ModelOption, Terminated, model_error
 
 
 def montecarlo_command(
@@ -103,13 +103,13 @@ def montecarlo_command(
     except SchedulerUnreachable as e:  # raised before anything is written
         _fail(str(e))
         raise  # unreachable
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated) as e:
         err.print(
             f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"
             " again to resume",
             highlight=False,
         )
-        raise typer.Exit(130) from None
+        raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
     s = write_outputs(study, rows, info, out_dir, figures=not no_figures)
     lo, hi = s["success_rate_ci95"]
     fe = s["errors_m"]["transport_final_load_error_m"]
