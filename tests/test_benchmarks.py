@@ -73,3 +73,17 @@ def test_profile_kernel_names_the_compiled_functions():
     assert shares.get("slungload.simulation.kernel.fly_loop", 0.0) > 5.0, out
     assert shares.get("slungload.models.plant.rhs_into", 0.0) > 2.0, out
     assert sum(shares.values()) <= 100.5
+
+
+def test_compile_cost_prints_the_generated_codes_cost():
+    out = _run("compile_cost.py", "--skip-mission", "--sizes", "20", "--split", "1", "2")
+    rows = [line.split() for line in out.splitlines() if line.strip().endswith("ns")]
+    # one row per (size, split): 20 statements in 1 and in 2 functions, each compiled
+    # for real in a child of its own (a positive time per statement)
+    assert [(r[0], r[1]) for r in rows] == [("20", "1"), ("20", "2")], out
+    assert all(float(r[r.index("ms") - 1]) > 0.0 for r in rows)
+    r = subprocess.run(
+        [sys.executable, str(BENCH / "compile_cost.py"), "--sizes", "0"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode != 0 and "--sizes: must be whole numbers >= 1" in r.stderr
