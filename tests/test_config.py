@@ -293,6 +293,7 @@ def test_with_updates_merges_a_partial_section() -> None:
     # a free table is a value, replaced whole
     b = m.with_updates({"controller.name": "sreenath-lee-kumar", "controller.options": {"a": 1.0}})
     assert b.with_updates({"controller.options": {"b": 2.0}}).controller.options == {"b": 2.0}
+    assert b.with_updates({"controller.options.a": 3.0}).controller.options == {"a": 3.0}
     with pytest.raises(MissionError, match=r"load\.foo"):
         m.with_updates({"load": {"foo": 1.0}})
     with pytest.raises(MissionError, match=r"load: is a section"):

@@ -834,7 +834,7 @@ class Mission(BaseModel):
             cls: Any = Mission
             for i, part in enumerate(parts[:-1]):
                 child = node.get(part) if isinstance(node, dict) else None
-                if not isinstance(child, dict) or _section_class(cls, part) is None:
+                if not isinstance(child, dict):
                     raise MissionError(f"update: {'.'.join(parts[: i + 1])}: unknown section")
                 node, cls = child, _section_class(cls, part)
             key = parts[-1]
@@ -848,7 +848,10 @@ class Mission(BaseModel):
 
 
 def _section_class(cls: Any, key: str) -> Any:
-    """The model class of section ``key`` of model ``cls``, or None for a plain value."""
+    """The model class of section ``key`` of model ``cls``, or None for a plain value
+    (or inside a free table, ``cls`` None)."""
+    if cls is None:
+        return None
     field = cls.model_fields.get(key)
     ann = getattr(field, "annotation", None)
     return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
