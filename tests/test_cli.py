@@ -135,7 +135,7 @@ def test_out_under_an_existing_file(tmp_path):
 
 @pytest.fixture(scope="module")
 def mission_text() -> str:
-    r = invoke("mission")
+    r = invoke("mission", "--model", "design")  # the paper's gains: the default mission
     assert r.exit_code == 0, r.output
     assert r.stderr == ""
     return r.stdout
@@ -146,6 +146,33 @@ def test_mission_prints_the_default_mission(mission_text, tmp_path):
     f = tmp_path / "m.toml"
     f.write_text(mission_text, encoding="utf-8")
     assert load_mission(f) == default_mission()
+
+
+def test_the_printed_mission_flies_as_the_plain_run(tmp_path):
+    """`slungload mission` writes the gains `run` flies on the model, so the file, run
+    unedited, flies exactly as `slungload run` does (it had the paper's gains, which
+    crash on OS4, the default model)."""
+    from slungload.gainsets import load_gain_set
+
+    r = invoke("mission")
+    assert r.exit_code == 0, r.output
+    assert r.stdout.startswith("# [gains]: os4-tuned-integral, what `slungload run --model os4`")
+    f = tmp_path / "my.toml"
+    f.write_text(r.stdout, encoding="utf-8")
+    assert load_mission(f).gains == load_gain_set("os4-tuned-integral")
+    assert load_mission(f).with_updates({"gains": {}}).load == default_mission().load
+    runs = {}
+    for name, extra in (("file", ["--mission", str(f)]), ("plain", [])):
+        d = tmp_path / name
+        rr = invoke("run", *extra, "--out", str(d), "--no-figures", "--quiet")
+        assert rr.exit_code == 0, rr.output
+        runs[name] = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    for phase in ("pull", "transport"):
+        assert runs["file"][phase] == runs["plain"][phase]
+    r = invoke("mission", "--gains", "paper")
+    assert r.exit_code == 0 and mission_from_dict(tomllib.loads(r.stdout)) == default_mission()
+    r = invoke("mission", "--model", "nosuch")
+    assert r.exit_code == 2 and r.stderr.startswith("error: --model: ")
 
 
 def test_mission_lists_every_section(mission_text):

@@ -235,9 +235,26 @@ def run(
 
 
 @app.command("mission")
-def mission_cmd() -> None:
-    """Print the full default mission (the paper's) as TOML, ready to edit."""
-    sys.stdout.write(mission_to_toml(default_mission()))
+def mission_cmd(
+    model: ModelOption = "os4",
+    gains: Annotated[
+        str | None,
+        typer.Option(
+            "--gains",
+            help="gain set to write into [gains]: a built-in name or a gain TOML file;"
+            " default: the one `slungload run` flies on --model",
+        ),
+    ] = None,
+) -> None:
+    """Print the full default mission (the paper's) as TOML, ready to edit, with the
+    gains `slungload run --model MODEL` flies, so that the file unedited flies as the
+    plain command does."""
+    if bad := model_error(model):
+        _fail(bad)
+    m, gain_set = _select_gains(default_mission(), None, gains, model)
+    about = "--gains" if gains is not None else f"what `slungload run --model {model}` flies"
+    sys.stdout.write(f"# [gains]: {gain_set}, {about}\n")
+    sys.stdout.write(mission_to_toml(m))
 
 
 def _register_commands() -> None:
