@@ -467,6 +467,28 @@ def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path
     _invoke("--mission", str(with_gains_file), "--out", out, "--quiet")
     _invoke("--mission", str(with_gains_file), "--start", "paper", "--out", out, "--quiet")
     _invoke("--mission", str(without), "--out", out, "--quiet")
+    _invoke("--mission", str(without), "--model", "design", "--out", out, "--quiet")
     paper = load_gain_set("paper").pull.k_p
-    assert paper != 30.0
-    assert [g.pull.k_p for g in seen] == [30.0, paper, paper]
+    best = load_gain_set("os4-tuned-integral").pull.k_p  # what run flies on OS4
+    assert len({30.0, paper, best}) == 3
+    assert [g.pull.k_p for g in seen] == [30.0, paper, best, paper]
+
+
+def test_tune_says_when_the_tuned_gains_still_do_not_fly(tmp_path):
+    """A lower objective is not a flight that works: the table shows each flight's
+    status, and a warning says so when the tuned gains crash (the paper's gains on OS4,
+    two evaluations of the pull gains, crash in the transport)."""
+    out = tmp_path / "g.toml"
+    r = _invoke(
+        "--start", "paper", "--phase", "pull", "--max-evals", "2", "--out", str(out), "--quiet"
+    )
+    assert r.exit_code == 0, r.output
+    row = [line for line in r.stdout.splitlines() if "status" in line]
+    assert row and row[0].split().count("crashed") == 2, r.stdout
+    assert "warning: the tuned gains do not fly the mission (crashed at t = " in r.stderr
+    assert "r_Q" not in r.stderr  # the where, not the state vectors
+    r = _invoke(
+        "--start", "os4-tuned-integral", "--phase", "pull", "--max-evals", "2",
+        "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert r.exit_code == 0 and "warning" not in r.stderr, r.output

@@ -701,6 +701,17 @@ def _check_out_file(path: Path) -> None:
         _fail(bad)
 
 
+def _status(metrics: dict[str, Any]) -> str:
+    """A flight's status without its details ("crashed", not "crashed at t = ...")."""
+    return str(metrics.get("status", "?")).split(":")[0].split(" at ")[0]
+
+
+def _why(metrics: dict[str, Any]) -> str:
+    """Where and how a flight stopped, without its state vectors."""
+    text = str(metrics.get("status", "?"))
+    return text.partition(": ")[2].split(":")[0] or text
+
+
 def _summary(result: TuneResult, out: Path):
     from rich.table import Table
 
@@ -710,6 +721,7 @@ def _summary(result: TuneResult, out: Path):
     t.add_column("tuned", justify="right")
     t.add_row("objective", f"{result.start_value:.5g}", f"{result.value:.5g}")
     sm, bm = result.start_metrics, result.metrics
+    t.add_row("status", _status(sm), _status(bm))
     t.add_row(
         "pull: max quadrotor error",
         _mm(sm["pull"]["max_quad_error_m"]),
@@ -752,8 +764,8 @@ def tune_command(
         str | None,
         typer.Option(
             "--start",
-            help="start gains: a gain set name or a gain TOML file (default: the mission"
-            " file's [gains] if it has one, else paper)",
+            help="start gains: a gain set name or a gain TOML file (default, as for run: the"
+            " mission file's [gains] if it has one, else the best set known for the model)",
         ),
     ] = None,
     max_evals: Annotated[
@@ -815,10 +827,12 @@ def tune_command(
         m = load_mission(mission) if mission is not None else default_mission()
     except MissionError as e:
         _fail(f"--mission: {e}")
+    from slungload.gainsets import DEFAULT_FOR_MODEL
+
     if start is None and sets_gains(mission):
         g = m.gains  # as `slungload run` flies a mission file's own gains
-    else:
-        g = _load_start(start or "paper")
+    else:  # else, as run too, the best set known for the model
+        g = _load_start(start or DEFAULT_FOR_MODEL.get(model, "paper"))
     _check_out_file(out)
 
     err = _console()
@@ -853,3 +867,12 @@ def tune_command(
         highlight=False,
         markup=False,
     )
+    if _status(result.metrics) != "ok":  # a lower objective is not yet a flight that works
+        err.print(
+            f"warning: the tuned gains do not fly the mission ({_why(result.metrics)})."
+            " Give more --max-evals, or --start from a set that flies (slungload run"
+            " --gains NAME tells)",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
