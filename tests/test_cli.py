@@ -592,3 +592,26 @@ def test_run_metrics_are_those_of_its_csv(ts, metrics):
     assert 0.0 <= metrics["impact"]["energy_lost_J"] < 1e-9
     assert metrics["impact"]["energy_lost_J"] == pytest.approx(ke(before) - ke(after), abs=1e-9)
     assert 0.0 <= metrics["impact"]["speed_along_cable_m_s"] < 1e-3
+
+
+def test_a_reader_that_closes_the_pipe_early_is_not_a_failure(tmp_path):
+    """`slungload run | head`: the pipe closes before the summary is printed; the run
+    still writes everything and exits 0 (click's default exited 1, the code of a
+    diverged run), with nothing on stderr."""
+    import subprocess
+    import sys
+
+    for args in (["mission"], ["run", "--model", "design", "--out", str(tmp_path / "r")]):
+        p = subprocess.Popen(
+            [sys.executable, "-c", "from slungload.cli import main; main()", *args, "--quiet"]
+            if args[0] == "run"
+            else [sys.executable, "-c", "from slungload.cli import main; main()", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        p.stdout.close()  # the reader is gone before the first line
+        err = p.stderr.read().decode()
+        assert p.wait(timeout=300) == 0, err
+        assert err == ""
+    assert (tmp_path / "r" / "metrics.json").is_file()
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text())["status"] == "ok"

@@ -7,6 +7,7 @@ field on error, exit code 2, nothing written), flies the mission through
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -272,7 +273,46 @@ def _register_commands() -> None:
 _register_commands()
 
 
-def main() -> None:  # pragma: no cover
+class _PipeSafeStdout:
+    """``sys.stdout`` for the command: when its reader closes the pipe early
+    (``slungload mission | head``), the rest of the output is dropped and the command
+    finishes its work and exits as it would have (click's default exits 1, the code of
+    a diverged run, and a command that still had files to write lost them)."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self._broken = False
+
+    def write(self, text: str) -> int:
+        if not self._broken:
+            try:
+                self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def _drop(self) -> None:
+        self._broken = True
+        # the interpreter flushes the real stdout at exit: make that flush succeed
+        # (Python's documented recipe for SIGPIPE)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self._stream.fileno())
+        os.close(devnull)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def main() -> None:
+    """The ``slungload`` command (the Typer app, its stdout safe for an early-closed pipe)."""
+    sys.stdout = _PipeSafeStdout(sys.stdout)  # type: ignore[assignment]
     app()
 
 
