@@ -391,8 +391,7 @@ def test_no_figures_writes_no_figures(edited_run):
     assert r.exit_code == 0, r.output
     assert (d / "metrics.json").is_file()
     assert (d / "timeseries.csv").is_file()
-    figs = d / "figures"
-    assert not figs.exists() or not any(figs.iterdir())
+    assert not (d / "figures").exists()  # not even an empty directory
     assert not list(d.rglob("*.png"))
 
 
@@ -410,6 +409,10 @@ def test_no_figures_removes_an_earlier_runs_figures(tmp_path):
     assert r.exit_code == 0, r.output
     assert sorted(p.name for p in figs.iterdir()) == ["notes.txt"]
     assert (tmp_path / "metrics.json").is_file()
+    (figs / "notes.txt").unlink()  # with nothing else in it, figures/ goes too
+    (figs / FIGURE_FILES[2]).write_bytes(b"old")
+    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
+    assert r.exit_code == 0 and not figs.exists(), r.output
 
 
 def test_heavier_load_changes_the_flight(edited_run, default_run):

@@ -7,6 +7,7 @@ field on error, exit code 2, nothing written), flies the mission through
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -201,7 +202,7 @@ def run(
 
     metrics = result.metrics()
     metrics["gain_set"] = gain_set
-    d = prepare_output_dir(out_dir)
+    d = prepare_output_dir(out_dir, figures=not no_figures)
     atomic_write_text(d / "mission.toml", mission_to_toml(m))
     ts = result.timeseries()
     write_timeseries_csv(ts, d / "timeseries.csv")
@@ -209,8 +210,10 @@ def run(
     if not no_figures:
         hover = metrics["pull"]["hover_rotor_speed_rad_s"]
         write_figures(ts, d / "figures", label=f"{model} model", hover_speed=hover)
-    else:  # an earlier run's figures in this directory would contradict this run
+    elif (d / "figures").is_dir():  # an earlier run's figures would contradict this run
         remove_figures(d / "figures")
+        with contextlib.suppress(OSError):  # only if nothing else is in it
+            (d / "figures").rmdir()
     out.print(summary_table(metrics))
     out.print(
         f"wrote {d}/ (metrics.json, timeseries.csv, mission.toml"

@@ -479,13 +479,14 @@ def write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
 # ----------------------------------------------------------------------------------------
 
 
-def prepare_output_dir(path: str | os.PathLike[str]) -> Path:
-    """Create the output directory ``path`` and its ``figures/`` subdirectory if needed.
+def prepare_output_dir(path: str | os.PathLike[str], figures: bool = True) -> Path:
+    """Create the output directory ``path`` and, if ``figures``, its ``figures/``
+    subdirectory, if needed.
 
     Returns ``path`` as a :class:`~pathlib.Path`.  Existing contents are left alone.
     """
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"{out} exists and is not a directory")
-    (out / "figures").mkdir(parents=True, exist_ok=True)
+    (out / "figures" if figures else out).mkdir(parents=True, exist_ok=True)
     return out
