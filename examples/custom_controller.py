@@ -9,7 +9,9 @@ quadrotor with a small-angle attitude PD: it knows nothing of the cable, yet it 
 load up, because the pull path ends L above the load and the transport reference is
 followed L above the load's path. Compare its metrics with the paper's controller's.
 
-The same controller can be named in a mission file and flown by `slungload run`:
+The same controller can be named in a mission file and flown by `slungload run` on the
+design model, as here (``PYTHONPATH=examples slungload run --model design --mission
+FILE``; on OS4, the command line's default model, this naive PD crashes in the pull):
 
     [controller]
     name = "custom_controller:NaivePD"      # module on PYTHONPATH : class

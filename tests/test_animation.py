@@ -408,7 +408,15 @@ def test_run_animate_without_the_extra_fails_before_flying(mission_file, tmp_pat
     r = invoke("run", "--model", "design", "--mission", mission_file, "--out", out, "--animate")
     assert r.exit_code == 2
     assert len(lines(r.stderr)) == 1 and ANIMATE_EXTRA_HINT in r.stderr
+    assert "--no-html" in r.stderr
     assert not out.exists()
+    # the way out the message names is an option of run too: the video, no HTML view
+    r = invoke(
+        "run", "--model", "design", "--mission", mission_file, "--out", out, "--quiet",
+        "--no-figures", "--animate", "--no-html",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert (out / "flight.mp4").is_file() and not (out / "flight.html").exists()
 
 
 def test_a_run_that_ends_on_nan_states_is_drawn_to_its_last_finite_state(run_dir, tmp_path):

@@ -338,6 +338,19 @@ def test_load_under_the_surface(tmp_path: Path) -> None:
     assert msg.startswith("load.position: must not be under the surface")
 
 
+def test_load_above_the_surface(tmp_path: Path) -> None:
+    """The mission picks the load up: it must start on the surface (an airborne start
+    fell and crashed with no word), on a raised surface too."""
+    msg = _error(tmp_path, "[load]\nposition = [-0.5, -0.2, 0.5]\n")
+    assert msg.startswith("load.position: the load starts resting on the surface: z must be")
+    assert "surface.height = 0.0 m (got z = 0.5" in msg and "initial_state" in msg
+    raised = "[surface]\nheight = 2.0\n[load]\nposition = [0.0, 0.0, 2.0]\n"
+    raised += "[quadrotor]\nposition = [0.0, 0.0, 2.5]\n"
+    f = tmp_path / "raised.toml"
+    f.write_text(raised)
+    assert load_mission(f).load.position[2] == 2.0
+
+
 def test_quadrotor_under_the_surface(tmp_path: Path) -> None:
     msg = _error(tmp_path, "[quadrotor]\nposition = [0.0, 0.0, -0.2]\n")
     assert msg.startswith("quadrotor.position: must not be under the surface")

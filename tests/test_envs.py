@@ -240,7 +240,7 @@ def test_import_without_gymnasium_names_the_extra() -> None:
         "    print(e)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert "pip install 'slungload[gym]'" in out.stdout
+    assert 'pip install ".[gym]" in the slungload source directory' in out.stdout
 
 
 def _reference_step(f, u: np.ndarray, env: PickUpTransportEnv, failed: str) -> str:

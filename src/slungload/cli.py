@@ -161,6 +161,10 @@ def run(
             help="then write DIR/flight.mp4 and DIR/flight.html (as `slungload animate DIR`)",
         ),
     ] = False,
+    html: Annotated[
+        bool,
+        typer.Option("--html/--no-html", help="with --animate: also write DIR/flight.html"),
+    ] = True,
 ) -> None:
     """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
     if bad := model_error(model):
@@ -173,7 +177,7 @@ def run(
         from slungload.analysis.animation import AnimationInputError, plan_animation
 
         try:
-            animation_plan = plan_animation(out_dir, check_run_dir=False)
+            animation_plan = plan_animation(out_dir, html=html, check_run_dir=False)
         except AnimationInputError as e:
             _fail(str(e))
 

@@ -6,7 +6,7 @@ above the load resting at ``[-0.5, -0.2, 0]`` m (8 s, gains of Table 1), then
 transports the load to ``[1, -2, 3]`` m in 20 s (gains of Table 2).
 
 The quadrotor design-model parameters default to the parameter set quoted from
-Bouabdallah's papers ([S3] in ``spec/os4-model.md``); the rotor speed range is the
+Bouabdallah's papers ([S3] in docs/model-choices.md, Sources); the rotor speed range is the
 byte range of the EPFL OS4 simulator V1.1 ([S1]): 23.9 .. 340.6 rad/s.
 
 Gain tables: the paper's text after eq. (42) says ``k_psi_R = K_psi_R / epsilon`` and
@@ -237,7 +237,10 @@ class TransportSection(BaseModel):
 
     target: Vec3 = _field((1.0, -2.0, 3.0), "m", "final desired load position r_L^d")
     duration: StrictFloat = _field(
-        20.0, "s", "duration of the load's minimum-snap path to the target", gt=0.0
+        20.0,
+        "s",
+        "duration of the load's 11th-order minimum-6th-derivative path to the target",
+        gt=0.0,
     )
     hold: StrictFloat = _field(
         0.0, "s", "extra time flown at the target after the path ends", ge=0.0
@@ -510,7 +513,7 @@ class MotorFault(BaseModel):
 
 
 class OS4(BaseModel):
-    """The OS4 evaluation model: parameter set and the uncertain values (os4-model.md)."""
+    """The OS4 evaluation model: parameter set and the uncertain values (docs/model-choices.md)."""
 
     model_config = _CONFIG
 
@@ -764,6 +767,13 @@ class Mission(BaseModel):
                     name,
                     f"must not be under the surface (z >= {_fmt_num(h)} m), got z = {_fmt_num(z)}",
                 )
+        if abs(self.load.position[2] - h) > 1e-9:  # the mission picks the load up
+            raise _cross_error(
+                "load.position",
+                f"the load starts resting on the surface: z must be surface.height = "
+                f"{_fmt_num(h)} m (got z = {_fmt_num(self.load.position[2])}; any other start:"
+                " fly(..., initial_state=...))",
+            )
         dist = math.dist(self.quadrotor.position, self.load.position)
         if dist >= self.cable.length:
             raise _cross_error(

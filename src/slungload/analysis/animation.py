@@ -41,6 +41,8 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from slungload._checks import install_hint
+
 __all__ = [
     "ANIMATE_EXTRA_HINT",
     "AnimationInputError",
@@ -58,7 +60,7 @@ __all__ = [
 ]
 
 #: What to install for ``slungload animate`` (ffmpeg and plotly).
-ANIMATE_EXTRA_HINT = "pip install 'slungload[animate]'"
+ANIMATE_EXTRA_HINT = install_hint("animate")
 
 FORMATS = ("mp4", "gif")
 DEFAULT_FPS = 25

@@ -895,7 +895,8 @@ def reproduce_command(
         typer.Option(
             "--run",
             help="MODEL:GAINS to fly (repeatable; GAINS is a built-in set, a TOML file or "
-            "'mission'); default: every model with 'paper' and its tuned set",
+            "'mission'); default: the design and OS4 models, each with 'paper' and the"
+            " tuned sets shipped for it (the slow model only when named)",
         ),
     ] = None,
     csv: Annotated[
@@ -934,7 +935,8 @@ def reproduce_command(
         rep = reproduce(m, pairs, out_dir, progress=show, write_csv=csv)
     runs = ", ".join(f"{r.name} {r.status}" for r in rep.runs)
     Console().print(
-        f"wrote {rep.report_path} ({len(rep.runs)} runs: {runs}; "
+        f"wrote {rep.report_path} ({len(rep.runs)} run{'' if len(rep.runs) == 1 else 's'}:"
+        f" {runs}; "
         f"{len(rep.findings)} findings; {time.perf_counter() - t0:.1f} s)",
         markup=False,
         highlight=False,

@@ -1,4 +1,4 @@
-"""Gymnasium environments for reinforcement learning (``pip install 'slungload[gym]'``).
+"""Gymnasium environments for reinforcement learning (the ``gym`` extra).
 
 Importing this package registers ``"slungload/PickUpTransport-v0"``:
 
@@ -15,10 +15,12 @@ The environment ends its episodes itself (truncation at the mission's end or at
 
 from __future__ import annotations
 
+from slungload._checks import install_hint
+
 try:
     import gymnasium
 except ImportError as exc:  # pragma: no cover - exercised without gymnasium only
-    raise ImportError("slungload.envs needs gymnasium: pip install 'slungload[gym]'") from exc
+    raise ImportError(f"slungload.envs needs gymnasium: {install_hint('gym')}") from exc
 
 from slungload.envs.pickup import PickUpTransportEnv
 from slungload.envs.vector import PickUpTransportVectorEnv

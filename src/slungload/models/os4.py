@@ -5,8 +5,7 @@ drag moment, rolling moment), body drag, rotor-plane offset ``h`` above the cent
 of mass, the rotors' gyroscopic torque and their inertia reaction in yaw, buoyancy,
 and motor dynamics: the identified transfer function of [S1] with the byte
 quantisation and saturation of the motor modules, or a first-order motor, or ideal
-motors. Sources and the choices made are in docs/model-choices.md; formulas follow
-``shared/spec/os4-model.md``.
+motors. Sources ([S1], [S3]) and the choices made are in docs/model-choices.md.
 
 Rotor numbering, positions and spins are the paper's (eq. 1): rotor 1 on +y, 2 on -x,
 3 on -y, 4 on +x, rotors 1 and 3 spinning about +z. [S1] numbers its rotors the other

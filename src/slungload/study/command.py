@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from slungload._checks import install_hint
 from slungload._cli_options import ModelOption, Terminated, model_error
 
 
@@ -68,9 +69,7 @@ def montecarlo_command(
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
-            _fail(
-                "--backend dask: dask.distributed is not installed (pip install 'slungload[dask]')"
-            )
+            _fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
     elif scheduler:
         _fail("--scheduler: only used with --backend dask")
     m = _load(mission)

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from slungload._checks import is_int
+from slungload._checks import install_hint, is_int
 from slungload.config import Mission, MissionError, mission_to_toml
 
 #: Version of the row layout written to the checkpoint and tables.
@@ -410,9 +410,7 @@ def connect(scheduler: str, timeout_s: float = 20.0) -> Any:
         from distributed.comm import parse_address
         from distributed.comm.addressing import parse_host_port
     except ImportError as e:  # pragma: no cover - depends on the install
-        raise RuntimeError(
-            "--backend dask needs dask.distributed: pip install 'slungload[dask]'"
-        ) from e
+        raise RuntimeError(f"--backend dask needs dask.distributed: {install_hint('dask')}") from e
     try:
         scheme, location = parse_address(scheduler)
         if scheme in ("tcp", "tls", "ws", "wss"):
@@ -437,7 +435,7 @@ def dask_backend(
     chunk: int = 8,
 ) -> None:
     """Send the runs, in chunks of ``chunk``, to the Dask cluster of ``client``
-    (:func:`connect`). Needs ``pip install slungload[dask]`` here and slungload on the
+    (:func:`connect`). Needs the ``dask`` extra here and slungload on the
     workers."""
     from dask.distributed import as_completed as dask_completed
 
