@@ -199,6 +199,11 @@ def test_cli_writes_everything_and_refuses_bad_input(tmp_path, mission):
     assert (out / "figures" / "worst_runs.png").stat().st_size > 0
     s = json.loads((out / "summary.json").read_text())
     assert s["runs"] == 3 and s["seed"] == 4
+    # summary.md's table is in mm, its rows named as such (they were the JSON keys in m)
+    md = (out / "summary.md").read_text()
+    p50 = s["errors_m"]["transport_final_load_error_m"]["p50"]
+    assert f"| transport: final load error | 3 | {1e3 * p50:.3g} |" in md
+    assert "_m |" not in md
     for bad, msg in (
         (["--n", "0"], "--n: must be >= 1"),
         (["--seed", "-1"], "--seed: must be >= 0"),

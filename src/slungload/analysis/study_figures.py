@@ -26,11 +26,10 @@ def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> 
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-    panels = (
-        ("pull_max_quad_error_m", "pull: max quadrotor error (mm)"),
-        ("transport_max_load_error_m", "transport: max load error (mm)"),
-        ("transport_final_load_error_m", "transport: final load error (mm)"),
-    )
+    from slungload.study.montecarlo import ERROR_LABELS
+
+    shown = ("pull_max_quad_error_m", "transport_max_load_error_m", "transport_final_load_error_m")
+    panels = tuple((key, f"{ERROR_LABELS[key]} (mm)") for key in shown)
     for ax, (key, label) in zip(axes.ravel(), panels, strict=False):
         a = _finite_mm(rows, key)
         if a.size:

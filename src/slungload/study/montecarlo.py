@@ -107,6 +107,16 @@ INPUT_UNITS: dict[str, str] = {
 }
 
 
+#: the error columns of the rows that the summary gives percentiles of (values in m),
+#: with the names the summary and the figures show them under
+ERROR_LABELS: dict[str, str] = {
+    "transport_final_load_error_m": "transport: final load error",
+    "transport_max_load_error_m": "transport: max load error",
+    "transport_rms_load_error_m": "transport: rms load error",
+    "pull_max_quad_error_m": "pull: max quadrotor error",
+}
+
+
 def _col(key: str) -> str:
     return key.replace(".", "_")
 
@@ -641,15 +651,7 @@ def summarise(rows: Sequence[dict[str, Any]], study: Study) -> dict[str, Any]:
     statuses: dict[str, int] = {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-    errors = {
-        key: _percentiles(r[key] for r in rows)
-        for key in (
-            "transport_final_load_error_m",
-            "transport_max_load_error_m",
-            "transport_rms_load_error_m",
-            "pull_max_quad_error_m",
-        )
-    }
+    errors = {key: _percentiles(r[key] for r in rows) for key in ERROR_LABELS}
     # failures rank above every success
     fe = np.array(
         [
@@ -737,8 +739,8 @@ def summary_markdown(s: dict[str, Any]) -> str:
             return "-" if v is None else f"{1e3 * v:.3g}"
 
         lines.append(
-            f"| {key} | {p['runs']} | {mm(p['p50'])} | {mm(p['p90'])} | {mm(p['p95'])} | "
-            f"{mm(p['p99'])} | {mm(p['max'])} |"
+            f"| {ERROR_LABELS.get(key, key)} | {p['runs']} | {mm(p['p50'])} | {mm(p['p90'])} | "
+            f"{mm(p['p95'])} | {mm(p['p99'])} | {mm(p['max'])} |"
         )
     lines += [
         "",
