@@ -536,8 +536,18 @@ def test_an_unwritable_out_is_refused_before_the_flight():
     r = invoke("run", "--out", str(_unwritable_dir() / "slungload-run"), "--quiet")
     assert r.exit_code == 2, r.output
     err = lines(r.stderr)
-    assert len(err) == 1 and err[0].startswith("error: --out: cannot write in /proc"), r.stderr
+    want = f"error: --out: cannot create {_unwritable_dir() / 'slungload-run'}: /proc takes no"
+    assert len(err) == 1 and err[0].startswith(want), r.stderr
     assert "flying" not in r.output and "wrote" not in r.output
+
+
+def test_a_gain_file_without_gains_is_named_by_the_option(tmp_path):
+    f = tmp_path / "min.toml"
+    f.write_text("[load]\nmass = 0.1\n")
+    r = invoke("run", "--gains", str(f), "--out", str(tmp_path / "r"), "--quiet")
+    assert r.exit_code == 2, r.output
+    assert r.stderr.startswith(f"error: --gains: {f}: gains: missing"), r.stderr
+    assert not (tmp_path / "r").exists()
 
 
 def test_a_file_named_figures_in_out_is_refused_before_the_flight(tmp_path):

@@ -59,6 +59,8 @@ def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()
     if not existing.is_dir():
         return f"{option}: cannot create {path} ({existing} is not a directory)"
     if why := _probe_writable(existing):
+        if existing != path.absolute():
+            return f"{option}: cannot create {path}: {existing} takes no new entries ({why})"
         return f"{option}: cannot write in {existing} ({why})"
     return None
 
