@@ -541,6 +541,17 @@ def test_an_unwritable_out_is_refused_before_the_flight():
     assert "flying" not in r.output and "wrote" not in r.output
 
 
+def test_an_airborne_load_start_is_refused_before_any_work(tmp_path):
+    f = tmp_path / "air.toml"
+    f.write_text("[load]\nposition = [-0.5, -0.2, 0.5]\n")
+    for cmd in (["run"], ["tune", "--max-evals", "1"], ["reproduce"], ["montecarlo", "--n", "1"]):
+        out = tmp_path / f"out-{cmd[0]}"
+        r = invoke(*cmd, "--mission", str(f), "--out", str(out))
+        assert r.exit_code == 2, (cmd, r.output)
+        assert r.stderr.startswith(f"error: --mission: {f}: load.position: the load starts")
+        assert not out.exists()
+
+
 def test_a_gain_file_without_gains_is_named_by_the_option(tmp_path):
     f = tmp_path / "min.toml"
     f.write_text("[load]\nmass = 0.1\n")

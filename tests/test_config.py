@@ -338,17 +338,26 @@ def test_load_under_the_surface(tmp_path: Path) -> None:
     assert msg.startswith("load.position: must not be under the surface")
 
 
-def test_load_above_the_surface(tmp_path: Path) -> None:
-    """The mission picks the load up: it must start on the surface (an airborne start
-    fell and crashed with no word), on a raised surface too."""
-    msg = _error(tmp_path, "[load]\nposition = [-0.5, -0.2, 0.5]\n")
+def test_load_above_the_surface_is_no_start_to_fly(tmp_path: Path) -> None:
+    """The mission picks the load up: its own start has the load on the surface (an
+    airborne start fell and crashed with no word). The mission itself stays valid: a
+    flight from fly(initial_state=...) does not use that start."""
+    from slungload import fly
+    from slungload.config import load_start_error
+
+    f = tmp_path / "air.toml"
+    f.write_text("[load]\nposition = [-0.5, -0.2, 0.5]\n")
+    m = load_mission(f)
+    msg = load_start_error(m)
     assert msg.startswith("load.position: the load starts resting on the surface: z must be")
     assert "surface.height = 0.0 m (got z = 0.5" in msg and "initial_state" in msg
+    with pytest.raises(MissionError, match="the load starts resting on the surface"):
+        fly(m, model="design")
+    assert load_start_error(default_mission()) is None
     raised = "[surface]\nheight = 2.0\n[load]\nposition = [0.0, 0.0, 2.0]\n"
     raised += "[quadrotor]\nposition = [0.0, 0.0, 2.5]\n"
-    f = tmp_path / "raised.toml"
     f.write_text(raised)
-    assert load_mission(f).load.position[2] == 2.0
+    assert load_start_error(load_mission(f)) is None
 
 
 def test_quadrotor_under_the_surface(tmp_path: Path) -> None:

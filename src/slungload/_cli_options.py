@@ -7,11 +7,14 @@ import tempfile
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from slungload.simulation.packing import MODEL_IDS
+
+if TYPE_CHECKING:
+    from slungload.config import Mission
 
 #: the plant models of ``--model``: those the compiled core knows
 MODELS = tuple(MODEL_IDS)
@@ -23,6 +26,21 @@ ModelOption = Annotated[
         help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
     ),
 ]
+
+
+def read_mission(path: Path | None) -> Mission:
+    """The mission of ``--mission`` (the paper's without one), with its own start fit to
+    fly (:func:`slungload.config.load_start_error`: the commands fly that start).
+    Raises :class:`MissionError` with a one-line message that names the option."""
+    from slungload.config import MissionError, default_mission, load_mission, load_start_error
+
+    try:
+        m = load_mission(path) if path is not None else default_mission()
+    except MissionError as e:
+        raise MissionError(f"--mission: {e}") from None
+    if msg := load_start_error(m):
+        raise MissionError(f"--mission: {path}: {msg}")
+    return m
 
 
 def model_error(model: str) -> str | None:

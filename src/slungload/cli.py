@@ -17,8 +17,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from slungload._cli_options import ModelOption, model_error, out_dir_error, sets_gains
-from slungload.config import Mission, MissionError, default_mission, load_mission, mission_to_toml
+from slungload._cli_options import (
+    ModelOption,
+    model_error,
+    out_dir_error,
+    read_mission,
+    sets_gains,
+)
+from slungload.config import Mission, MissionError, default_mission, mission_to_toml
 
 app = typer.Typer(
     add_completion=False,
@@ -58,11 +64,14 @@ def _load(mission_file: Path | None) -> Mission:
     from slungload.controllers.registry import make_controller
 
     try:
-        m = load_mission(mission_file) if mission_file is not None else default_mission()
+        m = read_mission(mission_file)
+    except MissionError as e:
+        _fail(str(e))
+        raise  # unreachable, for type checkers
+    try:
         make_controller(m)
     except MissionError as e:
         _fail(f"--mission: {e}")
-        raise  # unreachable, for type checkers
     return m
 
 

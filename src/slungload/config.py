@@ -767,13 +767,6 @@ class Mission(BaseModel):
                     name,
                     f"must not be under the surface (z >= {_fmt_num(h)} m), got z = {_fmt_num(z)}",
                 )
-        if abs(self.load.position[2] - h) > 1e-9:  # the mission picks the load up
-            raise _cross_error(
-                "load.position",
-                f"the load starts resting on the surface: z must be surface.height = "
-                f"{_fmt_num(h)} m (got z = {_fmt_num(self.load.position[2])}; any other start:"
-                " fly(..., initial_state=...))",
-            )
         dist = math.dist(self.quadrotor.position, self.load.position)
         if dist >= self.cable.length:
             raise _cross_error(
@@ -855,6 +848,20 @@ class Mission(BaseModel):
                 raise MissionError(f"update: {path}: is a section; name a key inside it")
             node[key] = _merged(node[key], value, section)
         return mission_from_dict(data, source="update")
+
+
+def load_start_error(m: Mission) -> str | None:
+    """Why the mission's own start cannot be flown, else None: the mission picks the
+    load up, so it starts resting on the surface (a load above it fell and crashed
+    without a word). Not a check of the mission itself: a flight from
+    ``fly(..., initial_state=...)`` does not use this start."""
+    h, z = m.surface.height, m.load.position[2]
+    if abs(z - h) <= 1e-9:
+        return None
+    return (
+        f"load.position: the load starts resting on the surface: z must be surface.height = "
+        f"{_fmt_num(h)} m (got z = {_fmt_num(z)}; any other start: fly(..., initial_state=...))"
+    )
 
 
 def _section_class(cls: Any, key: str) -> Any:

@@ -805,8 +805,6 @@ def tune_command(
     """Tune the controller gains on a mission and write them as a gain file."""
     from rich.console import Console
 
-    from slungload.config import default_mission, load_mission
-
     if bad := model_error(model):
         _fail(bad)
     if phase not in PHASES:
@@ -823,10 +821,12 @@ def tune_command(
         _fail(f"--jobs: must be >= 1 (got {jobs})")
     if nominal_bounds and robust == 0:
         _fail("--nominal-bounds: needs --robust K with K >= 1")
+    from slungload._cli_options import read_mission
+
     try:
-        m = load_mission(mission) if mission is not None else default_mission()
+        m = read_mission(mission)
     except MissionError as e:
-        _fail(f"--mission: {e}")
+        _fail(str(e))
     from slungload.gainsets import DEFAULT_FOR_MODEL
 
     if start is None and sets_gains(mission):

@@ -42,7 +42,7 @@ import typer
 from rich.console import Console
 
 from slungload import gainsets
-from slungload.config import Gains, Mission, MissionError, default_mission, load_mission
+from slungload.config import Gains, Mission, MissionError
 
 if TYPE_CHECKING:
     from slungload.simulation.mission import FlightResult
@@ -905,10 +905,12 @@ def reproduce_command(
 ) -> None:
     """Fly the paper's mission on each model and gain set; write report.md comparing
     every measured figure with the paper's."""
+    from slungload._cli_options import read_mission
+
     try:
-        m = load_mission(mission) if mission is not None else default_mission()
+        m = read_mission(mission)
     except MissionError as e:
-        _fail(f"--mission: {e}")
+        _fail(str(e))
         raise
     try:
         pairs = [parse_run(r) for r in run] if run else default_runs(m)

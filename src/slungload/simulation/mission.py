@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from slungload.config import Mission
+from slungload.config import Mission, MissionError, load_start_error
 from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
 from slungload.simulation.packing import (
@@ -260,11 +260,15 @@ def set_initial_state(
     a: dict[str, np.ndarray] | None,
     initial_state: tuple[np.ndarray, np.ndarray] | None,
     model: str,
+    start: Mission | None = None,
 ) -> None:
     """Check ``initial_state = (x0, flags0)`` against the layouts of ``model`` (finite
-    state, flags of 0 and 1; None: the mission's own start) and, with packed arrays
-    ``a``, start the flight from it."""
+    state, flags of 0 and 1; None: the mission's own start, that of ``start``, which
+    :func:`slungload.config.load_start_error` checks) and, with packed arrays ``a``,
+    start the flight from it."""
     if initial_state is None:
+        if start is not None and (msg := load_start_error(start)):
+            raise MissionError(msg)
         return
     try:
         x0, flags0 = initial_state
@@ -313,7 +317,8 @@ def fly(
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)
-    set_initial_state(None, initial_state, model)  # checked before either path flies
+    # checked before either path flies; the plant's start is the one flown
+    set_initial_state(None, initial_state, model, plant or m)
     if controller == "mission" and m.controller.name != "paper":
         # a controller of the interface (controllers.interface), flown period by period
         from slungload.controllers.registry import make_controller

@@ -114,7 +114,7 @@ class Flight:
         self.mission = mission
         self.model = model
         a = pack(mission, model, plant)
-        set_initial_state(a, initial_state, model)
+        set_initial_state(a, initial_state, model, plant or mission)
         self.arrays = a
         self.x = a["x0"].copy()
         self.flags = a["flags0"].copy()
