@@ -315,3 +315,16 @@ def test_run_study_refuses_zero_jobs_before_making_its_directory(study, tmp_path
         with pytest.raises(ValueError, match="jobs: must be an int >= 1 or None"):
             run_study(study, 1, out, jobs=jobs)
     assert not out.exists()
+
+
+def test_error_histograms_use_a_log_axis_only_over_more_than_a_decade():
+    import numpy as np
+
+    from slungload.analysis.study_figures import histogram_bins
+
+    bins, scale = histogram_bins(np.array([125.0, 125.3, 125.5]))  # the walkthrough's case
+    assert scale == "linear" and bins[0] == 125.0 and bins[-1] == 125.5
+    bins, scale = histogram_bins(np.array([1.0, 3.0, 40.0]))
+    assert scale == "log" and np.allclose(np.diff(np.log(bins)), np.log(bins[1] / bins[0]))
+    assert bins[0] == 1.0 and bins[-1] > 40.0  # the largest value falls in the last bin
+    assert histogram_bins(np.array([2.0, 2.0])) == (10, "linear")

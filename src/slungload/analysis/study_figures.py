@@ -17,9 +17,21 @@ def _finite_mm(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
     return a[np.isfinite(a) & (a > 0)]
 
 
+def histogram_bins(a: np.ndarray, n: int = 30) -> tuple[np.ndarray | int, str]:
+    """Bins and axis scale for the positive values ``a``: ``n`` log-spaced bins on a log
+    axis when they span more than a decade, else linear ones (a log axis over a narrow
+    range labels its minor ticks on top of each other)."""
+    lo, hi = float(np.min(a)), float(np.max(a))
+    if lo > 0.0 and hi > 10.0 * lo:
+        return np.geomspace(lo, hi * 1.0001, n), "log"
+    if hi > lo:
+        return np.linspace(lo, hi, n), "linear"
+    return 10, "linear"
+
+
 def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> Path:
-    """Histograms (log-spaced bins, mm) of the pull and transport errors of all runs
-    that produced them, and the count of each status."""
+    """Histograms (mm; :func:`histogram_bins`) of the pull and transport errors of all
+    runs that produced them, and the count of each status."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -33,10 +45,9 @@ def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> 
     for ax, (key, label) in zip(axes.ravel(), panels, strict=False):
         a = _finite_mm(rows, key)
         if a.size:
-            lo, hi = a.min(), a.max()
-            bins = np.geomspace(lo, hi * 1.0001, 30) if hi > lo else 10
+            bins, scale = histogram_bins(a)
             ax.hist(a, bins=bins, color="C0", alpha=0.8)
-            ax.set_xscale("log")
+            ax.set_xscale(scale)
             for p, ls in ((50, "-"), (95, "--")):
                 ax.axvline(np.percentile(a, p), color="k", ls=ls, lw=1, label=f"p{p}")
             ax.legend(fontsize=8)
