@@ -854,7 +854,8 @@ def animate_command(
         typer.Option("--format", help="mp4 or gif (default: from --out, else mp4)"),
     ] = None,
     fps: Annotated[
-        str, typer.Option("--fps", metavar="N", help="frames per second, 1 to 60 (GIF: 50)")
+        str,
+        typer.Option("--fps", metavar="N", help="frames per second: 1 to 60 (1 to 50 for a GIF)"),
     ] = str(DEFAULT_FPS),
     speed: Annotated[
         str,

@@ -894,6 +894,7 @@ def reproduce_command(
         list[str] | None,
         typer.Option(
             "--run",
+            metavar="MODEL:GAINS",
             help="MODEL:GAINS to fly (repeatable; GAINS is a built-in set, a TOML file or "
             "'mission'); default: the design and OS4 models, each with 'paper' and the"
             " tuned sets shipped for it (the slow model only when named)",
