@@ -271,3 +271,58 @@ def test_an_unreadable_gain_file_is_a_one_line_error(tmp_path, monkeypatch):
     monkeypatch.setattr(Path, "read_text", denied)  # (chmod does not stop root)
     with pytest.raises(MissionError, match="g.toml: cannot read: Permission denied"):
         load_gains(f)
+
+
+class Climb:
+    """Full thrust straight up: a command no paper law would give, so that a flight
+    that secretly flew the paper's laws instead would show."""
+
+    def reset(self, mission):
+        self.U = 1.5 * mission.quadrotor.mass * mission.environment.gravity
+
+    def command(self, obs):
+        return Command(thrust=self.U, torque=np.zeros(3))
+
+
+def test_a_held_input_is_refused_with_continuous_control(short):
+    """integration.continuous_control evaluates the paper's compiled laws at every RK
+    stage: with a controller of one's own it silently flew the paper's instead."""
+    cont = short.with_updates({"integration.continuous_control": True})
+    with pytest.raises(MissionError, match="integration.continuous_control: .* needs it false"):
+        fly_with(cont, Climb())
+    with pytest.raises(MissionError, match="integration.continuous_control"):
+        Flight(cont, "design")
+    own = cont.with_updates({"controller.name": "test_controller_interface:Climb"})
+    with pytest.raises(MissionError, match="integration.continuous_control"):
+        fly(own)
+    assert fly(cont).ok  # the paper's laws themselves may be evaluated continuously
+
+
+def test_an_interface_controller_is_reported_as_itself(short):
+    """Its result names it, and carries none of the paper's laws' diagnostics or
+    conditions (the kernel's event rows had the paper's psi_R; metrics said 'paper')."""
+    r = fly_with(short, Climb(), model="design")
+    m = r.metrics()
+    assert m["controller"] == "test_controller_interface:Climb"
+    ts = r.timeseries()
+    for col in ("psi_R", "psi_L"):
+        assert np.isnan(ts[col]).all(), col
+    assert m["transport"]["max_psi_R"] is None and m["transport"]["max_psi_L"] is None
+    assert m["conditions"]["all_held"] is None
+    assert not any(isinstance(v, dict) for v in m["conditions"].values())
+    # the paper's own flight keeps them
+    p = fly(short).metrics()
+    assert p["controller"] == "paper" and p["conditions"]["all_held"] is not None
+
+
+def test_the_slow_model_is_refused_for_an_interface_controller(short):
+    with pytest.raises(ValueError, match="model: 'slow' flies the paper's thrust"):
+        fly_with(short, Climb(), model="slow")
+
+
+def test_fly_reference_refuses_another_controller(short):
+    from slungload.simulation.reference import fly_reference
+
+    own = short.with_updates({"controller.name": "test_controller_interface:Climb"})
+    with pytest.raises(ValueError, match="controller.name: fly_reference integrates the paper"):
+        fly_reference(own)

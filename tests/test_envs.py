@@ -221,6 +221,13 @@ def test_bad_arguments() -> None:
         PickUpTransportEnv(frame_skip=0)
     with pytest.raises(ValueError, match="render_mode"):
         PickUpTransportEnv(render_mode="human")
+    # the agent's held action would be overwritten by the paper's laws at every RK stage
+    cont = default_mission().with_updates({"integration.continuous_control": True})
+    with pytest.raises(ValueError, match="mission: integration.continuous_control"):
+        PickUpTransportEnv(mission=cont)
+    air = default_mission().with_updates({"load.position": [-0.5, -0.2, 0.5]})
+    with pytest.raises(ValueError, match="mission: load.position: the load starts resting"):
+        PickUpTransportEnv(mission=air)
     # the vector env's sub-environment options are the single env's, checked by it
     with pytest.raises(ValueError, match="frame_skip"):
         PickUpTransportVectorEnv(num_envs=2, frame_skip=0)

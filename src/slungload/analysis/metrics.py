@@ -79,7 +79,10 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     gains_t = m.gains.transport_effective()
     wmax, wmin = m.quadrotor.rotor_speed_max, m.quadrotor.rotor_speed_min
 
-    want_conditions = conditions
+    flown_by = result.controller or m.controller.name
+    # eqs. 28, 41 and 51 are conditions on the paper's laws and gains: they say nothing
+    # of another controller
+    want_conditions = conditions and flown_by == "paper"
     conditions: dict[str, Any] = {}
     if want_conditions and pull.any():
         i0 = int(np.argmax(pull))
@@ -115,7 +118,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
         "t_final_s": result.t_final,
         "t_switch_s": result.t_switch if np.isfinite(result.t_switch) else None,
         "events": len(result.events),
-        "controller": m.controller.name,
+        "controller": flown_by,
         "load_left_surface": bool(np.any(ts["load_on_ground"] == 0)),
         "pull": {
             "t_taut_s": first_taut.t if first_taut and first_taut.t <= result.t_switch else None,

@@ -23,11 +23,11 @@ import numpy as np
 from gymnasium import spaces
 
 from slungload._checks import is_int, is_real
-from slungload.config import Mission, default_mission
+from slungload.config import Mission, MissionError, default_mission, load_start_error
 from slungload.controllers.interface import Command
 from slungload.models import layout as ly
 from slungload.simulation.packing import initial_state, physical_parameters
-from slungload.simulation.stepper import Flight, command_to_input
+from slungload.simulation.stepper import Flight, command_to_input, held_input_error
 
 # --- observation indices (float32 vector of length OBS_DIM) --------------------
 OBS_QUAD_ERROR = slice(0, 3)  # measured r_Q minus the quadrotor target (m)
@@ -205,6 +205,11 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         self.mission = default_mission() if mission is None else mission
         if not isinstance(self.mission, Mission):
             raise TypeError(f"mission: must be a slungload Mission (got {type(mission)})")
+        # the agent's action is held over each period, and the episode starts from the
+        # mission's own start (perturbed): both checked here, not at the first reset
+        for msg in (held_input_error(self.mission), load_start_error(self.mission)):
+            if msg:
+                raise MissionError(f"mission: {msg}")
         L = self.mission.cable.length
         if not 0.0 <= _real(init_noise_m) < L:
             raise ValueError(

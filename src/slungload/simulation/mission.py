@@ -56,6 +56,9 @@ class FlightResult:
     pull_path: MinDerivativePath
     transport_path: MinDerivativePath | None
     arrays: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    #: the controller that flew: "paper" (the compiled laws), "cut", or the
+    #: ``module:Class`` of a controller of the interface (None: ``mission.controller``)
+    controller: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -324,7 +327,9 @@ def fly(
         from slungload.controllers.registry import make_controller
         from slungload.simulation.stepper import fly_with
 
-        return fly_with(m, make_controller(m), model, plant, initial_state)
+        r = fly_with(m, make_controller(m), model, plant, initial_state)
+        r.controller = m.controller.name  # as the mission names it
+        return r
     a = pack(m, model, plant)
     set_initial_state(a, initial_state, model)
     if controller not in CONTROLLERS:

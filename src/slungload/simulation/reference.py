@@ -44,6 +44,11 @@ def fly_reference(
         if not (0.0 < value < high and math.isfinite(value)):
             rng = "(0, 1)" if high == 1.0 else "> 0 and finite"
             raise ValueError(f"{name}: must be {rng} (got {value!r})")
+    if m.controller.name != "paper":
+        raise ValueError(
+            f"controller.name: fly_reference integrates the paper's compiled controller only"
+            f" (got {m.controller.name!r}; fly it with slungload.fly or fly_with)"
+        )
     a = pack(m, model, plant)
     x = a["x0"].copy()
     flags = a["flags0"].copy()

@@ -24,7 +24,7 @@ from numba import njit
 
 from slungload._checks import is_int
 from slungload._jit import njit_noalloc
-from slungload.config import Mission
+from slungload.config import Mission, MissionError
 from slungload.models import layout as ly
 from slungload.models.design import allocate
 from slungload.models.sensors import measure, record_state, start_sensors
@@ -111,6 +111,8 @@ class Flight:
         initial_state: tuple[np.ndarray, np.ndarray] | None = None,
         stream: int = 0,
     ) -> None:
+        if msg := held_input_error(mission):
+            raise MissionError(msg)
         self.mission = mission
         self.model = model
         a = pack(mission, model, plant)
@@ -346,6 +348,12 @@ def fly_with(
         raise TypeError("controller: needs a method command(obs) -> Command")
     require_mission(mission, "mission")
     require_mission(plant, "plant", optional=True)
+    if model == "slow":
+        raise ValueError(
+            "model: 'slow' flies the paper's thrust and thrust-direction commands (Sec. 4.4),"
+            " which a Command does not give; fly a controller of the interface on 'design'"
+            " or 'os4'"
+        )
     f = Flight(mission, model, plant, initial_state)
     if callable(getattr(controller, "reset", None)):
         controller.reset(mission)
@@ -359,4 +367,27 @@ def fly_with(
         f.step(f.u)
         if f.done:
             break
-    return f.result()
+    r = f.result()
+    # the kernel's event rows carry the paper's laws' diagnostics (Lyapunov functions,
+    # errors of its attitude and cable laws): they are not this controller's
+    r.log[:, kn.L_DIAG + ly.D_PSIR : kn.L_DIAG + ly.ND] = np.nan
+    r.controller = controller_label(controller)
+    return r
+
+
+def held_input_error(mission: Mission) -> str | None:
+    """Why ``mission`` cannot be flown with an input held over each control period (a
+    controller of the interface, an agent, :class:`Flight`), else None."""
+    if mission.integration.continuous_control:
+        return (
+            "integration.continuous_control: evaluates the paper's compiled controller at"
+            " every Runge-Kutta stage, over the input given here; a held input (a"
+            " controller of your own, an agent) needs it false"
+        )
+    return None
+
+
+def controller_label(controller: Any) -> str:
+    """``module:Class`` of a controller object, as a mission's ``[controller]`` names it."""
+    cls = type(controller)
+    return f"{cls.__module__}:{cls.__qualname__}"
