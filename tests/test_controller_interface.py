@@ -326,3 +326,38 @@ def test_fly_reference_refuses_another_controller(short):
     own = short.with_updates({"controller.name": "test_controller_interface:Climb"})
     with pytest.raises(ValueError, match="controller.name: fly_reference integrates the paper"):
         fly_reference(own)
+
+
+def test_an_initial_state_that_contradicts_its_flags_is_refused(short):
+    """The state's flags claim constraints; a state that breaks them was flown: a taut
+    cable 0.5 m short jumped back onto the cable, a 'resting' load 0.9 m up diverged, and
+    R = 2 I flew. Refused before anything flies, by fly and fly_with alike."""
+    x, f = hanging_state(rL=(0.0, 0.0, 0.5))
+    assert fly(short, initial_state=(x, f)).status in ("ok", "crashed")  # consistent: flies
+    bad = []
+    y = x.copy()
+    y[ly.RQ + 2] -= 0.5  # taut flag, 0.5 m of cable
+    bad.append(((y, f), "flags0 says taut, so |r_Q - r_L| must be cable.length = 1 m"))
+    g = f.copy()
+    g[ly.F_GROUND] = 1  # resting, 0.5 m above the surface
+    bad.append(((x, g), "flags0 says the load rests on the surface"))
+    y = x.copy()
+    y[ly.ROT : ly.ROT + 9] = (2.0 * np.eye(3)).ravel()
+    bad.append(((y, f), "R must be a rotation matrix"))
+    y = x.copy()
+    y[ly.ROT : ly.ROT + 9] = np.diag([1.0, 1.0, -1.0]).ravel()  # a reflection
+    bad.append(((y, f), "R must be a rotation matrix"))
+    s = f.copy()
+    s[ly.F_TAUT] = 0
+    y = x.copy()
+    y[ly.RQ + 2] += 0.5  # slack, but 1.5 m apart on a 1 m cable
+    bad.append(((y, s), "longer than the cable"))
+    y = x.copy()
+    y[ly.RL + 2] = -0.2
+    y[ly.RQ + 2] = 0.8
+    bad.append(((y, f), "the load is under the surface"))
+    for state, msg in bad:
+        with pytest.raises(ValueError, match=msg.replace("|", r"\|")):
+            fly(short, initial_state=state)
+        with pytest.raises(ValueError, match=msg.replace("|", r"\|")):
+            fly_with(short, Climb(), initial_state=state)

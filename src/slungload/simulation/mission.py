@@ -259,6 +259,35 @@ def require_mission(value: object, name: str, optional: bool = False) -> None:
     raise TypeError(f"{name}: must be {allowed} (got {type(value).__name__})")
 
 
+#: how far a given initial state may be from the constraints its flags claim (m, and
+#: for R^T R - I no unit): rounding of a state built by hand, not a different state
+STATE_TOLERANCE = 1e-9
+
+
+def _state_error(x: np.ndarray, flags: np.ndarray, m: Mission) -> str | None:
+    """Why the state ``x`` with ``flags`` contradicts itself or mission ``m``, else None:
+    R a rotation, a taut cable of length ``cable.length``, a load on the surface (or
+    not under it)."""
+    R = x[ly.ROT : ly.ROT + 9].reshape(3, 3)
+    if np.max(np.abs(R.T @ R - np.eye(3))) > STATE_TOLERANCE or np.linalg.det(R) <= 0.0:
+        return "x0's attitude R must be a rotation matrix (R^T R = I, det R = +1)"
+    d = float(np.linalg.norm(x[ly.RQ : ly.RQ + 3] - x[ly.RL : ly.RL + 3]))
+    L = m.cable.length
+    if flags[ly.F_TAUT] and abs(d - L) > STATE_TOLERANCE * max(1.0, L):
+        return f"flags0 says taut, so |r_Q - r_L| must be cable.length = {L:g} m (got {d:.9g} m)"
+    if not flags[ly.F_TAUT] and d > L + STATE_TOLERANCE * max(1.0, L):
+        return f"|r_Q - r_L| = {d:.9g} m is longer than the cable ({L:g} m)"
+    h, zl = m.surface.height, float(x[ly.RL + 2])
+    if flags[ly.F_GROUND] and abs(zl - h) > STATE_TOLERANCE:
+        return (
+            f"flags0 says the load rests on the surface, so its z must be surface.height ="
+            f" {h:g} m (got {zl:.9g} m)"
+        )
+    if zl < h - STATE_TOLERANCE:
+        return f"the load is under the surface (z = {zl:.9g} m < surface.height = {h:g} m)"
+    return None
+
+
 def set_initial_state(
     a: dict[str, np.ndarray] | None,
     initial_state: tuple[np.ndarray, np.ndarray] | None,
@@ -266,9 +295,10 @@ def set_initial_state(
     start: Mission | None = None,
 ) -> None:
     """Check ``initial_state = (x0, flags0)`` against the layouts of ``model`` (finite
-    state, flags of 0 and 1; None: the mission's own start, that of ``start``, which
-    :func:`slungload.config.load_start_error` checks) and, with packed arrays ``a``,
-    start the flight from it."""
+    state, flags of 0 and 1) and, given the mission ``start`` whose plant flies, against
+    itself and that mission (:func:`_state_error`); None: the mission's own start, which
+    :func:`slungload.config.load_start_error` checks. With packed arrays ``a``, start
+    the flight from it."""
     if initial_state is None:
         if start is not None and (msg := load_start_error(start)):
             raise MissionError(msg)
@@ -289,6 +319,8 @@ def set_initial_state(
         raise ValueError("initial_state: x0 must be finite")
     if not np.all((flags == 0) | (flags == 1)):
         raise ValueError(f"initial_state: flags0 must be 0 or 1 (got {flags})")
+    if start is not None and (msg := _state_error(x, flags, start)):
+        raise ValueError(f"initial_state: {msg}")
     if a is not None:
         a["x0"] = x
         a["flags0"] = flags.astype(np.int64)
