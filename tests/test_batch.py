@@ -102,4 +102,30 @@ def test_every_entry_is_checked_before_the_first_flight():
         fly_batch([m, m], jobs=1, plants=[None, {}], reduce=flown.append)
     with pytest.raises(TypeError, match="jobs: must be an int"):
         fly_batch([m], jobs="2", reduce=flown.append)
+    air = m.with_updates({"load.position": [-0.5, -0.2, 0.5]})  # a start that cannot fly
+    with pytest.raises(ValueError, match=r"plants\[2\]: load.position: the load starts"):
+        fly_batch([m, m, m], jobs=1, plants=[None, None, air], reduce=flown.append)
+    with pytest.raises(ValueError, match=r"missions\[1\]: load.position: the load starts"):
+        fly_batch([m, air], jobs=1, reduce=flown.append)
     assert flown == []
+
+
+class NaNAfter:
+    """A controller of the interface that breaks down at t = 0.05 s."""
+
+    def command(self, obs):
+        from slungload.controllers.interface import Command
+
+        U = 0.65 * 9.81 if obs.t < 0.05 else float("nan")
+        return Command(thrust=U, torque=[0.0, 0.0, 0.0]) if U == U else {"thrust": U}
+
+
+def test_a_failing_controller_names_its_flight_in_the_batch():
+    import pytest
+
+    from slungload.simulation.stepper import ControllerError
+
+    m = default_mission().with_updates({"integration.stop_time": 0.1})
+    bad = m.with_updates({"controller.name": "test_batch:NaNAfter"})
+    with pytest.raises(ControllerError, match=r"missions\[2\]: "):
+        fly_batch([m, m, bad, m], jobs=1)

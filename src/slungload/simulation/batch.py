@@ -13,8 +13,9 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from slungload._checks import is_int
-from slungload.config import Mission
+from slungload.config import Mission, MissionError, load_start_error
 from slungload.simulation.mission import FlightResult, fly
+from slungload.simulation.stepper import ControllerError
 
 
 def fly_batch(
@@ -32,7 +33,10 @@ def fly_batch(
     as flights finish. ``reduce(result)``, if given, is applied in the worker to each
     :class:`FlightResult` and its value kept instead (so a batch of thousands need not
     hold every log in memory). A flight that diverges is returned with its status; it
-    does not stop the others.
+    does not stop the others. A controller of the interface that fails (an invalid
+    command: :class:`~slungload.simulation.stepper.ControllerError`) stops the batch, the
+    error naming the flight's index; every mission's start is checked before the first
+    flight.
     """
     n = len(missions)
     if plants is not None and len(plants) != n:
@@ -44,6 +48,10 @@ def fly_batch(
     for i, p in enumerate(plants or ()):
         if p is not None and not isinstance(p, Mission):
             raise TypeError(f"plants[{i}]: must be a Mission or None (got {type(p).__name__})")
+    for i, m in enumerate(missions):  # the start each flight flies: its plant's
+        p = None if plants is None else plants[i]
+        if msg := load_start_error(p or m):
+            raise MissionError(f"{'missions' if p is None else 'plants'}[{i}]: {msg}")
     if jobs is not None and not is_int(jobs):
         raise TypeError(f"jobs: must be an int or None (got {jobs!r})")
     if jobs is None:
@@ -53,7 +61,10 @@ def fly_batch(
     results: list[Any] = [None] * n
 
     def one(i: int) -> None:
-        r = fly(missions[i], model=model, plant=None if plants is None else plants[i])
+        try:
+            r = fly(missions[i], model=model, plant=None if plants is None else plants[i])
+        except ControllerError as e:  # say which flight, in a batch of thousands
+            raise ControllerError(f"missions[{i}]: {e}") from e
         results[i] = r if reduce is None else reduce(r)
 
     if jobs == 1 or n <= 1:
