@@ -6,6 +6,7 @@ import math
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pydantic
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -519,3 +520,21 @@ def test_the_bounds_leave_room_for_real_missions() -> None:
     m.with_updates({"transport.duration": 3600.0})
     m.with_updates({"transport.duration": 1e6, "integration.stop_time": 60.0})
     m.with_updates({"sensors.seed": 2**32 - 1, "transport.target": [1.0, -2.0, 990.0]})
+
+
+def test_with_updates_takes_numpy_numbers_and_arrays() -> None:
+    """Values computed with numpy (a seed from np.arange, a target array, an np.int64
+    count) are the numbers a mission file gives; they were refused as not int / list."""
+    m = default_mission().with_updates(
+        {
+            "integration.substeps": np.int64(2),
+            "sensors.seed": np.arange(5)[3],
+            "transport.target": np.array([1.0, -2.0, 3.5]),
+            "load": {"position": np.array([-0.5, -0.2, 0.0])},
+        }
+    )
+    assert m.integration.substeps == 2 and type(m.integration.substeps) is int
+    assert m.sensors.seed == 3 and m.transport.target == (1.0, -2.0, 3.5)
+    assert m.load.position == (-0.5, -0.2, 0.0)
+    with pytest.raises(MissionError, match="integration.substeps"):
+        default_mission().with_updates({"integration.substeps": np.float64(2.5)})

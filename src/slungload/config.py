@@ -846,7 +846,7 @@ class Mission(BaseModel):
             section = _section_class(cls, key)
             if section is not None and not isinstance(value, Mapping):
                 raise MissionError(f"update: {path}: is a section; name a key inside it")
-            node[key] = _merged(node[key], value, section)
+            node[key] = _merged(node[key], _plain(value), section)
         return mission_from_dict(data, source="update")
 
 
@@ -872,6 +872,18 @@ def _section_class(cls: Any, key: str) -> Any:
     field = cls.model_fields.get(key)
     ann = getattr(field, "annotation", None)
     return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays as the Python numbers and lists a mission file gives
+    (``np.int64(2)`` for an integer field, an array for a position), at any depth."""
+    if hasattr(value, "dtype") and hasattr(value, "tolist"):  # numpy, without importing it
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _merged(current: Any, value: Any, section: Any) -> Any:

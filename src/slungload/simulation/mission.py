@@ -348,7 +348,11 @@ def fly(
     their lower speed limit).
     ``plant``: a mission whose physical parameters (masses, cable, inertia, rotor
     factors, OS4 settings), initial state, wind and motor fault the plant uses instead
-    of ``m``'s, which the controller keeps as its model (mismatch studies).
+    of ``m``'s, which the controller keeps as its model (mismatch studies). On OS4 the
+    airframe (mass, inertia, arm, rotor factors and limits) is the plant's
+    ``os4.parameter_set`` and ``os4.*`` settings: its ``[quadrotor]`` section is the
+    controller's model only, so change the OS4 airframe through ``os4``; the load, the
+    cable, wind and fault are taken from ``plant`` as on the other models.
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)
