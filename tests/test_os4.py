@@ -223,3 +223,22 @@ def test_paper_mission_on_os4_with_fast_motors_meets_the_papers_bounds():
     assert mt["transport"]["max_load_error_m"] < 0.25
     # and, as in the paper, tracking error pulls the cable taut before t = 8 s
     assert 6.5 < mt["pull"]["t_taut_s"] < 8.0
+
+
+def test_time_at_the_rotor_limit_counts_the_saturated_commands():
+    """The paper's gains on OS4 saturate the rotor commands for about half a second in
+    each phase before the crash; the lagging motors never sit exactly at the limit, so
+    the metric, computed from their speeds, said 0 on OS4 always."""
+    from slungload.analysis.metrics import time_at_limit
+
+    r = fly(default_mission(), model="os4")
+    m = r.metrics(conditions=False)
+    ts = r.timeseries()
+    q = r.mission.quadrotor
+    tr = ts["phase"] == 1
+    cmd = np.column_stack([ts[f"w{i}_cmd"] for i in range(1, 5)])
+    act = np.column_stack([ts[f"w{i}"] for i in range(1, 5)])
+    want = time_at_limit(ts["t"][tr], cmd[tr], q.rotor_speed_max, q.rotor_speed_min)
+    assert m["transport"]["longest_time_at_rotor_limit_s"] == want > 0.1
+    assert m["pull"]["longest_time_at_rotor_limit_s"] > 0.1
+    assert time_at_limit(ts["t"], act, q.rotor_speed_max, q.rotor_speed_min) == 0.0

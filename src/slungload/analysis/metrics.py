@@ -31,7 +31,8 @@ def tracking_errors(ts: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def time_at_limit(t: np.ndarray, w: np.ndarray, w_max: float, w_min: float) -> float:
-    """Longest stretch (s) over which some rotor sits at a speed limit."""
+    """Longest stretch (s) over which some rotor speed of ``w`` (rad/s, one row per time
+    of ``t``) sits at a speed limit (within a relative 1e-9)."""
     at = np.any((w >= w_max * (1 - 1e-9)) | (w <= w_min * (1 + 1e-9)), axis=1)
     longest = 0.0
     start = None
@@ -65,6 +66,10 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     t = ts["t"]
     phase = ts["phase"]
     w = np.column_stack([ts[f"w{i}"] for i in range(1, 5)])
+    # the commanded speeds saturate at the controller's limits; on OS4 the motors lag
+    # behind them and never sit exactly at a limit, so the time at a limit is the
+    # commands'
+    w_cmd = np.column_stack([ts[f"w{i}_cmd"] for i in range(1, 5)])
     eq, el = tracking_errors(ts)
     pull = phase == 0
     tr = phase == 1
@@ -147,7 +152,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             "slack_episodes": slack_episodes,
             "landings": len(landings),
             "max_rotor_speed_rad_s": _nanmax(w[tr].ravel()),
-            "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w[tr], wmax, wmin)
+            "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w_cmd[tr], wmax, wmin)
             if tr.any()
             else 0.0,
             "arrived_on_time": bool(
@@ -157,7 +162,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
         "conditions": conditions,
     }
     out["pull"]["longest_time_at_rotor_limit_s"] = (
-        time_at_limit(t[pull], w[pull], wmax, wmin) if pull.any() else 0.0
+        time_at_limit(t[pull], w_cmd[pull], wmax, wmin) if pull.any() else 0.0
     )
     out["max_rotor_speed_rad_s"] = _nanmax(w.ravel())
     _ = ly  # layout kept imported for readers following the column names
