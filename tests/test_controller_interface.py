@@ -361,3 +361,18 @@ def test_an_initial_state_that_contradicts_its_flags_is_refused(short):
             fly(short, initial_state=state)
         with pytest.raises(ValueError, match=msg.replace("|", r"\|")):
             fly_with(short, Climb(), initial_state=state)
+
+
+def test_a_flight_that_turns_the_attitude_law_singular_says_so(short):
+    """0.3 m above the start, the pull law asks for a downward acceleration beyond g: the
+    desired attitude is half a turn away (psi_R = 2), where the attitude law has no value.
+    The run said only 'diverged, the state is no longer finite'."""
+    from slungload.simulation.packing import initial_state
+
+    x, f = initial_state(short, "design")
+    x[ly.RQ + 2] += 0.3
+    r = fly(short, initial_state=(x, f))
+    assert r.status == "diverged"
+    assert "the attitude error psi_R reached 2 at t = 0.000000 s" in r.failure_report()
+    x[ly.RQ + 2] -= 0.1  # 0.2 m up: within g/k_p, it flies
+    assert "psi_R reached" not in fly(short, initial_state=(x, f)).failure_report()

@@ -131,6 +131,7 @@ class FlightResult:
         x = row[kn.L_X : kn.L_X + ly.NX]
         if self.status == "diverged":
             where += self._divergence_reason(last[kn.L_X : kn.L_X + ly.NX])
+            where += self._singular_law(row)
 
         def v(a: int) -> str:
             return np.array2string(x[a : a + 3], precision=4, suppress_small=False)
@@ -141,6 +142,20 @@ class FlightResult:
             f"r_Q = {v(ly.RQ)}, v_Q = {v(ly.VQ)}, r_L = {v(ly.RL)}, v_L = {v(ly.VL)}, "
             f"Omega = {v(ly.OMG)}"
         )
+
+    def _singular_law(self, row: np.ndarray) -> str:
+        """The paper's attitude law has ``E = e_Ω + k/(2 - ψ_R) e_R`` (Sec. 4.3): at
+        ``ψ_R = 2``, a desired attitude half a turn from the body's, it has no value."""
+        psi = row[kn.L_DIAG + ly.D_PSIR]
+        if psi >= 2.0 - 1e-9:
+            return (
+                f"; the attitude error psi_R reached {psi:.6g} at t = {row[kn.L_T]:.6f} s: the"
+                " desired thrust direction pointed opposite to the body's, where the attitude"
+                " law (E = e_Omega + k/(2 - psi_R) e_R, Sec. 4.3) has no value; a position"
+                " law asking for a downward acceleration beyond g (a quadrotor more than"
+                " about g/k_p above its reference) does that"
+            )
+        return ""
 
     def _divergence_reason(self, x: np.ndarray) -> str:
         """Which of :func:`kernel.is_bad`'s limits the state ``x`` crossed."""
