@@ -376,3 +376,18 @@ def test_a_flight_that_turns_the_attitude_law_singular_says_so(short):
     assert "the attitude error psi_R reached 2 at t = 0.000000 s" in r.failure_report()
     x[ly.RQ + 2] -= 0.1  # 0.2 m up: within g/k_p, it flies
     assert "psi_R reached" not in fly(short, initial_state=(x, f)).failure_report()
+
+
+def test_fly_checks_its_options_and_reports_progress_for_any_controller(short):
+    """progress was never called for a mission flown by its own [controller], and poll_s
+    went unchecked (0 busy-polled); a controller object is pointed to fly_with."""
+    calls = []
+    own = short.with_updates({"controller.name": "test_controller_interface:Climb"})
+    r = fly(own, progress=lambda t, end: calls.append((t, end)), poll_s=1e-4)
+    assert calls and calls[-1] == (r.t_final, r.t_final)
+    assert all(t0 <= t1 for (t0, _), (t1, _) in zip(calls, calls[1:], strict=False))
+    for bad in (0, -1.0, "x", float("nan")):
+        with pytest.raises(ValueError, match="poll_s: must be a number of seconds > 0"):
+            fly(short, progress=print, poll_s=bad)
+    with pytest.raises(ValueError, match="a controller object flies with .*fly_with"):
+        fly(short, controller=Climb())

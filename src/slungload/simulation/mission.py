@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from slungload._checks import is_real
 from slungload.config import Mission, MissionError, load_start_error
 from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
@@ -371,6 +373,15 @@ def fly(
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)
+    if not isinstance(controller, str) or controller not in CONTROLLERS:
+        raise ValueError(
+            f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r}); a"
+            " controller object flies with slungload.simulation.stepper.fly_with"
+        )
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress: must be callable or None (got {progress!r})")
+    if not (is_real(poll_s) and 0.0 < poll_s < math.inf):
+        raise ValueError(f"poll_s: must be a number of seconds > 0 (got {poll_s!r})")
     # checked before either path flies; the plant's start is the one flown
     set_initial_state(None, initial_state, model, plant or m)
     if controller == "mission" and m.controller.name != "paper":
@@ -378,13 +389,11 @@ def fly(
         from slungload.controllers.registry import make_controller
         from slungload.simulation.stepper import fly_with
 
-        r = fly_with(m, make_controller(m), model, plant, initial_state)
+        r = fly_with(m, make_controller(m), model, plant, initial_state, progress, poll_s)
         r.controller = m.controller.name  # as the mission names it
         return r
     a = pack(m, model, plant)
     set_initial_state(a, initial_state, model)
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r})")
     a["S"][ly.S_CTRL] = CONTROLLERS[controller]
     args = kernel_args(m, a)
     log, events, prog = args[-3:]

@@ -17,6 +17,9 @@ load's position at that moment.
 
 from __future__ import annotations
 
+import math
+import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -339,11 +342,16 @@ def fly_with(
     model: str = "design",
     plant: Mission | None = None,
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    poll_s: float = 0.1,
 ) -> FlightResult:
     """Fly ``mission`` with ``controller`` (the interface of
     :mod:`slungload.controllers.interface`: ``command(obs) -> Command``, optional
     ``reset(mission)``) on ``model``. Returns the same :class:`FlightResult` as
-    :func:`slungload.fly`; the log's Lyapunov columns are NaN (the controller's own)."""
+    :func:`slungload.fly` (``plant``, ``initial_state``, ``progress(t_s, t_end_s)``
+    about every ``poll_s`` s of wall time, as there); the log's columns of the paper's
+    laws (Lyapunov functions, their errors) are NaN, and its ``controller`` names
+    ``controller``'s class."""
     if not callable(getattr(controller, "command", None)):
         raise TypeError("controller: needs a method command(obs) -> Command")
     require_mission(mission, "mission")
@@ -358,7 +366,11 @@ def fly_with(
     if callable(getattr(controller, "reset", None)):
         controller.reset(mission)
     Pc = f.arrays["Pc"]
+    next_report = time.monotonic() + poll_s
     while True:
+        if progress is not None and time.monotonic() >= next_report:
+            progress(f.t, f.t_end if math.isfinite(f.t_end) else f.t_max)
+            next_report = time.monotonic() + poll_s
         obs = observation(f, f.measured())
         f.u = command_to_input(_command(controller, obs), Pc)
         f.log_row()
@@ -367,6 +379,8 @@ def fly_with(
         f.step(f.u)
         if f.done:
             break
+    if progress is not None:
+        progress(f.t, f.t)
     r = f.result()
     # the kernel's event rows carry the paper's laws' diagnostics (Lyapunov functions,
     # errors of its attitude and cable laws): they are not this controller's
