@@ -335,3 +335,16 @@ def test_a_nan_state_ends_the_episode_as_a_divergence_not_a_ground_hit() -> None
 
     f._run[kn.RUN_STATUS] = ly.ST_DIVERGED  # as the kernel marks a NaN state
     assert env._failure_of(f) == "status"
+
+
+def test_the_time_observation_reaches_one_at_a_stop_time() -> None:
+    """obs[30] is t / episode length: with integration.stop_time the episode ends there,
+    and the observation reached only 0.02 at its end (it divided by the whole mission)."""
+    m = default_mission().with_updates({"integration.stop_time": 0.2})
+    env = PickUpTransportEnv(mission=m, init_noise_m=0.0, frame_skip=10)
+    obs, _ = env.reset(seed=0)
+    truncated = terminated = False
+    while not (truncated or terminated):
+        obs, _, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape))
+    assert truncated and not terminated
+    assert obs[pk.OBS_TIME] == pytest.approx(1.0, abs=0.06)

@@ -427,7 +427,8 @@ class Sensors(BaseModel):
     delay: StrictFloat = _field(
         0.0,
         "s",
-        "sensor delay, rounded to whole control periods ([S1]: 4.5-8 ms)",
+        "sensor delay, rounded to the nearest whole control period, a half to the even one"
+        " ([S1]: 4.5-8 ms)",
         ge=0.0,
         le=0.2,
     )

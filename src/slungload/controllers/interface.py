@@ -15,8 +15,8 @@ the load is at the switch. The observation carries the active reference with its
 derivatives, so a controller needs no path planning of its own.
 
 Units: SI throughout (m, m/s, rad, rad/s, N, N m, kg); world frame z up; ``R`` maps
-body to world; the cable direction is ``q = (r_Q - r_L)/L`` (from load to quadrotor,
-as in the paper).
+body to world; the cable direction is ``q = (r_Q - r_L)/|r_Q - r_L|`` (from load to
+quadrotor, as in the paper; ``(r_Q - r_L)/L`` while the cable is taut).
 
 Example (hover thrust along the pull path's first point, no attitude control)::
 

@@ -247,7 +247,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
 
         m = self.mission
-        mission_s = m.pull.duration + m.transport.duration + m.transport.hold
+        mission_s = m.longest_flight_s  # the mission's end, or integration.stop_time
         self.episode_s = mission_s if horizon_s is None else min(float(horizon_s), mission_s)
         self._Pc = physical_parameters(m)  # the controller's (design) model
         q = m.quadrotor
