@@ -328,3 +328,27 @@ def test_error_histograms_use_a_log_axis_only_over_more_than_a_decade():
     assert scale == "log" and np.allclose(np.diff(np.log(bins)), np.log(bins[1] / bins[0]))
     assert bins[0] == 1.0 and bins[-1] > 40.0  # the largest value falls in the last bin
     assert histogram_bins(np.array([2.0, 2.0])) == (10, "linear")
+
+
+def test_a_study_from_python_is_checked_before_any_file(tmp_path):
+    """From Python, bad arguments failed deep inside (str out: AttributeError), or after
+    study.json was written (a bad model), or in a worker thread (a negative seed)."""
+    from slungload import default_mission
+    from slungload.study.montecarlo import Study, run_study
+
+    m = default_mission().with_updates({"integration.stop_time": 0.05})
+    for kw, err, msg in (
+        ({"model": "bogus"}, ValueError, "model: must be one of"),
+        ({"seed": -1}, ValueError, "seed: must be a whole number >= 0"),
+        ({"seed": 1.5}, ValueError, "seed: must be a whole number >= 0"),
+        ({"mission": {}}, TypeError, "mission: must be a slungload Mission"),
+    ):
+        args = {"mission": m, "model": "design", "seed": 0, **kw}
+        with pytest.raises(err, match=msg):
+            Study(**args)
+    st = Study(mission=m, model="design", seed=0)
+    with pytest.raises(ValueError, match="n: must be a whole number >= 1"):
+        run_study(st, 2.0, tmp_path / "a")
+    rows, info = run_study(st, 2, str(tmp_path / "s"), jobs=1)  # a str path works
+    assert [r["index"] for r in rows] == [0, 1] and (tmp_path / "s" / "study.json").is_file()
+    assert not (tmp_path / "a").exists()

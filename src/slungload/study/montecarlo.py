@@ -138,6 +138,19 @@ class Study:
     seed: int
     gain_set: str = "mission"
 
+    def __post_init__(self) -> None:
+        # checked here, before a study directory is made for it
+        from slungload.simulation.packing import MODEL_IDS
+
+        if not isinstance(self.mission, Mission):
+            raise TypeError(f"mission: must be a slungload Mission (got {type(self.mission)})")
+        if self.model not in MODEL_IDS:
+            raise ValueError(f"model: must be one of {', '.join(MODEL_IDS)} (got {self.model!r})")
+        if not is_int(self.seed) or self.seed < 0:
+            raise ValueError(f"seed: must be a whole number >= 0 (got {self.seed!r})")
+        if not isinstance(self.gain_set, str):
+            raise TypeError(f"gain_set: must be a str (got {self.gain_set!r})")
+
     def identity(self) -> dict[str, Any]:
         from slungload import __version__
 
@@ -528,7 +541,7 @@ def _jsonable(row: dict[str, Any]) -> dict[str, Any]:
 def run_study(
     study: Study,
     n: int,
-    out: Path,
+    out: str | os.PathLike[str],
     jobs: int | None = None,
     backend: str = "local",
     scheduler: str | None = None,
@@ -539,8 +552,13 @@ def run_study(
     ``out/runs.jsonl`` at once, so an interrupted study resumes where it stopped.
     ``info`` holds the counts and the wall time of this call.
     """
-    if n < 1:
-        raise ValueError(f"n: must be >= 1 (got {n})")
+    if not isinstance(study, Study):
+        raise TypeError(f"study: must be a Study (got {type(study).__name__})")
+    if not is_int(n) or n < 1:
+        raise ValueError(f"n: must be a whole number >= 1 (got {n!r})")
+    if not isinstance(out, str | os.PathLike):
+        raise TypeError(f"out: must be a path (got {out!r})")
+    out = Path(out)
     if backend not in ("local", "dask"):
         raise ValueError(f"backend: must be local or dask (got {backend!r})")
     if backend == "dask" and not scheduler:
