@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from slungload.analysis.animation import (
     scene_limits,
 )
 from slungload.analysis.io import atomic_write_text, to_jsonable
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
 
 __all__ = ["DATA_ELEMENT_ID", "build_figure", "path_data", "write_flight_html"]
 
@@ -90,7 +93,7 @@ def _body_xyz(run: RunData, i: int) -> tuple[dict[str, Any], dict[str, Any], dic
     return cable_trace, _xyz(frame), _xyz(r_l[None, :])
 
 
-def build_figure(run: RunData, max_frames: int = MAX_FRAMES):
+def build_figure(run: RunData, max_frames: int = MAX_FRAMES) -> go.Figure:
     """The plotly figure of ``run`` (see the module docstring for what it shows)."""
     import plotly.graph_objects as go
 

@@ -31,12 +31,16 @@ it is at once an example of that interface.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slungload.controllers.interface import Command, Observation
 from slungload.geometry import desired_rotation
 from slungload.jets import desired_rotation_jet, jet_normalize, rotation_jet_omega
+
+if TYPE_CHECKING:
+    from slungload.config import Mission
 
 
 @dataclass(frozen=True)
@@ -79,7 +83,7 @@ class SreenathLeeKumar:
     def __init__(self, gains: SLKGains | None = None) -> None:
         self.gains = gains or SLKGains()
 
-    def reset(self, mission) -> None:  # noqa: ANN001 - interface hook
+    def reset(self, mission: Mission) -> None:
         self._yaw = mission.quadrotor.yaw
 
     # --- attitude (Lee et al. 2010) -----------------------------------------------

@@ -29,6 +29,7 @@ mean-wind direction, ``v`` horizontal to its left (z × u), ``w`` along +z.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numba import njit
@@ -40,7 +41,9 @@ MIN_ALTITUDE_M = 3.0  # below ~10 ft the low-altitude scales degenerate (L_w = h
 MAX_ALTITUDE_M = 1000.0 * FT  # validity limit of the low-altitude form
 
 
-def dryden_parameters(altitude_m, wind_speed_at_6m_m_s, airspeed_m_s=None):
+def dryden_parameters(
+    altitude_m: float, wind_speed_at_6m_m_s: float, airspeed_m_s: float | None = None
+) -> tuple[float, float, float, float, float, float]:
     """Low-altitude Dryden scales and intensities (MIL-F-8785C, h < 1000 ft).
 
     ``altitude_m`` (m) is clamped to ``[MIN_ALTITUDE_M, MAX_ALTITUDE_M]`` = [3 m, 304.8 m]:
@@ -128,7 +131,14 @@ def _component(rng, n, dt, tau, sigma, order):
     return _propagate(Ad, _sqrt_psd(Qd), C[0].copy(), x0, noise)
 
 
-def dryden_gusts(duration_s, dt_s, altitude_m, wind_speed_at_6m_m_s, airspeed_m_s, seed=None):
+def dryden_gusts(
+    duration_s: float,
+    dt_s: float,
+    altitude_m: float,
+    wind_speed_at_6m_m_s: float,
+    airspeed_m_s: float,
+    seed: int | None = None,
+) -> np.ndarray:
     """Dryden gust samples ``(n, 3)`` = (u, v, w) in m/s at ``t_k = k dt_s``, k = 0..n-1.
 
     ``n = floor(duration_s / dt_s) + 1``. ``airspeed_m_s`` V (m/s, > 0) converts the
@@ -152,14 +162,14 @@ def dryden_gusts(duration_s, dt_s, altitude_m, wind_speed_at_6m_m_s, airspeed_m_
 
 
 def wind_series(
-    duration_s,
-    dt_s,
-    steady_m_s,
-    altitude_m,
-    wind_speed_at_6m_m_s,
-    airspeed_m_s,
-    seed=None,
-):
+    duration_s: float,
+    dt_s: float,
+    steady_m_s: Sequence[float] | np.ndarray,
+    altitude_m: float,
+    wind_speed_at_6m_m_s: float,
+    airspeed_m_s: float,
+    seed: int | None = None,
+) -> np.ndarray:
     """Total wind ``(n, 3)`` (m/s, inertial z-up frame) = steady + rotated Dryden gusts.
 
     The gust u axis points along the horizontal part of ``steady_m_s``; if that is zero,

@@ -415,7 +415,20 @@ def fly(
     return build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
 
 
-def build_result(m, model, a, status, log, events, t, ctrans, t_switch) -> FlightResult:
+def build_result(
+    m: Mission,
+    model: str,
+    a: dict[str, np.ndarray],
+    status: int,
+    log: np.ndarray,
+    events: np.ndarray,
+    t: float,
+    ctrans: np.ndarray,
+    t_switch: float,
+) -> FlightResult:
+    """The :class:`FlightResult` of a flown mission: its log rows and event rows as the
+    kernel left them (``status`` a ``ST_*`` code, ``ctrans`` the transport path's
+    coefficients, ``t_switch`` the start of the transport, inf if it never began)."""
     evs = [
         Event(
             t=float(e[kn.E_T]),

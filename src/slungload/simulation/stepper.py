@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -41,6 +41,9 @@ from slungload.simulation.mission import (
     set_initial_state,
 )
 from slungload.trajectories import evaluate
+
+if TYPE_CHECKING:
+    from slungload.controllers.interface import Controller, Observation
 
 
 @njit(cache=True)
@@ -278,7 +281,7 @@ class Flight:
         )  # fmt: skip
 
 
-def observation(f: Flight, xm: np.ndarray):
+def observation(f: Flight, xm: np.ndarray) -> Observation:
     """The :class:`~slungload.controllers.interface.Observation` of measured state ``xm``."""
     from slungload.controllers.interface import Observation
 
@@ -338,7 +341,7 @@ def _command(controller: Any, obs: Any) -> Any:
 
 def fly_with(
     mission: Mission,
-    controller: Any,
+    controller: Controller,
     model: str = "design",
     plant: Mission | None = None,
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from slungload._checks import install_hint
 from slungload._cli_options import ModelOption, Terminated, model_error
+
+if TYPE_CHECKING:
+    from slungload.study.montecarlo import Study
 
 
 def montecarlo_command(
@@ -126,7 +129,13 @@ def montecarlo_command(
     )
 
 
-def write_outputs(study, rows, info, out_dir: Path, figures: bool = True) -> dict:
+def write_outputs(
+    study: Study,
+    rows: list[dict[str, Any]],
+    info: dict[str, Any],
+    out_dir: Path,
+    figures: bool = True,
+) -> dict[str, Any]:
     """Tables, summary (JSON and Markdown) and figures of a finished study; returns the
     summary."""
     from slungload.analysis.io import atomic_write_text, write_json

@@ -24,12 +24,15 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from slungload._checks import install_hint, is_int
 from slungload.config import Mission, MissionError, mission_to_toml
+
+if TYPE_CHECKING:
+    from slungload.simulation.mission import FlightResult
 
 #: Version of the row layout written to the checkpoint and tables.
 STUDY_FORMAT = 1
@@ -393,7 +396,7 @@ def run_chunk(m: Mission, model: str, seed: int, indices: Sequence[int]) -> list
     return [run_one(m, model, seed, i) for i in indices]
 
 
-def replay(m: Mission, model: str, seed: int, index: int):
+def replay(m: Mission, model: str, seed: int, index: int) -> FlightResult:
     """Fly run ``index`` again and return its :class:`FlightResult` (for plots)."""
     from slungload.simulation.mission import fly
 
