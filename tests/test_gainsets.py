@@ -68,3 +68,18 @@ def test_robust_set_survives_more_unseen_plants_and_meets_the_papers_bounds():
     assert nominal["pull"]["max_quad_error_m"] < 0.04  # the paper's bounds
     assert nominal["transport"]["max_load_error_m"] < 0.25
     assert nominal["transport"]["final_load_error_m"] < 0.01
+
+
+def test_an_unknown_gain_set_is_named_without_the_command_lines_wording():
+    """From Python the error names the set and the choices; the commands add their own
+    option (it said '--gains:' to a Python caller)."""
+    import pytest
+
+    from slungload.config import MissionError
+    from slungload.gainsets import gain_set_names, load_gain_set
+
+    with pytest.raises(MissionError) as e:
+        load_gain_set("os4-tunedd")
+    msg = str(e.value)
+    assert msg.startswith("gain set 'os4-tunedd': neither a built-in set (") and "--" not in msg
+    assert all(name in msg for name in gain_set_names())

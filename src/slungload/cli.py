@@ -84,9 +84,8 @@ def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model
     name = spec if spec is not None else DEFAULT_FOR_MODEL.get(model, "paper")
     try:
         return with_gains(m, load_gain_set(name)), name
-    except MissionError as e:  # a gain file's own errors are named by the option too
-        msg = str(e)
-        _fail(msg if msg.startswith("--gains:") else f"--gains: {msg}")
+    except MissionError as e:  # named by the option, as its other errors are
+        _fail(f"--gains: {e}")
         raise
 
 

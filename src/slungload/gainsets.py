@@ -47,7 +47,8 @@ def load_gain_set(spec: str) -> Gains:
     p = Path(spec)
     if p.suffix.lower() != ".toml" and not p.exists():
         raise MissionError(
-            f"--gains: must be one of {', '.join(gain_set_names())} or a TOML file (got {spec!r})"
+            f"gain set {spec!r}: neither a built-in set ({', '.join(gain_set_names())}) nor a"
+            " TOML file"
         )
     return load_gains(p)
 

@@ -687,10 +687,7 @@ def _load_start(spec: str) -> Gains:
     try:
         return load_gain_set(spec)
     except MissionError as e:
-        msg = str(e)
-        if msg.startswith("--gains:"):
-            msg = msg[len("--gains:") :].lstrip()
-        _fail(f"--start: {msg}")
+        _fail(f"--start: {e}")
         raise  # unreachable
 
 
