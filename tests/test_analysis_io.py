@@ -192,6 +192,9 @@ def test_csv_30k_rows_take_the_fast_parser(tmp_path: Path, monkeypatch: pytest.M
         ("phase", "7", r"column 'phase' has unknown codes \[7\]"),
         ("mode", "-1", r"column 'mode' has unknown codes \[-1\]"),
         ("load_on_ground", "2", "column 'load_on_ground' must be 0 or 1"),
+        ("phase", "taut", "bad value 'taut' in column 'phase'"),  # a label of another column
+        ("mode", "transport", "bad value 'transport' in column 'mode'"),
+        ("x_Q", "pull", "non-numeric value in column 'x_Q'"),
     ],
 )
 def test_csv_reader_refuses_what_the_writer_would_not_write(

@@ -160,7 +160,10 @@ def test_the_printed_mission_flies_as_the_plain_run(tmp_path):
     f = tmp_path / "my.toml"
     f.write_text(r.stdout, encoding="utf-8")
     assert load_mission(f).gains == load_gain_set("os4-tuned-integral")
-    assert load_mission(f).with_updates({"gains": {}}).load == default_mission().load
+    # everything but the gains is the default mission
+    assert load_mission(f).model_dump(exclude={"gains"}) == default_mission().model_dump(
+        exclude={"gains"}
+    )
     runs = {}
     for name, extra in (("file", ["--mission", str(f)]), ("plain", [])):
         d = tmp_path / name
@@ -550,6 +553,27 @@ def test_an_airborne_load_start_is_refused_before_any_work(tmp_path):
         assert r.exit_code == 2, (cmd, r.output)
         assert r.stderr.startswith(f"error: --mission: {f}: load.position: the load starts")
         assert not out.exists()
+
+
+def test_a_mission_its_controller_cannot_fly_is_refused_before_any_work(tmp_path):
+    """A controller of the interface holds its input over each period: continuous
+    control, or the slow model, cannot fly it. run and montecarlo crashed with a
+    traceback (exit 1, a study directory left behind); reproduce wrote an error run."""
+    slk = tmp_path / "slk.toml"
+    slk.write_text('[controller]\nname = "sreenath-lee-kumar"\n')
+    cc = tmp_path / "slk_cc.toml"
+    cc.write_text(slk.read_text() + "[integration]\ncontinuous_control = true\n")
+    for f, model, want in (
+        (cc, "design", "integration.continuous_control"),
+        (slk, "slow", "model: 'slow' flies the paper's"),
+    ):
+        for cmd in (["run"], ["montecarlo", "--n", "1"], ["reproduce", "--run", f"{model}:paper"]):
+            out = tmp_path / f"out-{cmd[0]}"
+            extra = [] if cmd[0] == "reproduce" else ["--model", model, "--quiet"]
+            r = invoke(*cmd, *extra, "--mission", str(f), "--out", str(out))
+            assert r.exit_code == 2, (cmd, model, r.output)
+            assert want in r.stderr and len(lines(r.stderr)) == 1, (cmd, r.stderr)
+            assert not out.exists()
 
 
 def test_a_gain_file_without_gains_is_named_by_the_option(tmp_path):

@@ -391,3 +391,36 @@ def test_fly_checks_its_options_and_reports_progress_for_any_controller(short):
             fly(short, progress=print, poll_s=bad)
     with pytest.raises(ValueError, match="a controller object flies with .*fly_with"):
         fly(short, controller=Climb())
+
+
+def test_every_entry_point_checks_what_a_held_input_needs(short, tmp_path):
+    """The same pre-flight check (mission.flight_error) in fly, fly_batch, Study and
+    Flight; fly_with checks progress and poll_s as fly does; a thrust cut is labelled
+    as such; fly_reference refuses a start fly refuses."""
+    from slungload.simulation.batch import fly_batch
+    from slungload.simulation.reference import fly_reference
+    from slungload.study.montecarlo import Study
+
+    own = short.with_updates({"controller.name": "test_controller_interface:Climb"})
+    cc = own.with_updates({"integration.continuous_control": True})
+    flown = []
+    with pytest.raises(MissionError, match=r"missions\[2\]: integration.continuous_control"):
+        fly_batch([short, short, cc], jobs=1, reduce=flown.append)
+    with pytest.raises(MissionError, match=r"missions\[1\]: model: 'slow'"):
+        fly_batch([short, own], model="slow", jobs=1, reduce=flown.append)
+    assert flown == []
+    with pytest.raises(MissionError, match="mission: model: 'slow'"):
+        Study(mission=own, model="slow", seed=0)
+    with pytest.raises(MissionError, match="model: 'slow'"):
+        Flight(short, "slow")
+    for bad in (0.0, -1.0, "x"):
+        with pytest.raises(ValueError, match="poll_s"):
+            fly_with(short, Climb(), poll_s=bad)
+    with pytest.raises(TypeError, match="progress: must be callable"):
+        fly_with(short, Climb(), progress="no")
+    cut = fly(short, controller="cut")
+    assert cut.controller == "cut" and cut.metrics()["controller"] == "cut"
+    assert cut.metrics()["conditions"]["all_held"] is None
+    air = short.with_updates({"load.position": [-0.5, -0.2, 0.5]})
+    with pytest.raises(MissionError, match="the load starts resting on the surface"):
+        fly_reference(air)

@@ -58,7 +58,7 @@ def _fail(message: str) -> None:
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(mission_file: Path | None) -> Mission:
+def _load(mission_file: Path | None, model: str = "os4") -> Mission:
     """The mission to fly, its controller resolved (a ``[controller] name`` that cannot be
     imported or built is refused here, before anything is flown or written)."""
     from slungload.controllers.registry import make_controller
@@ -72,6 +72,10 @@ def _load(mission_file: Path | None) -> Mission:
         make_controller(m)
     except MissionError as e:
         _fail(f"--mission: {e}")
+    from slungload.simulation.mission import flight_error
+
+    if msg := flight_error(m, model, start=False):  # (the start: read_mission)
+        _fail(f"--mission: {mission_file}: {msg}")
     return m
 
 
@@ -89,10 +93,10 @@ def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model
         raise
 
 
-def _check_out_dir(path: Path) -> None:
-    """Refuse an output directory that cannot hold the results (and ``figures/``) before
-    anything is flown."""
-    if bad := out_dir_error(path, subdirs=("figures",)):
+def _check_out_dir(path: Path, figures: bool = True) -> None:
+    """Refuse an output directory that cannot hold the results (and, if ``figures``,
+    ``figures/``) before anything is flown."""
+    if bad := out_dir_error(path, subdirs=("figures",) if figures else ()):
         _fail(bad)
 
 
@@ -178,9 +182,9 @@ def run(
     """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
     if bad := model_error(model):
         _fail(bad)
-    m = _load(mission)
+    m = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
-    _check_out_dir(out_dir)
+    _check_out_dir(out_dir, figures=not no_figures)
     animation_plan = None
     if animate:  # check the animation's needs (ffmpeg, plotly) before flying
         from slungload.analysis.animation import AnimationInputError, plan_animation

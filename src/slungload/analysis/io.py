@@ -311,9 +311,19 @@ def _parse_float(name: str, fields: list[str]) -> np.ndarray:
 
 _LETTER = re.compile(r"[A-DF-Za-df-z]")
 
+#: (label, stand-in number) for the fast parser: a number of its own per column and code,
+#: beyond any logged value, so that a label in the wrong column is seen as such
 _LABEL_TOKENS: tuple[tuple[str, str], ...] = tuple(
-    (label, str(code)) for labels in _LABEL_COLUMNS.values() for code, label in labels.items()
+    (label, f"-{ci + 1}.{code + 1}e307")
+    for ci, labels in enumerate(_LABEL_COLUMNS.values())
+    for code, label in labels.items()
 )
+#: column -> {stand-in value: code}
+_LABEL_VALUES: dict[str, dict[float, int]] = {
+    name: {float(f"-{ci + 1}.{code + 1}e307"): code for code in labels}
+    for ci, (name, labels) in enumerate(_LABEL_COLUMNS.items())
+}
+_ALL_LABEL_VALUES = np.array([v for d in _LABEL_VALUES.values() for v in d])
 
 
 def _read_body_fast(body: str, header: list[str]) -> dict[str, np.ndarray] | None:
@@ -350,6 +360,11 @@ def _read_body_fast(body: str, header: list[str]) -> dict[str, np.ndarray] | Non
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         col = arr[:, j].copy()
+        own = _LABEL_VALUES.get(name, {})
+        for value, code in own.items():
+            col[col == value] = code
+        if np.isin(col, _ALL_LABEL_VALUES).any():
+            return None  # another column's label: the slow parser names it
         if name in _INT_COLUMNS:
             if not np.all(np.isfinite(col)) or np.any(col != np.round(col)):
                 return None

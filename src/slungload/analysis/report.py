@@ -919,6 +919,11 @@ def reproduce_command(
     except MissionError as e:
         _fail(str(e))
         raise
+    from slungload.simulation.mission import flight_error
+
+    for s in specs:  # what each run's flight needs, before any is flown
+        if msg := flight_error(m, s.model, start=False):
+            _fail(f"--run {s.model}:{s.gain_spec}: {msg}")
     # each run writes OUT/<run>/ and its figures/: all must be directories or absent
     _check_out_dir(out_dir, [f"{s.name}/figures" for s in specs] + [s.name for s in specs])
 

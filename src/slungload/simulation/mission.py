@@ -378,12 +378,11 @@ def fly(
             f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r}); a"
             " controller object flies with slungload.simulation.stepper.fly_with"
         )
-    if progress is not None and not callable(progress):
-        raise TypeError(f"progress: must be callable or None (got {progress!r})")
-    if not (is_real(poll_s) and 0.0 < poll_s < math.inf):
-        raise ValueError(f"poll_s: must be a number of seconds > 0 (got {poll_s!r})")
+    check_progress(progress, poll_s)
     # checked before either path flies; the plant's start is the one flown
     set_initial_state(None, initial_state, model, plant or m)
+    if controller == "mission" and (msg := flight_error(m, model, plant, start=False)):
+        raise MissionError(msg)
     if controller == "mission" and m.controller.name != "paper":
         # a controller of the interface (controllers.interface), flown period by period
         from slungload.controllers.registry import make_controller
@@ -412,7 +411,34 @@ def fly(
                     progress(float(prog[0]), float(end))
         progress(float(out[3]), float(out[3]))
     status, nrow, nev, t, ctrans, t_switch = out
-    return build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
+    r = build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
+    r.controller = "paper" if controller == "mission" else controller
+    return r
+
+
+def check_progress(progress: Callable[[float, float], None] | None, poll_s: float) -> None:
+    """The progress callback and its period (s) of :func:`fly` and ``fly_with``."""
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress: must be callable or None (got {progress!r})")
+    if not (is_real(poll_s) and 0.0 < poll_s < math.inf):
+        raise ValueError(f"poll_s: must be a number of seconds > 0 (got {poll_s!r})")
+
+
+def flight_error(
+    m: Mission, model: str, plant: Mission | None = None, start: bool = True
+) -> str | None:
+    """Why ``m`` cannot be flown on ``model`` as its own ``[controller]`` flies it, else
+    None: the plant's start (``start``: :func:`slungload.config.load_start_error`), and
+    for a controller of the interface, what a held input needs
+    (:func:`slungload.simulation.stepper.held_input_error`). The one pre-flight check
+    of :func:`fly`, ``fly_batch``, Monte Carlo studies and the commands."""
+    if start and (msg := load_start_error(plant or m)):
+        return msg
+    if m.controller.name != "paper":
+        from slungload.simulation.stepper import held_input_error
+
+        return held_input_error(m, model)
+    return None
 
 
 def build_result(

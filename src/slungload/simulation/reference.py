@@ -16,11 +16,11 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from slungload._checks import is_real
-from slungload.config import Mission
+from slungload.config import Mission, MissionError, load_start_error
 from slungload.models import layout as ly
 from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
-from slungload.simulation.mission import FlightResult, build_result, pack
+from slungload.simulation.mission import FlightResult, build_result, pack, require_mission
 
 
 class ReferenceSolverError(RuntimeError):
@@ -44,6 +44,10 @@ def fly_reference(
         if not (0.0 < value < high and math.isfinite(value)):
             rng = "(0, 1)" if high == 1.0 else "> 0 and finite"
             raise ValueError(f"{name}: must be {rng} (got {value!r})")
+    require_mission(m, "m")
+    require_mission(plant, "plant", optional=True)
+    if msg := load_start_error(plant or m):
+        raise MissionError(msg)
     if m.controller.name != "paper":
         raise ValueError(
             f"controller.name: fly_reference integrates the paper's compiled controller only"

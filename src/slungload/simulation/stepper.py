@@ -35,6 +35,7 @@ from slungload.simulation import kernel as kn
 from slungload.simulation.mission import (
     FlightResult,
     build_result,
+    check_progress,
     new_log,
     pack,
     require_mission,
@@ -117,7 +118,7 @@ class Flight:
         initial_state: tuple[np.ndarray, np.ndarray] | None = None,
         stream: int = 0,
     ) -> None:
-        if msg := held_input_error(mission):
+        if msg := held_input_error(mission, model):
             raise MissionError(msg)
         self.mission = mission
         self.model = model
@@ -359,12 +360,7 @@ def fly_with(
         raise TypeError("controller: needs a method command(obs) -> Command")
     require_mission(mission, "mission")
     require_mission(plant, "plant", optional=True)
-    if model == "slow":
-        raise ValueError(
-            "model: 'slow' flies the paper's thrust and thrust-direction commands (Sec. 4.4),"
-            " which a Command does not give; fly a controller of the interface on 'design'"
-            " or 'os4'"
-        )
+    check_progress(progress, poll_s)
     f = Flight(mission, model, plant, initial_state)
     if callable(getattr(controller, "reset", None)):
         controller.reset(mission)
@@ -392,14 +388,20 @@ def fly_with(
     return r
 
 
-def held_input_error(mission: Mission) -> str | None:
-    """Why ``mission`` cannot be flown with an input held over each control period (a
-    controller of the interface, an agent, :class:`Flight`), else None."""
+def held_input_error(mission: Mission, model: str = "design") -> str | None:
+    """Why ``mission`` cannot be flown on ``model`` with an input held over each control
+    period (a controller of the interface, an agent, :class:`Flight`), else None."""
     if mission.integration.continuous_control:
         return (
             "integration.continuous_control: evaluates the paper's compiled controller at"
             " every Runge-Kutta stage, over the input given here; a held input (a"
             " controller of your own, an agent) needs it false"
+        )
+    if model == "slow":
+        return (
+            "model: 'slow' flies the paper's thrust and thrust-direction commands (Sec. 4.4),"
+            " which a held input does not give; fly a controller of the interface on"
+            " 'design' or 'os4'"
         )
     return None
 

@@ -75,7 +75,7 @@ def montecarlo_command(
             _fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
     elif scheduler:
         _fail("--scheduler: only used with --backend dask")
-    m = _load(mission)
+    m = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
 

@@ -153,6 +153,10 @@ class Study:
             raise ValueError(f"seed: must be a whole number >= 0 (got {self.seed!r})")
         if not isinstance(self.gain_set, str):
             raise TypeError(f"gain_set: must be a str (got {self.gain_set!r})")
+        from slungload.simulation.mission import flight_error
+
+        if msg := flight_error(self.mission, self.model):
+            raise MissionError(f"mission: {msg}")
 
     def identity(self) -> dict[str, Any]:
         from slungload import __version__
