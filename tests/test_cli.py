@@ -576,6 +576,12 @@ def test_a_mission_its_controller_cannot_fly_is_refused_before_any_work(tmp_path
             assert not out.exists()
 
 
+def test_no_html_without_animate_is_refused(tmp_path):
+    r = invoke("run", "--no-html", "--out", str(tmp_path / "r"), "--quiet")
+    assert r.exit_code == 2 and "--no-html: only with --animate" in r.stderr, r.output
+    assert not (tmp_path / "r").exists()
+
+
 def test_a_gain_file_without_gains_is_named_by_the_option(tmp_path):
     f = tmp_path / "min.toml"
     f.write_text("[load]\nmass = 0.1\n")

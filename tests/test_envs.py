@@ -304,6 +304,11 @@ def test_bad_numbers_actions_and_thread_counts_are_refused_before_flying() -> No
     ):
         with pytest.raises(ValueError, match=msg):
             PickUpTransportEnv(mission=SHORT, **kw)
+    # the bound is the flight's own length: a stop time shortens it
+    stopped = SHORT.with_updates({"integration.stop_time": 0.2})
+    with pytest.raises(ValueError, match="at most the mission's 200 control periods"):
+        PickUpTransportEnv(mission=stopped, frame_skip=500)
+    assert PickUpTransportEnv(mission=stopped, frame_skip=200).frame_skip == 200
     env = PickUpTransportEnv(mission=SHORT)
     env.reset(seed=0)
     t0 = env.flight.t

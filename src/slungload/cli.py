@@ -182,6 +182,8 @@ def run(
     """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
     if bad := model_error(model):
         _fail(bad)
+    if not html and not animate:
+        _fail("--no-html: only with --animate (it is the animation's HTML view)")
     m = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir, figures=not no_figures)

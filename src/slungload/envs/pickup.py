@@ -228,10 +228,8 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"render_mode: must be None (got {render_mode!r}); "
                 "use `slungload animate RUN_DIR` to render a flight's log"
             )
-        periods = round(
-            (self.mission.pull.duration + self.mission.transport.duration)
-            / self.mission.integration.control_period
-        )
+        # the flight's own length (its hold and integration.stop_time included)
+        periods = round(self.mission.longest_flight_s / self.mission.integration.control_period)
         if frame_skip > periods:
             raise ValueError(
                 f"frame_skip: must be at most the mission's {periods} control periods "
