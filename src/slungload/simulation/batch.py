@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from slungload._checks import is_int
-from slungload.config import Mission, MissionError
+from slungload.config import Mission, MissionError, load_start_error
 from slungload.simulation.mission import FlightResult, flight_error, fly
 from slungload.simulation.stepper import ControllerError
 
@@ -48,11 +48,12 @@ def fly_batch(
     for i, p in enumerate(plants or ()):
         if p is not None and not isinstance(p, Mission):
             raise TypeError(f"plants[{i}]: must be a Mission or None (got {type(p).__name__})")
-    for i, m in enumerate(missions):  # what each flight needs, its plant's start included
+    for i, m in enumerate(missions):  # what each flight needs; a plant brings the start
         p = None if plants is None else plants[i]
-        if msg := flight_error(m, model, p):
-            where = "plants" if p is not None and msg.startswith("load.position") else "missions"
-            raise MissionError(f"{where}[{i}]: {msg}")
+        if p is not None and (msg := load_start_error(p)):
+            raise MissionError(f"plants[{i}]: {msg}")
+        if msg := flight_error(m, model, start=p is None):
+            raise MissionError(f"missions[{i}]: {msg}")
     if jobs is not None and not is_int(jobs):
         raise TypeError(f"jobs: must be an int or None (got {jobs!r})")
     if jobs is None:
