@@ -24,6 +24,7 @@ from slungload._cli_options import (
     read_mission,
     sets_gains,
 )
+from slungload.analysis.metrics import short_status
 from slungload.config import Mission, MissionError, default_mission, mission_to_toml
 
 app = typer.Typer(
@@ -112,7 +113,7 @@ def summary_table(metrics: dict[str, Any]) -> Table:
     """The short summary printed after a run."""
     p, i, tr, c = metrics["pull"], metrics["impact"], metrics["transport"], metrics["conditions"]
     t = Table(
-        title=f"slungload run: {metrics['status'].split(':')[0]} ({metrics['model']} model, "
+        title=f"slungload run: {short_status(metrics)} ({metrics['model']} model, "
         + (
             f"gains: {metrics.get('gain_set', '?')})"
             if metrics.get("controller", "paper") == "paper"

@@ -60,6 +60,7 @@ import typer
 
 from slungload._checks import is_int
 from slungload._cli_options import ModelOption, model_error, sets_gains
+from slungload.analysis.metrics import short_status
 from slungload.config import Gains, Mission, MissionError, PullGains, TransportGains
 
 __all__ = [
@@ -284,7 +285,7 @@ def robust_objective(
         summary["nominal_excess"] = excess
     values = [objective(mt, phase, f) for mt, f in zip(metrics, flown, strict=True)]
     summary["success"] = sum(succeeded(mt, f) for mt, f in zip(metrics, flown, strict=True))
-    summary["statuses"] = dict(Counter(str(mt.get("status", "?")).split(":")[0] for mt in metrics))
+    summary["statuses"] = dict(Counter(short_status(mt) for mt in metrics))
     return float(np.mean(values)) + penalty, summary
 
 
@@ -621,7 +622,7 @@ def gain_file_header(
         )
     for label, m in (("start", result.start_metrics), ("tuned", result.metrics)):
         lines.append(
-            f"{label}: status {str(m.get('status', '?')).split(':')[0]}, pull max quadrotor "
+            f"{label}: status {short_status(m)}, pull max quadrotor "
             f"error {_mm(m['pull']['max_quad_error_m'])}, transport max load error "
             f"{_mm(m['transport']['max_load_error_m'])}"
         )
@@ -698,11 +699,6 @@ def _check_out_file(path: Path) -> None:
         _fail(bad)
 
 
-def _status(metrics: dict[str, Any]) -> str:
-    """A flight's status without its details ("crashed", not "crashed at t = ...")."""
-    return str(metrics.get("status", "?")).split(":")[0].split(" at ")[0]
-
-
 def _why(metrics: dict[str, Any]) -> str:
     """Where and how a flight stopped, without its state vectors."""
     text = str(metrics.get("status", "?"))
@@ -718,7 +714,7 @@ def _summary(result: TuneResult, out: Path):
     t.add_column("tuned", justify="right")
     t.add_row("objective", f"{result.start_value:.5g}", f"{result.value:.5g}")
     sm, bm = result.start_metrics, result.metrics
-    t.add_row("status", _status(sm), _status(bm))
+    t.add_row("status", short_status(sm), short_status(bm))
     t.add_row(
         "pull: max quadrotor error",
         _mm(sm["pull"]["max_quad_error_m"]),
@@ -864,7 +860,7 @@ def tune_command(
         highlight=False,
         markup=False,
     )
-    if _status(result.metrics) != "ok":  # a lower objective is not yet a flight that works
+    if short_status(result.metrics) != "ok":  # a lower objective is not yet a flight that works
         err.print(
             f"warning: the tuned gains do not fly the mission ({_why(result.metrics)})."
             " Give more --max-evals, or --start from a set that flies (slungload run"

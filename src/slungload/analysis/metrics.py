@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,6 +29,12 @@ def tracking_errors(ts: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     eq = np.sqrt(sum((ts[f"{a}_Q"] - ts[f"{a}_Qd"]) ** 2 for a in "xyz"))
     el = np.sqrt(sum((ts[f"{a}_L"] - ts[f"{a}_Ld"]) ** 2 for a in "xyz"))
     return eq, el
+
+
+def short_status(metrics: Mapping[str, Any]) -> str:
+    """The status word of ``metrics["status"]`` (``"ok"``, ``"crashed"``, ...) without
+    the failure report that :func:`compute_metrics` appends after a colon."""
+    return str(metrics.get("status", "?")).partition(":")[0]
 
 
 def time_at_limit(t: np.ndarray, w: np.ndarray, w_max: float, w_min: float) -> float:
