@@ -851,13 +851,19 @@ class Mission(BaseModel):
         return mission_from_dict(data, source="update")
 
 
+#: how far a start may be from the constraints it claims (m; for R^T R - I no unit):
+#: rounding of a state built by hand, not a different state (a load on the surface here,
+#: the initial states of :func:`slungload.simulation.mission.set_initial_state`)
+STATE_TOLERANCE = 1e-9
+
+
 def load_start_error(m: Mission) -> str | None:
     """Why the mission's own start cannot be flown, else None: the mission picks the
     load up, so it starts resting on the surface (a load above it fell and crashed
     without a word). Not a check of the mission itself: a flight from
     ``fly(..., initial_state=...)`` does not use this start."""
     h, z = m.surface.height, m.load.position[2]
-    if abs(z - h) <= 1e-9:
+    if abs(z - h) <= STATE_TOLERANCE:
         return None
     return (
         f"load.position: the load starts resting on the surface: z must be surface.height = "

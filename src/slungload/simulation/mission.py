@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from slungload._checks import is_real
-from slungload.config import Mission, MissionError, load_start_error
+from slungload.config import STATE_TOLERANCE, Mission, MissionError, load_start_error
 from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
 from slungload.simulation.packing import (
@@ -274,11 +274,6 @@ def require_mission(value: object, name: str, optional: bool = False) -> None:
         return
     allowed = "a slungload Mission or None" if optional else "a slungload Mission"
     raise TypeError(f"{name}: must be {allowed} (got {type(value).__name__})")
-
-
-#: how far a given initial state may be from the constraints its flags claim (m, and
-#: for R^T R - I no unit): rounding of a state built by hand, not a different state
-STATE_TOLERANCE = 1e-9
 
 
 def _state_error(x: np.ndarray, flags: np.ndarray, m: Mission) -> str | None:
