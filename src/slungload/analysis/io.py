@@ -311,17 +311,19 @@ def _parse_float(name: str, fields: list[str]) -> np.ndarray:
 
 _LETTER = re.compile(r"[A-DF-Za-df-z]")
 
-#: (label, stand-in number) for the fast parser: a number of its own per column and code,
-#: beyond any logged value, so that a label in the wrong column is seen as such
+#: column -> {label: stand-in number} for the fast parser: a number of its own per column
+#: and code, beyond any logged value, so that a label in the wrong column is seen as such
+_STAND_INS: dict[str, dict[str, str]] = {
+    name: {label: f"-{ci + 1}.{code + 1}e307" for code, label in labels.items()}
+    for ci, (name, labels) in enumerate(_LABEL_COLUMNS.items())
+}
 _LABEL_TOKENS: tuple[tuple[str, str], ...] = tuple(
-    (label, f"-{ci + 1}.{code + 1}e307")
-    for ci, labels in enumerate(_LABEL_COLUMNS.values())
-    for code, label in labels.items()
+    item for tokens in _STAND_INS.values() for item in tokens.items()
 )
 #: column -> {stand-in value: code}
 _LABEL_VALUES: dict[str, dict[float, int]] = {
-    name: {float(f"-{ci + 1}.{code + 1}e307"): code for code in labels}
-    for ci, (name, labels) in enumerate(_LABEL_COLUMNS.items())
+    name: {float(_STAND_INS[name][label]): code for code, label in labels.items()}
+    for name, labels in _LABEL_COLUMNS.items()
 }
 _ALL_LABEL_VALUES = np.array([v for d in _LABEL_VALUES.values() for v in d])
 
