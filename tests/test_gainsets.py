@@ -20,7 +20,8 @@ def test_every_builtin_set_loads_and_paper_is_tables_1_and_2():
 
 
 def test_shipped_os4_set_beats_the_published_gains_on_os4():
-    m = default_mission()
+    # os4-tuned was tuned on [S1]'s rotor inflow, and is measured there
+    m = default_mission().with_updates({"os4.inflow": "s1"})
     tuned = fly(with_gains(m, load_gain_set("os4-tuned")), model="os4").metrics()
     paper_run = fly(with_gains(m, load_gain_set("paper")), model="os4")
     paper = paper_run.metrics()
@@ -38,7 +39,7 @@ def test_shipped_os4_set_beats_the_published_gains_on_os4():
 
 
 def test_integral_action_on_the_shipped_set_brings_the_final_error_under_a_centimetre():
-    m = default_mission()
+    m = default_mission().with_updates({"os4.inflow": "s1"})  # tuned on [S1]'s inflow
     r = fly(with_gains(m, load_gain_set("os4-tuned-integral")), model="os4")
     mt = r.metrics()
     assert mt["gains"]["transport"]["k_i"] == 15.0
@@ -51,10 +52,11 @@ def test_robust_set_survives_more_unseen_plants_and_meets_the_papers_bounds():
     """os4-robust was tuned on runs of the studies seeded 0, 1 and 2; on runs 0..19 of the
     study seeded 2026, which it never saw, it ends ok in 18 (os4-tuned-integral: 4) and
     meets the success rule in 13 (3), measured; on the nominal mission it meets both of
-    the paper's bounds (its last round held them, tune --nominal-bounds)."""
+    the paper's bounds (its last round held them, tune --nominal-bounds). All on [S1]'s
+    rotor inflow, which it was tuned on."""
     from slungload.study.montecarlo import run_one
 
-    m = default_mission()
+    m = default_mission().with_updates({"os4.inflow": "s1"})
     ok, success = {}, {}
     for name in ("os4-tuned-integral", "os4-robust"):
         mg = with_gains(m, load_gain_set(name))

@@ -22,9 +22,16 @@ from slungload.models.plant import rhs
 from slungload.simulation.packing import initial_state, os4_parameters, physical_parameters
 
 
-@pytest.fixture(scope="module", params=["papers", "simulator-v1.1"])
+@pytest.fixture(
+    scope="module",
+    params=[(s, i) for s in ("papers", "simulator-v1.1") for i in ("momentum", "s1")],
+    ids=str,
+)
 def P(request):
-    return os4_parameters(default_mission().with_updates({"os4.parameter_set": request.param}))
+    pset, inflow = request.param
+    return os4_parameters(
+        default_mission().with_updates({"os4.parameter_set": pset, "os4.inflow": inflow})
+    )
 
 
 def hover_state(P, v=(0.0, 0.0, 0.0), Omega=(0.0, 0.0, 0.0)):
@@ -164,12 +171,15 @@ def test_body_drag_and_hub_forces_oppose_motion(P, v):
     FQ, _, _ = os4_wrench(x, np.full(4, w0), np.zeros(4), P, np.zeros(3), np.ones(4))
     dF = FQ - still
     assert dF @ np.asarray(v) < 0  # the aerodynamic force change resists the motion
-    # without rotors only body drag acts: exactly opposite in each axis
-    F0, _, _ = os4_wrench(x, np.zeros(4), np.zeros(4), P, np.zeros(3), np.ones(4))
+    # without blades (health 0) only body drag acts: exactly opposite in each axis
+    F0, _, _ = os4_wrench(x, np.full(4, w0), np.zeros(4), P, np.zeros(3), np.zeros(4))
     F0[2] -= P[ly.P_BUOY] - P[ly.P_MQ] * P[ly.P_G]
-    # F_i = -1/2 rho C_i A_i |v_i| v_i: the hub area sideways, hub and rotor discs along z
+    # F_i = -1/2 rho C_i A_i |v_i| v_i: the hub area sideways; along z the hub, and with
+    # [S1]'s inflow the rotor discs as flat plates too (the momentum inflow has their
+    # axial motion in it already)
     A = np.pi * P[ly.P_RROT] ** 2
-    areas = (P[ly.P_AHUB], P[ly.P_AHUB], 4.0 * A + P[ly.P_AHUB])
+    discs = 4.0 * A if P[ly.P_INFLOW] == ly.INFLOW_S1 else 0.0
+    areas = (P[ly.P_AHUB], P[ly.P_AHUB], discs + P[ly.P_AHUB])
     for i in range(3):
         c = P[ly.P_CX + i]
         expected = -0.5 * P[ly.P_RHO] * c * areas[i] * abs(v[i]) * v[i]
@@ -180,14 +190,18 @@ def test_spinning_rotors_give_a_gyroscopic_torque_and_spin_up_reaction(P):
     w = np.array([230.0, 220.0, 230.0, 220.0])  # net spin about +z
     Om = np.array([0.5, 0.0, 0.0])
     x = hover_state(P, Omega=Om)
+    # the same airframe without rotor inertia: what remains is the rotors' aerodynamics
+    # at that roll rate (with the momentum inflow each hub moves through the air)
+    P0 = P.copy()
+    P0[ly.P_JROT] = 0.0
     _, _, tau = os4_wrench(x, w, np.zeros(4), P, np.zeros(3), np.ones(4))
-    _, _, tau0 = os4_wrench(hover_state(P), w, np.zeros(4), P, np.zeros(3), np.ones(4))
+    _, _, tau0 = os4_wrench(x, w, np.zeros(4), P0, np.zeros(3), np.ones(4))
     h = P[ly.P_JROT] * (230 + 230 - 220 - 220)
     # -Ω × (h e3) = h (−Ω_y, Ω_x, 0)
-    assert tau[1] - tau0[1] == pytest.approx(h * Om[0], rel=1e-9)
-    _, _, tau_up = os4_wrench(
-        hover_state(P), w, np.array([100.0, 0, 100.0, 0]), P, np.zeros(3), np.ones(4)
-    )
+    np.testing.assert_allclose(tau - tau0, [0.0, h * Om[0], 0.0], rtol=1e-9, atol=1e-15)
+    x = hover_state(P)
+    _, _, tau0 = os4_wrench(x, w, np.zeros(4), P, np.zeros(3), np.ones(4))
+    _, _, tau_up = os4_wrench(x, w, np.array([100.0, 0, 100.0, 0]), P, np.zeros(3), np.ones(4))
     assert tau_up[2] - tau0[2] == pytest.approx(-P[ly.P_JROT] * 200.0, rel=1e-9)
 
 
@@ -228,10 +242,11 @@ def test_paper_mission_on_os4_with_fast_motors_meets_the_papers_bounds():
 def test_time_at_the_rotor_limit_counts_the_saturated_commands():
     """The paper's gains on OS4 saturate the rotor commands for about half a second in
     each phase before the crash; the lagging motors never sit exactly at the limit, so
-    the metric, computed from their speeds, said 0 on OS4 always."""
+    the metric, computed from their speeds, said 0 on OS4 always. (On [S1]'s inflow, as
+    docs/reproduction.md reports.)"""
     from slungload.analysis.metrics import time_at_limit
 
-    r = fly(default_mission(), model="os4")
+    r = fly(default_mission().with_updates({"os4.inflow": "s1"}), model="os4")
     m = r.metrics(conditions=False)
     ts = r.timeseries()
     q = r.mission.quadrotor

@@ -524,6 +524,14 @@ class OS4(BaseModel):
         'mass, arm, inertia and rotor inertia: "papers" = Bouabdallah\'s papers [S3],'
         ' "simulator-v1.1" = the EPFL OS4 simulator V1.1 constants [S1]',
     )
+    inflow: Literal["momentum", "s1"] = _field(
+        "momentum",
+        "no unit",
+        'rotor inflow: "momentum" = blade element + momentum theory at each rotor\'s own'
+        ' speed and air velocity (physical), "s1" = [S1]\'s formulas (induced velocity'
+        " from the hover weight, its rolling-moment sign and disc drag; reproduces the"
+        " paper's evaluation model), docs/model-choices.md",
+    )
     rotor_plane_height: StrictFloat = _field(
         0.058,
         "m",

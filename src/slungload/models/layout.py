@@ -79,11 +79,15 @@ P_CDA_L = 43  # load drag area C_d A (m^2), every model
 P_FAULT_ROTOR = 44  # degraded rotor 1..4 (0: none)
 P_FAULT_LOSS = 45  # fraction of that rotor's thrust (and drag torque) lost, 0..1
 P_FAULT_T = 46  # time the fault occurs (s)
-NP = 47
+P_INFLOW = 47  # OS4 rotor inflow, INFLOW_* below
+NP = 48
 
 MOTOR_TF = 0  # [S1] identified 3rd-order transfer function per motor
 MOTOR_FIRST_ORDER = 1  # tau dOmega/dt = Omega_cmd - Omega
 MOTOR_IDEAL = 2  # the commanded speed at once
+
+INFLOW_MOMENTUM = 0  # blade element + momentum at each rotor's speed and air velocity
+INFLOW_S1 = 1  # [S1]: induced velocity from the hover weight, lambda and mu over Omega_H
 
 # --- controller gains (effective values, already divided by epsilon) -------
 G_KP_Q = 0  # pull: quadrotor position, eq. 33

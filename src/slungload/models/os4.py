@@ -7,6 +7,18 @@ and motor dynamics: the identified transfer function of [S1] with the byte
 quantisation and saturation of the motor modules, or a first-order motor, or ideal
 motors. Sources ([S1], [S3]) and the choices made are in docs/model-choices.md.
 
+Two rotor inflows (``[os4] inflow``, slot ``P_INFLOW``):
+
+- ``"momentum"`` (default, physical): each rotor's induced velocity solves Glauert's
+  momentum equation ``v_i = T / (2ρA √(V² + (v_z + v_i)²))`` at that rotor's own speed
+  and hub air velocity (``R^T(v_Q - v_wind) + Ω × r_i``), with the thrust, hub force,
+  drag moment and rolling moment the exact blade-element integrals over radius and
+  azimuth at that inflow (:func:`rotor_loads_t`, derived in docs/rotor-inflow.md);
+  the axial motion of the discs is in the inflow, so no flat-plate drag of the discs
+  is added;
+- ``"s1"``: [S1]'s formulas as published (:func:`blade_element_coefficients`), with
+  its rolling-moment sign and its flat-plate drag of the discs.
+
 Rotor numbering, positions and spins are the paper's (eq. 1): rotor 1 on +y, 2 on -x,
 3 on -y, 4 on +x, rotors 1 and 3 spinning about +z. [S1] numbers its rotors the other
 way round (its 1, 2, 3, 4 are the paper's 4, 3, 2, 1 — same positions and spins), so
@@ -25,6 +37,7 @@ from numba import njit
 from slungload._jit import njit_noalloc
 from slungload.geometry import rot_apply_t, rot_apply_transpose_t
 from slungload.models.layout import (
+    INFLOW_S1,
     MOT,
     MOTOR_FIRST_ORDER,
     MOTOR_IDEAL,
@@ -40,6 +53,7 @@ from slungload.models.layout import (
     P_CZ,
     P_G,
     P_HROT,
+    P_INFLOW,
     P_JROT,
     P_LIFTSLOPE,
     P_ML,
@@ -205,12 +219,18 @@ def os4_wrench(x, w, wdot, P, v_wind, health):
 @njit_noalloc(forceinline=True)
 def os4_wrench_t(x, w, wdot, P, v_wind, health):
     """:func:`os4_wrench` returning 3-tuples (nothing allocated); ``R`` is read from the
-    row-major state directly."""
+    row-major state directly. Dispatches on ``P[P_INFLOW]`` (module doc)."""
+    if P[P_INFLOW] == INFLOW_S1:
+        return os4_wrench_s1_t(x, w, wdot, P, v_wind, health)
+    return os4_wrench_momentum_t(x, w, wdot, P, v_wind, health)
+
+
+@njit_noalloc
+def os4_wrench_s1_t(x, w, wdot, P, v_wind, health):
+    """:func:`os4_wrench_t` with [S1]'s inflow, rolling-moment sign and disc drag."""
     v0 = x[VQ] - v_wind[0]
     v1 = x[VQ + 1] - v_wind[1]
     v2 = x[VQ + 2] - v_wind[2]
-    Om0 = x[OMG]
-    Om1 = x[OMG + 1]
     vb = rot_apply_transpose_t(x, ROT, v0, v1, v2)  # body-frame air velocity
     Ct, Chx, Chy, Cq, Crx, Cry = blade_element_coefficients(vb, P)
     R = P[P_RROT]
@@ -249,24 +269,210 @@ def os4_wrench_t(x, w, wdot, P, v_wind, health):
         t2 -= s * Cq * kM * w2
         hr += s * w[i]
         hr_dot += s * wdot[i]
+    # rotor-disc friction against roll and pitch rates ([S1]), after the gyroscopic
+    # torque; the discs also drag as flat plates along world z
+    kf = 0.5 * P[P_CZ] * A * rho * d * d * 2.0
+    return airframe_wrench_t(
+        x, (Fb0, Fb1, Fb2), (t0, t1, t2), hr, hr_dot, (v0, v1, v2), P, kf, 4.0 * A + P[P_AHUB]
+    )
+
+
+@njit_noalloc(forceinline=True)
+def airframe_wrench_t(x, Fb, t, hr, hr_dot, v_air, P, disc_friction, z_area):
+    """What every inflow shares, added to the rotors' body-frame force ``Fb`` (N) and
+    moment ``t`` (N m): the rotors' gyroscopic torque ``-Ω × (J_r Σ s_i Ω_i e3)`` and
+    spin-up reaction ``-J_r Σ s_i Ω̇_i`` about z (``hr``, ``hr_dot``: ``Σ s_i Ω_i`` and
+    its rate), [S1]'s disc friction ``-disc_friction Ω|Ω|`` on roll and pitch (0 for the
+    momentum inflow), body drag ``-½ρ C_i A_i v_i|v_i|`` per world axis on the air
+    velocity ``v_air`` (hub area sideways, ``z_area`` along z), buoyancy and weight.
+    Returns ``(F_Q, F_L, τ)``."""
+    Om0 = x[OMG]
+    Om1 = x[OMG + 1]
+    t0, t1, t2 = t
     Jr = P[P_JROT]
-    # gyroscopic torque -Ω × (J_r Σ s_i Ω_i e3) and the spin-up reaction in yaw
     t0 -= Jr * hr * Om1
     t1 += Jr * hr * Om0
     t2 -= Jr * hr_dot
-    # rotor-disc friction against roll and pitch rates ([S1])
-    kf = 0.5 * P[P_CZ] * A * rho * d * d * 2.0
-    t0 -= kf * Om0 * abs(Om0)
-    t1 -= kf * Om1 * abs(Om1)
-    # F_Q = R F_b, body drag, buoyancy and weight
+    if disc_friction != 0.0:
+        t0 -= disc_friction * Om0 * abs(Om0)
+        t1 -= disc_friction * Om1 * abs(Om1)
+    rho = P[P_RHO]
     Ac = P[P_AHUB]
-    FQ0, FQ1, FQ2 = rot_apply_t(x, ROT, Fb0, Fb1, Fb2)
+    v0, v1, v2 = v_air
+    FQ0, FQ1, FQ2 = rot_apply_t(x, ROT, Fb[0], Fb[1], Fb[2])
     FQ0 -= 0.5 * rho * P[P_CX] * Ac * v0 * abs(v0)
     FQ1 -= 0.5 * rho * P[P_CY] * Ac * v1 * abs(v1)
-    FQ2 -= 0.5 * rho * P[P_CZ] * (4.0 * A + Ac) * v2 * abs(v2)
+    FQ2 -= 0.5 * rho * P[P_CZ] * z_area * v2 * abs(v2)
     FQ2 += P[P_BUOY] - P[P_MQ] * P[P_G]
     FL = (0.0, 0.0, -P[P_ML] * P[P_G])
     return (FQ0, FQ1, FQ2), FL, (t0, t1, t2)
+
+
+#: most iterations of the inflow solve (:func:`induced_flow_t`); it is bracketed, so a
+#: finite input converges well within this (typically 4-7 Newton steps)
+INFLOW_MAX_ITER = 60
+#: the inflow solve stops when a step changes ``U`` by at most this (m/s) relative to
+#: ``1 + |U|``
+INFLOW_TOL = 1e-13
+
+
+@njit_noalloc(python=True)
+def induced_flow_t(T0, kU, V2, vz, rhoA):
+    """Axial flow ``U = v_z + v_i`` (m/s, down through the disc) solving Glauert's
+    momentum equation ``2ρA (U - v_z) √(V² + U²) = T(U)`` with the blade-element
+    thrust ``T(U) = T0 - kU U`` (N) linear in ``U`` (docs/rotor-inflow.md, eq. R5).
+
+    ``V2``: squared edgewise air speed of the hub (m²/s²); ``vz``: its axial speed (m/s,
+    positive climbing); ``rhoA = ρA`` (kg/m). The root is bracketed first (R6), then
+    found by Newton steps that fall back to bisection when they leave the bracket, at
+    most :data:`INFLOW_MAX_ITER` of them; returns ``(U, iterations)``, with ``U`` NaN
+    (which the kernel's divergence check reports) if the solve did not converge.
+    """
+    Tz = T0 - kU * vz  # thrust with no induced velocity
+    if Tz == 0.0:
+        return vz, 0
+    if Tz > 0.0:  # a thrusting rotor: v_i > 0
+        lo = vz
+        hi = max(vz, 0.0) + 1.01 * np.sqrt(Tz / (2.0 * rhoA)) + 1e-9
+    else:  # the flow alone pushes the disc (strong climb): v_i < 0
+        hi = vz
+        lo = vz - (1.01 * (-Tz) / kU + 1e-9)
+    U = hi
+    for it in range(INFLOW_MAX_ITER):
+        r = np.sqrt(V2 + U * U)
+        g = 2.0 * rhoA * (U - vz) * r - (T0 - kU * U)
+        if g > 0.0:
+            hi = U
+        else:
+            lo = U
+        dr = U / r if r > 0.0 else 0.0
+        dg = 2.0 * rhoA * (r + (U - vz) * dr) + kU
+        Un = U - g / dg if dg > 0.0 else 0.5 * (lo + hi)
+        if not (lo <= Un <= hi):
+            Un = 0.5 * (lo + hi)
+        if abs(Un - U) <= INFLOW_TOL * (1.0 + abs(Un)):
+            return Un, it + 1
+        U = Un
+    return np.nan, INFLOW_MAX_ITER
+
+
+@njit_noalloc(python=True)
+def rotor_loads_t(w, vx, vy, vz, spin, health, P):
+    """Loads on one rotor with the momentum inflow (docs/rotor-inflow.md, eqs. R1-R6).
+
+    ``w``: rotor speed (rad/s, its magnitude is used); ``(vx, vy, vz)``: the hub's
+    velocity relative to the air in the body frame (m/s); ``spin``: +1 about +z, -1
+    about -z; ``health``: the fraction of the blade area that still works (the
+    solidity is scaled by it, so the inflow follows). Rigid blades, uniform inflow,
+    linear lift and constant profile drag, no reverse-flow correction.
+
+    Returns ``(T, Hx, Hy, Q, Mx, My, U)``: thrust along body z (N), hub force in the
+    body x and y (N, a vector: not negated by the caller), drag moment opposing the
+    spin (N m, the body feels ``-spin Q`` about z), rolling moments about the body x
+    and y (N m), and the axial flow ``U = v_z + v_i`` (m/s).
+    """
+    R = P[P_RROT]
+    rhoA = P[P_RHO] * np.pi * R * R
+    K = rhoA * P[P_SIGMA] * health
+    a = P[P_LIFTSLOPE]
+    th0 = P[P_THETA0]
+    thtw = P[P_THETATW]
+    Cd = P[P_CDBLADE]
+    wr = abs(w) * R  # tip speed
+    V2 = vx * vx + vy * vy
+    c1 = 4.0 * th0 - 3.0 * thtw
+    c2 = 2.0 * th0 - thtw
+    T0 = K * a / 24.0 * (c1 * wr * wr + 3.0 * c2 * V2)
+    kU = K * a / 4.0 * wr
+    U, _ = induced_flow_t(T0, kU, V2, vz, rhoA)
+    T = T0 - kU * U  # R1
+    h = K / 8.0 * (-2.0 * Cd * wr - a * c2 * U)  # R2: H = h (vx, vy)
+    Q = K * R / 24.0 * (3.0 * Cd * (wr * wr + V2) - 6.0 * a * U * U + a * c1 * U * wr)  # R3
+    m = K * R * a * spin / 24.0 * (3.0 * U - c1 * wr)  # R4: M = m (vx, vy)
+    return T, h * vx, h * vy, Q, m * vx, m * vy, U
+
+
+@njit_noalloc
+def os4_wrench_momentum_t(x, w, wdot, P, v_wind, health):
+    """:func:`os4_wrench_t` with the momentum inflow: every rotor's loads
+    (:func:`rotor_loads_t`) at its own hub air velocity ``R^T(v_Q - v_wind) + Ω × r_i``,
+    summed as ``r_i × F_i`` plus the drag and rolling moments; no disc drag (module doc)."""
+    v0 = x[VQ] - v_wind[0]
+    v1 = x[VQ + 1] - v_wind[1]
+    v2 = x[VQ + 2] - v_wind[2]
+    Om0 = x[OMG]
+    Om1 = x[OMG + 1]
+    Om2 = x[OMG + 2]
+    vb = rot_apply_transpose_t(x, ROT, v0, v1, v2)  # body-frame air velocity
+    d = P[P_ARM]
+    h = P[P_HROT]
+    Fb0 = 0.0
+    Fb1 = 0.0
+    Fb2 = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    hr = 0.0  # rotors' angular momentum about body z / J_r
+    hr_dot = 0.0
+    for i in range(4):
+        s = ROTOR_SPIN[i]
+        rx = d * ROTOR_XY[i, 0]
+        ry = d * ROTOR_XY[i, 1]
+        # hub velocity relative to the air: v_b + Ω × r_i
+        hx = vb[0] + Om1 * h - Om2 * ry
+        hy = vb[1] + Om2 * rx - Om0 * h
+        hz = vb[2] + Om0 * ry - Om1 * rx
+        T, Hx, Hy, Q, Mx, My, _ = rotor_loads_t(w[i], hx, hy, hz, s, health[i], P)
+        Fb0 += Hx
+        Fb1 += Hy
+        Fb2 += T
+        # r × F for F = (Hx, Hy, T) at r = (rx, ry, h), then the rotor's own moments
+        t0 += ry * T - h * Hy + Mx
+        t1 += h * Hx - rx * T + My
+        t2 += rx * Hy - ry * Hx - s * Q
+        hr += s * w[i]
+        hr_dot += s * wdot[i]
+    # the discs' axial motion (climb, roll and pitch rates) is in each rotor's inflow:
+    # no disc friction, and only the hub drags along z
+    return airframe_wrench_t(
+        x, (Fb0, Fb1, Fb2), (t0, t1, t2), hr, hr_dot, (v0, v1, v2), P, 0.0, P[P_AHUB]
+    )
+
+
+@njit_noalloc
+def total_thrust_t(x, w, P, v_wind, health):
+    """Sum of the rotors' thrusts along body z (N) at speeds ``w`` (rad/s), for the log:
+    what :func:`os4_wrench_t` applies, for either inflow."""
+    v0 = x[VQ] - v_wind[0]
+    v1 = x[VQ + 1] - v_wind[1]
+    v2 = x[VQ + 2] - v_wind[2]
+    vb = rot_apply_transpose_t(x, ROT, v0, v1, v2)  # Rᵀ (v_Q - v_wind)
+    U = 0.0
+    if P[P_INFLOW] == INFLOW_S1:
+        Ct, _, _, _, _, _ = blade_element_coefficients(vb, P)
+        k = Ct * P[P_RHO] * np.pi * P[P_RROT] ** 4
+        for i in range(4):
+            U += k * health[i] * w[i] * abs(w[i])
+        return U
+    d = P[P_ARM]
+    h = P[P_HROT]
+    Om0 = x[OMG]
+    Om1 = x[OMG + 1]
+    Om2 = x[OMG + 2]
+    for i in range(4):
+        rx = d * ROTOR_XY[i, 0]
+        ry = d * ROTOR_XY[i, 1]
+        T, _, _, _, _, _, _ = rotor_loads_t(
+            w[i],
+            vb[0] + Om1 * h - Om2 * ry,
+            vb[1] + Om2 * rx - Om0 * h,
+            vb[2] + Om0 * ry - Om1 * rx,
+            ROTOR_SPIN[i],
+            health[i],
+            P,
+        )
+        U += T
+    return U
 
 
 #: floats of scratch that :func:`os4_forces_into` needs
@@ -295,20 +501,36 @@ def os4_forces_into(x, w_cmd, P, dx, v_wind, health, work):
     return os4_wrench_t(x, w, wdot, P, v_wind, health)
 
 
+#: rotor speed (rad/s) at which the hover factors of the momentum inflow are evaluated;
+#: in still air its thrust and drag moment go exactly with Ω² (λ is the same at any
+#: speed), so any speed gives the same factors
+_HOVER_PROBE_SPEED = 200.0
+
+
 @njit(cache=True)
 def hover_thrust_factor(P):
-    """Blade-element thrust per (rad/s)² per rotor at hover, N s² (compare with c_T)."""
-    Ct, _, _, _, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
+    """Blade-element thrust per (rad/s)² per rotor at hover, N s² (compare with c_T),
+    for the inflow ``P[P_INFLOW]`` selects."""
     R = P[P_RROT]
-    return Ct * P[P_RHO] * np.pi * R**4
+    if P[P_INFLOW] == INFLOW_S1:
+        Ct, _, _, _, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
+        return Ct * P[P_RHO] * np.pi * R**4
+    w = _HOVER_PROBE_SPEED
+    T, _, _, _, _, _, _ = rotor_loads_t(w, 0.0, 0.0, 0.0, 1.0, 1.0, P)
+    return T / (w * w)
 
 
 @njit(cache=True)
 def hover_drag_factor(P):
-    """Blade-element drag moment per (rad/s)² per rotor at hover, N m s² (vs c_D)."""
-    _, _, _, Cq, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
+    """Blade-element drag moment per (rad/s)² per rotor at hover, N m s² (vs c_D), for
+    the inflow ``P[P_INFLOW]`` selects."""
     R = P[P_RROT]
-    return Cq * P[P_RHO] * np.pi * R**5
+    if P[P_INFLOW] == INFLOW_S1:
+        _, _, _, Cq, _, _ = blade_element_coefficients((0.0, 0.0, 0.0), P)
+        return Cq * P[P_RHO] * np.pi * R**5
+    w = _HOVER_PROBE_SPEED
+    _, _, _, Q, _, _, _ = rotor_loads_t(w, 0.0, 0.0, 0.0, 1.0, 1.0, P)
+    return Q / (w * w)
 
 
 @njit(cache=True)

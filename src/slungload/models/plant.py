@@ -19,7 +19,6 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t
-from slungload.geometry import rot_apply_transpose_t
 from slungload.models.contact import constrained_accelerations_t
 from slungload.models.design import external_forces_t, rigid_body_rates, rotor_wrench_t
 from slungload.models.layout import (
@@ -34,7 +33,6 @@ from slungload.models.layout import (
     P_MOTOR,
     P_MQ,
     P_RHO,
-    P_RROT,
     RL,
     ROT,
     RQ,
@@ -44,10 +42,10 @@ from slungload.models.layout import (
 )
 from slungload.models.os4 import (
     OS4_WORK,
-    blade_element_coefficients,
     motor_input_into,
     os4_forces_into,
     rotor_speeds_into,
+    total_thrust_t,
 )
 
 #: floats of scratch that :func:`rhs_into` and :func:`actual_rotors_into` need
@@ -156,16 +154,7 @@ def actual_rotors_into(x, w_cmd, u, P, model, v_wind, health, w):
             motor_input_into(w_cmd, P, w)
         else:
             rotor_speeds_into(x, P, w)
-        v0 = x[VQ] - v_wind[0]
-        v1 = x[VQ + 1] - v_wind[1]
-        v2 = x[VQ + 2] - v_wind[2]
-        vb = rot_apply_transpose_t(x, ROT, v0, v1, v2)  # Rᵀ (v_Q - v_wind)
-        Ct, _, _, _, _, _ = blade_element_coefficients(vb, P)
-        k = Ct * P[P_RHO] * np.pi * P[P_RROT] ** 4
-        U = 0.0
-        for i in range(4):
-            U += k * health[i] * w[i] * abs(w[i])
-        return U
+        return total_thrust_t(x, w, P, v_wind, health)
     we = (
         w_cmd[0] * np.sqrt(health[0]),
         w_cmd[1] * np.sqrt(health[1]),

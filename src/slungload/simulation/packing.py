@@ -62,6 +62,7 @@ def os4_parameters(m: Mission) -> np.ndarray:
     P[ly.P_AHUB] = ae["hub_area"]
     P[ly.P_CX : ly.P_CZ + 1] = ae["body_drag"]
     P[ly.P_HROT] = o.rotor_plane_height
+    P[ly.P_INFLOW] = {"momentum": ly.INFLOW_MOMENTUM, "s1": ly.INFLOW_S1}[o.inflow]
     P[ly.P_JROT] = ps["rotor_inertia"]
     P[ly.P_BUOY] = rho * g * ae["volume"]
     P[ly.P_WINFLOW] = ps["mass"] * g / 4.0
