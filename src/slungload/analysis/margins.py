@@ -96,6 +96,7 @@ __all__ = [
     "LoopMargins",
     "jacobian",
     "linearise",
+    "sampled_loop",
     "broken_loop",
     "loop_margins",
     "closed_loop_poles",
@@ -280,7 +281,10 @@ class Chart:
         """Coordinates of the full state ``x`` (real or complex: written for complex
         step, no ``abs`` and no comparisons)."""
         xs = self.x
-        parts = [x[ly.RQ : ly.RQ + 3] - xs[ly.RQ : ly.RQ + 3], x[ly.VQ : ly.VQ + 3] - xs[ly.VQ : ly.VQ + 3]]
+        parts = [
+            x[ly.RQ : ly.RQ + 3] - xs[ly.RQ : ly.RQ + 3],
+            x[ly.VQ : ly.VQ + 3] - xs[ly.VQ : ly.VQ + 3],
+        ]
         if self.taut:
             r = x[ly.RQ : ly.RQ + 3] - x[ly.RL : ly.RL + 3]
             dist = np.sqrt(r @ r)
@@ -331,33 +335,45 @@ class Linearisation:
     info: dict[str, Any] = field(default_factory=dict)
 
     def discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The sampled loop: ``(Φ, Γ, C_out)`` with state ``[ξ, delay line]``, the plant
-        input ``v`` and the controller's (delayed) output ``C_out x`` (all four channels
-        open): ``x_{k+1} = Φ x_k + Γ v_k``. ZOH at ``dt`` through python-control."""
-        import control
-
-        m = self.A.shape[0]
-        sysd = control.ss(self.A, self.B, np.eye(m), np.zeros((m, 4))).sample(self.dt, method="zoh")
-        Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
-        n = self.delay
-        N = m + 4 * n
-        Phi = np.zeros((N, N))
-        Gam = np.zeros((N, 4))
-        Cout = np.zeros((4, N))
-        Phi[:m, :m] = Ad
-        Gam[:m] = Bd
-        if n == 0:
-            Cout[:, :m] = self.K
-        else:
-            Phi[m : m + 4, :m] = self.K  # first delay stage holds K ξ_k
-            for j in range(1, n):
-                Phi[m + 4 * j : m + 4 * j + 4, m + 4 * (j - 1) : m + 4 * j] = np.eye(4)
-            Cout[:, m + 4 * (n - 1) :] = np.eye(4)
-        return Phi, Gam, Cout
+        """The sampled loop :func:`sampled_loop` of this linearisation."""
+        return sampled_loop(self.A, self.B, self.K, self.dt, self.delay)
 
     def groups(self) -> list[str]:
         """The label of each state of :meth:`discrete`."""
         return list(self.chart.group) + ["delay"] * (4 * self.delay)
+
+
+def sampled_loop(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, dt: float, delay: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sampled loop of plant ``ξ̇ = A ξ + B v`` and controller ``v_k = K ξ_{k-n}``.
+
+    The plant is discretised by zero-order hold at ``dt`` (s) with python-control
+    (``ss(A, B, I, 0).sample(dt)``); ``n = delay`` unit delays hold the controller's
+    output. Returns ``(Φ, Γ, C_out)``: state ``[ξ, delay line]`` (the delay line is
+    ``n`` blocks of ``v``'s size), ``x_{k+1} = Φ x_k + Γ v_k``, and the controller's
+    delayed output ``C_out x_k`` (all channels open; closing them is ``v = C_out x``)."""
+    import control
+
+    m = A.shape[0]
+    nv = B.shape[1]
+    sysd = control.ss(A, B, np.eye(m), np.zeros((m, nv))).sample(dt, method="zoh")
+    Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
+    n = int(delay)
+    N = m + nv * n
+    Phi = np.zeros((N, N))
+    Gam = np.zeros((N, nv))
+    Cout = np.zeros((nv, N))
+    Phi[:m, :m] = Ad
+    Gam[:m] = Bd
+    if n == 0:
+        Cout[:, :m] = K
+    else:
+        Phi[m : m + nv, :m] = K  # the first delay stage holds K ξ_k
+        for j in range(1, n):
+            Phi[m + nv * j : m + nv * (j + 1), m + nv * (j - 1) : m + nv * j] = np.eye(nv)
+        Cout[:, m + nv * (n - 1) :] = np.eye(nv)
+    return Phi, Gam, Cout
 
 
 def broken_loop(Phi: np.ndarray, Gam: np.ndarray, Cout: np.ndarray, channel: int, dt: float):
@@ -466,9 +482,7 @@ def loop_margins(L: Any, omega: np.ndarray | None = None) -> LoopMargins:
     )
 
 
-def closed_loop_poles(
-    Phi: np.ndarray, dt: float, groups: Sequence[str]
-) -> list[dict[str, Any]]:
+def closed_loop_poles(Phi: np.ndarray, dt: float, groups: Sequence[str]) -> list[dict[str, Any]]:
     """Poles of the sampled closed loop ``x_{k+1} = Φ x_k``, one per conjugate pair.
 
     Each: ``z``; ``s = ln(z)/dt`` (1/s), natural frequency ``|s|/2π`` and damped
@@ -820,9 +834,7 @@ def analyse(lin: Linearisation) -> dict[str, Any]:
     }
 
 
-def mission_margins(
-    m: Mission, model: str, trims: Sequence[str] = TRIMS
-) -> dict[str, Any]:
+def mission_margins(m: Mission, model: str, trims: Sequence[str] = TRIMS) -> dict[str, Any]:
     """Loop analysis of mission ``m`` (its gains) on ``model`` at each of ``trims``.
 
     Returns a JSON-ready dict with the model, the control period (s), the sensor delay
