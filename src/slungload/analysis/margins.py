@@ -3,13 +3,15 @@
 The closed loop is linearised at three trims of a mission (:data:`TRIMS`):
 
 ``slack-hover``
-    the pull's end point, cable slack: the quadrotor ``L`` above the load, which rests
+    the pull's end point with its reference at rest (just after the path ends), cable
+    slack: the quadrotor ``L`` above the load, which rests
     on the surface; pull-phase controller (eqs. 32-33 and 34-42) and gains (Table 1).
     The resting load is decoupled from the quadrotor and from the pull controller
     (the cable is slack, the surface holds it), so its states are left out; they
     would only add eigenvalues at ``s = 0`` that no loop sees.
 ``taut-hover``
-    the end of the transport path, load hanging at the target, cable taut;
+    the end of the transport path (the hold at the target, reference at rest), load
+    hanging, cable taut;
     transport-phase controller (eqs. 17-31 and 34-42) and gains (Table 2).
 ``transport-peak``
     the transport path at its peak speed. The reference moves, so there is no trim:
