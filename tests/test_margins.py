@@ -223,3 +223,16 @@ def test_os4_linear_growth_rate_matches_a_nonlinear_flight():
     a = om[(t >= 2) & (t < 3)].max()
     b = om[(t >= 6) & (t < 7)].max()
     assert math.log(b / a) / 4.0 == pytest.approx(rate, rel=0.1)
+
+
+def test_sensor_delay_takes_its_length_off_every_delay_margin(design_slack):
+    """z^-n on the controller's outputs: a 5 ms sensor delay (5 periods) lowers each
+    loop's delay margin by 5 ms (same crossover, phase lower by ω_c · 5 ms)."""
+    m = default_mission().with_updates({"sensors.delay": 0.005})
+    lin = mg.linearise(m, "design", "slack-hover")
+    assert lin.delay == 5
+    got = mg.analyse(lin)
+    base = mg.analyse(design_slack)
+    assert got["states"] == base["states"] + 20
+    for a, b in zip(got["loops"], base["loops"], strict=True):
+        assert a["delay_margin_s"] == pytest.approx(b["delay_margin_s"] - 0.005, abs=1e-6)
