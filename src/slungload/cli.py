@@ -117,6 +117,8 @@ def summary_table(metrics: dict[str, Any]) -> Table:
         + (
             f"gains: {metrics.get('gain_set', '?')})"
             if metrics.get("controller", "paper") == "paper"
+            else f"controller: motor-aware, gains: {metrics.get('gain_set', '?')})"
+            if metrics.get("controller") == "motor-aware"
             else f"controller: {metrics['controller']})"
         )
     )

@@ -279,6 +279,16 @@ class PullGains(_PhaseGains):
         2.05, "1/s", "attitude gain k_E_psi_R (or K_E_psi_R, see gains.table_values)", gt=0.0
     )
     C_psi_R: StrictFloat = _field(2.6, "1/s^2", "attitude Lyapunov weight C_psi_R", gt=0.0)
+    k_i: StrictFloat = _field(
+        0.0,
+        "1/s^3",
+        "integral gain on the quadrotor position error (motor-aware controller only;"
+        " not in the paper); 0 = off",
+        ge=0.0,
+    )
+    integral_limit: StrictFloat = _field(
+        0.5, "m s", "anti-windup: bound on each component of the error integral", gt=0.0
+    )
     epsilon: StrictFloat = _field(
         0.5,
         "dimensionless",
@@ -324,6 +334,30 @@ class TransportGains(_PhaseGains):
     )
 
 
+class MotorGains(BaseModel):
+    """The motor-aware controller's lead on the rotor commands (controllers/motor_aware.py,
+    docs/motor-aware.md): ``c = ω̂ + K (ω_d - ω̂)``, ``τ dω̂/dt = c - ω̂``, i.e. the lead
+    ``K (τ s + 1)/(τ s + K)`` that cancels a first-order motor of time constant ``τ``."""
+
+    model_config = _CONFIG
+
+    lead: StrictFloat = _field(
+        1.0,
+        "no unit",
+        "lead factor K: the motors' assumed time constant is shortened K times"
+        " (1 = no lead, the paper's controller)",
+        ge=1.0,
+        le=20.0,
+    )
+    time_constant: StrictFloat = _field(
+        0.12,
+        "s",
+        "the motor time constant the controller assumes (OS4: 1/8.36 s, [S1]'s dominant pole)",
+        gt=0.0,
+        le=2.0,
+    )
+
+
 class Gains(BaseModel):
     """Controller gains of both phases and how to read the tables."""
 
@@ -340,6 +374,10 @@ class Gains(BaseModel):
     )
     transport: TransportGains = Field(
         default_factory=TransportGains, description="gains of the transport phase (Table 2)"
+    )
+    motor: MotorGains = Field(
+        default_factory=MotorGains,
+        description="the motor-aware controller's lead on the rotor commands",
     )
 
     def pull_effective(self) -> dict[str, float]:
@@ -577,6 +615,11 @@ class OS4(BaseModel):
     )
 
 
+#: the controllers the compiled kernel flies ([controller] name); any other flies through
+#: the Python interface (controllers.interface)
+COMPILED_CONTROLLERS = ("paper", "motor-aware")
+
+
 class ControllerChoice(BaseModel):
     """Which controller flies the mission: the paper's (compiled), the Sreenath-Lee-Kumar
     baseline, or your own (``package.module:Class``, see controllers.interface)."""
@@ -586,8 +629,10 @@ class ControllerChoice(BaseModel):
     name: str = _field(
         "paper",
         "no unit",
-        '"paper" (eqs. 17-42, compiled), "sreenath-lee-kumar" (CDC 2013 baseline) or'
-        ' "module:Class" of your own (constructed with `options` as keyword arguments)',
+        '"paper" (eqs. 17-42, compiled), "motor-aware" (the paper\'s laws with a lead on'
+        " the rotor commands, integral action in both phases, compiled; docs/motor-aware.md),"
+        ' "sreenath-lee-kumar" (CDC 2013 baseline) or "module:Class" of your own'
+        " (constructed with `options` as keyword arguments)",
         min_length=1,
     )
     options: dict[str, float] = _field(
@@ -596,14 +641,15 @@ class ControllerChoice(BaseModel):
 
     @model_validator(mode="after")
     def _check(self) -> ControllerChoice:
-        if self.name not in ("paper", "sreenath-lee-kumar") and ":" not in self.name:
+        if self.name not in (*COMPILED_CONTROLLERS, "sreenath-lee-kumar") and ":" not in self.name:
             raise _cross_error(
                 "name",
-                f'must be "paper", "sreenath-lee-kumar" or "module:Class" (got {self.name!r})',
+                'must be "paper", "motor-aware", "sreenath-lee-kumar" or "module:Class"'
+                f" (got {self.name!r})",
             )
-        if self.name == "paper" and self.options:
+        if self.name in COMPILED_CONTROLLERS and self.options:
             raise _cross_error(
-                "options", "the paper's controller takes its gains from [gains], not options"
+                "options", f"the {self.name} controller takes its gains from [gains], not options"
             )
         for key, value in self.options.items():
             if not math.isfinite(value):
@@ -808,6 +854,19 @@ class Mission(BaseModel):
                 f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
                 f"{_fmt_num(self.integration.control_period)} s)",
             )
+        g = self.gains
+        if self.controller.name != "motor-aware":
+            for name, value, off in (
+                ("gains.motor.lead", g.motor.lead, 1.0),
+                ("gains.pull.k_i", g.pull.k_i, 0.0),
+            ):
+                if value != off:
+                    raise _cross_error(
+                        name,
+                        f"only the motor-aware controller uses it: must be {_fmt_num(off)} with"
+                        f' [controller] name = "{self.controller.name}" (got {_fmt_num(value)});'
+                        ' set name = "motor-aware"',
+                    )
         t_min = 10.0 * self.integration.control_period
         for name, duration in (
             ("pull.duration", self.pull.duration),

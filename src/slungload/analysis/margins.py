@@ -87,7 +87,8 @@ from typing import Any
 
 import numpy as np
 
-from slungload.config import Mission, MissionError
+from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError
+from slungload.controllers.motor_aware import lead_commands_into
 from slungload.models import layout as ly
 
 __all__ = [
@@ -236,8 +237,11 @@ class Chart:
             names += ["XI_x", "XI_y", "XI_z"]
             groups += ["integral"] * 3
             steps += [1e-2] * 3
-        names += [f"motor_{s - ly.MOT}" for s in self.motor_slots]
-        groups += ["motor"] * len(self.motor_slots)
+        # the motor-aware controller's motor model (CM) is a state of its lead
+        names += [
+            f"motor_{s - ly.MOT}" if s >= ly.MOT else f"lead_{s - ly.CM}" for s in self.motor_slots
+        ]
+        groups += ["motor" if s >= ly.MOT else "lead" for s in self.motor_slots]
         steps += list(motor_steps)
         self.names = names
         self.group = groups
@@ -530,9 +534,9 @@ def margins_error(m: Mission, model: str) -> str | None:
     naming the option or field)."""
     if model not in ("design", "os4"):
         return f"--model: margins needs rotors and an attitude: design or os4 (got {model!r})"
-    if m.controller.name != "paper":
+    if m.controller.name not in COMPILED_CONTROLLERS:
         return (
-            "--mission: controller.name: margins linearises the paper's compiled controller"
+            "--mission: controller.name: margins linearises the compiled controllers only"
             f" (got {m.controller.name!r})"
         )
     if m.integration.continuous_control:
@@ -595,6 +599,8 @@ class _Loop:
 
         u = np.zeros(ly.NU)
         w, _ = allocate(float(v[0]), np.ascontiguousarray(v[1:4], dtype=float), self.Pc)
+        if self.Gn[ly.G_MOTOR_AWARE] != 0.0:  # the lead between allocation and motors
+            lead_commands_into(np.ascontiguousarray(x), self.Pc, self.Gn, w)
         u[ly.U_W : ly.U_W + 4] = w
         u[ly.U_UD] = v[0]
         u[ly.U_TAU : ly.U_TAU + 3] = v[1:4]
@@ -603,14 +609,20 @@ class _Loop:
         return dx
 
 
-def _motor_slots(P: np.ndarray, model: str) -> tuple[list[int], list[float]]:
-    """The active motor states of OS4 and a step for each (one that moves the rotor
-    speed by about 1e-2 rad/s)."""
-    if model != "os4":
-        return [], []
-    kind = int(P[ly.P_MOTOR])
+def _motor_slots(
+    P: np.ndarray, model: str, Gn: np.ndarray | None = None
+) -> tuple[list[int], list[float]]:
+    """The motor-aware controller's motor model (``CM``, if it flies: ``Gn``) and the
+    active motor states of OS4, and a step for each (one that moves the rotor speed by
+    about 1e-2 rad/s)."""
     slots: list[int] = []
     steps: list[float] = []
+    if Gn is not None and Gn[ly.G_MOTOR_AWARE] != 0.0:
+        slots += list(range(ly.CM, ly.CM + 4))
+        steps += [1e-2] * 4
+    if model != "os4":
+        return slots, steps
+    kind = int(P[ly.P_MOTOR])
     for i in range(4):
         k = ly.MOT + 3 * i
         if kind == ly.MOTOR_TF:
@@ -695,13 +707,15 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         x[ly.VQ : ly.VQ + 3] = ref[1] + L * qdot
         x[ly.ROT : ly.ROT + 9] = desired_rotation(f / np.linalg.norm(f), yaw).ravel()
         x[ly.OMG : ly.OMG + 3] = Om
-    if lp.model == "os4":
+    if lp.model == "os4" or lp.Gn[ly.G_MOTOR_AWARE] != 0.0:
         from slungload.models.design import allocate
 
         v = lp.control(t, x)
         w, _ = allocate(float(v[0]), v[1:4].copy(), lp.Pc)
-        for i in range(4):
-            x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)
+        x[ly.CM : ly.CM + 4] = w  # the lead at rest: its model at the speeds asked
+        if lp.model == "os4":
+            for i in range(4):
+                x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)
     return x, t, desc
 
 
@@ -733,8 +747,9 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
     lp = _Loop(m, model, trim)
     x, t, desc = _reference_state(lp, trim)
     taut = trim != "slack-hover"
-    integral = taut and lp.Gn[ly.G_KI_L] > 0.0
-    slots, mot_steps = _motor_slots(lp.P, model)
+    aware = lp.Gn[ly.G_MOTOR_AWARE] != 0.0
+    integral = lp.Gn[ly.G_KI_L] > 0.0 if taut else aware and lp.Gn[ly.G_KI_Q] > 0.0
+    slots, mot_steps = _motor_slots(lp.P, model, lp.Gn)
     L = float(lp.Pc[ly.P_LEN])
 
     def make_chart(xs: np.ndarray) -> Chart:

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from slungload.config import COMPILED_CONTROLLERS
 from slungload.controllers.conditions import eq28_cable_direction, eq41_attitude, eq51_load
 from slungload.models import layout as ly
 
@@ -94,7 +95,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     flown_by = result.controller or m.controller.name
     # eqs. 28, 41 and 51 are conditions on the paper's laws and gains: they say nothing
     # of another controller
-    want_conditions = conditions and flown_by == "paper"
+    want_conditions = conditions and flown_by in COMPILED_CONTROLLERS
     conditions: dict[str, Any] = {}
     if want_conditions and pull.any():
         i0 = int(np.argmax(pull))

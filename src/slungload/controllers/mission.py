@@ -28,6 +28,7 @@ from slungload.controllers.load import (
     load_thrust_command_into,
     reference_attitude_feedforward_into,
 )
+from slungload.controllers.motor_aware import lead_commands_into
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
 from slungload.geometry import desired_rotation_into
 from slungload.models.design import allocate_into
@@ -42,6 +43,7 @@ from slungload.models.layout import (
     D_VLDOT,
     D_VR,
     D_VRDOT,
+    F_GROUND,
     F_PHASE,
     F_TAUT,
     G_CL,
@@ -53,12 +55,15 @@ from slungload.models.layout import (
     G_KER_1,
     G_KER_2,
     G_KI_L,
+    G_KI_Q,
     G_KL,
     G_KP_L,
     G_KP_Q,
     G_KR_1,
     G_KR_2,
+    G_MOTOR_AWARE,
     G_XI_MAX,
+    G_XIQ_MAX,
     M_YAW,
     OMG,
     P_G,
@@ -141,9 +146,17 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             for i in range(3):
                 diag[D_RLD + i] = refQ[0, i]
             refQ[0, 2] += L  # the quadrotor flies L above the load's reference
+        # integral action in the pull (motor-aware; G_KI_Q is 0 under the paper's)
+        ki = Gn[G_KI_Q] if flags[F_PHASE] == 0 else 0.0
+        xi = (x[XI], x[XI + 1], x[XI + 2])
+        xi_rate[0], xi_rate[1], xi_rate[2] = integral_rate_t(
+            rQ[0], rQ[1], rQ[2], (refQ[0, 0], refQ[0, 1], refQ[0, 2]), xi[0], xi[1], xi[2],
+            Gn[G_XIQ_MAX],
+        )  # fmt: skip
         U = thrust_direction_command_into(
-            rQ, vQ, R, Om, refQ, yaw, mQ, g, Gn[G_KP_Q], Gn[G_KD_Q], Rd, Omd, Omd_dot, sub
-        )
+            rQ, vQ, R, Om, refQ, yaw, mQ, g, Gn[G_KP_Q], Gn[G_KD_Q], ki,
+            xi, (xi_rate[0], xi_rate[1], xi_rate[2]), Rd, Omd, Omd_dot, sub,
+        )  # fmt: skip
         kR = Gn[G_KR_1]
         kER = Gn[G_KER_1]
         CR = Gn[G_CR_1]
@@ -156,6 +169,9 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             rL[0], rL[1], rL[2], (ref[0, 0], ref[0, 1], ref[0, 2]), xi[0], xi[1], xi[2],
             Gn[G_XI_MAX],
         )  # fmt: skip
+        if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
+            for i in range(3):  # held while the load rests (motor_aware module doc)
+                xi_rate[i] = 0.0
         Ud, psiL, VL_, VLdot, EL = load_thrust_command_into(
             rQ,
             vQ,
@@ -201,4 +217,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     diag[D_ER] = ER
     for i in range(3):
         u[U_TAU + i] = tau[i]
-    return allocate_into(U, tau, Pc, u[U_W : U_W + 4])
+    sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
+    if Gn[G_MOTOR_AWARE] != 0.0:
+        sat = lead_commands_into(x, Pc, Gn, u[U_W : U_W + 4]) or sat
+    return sat

@@ -5,18 +5,19 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from slungload.config import Mission, MissionError
+from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError
 
 
 def make_controller(m: Mission) -> Any | None:
-    """The controller object of ``m.controller``, or ``None`` for the paper's compiled
-    controller. ``"module:Class"`` is imported and called with ``options`` as keyword
-    arguments. Raises :class:`MissionError` naming the field on any failure."""
+    """The controller object of ``m.controller``, or ``None`` for a compiled controller
+    (``"paper"``, ``"motor-aware"``). ``"module:Class"`` is imported and called with
+    ``options`` as keyword arguments. Raises :class:`MissionError` naming the field on
+    any failure."""
     c = m.controller
-    if c.name == "paper":
+    if c.name in COMPILED_CONTROLLERS:
         if c.options:
             raise MissionError(
-                "controller.options: the paper's controller takes its gains from [gains]"
+                f"controller.options: the {c.name} controller takes its gains from [gains]"
             )
         return None
     if c.name == "sreenath-lee-kumar":

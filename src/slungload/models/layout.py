@@ -15,7 +15,9 @@ ROT        9      rotation R body->inertial, row-major (eq. 3)
 OMG        3      body angular velocity Omega (rad/s)
 RL         3      load position r_L (m)
 VL         3      load velocity (m/s)
-XI         3      integral of the load position error (m s)
+XI         3      integral of the position error (m s): the load's in the
+                  transport, the quadrotor's in the pull (motor-aware controller)
+CM         4      the motor-aware controller's model of the rotor speeds (rad/s)
 MOT        12     OS4 only: motor states
 =========  =====  ==================================================
 """
@@ -29,10 +31,11 @@ ROT = 6
 OMG = 15
 RL = 18
 VL = 21
-XI = 24  # integral of the load position error (m s), integral action, 3
-NX = 27
-MOT = 27  # OS4 only: 3 motor states per rotor (12), see models/os4.py
-NX_OS4 = 39
+XI = 24  # integral of the position error (m s), integral action, 3
+CM = 27  # motor-aware controller: its model of the rotor speeds (rad/s), 4
+NX = 31
+MOT = 31  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 43
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -105,7 +108,13 @@ G_KER_2 = 11
 G_CR_2 = 12
 G_KI_L = 13  # transport: integral gain on the load position error (1/s^3), 0 = off
 G_XI_MAX = 14  # anti-windup: bound on each component of the integral (m s)
-NG = 15
+# --- the motor-aware controller (controllers/motor_aware.py); 0 under "paper" ---------
+G_MOTOR_AWARE = 15  # 1: the motor-aware controller flies (lead, pull integral, ...)
+G_LEAD = 16  # lead factor K on the rotor commands (1 = none), see motor_aware.py
+G_TAU_M = 17  # the motor time constant the controller assumes (s)
+G_KI_Q = 18  # pull: integral gain on the quadrotor position error (1/s^3)
+G_XIQ_MAX = 19  # pull: anti-windup bound of that integral (m s)
+NG = 20
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

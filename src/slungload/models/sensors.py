@@ -15,6 +15,7 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.models.layout import (
+    CM,
     OMG,
     RL,
     ROT,
@@ -27,6 +28,7 @@ from slungload.models.layout import (
     S_SEED,
     VL,
     VQ,
+    XI,
 )
 
 
@@ -76,6 +78,10 @@ def measure_into(x, buf, tick, S, xm, scratch):
     k1 = (tick + 1) % buf.shape[0]
     for i in range(x.shape[0]):
         xm[i] = buf[k1, i]
+    # the controller's own states (its integrator, its motor model) are not measured:
+    # it reads them as they are now
+    for i in range(XI, CM + 4):
+        xm[i] = x[i]
     sp = S[S_NPOS]
     sv = S[S_NVEL]
     if sp > 0.0 or sv > 0.0:

@@ -31,6 +31,7 @@ from numba import njit
 from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into
+from slungload.controllers.motor_aware import carry_integral
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
     cable_geometry_t,
@@ -39,6 +40,7 @@ from slungload.models.contact import (
     project_taut,
 )
 from slungload.models.layout import (
+    CM,
     CTRL_CUT,
     EV_FAULT,
     EV_LANDING,
@@ -51,7 +53,11 @@ from slungload.models.layout import (
     F_PHASE,
     F_TAUT,
     G_KI_L,
+    G_KI_Q,
+    G_MOTOR_AWARE,
+    G_TAU_M,
     G_XI_MAX,
+    G_XIQ_MAX,
     M_HOLD,
     M_TARGET,
     M_TTRANS,
@@ -270,11 +276,29 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         health,
         wk[1][F_PLANT : F_PLANT + PLANT_WORK],
     )
-    # the controller's integrator (integral action on the load error, transport, taut)
+    # the controller's integrator: the load error in the transport with a taut cable
+    # (held while the load rests, under the motor-aware controller), the quadrotor's
+    # error in the pull (motor-aware); and the motor-aware controller's motor model
     Gn = ctx[7]
     for i in range(3):
         dx[XI + i] = 0.0
-    if Gn[G_KI_L] > 0.0 and flags[F_PHASE] == 1 and flags[F_TAUT] == 1:
+    aware = Gn[G_MOTOR_AWARE] != 0.0
+    for i in range(4):
+        dx[CM + i] = (u[U_W + i] - x[CM + i]) / Gn[G_TAU_M] if aware else 0.0
+    if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
+        ref = evaluate_position_t(ctx[1], ctx[2], t)
+        r0, r1, r2 = integral_rate_t(
+            x[RQ], x[RQ + 1], x[RQ + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XIQ_MAX]
+        )
+        dx[XI] = r0
+        dx[XI + 1] = r1
+        dx[XI + 2] = r2
+    elif (
+        Gn[G_KI_L] > 0.0
+        and flags[F_PHASE] == 1
+        and flags[F_TAUT] == 1
+        and not (aware and flags[F_GROUND] != 0)
+    ):
         # scalars and tuples (from before the reference counts were switched off)
         ref = evaluate_position_t(ctx[3], ctx[4], t - ctx[0])
         r0, r1, r2 = integral_rate_t(
@@ -774,6 +798,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
             run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
             row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)
+            carry_integral(x, Gn, Pc)
             ctx = run_context(stat, wk)
             nev = record_event(events, nev, rec)
             row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)

@@ -18,7 +18,13 @@ from typing import Any
 import numpy as np
 
 from slungload._checks import is_real
-from slungload.config import STATE_TOLERANCE, Mission, MissionError, load_start_error
+from slungload.config import (
+    COMPILED_CONTROLLERS,
+    STATE_TOLERANCE,
+    Mission,
+    MissionError,
+    load_start_error,
+)
 from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
 from slungload.simulation.packing import (
@@ -378,7 +384,7 @@ def fly(
     set_initial_state(None, initial_state, model, plant or m)
     if controller == "mission" and (msg := flight_error(m, model, plant, start=False)):
         raise MissionError(msg)
-    if controller == "mission" and m.controller.name != "paper":
+    if controller == "mission" and m.controller.name not in COMPILED_CONTROLLERS:
         # a controller of the interface (controllers.interface), flown period by period
         from slungload.controllers.registry import make_controller
         from slungload.simulation.stepper import fly_with
@@ -407,7 +413,7 @@ def fly(
         progress(float(out[3]), float(out[3]))
     status, nrow, nev, t, ctrans, t_switch = out
     r = build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
-    r.controller = "paper" if controller == "mission" else controller
+    r.controller = m.controller.name if controller == "mission" else controller
     return r
 
 
@@ -429,7 +435,7 @@ def flight_error(
     of :func:`fly`, ``fly_batch``, Monte Carlo studies and the commands."""
     if start and (msg := load_start_error(plant or m)):
         return msg
-    if m.controller.name != "paper":
+    if m.controller.name not in COMPILED_CONTROLLERS:
         from slungload.simulation.stepper import held_input_error
 
         return held_input_error(m, model)

@@ -140,6 +140,12 @@ def gain_vector(m: Mission) -> np.ndarray:
     G[ly.G_CR_2] = tg["C_psi_R"]
     G[ly.G_KI_L] = tg["k_i"]
     G[ly.G_XI_MAX] = tg["integral_limit"]
+    if m.controller.name == "motor-aware":
+        G[ly.G_MOTOR_AWARE] = 1.0
+        G[ly.G_LEAD] = m.gains.motor.lead
+        G[ly.G_TAU_M] = m.gains.motor.time_constant
+        G[ly.G_KI_Q] = pg["k_i"]
+        G[ly.G_XIQ_MAX] = pg["integral_limit"]
     return G
 
 
@@ -202,6 +208,9 @@ def initial_state(
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     x[ly.ROT : ly.ROT + 9] = R.ravel()
     x[ly.RL : ly.RL + 3] = m.load.position
+    # the motor-aware controller's model of the rotors starts at its own hover speed
+    q = m.quadrotor
+    x[ly.CM : ly.CM + 4] = np.sqrt(q.mass * m.environment.gravity / (4.0 * q.thrust_coefficient))
     if model == "os4":
         from slungload.models.os4 import hover_thrust_factor, motor_state_for_speed
 

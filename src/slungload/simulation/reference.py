@@ -16,7 +16,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from slungload._checks import is_real
-from slungload.config import Mission, MissionError, load_start_error
+from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError, load_start_error
+from slungload.controllers.motor_aware import carry_integral
 from slungload.models import layout as ly
 from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
@@ -48,9 +49,9 @@ def fly_reference(
     require_mission(plant, "plant", optional=True)
     if msg := load_start_error(plant or m):
         raise MissionError(msg)
-    if m.controller.name != "paper":
+    if m.controller.name not in COMPILED_CONTROLLERS:
         raise ValueError(
-            f"controller.name: fly_reference integrates the paper's compiled controller only"
+            f"controller.name: fly_reference integrates the compiled controllers only"
             f" (got {m.controller.name!r}; fly it with slungload.fly or fly_with)"
         )
     a = pack(m, model, plant)
@@ -166,6 +167,7 @@ def fly_reference(
                 t_switch = min(t_switch, t)
                 log(t)
                 ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
+                carry_integral(x, Gn, Pc)
                 ctx = context()
                 events.append(rec.copy())
                 log(t)
