@@ -324,7 +324,9 @@ def test_fly_reference_refuses_another_controller(short):
     from slungload.simulation.reference import fly_reference
 
     own = short.with_updates({"controller.name": "test_controller_interface:Climb"})
-    with pytest.raises(ValueError, match="controller.name: fly_reference integrates the compiled controllers"):
+    with pytest.raises(
+        ValueError, match="controller.name: fly_reference integrates the compiled controllers"
+    ):
         fly_reference(own)
 
 

@@ -349,6 +349,31 @@ class MotorGains(BaseModel):
         ge=1.0,
         le=20.0,
     )
+    lead_yaw: StrictFloat = _field(
+        1.0,
+        "no unit",
+        "lead factor on the rotors' yaw mode (speeds of rotors 1, 3 against 2, 4), whose"
+        " torque comes mostly from the rotors' spin-up reaction at high frequency"
+        " (1 = no lead)",
+        ge=1.0,
+        le=20.0,
+    )
+    command_step: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "resolution of the motor command the controller sends (OS4: [S1]'s byte, 2.7542"
+        " rad/s): its model then integrates what the motors really get, so the lead"
+        " shapes the rounding error away from the loop's frequencies; 0 = continuous",
+        ge=0.0,
+        le=100.0,
+    )
+    command_offset: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "offset of that grid: commands are whole steps minus it (OS4: 3.627 rad/s, [S1])",
+        ge=0.0,
+        le=100.0,
+    )
     time_constant: StrictFloat = _field(
         0.12,
         "s",
@@ -356,6 +381,48 @@ class MotorGains(BaseModel):
         gt=0.0,
         le=2.0,
     )
+    lift_offset: StrictFloat = _field(
+        0.0,
+        "m",
+        "the transport path starts this far above the resting load, so that the load law"
+        " lifts it off at once and decisively (one lift-off, no train of hops); 0 = from"
+        " the load, as eq. 16",
+        ge=0.0,
+        le=0.5,
+    )
+    command_filter_frequency: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "transport: natural frequency of the filter whose output is the attitude command,"
+        " with its exact rates as feedforward (command-filtered backstepping); 0 = off (the"
+        " flat reference's feedforward, as the paper)",
+        ge=0.0,
+        le=1000.0,
+    )
+    command_filter_damping: StrictFloat = _field(
+        0.7071, "no unit", "damping ratio of that filter", gt=0.0, le=5.0
+    )
+    climb_thrust_loss: StrictFloat = _field(
+        0.0,
+        "N s/m",
+        "thrust the rotors lose per m/s of climb along the body axis, fed forward (OS4 with"
+        " the momentum inflow: 0.89 at hover, docs/rotor-inflow.md); 0 = none",
+        ge=0.0,
+        le=100.0,
+    )
+
+
+def motor_aware_settings(g: Gains) -> list[tuple[str, float, float]]:
+    """The settings of ``g`` that only the motor-aware controller uses and that differ from
+    their defaults (off), as ``(field, value, default)``."""
+    out = []
+    if g.pull.k_i != 0.0:
+        out.append(("gains.pull.k_i", g.pull.k_i, 0.0))
+    off = MotorGains()
+    for key in type(off).model_fields:
+        if getattr(g.motor, key) != getattr(off, key):
+            out.append((f"gains.motor.{key}", getattr(g.motor, key), getattr(off, key)))
+    return out
 
 
 class Gains(BaseModel):
@@ -773,6 +840,14 @@ class MonteCarlo(BaseModel):
         "thrust fraction a degraded rotor loses [no unit]", "uniform", low=0.1, high=0.3
     )
     fault_time: Distribution = _dist("time of the fault [s]", "uniform", low=10.0, high=25.0)
+    inflow_s1_probability: StrictFloat = _field(
+        0.0,
+        "no unit",
+        "probability that a run's OS4 rotors take [S1]'s inflow instead of the mission's"
+        " os4.inflow (a model-form uncertainty)",
+        ge=0.0,
+        le=1.0,
+    )
 
 
 # ------------------------------------------------------------------------- mission
@@ -854,19 +929,14 @@ class Mission(BaseModel):
                 f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
                 f"{_fmt_num(self.integration.control_period)} s)",
             )
-        g = self.gains
-        if self.controller.name != "motor-aware":
-            for name, value, off in (
-                ("gains.motor.lead", g.motor.lead, 1.0),
-                ("gains.pull.k_i", g.pull.k_i, 0.0),
-            ):
-                if value != off:
-                    raise _cross_error(
-                        name,
-                        f"only the motor-aware controller uses it: must be {_fmt_num(off)} with"
-                        f' [controller] name = "{self.controller.name}" (got {_fmt_num(value)});'
-                        ' set name = "motor-aware"',
-                    )
+        if self.controller.name != "motor-aware" and (used := motor_aware_settings(self.gains)):
+            name, value, off = used[0]
+            raise _cross_error(
+                name,
+                f"only the motor-aware controller uses it: must be {_fmt_num(off)} with"
+                f' [controller] name = "{self.controller.name}" (got {_fmt_num(value)});'
+                ' set name = "motor-aware"',
+            )
         t_min = 10.0 * self.integration.control_period
         for name, duration in (
             ("pull.duration", self.pull.duration),
@@ -1203,4 +1273,12 @@ def load_gains(path: str | Path) -> Gains:
         raise MissionError(f"{p}: cannot read: {e.strerror or e}") from None
     if "gains" not in data:
         raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
-    return mission_from_dict({"gains": data["gains"]}, source=str(p)).gains
+    g = data["gains"]
+    # gains with the motor-aware controller's settings are validated as that controller's
+    aware = isinstance(g, Mapping) and (
+        "motor" in g or (isinstance(g.get("pull"), Mapping) and g["pull"].get("k_i", 0) != 0)
+    )
+    d: dict[str, Any] = {"gains": g}
+    if aware:
+        d["controller"] = {"name": "motor-aware"}
+    return mission_from_dict(d, source=str(p)).gains

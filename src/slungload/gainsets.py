@@ -10,7 +10,14 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from slungload.config import Gains, Mission, MissionError, load_gains
+from slungload.config import (
+    COMPILED_CONTROLLERS,
+    Gains,
+    Mission,
+    MissionError,
+    load_gains,
+    motor_aware_settings,
+)
 
 #: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
 BUILTIN: dict[str, str | None] = {
@@ -54,9 +61,15 @@ def load_gain_set(spec: str) -> Gains:
 
 
 def with_gains(m: Mission, g: Gains) -> Mission:
-    """``m`` flown with gain set ``g`` (validated again)."""
+    """``m`` flown with gain set ``g`` (validated again). A set with the motor-aware
+    controller's settings (:func:`slungload.config.motor_aware_settings`) is flown by that
+    controller, any other by the paper's, when ``m`` names one of the two; a controller of
+    the interface stays."""
     if not isinstance(m, Mission) or not isinstance(g, Gains):
         raise TypeError(
             f"with_gains: needs a Mission and a Gains (got {type(m).__name__}, {type(g).__name__})"
         )
-    return Mission.model_validate({**m.model_dump(), "gains": g.model_dump()})
+    d = {**m.model_dump(), "gains": g.model_dump()}
+    if m.controller.name in COMPILED_CONTROLLERS:
+        d["controller"] = {"name": "motor-aware" if motor_aware_settings(g) else "paper"}
+    return Mission.model_validate(d)

@@ -41,6 +41,15 @@ mean of the runs' objectives. Every evaluation sees the same plants (common rand
 numbers), so the search stays deterministic; a failed run costs the penalty above,
 so the mean falls as runs stop failing. Check the result on runs the search did not
 see (another study seed, ``slungload montecarlo``).
+
+Margins as constraints (``margins=MarginConstraints(...)``, ``--min-phase-margin``,
+``--min-delay-margin``, ``--min-damping``): each evaluation also linearises the loop at
+the stage's trim (the pull: ``slack-hover``; the transport: ``taut-hover``,
+:mod:`slungload.analysis.margins`) and adds ``MARGIN_WEIGHT`` times the relative
+shortfall of every loop's phase and delay margin and of every dominant pole's damping
+(natural frequency below ``max_frequency_hz``) under its bound, and the failure penalty
+if that loop is unstable. A tuning objective on the error alone finds nearly undamped
+optima; these keep the search out of them.
 """
 
 from __future__ import annotations
@@ -64,6 +73,7 @@ from slungload.analysis.metrics import short_status
 from slungload.config import Gains, Mission, MissionError, PullGains, TransportGains
 
 __all__ = [
+    "MarginConstraints",
     "PHASES",
     "StageResult",
     "TuneResult",
@@ -104,6 +114,59 @@ ROTOR_LIMIT_GRACE_S = 0.05
 ROTOR_LIMIT_WEIGHT = 1.0
 #: penalty of a condition that does not hold, times its relative shortfall in [0, 1] (m)
 CONDITION_WEIGHT = 0.01
+#: objective (m) per unit of relative shortfall of a margin or damping constraint
+MARGIN_WEIGHT = 0.01
+
+
+@dataclass(frozen=True)
+class MarginConstraints:
+    """Lower bounds on the loop of each tuned stage (0: not constrained)."""
+
+    min_phase_margin_deg: float = 0.0
+    min_delay_margin_s: float = 0.0
+    min_damping: float = 0.0
+    max_frequency_hz: float = 5.0  # poles below this are the dominant ones
+
+    def __post_init__(self) -> None:
+        for name in ("min_phase_margin_deg", "min_delay_margin_s", "min_damping"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v < math.inf):
+                raise ValueError(f"margins.{name}: must be a number >= 0 (got {v!r})")
+        if not self.max_frequency_hz > 0.0:
+            raise ValueError(f"margins.max_frequency_hz: must be > 0 (got {self.max_frequency_hz})")
+
+    @property
+    def active(self) -> bool:
+        return (self.min_phase_margin_deg, self.min_delay_margin_s, self.min_damping) != (0, 0, 0)
+
+
+#: the trim at which each stage's loop is constrained
+MARGIN_TRIM = {"pull": "slack-hover", "transport": "taut-hover"}
+
+
+def margin_shortfall(m: Mission, model: str, stage: str, c: MarginConstraints) -> float:
+    """The summed relative shortfall of the loop of ``stage`` under the bounds ``c``
+    (inf if that loop is unstable); see the module doc."""
+    from slungload.analysis.margins import mission_margins
+
+    tr = mission_margins(m, model, (MARGIN_TRIM[stage],))["trims"][0]
+    if not tr["stable"]:
+        return math.inf
+    short = 0.0
+    for loop in tr["loops"]:
+        for value, bound in (
+            (loop["phase_margin_deg"], c.min_phase_margin_deg),
+            (loop["delay_margin_s"], c.min_delay_margin_s),
+        ):
+            if bound > 0.0 and value is not None:
+                short += max(0.0, (bound - value) / bound)
+    if c.min_damping > 0.0:
+        for p in tr["poles"]:
+            if p["natural_frequency_hz"] < c.max_frequency_hz:
+                short += max(0.0, (c.min_damping - p["damping_ratio"]) / c.min_damping)
+    return short
+
+
 #: each gain is searched within [start / BOUND_FACTOR, start * BOUND_FACTOR]
 BOUND_FACTOR = 20.0
 #: epsilon is searched within [EPSILON_MIN, 1]
@@ -166,6 +229,7 @@ class TuneResult:
     robust_best: dict[str, Any] | None = None
     nominal_bounds: bool = False  # robust: the nominal mission's errors were bounded too
     max_evals: int = 0  # the evaluation budget per tuned phase that was asked for
+    margins: MarginConstraints | None = None  # the bounds on each stage's loop, if any
 
     @property
     def improvement(self) -> float:
@@ -329,6 +393,7 @@ class _Search:
         samples: Sequence[tuple[int, Mission, Mission]] | None = None,
         jobs: int | None = None,
         nominal: Mission | None = None,
+        margins: MarginConstraints | None = None,
     ) -> None:
         from slungload.gainsets import with_gains
         from slungload.simulation.mission import fly
@@ -350,6 +415,7 @@ class _Search:
         self.samples = samples  # robust tuning: the sampled plants (None: nominal)
         self.jobs = jobs
         self.nominal = nominal  # robust tuning: also the paper's bounds on this mission
+        self.margins = margins if margins is not None and margins.active else None
 
     def gains_at(self, y: np.ndarray) -> tuple[tuple[float, ...], Gains]:
         vals = tuple(_round(math.exp(float(v))) for v in y)
@@ -371,6 +437,10 @@ class _Search:
             value, metrics = robust_objective(
                 self.samples, g, self.model, self.objective_phase, self.jobs, self.nominal
             )
+        if self.margins is not None:
+            m = self._with_gains(self.mission, g)
+            short = margin_shortfall(m, self.model, self.stage, self.margins)
+            value += fail_penalty(m) if math.isinf(short) else MARGIN_WEIGHT * short
         self.flights += 1
         self.counter[0] += 1
         self.cache[key] = value
@@ -447,6 +517,7 @@ def tune(
     robust_seed: int = 0,
     jobs: int | None = None,
     nominal_bounds: bool = False,
+    margins: MarginConstraints | None = None,
 ) -> TuneResult:
     """Tune the gains of ``phase`` on ``mission`` flown on ``model`` (see the module doc).
 
@@ -458,7 +529,7 @@ def tune(
     seed ``robust_seed`` and flown on ``jobs`` threads (default: the cores).
     ``nominal_bounds`` (with ``robust``): each evaluation also flies the nominal mission
     and pays for the excess of its errors over the paper's bounds
-    (:func:`robust_objective`).
+    (:func:`robust_objective`). ``margins``: bounds on each stage's loop (module doc).
     """
     from slungload.simulation.mission import fly, require_mission
 
@@ -469,6 +540,8 @@ def tune(
         raise TypeError(f"progress: must be callable or None (got {progress!r})")
     if not isinstance(nominal_bounds, bool):
         raise TypeError(f"nominal_bounds: must be True or False (got {nominal_bounds!r})")
+    if margins is not None and not isinstance(margins, MarginConstraints):
+        raise TypeError(f"margins: must be a MarginConstraints or None (got {margins!r})")
     for name, value in (
         ("max_evals", max_evals),
         ("robust", robust),
@@ -511,7 +584,7 @@ def tune(
     for stage in ("pull", "transport") if phase == "both" else (phase,):
         search = _Search(
             base, model, stage, stage, gains, int(max_evals), counter, progress, history,
-            samples, jobs, base if nominal_bounds else None,
+            samples, jobs, base if nominal_bounds else None, margins,
         )  # fmt: skip
         _run_stage(search, gains, rng)
         assert search.best is not None and search.first is not None
@@ -562,6 +635,7 @@ def tune(
         robust_best=robust_best,
         nominal_bounds=bool(nominal_bounds),
         max_evals=int(max_evals),
+        margins=margins if margins is not None and margins.active else None,
     )
 
 
@@ -599,6 +673,15 @@ def repeat_command(
         cmd += ["--robust", str(result.robust), "--robust-seed", str(result.robust_seed)]
         if result.nominal_bounds:
             cmd.append("--nominal-bounds")
+    c = result.margins
+    if c is not None:
+        for opt, v in (
+            ("--min-phase-margin", c.min_phase_margin_deg),
+            ("--min-delay-margin", c.min_delay_margin_s),
+            ("--min-damping", c.min_damping),
+        ):
+            if v:
+                cmd += [opt, f"{v:g}"]
     return shlex.join(cmd)
 
 
@@ -790,6 +873,21 @@ def tune_command(
             " the paper's bounds (40 mm pull, 250 mm transport)",
         ),
     ] = False,
+    min_phase_margin: Annotated[
+        float,
+        typer.Option(
+            "--min-phase-margin", help="deg: each loop's phase margin at the stage's trim (0: off)"
+        ),
+    ] = 0.0,
+    min_delay_margin: Annotated[
+        float, typer.Option("--min-delay-margin", help="s: each loop's delay margin (0: off)")
+    ] = 0.0,
+    min_damping: Annotated[
+        float,
+        typer.Option(
+            "--min-damping", help="damping ratio of every closed-loop pole under 5 Hz (0: off)"
+        ),
+    ] = 0.0,
     out: Annotated[Path, typer.Option("--out", help="gain file written")] = Path(
         "tuned-gains.toml"
     ),
@@ -814,6 +912,16 @@ def tune_command(
         _fail(f"--jobs: must be >= 1 (got {jobs})")
     if nominal_bounds and robust == 0:
         _fail("--nominal-bounds: needs --robust K with K >= 1")
+    for opt, v in (
+        ("--min-phase-margin", min_phase_margin),
+        ("--min-delay-margin", min_delay_margin),
+        ("--min-damping", min_damping),
+    ):
+        if not 0.0 <= v < math.inf:
+            _fail(f"{opt}: must be >= 0 (got {v})")
+    if (min_phase_margin or min_delay_margin or min_damping) and model not in ("design", "os4"):
+        _fail(f"--model: margin constraints need the design or os4 model (got {model!r})")
+    margins = MarginConstraints(min_phase_margin, min_delay_margin, min_damping)
     from slungload._cli_options import read_mission
 
     try:
@@ -845,7 +953,7 @@ def tune_command(
         try:
             result = tune(
                 m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs,
-                nominal_bounds,
+                nominal_bounds, margins,
             )  # fmt: skip
         except ValueError as e:  # no valid sampled plant (the inputs are checked above)
             msg = str(e)

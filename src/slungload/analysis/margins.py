@@ -192,6 +192,16 @@ def _tangent_basis(q: np.ndarray) -> np.ndarray:
     return np.column_stack([b1, np.cross(q, b1)])
 
 
+def _slot_name(s: int) -> str:
+    """A coordinate's name for a plain state slot: OS4's motors, the motor-aware
+    controller's motor model (its lead) and command filter."""
+    if s >= ly.MOT:
+        return f"motor_{s - ly.MOT}"
+    if s >= ly.CF:
+        return f"filter_{s - ly.CF}"
+    return f"lead_{s - ly.CM}"
+
+
 class Chart:
     """Minimal coordinates ``ξ`` around a full state ``x*`` (layout ``ly``).
 
@@ -238,10 +248,8 @@ class Chart:
             groups += ["integral"] * 3
             steps += [1e-2] * 3
         # the motor-aware controller's motor model (CM) is a state of its lead
-        names += [
-            f"motor_{s - ly.MOT}" if s >= ly.MOT else f"lead_{s - ly.CM}" for s in self.motor_slots
-        ]
-        groups += ["motor" if s >= ly.MOT else "lead" for s in self.motor_slots]
+        names += [_slot_name(s) for s in self.motor_slots]
+        groups += [_slot_name(s).split("_")[0] for s in self.motor_slots]
         steps += list(motor_steps)
         self.names = names
         self.group = groups
@@ -558,7 +566,8 @@ class _Loop:
         self.m, self.model, self.trim = m, model, trim
         self.P = a["P"].copy()
         self.P[ly.P_QUANT] = 0.0  # the byte staircase is left out (module doc)
-        self.Pc, self.Gn, self.M = a["Pc"], a["Gn"], a["M"]
+        self.Pc, self.Gn, self.M = a["Pc"], a["Gn"].copy(), a["M"]
+        self.Gn[ly.G_CMD_STEP] = 0.0  # and the motor-aware controller's own rounding
         self.S = a["S"].copy()
         self.S[ly.S_CONT] = 0.0
         self.W = a["W"]
@@ -592,6 +601,7 @@ class _Loop:
             t, x, self.flags, self.t_switch, self.cpull, self.Tpull, self.ctrans, self.Ttrans,
             self.Pc, self.Gn, self.M, u, diag,
         )  # fmt: skip
+        self.last_qzd = u[ly.U_QZD : ly.U_QZD + 3].copy()
         return np.array([u[ly.U_UD], *u[ly.U_TAU : ly.U_TAU + 3]])
 
     def deriv(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -604,6 +614,11 @@ class _Loop:
         u[ly.U_W : ly.U_W + 4] = w
         u[ly.U_UD] = v[0]
         u[ly.U_TAU : ly.U_TAU + 3] = v[1:4]
+        if self.Gn[ly.G_MOTOR_AWARE] != 0.0 and self.Gn[ly.G_CF_W] > 0.0:
+            # the command filter is driven by the raw thrust direction the laws ask for
+            # at this state (a function of the state, not of the broken loop's v)
+            self.control(t, x)
+            u[ly.U_QZD : ly.U_QZD + 3] = self.last_qzd
         dx = np.zeros(x.shape[0])
         self.kn.deriv(t, np.ascontiguousarray(x), self.flags, u, self.ctx(), dx, np.empty(ly.ND))
         return dx
@@ -620,6 +635,9 @@ def _motor_slots(
     if Gn is not None and Gn[ly.G_MOTOR_AWARE] != 0.0:
         slots += list(range(ly.CM, ly.CM + 4))
         steps += [1e-2] * 4
+        if Gn[ly.G_CF_W] > 0.0:  # the command filter's direction and rate
+            slots += list(range(ly.CF, ly.CF + 6))
+            steps += [1e-3] * 6
     if model != "os4":
         return slots, steps
     kind = int(P[ly.P_MOTOR])
@@ -713,6 +731,8 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         v = lp.control(t, x)
         w, _ = allocate(float(v[0]), v[1:4].copy(), lp.Pc)
         x[ly.CM : ly.CM + 4] = w  # the lead at rest: its model at the speeds asked
+        x[ly.CF : ly.CF + 3] = lp.last_qzd  # the command filter at rest on the command
+        x[ly.CF + 3 : ly.CF + 6] = 0.0
         if lp.model == "os4":
             for i in range(4):
                 x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)
@@ -869,7 +889,8 @@ def mission_margins(m: Mission, model: str, trims: Sequence[str] = TRIMS) -> dic
             "sampled loop: plant Jacobians (central differences, Richardson) ZOH-discretised"
             " at the control period, controller static, sensor delay as z^-n on its outputs;"
             " loop broken at the plant input (U, tau) one channel at a time, the others"
-            " closed; OS4 byte quantisation off; transport-peak about the frozen reference"
+            " closed; OS4 byte quantisation (and the motor-aware controller's rounding to it) off;"
+            " transport-peak about the frozen reference"
         ),
         "trims": out,
     }

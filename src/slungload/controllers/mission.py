@@ -28,7 +28,13 @@ from slungload.controllers.load import (
     load_thrust_command_into,
     reference_attitude_feedforward_into,
 )
-from slungload.controllers.motor_aware import lead_commands_into
+from slungload.controllers.motor_aware import (
+    FILTER_ROWS,
+    climb_compensated_thrust,
+    filter_ready,
+    filtered_attitude_into,
+    lead_commands_into,
+)
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
 from slungload.geometry import desired_rotation_into
 from slungload.models.design import allocate_into
@@ -85,7 +91,7 @@ from slungload.models.layout import (
 from slungload.trajectories import evaluate_into
 
 #: rows of 3 of scratch that :func:`control_into` needs (its own 18 and its callees')
-CONTROL_ROWS = 18 + max(POSITION_ROWS, LOAD_ROWS, FEEDFORWARD_ROWS, ATTITUDE_ROWS)
+CONTROL_ROWS = 18 + max(POSITION_ROWS, LOAD_ROWS, FEEDFORWARD_ROWS, ATTITUDE_ROWS, FILTER_ROWS)
 
 
 @njit(cache=True)
@@ -135,6 +141,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     sub = work[18:]
     for i in range(diag.shape[0]):
         diag[i] = np.nan
+    filtered = False
 
     if flags[F_PHASE] == 0 or flags[F_TAUT] == 0:
         refQ = ref[:5]  # position and 4 derivatives (the row count is passed, not a
@@ -193,8 +200,12 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             qzd,
             sub,
         )
-        desired_rotation_into(qzd, yaw, Rd)
-        reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
+        if filter_ready(x, Gn):  # motor-aware: the filtered command (motor_aware MA3)
+            filtered = True
+            filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, sub)
+        else:
+            desired_rotation_into(qzd, yaw, Rd)
+            reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
         U = Ud
         kR = Gn[G_KR_2]
         kER = Gn[G_KER_2]
@@ -206,10 +217,11 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         diag[D_VLDOT] = VLdot
         diag[D_EL] = EL
 
-    # both laws end in a thrust U along the third column of R_d
+    # both laws end in a thrust U along the third column of R_d (the raw command, before
+    # the motor-aware controller's filter: what drives the filter)
     u[U_UD] = U
     for i in range(3):
-        u[U_QZD + i] = Rd[i, 2]
+        u[U_QZD + i] = qzd[i] if filtered else Rd[i, 2]
     psiR, VR, VRdot, ER = attitude_control_into(R, Om, Rd, Omd, Omd_dot, kR, kER, CR, J, tau, sub)
     diag[D_PSIR] = psiR
     diag[D_VR] = VR
@@ -217,6 +229,8 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     diag[D_ER] = ER
     for i in range(3):
         u[U_TAU + i] = tau[i]
+    if Gn[G_MOTOR_AWARE] != 0.0:
+        U = climb_compensated_thrust(U, R, vQ, Gn)
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:
         sat = lead_commands_into(x, Pc, Gn, u[U_W : U_W + 4]) or sat

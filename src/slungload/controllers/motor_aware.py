@@ -9,11 +9,18 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
 
        c = sat(ω̂ + K (ω_d - ω̂)),                                       (MA1)
 
-   so that, unsaturated, ``ω̂`` follows ``ω_d`` with the time constant ``τ/K``, and
+   (with the factor ``K_yaw`` instead of ``K`` on the yaw mode of ``ω_d - ω̂``, the
+   speeds of rotors 1, 3 against 2, 4: the yaw torque comes mostly from the rotors'
+   spin-up reaction at high frequency, which a lead would amplify), so that,
+   unsaturated, ``ω̂`` follows ``ω_d`` with the time constant ``τ/K``, and
    ``c = K (τ s + 1)/(τ s + K) ω_d``: a lead whose zero cancels the motor's pole and
    whose pole sits ``K`` times further out (``[gains.motor] lead``, ``time_constant``).
    ``sat`` is the rotor speed range, so the model never winds up beyond what the motors
-   can be asked.
+   can be asked, and rounds to the motor command's grid (``command_step``; [S1]'s byte):
+   the model then integrates what the motors really get, and the lead's own loop
+   (``c`` from ``ω̂``, ``ω̂`` from the rounded ``c``) carries each rounding error into the
+   next command, so the mean command is the one asked for and the rounding noise is
+   pushed to high frequency (first-order noise shaping).
 2. **Integral action in both phases.** The pull adds ``-k_i ξ`` to the quadrotor's
    commanded acceleration (eq. 33, ``[gains.pull] k_i``; controllers/position.py), the
    transport to the load's (eq. 19, as before). The load's integral is held while the
@@ -21,16 +28,46 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
    disturbance's), and at the switch to the transport the quadrotor's integral is
    carried over as the same force (:func:`carry_integral`), so a wind estimated in the
    pull is not learned again.
+3. **The rotors' climb loss fed forward.** A rotor climbing along its axis at ``v``
+   loses thrust (momentum inflow: about 0.89 N per m/s for the OS4's four rotors), which
+   the design model's ``c_T ω²`` does not have; the controller adds it back to the
+   thrust it allocates (:func:`climb_compensated_thrust`, MA2).
+4. **A command filter on the transport's attitude command** (command-filtered
+   backstepping, Farrell et al., IEEE TAC 2009). The paper's transport feeds the
+   attitude law the angular velocity and acceleration of the flat reference, not of the
+   commanded attitude, so the attitude law sees the feedback's share of ``q_zQ^d`` as an
+   error to chase. The raw command ``q_zQ^d`` (eqs. 30-31) drives a second-order filter
+   (state slots ``CF``, always running, so it is warm at the switch)
+
+       z̈ = ω_f² (q_zQ^d - z) - 2 ζ_f ω_f ż,                              (MA3)
+
+   and the attitude law tracks ``R_c = R_d(z/|z|, ψ_d)`` with its exact ``Ω_c``, ``Ω̇_c``
+   from the jet of ``z`` (value, ``ż``, ``z̈``) through eqs. 34-36
+   (:func:`filtered_attitude_into`).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from slungload._jit import njit_noalloc
+from slungload.jets import (
+    desired_rotation_jet_cols_into,
+    jet_normalize_into,
+    rotation_jet_omega_cols_into,
+)
 from slungload.models.layout import (
+    CF,
     CM,
+    G_CF_W,
+    G_CF_Z,
+    G_CLIMB_LOSS,
+    G_CMD_OFFSET,
+    G_CMD_STEP,
     G_KI_L,
     G_KI_Q,
     G_LEAD,
+    G_LEAD_YAW,
     G_MOTOR_AWARE,
     G_XI_MAX,
     P_ML,
@@ -47,12 +84,20 @@ def lead_commands_into(x, Pc, Gn, w):
     (MA1), from the controller's motor model in ``x[CM : CM + 4]`` (rad/s). Returns True
     when a command was held at a speed limit."""
     K = Gn[G_LEAD]
+    Ky = Gn[G_LEAD_YAW]
+    step = Gn[G_CMD_STEP]
+    off = Gn[G_CMD_OFFSET]
     lo = Pc[P_WMIN]
     hi = Pc[P_WMAX]
+    # the yaw mode of the speed errors, ω_d - ω̂ along s = (1, -1, 1, -1)/2 (MA1)
+    y = 0.25 * ((w[0] - x[CM]) - (w[1] - x[CM + 1]) + (w[2] - x[CM + 2]) - (w[3] - x[CM + 3]))
     sat = False
     for i in range(4):
         wh = x[CM + i]
-        c = wh + K * (w[i] - wh)
+        s = 1.0 if i % 2 == 0 else -1.0
+        c = wh + K * (w[i] - wh - s * y) + Ky * s * y
+        if step > 0.0:  # the command the motor module really gets (MA1, its grid)
+            c = step * np.floor((c + off) / step + 0.5) - off
         if c < lo:
             c = lo
             sat = True
@@ -61,6 +106,73 @@ def lead_commands_into(x, Pc, Gn, w):
             sat = True
         w[i] = c
     return sat
+
+
+@njit_noalloc
+def climb_compensated_thrust(U, R, vQ, Gn):
+    """The thrust (N) to allocate for the laws' ``U``: plus what the rotors lose to the
+    axial airflow of a climb, ``G_CLIMB_LOSS`` (N s/m) times the velocity along the thrust
+    axis ``q_z · v_Q`` (MA2; the ground velocity, the controller knows no wind). The
+    rotor's own thrust slope in hover (docs/rotor-inflow.md), not a tuned gain."""
+    vz = R[0, 2] * vQ[0] + R[1, 2] * vQ[1] + R[2, 2] * vQ[2]
+    return U + Gn[G_CLIMB_LOSS] * vz
+
+
+#: rows of 3 of scratch that :func:`filtered_attitude_into` needs
+FILTER_ROWS = 12 + 9
+
+
+@njit_noalloc
+def filter_ready(x, Gn):
+    """True when the command filter is on and holds a direction (a state given by hand
+    may leave it at zero: then the paper's feedforward flies)."""
+    if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_CF_W] <= 0.0:
+        return False
+    n2 = x[CF] * x[CF] + x[CF + 1] * x[CF + 1] + x[CF + 2] * x[CF + 2]
+    return n2 > 0.25
+
+
+@njit_noalloc
+def filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, work):
+    """The attitude command ``R_c`` (3, 3) and its exact ``Ω_c``, ``Ω̇_c`` (3,) from the
+    command filter's state (MA3) driven by the raw direction ``qzd`` (3,); ``work`` holds
+    :data:`FILTER_ROWS` rows of 3."""
+    w = Gn[G_CF_W]
+    z = Gn[G_CF_Z]
+    zj = work[0:3]  # Taylor coefficients of the filter's output
+    b3 = work[3:6]
+    b1 = work[6:9]
+    b2 = work[9:12]
+    jw = work[12:]
+    for i in range(3):
+        p = x[CF + i]
+        v = x[CF + 3 + i]
+        zj[0, i] = p
+        zj[1, i] = v
+        zj[2, i] = 0.5 * (w * w * (qzd[i] - p) - 2.0 * z * w * v)
+    jet_normalize_into(zj, b3, jw)
+    desired_rotation_jet_cols_into(b3, yaw, b1, b2, jw)
+    rotation_jet_omega_cols_into(b1, b2, b3, Omd, Omd_dot, jw)
+    for i in range(3):
+        Rd[i, 0] = b1[0, i]
+        Rd[i, 1] = b2[0, i]
+        Rd[i, 2] = b3[0, i]
+
+
+@njit_noalloc
+def filter_rates_into(x, u_qzd, Gn, dx):
+    """The command filter's derivative (MA3) into ``dx[CF : CF + 6]``, driven by the
+    held raw direction ``u_qzd`` (a 3-tuple); zero when it is off."""
+    w = Gn[G_CF_W]
+    on = Gn[G_MOTOR_AWARE] != 0.0 and w > 0.0
+    z = Gn[G_CF_Z]
+    for i in range(3):
+        if on:
+            dx[CF + i] = x[CF + 3 + i]
+            dx[CF + 3 + i] = w * w * (u_qzd[i] - x[CF + i]) - 2.0 * z * w * x[CF + 3 + i]
+        else:
+            dx[CF + i] = 0.0
+            dx[CF + 3 + i] = 0.0
 
 
 @njit_noalloc(python=True)

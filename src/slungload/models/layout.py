@@ -18,6 +18,8 @@ VL         3      load velocity (m/s)
 XI         3      integral of the position error (m s): the load's in the
                   transport, the quadrotor's in the pull (motor-aware controller)
 CM         4      the motor-aware controller's model of the rotor speeds (rad/s)
+CF         6      the motor-aware controller's command filter: the filtered thrust
+                  direction and its rate (1, 1/s)
 MOT        12     OS4 only: motor states
 =========  =====  ==================================================
 """
@@ -33,9 +35,10 @@ RL = 18
 VL = 21
 XI = 24  # integral of the position error (m s), integral action, 3
 CM = 27  # motor-aware controller: its model of the rotor speeds (rad/s), 4
-NX = 31
-MOT = 31  # OS4 only: 3 motor states per rotor (12), see models/os4.py
-NX_OS4 = 43
+CF = 31  # motor-aware controller: command filter, thrust direction (3) and its rate (3)
+NX = 37
+MOT = 37  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 49
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -114,7 +117,13 @@ G_LEAD = 16  # lead factor K on the rotor commands (1 = none), see motor_aware.p
 G_TAU_M = 17  # the motor time constant the controller assumes (s)
 G_KI_Q = 18  # pull: integral gain on the quadrotor position error (1/s^3)
 G_XIQ_MAX = 19  # pull: anti-windup bound of that integral (m s)
-NG = 20
+G_CLIMB_LOSS = 20  # thrust the rotors lose per m/s of axial climb (N s/m), fed forward
+G_CF_W = 21  # command filter natural frequency (rad/s); 0: off (the flat feedforward)
+G_CF_Z = 22  # command filter damping ratio
+G_LEAD_YAW = 23  # lead factor on the rotors' yaw mode (1 = none)
+G_CMD_STEP = 24  # the motor command's resolution (rad/s), 0 = continuous
+G_CMD_OFFSET = 25  # ... and its grid's offset: commands are k * step - offset (rad/s)
+NG = 26
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3
@@ -124,7 +133,8 @@ M_TARGET = 7  # load target (m), 3
 M_TTRANS = 10  # transport duration (s)
 M_HOLD = 11  # time flown at the target after arrival (s)
 M_YAW = 12  # desired yaw (rad)
-NM = 13
+M_LIFT = 13  # the transport path starts this far above the load (m): motor-aware only
+NM = 14
 
 # --- integration settings --------------------------------------------------
 S_DT = 0  # control period (s)

@@ -31,7 +31,7 @@ from numba import njit
 from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into
-from slungload.controllers.motor_aware import carry_integral
+from slungload.controllers.motor_aware import carry_integral, filter_rates_into
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
     cable_geometry_t,
@@ -59,6 +59,7 @@ from slungload.models.layout import (
     G_XI_MAX,
     G_XIQ_MAX,
     M_HOLD,
+    M_LIFT,
     M_TARGET,
     M_TTRANS,
     ND,
@@ -95,6 +96,7 @@ from slungload.models.layout import (
     ST_DIVERGED,
     ST_LOGFULL,
     ST_OK,
+    U_QZD,
     U_W,
     VL,
     VQ,
@@ -145,7 +147,7 @@ W_GUARDS = 4  # guard values, 3 rows of N_GUARDS: at the start, the end and a tr
 W_REC = 5  # an event record, NE
 W_RUN = 6  # the run's state between periods (layout RUN_*)
 W_CTRANS = 7  # the transport path's coefficients (3, 12), eqs. 15-16
-W_TRAJ = 8  # the path solve's scratch: start, end, rhs and zero derivatives (4, 6, 3)
+W_TRAJ = 8  # the path solve's scratch: start, end, rhs, zero derivatives, start point (5, 6, 3)
 W_TRAJA = 9  # the path solve's matrix (6, 6)
 
 R_CTRL = 0  # controller scratch, CONTROL_ROWS rows
@@ -196,7 +198,7 @@ def workspace():
         np.zeros(NE),
         run,
         np.zeros((3, 12)),
-        np.zeros((4, 6, 3)),
+        np.zeros((5, 6, 3)),
         np.zeros((6, 6)),
     )
 
@@ -285,6 +287,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     aware = Gn[G_MOTOR_AWARE] != 0.0
     for i in range(4):
         dx[CM + i] = (u[U_W + i] - x[CM + i]) / Gn[G_TAU_M] if aware else 0.0
+    filter_rates_into(x, (u[U_QZD], u[U_QZD + 1], u[U_QZD + 2]), Gn, dx)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
         ref = evaluate_position_t(ctx[1], ctx[2], t)
         r0, r1, r2 = integral_rate_t(
@@ -554,8 +557,12 @@ def begin_transport_ws(t, t_switch, x, flags, M, rec, wk):
     tj = wk[W_TRAJ]
     order = np.int64(6)  # not a literal: the kernel shares the compiled version with
     # the Python callers of min_derivative_coefficients
+    p0 = tj[4][0]  # from the load, or M_LIFT above it (the motor-aware controller)
+    for i in range(3):
+        p0[i] = x[RL + i]
+    p0[2] += M[M_LIFT]
     min_derivative_coefficients_into(
-        x[RL : RL + 3], M[M_TARGET : M_TARGET + 3], order, M[M_TTRANS], tj[3], tj[3],
+        p0, M[M_TARGET : M_TARGET + 3], order, M[M_TTRANS], tj[3], tj[3],
         wk[W_CTRANS], wk[W_TRAJA], tj[2], tj[0], tj[1],
     )  # fmt: skip
     for i in range(rec.shape[0]):

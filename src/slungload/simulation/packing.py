@@ -143,9 +143,15 @@ def gain_vector(m: Mission) -> np.ndarray:
     if m.controller.name == "motor-aware":
         G[ly.G_MOTOR_AWARE] = 1.0
         G[ly.G_LEAD] = m.gains.motor.lead
+        G[ly.G_LEAD_YAW] = m.gains.motor.lead_yaw
+        G[ly.G_CMD_STEP] = m.gains.motor.command_step
+        G[ly.G_CMD_OFFSET] = m.gains.motor.command_offset
         G[ly.G_TAU_M] = m.gains.motor.time_constant
         G[ly.G_KI_Q] = pg["k_i"]
         G[ly.G_XIQ_MAX] = pg["integral_limit"]
+        G[ly.G_CLIMB_LOSS] = m.gains.motor.climb_thrust_loss
+        G[ly.G_CF_W] = m.gains.motor.command_filter_frequency
+        G[ly.G_CF_Z] = m.gains.motor.command_filter_damping
     return G
 
 
@@ -159,6 +165,8 @@ def mission_vector(m: Mission) -> np.ndarray:
     M[ly.M_TTRANS] = m.transport.duration
     M[ly.M_HOLD] = m.transport.hold
     M[ly.M_YAW] = m.quadrotor.yaw
+    if m.controller.name == "motor-aware":
+        M[ly.M_LIFT] = m.gains.motor.lift_offset
     return M
 
 
@@ -211,6 +219,7 @@ def initial_state(
     # the motor-aware controller's model of the rotors starts at its own hover speed
     q = m.quadrotor
     x[ly.CM : ly.CM + 4] = np.sqrt(q.mass * m.environment.gravity / (4.0 * q.thrust_coefficient))
+    x[ly.CF : ly.CF + 3] = R[:, 2]  # its command filter at the thrust axis, at rest
     if model == "os4":
         from slungload.models.os4 import hover_thrust_factor, motor_state_for_speed
 

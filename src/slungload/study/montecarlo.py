@@ -84,6 +84,7 @@ INPUT_KEYS: tuple[str, ...] = (
     "fault_rotor",
     "fault_thrust_loss",
     "fault_time",
+    "inflow_s1",
 )
 
 INPUT_UNITS: dict[str, str] = {
@@ -107,6 +108,7 @@ INPUT_UNITS: dict[str, str] = {
     "fault_rotor": "",
     "fault_thrust_loss": "",
     "fault_time": "s",
+    "inflow_s1": "",
 }
 
 
@@ -210,6 +212,8 @@ def sample_inputs(m: Mission, seed: int, index: int) -> dict[str, float | int]:
     out["fault_rotor"] = rotor if has_fault else 0
     out["fault_thrust_loss"] = loss if has_fault else 0.0
     out["fault_time"] = t_fault if has_fault else 0.0
+    # drawn last, so that the other quantities' draws are those of before
+    out["inflow_s1"] = 1 if float(rng.random()) < mc.inflow_s1_probability else 0
     return out
 
 
@@ -244,6 +248,7 @@ def run_missions(m: Mission, inputs: dict[str, float | int]) -> tuple[Mission, M
             "motor_fault.rotor": int(inputs["fault_rotor"]),
             "motor_fault.thrust_loss": float(inputs["fault_thrust_loss"]),
             "motor_fault.time": float(inputs["fault_time"]),
+            "os4.inflow": "s1" if inputs.get("inflow_s1", 0) else m.os4.inflow,
         }
     )
     return flown, plant

@@ -1,0 +1,275 @@
+"""The motor-aware controller (controllers/motor_aware.py, docs/motor-aware.md): what it
+claims, checked along simulated trajectories, and that the paper's controller is
+untouched by it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slungload import default_mission, fly
+from slungload.config import MissionError
+from slungload.controllers.motor_aware import carry_integral, lead_commands_into
+from slungload.models import layout as ly
+from slungload.simulation import kernel as kn
+from slungload.simulation.packing import gain_vector, physical_parameters
+
+AWARE = {"controller.name": "motor-aware", "gains.table_values": "k"}
+# moderate gains that fly the design and slow models (the shipped OS4 set is tested in
+# test_gainsets.py)
+GAINS = {
+    "gains.pull.k_p": 12.0,
+    "gains.pull.k_d": 5.0,
+    "gains.pull.k_i": 3.0,
+    "gains.pull.k_psi_R": 4.0,
+    "gains.pull.k_E_psi_R": 7.6,
+    "gains.pull.C_psi_R": 11.8,
+    "gains.transport.k_p": 6.0,
+    "gains.transport.k_d": 5.0,
+    "gains.transport.k_i": 2.0,
+    "gains.transport.k_psi_L": 0.4,
+    "gains.transport.k_E_psi_L": 1.2,
+    "gains.transport.C_psi_L": 0.84,
+    "gains.transport.k_psi_R": 4.0,
+    "gains.transport.k_E_psi_R": 7.6,
+    "gains.transport.C_psi_R": 11.8,
+}
+
+
+def aware(**extra):
+    return default_mission().with_updates({**AWARE, **GAINS, **extra})
+
+
+def xs(r):
+    """The logged states (rows of the layout's ``x``)."""
+    return r.log[:, kn.L_X : kn.L_X + ly.NX]
+
+
+@pytest.mark.parametrize("key,value", [("gains.motor.lead", 3.0), ("gains.pull.k_i", 1.0)])
+def test_the_papers_controller_refuses_the_motor_aware_gains(key, value):
+    with pytest.raises(MissionError, match=f"{key}: only the motor-aware controller uses it"):
+        default_mission().with_updates({key: value})
+    aware(**{key.replace("gains.", "gains."): value})  # accepted under its name
+
+
+def test_under_the_papers_name_the_kernel_sees_none_of_it():
+    G = gain_vector(default_mission().with_updates({"gains.transport.k_i": 2.0}))
+    assert G[ly.G_MOTOR_AWARE] == G[ly.G_LEAD] == G[ly.G_KI_Q] == G[ly.G_CLIMB_LOSS] == 0.0
+    G = gain_vector(aware(**{"gains.motor.lead": 4.0, "gains.motor.climb_thrust_loss": 0.9}))
+    assert (G[ly.G_MOTOR_AWARE], G[ly.G_LEAD], G[ly.G_KI_Q]) == (1.0, 4.0, 3.0)
+    assert G[ly.G_CLIMB_LOSS] == 0.9 and G[ly.G_TAU_M] == 0.12
+
+
+def test_lead_command_is_ma1_and_saturates_at_the_speed_limits():
+    m = aware(**{"gains.motor.lead": 4.0, "gains.motor.lead_yaw": 4.0})
+    Pc, G = physical_parameters(m), gain_vector(m)
+    x = np.zeros(ly.NX)
+    x[ly.CM : ly.CM + 4] = [200.0, 220.0, 30.0, 330.0]
+    w = np.array([210.0, 215.0, 24.0, 340.0])
+    sat = lead_commands_into(x, Pc, G, w)
+    # c = ω̂ + K (ω_d - ω̂): 240, 200; 30 + 4 (24 - 30) = 6 -> the lower limit; 370 -> upper
+    np.testing.assert_allclose(w, [240.0, 200.0, Pc[ly.P_WMIN], Pc[ly.P_WMAX]])
+    assert sat
+
+
+def test_with_the_motor_it_assumes_the_controllers_model_is_the_motor():
+    """A first-order motor of the controller's own time constant, unquantised: the
+    model ω̂ and the rotor speed obey the same ODE under the same held command, so their
+    difference decays exactly as exp(-t/τ) from its start (the hover speeds of the
+    controller's c_T and of the OS4 rotors differ by 0.4 %)."""
+    tau = 0.12
+    m = aware(
+        **{
+            "gains.motor.lead": 4.0,
+            "gains.motor.time_constant": tau,
+            "os4.motor": "first-order",
+            "os4.motor_time_constant": tau,
+            "os4.quantise": False,
+            "integration.stop_time": 2.0,
+        }
+    )
+    r = fly(m, model="os4")
+    assert r.ok
+    t = r.log[:, kn.L_T]
+    w_hat = xs(r)[:, ly.CM : ly.CM + 4]
+    w = r.log[:, kn.L_WACT : kn.L_WACT + 4]
+    d0 = w_hat[0] - w[0]
+    assert np.all(np.abs(d0) > 0.5)  # they start apart
+    want = d0[None, :] * np.exp(-t / tau)[:, None]
+    np.testing.assert_allclose(w_hat - w, want, rtol=0, atol=1e-8 * np.abs(d0).max())
+
+
+def test_the_lead_speeds_the_rotors_up_k_times():
+    """Unsaturated, ω̂ follows the allocation's ω_d with the time constant τ/K: over one
+    control period with ω_d held, ω̂ - ω_d shrinks by exp(-K dt/τ)... measured through the
+    rotor speeds of a first-order OS4 motor after a step in the pull reference."""
+    tau, K = 0.12, 4.0
+    m = aware(
+        **{
+            "gains.motor.lead": K,
+            "os4.motor": "first-order",
+            "os4.motor_time_constant": tau,
+            "os4.quantise": False,
+            "integration.stop_time": 0.5,
+        }
+    )
+    r = fly(m, model="os4")
+    dt = m.integration.control_period
+    w_cmd = r.log[:, kn.L_U + ly.U_W : kn.L_U + ly.U_W + 4]
+    w_hat = xs(r)[:, ly.CM : ly.CM + 4]
+    # the command is ω̂ + K (ω_d - ω̂) at each period's start: ω_d = ω̂ + (c - ω̂)/K, and
+    # τ dω̂/dt = c - ω̂ gives ω̂(t + dt) = c + (ω̂ - c) exp(-dt/τ) exactly
+    t = r.log[:, kn.L_T]
+    ticks = np.flatnonzero(np.isclose((t / dt) - np.round(t / dt), 0.0, atol=1e-9))
+    ticks = ticks[np.diff(np.r_[ticks, len(t)]) > 0]
+    a, b = ticks[10:200], ticks[11:201]
+    ok = np.isclose(t[b] - t[a], dt)
+    a, b = a[ok], b[ok]
+    pred = w_cmd[a] + (w_hat[a] - w_cmd[a]) * np.exp(-dt / tau)
+    np.testing.assert_allclose(w_hat[b], pred, rtol=1e-10)
+
+
+def test_carry_integral_asks_the_transport_for_the_same_force():
+    m = aware()
+    Pc, G = physical_parameters(m), gain_vector(m)
+    x = np.zeros(ly.NX)
+    x[ly.XI : ly.XI + 3] = [0.01, -0.02, 0.03]
+    force = Pc[ly.P_MQ] * G[ly.G_KI_Q] * x[ly.XI : ly.XI + 3]
+    carry_integral(x, G, Pc)
+    np.testing.assert_allclose(
+        (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L] * x[ly.XI : ly.XI + 3], force, rtol=1e-14
+    )
+    G0 = gain_vector(default_mission())  # the paper's: nothing changes
+    y = x.copy()
+    carry_integral(y, G0, Pc)
+    np.testing.assert_array_equal(y, x)
+
+
+WIND = {"wind.steady": [2.0, -1.0, 0.0], "quadrotor.drag_area": 0.05, "load.drag_area": 0.005}
+
+
+def test_steady_wind_leaves_no_steady_quadrotor_error_in_the_pull():
+    """A steady 2.2 m/s wind drags the quadrotor (drag area 0.05 m²) over a 30 s pull on
+    the design model (no motor lag: no lead). Late in the pull, where the path has nearly
+    stopped and the drag is nearly constant, the integral has taken it up: under 1 mm
+    (measured 0.2-0.6 mm, the path still creeping), where the paper's laws keep 47 mm."""
+    wind = {**WIND, "pull.duration": 30.0, "integration.stop_time": 26.0}
+    err = {}
+    for name, m in (("aware", aware(**wind)), ("paper", default_mission().with_updates(wind))):
+        r = fly(m, model="design")
+        assert r.ok and not r.events  # still pulling, cable slack
+        ts = r.timeseries()
+        late = ts["t"] > 20.0
+        e = np.sqrt(sum((ts[f"{c}_Q"] - ts[f"{c}_Qd"]) ** 2 for c in "xyz"))
+        err[name] = float(np.max(e[late]))
+    assert err["aware"] < 1e-3 and err["paper"] > 2e-2, err
+
+
+def test_steady_wind_leaves_no_steady_load_error_in_the_transport():
+    """The same wind on the quadrotor and the load (0.005 m²), the load hanging from the
+    start: the transport's integral brings the final error to zero, the paper's does not
+    (its transport gains, without k_i)."""
+    from conftest import hanging_state
+
+    wind = {**WIND, "transport.hold": 25.0}
+    x0, f0 = hanging_state(rL=(-0.5, -0.2, 1.0))
+    m = aware(**wind)
+    x0[ly.CM : ly.CM + 4] = 240.0  # (no lead on the design model: not used)
+    r = fly(m, model="design", initial_state=(x0, f0))
+    assert r.ok
+    final = r.metrics(conditions=False)["transport"]["final_load_error_m"]
+    paper = fly(
+        default_mission().with_updates(wind),
+        model="design",
+        initial_state=hanging_state(rL=(-0.5, -0.2, 1.0)),
+    )
+    final_p = paper.metrics(conditions=False)["transport"]["final_load_error_m"]
+    assert final < 1e-4 and final_p > 1e-2, (final, final_p)
+
+
+def test_on_the_slow_model_the_pull_error_obeys_the_pid_law_exactly():
+    """Ideal attitude and thrust (Sec. 4.4): the quadrotor's acceleration is the law's,
+    r̈ = r̈_d - k_d ė - k_p e - k_i ξ (eq. 33 with integral action), at every logged state,
+    so e''' + k_d ë + k_p ė + k_i e = 0, Hurwitz when k_d k_p > k_i."""
+    m = aware(**{"integration.stop_time": 7.0})
+    r = fly(m, model="slow")
+    assert r.ok
+    g = m.gains.pull
+    assert g.k_d * g.k_p > g.k_i
+    from slungload.trajectories import evaluate
+
+    X = xs(r)
+    t = r.log[:, kn.L_T]
+    cpull = r.pull_coefficients if hasattr(r, "pull_coefficients") else None
+    from slungload.simulation.mission import pack
+
+    a = pack(m, "slow")
+    worst = 0.0
+    Pc = a["Pc"]
+    for k in range(0, len(t), 97):
+        ref = evaluate(a["cpull"], float(a["Tpull"]), float(t[k]), 2)
+        e = X[k, ly.RQ : ly.RQ + 3] - ref[0]
+        ev = X[k, ly.VQ : ly.VQ + 3] - ref[1]
+        want = ref[2] - g.k_d * ev - g.k_p * e - g.k_i * X[k, ly.XI : ly.XI + 3]
+        U = r.log[k, kn.L_U + ly.U_UD]
+        qz = r.log[k, kn.L_U + ly.U_QZD : kn.L_U + ly.U_QZD + 3]
+        acc = U * qz / Pc[ly.P_MQ] - np.array([0.0, 0.0, Pc[ly.P_G]])
+        worst = max(worst, float(np.abs(acc - want).max()))
+    assert cpull is None or cpull is not None
+    assert worst < 1e-9
+
+
+def test_the_lead_leaves_the_yaw_mode_to_its_own_factor():
+    m = aware(**{"gains.motor.lead": 4.0, "gains.motor.lead_yaw": 1.5})
+    Pc, G = physical_parameters(m), gain_vector(m)
+    x = np.zeros(ly.NX)
+    x[ly.CM : ly.CM + 4] = 230.0
+    s = np.array([1.0, -1.0, 1.0, -1.0])
+    for mode, factor in ((np.ones(4), 4.0), (s, 1.5), (np.array([1.0, 0, -1.0, 0]), 4.0)):
+        w = 230.0 + 2.0 * mode
+        lead_commands_into(x, Pc, G, w)
+        np.testing.assert_allclose(w - 230.0, 2.0 * factor * mode, rtol=1e-12, atol=1e-12)
+
+
+def test_commands_on_the_byte_grid_reach_the_motors_unchanged():
+    """With [S1]'s byte as the command's resolution, every command is a whole byte, so
+    the plant's motor module (which rounds to the byte) gets exactly what the model
+    integrates."""
+    from slungload.models.os4 import motor_input
+    from slungload.simulation.packing import os4_parameters
+
+    m = aware(**{"gains.motor.lead": 6.0, "gains.motor.command_step": 2.7542,
+                 "gains.motor.command_offset": 3.627, "integration.stop_time": 1.0})  # fmt: skip
+    P = os4_parameters(m)
+    r = fly(m, model="os4")
+    assert r.ok
+    c = r.log[:, kn.L_U + ly.U_W : kn.L_U + ly.U_W + 4]
+    b = (c + P[ly.P_SHI]) / P[ly.P_SLO]
+    np.testing.assert_allclose(b, np.round(b), atol=1e-9)
+    for row in c[::97]:
+        np.testing.assert_allclose(P[ly.P_SLO] * motor_input(row, P) - P[ly.P_SHI], row, atol=1e-9)
+
+
+def test_the_attitude_identity_eq40_holds_for_the_filtered_command():
+    """Transport on the design model with the command filter on (no lead: no motors),
+    started with an attitude error, the controller evaluated at every RK stage: the
+    attitude law's V̇ = -k C ψ_R - k_E |E|² holds along the flight for R_c, whose Ω_c
+    and Ω̇_c are the filter's exact rates (MA3)."""
+    from conftest import hanging_state, rotation
+    from test_lyapunov import fd_check
+
+    m = aware(
+        **{
+            "gains.motor.command_filter_frequency": 20.0,
+            "transport.duration": 3.0,
+            "integration.continuous_control": True,
+        }
+    )
+    x0, f0 = hanging_state(rL=(-0.5, -0.2, 1.0), R=rotation([1.0, -0.5, 0.3], 0.4))
+    x0[ly.CF : ly.CF + 3] = [0.0, 0.0, 1.0]
+    r = fly(m, model="design", initial_state=(x0, f0))
+    assert r.ok
+    ts = r.timeseries()
+    dV, rhs, V = fd_check(ts, 1, "V_psi_R", "Vdot_psi_R_rhs", m.integration.control_period)
+    assert len(dV) > 2500 and V[0] > 0.01
+    assert np.max(np.abs(dV - rhs)) < 1e-6 * np.max(np.abs(rhs))
