@@ -24,10 +24,12 @@ from slungload.config import Mission
 from slungload.gainsets import load_gain_set, with_gains
 from slungload.study.montecarlo import Study, run_study, summarise
 
-GAIN_SETS = ("paper", "os4-tuned", "os4-tuned-integral", "os4-robust")
+#: part A's sets, on the default OS4 model (the physical rotor inflow): the paper's, the
+#: best set tuned on [S1]'s inflow before, and the motor-aware controller's
+GAIN_SETS = ("paper", "os4-robust", "os4-motor-aware")
 #: the sets swept in part B (os4-robust was tuned on runs of study seed 0: keep the
 #: study's seed different)
-SWEEP_GAINS = ("os4-tuned-integral", "os4-robust")
+SWEEP_GAINS = ("os4-motor-aware",)
 MODEL = "os4"
 
 #: Everything fixed at its nominal value: no error, no wind, no noise, no delay.
@@ -55,8 +57,8 @@ DEFAULT_NOISE = {
 #: (name, unit, levels, updates for a level). Random parts at each level: wind
 #: direction and gust/sensor seeds, the sign of errors, the fault's rotor and time.
 SWEEPS: list[tuple[str, str, list[float], Any]] = [
-    ("steady wind", "m/s", [1, 2, 4, 6, 8, 10], lambda v: {"wind_speed": ("fixed", v)}),
-    ("gusts W20", "m/s", [2, 4, 8, 12, 16, 20], lambda v: {"gust_wind_speed": ("fixed", v)}),
+    ("steady wind", "m/s", [1, 2, 4, 5, 6, 8, 10], lambda v: {"wind_speed": ("fixed", v)}),
+    ("gusts W20", "m/s", [2, 4, 6, 8, 12, 16], lambda v: {"gust_wind_speed": ("fixed", v)}),
     (
         "load mass factor",
         "",
@@ -78,7 +80,7 @@ SWEEPS: list[tuple[str, str, list[float], Any]] = [
     (
         "sensor delay",
         "ms",
-        [1, 2, 4, 6, 10, 15],
+        [1, 2, 4, 6, 10, 15, 20],
         lambda v: {"sensor_delay": ("fixed", v / 1000.0)},
     ),
     (
@@ -90,7 +92,7 @@ SWEEPS: list[tuple[str, str, list[float], Any]] = [
     (
         "motor time-constant factor",
         "",
-        [0.5, 1.5, 2.0, 3.0, 4.0],
+        [0.5, 1.5, 2.0, 2.5, 3.0, 4.0],
         lambda v: {"motor_time_factor": ("fixed", v)},
     ),
     ("rotor thrust loss", "", [0.1, 0.2, 0.3, 0.4, 0.5], lambda v: {"fault": v}),

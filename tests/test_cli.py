@@ -156,13 +156,15 @@ def test_the_printed_mission_flies_as_the_plain_run(tmp_path):
 
     r = invoke("mission")
     assert r.exit_code == 0, r.output
-    assert r.stdout.startswith("# [gains]: os4-tuned-integral, what `slungload run --model os4`")
+    assert r.stdout.startswith("# [gains]: os4-motor-aware, what `slungload run --model os4`")
     f = tmp_path / "my.toml"
     f.write_text(r.stdout, encoding="utf-8")
-    assert load_mission(f).gains == load_gain_set("os4-tuned-integral")
-    # everything but the gains is the default mission
-    assert load_mission(f).model_dump(exclude={"gains"}) == default_mission().model_dump(
-        exclude={"gains"}
+    assert load_mission(f).gains == load_gain_set("os4-motor-aware")
+    # the set is the motor-aware controller's, and the file names it
+    assert load_mission(f).controller.name == "motor-aware"
+    # everything else is the default mission
+    assert load_mission(f).model_dump(exclude={"gains", "controller"}) == (
+        default_mission().model_dump(exclude={"gains", "controller"})
     )
     runs = {}
     for name, extra in (("file", ["--mission", str(f)]), ("plain", [])):

@@ -469,7 +469,7 @@ def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path
     _invoke("--mission", str(without), "--out", out, "--quiet")
     _invoke("--mission", str(without), "--model", "design", "--out", out, "--quiet")
     paper = load_gain_set("paper").pull.k_p
-    best = load_gain_set("os4-tuned-integral").pull.k_p  # what run flies on OS4
+    best = load_gain_set("os4-motor-aware").pull.k_p  # what run flies on OS4
     assert len({30.0, paper, best}) == 3
     assert [g.pull.k_p for g in seen] == [30.0, paper, best, paper]
 
@@ -488,7 +488,26 @@ def test_tune_says_when_the_tuned_gains_still_do_not_fly(tmp_path):
     assert "warning: the tuned gains do not fly the mission (crashed at t = " in r.stderr
     assert "r_Q" not in r.stderr  # the where, not the state vectors
     r = _invoke(
-        "--start", "os4-tuned-integral", "--phase", "pull", "--max-evals", "2",
+        "--start", "os4-motor-aware", "--phase", "pull", "--max-evals", "2",
         "--out", str(out), "--quiet",
     )  # fmt: skip
     assert r.exit_code == 0 and "warning" not in r.stderr, r.output
+
+
+def test_margin_constraints_enter_the_objective_as_their_shortfall():
+    """tune(margins=...): each evaluation pays MARGIN_WEIGHT times the relative shortfall
+    of the stage's loop under the bounds (slungload margins at the slack hover for the
+    pull), on top of the flight's objective; the gain file's command repeats them."""
+    from slungload.tuning import MARGIN_WEIGHT, MarginConstraints, margin_shortfall, repeat_command
+
+    m = default_mission().with_updates({"pull.duration": 2.0, "transport.duration": 1.0})
+    c = MarginConstraints(min_phase_margin_deg=80.0, min_damping=0.9)
+    plain = tune(m, "design", "pull", max_evals=1)
+    held = tune(m, "design", "pull", max_evals=1, margins=c)
+    short = margin_shortfall(m, "design", "pull", c)
+    assert short > 0.1  # the paper's pull gains: phase margins 35-75 deg, damping 0.32
+    assert held.value == pytest.approx(plain.value + MARGIN_WEIGHT * short, rel=1e-9)
+    cmd = repeat_command(held, None, None)
+    assert "--min-phase-margin 80" in cmd and "--min-damping 0.9" in cmd
+    with pytest.raises(ValueError, match="margins.min_damping: must be a number >= 0"):
+        MarginConstraints(min_damping=-1.0)

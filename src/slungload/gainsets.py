@@ -22,6 +22,9 @@ from slungload.config import (
 #: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
 BUILTIN: dict[str, str | None] = {
     "paper": None,
+    # the next three were tuned on [S1]'s rotor inflow (os4.inflow = "s1"), whose extra
+    # vertical damping they rely on: on the physical inflow they are unstable
+    # (docs/margins.md)
     # `slungload tune --model os4` on the paper's mission, three rounds from a slow
     # hand-picked start (the header of the file says what each measured);
     # see docs/reproduction.md
@@ -32,11 +35,14 @@ BUILTIN: dict[str, str | None] = {
     # of the Monte Carlo study (the last within the paper's bounds on the nominal
     # mission): most runs survive the uncertainties; docs/robustness.md
     "os4-robust": "os4-robust.toml",
+    # the motor-aware controller (docs/motor-aware.md) with gains chosen with margins as
+    # constraints, on the physical rotor inflow: what `slungload run` flies on OS4
+    "os4-motor-aware": "os4-motor-aware.toml",
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
 #: paper's mission; "paper" until a tuned set is shipped)
-DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-tuned-integral"}
+DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-motor-aware"}
 
 
 def gain_set_names() -> list[str]:
