@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from slungload import default_mission, fly
@@ -85,3 +86,26 @@ def test_an_unknown_gain_set_is_named_without_the_command_lines_wording():
     msg = str(e.value)
     assert msg.startswith("gain set 'os4-tunedd': neither a built-in set (") and "--" not in msg
     assert all(name in msg for name in gain_set_names())
+
+
+def test_the_motor_aware_set_flies_the_papers_mission_on_the_physical_os4():
+    """The default on OS4 (os4-motor-aware, the motor-aware controller, the momentum
+    inflow): issue 16's bounds on the nominal mission, pull <= 10 mm, transport <= 30 mm,
+    final <= 5 mm, and once it hovers at the target it holds still (psi_R < 1e-4 over the
+    last 5 s of a 10 s hold; the sets tuned before circled at 4.5 deg of tilt). It also
+    flies [S1]'s inflow, which it was not tuned on."""
+    m = with_gains(default_mission(), load_gain_set("os4-motor-aware"))
+    assert m.controller.name == "motor-aware" and m.os4.inflow == "momentum"
+    r = fly(m, model="os4")
+    mt = r.metrics(conditions=False)
+    assert r.ok
+    assert mt["pull"]["max_quad_error_m"] < 0.010
+    assert mt["transport"]["max_load_error_m"] < 0.030
+    assert mt["transport"]["final_load_error_m"] < 0.005
+    assert mt["pull"]["longest_time_at_rotor_limit_s"] <= 0.05
+    assert mt["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
+    held = fly(m.with_updates({"transport.hold": 10.0}), model="os4")
+    ts = held.timeseries()
+    late = ts["t"] > ts["t"][-1] - 5.0
+    assert held.ok and np.nanmax(ts["psi_R"][late]) < 1e-4
+    assert fly(m.with_updates({"os4.inflow": "s1"}), model="os4").ok

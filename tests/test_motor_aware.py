@@ -165,17 +165,33 @@ def test_steady_wind_leaves_no_steady_quadrotor_error_in_the_pull():
     assert err["aware"] < 1e-3 and err["paper"] > 2e-2, err
 
 
+def shipped_on_the_design_model(**extra):
+    """The shipped os4-motor-aware set without what only OS4 needs (its lead, its command
+    grid, its climb loss): the design model's rotors follow their commands at once."""
+    from slungload.gainsets import load_gain_set, with_gains
+
+    off = {
+        "gains.motor.lead": 1.0,
+        "gains.motor.lead_yaw": 1.0,
+        "gains.motor.command_step": 0.0,
+        "gains.motor.command_offset": 0.0,
+        "gains.motor.climb_thrust_loss": 0.0,
+    }
+    return with_gains(default_mission(), load_gain_set("os4-motor-aware")).with_updates(
+        {**off, **extra}
+    )
+
+
 def test_steady_wind_leaves_no_steady_load_error_in_the_transport():
     """The same wind on the quadrotor and the load (0.005 m²), the load hanging from the
-    start: the transport's integral brings the final error to zero, the paper's does not
-    (its transport gains, without k_i)."""
+    start, the shipped transport gains: the integral brings the error after a 25 s hold
+    under 0.1 mm; the paper's transport (no integral) keeps centimetres."""
     from conftest import hanging_state
 
     wind = {**WIND, "transport.hold": 25.0}
     x0, f0 = hanging_state(rL=(-0.5, -0.2, 1.0))
-    m = aware(**wind)
-    x0[ly.CM : ly.CM + 4] = 240.0  # (no lead on the design model: not used)
-    r = fly(m, model="design", initial_state=(x0, f0))
+    x0[ly.CF : ly.CF + 3] = [0.0, 0.0, 1.0]
+    r = fly(shipped_on_the_design_model(**wind), model="design", initial_state=(x0, f0))
     assert r.ok
     final = r.metrics(conditions=False)["transport"]["final_load_error_m"]
     paper = fly(
@@ -251,20 +267,17 @@ def test_commands_on_the_byte_grid_reach_the_motors_unchanged():
 
 
 def test_the_attitude_identity_eq40_holds_for_the_filtered_command():
-    """Transport on the design model with the command filter on (no lead: no motors),
-    started with an attitude error, the controller evaluated at every RK stage: the
-    attitude law's V̇ = -k C ψ_R - k_E |E|² holds along the flight for R_c, whose Ω_c
+    """Transport on the design model with the shipped set's command filter (no lead: no
+    motors), started with an attitude error, the controller evaluated at every RK stage:
+    the attitude law's V̇ = -k C ψ_R - k_E |E|² holds along the flight for R_c, whose Ω_c
     and Ω̇_c are the filter's exact rates (MA3)."""
     from conftest import hanging_state, rotation
     from test_lyapunov import fd_check
 
-    m = aware(
-        **{
-            "gains.motor.command_filter_frequency": 20.0,
-            "transport.duration": 3.0,
-            "integration.continuous_control": True,
-        }
+    m = shipped_on_the_design_model(
+        **{"transport.duration": 3.0, "integration.continuous_control": True}
     )
+    assert m.gains.motor.command_filter_frequency > 0.0
     x0, f0 = hanging_state(rL=(-0.5, -0.2, 1.0), R=rotation([1.0, -0.5, 0.3], 0.4))
     x0[ly.CF : ly.CF + 3] = [0.0, 0.0, 1.0]
     r = fly(m, model="design", initial_state=(x0, f0))
@@ -273,3 +286,4 @@ def test_the_attitude_identity_eq40_holds_for_the_filtered_command():
     dV, rhs, V = fd_check(ts, 1, "V_psi_R", "Vdot_psi_R_rhs", m.integration.control_period)
     assert len(dV) > 2500 and V[0] > 0.01
     assert np.max(np.abs(dV - rhs)) < 1e-6 * np.max(np.abs(rhs))
+    assert np.all(rhs <= 0.0)
