@@ -205,13 +205,15 @@ def test_cli_refuses_unwritable_json(tmp_path):
 
 
 def test_os4_linear_growth_rate_matches_a_nonlinear_flight():
-    """The default OS4 set's taut hover is predicted unstable; a flight from the trim
-    with a 1e-3 rad/s roll-rate kick grows at the predicted rate (quantisation off)."""
-    from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
+    """os4-tuned-integral's taut hover on [S1]'s inflow (the default before issue 16) is
+    predicted unstable; a flight from the trim with a 1e-3 rad/s roll-rate kick grows at
+    the predicted rate (quantisation off)."""
+    from slungload.gainsets import load_gain_set, with_gains
     from slungload.models import layout as ly
     from slungload.simulation.mission import fly
 
-    m = with_gains(default_mission(), load_gain_set(DEFAULT_FOR_MODEL["os4"]))
+    s1 = default_mission().with_updates({"os4.inflow": "s1"})
+    m = with_gains(s1, load_gain_set("os4-tuned-integral"))
     m = m.with_updates({"os4.quantise": False, "integration.stop_time": 8.0})
     lin = mg.linearise(m, "os4", "taut-hover")
     res = mg.analyse(lin)

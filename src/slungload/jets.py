@@ -399,3 +399,29 @@ def desired_rotation_jet_cols_into(
     jet_cross_into(qc, b3_jet, c)
     jet_normalize_into(c, b1, work[2 * n : 3 * n])
     jet_cross_into(b3_jet, b1, b2)
+
+
+#: rows of 3 of scratch that :func:`attitude_from_thrust_jet_into` needs beyond its
+#: own 9: the jets' (``DESIRED_ROTATION_ROWS * (K+1)`` for ``K = 2``)
+ATTITUDE_JET_ROWS = 9 + DESIRED_ROTATION_ROWS * 3
+
+
+@njit_noalloc(forceinline=True)
+def attitude_from_thrust_jet_into(fj, yaw, Rd, Omd, Omd_dot, work):
+    """The desired attitude of a thrust-vector jet (eqs. 34-36): ``fj`` (3, 3) holds the
+    Taylor coefficients of the commanded thrust direction's unnormalised vector (value,
+    first derivative, half the second); writes ``R_d`` (3, 3) with ``b3`` its normalised
+    value and the exact ``Ω_d``, ``Ω̇_d`` (3,). ``work``: :data:`ATTITUDE_JET_ROWS` rows of
+    3. The one place for this chain: the pull's exact feedforward and the motor-aware
+    controller's command filter."""
+    b3 = work[0:3]
+    b1 = work[3:6]  # columns of the R_d jet: [b1, b2, b3]
+    b2 = work[6:9]
+    jwork = work[9:]
+    jet_normalize_into(fj, b3, jwork)
+    desired_rotation_jet_cols_into(b3, yaw, b1, b2, jwork)
+    rotation_jet_omega_cols_into(b1, b2, b3, Omd, Omd_dot, jwork)
+    for i in range(3):
+        Rd[i, 0] = b1[0, i]
+        Rd[i, 1] = b2[0, i]
+        Rd[i, 2] = b3[0, i]

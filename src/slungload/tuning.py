@@ -144,6 +144,21 @@ class MarginConstraints:
 MARGIN_TRIM = {"pull": "slack-hover", "transport": "taut-hover"}
 
 
+def margin_cost(
+    m: Mission, model: str, stages: Sequence[str], c: MarginConstraints | None
+) -> float:
+    """What the bounds ``c`` add to the objective (m) of ``m`` for ``stages``: per stage
+    ``MARGIN_WEIGHT`` times :func:`margin_shortfall`, or the failure penalty if that
+    stage's loop is unstable; 0 without bounds."""
+    if c is None or not c.active:
+        return 0.0
+    total = 0.0
+    for stage in stages:
+        short = margin_shortfall(m, model, stage, c)
+        total += fail_penalty(m) if math.isinf(short) else MARGIN_WEIGHT * short
+    return total
+
+
 def margin_shortfall(m: Mission, model: str, stage: str, c: MarginConstraints) -> float:
     """The summed relative shortfall of the loop of ``stage`` under the bounds ``c``
     (inf if that loop is unstable); see the module doc."""
@@ -439,8 +454,7 @@ class _Search:
             )
         if self.margins is not None:
             m = self._with_gains(self.mission, g)
-            short = margin_shortfall(m, self.model, self.stage, self.margins)
-            value += fail_penalty(m) if math.isinf(short) else MARGIN_WEIGHT * short
+            value += margin_cost(m, self.model, (self.stage,), self.margins)
         self.flights += 1
         self.counter[0] += 1
         self.cache[key] = value
@@ -613,6 +627,10 @@ def tune(
         # the nominal mission's metrics, as for nominal tuning
         metrics = fly(with_gains(base, gains), model=model).metrics()
         start_metrics = fly(base, model=model).metrics()
+    if samples is None or phase == "both":  # recomputed above: with the bounds' cost too
+        tuned = ("pull", "transport") if phase == "both" else (phase,)
+        value += margin_cost(with_gains(base, gains), model, tuned, margins)
+        start_value += margin_cost(base, model, tuned, margins)
     if value > start_value:  # only possible for "both": keep the start then
         gains, metrics, value, robust_best = start_gains, start_metrics, start_value, robust_start
     return TuneResult(

@@ -505,8 +505,12 @@ def closed_loop_poles(Phi: np.ndarray, dt: float, groups: Sequence[str]) -> list
     ``|v_k w_k|`` (right and left eigenvectors; independent of the states' units).
     Poles at ``z = 0`` (pure delay) are left out. Sorted by decay rate ``-Re s``, the
     slowest (dominant) first."""
-    z, V = np.linalg.eig(Phi)
-    W = np.linalg.inv(V)
+    import scipy.linalg
+
+    # left and right eigenvectors directly: the delay line's poles at z = 0 can be
+    # defective (a Jordan chain), where inverting the right eigenvectors fails
+    z, VL, V = scipy.linalg.eig(Phi, left=True, right=True)
+    W = (VL / np.sum(VL.conj() * V, axis=0)).conj().T
     out = []
     labels = list(dict.fromkeys(groups))
     g = np.array(groups)
@@ -568,6 +572,9 @@ class _Loop:
         self.P[ly.P_QUANT] = 0.0  # the byte staircase is left out (module doc)
         self.Pc, self.Gn, self.M = a["Pc"], a["Gn"].copy(), a["M"]
         self.Gn[ly.G_CMD_STEP] = 0.0  # and the motor-aware controller's own rounding
+        #: the motor-aware controller's command filter is on: its input q_zQ^d (3) is
+        #: then an output of the controller besides (U, τ), held and delayed with them
+        self.filtered = bool(self.Gn[ly.G_MOTOR_AWARE] != 0.0 and self.Gn[ly.G_CF_W] > 0.0)
         self.S = a["S"].copy()
         self.S[ly.S_CONT] = 0.0
         self.W = a["W"]
@@ -601,8 +608,10 @@ class _Loop:
             t, x, self.flags, self.t_switch, self.cpull, self.Tpull, self.ctrans, self.Ttrans,
             self.Pc, self.Gn, self.M, u, diag,
         )  # fmt: skip
-        self.last_qzd = u[ly.U_QZD : ly.U_QZD + 3].copy()
-        return np.array([u[ly.U_UD], *u[ly.U_TAU : ly.U_TAU + 3]])
+        v = [u[ly.U_UD], *u[ly.U_TAU : ly.U_TAU + 3]]
+        if self.filtered:  # the command filter's input is an output of the controller too
+            v += list(u[ly.U_QZD : ly.U_QZD + 3])
+        return np.array(v)
 
     def deriv(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         from slungload.models.design import allocate
@@ -614,11 +623,10 @@ class _Loop:
         u[ly.U_W : ly.U_W + 4] = w
         u[ly.U_UD] = v[0]
         u[ly.U_TAU : ly.U_TAU + 3] = v[1:4]
-        if self.Gn[ly.G_MOTOR_AWARE] != 0.0 and self.Gn[ly.G_CF_W] > 0.0:
-            # the command filter is driven by the raw thrust direction the laws ask for
-            # at this state (a function of the state, not of the broken loop's v)
-            self.control(t, x)
-            u[ly.U_QZD : ly.U_QZD + 3] = self.last_qzd
+        if self.filtered:
+            # the command filter is driven by the raw thrust direction the laws asked for
+            # at the last control period (held and delayed as (U, τ) are)
+            u[ly.U_QZD : ly.U_QZD + 3] = v[4:7]
         dx = np.zeros(x.shape[0])
         self.kn.deriv(t, np.ascontiguousarray(x), self.flags, u, self.ctx(), dx, np.empty(ly.ND))
         return dx
@@ -731,7 +739,7 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         v = lp.control(t, x)
         w, _ = allocate(float(v[0]), v[1:4].copy(), lp.Pc)
         x[ly.CM : ly.CM + 4] = w  # the lead at rest: its model at the speeds asked
-        x[ly.CF : ly.CF + 3] = lp.last_qzd  # the command filter at rest on the command
+        x[ly.CF : ly.CF + 3] = v[4:7] if lp.filtered else 0.0  # the filter at rest on it
         x[ly.CF + 3 : ly.CF + 6] = 0.0
         if lp.model == "os4":
             for i in range(4):
@@ -807,15 +815,15 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
 
     z = np.zeros(chart.n)
     A, eA = jacobian(g_x, z, chart.steps)
-    vs = np.array([max(abs(v_star[0]), 1.0), 0.1, 0.1, 0.1]) * 1e-2
-    B, eB = jacobian(lambda dv: g_v(v_star + dv), np.zeros(4), vs)
+    vs = np.array([max(abs(v_star[0]), 1.0), 0.1, 0.1, 0.1, 0.1, 0.1, 0.1][: len(v_star)]) * 1e-2
+    B, eB = jacobian(lambda dv: g_v(v_star + dv), np.zeros(len(v_star)), vs)
     K, eK = jacobian(c_x, z, chart.steps)
     info = {
         "rotor_speeds_rad_s": _rotor_speeds(lp, x, v_star),
         "quadrotor_position_m": x[ly.RQ : ly.RQ + 3].tolist(),
         "load_position_m": x[ly.RL : ly.RL + 3].tolist(),
         "tilt_deg": math.degrees(math.acos(max(-1.0, min(1.0, x[ly.ROT + 8])))),
-        "wrench": v_star.tolist(),
+        "wrench": v_star[:4].tolist(),
     }
     return Linearisation(
         trim=trim, description=desc, model=model, t=float(t), frozen=frozen, chart=chart,
@@ -856,7 +864,7 @@ def analyse(lin: Linearisation) -> dict[str, Any]:
         "description": lin.description,
         "t_s": lin.t,
         "frozen_reference": lin.frozen,
-        "states": lin.chart.n + 4 * lin.delay,
+        "states": lin.chart.n + lin.B.shape[1] * lin.delay,
         "stable": bool(np.all(np.abs(zs) < 1.0)),
         "spectral_radius": float(np.max(np.abs(zs))),
         "trim_residual": lin.trim_residual,

@@ -51,11 +51,7 @@ from __future__ import annotations
 import numpy as np
 
 from slungload._jit import njit_noalloc
-from slungload.jets import (
-    desired_rotation_jet_cols_into,
-    jet_normalize_into,
-    rotation_jet_omega_cols_into,
-)
+from slungload.jets import ATTITUDE_JET_ROWS, attitude_from_thrust_jet_into
 from slungload.models.layout import (
     CF,
     CM,
@@ -119,7 +115,7 @@ def climb_compensated_thrust(U, R, vQ, Gn):
 
 
 #: rows of 3 of scratch that :func:`filtered_attitude_into` needs
-FILTER_ROWS = 12 + 9
+FILTER_ROWS = 3 + ATTITUDE_JET_ROWS
 
 
 @njit_noalloc
@@ -140,23 +136,13 @@ def filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, work):
     w = Gn[G_CF_W]
     z = Gn[G_CF_Z]
     zj = work[0:3]  # Taylor coefficients of the filter's output
-    b3 = work[3:6]
-    b1 = work[6:9]
-    b2 = work[9:12]
-    jw = work[12:]
     for i in range(3):
         p = x[CF + i]
         v = x[CF + 3 + i]
         zj[0, i] = p
         zj[1, i] = v
         zj[2, i] = 0.5 * (w * w * (qzd[i] - p) - 2.0 * z * w * v)
-    jet_normalize_into(zj, b3, jw)
-    desired_rotation_jet_cols_into(b3, yaw, b1, b2, jw)
-    rotation_jet_omega_cols_into(b1, b2, b3, Omd, Omd_dot, jw)
-    for i in range(3):
-        Rd[i, 0] = b1[0, i]
-        Rd[i, 1] = b2[0, i]
-        Rd[i, 2] = b3[0, i]
+    attitude_from_thrust_jet_into(zj, yaw, Rd, Omd, Omd_dot, work[3:])
 
 
 @njit_noalloc

@@ -20,12 +20,7 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
-from slungload.jets import (
-    DESIRED_ROTATION_ROWS,
-    desired_rotation_jet_cols_into,
-    jet_normalize_into,
-    rotation_jet_omega_cols_into,
-)
+from slungload.jets import DESIRED_ROTATION_ROWS, attitude_from_thrust_jet_into
 
 #: rows of 3 of scratch that :func:`thrust_direction_command_into` needs
 POSITION_ROWS = 12 + max(3 * DESIRED_ROTATION_ROWS, 6)
@@ -58,10 +53,6 @@ def thrust_direction_command_into(
     """:func:`thrust_direction_command` writing ``R_d`` (3, 3), ``Ω_d`` and ``Ω̇_d`` (3,)
     into the arrays given; ``work`` holds ``POSITION_ROWS`` rows of 3. Returns ``U`` (N)."""
     fj = work[0:3]  # Taylor coefficients of f (eq. 32)
-    b3 = work[3:6]
-    b1 = work[6:9]  # columns of the R_d jet: [b1, b2, b3]
-    b2 = work[9:12]
-    jwork = work[12:]
     # rows 0 and 1 of fj are f and its first coefficient (indexed, not sliced)
     for i in range(3):
         e = rQ[i] - ref[0, i]
@@ -89,11 +80,5 @@ def thrust_direction_command_into(
         ki_dot = ki * (vQ[i] - ref[1, i]) if xi_rate[i] != 0.0 else 0.0
         f2 = ref[4, i] - kd * (jerk - ref[3, i]) - kp * (a - ref[2, i]) - ki_dot
         fj[2, i] = 0.5 * f2  # Taylor coefficient
-    jet_normalize_into(fj, b3, jwork)
-    desired_rotation_jet_cols_into(b3, yaw, b1, b2, jwork)
-    rotation_jet_omega_cols_into(b1, b2, b3, Omd, Omd_dot, jwork)
-    for i in range(3):
-        Rd[i, 0] = b1[0, i]
-        Rd[i, 1] = b2[0, i]
-        Rd[i, 2] = b3[0, i]
+    attitude_from_thrust_jet_into(fj, yaw, Rd, Omd, Omd_dot, work[3:])
     return U

@@ -392,6 +392,16 @@ def rotor_loads_t(w, vx, vy, vz, spin, health, P):
     return T, h * vx, h * vy, Q, m * vx, m * vy, U
 
 
+@njit_noalloc(forceinline=True)
+def hub_air_velocity_t(vb, x, rx, ry, h):
+    """A rotor hub's velocity relative to the air in the body frame, ``v_b + Ω × r`` for
+    the hub at ``r = (rx, ry, h)`` (m) and the body's air velocity ``vb`` (m/s)."""
+    Om0 = x[OMG]
+    Om1 = x[OMG + 1]
+    Om2 = x[OMG + 2]
+    return (vb[0] + Om1 * h - Om2 * ry, vb[1] + Om2 * rx - Om0 * h, vb[2] + Om0 * ry - Om1 * rx)
+
+
 @njit_noalloc
 def os4_wrench_momentum_t(x, w, wdot, P, v_wind, health):
     """:func:`os4_wrench_t` with the momentum inflow: every rotor's loads
@@ -400,9 +410,6 @@ def os4_wrench_momentum_t(x, w, wdot, P, v_wind, health):
     v0 = x[VQ] - v_wind[0]
     v1 = x[VQ + 1] - v_wind[1]
     v2 = x[VQ + 2] - v_wind[2]
-    Om0 = x[OMG]
-    Om1 = x[OMG + 1]
-    Om2 = x[OMG + 2]
     vb = rot_apply_transpose_t(x, ROT, v0, v1, v2)  # body-frame air velocity
     d = P[P_ARM]
     h = P[P_HROT]
@@ -418,10 +425,7 @@ def os4_wrench_momentum_t(x, w, wdot, P, v_wind, health):
         s = ROTOR_SPIN[i]
         rx = d * ROTOR_XY[i, 0]
         ry = d * ROTOR_XY[i, 1]
-        # hub velocity relative to the air: v_b + Ω × r_i
-        hx = vb[0] + Om1 * h - Om2 * ry
-        hy = vb[1] + Om2 * rx - Om0 * h
-        hz = vb[2] + Om0 * ry - Om1 * rx
+        hx, hy, hz = hub_air_velocity_t(vb, x, rx, ry, h)
         T, Hx, Hy, Q, Mx, My, _ = rotor_loads_t(w[i], hx, hy, hz, s, health[i], P)
         Fb0 += Hx
         Fb1 += Hy
@@ -456,21 +460,9 @@ def total_thrust_t(x, w, P, v_wind, health):
         return U
     d = P[P_ARM]
     h = P[P_HROT]
-    Om0 = x[OMG]
-    Om1 = x[OMG + 1]
-    Om2 = x[OMG + 2]
     for i in range(4):
-        rx = d * ROTOR_XY[i, 0]
-        ry = d * ROTOR_XY[i, 1]
-        T, _, _, _, _, _, _ = rotor_loads_t(
-            w[i],
-            vb[0] + Om1 * h - Om2 * ry,
-            vb[1] + Om2 * rx - Om0 * h,
-            vb[2] + Om0 * ry - Om1 * rx,
-            ROTOR_SPIN[i],
-            health[i],
-            P,
-        )
+        hx, hy, hz = hub_air_velocity_t(vb, x, d * ROTOR_XY[i, 0], d * ROTOR_XY[i, 1], h)
+        T, _, _, _, _, _, _ = rotor_loads_t(w[i], hx, hy, hz, ROTOR_SPIN[i], health[i], P)
         U += T
     return U
 
