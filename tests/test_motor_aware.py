@@ -287,3 +287,20 @@ def test_the_attitude_identity_eq40_holds_for_the_filtered_command():
     assert len(dV) > 2500 and V[0] > 0.01
     assert np.max(np.abs(dV - rhs)) < 1e-6 * np.max(np.abs(rhs))
     assert np.all(rhs <= 0.0)
+
+
+def test_the_controller_reads_its_own_states_undelayed():
+    """With a sensor delay, the measured position is the delayed one, but the controller's
+    own states (the integral, the lead's motor model, the command filter) are read as
+    they are now: they are its memory, not a measurement."""
+    from slungload.models.sensors import measure, start_sensors
+    from slungload.simulation.packing import settings_vector
+
+    S = settings_vector(aware(**{"sensors.delay": 0.003}), "design")
+    x = np.zeros(ly.NX)
+    buf = start_sensors(x, S)
+    for tick in range(3):
+        x = x + 1.0  # every slot moves each period
+        xm = measure(x, buf, tick, S)
+    np.testing.assert_array_equal(xm[ly.XI : ly.CF + 6], x[ly.XI : ly.CF + 6])
+    assert np.all(xm[ly.RQ : ly.RQ + 3] < x[ly.RQ : ly.RQ + 3])

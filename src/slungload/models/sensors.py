@@ -15,7 +15,7 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.models.layout import (
-    CM,
+    CF,
     OMG,
     RL,
     ROT,
@@ -78,9 +78,9 @@ def measure_into(x, buf, tick, S, xm, scratch):
     k1 = (tick + 1) % buf.shape[0]
     for i in range(x.shape[0]):
         xm[i] = buf[k1, i]
-    # the controller's own states (its integrator, its motor model) are not measured:
-    # it reads them as they are now
-    for i in range(XI, CM + 4):
+    # the controller's own states (its integrator, the motor-aware controller's motor
+    # model and command filter) are not measured: it reads them as they are now
+    for i in range(XI, CF + 6):
         xm[i] = x[i]
     sp = S[S_NPOS]
     sv = S[S_NVEL]
