@@ -1273,12 +1273,7 @@ def load_gains(path: str | Path) -> Gains:
         raise MissionError(f"{p}: cannot read: {e.strerror or e}") from None
     if "gains" not in data:
         raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
-    g = data["gains"]
-    # gains with the motor-aware controller's settings are validated as that controller's
-    aware = isinstance(g, Mapping) and (
-        "motor" in g or (isinstance(g.get("pull"), Mapping) and g["pull"].get("k_i", 0) != 0)
-    )
-    d: dict[str, Any] = {"gains": g}
-    if aware:
-        d["controller"] = {"name": "motor-aware"}
+    # validated as the motor-aware controller's, which takes every gain; the controller a
+    # set is flown by is chosen where it is applied (gainsets.with_gains)
+    d = {"gains": data["gains"], "controller": {"name": "motor-aware"}}
     return mission_from_dict(d, source=str(p)).gains

@@ -65,11 +65,14 @@ from slungload.models.layout import (
     G_LEAD,
     G_LEAD_YAW,
     G_MOTOR_AWARE,
+    G_TAU_M,
     G_XI_MAX,
     P_ML,
     P_MQ,
     P_WMAX,
     P_WMIN,
+    U_QZD,
+    U_W,
     XI,
 )
 
@@ -146,16 +149,21 @@ def filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, work):
 
 
 @njit_noalloc
-def filter_rates_into(x, u_qzd, Gn, dx):
-    """The command filter's derivative (MA3) into ``dx[CF : CF + 6]``, driven by the
-    held raw direction ``u_qzd`` (a 3-tuple); zero when it is off."""
+def state_rates_into(x, u, Gn, dx):
+    """The derivatives of the controller's own states but its integral: the motor model
+    ``τ dω̂/dt = c - ω̂`` (MA1, ``dx[CM : CM + 4]``) driven by the held rotor commands
+    ``u[U_W :]``, and the command filter (MA3, ``dx[CF : CF + 6]``) driven by the held
+    raw direction ``u[U_QZD :]``; zero when the controller (or the filter) is off."""
+    aware = Gn[G_MOTOR_AWARE] != 0.0
+    for i in range(4):
+        dx[CM + i] = (u[U_W + i] - x[CM + i]) / Gn[G_TAU_M] if aware else 0.0
     w = Gn[G_CF_W]
-    on = Gn[G_MOTOR_AWARE] != 0.0 and w > 0.0
+    on = aware and w > 0.0
     z = Gn[G_CF_Z]
     for i in range(3):
         if on:
             dx[CF + i] = x[CF + 3 + i]
-            dx[CF + 3 + i] = w * w * (u_qzd[i] - x[CF + i]) - 2.0 * z * w * x[CF + 3 + i]
+            dx[CF + 3 + i] = w * w * (u[U_QZD + i] - x[CF + i]) - 2.0 * z * w * x[CF + 3 + i]
         else:
             dx[CF + i] = 0.0
             dx[CF + 3 + i] = 0.0

@@ -31,7 +31,7 @@ from numba import njit
 from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into
-from slungload.controllers.motor_aware import carry_integral, filter_rates_into
+from slungload.controllers.motor_aware import carry_integral, state_rates_into
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
     cable_geometry_t,
@@ -40,7 +40,6 @@ from slungload.models.contact import (
     project_taut,
 )
 from slungload.models.layout import (
-    CM,
     CTRL_CUT,
     EV_FAULT,
     EV_LANDING,
@@ -55,7 +54,6 @@ from slungload.models.layout import (
     G_KI_L,
     G_KI_Q,
     G_MOTOR_AWARE,
-    G_TAU_M,
     G_XI_MAX,
     G_XIQ_MAX,
     M_HOLD,
@@ -96,7 +94,6 @@ from slungload.models.layout import (
     ST_DIVERGED,
     ST_LOGFULL,
     ST_OK,
-    U_QZD,
     U_W,
     VL,
     VQ,
@@ -285,9 +282,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     for i in range(3):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
-    for i in range(4):
-        dx[CM + i] = (u[U_W + i] - x[CM + i]) / Gn[G_TAU_M] if aware else 0.0
-    filter_rates_into(x, (u[U_QZD], u[U_QZD + 1], u[U_QZD + 2]), Gn, dx)
+    state_rates_into(x, u, Gn, dx)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
         ref = evaluate_position_t(ctx[1], ctx[2], t)
         r0, r1, r2 = integral_rate_t(
