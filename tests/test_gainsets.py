@@ -91,9 +91,10 @@ def test_an_unknown_gain_set_is_named_without_the_command_lines_wording():
 def test_the_motor_aware_set_flies_the_papers_mission_on_the_physical_os4():
     """The default on OS4 (os4-motor-aware, the motor-aware controller, the momentum
     inflow): issue 16's bounds on the nominal mission, pull <= 10 mm, transport <= 30 mm,
-    final <= 5 mm, and once it hovers at the target it holds still (psi_R < 1e-4 over the
-    last 5 s of a 10 s hold; the sets tuned before circled at 4.5 deg of tilt). It also
-    flies [S1]'s inflow, which it was not tuned on."""
+    final <= 5 mm; one slack->taut jerk and one lift-off (no landing); no rotor command at
+    a limit; and once it hovers at the target it holds still (psi_R < 1e-4 over the last
+    5 s of a 10 s hold; the sets tuned before circled at 4.5 deg of tilt). It also flies
+    [S1]'s inflow, which it was not tuned on."""
     m = with_gains(default_mission(), load_gain_set("os4-motor-aware"))
     assert m.controller.name == "motor-aware" and m.os4.inflow == "momentum"
     r = fly(m, model="os4")
@@ -102,8 +103,11 @@ def test_the_motor_aware_set_flies_the_papers_mission_on_the_physical_os4():
     assert mt["pull"]["max_quad_error_m"] < 0.010
     assert mt["transport"]["max_load_error_m"] < 0.030
     assert mt["transport"]["final_load_error_m"] < 0.005
-    assert mt["pull"]["longest_time_at_rotor_limit_s"] <= 0.05
-    assert mt["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
+    assert mt["pull"]["longest_time_at_rotor_limit_s"] == 0.0
+    assert mt["transport"]["longest_time_at_rotor_limit_s"] == 0.0
+    kinds = [e.kind for e in r.events]
+    assert kinds.count("taut") == 1 and kinds.count("liftoff") == 1
+    assert "landing" not in kinds and "slack" not in kinds
     held = fly(m.with_updates({"transport.hold": 10.0}), model="os4")
     ts = held.timeseries()
     late = ts["t"] > ts["t"][-1] - 5.0

@@ -304,3 +304,112 @@ def test_the_controller_reads_its_own_states_undelayed():
         xm = measure(x, buf, tick, S)
     np.testing.assert_array_equal(xm[ly.XI : ly.CF + 6], x[ly.XI : ly.CF + 6])
     assert np.all(xm[ly.RQ : ly.RQ + 3] < x[ly.RQ : ly.RQ + 3])
+
+
+TAKE_UP = {"gains.motor.take_up_gap": 0.003, "gains.motor.take_up_speed": 0.0005}
+
+
+def test_a_take_up_gap_needs_its_speed_and_the_motor_aware_controller():
+    with pytest.raises(MissionError, match="gains.motor.take_up_speed: must be > 0 when"):
+        aware(**{"gains.motor.take_up_gap": 0.003})
+    with pytest.raises(MissionError, match="take_up_speed: must be > 0 when take_up_gap > 0 and 0"):
+        aware(**{"gains.motor.take_up_speed": 0.001})
+    with pytest.raises(MissionError, match="gains.motor.take_up_gap: only the motor-aware"):
+        default_mission().with_updates(TAKE_UP)
+    m = aware(**TAKE_UP)
+    assert m.take_up_s == pytest.approx(12.0)  # twice the gap at 0.5 mm/s
+    assert m.longest_flight_s == pytest.approx(8.0 + 12.0 + 20.0)
+
+
+def test_the_take_up_reference_climbs_from_the_shortened_path_end():
+    """The pull path ends the gap short of L above the load and is at rest there; after
+    T_pull the reference climbs at the take-up speed, and the integrator's reference (the
+    tuple version) is the same point."""
+    from slungload.controllers.mission import pull_position_t, pull_reference_into
+    from slungload.simulation.mission import pack, pull_path
+
+    m = aware(**TAKE_UP)
+    path = pull_path(m)
+    rL = np.array(m.load.position)
+    assert np.allclose(path.end, rL + [0.0, 0.0, 1.0 - 0.003], atol=1e-15)
+    a = pack(m, "design")
+    Tp = float(a["Tpull"])
+    for t, climbed in ((Tp - 1.0, None), (Tp, 0.0), (Tp + 4.0, 0.002)):
+        ref = np.empty((5, 3))
+        pull_reference_into(a["cpull"], Tp, a["M"], t, ref)
+        assert np.allclose(pull_position_t(a["cpull"], Tp, a["M"], t), ref[0], rtol=0, atol=1e-15)
+        if climbed is not None:
+            assert np.allclose(ref[0], path.end + [0.0, 0.0, climbed], rtol=0, atol=1e-12)
+            assert np.allclose(ref[1], [0.0, 0.0, 0.0005 if t > Tp else 0.0], rtol=0, atol=1e-12)
+            # acceleration and jerk vanish at the end (round-off at T_pull); the snap of a
+            # minimum-snap path need not
+            assert np.allclose(ref[2:4], 0.0, rtol=0, atol=1e-10)
+    # without the take-up the reference holds the path's end after T_pull
+    a0 = pack(aware(), "design")
+    ref = np.empty((5, 3))
+    pull_reference_into(a0["cpull"], Tp, a0["M"], Tp + 4.0, ref)
+    assert np.allclose(ref[0], pull_path(aware()).end, atol=1e-15) and np.all(ref[1:] == 0.0)
+
+
+def test_with_the_take_up_the_load_leaves_the_surface_once():
+    """The paper's path to L pulls the cable taut at the path's speed and the load hops;
+    with the take-up the cable tightens at 0.5 mm/s: one jerk, too gentle to throw the
+    load (the load's share of it under integration.resting_speed), then the tension
+    takes the load's weight on the surface and the load lifts off once (the design
+    model, the shipped gains as in shipped_on_the_design_model, the lift ramp off)."""
+    m = shipped_on_the_design_model(**TAKE_UP, **{"gains.motor.lift_ramp": 0.0})
+    r = fly(m, model="design")
+    assert r.ok
+    kinds = [e.kind for e in r.events]
+    assert kinds.count("taut") == 1 and kinds.count("liftoff") == 1
+    assert "landing" not in kinds and "slack" not in kinds
+    jerk = next(e for e in r.events if e.kind == "taut")
+    mQ, mL = m.quadrotor.mass, m.load.mass
+    assert 0.0 < jerk.speed_along_cable * mQ / (mQ + mL) < m.integration.resting_speed
+    assert m.pull.duration < jerk.t < m.pull.duration + m.take_up_s  # in the take-up
+    ts = r.timeseries()
+    lift = next(e for e in r.events if e.kind == "liftoff").t
+    # taut on the surface: the tension carries part of the weight, the surface the rest
+    on = (ts["t"] >= jerk.t) & (ts["t"] <= lift) & (ts["mode"] == 1) & (ts["load_on_ground"] == 1)
+    T, N = ts["tension"][on], ts["normal_force"][on]
+    assert on.sum() >= 2 and np.all(T > 0.0)
+    assert np.allclose(T + N, mL * m.environment.gravity, rtol=1e-12)
+    # and the load leaves when the tension passes its weight (design model: the next period)
+    assert T[-1] > mL * m.environment.gravity and lift - jerk.t <= m.integration.control_period
+
+
+def test_the_lift_ramp_blends_the_thrust_in_from_the_quadrotors_weight():
+    """MA4: at the jerk the thrust is m_Q g, it reaches the load law's after the ramp,
+    and the quintic blend has no slope at either end."""
+    from slungload.controllers.motor_aware import lift_ramp_thrust
+
+    G = gain_vector(aware(**{"gains.motor.lift_ramp": 0.2}))
+    mQ, g, U = 0.65, 9.81, 7.9
+    f = [lift_ramp_thrust(U, t, mQ, g, G) for t in np.linspace(0.0, 0.25, 251)]
+    assert f[0] == mQ * g and f[200] == U and f[-1] == U
+    assert np.all(np.diff(f) >= 0.0)  # monotone from the one to the other
+    h = 1e-6
+    for t in (0.0, 0.2 - h):
+        slope = (lift_ramp_thrust(U, t + h, mQ, g, G) - lift_ramp_thrust(U, t, mQ, g, G)) / h
+        assert abs(slope) < 1e-3
+    assert lift_ramp_thrust(U, 0.1, mQ, g, G) == pytest.approx(0.5 * (mQ * g + U), rel=1e-12)
+    G0 = gain_vector(aware())
+    assert lift_ramp_thrust(U, 0.0, mQ, g, G0) == U  # off
+
+
+def test_with_the_lift_ramp_the_tension_builds_on_the_surface():
+    """The take-up and a 0.2 s ramp on the design model: after the jerk the load rests
+    while the tension rises, and it lifts off once the tension passes its weight, tens of
+    milliseconds later instead of in the next period."""
+    m = shipped_on_the_design_model(**TAKE_UP, **{"gains.motor.lift_ramp": 0.2})
+    r = fly(m, model="design")
+    assert r.ok
+    kinds = [e.kind for e in r.events]
+    assert kinds.count("taut") == 1 and kinds.count("liftoff") == 1 and "landing" not in kinds
+    jerk = next(e for e in r.events if e.kind == "taut").t
+    lift = next(e for e in r.events if e.kind == "liftoff").t
+    assert 0.02 < lift - jerk < 0.2
+    ts = r.timeseries()
+    on = (ts["t"] > jerk) & (ts["t"] < lift) & (ts["load_on_ground"] == 1)
+    T = ts["tension"][on]
+    assert on.sum() > 10 and np.all(np.diff(T) > -1e-9) and T[-1] < m.load.mass * 9.81 + 1e-6

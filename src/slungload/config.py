@@ -390,6 +390,34 @@ class MotorGains(BaseModel):
         ge=0.0,
         le=0.5,
     )
+    lift_ramp: StrictFloat = _field(
+        0.0,
+        "s",
+        "the transport's thrust is blended in from the quadrotor's own weight m_Q g over this"
+        " time after the cable goes taut (a quintic smoothstep), so that the tension builds"
+        " on the surface without a thrust step that the lead would drive into the rotor"
+        " limit; 0 = the load law's thrust at once",
+        ge=0.0,
+        le=5.0,
+    )
+    take_up_gap: StrictFloat = _field(
+        0.0,
+        "m",
+        "the pull path ends this far short of the cable's length above the load; from there"
+        " its end climbs at take_up_speed until the cable is taut, for at most twice the"
+        " gap (docs/motor-aware.md, the pick-up); 0 = the paper's path to L above the load",
+        ge=0.0,
+        le=0.1,
+    )
+    take_up_speed: StrictFloat = _field(
+        0.0,
+        "m/s",
+        "speed of that climb: below integration.resting_speed (scaled by (m_Q+m_L)/m_Q) the"
+        " jerk leaves the load resting and the tension builds up on the surface; 0 = no"
+        " climb (with take_up_gap 0)",
+        ge=0.0,
+        le=0.1,
+    )
     command_filter_frequency: StrictFloat = _field(
         0.0,
         "rad/s",
@@ -410,6 +438,17 @@ class MotorGains(BaseModel):
         ge=0.0,
         le=100.0,
     )
+
+    @model_validator(mode="after")
+    def _check(self) -> MotorGains:
+        if (self.take_up_gap > 0.0) != (self.take_up_speed > 0.0):
+            raise _cross_error(
+                "take_up_speed",
+                "must be > 0 when take_up_gap > 0 and 0 when it is 0 (got take_up_gap ="
+                f" {_fmt_num(self.take_up_gap)} m, take_up_speed ="
+                f" {_fmt_num(self.take_up_speed)} m/s)",
+            )
+        return self
 
 
 def motor_aware_settings(g: Gains) -> list[tuple[str, float, float]]:
@@ -924,7 +963,8 @@ class Mission(BaseModel):
         if periods > MAX_CONTROL_PERIODS:
             raise _cross_error(
                 "pull.duration",
-                f"the flight (pull.duration + transport.duration + transport.hold) must have "
+                "the flight (pull.duration, the take-up, transport.duration and transport.hold)"
+                f" must have "
                 f"at most {MAX_CONTROL_PERIODS:,} control periods, whose log rows are held in "
                 f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
                 f"{_fmt_num(self.integration.control_period)} s)",
@@ -952,12 +992,24 @@ class Mission(BaseModel):
 
     @property
     def longest_flight_s(self) -> float:
-        """The longest a flight of this mission lasts (s): pull, transport and hold, or
-        ``integration.stop_time`` if that comes first."""
-        total = self.pull.duration + self.transport.duration + self.transport.hold
+        """The longest a flight of this mission lasts (s): pull, take-up
+        (:attr:`take_up_s`), transport and hold, or ``integration.stop_time`` if that comes
+        first."""
+        total = self.pull.duration + self.take_up_s + self.transport.duration
+        total += self.transport.hold
         if self.integration.stop_time > 0.0:
             total = min(total, self.integration.stop_time)
         return total
+
+    @property
+    def take_up_s(self) -> float:
+        """The longest the motor-aware controller's take-up climb lasts after the pull path
+        (s): until the path's end has climbed twice ``gains.motor.take_up_gap``; 0 without
+        it."""
+        mg = self.gains.motor
+        if self.controller.name != "motor-aware" or mg.take_up_speed <= 0.0:
+            return 0.0
+        return 2.0 * mg.take_up_gap / mg.take_up_speed
 
     def with_updates(self, dotted: Mapping[str, object]) -> Mission:
         """A copy with the given dotted-path values replaced, validated again.

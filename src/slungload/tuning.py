@@ -291,7 +291,7 @@ def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
     worst = 2.0 * mission.integration.divergence_limit  # no error of a run within the limit
     value = sum(_phase_terms(metrics, p, worst) for p in phases)
     if not str(metrics.get("status", "")).startswith("ok"):
-        total = mission.pull.duration + mission.transport.duration + mission.transport.hold
+        total = mission.longest_flight_s
         flown = float(metrics.get("t_final_s") or 0.0)
         missed = min(max(1.0 - flown / total, 0.0), 1.0) if total > 0 else 1.0
         value += fail_penalty(mission) * (1.0 + missed)

@@ -570,7 +570,9 @@ class _Loop:
         self.m, self.model, self.trim = m, model, trim
         self.P = a["P"].copy()
         self.P[ly.P_QUANT] = 0.0  # the byte staircase is left out (module doc)
-        self.Pc, self.Gn, self.M = a["Pc"], a["Gn"].copy(), a["M"]
+        self.Pc, self.Gn, self.M = a["Pc"], a["Gn"].copy(), a["M"].copy()
+        # the pull's take-up climb (0.5 mm/s) is no trim; the slack hover is at its start
+        self.M[ly.M_TAKEUP_V] = 0.0
         self.Gn[ly.G_CMD_STEP] = 0.0  # and the motor-aware controller's own rounding
         #: the motor-aware controller's command filter is on: its input q_zQ^d (3) is
         #: then an output of the controller besides (U, τ), held and delayed with them
@@ -687,7 +689,8 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         x[ly.VL : ly.VL + 3] = 0.0
         desc = (
             f"slack cable, hover at the pull's end point (t = {t:.6g} s, the reference at"
-            f" rest): quadrotor {L:g} m above the load resting on the surface; pull-phase"
+            f" rest): quadrotor {ref[0][2] - m.load.position[2]:g} m above the load resting"
+            " on the surface; pull-phase"
             " controller and gains"
         )
     else:

@@ -34,6 +34,7 @@ from slungload.controllers.motor_aware import (
     filter_ready,
     filtered_attitude_into,
     lead_commands_into,
+    lift_ramp_thrust,
 )
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
 from slungload.geometry import desired_rotation_into
@@ -70,6 +71,7 @@ from slungload.models.layout import (
     G_MOTOR_AWARE,
     G_XI_MAX,
     G_XIQ_MAX,
+    M_TAKEUP_V,
     M_YAW,
     OMG,
     P_G,
@@ -88,7 +90,7 @@ from slungload.models.layout import (
     VQ,
     XI,
 )
-from slungload.trajectories import evaluate_into
+from slungload.trajectories import evaluate_into, evaluate_position_t
 
 #: rows of 3 of scratch that :func:`control_into` needs (its own 18 and its callees')
 CONTROL_ROWS = 18 + max(POSITION_ROWS, LOAD_ROWS, FEEDFORWARD_ROWS, ATTITUDE_ROWS, FILTER_ROWS)
@@ -108,6 +110,34 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
         t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag,
         np.empty((CONTROL_ROWS, 3)),
     )  # fmt: skip
+
+
+@njit_noalloc(python=True)
+def pull_reference_into(cpull, Tpull, M, t, refQ):
+    """The quadrotor's pull reference at ``t`` (s) and its derivatives, into ``refQ``
+    (rows: position and as many derivatives as it has rows - 1).
+
+    The 7th-order path (eqs. 11-13) until ``Tpull``; then at rest at its end, or, with
+    the motor-aware controller's take-up (``M_TAKEUP_V`` > 0), climbing from that end at
+    ``M_TAKEUP_V`` (m/s) until the cable is taut: the cable then tightens at that speed,
+    slow enough that the jerk leaves the load resting and the tension builds on the
+    surface (docs/motor-aware.md, the pick-up)."""
+    evaluate_into(cpull, Tpull, t, refQ.shape[0] - 1, refQ)
+    v = M[M_TAKEUP_V]
+    if v > 0.0 and t > Tpull:
+        refQ[0, 2] += v * (t - Tpull)
+        refQ[1, 2] += v
+
+
+@njit_noalloc(python=True)
+def pull_position_t(cpull, Tpull, M, t):
+    """The position row of :func:`pull_reference_into` as a 3-tuple (m), nothing
+    allocated (the pull's integrator, simulation.kernel)."""
+    p0, p1, p2 = evaluate_position_t(cpull, Tpull, t)
+    v = M[M_TAKEUP_V]
+    if v > 0.0 and t > Tpull:
+        p2 += v * (t - Tpull)
+    return p0, p1, p2
 
 
 @njit_noalloc
@@ -147,7 +177,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         refQ = ref[:5]  # position and 4 derivatives (the row count is passed, not a
         # literal: numba would compile evaluate_into once per literal)
         if flags[F_PHASE] == 0:
-            evaluate_into(cpull, Tpull, t, refQ.shape[0] - 1, refQ)
+            pull_reference_into(cpull, Tpull, M, t, refQ)
         else:
             evaluate_into(ctrans, Ttrans, t - t_switch, refQ.shape[0] - 1, refQ)
             for i in range(3):
@@ -207,6 +237,8 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             desired_rotation_into(qzd, yaw, Rd)
             reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
         U = Ud
+        if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
+            U = lift_ramp_thrust(U, t - t_switch, mQ, g, Gn)  # while the load rests
         kR = Gn[G_KR_2]
         kER = Gn[G_KER_2]
         CR = Gn[G_CR_2]

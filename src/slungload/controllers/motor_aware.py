@@ -64,6 +64,7 @@ from slungload.models.layout import (
     G_KI_Q,
     G_LEAD,
     G_LEAD_YAW,
+    G_LIFT_RAMP,
     G_MOTOR_AWARE,
     G_TAU_M,
     G_XI_MAX,
@@ -115,6 +116,22 @@ def climb_compensated_thrust(U, R, vQ, Gn):
     rotor's own thrust slope in hover (docs/rotor-inflow.md), not a tuned gain."""
     vz = R[0, 2] * vQ[0] + R[1, 2] * vQ[1] + R[2, 2] * vQ[2]
     return U + Gn[G_CLIMB_LOSS] * vz
+
+
+@njit_noalloc(python=True)
+def lift_ramp_thrust(U, t_taut, mQ, g, Gn):
+    """The transport's thrust (N) ``t_taut`` (s) after the cable went taut (MA4): the load
+    law's ``U`` blended in from the quadrotor's own weight ``m_Q g`` by the quintic
+    smoothstep ``σ(s) = s³(10 - 15 s + 6 s²)``, ``s = t_taut / G_LIFT_RAMP``, so that the
+    tension builds on the surface at a bounded rate (the thrust's first two derivatives
+    stay continuous at both ends); ``U`` itself once the ramp is over or with it off."""
+    T = Gn[G_LIFT_RAMP]
+    if T <= 0.0 or t_taut >= T:
+        return U
+    s = t_taut / T if t_taut > 0.0 else 0.0
+    sigma = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    U0 = mQ * g
+    return U0 + (U - U0) * sigma
 
 
 #: rows of 3 of scratch that :func:`filtered_attitude_into` needs

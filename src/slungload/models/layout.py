@@ -123,7 +123,8 @@ G_CF_Z = 22  # command filter damping ratio
 G_LEAD_YAW = 23  # lead factor on the rotors' yaw mode (1 = none)
 G_CMD_STEP = 24  # the motor command's resolution (rad/s), 0 = continuous
 G_CMD_OFFSET = 25  # ... and its grid's offset: commands are k * step - offset (rad/s)
-NG = 26
+G_LIFT_RAMP = 26  # the transport's thrust is blended in from m_Q g over this time (s); 0: off
+NG = 27
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3
@@ -134,7 +135,9 @@ M_TTRANS = 10  # transport duration (s)
 M_HOLD = 11  # time flown at the target after arrival (s)
 M_YAW = 12  # desired yaw (rad)
 M_LIFT = 13  # the transport path starts this far above the load (m): motor-aware only
-NM = 14
+M_TAKEUP_V = 14  # after the pull path, its end climbs at this speed (m/s): motor-aware only
+M_TAKEUP_T = 15  # ... for at most this long (s) before the transport begins anyway
+NM = 16
 
 # --- integration settings --------------------------------------------------
 S_DT = 0  # control period (s)

@@ -30,7 +30,7 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
-from slungload.controllers.mission import CONTROL_ROWS, control_into
+from slungload.controllers.mission import CONTROL_ROWS, control_into, pull_position_t
 from slungload.controllers.motor_aware import carry_integral, state_rates_into
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
@@ -58,6 +58,7 @@ from slungload.models.layout import (
     G_XIQ_MAX,
     M_HOLD,
     M_LIFT,
+    M_TAKEUP_T,
     M_TARGET,
     M_TTRANS,
     ND,
@@ -284,7 +285,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, dx)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
-        ref = evaluate_position_t(ctx[1], ctx[2], t)
+        ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(
             x[RQ], x[RQ + 1], x[RQ + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XIQ_MAX]
         )
@@ -516,10 +517,19 @@ def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
 
 
 @njit_noalloc(python=True)
-def switch_closes_cable(t, x, flags, Tpull, P, S):
-    """The deterministic switch: at the end of the pull path a nearly taut cable is taut.
+def pull_phase_end(Tpull, M):
+    """When the pull phase ends if the cable has not gone taut before (s): at the end of
+    the pull path, ``Tpull``, or after the motor-aware controller's take-up (``M_TAKEUP_T``
+    more, controllers.mission.pull_reference_into)."""
+    return Tpull + M[M_TAKEUP_T]
 
-    With perfect tracking the cable reaches ``L`` exactly at ``t = T_pull`` with no
+
+@njit_noalloc(python=True)
+def switch_closes_cable(t, x, flags, Tpull, P, S):
+    """The deterministic switch: at the end of the pull phase a nearly taut cable is taut.
+
+    ``Tpull`` is the end of the pull phase (:func:`pull_phase_end`). With perfect
+    tracking the cable reaches ``L`` exactly at ``t = T_pull`` with no
     relative speed, so whether the guard fires is a matter of round-off. At the end of
     the pull phase a cable within ``S_TAUTTOL`` metres of its length is therefore
     declared taut (eqs. 9-10 applied; the reset puts the bodies back on ``|r_Q - r_L| = L``).
@@ -691,6 +701,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
     ok, or the mission or stop time is over); the period counter is not advanced.
     """
     cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = stat
+    T_pull_end = pull_phase_end(Tpull, M)
     run = wk[W_RUN]
     V = wk[W_VEC]
     k1 = V[V_K1]
@@ -734,8 +745,8 @@ def fly_period(x, flags, u, stat, log, events, wk):
             rec[E_KIND] = EV_FAULT
             nev = record_event(events, nev, rec)
         t_stop = t_tick
-        if flags[F_PHASE] == 0 and Tpull < t_stop:
-            t_stop = Tpull
+        if flags[F_PHASE] == 0 and T_pull_end < t_stop:
+            t_stop = T_pull_end
         if t_end < t_stop:
             t_stop = t_end
         if S[S_TMAX] < t_stop:
@@ -768,7 +779,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
             if kind == 0 and t_stop - t < 1e-12:
                 t = t_stop  # land exactly on ticks and phase ends
         if kind == 0:
-            kind = switch_closes_cable(t, x, flags, Tpull, P, S)
+            kind = switch_closes_cable(t, x, flags, T_pull_end, P, S)
         if kind != 0:
             row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             apply_event(kind, x, flags, P, S, rec)
@@ -796,7 +807,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
                 P[P_LEN],
                 flags[F_GROUND],
             )
-        if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= Tpull - 1e-12):
+        if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= T_pull_end - 1e-12):
             run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
             row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)

@@ -185,15 +185,26 @@ class FlightResult:
 
 
 def pull_path(m: Mission) -> MinDerivativePath:
-    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load.
+    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load (the
+    motor-aware controller's ``take_up_gap`` short of it, :func:`pull_end_height`).
 
     The same start, end and duration give the same (read-only) path object: a batch
     of missions that differ elsewhere solves it once, and a flight's result reuses it."""
     start = tuple(float(v) for v in m.quadrotor.position)
     load = m.load.position
     # (+ 0.0 as in the vector sum this replaced: -0.0 becomes 0.0)
-    end = (float(load[0]) + 0.0, float(load[1]) + 0.0, float(load[2]) + float(m.cable.length))
+    end = (float(load[0]) + 0.0, float(load[1]) + 0.0, float(load[2]) + pull_end_height(m))
     return _pull_path(start, end, float(m.pull.duration))
+
+
+def pull_end_height(m: Mission) -> float:
+    """How far above the load the pull path ends (m): the cable length ``L`` (eq. 11),
+    less the motor-aware controller's take-up gap, which its end then climbs at
+    ``take_up_speed`` (controllers.mission.pull_reference_into)."""
+    L = float(m.cable.length)
+    if m.controller.name == "motor-aware" and m.gains.motor.take_up_gap > 0.0:
+        return L - float(m.gains.motor.take_up_gap)
+    return L
 
 
 @functools.lru_cache(maxsize=256)
@@ -400,7 +411,7 @@ def fly(
     if progress is None:
         out = kn.simulate(*args)
     else:
-        total = m.pull.duration + m.transport.duration + m.transport.hold
+        total = m.longest_flight_s
         with ThreadPoolExecutor(max_workers=1) as pool:
             fut = pool.submit(kn.simulate, *args)
             while True:

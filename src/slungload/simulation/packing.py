@@ -114,7 +114,7 @@ def wind_array(m: Mission) -> np.ndarray:
     from slungload.disturbances.wind import wind_series
 
     V = w.advection_speed or max(float(np.linalg.norm(steady)), 1.0)
-    total = m.pull.duration + m.transport.duration + m.transport.hold + 1.0
+    total = m.longest_flight_s + 1.0
     return np.ascontiguousarray(
         wind_series(total, w.sample_period, steady, w.altitude, w.gust_wind_speed, V, w.seed)
     )
@@ -146,6 +146,7 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_LEAD_YAW] = m.gains.motor.lead_yaw
         G[ly.G_CMD_STEP] = m.gains.motor.command_step
         G[ly.G_CMD_OFFSET] = m.gains.motor.command_offset
+        G[ly.G_LIFT_RAMP] = m.gains.motor.lift_ramp
         G[ly.G_TAU_M] = m.gains.motor.time_constant
         G[ly.G_KI_Q] = pg["k_i"]
         G[ly.G_XIQ_MAX] = pg["integral_limit"]
@@ -166,7 +167,11 @@ def mission_vector(m: Mission) -> np.ndarray:
     M[ly.M_HOLD] = m.transport.hold
     M[ly.M_YAW] = m.quadrotor.yaw
     if m.controller.name == "motor-aware":
-        M[ly.M_LIFT] = m.gains.motor.lift_offset
+        mg = m.gains.motor
+        M[ly.M_LIFT] = mg.lift_offset
+        if mg.take_up_speed > 0.0:
+            M[ly.M_TAKEUP_V] = mg.take_up_speed
+            M[ly.M_TAKEUP_T] = m.take_up_s
     return M
 
 

@@ -59,6 +59,7 @@ def fly_reference(
     flags = a["flags0"].copy()
     cpull, Tpull = a["cpull"], float(a["Tpull"])
     P, Pc, Gn, M, S, W = a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"]
+    T_pull_end = kn.pull_phase_end(Tpull, M)
     fault_pending = P[ly.P_FAULT_ROTOR] > 0 and flags[ly.F_FAULT] == 0
     t_fault = float(P[ly.P_FAULT_T])
     Ttrans = float(M[ly.M_TTRANS])
@@ -115,8 +116,8 @@ def fly_reference(
                 rec[kn.E_KIND] = ly.EV_FAULT
                 events.append(rec.copy())
             t_stop = t_tick
-            if flags[ly.F_PHASE] == 0 and Tpull < t_stop:
-                t_stop = Tpull
+            if flags[ly.F_PHASE] == 0 and T_pull_end < t_stop:
+                t_stop = T_pull_end
             t_stop = min(t_stop, t_end, S[ly.S_TMAX])
             if fault_pending:
                 t_stop = min(t_stop, t_fault)
@@ -148,7 +149,7 @@ def fly_reference(
                     x = np.array(sol.y[:, -1])
                     t = t_stop
             if kind == 0:
-                kind = kn.switch_closes_cable(t, x, flags, Tpull, P, S)
+                kind = kn.switch_closes_cable(t, x, flags, T_pull_end, P, S)
             if kind != 0:
                 log(t)
                 kn.apply_event(kind, x, flags, P, S, rec)
@@ -163,7 +164,7 @@ def fly_reference(
                     t_switch = t
                     ctx = context()
                 log(t)
-            if flags[ly.F_PHASE] == 0 and (t_switch <= t or t >= Tpull - 1e-12):
+            if flags[ly.F_PHASE] == 0 and (t_switch <= t or t >= T_pull_end - 1e-12):
                 t_switch = min(t_switch, t)
                 log(t)
                 ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)

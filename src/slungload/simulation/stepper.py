@@ -28,6 +28,7 @@ from numba import njit
 from slungload._checks import is_int
 from slungload._jit import njit_noalloc
 from slungload.config import Mission, MissionError
+from slungload.controllers.mission import pull_reference_into
 from slungload.models import layout as ly
 from slungload.models.design import allocate
 from slungload.models.sensors import measure, record_state, start_sensors
@@ -139,10 +140,7 @@ class Flight:
         self._run = self.wk[kn.W_RUN]
         self._sensor_buf = start_sensors(self.x, a["S"])
         kn.start_run(self.x, self.flags, a["P"], a["M"], self.wk)
-        self.t_max = min(
-            float(a["S"][ly.S_TMAX]),
-            mission.pull.duration + mission.transport.duration + mission.transport.hold,
-        )
+        self.t_max = min(float(a["S"][ly.S_TMAX]), mission.longest_flight_s)
 
     # --- the run state, kept by the kernel --------------------------------------
     @property
@@ -208,7 +206,9 @@ class Flight:
         """``(ref_Q (5, 3), None)`` in the pull, ``(None, ref_L (7, 3))`` in transport."""
         a = self.arrays
         if self.flags[ly.F_PHASE] == 0:
-            return evaluate(a["cpull"], float(a["Tpull"]), self.t, 4), None
+            refQ = np.empty((5, 3))
+            pull_reference_into(a["cpull"], float(a["Tpull"]), a["M"], self.t, refQ)
+            return refQ, None
         Ttrans = float(a["M"][ly.M_TTRANS])
         return None, evaluate(self.ctrans, Ttrans, self.t - self.t_switch, 6)
 
