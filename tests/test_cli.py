@@ -671,3 +671,16 @@ def test_a_reader_that_closes_the_pipe_early_is_not_a_failure(tmp_path):
         assert err == ""
     assert (tmp_path / "r" / "metrics.json").is_file()
     assert json.loads((tmp_path / "r" / "metrics.json").read_text())["status"] == "ok"
+
+
+def test_version_and_short_help():
+    import slungload
+
+    r = CliRunner().invoke(app, ["--version"])
+    assert r.exit_code == 0 and r.output.strip() == f"slungload {slungload.__version__}"
+    for args in (["-h"], ["run", "-h"], ["montecarlo", "-h"]):
+        r = CliRunner().invoke(app, args, prog_name="slungload")
+        assert r.exit_code == 0 and r.output.startswith("Usage: slungload"), args
+    from importlib.metadata import version
+
+    assert slungload.__version__ == version("slungload")  # the package's, one number

@@ -34,6 +34,7 @@ app = typer.Typer(
     # style tag and drop it
     rich_markup_mode=None,
     help="Plan and fly a quadrotor that picks up a cable-suspended load and carries it.",
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 err = Console(stderr=True)
 out = Console()
@@ -42,8 +43,23 @@ EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from slungload import __version__
+
+        out.print(f"slungload {__version__}", highlight=False)
+        raise typer.Exit()
+
+
 @app.callback()
-def _housekeeping() -> None:
+def _housekeeping(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="print the version and exit"
+        ),
+    ] = False,
+) -> None:
     # at the start of every command: the compile caches of earlier versions go
     # (slungload._numba_cache.prune_stale; never the one in use)
     from slungload._cli_options import exit_on_sigterm
