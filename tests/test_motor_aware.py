@@ -275,7 +275,11 @@ def test_the_attitude_identity_eq40_holds_for_the_filtered_command():
     from test_lyapunov import fd_check
 
     m = shipped_on_the_design_model(
-        **{"transport.duration": 3.0, "integration.continuous_control": True}
+        **{
+            "transport.duration": 3.0,
+            "integration.continuous_control": True,
+            "gains.motor.torque_observer": 0.0,  # (its estimate is a torque eq. 40 omits)
+        }
     )
     assert m.gains.motor.command_filter_frequency > 0.0
     x0, f0 = hanging_state(rL=(-0.5, -0.2, 1.0), R=rotation([1.0, -0.5, 0.3], 0.4))
@@ -413,3 +417,88 @@ def test_with_the_lift_ramp_the_tension_builds_on_the_surface():
     on = (ts["t"] > jerk) & (ts["t"] < lift) & (ts["load_on_ground"] == 1)
     T = ts["tension"][on]
     assert on.sum() > 10 and np.all(np.diff(T) > -1e-9) and T[-1] < m.load.mass * 9.81 + 1e-6
+
+
+def test_the_torque_observer_converges_at_its_bandwidth_along_a_trajectory():
+    """MA5 along a trajectory: a rigid body ``J Ω̇ = τ + d - Ω × JΩ`` whose rotors follow
+    the controller's own motor model (``τ`` = eq. 1 at ``ω̂``), driven by varying rotor
+    commands, with a constant body torque ``d``; integrated by DOP853 with the observer's
+    rates from ``state_rates_into``: its estimate is exactly ``d + (d̂(0) - d) e^{-ℓt}``
+    while the body tumbles."""
+    from scipy.integrate import solve_ivp
+
+    from slungload.controllers.motor_aware import state_rates_into, torque_estimate
+    from slungload.models.design import rotor_wrench
+
+    ell = 5.0
+    m = aware(**{"gains.motor.torque_observer": ell})
+    G, Pc = gain_vector(m), physical_parameters(m)
+    J = Pc[ly.P_JXX : ly.P_JXX + 3]
+    d = np.array([-0.12, 0.05, 0.01])  # N m
+
+    def state(y):
+        x = np.zeros(ly.NX)
+        x[ly.OMG : ly.OMG + 3] = y[0:3]
+        x[ly.CM : ly.CM + 4] = y[3:7]
+        x[ly.XR : ly.XR + 3] = y[7:10]
+        return x
+
+    def f(t, y):
+        x = state(y)
+        u = np.zeros(ly.NU)
+        u[ly.U_W : ly.U_W + 4] = 230.0 + 30.0 * np.sin(np.array([1.0, 2.3, 3.1, 0.7]) * t)
+        dx = np.zeros(ly.NX)
+        state_rates_into(x, u, G, Pc, dx)
+        Om = y[0:3]
+        Omdot = (rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[1] + d - np.cross(Om, J * Om)) / J
+        return np.concatenate([Omdot, dx[ly.CM : ly.CM + 4], dx[ly.XR : ly.XR + 3]])
+
+    Om0 = np.array([0.5, -0.2, 0.3])
+    y0 = np.concatenate([Om0, [225.0, 235.0, 220.0, 240.0], J * Om0])  # d̂(0) = 0
+    sol = solve_ivp(f, (0.0, 2.0), y0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+    assert sol.success
+    for t in (0.1, 0.5, 1.0, 2.0):
+        y = sol.sol(t)
+        est = np.array(torque_estimate(state(y), tuple(y[0:3]), tuple(J), G))
+        assert np.allclose(est, d * (1.0 - np.exp(-ell * t)), rtol=1e-8, atol=1e-11), t
+    assert abs(sol.y[2, -1] - Om0[2]) > 0.1  # the body did move
+    assert torque_estimate(state(y0), tuple(Om0), tuple(J), gain_vector(aware())) == (0, 0, 0)
+
+
+def test_the_torque_observer_finds_a_weak_rotors_torque():
+    """A rotor losing 30 % of its thrust (and of its drag torque: the design model's
+    rotor then acts as if at √0.7 of its speed) 5 s into the hold at the target: 5 s later
+    the estimate equals the torque the fault takes away, eq. 1 at the effective speeds
+    less eq. 1 at the commanded ones, and the tilt is under 0.3 deg; without the observer
+    the same gains lose the vehicle. (The controller's motor model is made fast, 5 ms: the
+    design model's rotors have no lag.)"""
+    from slungload.controllers.motor_aware import torque_estimate
+    from slungload.models.design import rotor_wrench
+
+    fault = {
+        "motor_fault.rotor": 1,
+        "motor_fault.thrust_loss": 0.3,
+        "motor_fault.time": 8.0 + 20.0 + 5.0,  # the pull's 8 s (no take-up: the paper's)
+        "transport.hold": 10.0,
+        "gains.motor.take_up_gap": 0.0,
+        "gains.motor.take_up_speed": 0.0,
+        "gains.motor.time_constant": 0.005,
+        "gains.motor.torque_observer": 5.0,  # (os4-motor-aware-observer's)
+    }
+    r = fly(shipped_on_the_design_model(**fault), "design")
+    off = fly(
+        shipped_on_the_design_model(**{**fault, "gains.motor.torque_observer": 0.0}), "design"
+    )
+    assert r.mission.gains.motor.torque_observer > 0.0
+    assert r.ok and not off.ok
+    ts = r.timeseries()
+    P = physical_parameters(r.mission)
+    w = np.array([ts[f"w{i}_cmd"][-1] for i in range(1, 5)])
+    h = np.array([0.7, 1.0, 1.0, 1.0])
+    d = rotor_wrench(w * np.sqrt(h), P)[1] - rotor_wrench(w, P)[1]
+    assert np.linalg.norm(d) > 0.05  # N m: a large torque
+    x = xs(r)[-1]
+    J = tuple(P[ly.P_JXX : ly.P_JXX + 3])
+    d_hat = np.array(torque_estimate(x, tuple(x[ly.OMG : ly.OMG + 3]), J, gain_vector(r.mission)))
+    assert np.allclose(d_hat, d, rtol=0, atol=1e-2 * np.linalg.norm(d))
+    assert ts["psi_R"][-1] < 1e-5  # under 0.3 deg of tilt

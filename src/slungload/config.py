@@ -400,6 +400,23 @@ class MotorGains(BaseModel):
         ge=0.0,
         le=5.0,
     )
+    torque_observer: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "bandwidth of the observer of the torque disturbance (MA5, both phases): the"
+        " torque the rigid body feels beyond what the rotors' modelled speeds give (eq. 1),"
+        " subtracted from the attitude law's, so that a weak rotor or the rotors'"
+        " aerodynamic moments leave no attitude error; 0 = off",
+        ge=0.0,
+        le=500.0,
+    )
+    torque_observer_limit: StrictFloat = _field(
+        0.3,
+        "N m",
+        "bound on each body-axis component of the torque it subtracts",
+        gt=0.0,
+        le=100.0,
+    )
     take_up_gap: StrictFloat = _field(
         0.0,
         "m",

@@ -38,6 +38,9 @@ BUILTIN: dict[str, str | None] = {
     # the motor-aware controller (docs/motor-aware.md) with gains chosen with margins as
     # constraints, on the physical rotor inflow: what `slungload run` flies on OS4
     "os4-motor-aware": "os4-motor-aware.toml",
+    # the same with the torque observer (MA5) on: holds a weak rotor, gives up slower
+    # motors and strong steady wind (the file's header, docs/robustness.md)
+    "os4-motor-aware-observer": "os4-motor-aware-observer.toml",
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the

@@ -197,6 +197,8 @@ def _slot_name(s: int) -> str:
     controller's motor model (its lead) and command filter."""
     if s >= ly.MOT:
         return f"motor_{s - ly.MOT}"
+    if s >= ly.XR:
+        return f"observer_{s - ly.XR}"
     if s >= ly.CF:
         return f"filter_{s - ly.CF}"
     return f"lead_{s - ly.CM}"
@@ -354,7 +356,7 @@ class Linearisation:
 
     def groups(self) -> list[str]:
         """The label of each state of :meth:`discrete`."""
-        return list(self.chart.group) + ["delay"] * (4 * self.delay)
+        return list(self.chart.group) + ["delay"] * (self.B.shape[1] * self.delay)
 
 
 def sampled_loop(
@@ -648,6 +650,9 @@ def _motor_slots(
         if Gn[ly.G_CF_W] > 0.0:  # the command filter's direction and rate
             slots += list(range(ly.CF, ly.CF + 6))
             steps += [1e-3] * 6
+        if Gn[ly.G_TOBS] > 0.0:  # the torque observer's state (N m s)
+            slots += list(range(ly.XR, ly.XR + 3))
+            steps += [1e-6] * 3
     if model != "os4":
         return slots, steps
     kind = int(P[ly.P_MOTOR])
@@ -744,6 +749,13 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         x[ly.CM : ly.CM + 4] = w  # the lead at rest: its model at the speeds asked
         x[ly.CF : ly.CF + 3] = v[4:7] if lp.filtered else 0.0  # the filter at rest on it
         x[ly.CF + 3 : ly.CF + 6] = 0.0
+        if lp.Gn[ly.G_TOBS] > 0.0:  # the torque observer at rest (its z where dz/dt = 0)
+            from slungload.models.design import rotor_wrench
+
+            J = lp.Pc[ly.P_JXX : ly.P_JXX + 3]
+            Om = x[ly.OMG : ly.OMG + 3]
+            tm = rotor_wrench(w, lp.Pc)[1] - np.cross(Om, J * Om)
+            x[ly.XR : ly.XR + 3] = J * Om + tm / lp.Gn[ly.G_TOBS]
         if lp.model == "os4":
             for i in range(4):
                 x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)
@@ -818,7 +830,7 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
 
     z = np.zeros(chart.n)
     A, eA = jacobian(g_x, z, chart.steps)
-    vs = np.array([max(abs(v_star[0]), 1.0), 0.1, 0.1, 0.1, 0.1, 0.1, 0.1][: len(v_star)]) * 1e-2
+    vs = np.array([max(abs(v_star[0]), 1.0)] + [0.1] * (len(v_star) - 1)) * 1e-2
     B, eB = jacobian(lambda dv: g_v(v_star + dv), np.zeros(len(v_star)), vs)
     K, eK = jacobian(c_x, z, chart.steps)
     info = {

@@ -35,6 +35,7 @@ from slungload.controllers.motor_aware import (
     filtered_attitude_into,
     lead_commands_into,
     lift_ramp_thrust,
+    torque_compensation_into,
 )
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
 from slungload.geometry import desired_rotation_into
@@ -255,6 +256,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     for i in range(3):
         u[U_QZD + i] = qzd[i] if filtered else Rd[i, 2]
     psiR, VR, VRdot, ER = attitude_control_into(R, Om, Rd, Omd, Omd_dot, kR, kER, CR, J, tau, sub)
+    torque_compensation_into(x, Om, J, Gn, tau)  # MA5 (motor-aware; off: unchanged)
     diag[D_PSIR] = psiR
     diag[D_VR] = VR
     diag[D_VRDOT] = VRdot

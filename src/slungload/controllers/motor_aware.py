@@ -52,6 +52,7 @@ import numpy as np
 
 from slungload._jit import njit_noalloc
 from slungload.jets import ATTITUDE_JET_ROWS, attitude_from_thrust_jet_into
+from slungload.models.design import rotor_wrench_t
 from slungload.models.layout import (
     CF,
     CM,
@@ -67,7 +68,11 @@ from slungload.models.layout import (
     G_LIFT_RAMP,
     G_MOTOR_AWARE,
     G_TAU_M,
+    G_TOBS,
+    G_TOBS_MAX,
     G_XI_MAX,
+    OMG,
+    P_JXX,
     P_ML,
     P_MQ,
     P_WMAX,
@@ -75,6 +80,7 @@ from slungload.models.layout import (
     U_QZD,
     U_W,
     XI,
+    XR,
 )
 
 
@@ -165,8 +171,8 @@ def filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, work):
     attitude_from_thrust_jet_into(zj, yaw, Rd, Omd, Omd_dot, work[3:])
 
 
-@njit_noalloc
-def state_rates_into(x, u, Gn, dx):
+@njit_noalloc(python=True)
+def state_rates_into(x, u, Gn, Pc, dx):
     """The derivatives of the controller's own states but its integral: the motor model
     ``τ dω̂/dt = c - ω̂`` (MA1, ``dx[CM : CM + 4]``) driven by the held rotor commands
     ``u[U_W :]``, and the command filter (MA3, ``dx[CF : CF + 6]``) driven by the held
@@ -184,6 +190,54 @@ def state_rates_into(x, u, Gn, dx):
         else:
             dx[CF + i] = 0.0
             dx[CF + 3 + i] = 0.0
+    # MA5: the torque observer, dz/dt = τ_m(ω̂) - Ω × JΩ + d̂ (torque_estimate)
+    if aware and Gn[G_TOBS] > 0.0:
+        tm = rotor_wrench_t(x[CM : CM + 4], Pc)[1]
+        Om = (x[OMG], x[OMG + 1], x[OMG + 2])
+        J = (Pc[P_JXX], Pc[P_JXX + 1], Pc[P_JXX + 2])
+        d = torque_estimate(x, Om, J, Gn)
+        g0 = Om[1] * J[2] * Om[2] - Om[2] * J[1] * Om[1]  # Ω × JΩ
+        g1 = Om[2] * J[0] * Om[0] - Om[0] * J[2] * Om[2]
+        g2 = Om[0] * J[1] * Om[1] - Om[1] * J[0] * Om[0]
+        dx[XR] = tm[0] - g0 + d[0]
+        dx[XR + 1] = tm[1] - g1 + d[1]
+        dx[XR + 2] = tm[2] - g2 + d[2]
+    else:
+        for i in range(3):
+            dx[XR + i] = 0.0
+
+
+@njit_noalloc(python=True)
+def torque_estimate(x, Om, J, Gn):
+    """MA5: the observer's estimate (N m, body frame, a 3-tuple) of the torque ``d`` the
+    body feels beyond the rotors' modelled torque, ``d̂ = ℓ (J Ω - z)`` with ``z =
+    x[XR : XR + 3]`` and ``ℓ = G_TOBS`` (rad/s), from the body rate ``Om`` (rad/s) and
+    inertia diagonal ``J`` (kg m²). With ``J Ω̇ = τ + d - Ω × JΩ``, the rotors' torque
+    ``τ`` equal to eq. 1 at the model's speeds ``ω̂`` and ``ż`` of
+    :func:`state_rates_into`, ``d/dt (d̂ - d) = -ℓ (d̂ - d)`` for a constant ``d``
+    (docs/motor-aware.md, MA5): a first-order observer of the momentum (a momentum
+    observer, not an integral of the tracking error). Zeros when off."""
+    ell = Gn[G_TOBS]
+    if Gn[G_MOTOR_AWARE] == 0.0 or ell <= 0.0:
+        return (0.0, 0.0, 0.0)
+    return (
+        ell * (J[0] * Om[0] - x[XR]),
+        ell * (J[1] * Om[1] - x[XR + 1]),
+        ell * (J[2] * Om[2] - x[XR + 2]),
+    )
+
+
+@njit_noalloc(python=True)
+def torque_compensation_into(x, Om, J, Gn, tau):
+    """The attitude law's torque ``tau`` (N m, in place) less the observer's estimate
+    :func:`torque_estimate`, each component bounded by ``G_TOBS_MAX``; unchanged when
+    the observer is off."""
+    if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_TOBS] <= 0.0:
+        return
+    d = torque_estimate(x, Om, J, Gn)
+    lim = Gn[G_TOBS_MAX]
+    for i in range(3):
+        tau[i] -= min(max(d[i], -lim), lim)
 
 
 @njit_noalloc(python=True)

@@ -20,6 +20,8 @@ XI         3      integral of the position error (m s): the load's in the
 CM         4      the motor-aware controller's model of the rotor speeds (rad/s)
 CF         6      the motor-aware controller's command filter: the filtered thrust
                   direction and its rate (1, 1/s)
+XR         3      the motor-aware controller's torque observer: its internal state,
+                  body frame (N m s)
 MOT        12     OS4 only: motor states
 =========  =====  ==================================================
 """
@@ -36,9 +38,10 @@ VL = 21
 XI = 24  # integral of the position error (m s), integral action, 3
 CM = 27  # motor-aware controller: its model of the rotor speeds (rad/s), 4
 CF = 31  # motor-aware controller: command filter, thrust direction (3) and its rate (3)
-NX = 37
-MOT = 37  # OS4 only: 3 motor states per rotor (12), see models/os4.py
-NX_OS4 = 49
+XR = 37  # motor-aware controller: torque observer's state z (N m s), body frame, 3
+NX = 40
+MOT = 40  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 52
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -124,7 +127,9 @@ G_LEAD_YAW = 23  # lead factor on the rotors' yaw mode (1 = none)
 G_CMD_STEP = 24  # the motor command's resolution (rad/s), 0 = continuous
 G_CMD_OFFSET = 25  # ... and its grid's offset: commands are k * step - offset (rad/s)
 G_LIFT_RAMP = 26  # the transport's thrust is blended in from m_Q g over this time (s); 0: off
-NG = 27
+G_TOBS = 27  # bandwidth of the torque disturbance observer (rad/s); 0: off
+G_TOBS_MAX = 28  # bound on each component of the torque it subtracts (N m)
+NG = 29
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

@@ -15,7 +15,6 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.models.layout import (
-    CF,
     OMG,
     RL,
     ROT,
@@ -29,6 +28,7 @@ from slungload.models.layout import (
     VL,
     VQ,
     XI,
+    XR,
 )
 
 
@@ -79,8 +79,9 @@ def measure_into(x, buf, tick, S, xm, scratch):
     for i in range(x.shape[0]):
         xm[i] = buf[k1, i]
     # the controller's own states (its integrator, the motor-aware controller's motor
-    # model and command filter) are not measured: it reads them as they are now
-    for i in range(XI, CF + 6):
+    # model, command filter and torque estimate) are not measured: it reads them as
+    # they are now
+    for i in range(XI, XR + 3):
         xm[i] = x[i]
     sp = S[S_NPOS]
     sv = S[S_NVEL]

@@ -283,7 +283,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     for i in range(3):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
-    state_rates_into(x, u, Gn, dx)
+    state_rates_into(x, u, Gn, ctx[6], dx)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
         ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(
