@@ -44,6 +44,15 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
    and the attitude law tracks ``R_c = R_d(z/|z|, ψ_d)`` with its exact ``Ω_c``, ``Ω̇_c``
    from the jet of ``z`` (value, ``ż``, ``z̈``) through eqs. 34-36
    (:func:`filtered_attitude_into`).
+5. **The pick-up.** The pull path ends ``take_up_gap`` short of the cable's length and
+   its end then climbs at ``take_up_speed`` (controllers.mission.pull_reference_into),
+   so that the cable tightens too slowly to throw the resting load; while it rests, the
+   transport's thrust is blended in from ``m_Q g`` over ``lift_ramp``
+   (:func:`lift_ramp_thrust`, MA4), and the transport path starts ``lift_offset`` above
+   it.
+6. **A torque disturbance observer** (MA5, off unless ``torque_observer`` > 0):
+   ``d̂ = ℓ (J Ω - z)``, ``ż = τ(ω̂) - Ω × JΩ + d̂`` (state slots ``XR``), subtracted from
+   the attitude law's torque (:func:`torque_estimate`, :func:`torque_compensation_into`).
 """
 
 from __future__ import annotations
