@@ -134,6 +134,21 @@ def test_a_different_study_in_the_same_directory_is_refused(full, study):
         run_study(other, N, out)
 
 
+def test_without_pyarrow_only_the_csv_is_written_and_an_old_parquet_goes(
+    full, tmp_path, monkeypatch
+):
+    import slungload.study.montecarlo as mc
+
+    rows, _, _ = full
+    (tmp_path / "runs.parquet").write_bytes(b"an older study's")
+    monkeypatch.setattr(mc, "parquet_available", lambda: False)
+    assert [p.name for p in write_tables(rows, tmp_path)] == ["runs.csv"]
+    assert not (tmp_path / "runs.parquet").exists() and (tmp_path / "runs.csv").exists()
+    monkeypatch.undo()
+    assert mc.parquet_available()  # the test extra installs it
+    assert [p.name for p in write_tables(rows, tmp_path)] == ["runs.parquet", "runs.csv"]
+
+
 def test_parquet_and_csv_hold_the_rows(full, tmp_path):
     import csv
 

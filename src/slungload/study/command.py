@@ -51,9 +51,10 @@ def montecarlo_command(
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
 ) -> None:
-    """Fly N runs under sampled uncertainties; write runs.parquet, runs.csv, summary.json,
-    summary.md and figures/. An interrupted study resumes: run it again with the same
-    --out (runs already in OUT/runs.jsonl are not flown again; a larger --n extends it)."""
+    """Fly N runs under sampled uncertainties; write runs.csv (and runs.parquet with the
+    parquet extra), summary.json, summary.md and figures/. An interrupted study resumes:
+    run it again with the same --out (runs already in OUT/runs.jsonl are not flown again;
+    a larger --n extends it)."""
     from slungload.cli import _check_out_dir, _fail, _load, _select_gains, err, out
 
     if bad := model_error(model):
@@ -122,11 +123,13 @@ def montecarlo_command(
         f"{info['flown_now']} flown now, {info['resumed']} resumed, {info['wall_s']:.1f} s",
         highlight=False,
     )
-    out.print(
-        f"wrote {out_dir}/ (runs.parquet, runs.csv, summary.json, summary.md"
-        f"{'' if no_figures else ', figures/'})",
-        highlight=False,
-    )
+    files = [*s["tables"], "summary.json", "summary.md", *([] if no_figures else ["figures/"])]
+    out.print(f"wrote {out_dir}/ ({', '.join(files)})", highlight=False)
+    if "runs.parquet" not in s["tables"]:
+        out.print(
+            'runs.parquet not written: pyarrow is not installed (pip install "slungload[parquet]")',
+            highlight=False,
+        )
 
 
 def write_outputs(
@@ -141,8 +144,9 @@ def write_outputs(
     from slungload.analysis.io import atomic_write_text, write_json
     from slungload.study.montecarlo import replay, summarise, summary_markdown, write_tables
 
-    write_tables(rows, out_dir)
+    tables = write_tables(rows, out_dir)
     s = summarise(rows, study)
+    s["tables"] = [p.name for p in tables]
     steps = sum(
         (r["t_final_s"] or 0.0) / study.mission.integration.control_period
         for r in rows

@@ -797,21 +797,38 @@ def summary_markdown(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def parquet_available() -> bool:
+    """Whether pyarrow, which writes ``runs.parquet``, is installed (the ``parquet``
+    extra: ``pip install "slungload[parquet]"``)."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec("pyarrow") is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def write_tables(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """``runs.parquet`` and ``runs.csv`` (one row per run, :data:`COLUMNS`), atomically."""
+    """``runs.csv`` and, with pyarrow installed (:func:`parquet_available`),
+    ``runs.parquet`` (one row per run, :data:`COLUMNS`), each atomically; without pyarrow
+    an older ``runs.parquet`` in ``out`` is removed, since it would no longer match. Returns
+    the paths written."""
     import csv
     import io
 
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     from slungload.analysis.io import atomic_write_bytes
 
-    cols = {c: [r.get(c) for r in rows] for c in COLUMNS}
-    table = pa.table(cols)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    paths = [atomic_write_bytes(out / "runs.parquet", sink.getvalue().to_pybytes())]
+    paths = []
+    if parquet_available():
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        cols = {c: [r.get(c) for r in rows] for c in COLUMNS}
+        sink = pa.BufferOutputStream()
+        pq.write_table(pa.table(cols), sink)
+        paths.append(atomic_write_bytes(out / "runs.parquet", sink.getvalue().to_pybytes()))
+    else:
+        (out / "runs.parquet").unlink(missing_ok=True)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
