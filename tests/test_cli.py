@@ -142,10 +142,13 @@ def mission_text() -> str:
 
 
 def test_mission_prints_the_default_mission(mission_text, tmp_path):
-    assert mission_from_dict(tomllib.loads(mission_text)) == default_mission()
+    # with --model, the model it is to be flown on (so that the file flies as
+    # `run --model design` does)
+    expected = default_mission().with_updates({"flight.model": "design"})
+    assert mission_from_dict(tomllib.loads(mission_text)) == expected
     f = tmp_path / "m.toml"
     f.write_text(mission_text, encoding="utf-8")
-    assert load_mission(f) == default_mission()
+    assert load_mission(f) == expected
 
 
 def test_the_printed_mission_flies_as_the_plain_run(tmp_path):
@@ -376,9 +379,17 @@ def test_run_final_load_error_matches_csv(ts, metrics):
     )
 
 
+def recorded(m, model="design", gain_set="paper"):
+    """``m`` with the record ``run`` writes into its mission.toml."""
+    import slungload
+
+    rec = {"model": model, "gain_set": gain_set, "slungload_version": slungload.__version__}
+    return m.with_updates({"flight": rec})
+
+
 def test_run_mission_toml_loads_back(default_run):
     _, d = default_run
-    assert load_mission(d / "mission.toml") == default_mission()
+    assert load_mission(d / "mission.toml") == recorded(default_mission())
 
 
 def test_edited_mission_is_flown_and_recorded(edited_run):
@@ -386,7 +397,10 @@ def test_edited_mission_is_flown_and_recorded(edited_run):
     assert r.exit_code == 0, r.output
     written = load_mission(d / "mission.toml")
     assert written.load.mass == 0.2
-    assert written == default_mission().with_updates({"load.mass": 0.2})
+    assert written.flight.gain_set.startswith("mission file")  # its own [gains]
+    assert written == recorded(
+        default_mission().with_updates({"load.mass": 0.2}), gain_set=written.flight.gain_set
+    )
     metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
     assert metrics["status"] == "ok"
 
@@ -457,8 +471,11 @@ def test_diverged_run_stops_with_status_and_keeps_outputs(diverged_run):
     assert math.isclose(t_stop, ts["t"][-1], abs_tol=1e-5)
     m = default_mission()
     assert ts["t"][-1] < m.pull.duration + m.transport.duration
-    assert load_mission(d / "mission.toml") == default_mission().with_updates(
-        {"gains.transport.k_p": 1e6, "integration.control_period": 0.05}
+    assert load_mission(d / "mission.toml") == recorded(
+        default_mission().with_updates(
+            {"gains.transport.k_p": 1e6, "integration.control_period": 0.05}
+        ),
+        gain_set=load_mission(d / "mission.toml").flight.gain_set,
     )
 
 
@@ -684,3 +701,51 @@ def test_version_and_short_help():
     from importlib.metadata import version
 
     assert slungload.__version__ == version("slungload")  # the package's, one number
+
+
+@pytest.mark.parametrize("model", ["design", "os4"])
+def test_a_run_directory_replays_itself_bit_for_bit(tmp_path, model):
+    """`run --mission DIR/mission.toml` and `run --replay DIR`, with no --model and no
+    --gains, fly the run again as it flew: the same model, gains and seeds, the same
+    timeseries.csv byte for byte (with sensor noise and gusts on, so the seeds count)."""
+    f = tmp_path / "noisy.toml"
+    f.write_text(
+        "[sensors]\nnoise_position = 0.001\nseed = 7\n[wind]\ngust_wind_speed = 1.5\nseed = 3\n",
+        encoding="utf-8",
+    )
+    first = tmp_path / "first"
+    r = invoke("run", "--model", model, "--mission", str(f), "--out", str(first), "--no-figures",
+               "--quiet")  # fmt: skip
+    assert r.exit_code in (0, 1), r.output
+    rec = load_mission(first / "mission.toml").flight
+    expected_set = "paper" if model == "design" else "os4-motor-aware"
+    assert (rec.model, rec.gain_set) == (model, expected_set)
+    for args in (["--mission", str(first / "mission.toml")], ["--replay", str(first)]):
+        again = tmp_path / f"again{len(args[0])}"
+        r2 = invoke("run", *args, "--out", str(again), "--no-figures", "--quiet")
+        assert r2.exit_code == r.exit_code, r2.output
+        assert (again / "timeseries.csv").read_bytes() == (first / "timeseries.csv").read_bytes()
+        m2 = json.loads((again / "metrics.json").read_text(encoding="utf-8"))
+        assert (m2["model"], m2["gain_set"]) == (model, expected_set)
+        assert load_mission(again / "mission.toml") == load_mission(first / "mission.toml")
+
+
+def test_replay_errors_and_an_explicit_model_wins(tmp_path):
+    r = invoke("run", "--replay", str(tmp_path), "--quiet")
+    assert r.exit_code == 2 and "--replay" in r.output and "no mission.toml" in r.output
+    f = tmp_path / "m.toml"
+    f.write_text('[flight]\nmodel = "design"\n', encoding="utf-8")
+    r = invoke("run", "--replay", str(tmp_path), "--mission", str(f), "--quiet")
+    assert r.exit_code == 2 and "not both" in r.output
+    d = tmp_path / "slow"
+    r = invoke("run", "--mission", str(f), "--model", "slow", "--out", str(d), "--no-figures",
+               "--quiet")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads((d / "metrics.json").read_text(encoding="utf-8"))["model"] == "slow"
+    d = tmp_path / "design"
+    r = invoke("run", "--mission", str(f), "--out", str(d), "--no-figures", "--quiet")
+    assert json.loads((d / "metrics.json").read_text(encoding="utf-8"))["model"] == "design"
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[flight]\nmodel = "moon"\n', encoding="utf-8")
+    r = invoke("run", "--mission", str(bad), "--quiet")
+    assert r.exit_code == 2 and "flight.model" in r.output

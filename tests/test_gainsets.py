@@ -113,3 +113,23 @@ def test_the_motor_aware_set_flies_the_papers_mission_on_the_physical_os4():
     late = ts["t"] > ts["t"][-1] - 5.0
     assert held.ok and np.nanmax(ts["psi_R"][late]) < 1e-4
     assert fly(m.with_updates({"os4.inflow": "s1"}), model="os4").ok
+
+
+def test_default_mission_for_a_model_is_what_run_flies():
+    """`default_mission("os4")` carries the gains `slungload run` takes on OS4 and the
+    model, so `fly()` with no model flies OS4 as the command does (it used to fly the
+    paper's gains, which crash there); without a model it is the paper's mission."""
+    m = default_mission("os4")
+    assert (m.flight.model, m.flight.gain_set) == ("os4", DEFAULT_FOR_MODEL["os4"])
+    assert m.controller.name == "motor-aware"
+    ref = with_gains(default_mission(), load_gain_set(DEFAULT_FOR_MODEL["os4"]))
+    assert m.gains == ref.gains and m.controller == ref.controller
+    stop = {"integration.stop_time": 3.0}
+    a = fly(m.with_updates(stop))
+    b = fly(ref.with_updates(stop), model="os4")
+    assert a.model == "os4" and np.array_equal(a.log, b.log, equal_nan=True)
+    d = default_mission("design")
+    assert d.gains == default_mission().gains and fly(d.with_updates(stop)).model == "design"
+    assert fly(default_mission().with_updates(stop)).model == "design"
+    with pytest.raises(ValueError, match="model: must be one of os4, design, slow"):
+        default_mission("moon")

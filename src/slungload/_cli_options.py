@@ -20,12 +20,22 @@ if TYPE_CHECKING:
 MODELS = tuple(MODEL_IDS)
 
 ModelOption = Annotated[
-    str,
+    str | None,
     typer.Option(
         "--model",
-        help="plant model: os4 (the evaluation model), design or slow (ideal attitude)",
+        help="plant model: os4 (the evaluation model), design or slow (ideal attitude);"
+        " default: the mission file's [flight] model, else os4",
+        show_default=False,
     ),
 ]
+
+
+def resolve_model(model: str | None, m: Mission) -> str:
+    """The model a command flies: ``--model`` if given, else the mission's ``[flight]
+    model``, else ``"os4"``."""
+    if model is not None:
+        return model
+    return m.flight.model or "os4"
 
 
 def read_mission(path: Path | None) -> Mission:
@@ -43,9 +53,10 @@ def read_mission(path: Path | None) -> Mission:
     return m
 
 
-def model_error(model: str) -> str | None:
-    """The one-line message for a ``--model`` not in :data:`MODELS`, else None."""
-    if model in MODELS:
+def model_error(model: str | None) -> str | None:
+    """The one-line message for a ``--model`` not in :data:`MODELS`, else None (also for
+    none given: :func:`resolve_model` then decides)."""
+    if model is None or model in MODELS:
         return None
     return f"--model: must be one of {', '.join(MODELS)} (got {model!r})"
 

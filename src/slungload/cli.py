@@ -22,6 +22,7 @@ from slungload._cli_options import (
     model_error,
     out_dir_error,
     read_mission,
+    resolve_model,
     sets_gains,
 )
 from slungload.analysis.metrics import short_status
@@ -41,6 +42,12 @@ out = Console()
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
+
+
+def _version() -> str:
+    from slungload import __version__
+
+    return __version__
 
 
 def _print_version(value: bool) -> None:
@@ -75,9 +82,10 @@ def _fail(message: str) -> None:
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(mission_file: Path | None, model: str = "os4") -> Mission:
+def _load(mission_file: Path | None, model: str | None = None) -> tuple[Mission, str]:
     """The mission to fly, its controller resolved (a ``[controller] name`` that cannot be
-    imported or built is refused here, before anything is flown or written)."""
+    imported or built is refused here, before anything is flown or written), and the
+    model to fly it on (:func:`slungload._cli_options.resolve_model`)."""
     from slungload.controllers.registry import make_controller
 
     try:
@@ -91,9 +99,10 @@ def _load(mission_file: Path | None, model: str = "os4") -> Mission:
         _fail(f"--mission: {e}")
     from slungload.simulation.mission import flight_error
 
+    model = resolve_model(model, m)
     if msg := flight_error(m, model, start=False):  # (the start: read_mission)
         _fail(f"--mission: {mission_file}: {msg}")
-    return m
+    return m, model
 
 
 def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model: str):
@@ -101,7 +110,8 @@ def _select_gains(m: Mission, mission_file: Path | None, spec: str | None, model
     from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
 
     if spec is None and sets_gains(mission_file):
-        return m, f"mission file {mission_file}"
+        # a run's own mission.toml names the set its gains came from
+        return m, m.flight.gain_set or f"mission file {mission_file}"
     name = spec if spec is not None else DEFAULT_FOR_MODEL.get(model, "paper")
     try:
         return with_gains(m, load_gain_set(name)), name
@@ -171,7 +181,7 @@ def run(
     mission: Annotated[
         Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
     ] = None,
-    model: ModelOption = "os4",
+    model: ModelOption = None,
     gains: Annotated[
         str | None,
         typer.Option(
@@ -184,6 +194,14 @@ def run(
     out_dir: Annotated[Path, typer.Option("--out", help="output directory")] = Path(
         "slungload-run"
     ),
+    replay: Annotated[
+        Path | None,
+        typer.Option(
+            "--replay",
+            help="fly the run in DIR again as it flew: its mission.toml, which records the"
+            " model, the gains and the seeds (same as --mission DIR/mission.toml)",
+        ),
+    ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
     animate: Annotated[
@@ -203,7 +221,19 @@ def run(
         _fail(bad)
     if not html and not animate:
         _fail("--no-html: only with --animate (it is the animation's HTML view)")
-    m = _load(mission, model)
+    if replay is not None:
+        if mission is not None:
+            _fail("--replay: flies DIR/mission.toml; give it or --mission, not both")
+        mission = replay / "mission.toml"
+        if not mission.is_file():
+            _fail(f"--replay: {replay}: no mission.toml (not the directory of a run)")
+    m, model = _load(mission, model)
+    if replay is not None and m.flight.slungload_version not in ("", _version()):
+        err.print(
+            f"note: {replay} was flown by slungload {m.flight.slungload_version}, this is"
+            f" {_version()}; the replay may differ",
+            highlight=False,
+        )
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir, figures=not no_figures)
     animation_plan = None
@@ -241,7 +271,10 @@ def run(
     metrics = result.metrics()
     metrics["gain_set"] = gain_set
     d = prepare_output_dir(out_dir, figures=not no_figures)
-    atomic_write_text(d / "mission.toml", mission_to_toml(m))
+    record = m.flight.model_copy(
+        update={"model": model, "gain_set": gain_set, "slungload_version": _version()}
+    )
+    atomic_write_text(d / "mission.toml", mission_to_toml(m.model_copy(update={"flight": record})))
     ts = result.timeseries()
     write_timeseries_csv(ts, d / "timeseries.csv")
     write_json(metrics, d / "metrics.json")
@@ -278,7 +311,7 @@ def run(
 
 @app.command("mission")
 def mission_cmd(
-    model: ModelOption = "os4",
+    model: ModelOption = None,
     gains: Annotated[
         str | None,
         typer.Option(
@@ -293,8 +326,12 @@ def mission_cmd(
     plain command does."""
     if bad := model_error(model):
         _fail(bad)
-    m, gain_set = _select_gains(default_mission(), None, gains, model)
-    about = "--gains" if gains is not None else f"what `slungload run --model {model}` flies"
+    m = default_mission()
+    if model is not None:  # the file then flies on it, as `run --model MODEL` does
+        m = m.model_copy(update={"flight": m.flight.model_copy(update={"model": model})})
+    flown = resolve_model(model, m)
+    m, gain_set = _select_gains(m, None, gains, flown)
+    about = "--gains" if gains is not None else f"what `slungload run --model {flown}` flies"
     sys.stdout.write(f"# [gains]: {gain_set}, {about}\n")
     sys.stdout.write(mission_to_toml(m))
 
@@ -343,8 +380,14 @@ def margins_cmd(
         Path | None, typer.Option("--mission", help="mission TOML file (default: the paper's)")
     ] = None,
     model: Annotated[
-        str, typer.Option("--model", help="plant model: os4 (the evaluation model) or design")
-    ] = "os4",
+        str | None,
+        typer.Option(
+            "--model",
+            help="plant model: os4 (the evaluation model) or design; default: the mission"
+            " file's [flight] model, else os4",
+            show_default=False,
+        ),
+    ] = None,
     gains: Annotated[
         str | None,
         typer.Option(
@@ -364,9 +407,9 @@ def margins_cmd(
 
     if bad := model_error(model):
         _fail(bad)
+    m, model = _load(mission, model)
     if model not in ("design", "os4"):
         _fail(f"--model: margins needs rotors and an attitude: design or os4 (got {model!r})")
-    m = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
     if bad := margins_error(m, model):
         _fail(bad)

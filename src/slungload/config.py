@@ -59,6 +59,7 @@ __all__ = [
     "TransportGains",
     "TransportSection",
     "Wind",
+    "FlightRecord",
     "MotorFault",
     "MonteCarlo",
     "Distribution",
@@ -656,6 +657,26 @@ class Wind(BaseModel):
     seed: StrictInt = _field(0, "no unit", "seed of the gust series", ge=0)
 
 
+class FlightRecord(BaseModel):
+    """How the mission was or is to be flown: the plant model when the command line names
+    none, and, for the record, where its gains came from and the version that flew it
+    (``slungload run`` writes all three into the run's ``mission.toml``, so that
+    ``run --mission DIR/mission.toml`` flies it again as it flew)."""
+
+    model_config = _CONFIG
+
+    model: Literal["", "os4", "design", "slow"] = _field(
+        "",
+        "no unit",
+        'plant model when --model is not given: "os4", "design" or "slow"; "" = the'
+        " command's default (os4)",
+    )
+    gain_set: str = _field(
+        "", "no unit", "where [gains] came from (a built-in set's name or a file), a record only"
+    )
+    slungload_version: str = _field("", "no unit", "the version that flew it, a record only")
+
+
 class MotorFault(BaseModel):
     """A degraded rotor: from ``time`` on, it loses a fraction of its thrust."""
 
@@ -933,6 +954,9 @@ class Mission(BaseModel):
     sensors: Sensors = Field(default_factory=Sensors, description="sensor delay and noise")
     wind: Wind = Field(default_factory=Wind, description="wind on quadrotor and load")
     motor_fault: MotorFault = Field(default_factory=MotorFault, description="a degraded rotor")
+    flight: FlightRecord = Field(
+        default_factory=FlightRecord, description="the model it is flown on, and its record"
+    )
     montecarlo: MonteCarlo = Field(
         default_factory=MonteCarlo, description="uncertainties of a Monte Carlo study"
     )
@@ -1230,9 +1254,26 @@ def _format_validation_error(exc: ValidationError, source: str) -> str:
 # ------------------------------------------------------------------------------ I/O
 
 
-def default_mission() -> Mission:
-    """The paper's mission (Section 5, Tables 1 and 2)."""
-    return Mission()
+def default_mission(model: str | None = None) -> Mission:
+    """The paper's mission (Section 5, Tables 1 and 2).
+
+    With ``model`` ("os4", "design" or "slow"), the mission as ``slungload run --model
+    MODEL`` flies it: the gains of the set the command line takes for that model
+    (``gainsets.DEFAULT_FOR_MODEL``: ``os4-motor-aware`` and its controller on OS4, the
+    paper's elsewhere) and ``[flight] model`` set, so that ``fly(default_mission("os4"))``
+    flies what the command does; the set's name is in ``flight.gain_set``."""
+    m = Mission()
+    if model is None:
+        return m
+    from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
+
+    allowed = FlightRecord.model_fields["model"].annotation.__args__[1:]  # ("os4", ...)
+    if model not in allowed:
+        raise ValueError(f"model: must be one of {', '.join(allowed)} or None (got {model!r})")
+    name = DEFAULT_FOR_MODEL.get(model, "paper")
+    return with_gains(m, load_gain_set(name)).with_updates(
+        {"flight": {"model": model, "gain_set": name}}
+    )
 
 
 def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:

@@ -847,7 +847,7 @@ def tune_command(
         Path | None,
         typer.Option("--mission", help="mission TOML file (default: the paper's)"),
     ] = None,
-    model: ModelOption = "os4",
+    model: ModelOption = None,
     phase: Annotated[
         str,
         typer.Option(
@@ -937,15 +937,16 @@ def tune_command(
     ):
         if not 0.0 <= v < math.inf:
             _fail(f"{opt}: must be >= 0 (got {v})")
-    if (min_phase_margin or min_delay_margin or min_damping) and model not in ("design", "os4"):
-        _fail(f"--model: margin constraints need the design or os4 model (got {model!r})")
     margins = MarginConstraints(min_phase_margin, min_delay_margin, min_damping)
-    from slungload._cli_options import read_mission
+    from slungload._cli_options import read_mission, resolve_model
 
     try:
         m = read_mission(mission)
     except MissionError as e:
         _fail(str(e))
+    model = resolve_model(model, m)
+    if (min_phase_margin or min_delay_margin or min_damping) and model not in ("design", "os4"):
+        _fail(f"--model: margin constraints need the design or os4 model (got {model!r})")
     from slungload.gainsets import DEFAULT_FOR_MODEL
 
     if start is None and sets_gains(mission):

@@ -357,7 +357,7 @@ def set_initial_state(
 
 def fly(
     m: Mission,
-    model: str = "design",
+    model: str | None = None,
     progress: Callable[[float, float], None] | None = None,
     poll_s: float = 0.1,
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,
@@ -367,7 +367,10 @@ def fly(
     """Fly mission ``m`` on the fast compiled path and return the result.
 
     ``model`` is ``"os4"`` (the evaluation model), ``"design"`` (eqs. 1-10) or
-    ``"slow"`` (the design model with ideal attitude, Sec. 4.4).
+    ``"slow"`` (the design model with ideal attitude, Sec. 4.4); default: the mission's
+    ``[flight] model``, else ``"design"``. The gains are the mission's own
+    (``default_mission()``: the paper's; ``default_mission("os4")``: those
+    ``slungload run`` takes on OS4, named in ``m.flight.gain_set``).
     ``progress(t_s, t_end_s)``, if given, is called about every ``poll_s`` seconds of
     wall time while the compiled core runs in a worker thread (it releases the GIL).
     ``initial_state = (x0, flags0)`` starts from any state (layouts in
@@ -385,6 +388,8 @@ def fly(
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)
+    if model is None:
+        model = m.flight.model or "design"
     if not isinstance(controller, str) or controller not in CONTROLLERS:
         raise ValueError(
             f"controller: must be one of {sorted(CONTROLLERS)} (got {controller!r}); a"

@@ -23,7 +23,7 @@ def montecarlo_command(
             " (default: the paper's mission and the default uncertainties)",
         ),
     ] = None,
-    model: ModelOption = "os4",
+    model: ModelOption = None,
     gains: Annotated[
         str | None,
         typer.Option(
@@ -76,7 +76,7 @@ def montecarlo_command(
             _fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
     elif scheduler:
         _fail("--scheduler: only used with --backend dask")
-    m = _load(mission, model)
+    m, model = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
 
