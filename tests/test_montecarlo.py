@@ -367,3 +367,20 @@ def test_a_study_from_python_is_checked_before_any_file(tmp_path):
     rows, info = run_study(st, 2, str(tmp_path / "s"), jobs=1)  # a str path works
     assert [r["index"] for r in rows] == [0, 1] and (tmp_path / "s" / "study.json").is_file()
     assert not (tmp_path / "a").exists()
+
+
+def test_replay_flies_a_study_run_again_bit_for_bit(full, study):
+    """montecarlo.replay(mission, model, seed, index) gives the run of the study's row:
+    the same status, events and errors to the last bit (the study's threads and the
+    replay's single flight draw the same plant)."""
+    from slungload.study.montecarlo import replay
+
+    rows, _, _ = full
+    for r in rows[:3]:
+        again = replay(study.mission, study.model, study.seed, r["index"])
+        mt = again.metrics(conditions=False)
+        assert again.status == r["status"]
+        assert len(again.events) == r["events"]
+        for key in ("max_load_error_m", "final_load_error_m"):
+            assert mt["transport"][key] == r[f"transport_{key}"], key
+        assert mt["pull"]["max_quad_error_m"] == r["pull_max_quad_error_m"]
