@@ -166,6 +166,40 @@ def summary_table(metrics: dict[str, Any]) -> Table:
         ("load left the surface", _fmt(metrics.get("load_left_surface"))),
         ("transport: max rotor speed", _fmt(tr["max_rotor_speed_rad_s"], " rad/s")),
     ]
+    pk = metrics.get("pickup")
+    if pk:
+        lift = pk["liftoff_t_s"]
+        rows += [
+            ("pick-up: slack->taut jerks", str(pk["jerks"])),
+            (
+                "pick-up: load lifted off for good at",
+                "-" if lift is None else f"{lift:.4g} s, after {pk['hops_before_liftoff']} hops",
+            ),
+        ]
+    if "settling_time_s" in tr:
+        ts_ = tr["settling_time_s"]
+        tol = f"{1e3 * tr['settle_tolerance_m']:.3g} mm"
+        rows.append(
+            (
+                f"target: load settled within {tol}",
+                "not within the flight"
+                if ts_ is None
+                else "at arrival"
+                if ts_ == 0.0
+                else f"{ts_:.3g} s after arrival",
+            )
+        )
+    st = metrics.get("steady")
+    if st and st.get("quad_position_amplitude_m") is not None:
+        a, b = st["window_s"]
+        rows.append(
+            (
+                f"after the transients (t = {a:.4g}..{b:.4g} s)",
+                f"quadrotor ±{_fmt(st['quad_position_amplitude_m'], ' mm', 1e3, 2)}, tilt"
+                f" ±{_fmt(st['tilt_amplitude_deg'], ' deg', 1.0, 2)}, rotors"
+                f" ±{_fmt(st['rotor_speed_amplitude_rad_s'], ' rad/s', 1.0, 2)}",
+            )
+        )
     for key in ("eq28", "eq41_pull", "eq41_transport", "eq51"):
         if key in c:
             rows.append(
@@ -286,6 +320,8 @@ def run(
         with contextlib.suppress(OSError):  # only if nothing else is in it
             (d / "figures").rmdir()
     out.print(summary_table(metrics))
+    for w in metrics.get("warnings", []):
+        err.print(f"warning: {w}", highlight=False, markup=False, soft_wrap=True)
     out.print(
         f"wrote {d}/ (metrics.json, timeseries.csv, mission.toml"
         f"{'' if no_figures else ', figures/'})",

@@ -53,6 +53,128 @@ def time_at_limit(t: np.ndarray, w: np.ndarray, w_max: float, w_min: float) -> f
     return float(longest)
 
 
+#: after the transients: the second half of a hold at the target of at least this (s)...
+STEADY_MIN_HOLD_S = 4.0
+#: ... else the flight's last this many seconds (the 11th-order path has all but stopped)
+STEADY_TAIL_S = 2.0
+#: a flight that ends ok still oscillates when, after the transients, the quadrotor moves
+#: more than this (m) about its mean, its tilt swings more than this (deg), or a rotor's
+#: speed swings more than this (rad/s) about its mean
+OSCILLATION_LIMITS = {"position_m": 1e-3, "tilt_deg": 0.5, "rotor_rad_s": 2.0}
+#: the load has settled at the target once its error stays within this (m)
+SETTLE_TOLERANCE_M = 0.01
+
+
+def steady_window(t: np.ndarray, t_arrive: float | None, hold: float) -> tuple[float, float]:
+    """The time window (s) "after the transients" of a flight sampled at ``t``: the
+    second half of the hold at the target if the flight held ``hold >=``
+    :data:`STEADY_MIN_HOLD_S` after arriving at ``t_arrive``, else its last
+    :data:`STEADY_TAIL_S`."""
+    t_end = float(t[-1])
+    if t_arrive is not None and hold >= STEADY_MIN_HOLD_S and t_end >= t_arrive + hold - 1e-9:
+        return t_arrive + 0.5 * hold, t_end
+    return max(float(t[0]), t_end - STEADY_TAIL_S), t_end
+
+
+def residual_oscillation(
+    t: np.ndarray, r: np.ndarray, tilt: np.ndarray, w: np.ndarray, window: tuple[float, float]
+) -> dict[str, Any]:
+    """How much the vehicle still moves over ``window`` (s), each signal less its
+    quadratic fit there: the largest distance (m) of the positions ``r`` (N, 3;
+    relative to the reference, NaN where there is none), the tilt's half range (deg;
+    ``tilt`` in rad), and the largest half range of one rotor's speed (rad/s; ``w``
+    (N, 4)), and whether any exceeds :data:`OSCILLATION_LIMITS`."""
+    sel = (t >= window[0] - 1e-12) & (t <= window[1] + 1e-12) & np.all(np.isfinite(r), axis=1)
+    if sel.sum() < 2:
+        return {"window_s": list(window), "quad_position_amplitude_m": None,
+                "tilt_amplitude_deg": None, "rotor_speed_amplitude_rad_s": None,
+                "oscillating": None}  # fmt: skip
+    ts_ = t[sel]
+    # each signal less its quadratic fit over the window: a slow convergence (the load
+    # still closing the last millimetres) is no oscillation; a swing of 1 Hz or faster
+    # over the window's 2 s or more is left whole
+    s_ = (ts_ - ts_[0]) / max(ts_[-1] - ts_[0], 1e-12)
+    basis = np.column_stack([np.ones_like(s_), s_, s_ * s_])
+
+    def detrend(y: np.ndarray) -> np.ndarray:
+        coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+        return y - basis @ coef
+
+    pos = float(np.max(np.linalg.norm(detrend(r[sel]), axis=1)))
+    tl = detrend(np.degrees(tilt[sel]))
+    tilt_amp = float(0.5 * (tl.max() - tl.min()))
+    ws = detrend(w[sel])
+    rotor = float(np.max(0.5 * (ws.max(axis=0) - ws.min(axis=0))))
+    lim = OSCILLATION_LIMITS
+    osc = pos > lim["position_m"] or tilt_amp > lim["tilt_deg"] or rotor > lim["rotor_rad_s"]
+    return {
+        "window_s": [float(window[0]), float(window[1])],
+        "quad_position_amplitude_m": pos,
+        "tilt_amplitude_deg": tilt_amp,
+        "rotor_speed_amplitude_rad_s": rotor,
+        "oscillating": bool(osc),
+    }
+
+
+def settling_time(
+    t: np.ndarray, err: np.ndarray, t_arrive: float | None, tol: float = SETTLE_TOLERANCE_M
+) -> float | None:
+    """Time (s) after ``t_arrive`` (the path's end) from which the load error ``err`` (m)
+    stays within ``tol`` to the end of the flight: 0 if it already is at arrival, None if
+    the flight ends before arriving or outside the band."""
+    if t_arrive is None or t[-1] < t_arrive - 1e-9:
+        return None
+    after = t >= t_arrive - 1e-9
+    e = err[after]
+    ta = t[after]
+    if not e.size or not np.isfinite(e[-1]) or e[-1] > tol:
+        return None
+    out = np.nonzero(~(e <= tol))[0]  # NaN counts as outside
+    if not out.size:
+        return 0.0
+    return float(ta[out[-1] + 1] - t_arrive)
+
+
+def pickup(t: np.ndarray, on_ground: np.ndarray) -> dict[str, Any]:
+    """The pick-up from the load's contact flag over time (the log has a row just before
+    and just after each event): ``liftoff_t_s``, when the load left the surface for the
+    last time (None if it never left, or is on it at the end), and ``hops_before_liftoff``,
+    how often it left and came back down before that."""
+    g = np.asarray(on_ground) != 0
+    leaves = np.nonzero(g[:-1] & ~g[1:])[0] + 1
+    if not leaves.size or g[-1]:
+        return {"liftoff_t_s": None, "hops_before_liftoff": int(leaves.size)}
+    return {"liftoff_t_s": float(t[leaves[-1]]), "hops_before_liftoff": int(leaves.size - 1)}
+
+
+def flight_warnings(mt: Mapping[str, Any]) -> list[str]:
+    """What a flight that ends ``ok`` still gets wrong, in words: it keeps oscillating
+    after the transients, a rotor command sat at a limit, the load hopped before it left
+    the surface."""
+    if short_status(mt) != "ok":
+        return []
+    out = []
+    st = mt.get("steady") or {}
+    if st.get("oscillating"):
+        a, b = st["window_s"]
+        out.append(
+            f"the flight ends ok but still oscillates over t = {a:.1f}..{b:.1f} s: the"
+            f" quadrotor moves {1e3 * st['quad_position_amplitude_m']:.2g} mm about its mean,"
+            f" its tilt swings ±{st['tilt_amplitude_deg']:.2g} deg, a rotor's speed"
+            f" ±{st['rotor_speed_amplitude_rad_s']:.2g} rad/s"
+        )
+    at = max(
+        mt["pull"].get("longest_time_at_rotor_limit_s") or 0.0,
+        mt["transport"].get("longest_time_at_rotor_limit_s") or 0.0,
+    )
+    if at > 0.0:
+        out.append(f"a rotor command sat at a speed limit for up to {1e3 * at:.3g} ms")
+    hops = (mt.get("pickup") or {}).get("hops_before_liftoff") or 0
+    if hops:
+        out.append(f"the load hopped {hops} times on the surface before it stayed up")
+    return out
+
+
 def reference_alpha(result: FlightResult) -> float:
     """``max |r̈_L^d + g e3|`` over the transport path (m/s²), for eq. 51."""
     path = result.transport_path
@@ -172,6 +294,18 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     out["pull"]["longest_time_at_rotor_limit_s"] = (
         time_at_limit(t[pull], w_cmd[pull], wmax, wmin) if pull.any() else 0.0
     )
+    out["pickup"] = {"jerks": len(taut_events), **pickup(t, ts["load_on_ground"])}
+    t_arrive = result.t_switch + m.transport.duration if np.isfinite(result.t_switch) else None
+    out["transport"]["settling_time_s"] = settling_time(t, el, t_arrive)
+    out["transport"]["settle_tolerance_m"] = SETTLE_TOLERANCE_M
+    # the quadrotor against where the load's reference puts it (L above), so that the
+    # path's own last motion is not taken for an oscillation
+    r_q = np.column_stack([ts[f"{a}_Q"] - ts[f"{a}_Ld"] for a in "xyz"])
+    tilt = np.arccos(np.clip(ts["R22"], -1.0, 1.0))
+    out["steady"] = residual_oscillation(
+        t, r_q, tilt, w, steady_window(t, t_arrive, m.transport.hold)
+    )
+    out["warnings"] = flight_warnings(out)
     out["max_rotor_speed_rad_s"] = _nanmax(w.ravel())
     _ = ly  # layout kept imported for readers following the column names
     return out
