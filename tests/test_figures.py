@@ -272,3 +272,23 @@ def test_existing_file_replaced_atomically(
     assert old.read_bytes() == b"old"
     assert [x.name for x in tmp_path.iterdir()] == [old.name]
     assert plt.get_fignums() == []
+
+
+def test_error_axes_read_in_mm_or_um_and_fig10_hovers_with_the_load():
+    """The design model's errors are micrometres: its error axes read µm, not "0.000125
+    cm"; OS4's read mm. Fig. 10's hover line carries the load too: for the paper's masses
+    sqrt((0.65 + 0.1) 9.81 / (4 3.13e-5)) = 242.4 rad/s (the quadrotor alone: 225.7)."""
+    import numpy as np
+
+    from slungload import default_mission
+    from slungload.analysis.figures import error_unit
+    from slungload.analysis.metrics import figure_hover_speeds
+    from slungload.simulation.mission import fly
+
+    assert error_unit(np.array([1.25e-6, -3e-7, np.nan])) == ("µm", 1e6)
+    assert error_unit(np.array([[0.0, 4e-3, 0.0]])) == ("mm", 1e3)
+    mt = fly(default_mission().with_updates({"integration.stop_time": 0.5})).metrics()
+    h = figure_hover_speeds(mt)
+    assert h[10] == pytest.approx(np.sqrt(0.75 * 9.81 / (4 * 3.13e-5)), rel=1e-12)
+    assert h[6] == pytest.approx(np.sqrt(0.65 * 9.81 / (4 * 3.13e-5)), rel=1e-12)
+    assert round(h[10], 1) == 242.4 and round(h[6], 1) == 225.7

@@ -313,7 +313,9 @@ def run(
     write_timeseries_csv(ts, d / "timeseries.csv")
     write_json(metrics, d / "metrics.json")
     if not no_figures:
-        hover = metrics["pull"]["hover_rotor_speed_rad_s"]
+        from slungload.analysis.metrics import figure_hover_speeds
+
+        hover = figure_hover_speeds(metrics)
         write_figures(ts, d / "figures", label=f"{model} model", hover_speed=hover)
     elif (d / "figures").is_dir():  # an earlier run's figures would contradict this run
         remove_figures(d / "figures")

@@ -139,6 +139,19 @@ def _shade_slack(ax: Any, s: _Series, t0: float) -> None:
 # ----------------------------------------------------------------------------------------
 
 _XYZ = ("x", "y", "z")
+#: the two time bases, stated on every time axis: the pull's figures and Fig. 9 (the
+#: whole mission) in mission time, the transport's in time since the transport began
+_MISSION_T = "mission time t (s)"
+_TRANSPORT_T = "transport time t − t$_0$ (s)"
+
+
+def _few_ticks(ax3: Any) -> None:
+    """Few ticks per axis of a 3D plot (more run into each other and the labels)."""
+    from matplotlib.ticker import MaxNLocator
+
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(3))
+        axis.labelpad = 8
 
 
 def _fig02(s: _Series, label: str, hover_speed: float | None) -> Any:
@@ -154,8 +167,9 @@ def _fig02(s: _Series, label: str, hover_speed: float | None) -> Any:
         ax.set_ylabel(f"{_XYZ[i]} (m)")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("t (s)")
+    axes[-1].set_xlabel(_MISSION_T)
     ax3 = fig.add_subplot(gs[:, 1], projection="3d")
+    _few_ticks(ax3)
     ok = np.all(np.isfinite(rd), axis=1)
     ax3.plot(rd[ok, 0], rd[ok, 1], rd[ok, 2], color="k", label="desired path")
     if np.any(ok):
@@ -183,29 +197,40 @@ def _fig03(s: _Series, label: str, hover_speed: float | None) -> Any:
         ax.set_ylabel(f"{_XYZ[i]} (m)")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("transport time t − t$_0$ (s)")
+    axes[-1].set_xlabel(_TRANSPORT_T)
     fig.suptitle(_title("Fig. 3 — desired load trajectory, transport phase", label))
     return fig
 
 
+def error_unit(err_m: np.ndarray) -> tuple[str, float]:
+    """The unit an error axis reads best in, and its factor from metres: mm when the
+    largest error is a millimetre or more, else µm (the design model's errors are
+    micrometres)."""
+    a = np.abs(np.asarray(err_m, dtype=float))
+    big = float(np.nanmax(a)) if np.any(np.isfinite(a)) else 0.0
+    return ("mm", 1e3) if big >= 1e-3 else ("µm", 1e6)
+
+
 def _error_figure(
     t: np.ndarray,
-    err_cm: np.ndarray,
+    err_m: np.ndarray,
     sym: str,
     xlabel: str,
     title: str,
     shade: Callable[[Any], None] | None = None,
 ) -> Any:
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    norm = np.sqrt(np.sum(err_cm**2, axis=1))  # NaN where any component is NaN
+    unit, k = error_unit(err_m)
+    err = k * err_m
+    norm = np.sqrt(np.sum(err**2, axis=1))  # NaN where any component is NaN
     for ax in axes:
         if shade is not None:
             shade(ax)
     for i in range(3):
-        axes[0].plot(t, err_cm[:, i], color=_AXIS_COLORS[i], label=f"$e_{{{_XYZ[i]}}}$")
-    axes[0].set_ylabel(f"{sym} error (cm)")
+        axes[0].plot(t, err[:, i], color=_AXIS_COLORS[i], label=f"$e_{{{_XYZ[i]}}}$")
+    axes[0].set_ylabel(f"{sym} error ({unit})")
     axes[1].plot(t, norm, color="k", label=r"$\|e\|$")
-    axes[1].set_ylabel("error norm (cm)")
+    axes[1].set_ylabel(f"error norm ({unit})")
     axes[1].set_xlabel(xlabel)
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -220,9 +245,9 @@ def _fig04(s: _Series, label: str, hover_speed: float | None) -> Any:
     _require(m, err)
     return _error_figure(
         s.t[m],
-        100.0 * err,
+        err,
         "quadrotor position",
-        "t (s)",
+        _MISSION_T,
         _title("Fig. 4 — quadrotor tracking error $r_Q - r_Q^d$, pull phase", label),
     )
 
@@ -234,6 +259,7 @@ def _fig05(s: _Series, label: str, hover_speed: float | None) -> Any:
     _require(m, r)
     fig = plt.figure(figsize=(7.5, 6.5))
     ax = fig.add_subplot(projection="3d")
+    _few_ticks(ax)
     ok = np.all(np.isfinite(r), axis=1)
     okd = np.all(np.isfinite(rd), axis=1)
     if np.any(okd):
@@ -288,7 +314,7 @@ def _fig06(s: _Series, label: str, hover_speed: float | None) -> Any:
     return _rotor_figure(
         s.t[m],
         w,
-        "t (s)",
+        _MISSION_T,
         _title("Fig. 6 — rotor speeds, pull phase", label),
         hover_speed,
     )
@@ -301,9 +327,9 @@ def _fig07(s: _Series, label: str, hover_speed: float | None) -> Any:
     t0 = s.t_transport_start
     return _error_figure(
         s.t[m] - t0,
-        100.0 * err,
+        err,
         "load position",
-        "transport time t − t$_0$ (s)",
+        _TRANSPORT_T,
         _title("Fig. 7 — load tracking error $r_L - r_L^d$, transport phase", label),
         shade=lambda ax: _shade_slack(ax, s, t0),
     )
@@ -317,7 +343,7 @@ def _fig08(s: _Series, label: str, hover_speed: float | None) -> Any:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     _shade_slack(ax, s, t0)
     ax.plot(s.t[m] - t0, psi, color="tab:purple", label=r"$\Psi_L$")
-    ax.set_xlabel("transport time t − t$_0$ (s)")
+    ax.set_xlabel(_TRANSPORT_T)
     ax.set_ylabel(r"$\Psi_L$ (–)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
@@ -333,7 +359,7 @@ def _fig09(s: _Series, label: str, hover_speed: float | None) -> Any:
     ax.plot(s.t, psi, color="tab:brown", label=r"$\Psi_R$")
     if s.t_transport_start is not None and np.any(s.pull):
         ax.axvline(s.t_transport_start, color="k", ls="--", lw=1.0, label="pull → transport switch")
-    ax.set_xlabel("t (s)")
+    ax.set_xlabel(_MISSION_T)
     ax.set_ylabel(r"$\Psi_R$ (–)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
@@ -349,7 +375,7 @@ def _fig10(s: _Series, label: str, hover_speed: float | None) -> Any:
     return _rotor_figure(
         s.t[m] - t0,
         w,
-        "transport time t − t$_0$ (s)",
+        _TRANSPORT_T,
         _title("Fig. 10 — rotor speeds, transport phase", label),
         hover_speed,
         shade=lambda ax: _shade_slack(ax, s, t0),
@@ -380,7 +406,7 @@ def write_figures(
     ts: Mapping[str, Any],
     outdir: str | os.PathLike[str],
     label: str = "",
-    hover_speed: float | None = None,
+    hover_speed: float | Mapping[int, float] | None = None,
 ) -> list[Path]:
     """Write the paper's Figures 2-10 as PNG files into ``outdir``.
 
@@ -394,7 +420,9 @@ def write_figures(
     label:
         Optional text appended to every figure title, e.g. a run name.
     hover_speed:
-        Rotor hover speed in rad/s; drawn as a dashed line in Figures 6 and 10.
+        Rotor hover speed in rad/s, drawn as a dashed line in Figures 6 and 10: one
+        value for both, or ``{6: ..., 10: ...}`` (the quadrotor alone in the pull, with
+        the load hanging in the transport).
 
     Returns
     -------
@@ -409,7 +437,8 @@ def write_figures(
     for num, builder in _BUILDERS.items():
         before = set(plt.get_fignums())
         try:
-            fig = builder(s, label, hover_speed)
+            hs = hover_speed.get(num) if isinstance(hover_speed, Mapping) else hover_speed
+            fig = builder(s, label, hs)
         except BaseException as exc:
             for num_open in set(plt.get_fignums()) - before:  # don't leak half-built figures
                 plt.close(num_open)

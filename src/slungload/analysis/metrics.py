@@ -147,6 +147,15 @@ def pickup(t: np.ndarray, on_ground: np.ndarray) -> dict[str, Any]:
     return {"liftoff_t_s": float(t[leaves[-1]]), "hops_before_liftoff": int(leaves.size - 1)}
 
 
+def figure_hover_speeds(mt: Mapping[str, Any]) -> dict[int, float]:
+    """The hover lines of Figs. 6 and 10 (rad/s): the quadrotor alone in the pull, with
+    the load hanging in the transport."""
+    return {
+        6: mt["pull"]["hover_rotor_speed_rad_s"],
+        10: mt["transport"]["hover_rotor_speed_rad_s"],
+    }
+
+
 def flight_warnings(mt: Mapping[str, Any]) -> list[str]:
     """What a flight that ends ``ok`` still gets wrong, in words: it keeps oscillating
     after the transients, a rotor command sat at a limit, the load hopped before it left
@@ -285,6 +294,13 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w_cmd[tr], wmax, wmin)
             if tr.any()
             else 0.0,
+            "hover_rotor_speed_rad_s": float(
+                np.sqrt(
+                    (m.quadrotor.mass + m.load.mass)
+                    * m.environment.gravity
+                    / (4 * m.quadrotor.thrust_coefficient)
+                )
+            ),
             "arrived_on_time": bool(
                 tr.any() and t[-1] >= result.t_switch + m.transport.duration - 1e-9
             ),

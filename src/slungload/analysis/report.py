@@ -510,6 +510,7 @@ def _fly_one(
         write_json,
         write_timeseries_csv,
     )
+    from slungload.analysis.metrics import figure_hover_speeds
     from slungload.config import mission_to_toml
     from slungload.simulation.mission import fly
 
@@ -534,7 +535,7 @@ def _fly_one(
             ts,
             d / "figures",
             label=f"{spec.model}, {spec.gain_set}",
-            hover_speed=metrics["pull"]["hover_rotor_speed_rad_s"],
+            hover_speed=figure_hover_speeds(metrics),
         )
         if write_csv:
             csv_path = write_timeseries_csv(ts, d / "timeseries.csv")
