@@ -538,3 +538,27 @@ def test_with_updates_takes_numpy_numbers_and_arrays() -> None:
     assert m.load.position == (-0.5, -0.2, 0.0)
     with pytest.raises(MissionError, match="integration.substeps"):
         default_mission().with_updates({"integration.substeps": np.float64(2.5)})
+
+
+def test_plausibility_warnings_name_the_field_and_do_not_stop_the_run(tmp_path):
+    """A 100 kg load, a 100 m cable, a 0.5 s transport validate (a study may want them)
+    but each gets a one-line warning naming its field; the paper's mission gets none."""
+    from typer.testing import CliRunner
+
+    from slungload.cli import app
+    from slungload.config import plausibility_warnings
+
+    assert plausibility_warnings(default_mission()) == []
+    odd = default_mission().with_updates(
+        {"load.mass": 100.0, "cable.length": 100.0, "transport.duration": 0.5}
+    )
+    got = plausibility_warnings(odd)
+    assert [w.split(":")[0] for w in got] == ["load.mass", "cable.length", "transport.duration"]
+    assert "14.5 N" in got[0]  # 4 c_T w_max^2: what the rotors give at full speed
+    f = _write(tmp_path, "[load]\nmass = 100.0\n[integration]\nstop_time = 0.05\n")
+    r = CliRunner().invoke(
+        app, ["run", "--model", "design", "--mission", str(f), "--out", str(tmp_path / "r"),
+              "--no-figures", "--quiet"],
+    )  # fmt: skip
+    assert "warning: load.mass: 100.0 kg" in r.stderr
+    assert (tmp_path / "r" / "metrics.json").is_file()  # it flew all the same

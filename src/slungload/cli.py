@@ -102,6 +102,10 @@ def _load(mission_file: Path | None, model: str | None = None) -> tuple[Mission,
     model = resolve_model(model, m)
     if msg := flight_error(m, model, start=False):  # (the start: read_mission)
         _fail(f"--mission: {mission_file}: {msg}")
+    from slungload.config import plausibility_warnings
+
+    for w in plausibility_warnings(m):
+        err.print(f"warning: {w}", highlight=False, markup=False, soft_wrap=True)
     return m, model
 
 

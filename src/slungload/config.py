@@ -1254,6 +1254,36 @@ def _format_validation_error(exc: ValidationError, source: str) -> str:
 # ------------------------------------------------------------------------------ I/O
 
 
+def plausibility_warnings(m: Mission) -> list[str]:
+    """Inputs that validate but that a quadrotor of this size can hardly carry or fly,
+    each a line naming the field (warnings, not errors: a study may want them)."""
+    q = m.quadrotor
+    g = m.environment.gravity
+    thrust_max = 4.0 * q.thrust_coefficient * q.rotor_speed_max**2  # eq. 1, N
+    weight = (q.mass + m.load.mass) * g
+    out = []
+    if weight > 0.8 * thrust_max:
+        out.append(
+            f"load.mass: {_fmt_num(m.load.mass)} kg with the quadrotor's {_fmt_num(q.mass)} kg"
+            f" weighs {weight:.3g} N, over 80 % of the rotors' {thrust_max:.3g} N at full"
+            " speed: little or nothing is left to control with"
+        )
+    L = m.cable.length
+    if not 0.2 <= L <= 10.0:
+        out.append(
+            f"cable.length: {_fmt_num(L)} m is far from the paper's 1 m (0.2 .. 10 m is"
+            " plausible for a vehicle of this size)"
+        )
+    far = math.dist(m.transport.target, m.load.position)
+    if far / m.transport.duration > 3.0:
+        out.append(
+            f"transport.duration: {_fmt_num(m.transport.duration)} s for {far:.3g} m is an"
+            f" average of {far / m.transport.duration:.3g} m/s, twice that at the path's"
+            " peak: fast for a slung load (the paper: 0.19 m/s)"
+        )
+    return out
+
+
 def default_mission(model: str | None = None) -> Mission:
     """The paper's mission (Section 5, Tables 1 and 2).
 
