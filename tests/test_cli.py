@@ -749,3 +749,15 @@ def test_replay_errors_and_an_explicit_model_wins(tmp_path):
     bad.write_text('[flight]\nmodel = "moon"\n', encoding="utf-8")
     r = invoke("run", "--mission", str(bad), "--quiet")
     assert r.exit_code == 2 and "flight.model" in r.output
+
+
+def test_a_run_removes_an_earlier_runs_animation(tmp_path):
+    """An earlier run's flight.mp4 / flight.html in --out would show another flight: a
+    run that does not animate removes them (and leaves the user's other files)."""
+    for name in ("flight.mp4", "flight.html", "flight.gif", "notes.txt"):
+        (tmp_path / name).write_bytes(b"old")
+    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(("flight", "notes"))) == [
+        "notes.txt"
+    ]

@@ -325,6 +325,17 @@ def run(
         remove_figures(d / "figures")
         with contextlib.suppress(OSError):  # only if nothing else is in it
             (d / "figures").rmdir()
+    from slungload.analysis.animation import RUN_DIR_ANIMATIONS
+
+    keep = set()
+    if animation_plan is not None:  # what this run's animation writes
+        keep = {animation_plan.out.resolve()}
+        if animation_plan.html:
+            keep.add(animation_plan.html_out.resolve())
+    for name in RUN_DIR_ANIMATIONS:  # an earlier run's would show another flight
+        p = d / name
+        if p.resolve() not in keep and p.is_file():
+            p.unlink()
     out.print(summary_table(metrics))
     for w in metrics.get("warnings", []):
         err.print(f"warning: {w}", highlight=False, markup=False, soft_wrap=True)

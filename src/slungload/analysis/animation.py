@@ -419,6 +419,11 @@ def parse_size(text: str | tuple[int, int]) -> tuple[int, int]:
     return w, h
 
 
+#: what `slungload animate` writes into a run directory by default: a run that does not
+#: write them again removes an earlier run's (they would show another flight)
+RUN_DIR_ANIMATIONS = ("flight.mp4", "flight.gif", "flight.html")
+
+
 def plan_animation(
     run_dir: str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
