@@ -380,6 +380,7 @@ def test_without_ffmpeg_the_default_falls_back_to_gif(run_dir, monkeypatch):
 # ------------------------------------------------------------------------ run --animate
 
 
+@pytest.mark.slow
 def test_run_animate_flies_then_animates(mission_file, tmp_path):
     out = tmp_path / "run"
     r = invoke(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from slungload import default_mission, fly
 from slungload.simulation.batch import fly_batch
@@ -120,6 +121,7 @@ class NaNAfter:
         return Command(thrust=U, torque=[0.0, 0.0, 0.0]) if U == U else {"thrust": U}
 
 
+@pytest.mark.slow
 def test_a_failing_controller_names_its_flight_in_the_batch():
     import pytest
 

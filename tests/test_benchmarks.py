@@ -31,6 +31,7 @@ def test_bench_gym_runs():
     assert "PickUpTransportEnv" in out and "vector env, 4 envs, 2 thread(s)" in out
 
 
+@pytest.mark.slow
 def test_bench_all_runs_without_the_slow_parts(tmp_path):
     js = tmp_path / "r.json"
     out = _run(
@@ -60,6 +61,7 @@ def _can_profile() -> bool:
     return setting("perf_event_paranoid", 3) <= 2 and setting("yama/ptrace_scope", 0) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not _can_profile(), reason="needs perf and gdb, and the right to use them")
 def test_profile_kernel_names_the_compiled_functions():
     out = _run("profile_kernel.py", "--model", "design", "--horizon", "0.2", "--seconds", "1")
@@ -75,6 +77,7 @@ def test_profile_kernel_names_the_compiled_functions():
     assert sum(shares.values()) <= 100.5
 
 
+@pytest.mark.slow
 def test_compile_cost_prints_the_generated_codes_cost():
     out = _run("compile_cost.py", "--skip-mission", "--sizes", "20", "--split", "1", "2")
     rows = [line.split() for line in out.splitlines() if line.strip().endswith("ns")]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -141,6 +142,7 @@ def test_tension_and_normal_force_match_a_direct_newton_solve(
     np.testing.assert_allclose(aL, aL2, atol=1e-9 * scale / mL)
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None)
 @given(qv=vec, om=vec, w=st.lists(st.floats(50, 340), min_size=4, max_size=4))
 def test_design_model_obeys_corrected_eq6_and_tension(qv, om, w):

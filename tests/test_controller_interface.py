@@ -76,6 +76,7 @@ def test_the_baseline_tracks_a_reference_it_starts_on(short):
     assert np.linalg.norm(r.log[-1, kn.L_X + ly.RL : kn.L_X + ly.RL + 3] - [0.8, -0.6, 2.0]) < 1e-3
 
 
+@pytest.mark.slow
 def test_the_baseline_flies_the_papers_mission_from_the_mission_file(short):
     m = short.with_updates({"controller.name": "sreenath-lee-kumar"})
     r = fly(m)

@@ -149,6 +149,7 @@ def test_plant_load_position_is_an_initial_error_the_controller_does_not_know():
     np.testing.assert_allclose(r.pull_path(m.pull.duration).ravel(), [0.0, 0.0, m.cable.length])
 
 
+@pytest.mark.slow
 def test_fast_path_matches_the_reference_with_gusts_drag_and_a_fault():
     # (no load drag here: a load blown about on the frictionless surface makes a pick-up
     # with grazing taut/slack contacts, whose count is a matter of round-off)

@@ -49,6 +49,7 @@ def test_integral_action_on_the_shipped_set_brings_the_final_error_under_a_centi
     assert mt["transport"]["longest_time_at_rotor_limit_s"] <= 0.05
 
 
+@pytest.mark.slow
 def test_robust_set_survives_more_unseen_plants_and_meets_the_papers_bounds():
     """os4-robust was tuned on runs of the studies seeded 0, 1 and 2; on runs 0..19 of the
     study seeded 2026, which it never saw, it ends ok in 18 (os4-tuned-integral: 4) and
@@ -88,6 +89,7 @@ def test_an_unknown_gain_set_is_named_without_the_command_lines_wording():
     assert all(name in msg for name in gain_set_names())
 
 
+@pytest.mark.slow
 def test_the_motor_aware_set_flies_the_papers_mission_on_the_physical_os4():
     """The default on OS4 (os4-motor-aware, the motor-aware controller, the momentum
     inflow): issue 16's bounds on the nominal mission, pull <= 10 mm, transport <= 30 mm,

@@ -135,6 +135,7 @@ def _match(got, expect) -> float:
     return worst
 
 
+@pytest.mark.slow
 def test_design_slack_hover_poles_match_the_analytic_cascade(design_slack):
     m = default_mission()
     expect = _cascade_poles(m)
@@ -169,6 +170,7 @@ def invoke(*args: str):
     return CliRunner().invoke(app, list(args))
 
 
+@pytest.mark.slow
 def test_cli_design_writes_json(tmp_path):
     out = tmp_path / "margins.json"
     r = invoke("margins", "--model", "design", "--json", str(out))
@@ -227,6 +229,7 @@ def test_os4_linear_growth_rate_matches_a_nonlinear_flight():
     assert math.log(b / a) / 4.0 == pytest.approx(rate, rel=0.1)
 
 
+@pytest.mark.slow
 def test_sensor_delay_takes_its_length_off_every_delay_margin(design_slack):
     """z^-n on the controller's outputs: a 5 ms sensor delay (5 periods) lowers each
     loop's delay margin by 5 ms (same crossover, phase lower by ω_c · 5 ms)."""

@@ -71,6 +71,7 @@ def test_other_table_reading_flies_too_and_is_recorded(paper_mission):
     assert m["transport"]["final_load_error_m"] < 0.01
 
 
+@pytest.mark.slow
 def test_fast_and_reference_integrators_agree_over_the_whole_mission(paper_flight, paper_mission):
     ref = fly_reference(paper_mission)
     assert ref.ok

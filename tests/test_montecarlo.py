@@ -184,6 +184,7 @@ def test_summary_counts_and_interval(full, study):
     assert not rows[s["worst_runs"][0]]["success"]
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_rows(full, study, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     rows, _, _ = full

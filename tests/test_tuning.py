@@ -62,6 +62,7 @@ def tuned(short_mission, poor_start):
     return result, calls
 
 
+@pytest.mark.slow
 def test_tuning_improves_the_pull_objective_by_at_least_2x(tuned, poor_start):
     result, _ = tuned
     assert result.start_value > 0
@@ -113,6 +114,7 @@ def test_best_metrics_equal_a_fresh_flight(tuned, short_mission):
     assert objective(fresh, "pull", short_mission) == result.value
 
 
+@pytest.mark.slow
 def test_same_seed_same_result(tuned, short_mission, poor_start):
     result, _ = tuned
     again = tune(
@@ -236,6 +238,7 @@ def test_robust_objective_is_the_mean_over_the_studys_plants(short_mission, robu
     assert sum(summary["statuses"].values()) == ROBUST
 
 
+@pytest.mark.slow
 def test_robust_tuning_reports_what_it_flew(short_mission, poor_start, robust_samples):
     from slungload.tuning import gain_file_header, robust_objective
 
@@ -494,6 +497,7 @@ def test_tune_says_when_the_tuned_gains_still_do_not_fly(tmp_path):
     assert r.exit_code == 0 and "warning" not in r.stderr, r.output
 
 
+@pytest.mark.slow
 def test_margin_constraints_enter_the_objective_as_their_shortfall():
     """tune(margins=...): each evaluation pays MARGIN_WEIGHT times the relative shortfall
     of the stage's loop under the bounds (slungload margins at the slack hover for the
