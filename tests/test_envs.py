@@ -247,7 +247,10 @@ def test_import_without_gymnasium_names_the_extra() -> None:
         "    print(e)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert 'pip install ".[gym]" in the slungload source directory' in out.stdout
+    from slungload._checks import editable_install
+
+    flag = "-e " if editable_install() else ""  # the test venv's install is editable
+    assert f'pip install {flag}".[gym]" in the slungload source directory' in out.stdout
 
 
 def _reference_step(f, u: np.ndarray, env: PickUpTransportEnv, failed: str) -> str:

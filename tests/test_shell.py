@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import sys
 import time
 from pathlib import Path
 
+import pytest
 from rich.console import Console
 
 from slungload import _numba_cache as nc
@@ -72,9 +72,8 @@ def test_prune_keeps_what_was_used_recently_up_to_a_count(tmp_path):
 
 def test_kernels_cached_and_the_first_run_notice(tmp_path, monkeypatch):
     assert not nc.kernels_cached(tmp_path)
-    # the index of the flight loop, for this checkout's sources and this Python
-    src = os.path.join(os.path.dirname(os.path.abspath(nc.__file__)), "simulation")
-    sub = tmp_path / f"simulation_{hashlib.sha1(src.encode()).hexdigest()}"
+    # the index of the flight loop, for this source (wherever installed) and this Python
+    sub = tmp_path / "slungload_simulation"
     sub.mkdir()
     py = f"py{sys.version_info.major}{sys.version_info.minor}"
     (sub / "kernel.fly_loop-1.py27.nbi").write_bytes(b"")  # another Python's
@@ -91,6 +90,35 @@ def test_kernels_cached_and_the_first_run_notice(tmp_path, monkeypatch):
     assert "not writable" in nc.first_run_notice()
     monkeypatch.setattr(nc, "CACHE_DIR", tmp_path)
     assert nc.first_run_notice() is None
+
+
+@pytest.mark.slow
+def test_a_copy_of_the_package_elsewhere_uses_the_same_compile_cache(tmp_path):
+    """The cache is keyed by the package's source, not by where it is installed: the
+    same files imported from another directory (a regular install beside an editable
+    one) load the compiled flight loop instead of compiling it again."""
+    import shutil
+    import subprocess
+
+    pkg = Path(nc.__file__).resolve().parent
+    shutil.copytree(pkg, tmp_path / "slungload", ignore=shutil.ignore_patterns("__pycache__"))
+    code = (
+        "import slungload, sys\n"
+        "from slungload import default_mission, fly\n"
+        "from slungload.simulation import kernel as kn\n"
+        "fly(default_mission().with_updates({'integration.stop_time': 0.05}))\n"
+        "print(slungload.__file__, sum(kn.fly_loop.stats.cache_misses.values()),"
+        " sum(kn.fly_loop.stats.cache_hits.values()))\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(nc.CACHE_DIR.parent)}
+    here = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert here.returncode == 0, here.stderr  # (compiles it if this session has not)
+    env["PYTHONPATH"] = str(tmp_path)
+    there = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert there.returncode == 0, there.stderr
+    path, misses, hits = there.stdout.split()
+    assert Path(path).resolve() == (tmp_path / "slungload" / "__init__.py").resolve()
+    assert (int(misses), int(hits) > 0) == (0, True)
 
 
 def test_the_cache_in_use_is_marked_at_import():

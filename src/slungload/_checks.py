@@ -22,5 +22,28 @@ def is_real(value: Any) -> bool:
 
 def install_hint(extra: str) -> str:
     """How to install the optional extra ``extra`` (slungload is installed from its
-    source directory, not from a package index)."""
-    return f'pip install ".[{extra}]" in the slungload source directory (this environment\'s pip)'
+    source directory, not from a package index): with ``-e`` if this install is
+    editable, so that adding an extra keeps it so (a regular install in its place moves
+    the sources, and the compile cache, keyed by them, starts again)."""
+    flag = "-e " if editable_install() else ""
+    return (
+        f'pip install {flag}".[{extra}]" in the slungload source directory (this'
+        " environment's pip)"
+    )
+
+
+def editable_install() -> bool:
+    """Whether slungload is installed in editable mode (``pip install -e``)."""
+    import json
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        text = distribution("slungload").read_text("direct_url.json")
+    except PackageNotFoundError:
+        return False
+    if not text:
+        return False
+    try:
+        return bool(json.loads(text).get("dir_info", {}).get("editable", False))
+    except (ValueError, AttributeError):
+        return False

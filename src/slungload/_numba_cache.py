@@ -55,14 +55,52 @@ def configure() -> Path:
     else:
         xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         root = Path(xdg) / "slungload" / "numba"
-    target = root / f"slungload-{source_hash(pkg)}"
+    digest = source_hash(pkg)
+    target = root / f"slungload-{digest}"
     numba.config.CACHE_DIR = str(target)
+    _use_package_locator(pkg, digest)
     try:
         target.mkdir(parents=True, exist_ok=True)
         (target / MARKER).touch()  # in use now (see prune_stale)
     except OSError:  # a read-only or shared cache: numba copes, and so do we
         pass
     return target
+
+
+def _use_package_locator(pkg: Path, digest: str) -> None:
+    """Make numba find this package's cached functions by where they sit in the package
+    and by its source hash, not by the absolute path and time of each file (numba's own
+    locators): an editable install and a regular one of the same source, or a second
+    checkout, then share one cache instead of compiling everything again (243 s)."""
+    from numba.core import caching
+
+    class PackageCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            rel = Path(py_file).resolve().parent.relative_to(pkg)
+            sub = "_".join(("slungload", *rel.parts))
+            self._cache_path = os.path.join(numba.config.CACHE_DIR, sub)
+
+        def get_cache_path(self):
+            return self._cache_path
+
+        def get_source_stamp(self):
+            return ("slungload", digest)  # the directory is already this source's
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            try:
+                Path(py_file).resolve().relative_to(pkg)
+            except (ValueError, OSError):
+                return None  # not this package's: numba's own locators
+            if not numba.config.CACHE_DIR:
+                return None
+            return super().from_function(py_func, py_file)
+
+    classes = caching.CacheImpl._locator_classes
+    classes[:] = [c for c in classes if c.__name__ != "PackageCacheLocator"]
+    classes.insert(0, PackageCacheLocator)
 
 
 #: the file that marks a directory as one of these caches; its time is the last use
@@ -114,14 +152,13 @@ def prune_stale(
 
 
 def kernels_cached(cache_dir: Path | None = None) -> bool:
-    """True if the compiled flight loop of this source, for this Python and this
-    checkout, is in the cache, so a flight starts in about a second; False before the
-    first flight compiles it (a minute)."""
+    """True if the compiled flight loop of this source, for this Python, is in the
+    cache, so a flight starts in about a second; False before the first flight compiles
+    it (a minute)."""
     d = CACHE_DIR if cache_dir is None else cache_dir
-    # numba's layout: one subdirectory per source directory, named after it and a hash
-    # of its absolute path as imported, files ``<module>.<function>-<line>.py<XY>.nbi``
-    src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "simulation")
-    sub = f"{os.path.basename(src)}_{hashlib.sha1(src.encode()).hexdigest()}"
+    # the package locator's layout: one subdirectory per package directory
+    # (``slungload_simulation``), files ``<module>.<function>-<line>.py<XY>.nbi``
+    sub = "slungload_simulation"
     py = f"py{sys.version_info.major}{sys.version_info.minor}"
     return any((d / sub).glob(f"kernel.fly_loop-*.{py}.nbi"))
 
