@@ -292,3 +292,9 @@ def test_error_axes_read_in_mm_or_um_and_fig10_hovers_with_the_load():
     assert h[10] == pytest.approx(np.sqrt(0.75 * 9.81 / (4 * 3.13e-5)), rel=1e-12)
     assert h[6] == pytest.approx(np.sqrt(0.65 * 9.81 / (4 * 3.13e-5)), rel=1e-12)
     assert round(h[10], 1) == 242.4 and round(h[6], 1) == 225.7
+
+
+def test_progress_is_reported_after_every_figure(tmp_path):
+    calls = []
+    paths = write_figures(make_mission(), tmp_path, progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(k, 9) for k in range(1, 10)] and len(paths) == 9

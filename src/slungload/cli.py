@@ -320,7 +320,18 @@ def run(
         from slungload.analysis.metrics import figure_hover_speeds
 
         hover = figure_hover_speeds(metrics)
-        write_figures(ts, d / "figures", label=f"{model} model", hover_speed=hover)
+        with progress_bar(
+            err, "figures", 9, quiet=quiet, count=True, detail="{task.fields[name]}", name="Fig. 2"
+        ) as update:  # fmt: skip
+            step = None
+            if update is not None:
+
+                def step(done: int, total: int) -> None:
+                    update(done, total=total, name=f"Fig. {done + 2}" if done < total else "")
+
+            write_figures(
+                ts, d / "figures", label=f"{model} model", hover_speed=hover, progress=step
+            )
     elif (d / "figures").is_dir():  # an earlier run's figures would contradict this run
         remove_figures(d / "figures")
         with contextlib.suppress(OSError):  # only if nothing else is in it

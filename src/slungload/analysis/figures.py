@@ -407,6 +407,7 @@ def write_figures(
     outdir: str | os.PathLike[str],
     label: str = "",
     hover_speed: float | Mapping[int, float] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[Path]:
     """Write the paper's Figures 2-10 as PNG files into ``outdir``.
 
@@ -423,6 +424,8 @@ def write_figures(
         Rotor hover speed in rad/s, drawn as a dashed line in Figures 6 and 10: one
         value for both, or ``{6: ..., 10: ...}`` (the quadrotor alone in the pull, with
         the load hanging in the transport).
+    progress:
+        Called as ``progress(done, total)`` after each figure (skipped ones too).
 
     Returns
     -------
@@ -434,7 +437,9 @@ def write_figures(
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    for num, builder in _BUILDERS.items():
+    for k, (num, builder) in enumerate(_BUILDERS.items(), start=1):
+        if progress is not None and k > 1:
+            progress(k - 1, len(_BUILDERS))
         before = set(plt.get_fignums())
         try:
             hs = hover_speed.get(num) if isinstance(hover_speed, Mapping) else hover_speed
@@ -451,6 +456,8 @@ def write_figures(
         finally:
             plt.close(fig)
         written.append(path)
+    if progress is not None:
+        progress(len(_BUILDERS), len(_BUILDERS))
     # an earlier run's figure that this run has no data for would contradict it
     remove_figures(out, keep=written)
     return written
