@@ -170,13 +170,13 @@ def first_run_notice() -> str | None:
         return None
     if not os.access(CACHE_DIR, os.W_OK):
         return (
-            "compiling the simulation kernels, about a minute on 2 cores: the cache "
+            "compiling the simulation kernels, about 45 s on 2 cores: the cache "
             f"directory {CACHE_DIR} is not writable, so every run compiles them again "
             "(set NUMBA_CACHE_DIR to a writable directory)"
         )
     return (
-        "compiling the simulation kernels: once per version of the package, about a "
-        f"minute on 2 cores (cached in {CACHE_DIR})"
+        "compiling the simulation kernels: once per version of the package, about 45 s"
+        f" on 2 cores (measured, docs/first-hour.md; cached in {CACHE_DIR})"
     )
 
 

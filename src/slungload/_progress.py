@@ -7,7 +7,7 @@ remaining) time. On a terminal the bar is drawn on stderr and removed at the end
 gets no callback.
 
 Before the first flight of a new version of the package the numba kernels compile for
-about a minute; without a word the bar would sit at zero for that long, so the notice of
+about 45 s; without a word the bar would sit at zero for that long, so the notice of
 :func:`slungload._numba_cache.first_run_notice` is printed first (unless ``--quiet``).
 """
 
