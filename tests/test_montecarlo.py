@@ -385,3 +385,20 @@ def test_replay_flies_a_study_run_again_bit_for_bit(full, study):
         for key in ("max_load_error_m", "final_load_error_m"):
             assert mt["transport"][key] == r[f"transport_{key}"], key
         assert mt["pull"]["max_quad_error_m"] == r["pull_max_quad_error_m"]
+
+
+def test_the_command_says_when_it_leaves_the_parquet_out(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    import slungload.study.montecarlo as mc
+    from slungload.cli import app
+
+    monkeypatch.setattr(mc, "parquet_available", lambda: False)
+    r = CliRunner().invoke(
+        app, ["montecarlo", "--model", "design", "--n", "2", "--out", str(tmp_path / "s"),
+              "--no-figures", "--quiet"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert 'pyarrow is not installed (pip install "slungload[parquet]")' in r.stdout
+    assert "(runs.csv, summary.json, summary.md)" in r.stdout
+    assert not (tmp_path / "s" / "runs.parquet").exists()

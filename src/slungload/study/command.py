@@ -124,11 +124,13 @@ def montecarlo_command(
         highlight=False,
     )
     files = [*s["tables"], "summary.json", "summary.md", *([] if no_figures else ["figures/"])]
-    out.print(f"wrote {out_dir}/ ({', '.join(files)})", highlight=False)
+    out.print(f"wrote {out_dir}/ ({', '.join(files)})", highlight=False, soft_wrap=True)
     if "runs.parquet" not in s["tables"]:
         out.print(
             'runs.parquet not written: pyarrow is not installed (pip install "slungload[parquet]")',
             highlight=False,
+            markup=False,  # (else "[parquet]" reads as a style tag and vanishes)
+            soft_wrap=True,
         )
 
 
