@@ -62,6 +62,9 @@ def test_hops_before_the_lift_off_are_counted():
     t = np.arange(10) * 0.1
     g = np.array([1, 1, 0, 1, 0, 0, 1, 1, 0, 0])  # two hops, then up for good at t = 0.8
     assert pickup(t, g) == {"liftoff_t_s": pytest.approx(0.8), "hops_before_liftoff": 2}
+    z = np.array([0, 0, 3e-5, 0, 1e-5, 2e-5, 0, 0, 0.1, 0.2])  # the hops: 30 and 20 µm
+    assert pickup(t, g, z)["highest_hop_m"] == pytest.approx(3e-5)
+    assert pickup(t, np.array([1, 1, 0, 0, 0, 0, 0, 0, 0, 0]), z)["highest_hop_m"] == 0.0
     assert pickup(t, np.ones(10)) == {"liftoff_t_s": None, "hops_before_liftoff": 0}
     assert pickup(t, np.array([1, 0, 0, 1, 1, 1, 1, 1, 1, 1]))["liftoff_t_s"] is None
 

@@ -180,6 +180,8 @@ def summary_table(metrics: dict[str, Any]) -> Table:
                 "-" if lift is None else f"{lift:.4g} s, after {pk['hops_before_liftoff']} hops",
             ),
         ]
+        if pk["hops_before_liftoff"] and pk.get("highest_hop_m") is not None:
+            rows.append(("pick-up: highest hop", f"{1e6 * pk['highest_hop_m']:.3g} µm"))
     if "settling_time_s" in tr:
         ts_ = tr["settling_time_s"]
         tol = f"{1e3 * tr['settle_tolerance_m']:.3g} mm"

@@ -135,16 +135,27 @@ def settling_time(
     return float(ta[out[-1] + 1] - t_arrive)
 
 
-def pickup(t: np.ndarray, on_ground: np.ndarray) -> dict[str, Any]:
+def pickup(
+    t: np.ndarray, on_ground: np.ndarray, height: np.ndarray | None = None
+) -> dict[str, Any]:
     """The pick-up from the load's contact flag over time (the log has a row just before
     and just after each event): ``liftoff_t_s``, when the load left the surface for the
-    last time (None if it never left, or is on it at the end), and ``hops_before_liftoff``,
-    how often it left and came back down before that."""
+    last time (None if it never left, or is on it at the end), ``hops_before_liftoff``,
+    how often it left and came back down before that, and, given the load's ``height``
+    above the surface (m), ``highest_hop_m``, how high the highest of those hops went
+    (the logged samples' maximum; 0 without hops)."""
     g = np.asarray(on_ground) != 0
     leaves = np.nonzero(g[:-1] & ~g[1:])[0] + 1
-    if not leaves.size or g[-1]:
-        return {"liftoff_t_s": None, "hops_before_liftoff": int(leaves.size)}
-    return {"liftoff_t_s": float(t[leaves[-1]]), "hops_before_liftoff": int(leaves.size - 1)}
+    final = not (not leaves.size or g[-1])
+    out: dict[str, Any] = {
+        "liftoff_t_s": float(t[leaves[-1]]) if final else None,
+        "hops_before_liftoff": int(leaves.size - 1) if final else int(leaves.size),
+    }
+    if height is not None:
+        end = leaves[-1] if final else len(g)
+        hop = ~g[:end]
+        out["highest_hop_m"] = float(np.max(height[:end][hop])) if hop.any() else 0.0
+    return out
 
 
 def figure_hover_speeds(mt: Mapping[str, Any]) -> dict[int, float]:
@@ -178,9 +189,14 @@ def flight_warnings(mt: Mapping[str, Any]) -> list[str]:
     )
     if at > 0.0:
         out.append(f"a rotor command sat at a speed limit for up to {1e3 * at:.3g} ms")
-    hops = (mt.get("pickup") or {}).get("hops_before_liftoff") or 0
+    pk = mt.get("pickup") or {}
+    hops = pk.get("hops_before_liftoff") or 0
     if hops:
-        out.append(f"the load hopped {hops} times on the surface before it stayed up")
+        high = pk.get("highest_hop_m")
+        out.append(
+            f"the load hopped {hops} times on the surface before it stayed up"
+            + ("" if high is None else f" (the highest {1e6 * high:.3g} µm)")
+        )
     return out
 
 
@@ -310,7 +326,8 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     out["pull"]["longest_time_at_rotor_limit_s"] = (
         time_at_limit(t[pull], w_cmd[pull], wmax, wmin) if pull.any() else 0.0
     )
-    out["pickup"] = {"jerks": len(taut_events), **pickup(t, ts["load_on_ground"])}
+    z_rel = ts["z_L"] - m.surface.height
+    out["pickup"] = {"jerks": len(taut_events), **pickup(t, ts["load_on_ground"], z_rel)}
     t_arrive = result.t_switch + m.transport.duration if np.isfinite(result.t_switch) else None
     out["transport"]["settling_time_s"] = settling_time(t, el, t_arrive)
     out["transport"]["settle_tolerance_m"] = SETTLE_TOLERANCE_M
