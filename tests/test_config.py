@@ -562,3 +562,27 @@ def test_plausibility_warnings_name_the_field_and_do_not_stop_the_run(tmp_path):
     )  # fmt: skip
     assert "warning: load.mass: 100.0 kg" in r.stderr
     assert (tmp_path / "r" / "metrics.json").is_file()  # it flew all the same
+
+
+@pytest.mark.parametrize(
+    "update,field,words",
+    [
+        ({"integration.substeps": 250_000}, "integration.substeps", "must be <= 10000"),
+        ({"integration.substeps": 2000}, "integration.substeps", "at most 50,000,000 RK4 steps"),
+        (
+            {"wind.gust_wind_speed": 2.0, "wind.sample_period": 1e-9},
+            "wind.sample_period",
+            "at most 10,000,000 samples",
+        ),
+        ({"wind.seed": 10**30}, "wind.seed", "must be <= 9223372036854775807"),
+    ],
+)
+def test_work_and_memory_budgets_refuse_in_one_line(update, field, words):
+    """What would run for hours or fill the memory (issue 18) is refused before any work,
+    in one line naming the field and the bound: substeps to 10,000 and 50 million RK4
+    steps a flight, 10 million gust samples, seeds in numpy's range."""
+    with pytest.raises(MissionError) as e:
+        default_mission().with_updates(update)
+    msg = str(e.value)
+    assert field in msg and words in msg and "\n" not in msg
+    default_mission().with_updates({"integration.substeps": 1000})  # 28 million: accepted

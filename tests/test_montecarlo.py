@@ -221,8 +221,10 @@ def test_cli_writes_everything_and_refuses_bad_input(tmp_path, mission):
     assert f"| transport: final load error | 3 | {1e3 * p50:.3g} |" in md
     assert "_m |" not in md
     for bad, msg in (
-        (["--n", "0"], "--n: must be >= 1"),
-        (["--seed", "-1"], "--seed: must be >= 0"),
+        (["--n", "0"], "--n: must be 1 .. 1,000,000 (got 0)"),
+        (["--n", "10000000000"], "--n: must be 1 .. 1,000,000 (got 10000000000)"),
+        (["--seed", "-1"], "--seed: must be 0 .. 9223372036854775807"),
+        (["--seed", "12345678901234567890123"], "--seed: must be 0 .. 9223372036854775807"),
         (["--backend", "spark"], "--backend: must be local or dask"),
         (["--backend", "dask"], "--scheduler"),
         (["--seed", "5"], "holds another study"),

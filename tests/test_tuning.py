@@ -421,7 +421,9 @@ def test_tune_refuses_a_negative_seed_and_an_unwritable_gain_file(tmp_path):
     from slungload.cli import app
 
     r = CliRunner().invoke(app, ["tune", "--seed", "-1", "--out", str(tmp_path / "g.toml")])
-    assert r.exit_code == 2 and r.stderr.strip() == "error: --seed: must be >= 0 (got -1)"
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "error: --seed: must be 0 .. 9223372036854775807 (got -1)"
+    )
     with pytest.raises(ValueError, match="seed: must be >= 0"):
         tune(default_mission(), "design", "pull", seed=-1)
     if sys.platform.startswith("linux"):

@@ -121,6 +121,13 @@ _CONFIG = ConfigDict(extra="forbid", frozen=True)
 #: the most control periods a flight may have: its log (63 floats a period) is held in
 #: memory, 2.5 GB at this bound (83 min of flight at 1 kHz)
 MAX_CONTROL_PERIODS = 5_000_000
+#: the most RK4 steps a flight may take (control periods x substeps): a work budget,
+#: about half an hour of one core at the compiled core's rate (30,000 steps/s on OS4)
+MAX_RK4_STEPS = 50_000_000
+#: the most samples of a gust series (3 floats each, held in memory: 240 MB)
+MAX_GUST_SAMPLES = 10_000_000
+#: seeds go to numpy's generators: below 2**63
+MAX_SEED = 2**63 - 1
 
 
 def _cross_error(field: str, message: str) -> PydanticCustomError:
@@ -525,7 +532,7 @@ class Integration(BaseModel):
         gt=0.0,
         le=0.1,
     )
-    substeps: StrictInt = _field(1, "count", "RK4 steps per control period", ge=1)
+    substeps: StrictInt = _field(1, "count", "RK4 steps per control period", ge=1, le=10_000)
     event_time_tolerance: StrictFloat = _field(
         1e-9, "s", "time tolerance of the slack/taut event location", gt=0.0, le=1e-3
     )
@@ -654,7 +661,7 @@ class Wind(BaseModel):
     sample_period: StrictFloat = _field(
         0.01, "s", "sample period of the gust series (linear in between)", gt=0.0, le=1.0
     )
-    seed: StrictInt = _field(0, "no unit", "seed of the gust series", ge=0)
+    seed: StrictInt = _field(0, "no unit", "seed of the gust series", ge=0, le=MAX_SEED)
 
 
 class FlightRecord(BaseModel):
@@ -1010,6 +1017,23 @@ class Mission(BaseModel):
                 f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
                 f"{_fmt_num(self.integration.control_period)} s)",
             )
+        steps = periods * self.integration.substeps
+        if steps > MAX_RK4_STEPS:
+            raise _cross_error(
+                "integration.substeps",
+                f"the flight may take at most {MAX_RK4_STEPS:,} RK4 steps, about half an hour"
+                f" of one core (got {steps:,.0f}: {periods:,.0f} control periods x"
+                f" {self.integration.substeps} substeps)",
+            )
+        if self.wind.gust_wind_speed > 0.0:
+            samples = (flown + 1.0) / self.wind.sample_period
+            if samples > MAX_GUST_SAMPLES:
+                raise _cross_error(
+                    "wind.sample_period",
+                    f"the gust series may have at most {MAX_GUST_SAMPLES:,} samples, held in"
+                    f" memory (got {samples:,.0f}: {_fmt_num(flown)} s at"
+                    f" {_fmt_num(self.wind.sample_period)} s)",
+                )
         if self.controller.name != "motor-aware" and (used := motor_aware_settings(self.gains)):
             name, value, off = used[0]
             raise _cross_error(

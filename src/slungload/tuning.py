@@ -918,14 +918,16 @@ def tune_command(
         _fail(bad)
     if phase not in PHASES:
         _fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
-    if max_evals < 1:
-        _fail(f"--max-evals: must be > 0 (got {max_evals})")
-    if seed < 0:
-        _fail(f"--seed: must be >= 0 (got {seed})")
-    if robust < 0:
-        _fail(f"--robust: must be >= 0 sampled plants (got {robust})")
-    if robust_seed < 0:
-        _fail(f"--robust-seed: must be >= 0 (got {robust_seed})")
+    from slungload.config import MAX_SEED
+
+    if not 1 <= max_evals <= 100_000:
+        _fail(f"--max-evals: must be 1 .. 100,000 (got {max_evals})")
+    if not 0 <= seed <= MAX_SEED:
+        _fail(f"--seed: must be 0 .. {MAX_SEED} (got {seed})")
+    if not 0 <= robust <= 10_000:
+        _fail(f"--robust: must be 0 .. 10,000 sampled plants (got {robust})")
+    if not 0 <= robust_seed <= MAX_SEED:
+        _fail(f"--robust-seed: must be 0 .. {MAX_SEED} (got {robust_seed})")
     if jobs is not None and jobs < 1:
         _fail(f"--jobs: must be >= 1 (got {jobs})")
     if nominal_bounds and robust == 0:

@@ -14,6 +14,10 @@ if TYPE_CHECKING:
     from slungload.study.montecarlo import Study
 
 
+#: the most runs of one study (its rows are held in memory: about 2 GB at this bound)
+MAX_STUDY_RUNS = 1_000_000
+
+
 def montecarlo_command(
     mission: Annotated[
         Path | None,
@@ -59,10 +63,15 @@ def montecarlo_command(
 
     if bad := model_error(model):
         _fail(bad)
-    if n < 1:
-        _fail(f"--n: must be >= 1 (got {n})")
-    if seed < 0:
-        _fail(f"--seed: must be >= 0 (got {seed})")
+    from slungload.config import MAX_SEED
+
+    if not 1 <= n <= MAX_STUDY_RUNS:
+        _fail(
+            f"--n: must be 1 .. {MAX_STUDY_RUNS:,} (got {n}): a study keeps a row per run in"
+            " memory, about 2 kB each"
+        )
+    if not 0 <= seed <= MAX_SEED:
+        _fail(f"--seed: must be 0 .. {MAX_SEED} (numpy's seeds, got {seed})")
     if jobs is not None and jobs < 1:
         _fail(f"--jobs: must be >= 1 (got {jobs})")
     if backend not in ("local", "dask"):
