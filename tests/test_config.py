@@ -586,3 +586,53 @@ def test_work_and_memory_budgets_refuse_in_one_line(update, field, words):
     msg = str(e.value)
     assert field in msg and words in msg and "\n" not in msg
     default_mission().with_updates({"integration.substeps": 1000})  # 28 million: accepted
+
+
+def test_input_files_are_checked_before_they_are_read_whole(tmp_path):
+    """A device, a FIFO, a huge file or a deeply nested one is refused in one line before
+    it is read whole (issue 18: /dev/zero read until memory ran out, a FIFO hung, 5,000
+    nested arrays raised RecursionError); gain files go through the same reader."""
+    import os
+
+    from slungload.config import MAX_INPUT_BYTES, load_gains
+
+    cases = []
+    if os.path.exists("/dev/zero"):
+        cases.append(("/dev/zero", "not a regular file"))
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    cases.append((str(fifo), "not a regular file"))
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (MAX_INPUT_BYTES + 1))
+    cases.append((str(big), "over the 1,000,000 a mission file may have"))
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n", encoding="utf-8")
+    cases.append((str(deep), "nested too deeply"))
+    cases.append((str(tmp_path), "is a directory"))
+    for path, words in cases:
+        with pytest.raises(MissionError) as e:
+            load_mission(path)
+        assert words in str(e.value) and "\n" not in str(e.value), path
+        with pytest.raises(MissionError):
+            load_gains(path)
+
+
+def test_a_huge_value_is_not_echoed_whole_in_an_error():
+    from slungload.config import MAX_ERROR_CHARS
+
+    for update in ({"controller.name": "x" * 100_000}, {"load": {"k" * 100_000: 1.0}}):
+        with pytest.raises(MissionError) as e:
+            default_mission().with_updates(update)
+        assert len(str(e.value)) <= MAX_ERROR_CHARS
+
+
+def test_a_fault_distribution_error_names_its_own_field():
+    from slungload.study.montecarlo import support_error
+
+    m = default_mission().with_updates(
+        {
+            "montecarlo.fault_probability": 0.5,
+            "montecarlo.fault_time": {"kind": "uniform", "low": -5.0, "high": 10.0},
+        }
+    )
+    assert support_error(m).startswith("montecarlo.fault_time: its uniform distribution")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -796,7 +797,7 @@ class ControllerChoice(BaseModel):
             raise _cross_error(
                 "name",
                 'must be "paper", "motor-aware", "sreenath-lee-kumar" or "module:Class"'
-                f" (got {self.name!r})",
+                f" (got {_fmt_value(self.name)})",
             )
         if self.name in COMPILED_CONTROLLERS and self.options:
             raise _cross_error(
@@ -1262,8 +1263,13 @@ def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
     return path, (msg[:1].lower() + msg[1:]) if msg else kind
 
 
+#: the longest error line (characters): a 100,000-character input is not echoed whole
+MAX_ERROR_CHARS = 400
+
+
 def _one_line(text: str) -> str:
-    return " ".join(text.split())
+    line = " ".join(text.split())
+    return line if len(line) <= MAX_ERROR_CHARS else line[: MAX_ERROR_CHARS - 3] + "..."
 
 
 def _format_validation_error(exc: ValidationError, source: str) -> str:
@@ -1340,24 +1346,60 @@ def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
         raise MissionError(_format_validation_error(exc, source)) from None
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file; raise :class:`MissionError` on any problem."""
+#: the largest mission or gain file read (bytes): the paper's mission is 7 kB
+MAX_INPUT_BYTES = 1_000_000
+
+
+def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, Any]:
+    """The TOML table of the file at ``path``, checked before it is read whole: a regular
+    file (not a directory, device or FIFO, which could block or never end) of at most
+    :data:`MAX_INPUT_BYTES`, UTF-8, TOML, not nested beyond what the parser can take.
+    Raises :class:`MissionError` with one line naming the file."""
+    import stat as stat_
+
     source = str(path)
     try:
-        raw = Path(path).read_bytes()
+        st = os.stat(path)
     except FileNotFoundError:
         raise MissionError(_one_line(f"{source}: file not found")) from None
-    except IsADirectoryError:
-        raise MissionError(_one_line(f"{source}: is a directory, not a mission file")) from None
     except OSError as exc:
         raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
+    if stat_.S_ISDIR(st.st_mode):
+        raise MissionError(_one_line(f"{source}: is a directory, not a {what}"))
+    if not stat_.S_ISREG(st.st_mode):
+        raise MissionError(_one_line(f"{source}: not a regular file (a device or a pipe?)"))
+    if st.st_size > MAX_INPUT_BYTES:
+        raise MissionError(
+            _one_line(
+                f"{source}: {st.st_size:,} bytes, over the {MAX_INPUT_BYTES:,} a {what} may have"
+            )
+        )
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_INPUT_BYTES + 1)
+    except OSError as exc:
+        raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
+    if len(raw) > MAX_INPUT_BYTES:  # it grew since the check
+        raise MissionError(
+            _one_line(f"{source}: over the {MAX_INPUT_BYTES:,} bytes a {what} may have")
+        )
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise MissionError(_one_line(f"{source}: not UTF-8 text: {exc.reason}")) from None
     except tomllib.TOMLDecodeError as exc:
         raise MissionError(_one_line(f"{source}: invalid TOML: {exc}")) from None
-    return mission_from_dict(data, source=source)
+    except RecursionError:
+        raise MissionError(_one_line(f"{source}: invalid TOML: nested too deeply")) from None
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission TOML file; raise :class:`MissionError` on any problem."""
+    data = read_toml_file(path)
+    try:
+        return mission_from_dict(data, source=str(path))
+    except RecursionError:
+        raise MissionError(_one_line(f"{path}: a value nested too deeply")) from None
 
 
 def _toml_value(v: Any) -> str:
@@ -1425,16 +1467,7 @@ def load_gains(path: str | Path) -> Gains:
     missing, not TOML, has no ``[gains]`` table, or a gain is invalid.
     """
     p = Path(path)
-    if p.is_dir():
-        raise MissionError(f"{p}: is a directory, not a gain file")
-    if not p.is_file():
-        raise MissionError(f"{p}: file not found")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise MissionError(f"{p}: invalid TOML: {_one_line(str(e))}") from None
-    except OSError as e:  # e.g. no permission to read it
-        raise MissionError(f"{p}: cannot read: {e.strerror or e}") from None
+    data = read_toml_file(p, "gain file")
     if "gains" not in data:
         raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
     # validated as the motor-aware controller's, which takes every gain; the controller a

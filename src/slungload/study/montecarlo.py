@@ -312,11 +312,9 @@ def support_error(m: Mission) -> str | None:
         for v in _support(d):
             inputs = dict(neutral)
             if is_fault:
-                inputs.update(
-                    fault_rotor=1,
-                    fault_thrust_loss=_support(mc.fault_thrust_loss)[0],
-                    fault_time=_support(mc.fault_time)[0],
-                )
+                # the other fault input at a value that is always valid, so that an error
+                # is the distribution's under test (it named the other one)
+                inputs.update(fault_rotor=1, fault_thrust_loss=0.5, fault_time=0.0)
             for k in keys:
                 inputs[k] = value(m, v)
             try:
