@@ -259,17 +259,19 @@ def test_a_directory_is_not_a_mission_or_gain_file(tmp_path):
 
 
 def test_an_unreadable_gain_file_is_a_one_line_error(tmp_path, monkeypatch):
-    from pathlib import Path
 
     from slungload.config import load_gains
 
     f = tmp_path / "g.toml"
     f.write_text("[gains.pull]\nk_p = 1.0\n")
 
-    def denied(self, *args, **kwargs):
+    def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(Path, "read_text", denied)  # (chmod does not stop root)
+    # (chmod does not stop root) the reader opens the file with the built-in open
+    import slungload.config
+
+    monkeypatch.setattr(slungload.config, "open", denied, raising=False)
     with pytest.raises(MissionError, match="g.toml: cannot read: Permission denied"):
         load_gains(f)
 
