@@ -761,3 +761,21 @@ def test_a_run_removes_an_earlier_runs_animation(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(("flight", "notes"))) == [
         "notes.txt"
     ]
+
+
+def test_out_links_to_nothing_loops_and_overlong_names_are_refused_before_flying(tmp_path):
+    """Issue 18: a dangling --out link or a link loop passed the check, flew, then raised;
+    a 300-byte name raised OSError. Each is now one line, exit 2, nothing flown."""
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere")
+    loop_a, loop_b = tmp_path / "a", tmp_path / "b"
+    loop_a.symlink_to(loop_b)
+    loop_b.symlink_to(loop_a)
+    for out, words in (
+        (dangling, "is a link to nothing"),
+        (loop_a, "cannot be resolved"),
+        (tmp_path / ("x" * 300), "300 bytes, over the 255"),
+    ):
+        r = invoke("run", "--model", "design", "--out", str(out), "--no-figures", "--quiet")
+        assert r.exit_code == 2 and words in r.stderr and len(lines(r.stderr)) == 1, r.output
+    assert not (tmp_path / "nowhere").exists()

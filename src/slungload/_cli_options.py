@@ -77,6 +77,16 @@ def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()
     None: it must be a directory or creatable, writable, and its ``subdirs`` (e.g. the
     figures) directories or absent. Checked before any work, so that a run is never
     flown to be lost at the end; nothing is left behind."""
+    for part in path.parts:
+        n = len(os.fsencode(part))
+        if n > 255:
+            return f"{option}: a name in the path is {n} bytes, over the 255 a file system takes"
+    try:
+        path.resolve(strict=False)
+    except (RuntimeError, OSError) as e:  # a symlink loop
+        return f"{option}: {path} cannot be resolved ({e.__class__.__name__}: a link loop?)"
+    if path.is_symlink() and not path.exists():
+        return f"{option}: {path} is a link to nothing ({os.readlink(path)})"
     if path.exists() and not path.is_dir():
         return f"{option}: {path} exists and is not a directory"
     for sub in subdirs:
