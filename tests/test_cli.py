@@ -779,3 +779,20 @@ def test_out_links_to_nothing_loops_and_overlong_names_are_refused_before_flying
         r = invoke("run", "--model", "design", "--out", str(out), "--no-figures", "--quiet")
         assert r.exit_code == 2 and words in r.stderr and len(lines(r.stderr)) == 1, r.output
     assert not (tmp_path / "nowhere").exists()
+
+
+def test_a_singular_law_mid_flight_stops_the_run_cleanly(tmp_path):
+    """Issue 18: `k_E_psi_L = 1e308` made eq. 34 singular at the switch and raised
+    ValueError out of the compiled loop (exit 1, nothing kept). The run now stops as
+    diverged with the periods flown kept and a one-line report."""
+    f = tmp_path / "m.toml"
+    f.write_text("[gains.transport]\nk_E_psi_L = 1e308\n", encoding="utf-8")
+    d = tmp_path / "r"
+    r = invoke("run", "--model", "design", "--mission", str(f), "--out", str(d), "--no-figures",
+               "--quiet")  # fmt: skip
+    assert r.exit_code == 1, r.output
+    err = lines(r.stderr)
+    assert len(err) == 1 and err[0].startswith("run stopped: diverged at t = "), r.stderr
+    metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    assert metrics["status"].startswith("diverged") and metrics["t_final_s"] > 7.0
+    assert len(read_timeseries_csv(d / "timeseries.csv")["t"]) > 7000  # the pull, kept

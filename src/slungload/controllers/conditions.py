@@ -39,7 +39,10 @@ def eq41_attitude(C_psi_R: float, E0: float, psi0: float, phase: str) -> Conditi
 
 
 def _lambda_min(M: np.ndarray) -> float:
-    return float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
+    S = 0.5 * (M + M.T)
+    if not np.all(np.isfinite(S)):  # gains beyond float range (1e308): no bound to give
+        return -np.inf
+    return float(np.linalg.eigvalsh(S)[0])
 
 
 def eq51_margin(
@@ -73,7 +76,9 @@ def eq51_load(
     """
     c_max = min(np.sqrt(kp), kd, 4 * kp * kd / (kd**2 + kp))
     grid = np.linspace(0.0, c_max, 2002)[1:-1]
-    margins = [eq51_margin(c, kp, kd, k_psi_L, C_psi_L, k_E_psi_L, alpha) for c in grid]
+    with np.errstate(over="ignore", invalid="ignore"):  # gains near the float range
+        margins = [eq51_margin(c, kp, kd, k_psi_L, C_psi_L, k_E_psi_L, alpha) for c in grid]
+    margins = [m if np.isfinite(m) else -np.inf for m in margins]
     i = int(np.argmax(margins))
     best = float(margins[i])
     lam_psi = min(k_psi_L * C_psi_L, k_E_psi_L)

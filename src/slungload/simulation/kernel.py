@@ -943,7 +943,12 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     sensor_buf = start_sensors(x, S)
     start_run(x, flags, P, M, wk)
     stat = mission_arrays(cpull, Tpull, P, Pc, Gn, M, S, W)
-    status = fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk)
+    try:
+        status = fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk)
+    except (ValueError, ZeroDivisionError):
+        # a law's singularity raised inside the compiled loop (eq. 34 with the thrust
+        # axis along q_c, ...): the run stops as diverged, keeping the periods flown whole
+        status = ST_DIVERGED
     run = wk[W_RUN]
     row = int(run[RUN_ROW])
     nev = int(run[RUN_NEV])
