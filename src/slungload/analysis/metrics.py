@@ -239,6 +239,10 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     gains_t = m.gains.transport_effective()
     wmax, wmin = m.quadrotor.rotor_speed_max, m.quadrotor.rotor_speed_min
 
+    def hover_speed(mass: float) -> float:
+        """The rotor speed (rad/s) at which eq. 1's four rotors carry ``mass`` (kg)."""
+        return float(np.sqrt(mass * m.environment.gravity / (4 * m.quadrotor.thrust_coefficient)))
+
     flown_by = result.controller or m.controller.name
     # eqs. 28, 41 and 51 are conditions on the paper's laws and gains: they say nothing
     # of another controller
@@ -285,11 +289,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             "max_quad_error_m": _nanmax(eq[pull]),
             "rms_quad_error_m": _rms(eq[pull]),
             "max_rotor_speed_rad_s": _nanmax(w[pull].ravel()),
-            "hover_rotor_speed_rad_s": float(
-                np.sqrt(
-                    m.quadrotor.mass * m.environment.gravity / (4 * m.quadrotor.thrust_coefficient)
-                )
-            ),
+            "hover_rotor_speed_rad_s": hover_speed(m.quadrotor.mass),
         },
         "impact": {
             "t_s": first_taut.t if first_taut else None,
@@ -310,13 +310,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             "longest_time_at_rotor_limit_s": time_at_limit(t[tr], w_cmd[tr], wmax, wmin)
             if tr.any()
             else 0.0,
-            "hover_rotor_speed_rad_s": float(
-                np.sqrt(
-                    (m.quadrotor.mass + m.load.mass)
-                    * m.environment.gravity
-                    / (4 * m.quadrotor.thrust_coefficient)
-                )
-            ),
+            "hover_rotor_speed_rad_s": hover_speed(m.quadrotor.mass + m.load.mass),
             "arrived_on_time": bool(
                 tr.any() and t[-1] >= result.t_switch + m.transport.duration - 1e-9
             ),

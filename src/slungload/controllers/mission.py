@@ -113,6 +113,16 @@ def control(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, d
     )  # fmt: skip
 
 
+@njit_noalloc
+def take_up_t(Tpull, M, t):
+    """The take-up's climb of the pull path's end at ``t`` (s): height (m) and vertical
+    speed (m/s) added to the path, zero before ``Tpull`` or without a take-up."""
+    v = M[M_TAKEUP_V]
+    if v > 0.0 and t > Tpull:
+        return v * (t - Tpull), v
+    return 0.0, 0.0
+
+
 @njit_noalloc(python=True)
 def pull_reference_into(cpull, Tpull, M, t, refQ):
     """The quadrotor's pull reference at ``t`` (s) and its derivatives, into ``refQ``
@@ -124,10 +134,10 @@ def pull_reference_into(cpull, Tpull, M, t, refQ):
     slow enough that the jerk leaves the load resting and the tension builds on the
     surface (docs/motor-aware.md, the pick-up)."""
     evaluate_into(cpull, Tpull, t, refQ.shape[0] - 1, refQ)
-    v = M[M_TAKEUP_V]
-    if v > 0.0 and t > Tpull:
-        refQ[0, 2] += v * (t - Tpull)
-        refQ[1, 2] += v
+    dz, vz = take_up_t(Tpull, M, t)
+    if vz != 0.0:  # (untouched otherwise: the paper's path bit for bit, -0.0 included)
+        refQ[0, 2] += dz
+        refQ[1, 2] += vz
 
 
 @njit_noalloc(python=True)
@@ -135,9 +145,9 @@ def pull_position_t(cpull, Tpull, M, t):
     """The position row of :func:`pull_reference_into` as a 3-tuple (m), nothing
     allocated (the pull's integrator, simulation.kernel)."""
     p0, p1, p2 = evaluate_position_t(cpull, Tpull, t)
-    v = M[M_TAKEUP_V]
-    if v > 0.0 and t > Tpull:
-        p2 += v * (t - Tpull)
+    dz, vz = take_up_t(Tpull, M, t)
+    if vz != 0.0:
+        p2 += dz
     return p0, p1, p2
 
 
