@@ -41,6 +41,7 @@ def make_timeseries(n_pull: int = 50, n_tr: int = 80, seed: int = 0) -> dict[str
     n = t.size
     ts: dict[str, np.ndarray] = {"t": t, "phase": phase, "mode": mode}
     ts["load_on_ground"] = (phase == 0).astype(int)
+    ts["quadrotor_on_ground"] = (t < 0.5).astype(int)
     for c in TIMESERIES_COLUMNS:
         if c not in ts:
             ts[c] = rng.standard_normal(n) * 10.0 ** rng.integers(-12, 12, n)
@@ -90,7 +91,7 @@ def test_csv_round_trip_is_exact(tmp_path: Path, codec: str) -> None:
     assert tuple(back) == TIMESERIES_COLUMNS
     assert "extra_key" not in back
     for c in TIMESERIES_COLUMNS:
-        if c in ("phase", "mode", "load_on_ground"):
+        if c in ("phase", "mode", "load_on_ground", "quadrotor_on_ground"):
             assert back[c].dtype.kind == "i"
             np.testing.assert_array_equal(back[c], ts[c])
         else:
@@ -143,10 +144,11 @@ def test_csv_single_row_and_all_nan_column(tmp_path: Path, codec: str) -> None:
     ts = {c: np.array([np.nan]) for c in TIMESERIES_COLUMNS}
     ts["t"] = np.array([0.25])
     ts["phase"], ts["mode"], ts["load_on_ground"] = np.array([1]), np.array([0]), np.array([1])
+    ts["quadrotor_on_ground"] = np.array([0])
     path = tmp_path / "one.csv"
     write_timeseries_csv(ts, path)
-    empty = len(TIMESERIES_COLUMNS) - 4
-    assert path.read_text().splitlines()[1] == "0.25,transport,slack,1" + "," * empty
+    empty = len(TIMESERIES_COLUMNS) - 5  # (the last column, quadrotor_on_ground, is 0)
+    assert path.read_text().splitlines()[1] == "0.25,transport,slack,1" + "," * empty + ",0"
     back = read_timeseries_csv(path)
     for c in TIMESERIES_COLUMNS:
         np.testing.assert_array_equal(back[c], ts[c])
@@ -171,6 +173,7 @@ def test_csv_30k_rows_take_the_fast_parser(tmp_path: Path, monkeypatch: pytest.M
     ts["phase"] = (ts["t"] > 8).astype(int)
     ts["mode"] = np.ones(n, int)
     ts["load_on_ground"] = np.zeros(n, int)
+    ts["quadrotor_on_ground"] = np.zeros(n, int)
     ts["psi_L"][::3] = np.nan
     write_timeseries_csv(ts, tmp_path / "big.csv")
 

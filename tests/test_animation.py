@@ -107,7 +107,7 @@ def difference(a: np.ndarray, b: np.ndarray) -> float:
 
 def test_run_csv_has_the_attitude_and_it_is_a_rotation(flown):
     ts = read_timeseries_csv(flown / "timeseries.csv")
-    assert list(ts)[-9:] == ATTITUDE
+    assert list(ts)[-10:] == [*ATTITUDE, "quadrotor_on_ground"]
     r = np.stack([ts[c] for c in ATTITUDE], axis=1).reshape(-1, 3, 3)
     np.testing.assert_allclose(
         r @ r.transpose(0, 2, 1), np.broadcast_to(np.eye(3), r.shape), atol=1e-6
@@ -234,8 +234,9 @@ def test_gif_by_format_option(run_dir):
 def test_csv_without_attitude_draws_level_and_says_so_once(run_dir, tmp_path):
     csv = run_dir / "timeseries.csv"
     rows = csv.read_text(encoding="utf-8").splitlines()
-    assert rows[0].split(",")[-9:] == ATTITUDE
-    csv.write_text("\n".join(",".join(r.split(",")[:-9]) for r in rows) + "\n", encoding="utf-8")
+    assert rows[0].split(",")[-10:] == [*ATTITUDE, "quadrotor_on_ground"]
+    # a file from before both were added
+    csv.write_text("\n".join(",".join(r.split(",")[:-10]) for r in rows) + "\n", encoding="utf-8")
     out = tmp_path / "level.gif"
     r = invoke(
         "animate", run_dir, "--out", out, "--fps", "2", "--size", "96x64", "--no-html", "--quiet"

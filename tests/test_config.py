@@ -179,7 +179,9 @@ def test_toml_lists_every_key_with_a_comment() -> None:
     data = tomllib.loads(text)
 
     def keys(model: type[pydantic.BaseModel], node: dict, prefix: str) -> None:
-        assert set(node) == set(model.model_fields), prefix
+        # every key but those only read from older files (integration.crash_depth)
+        written = {k for k, i in model.model_fields.items() if not i.exclude}
+        assert set(node) == written, prefix
         for name, info in model.model_fields.items():
             ann = info.annotation
             if isinstance(ann, type) and issubclass(ann, pydantic.BaseModel):

@@ -79,17 +79,33 @@ def test_collision_with_surface_holding_load_keeps_it_on_the_surface(vQ, vh, qv,
         assert abs((vQn - vLn) @ q) < 1e-12  # the cable no longer stretches
 
 
-def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
+@settings(max_examples=100, deadline=None)
+@given(vQh=vec, vL=vec, qv=vec, mQ=mass, mL=mass)
+def test_collision_with_the_quadrotor_held_by_the_surface_keeps_it_there(vQh, vL, qv, mQ, mL):
+    q = unit(qv)
+    vQ = np.array([vQh[0], vQh[1], 0.0])
+    p0 = mQ * vQ + mL * vL
+    J, vQn, vLn = cable_impulse(vQ, vL, q, mQ, mL, False, True)
+    assert vQn[2] == 0.0
+    assert kinetic_energy(vQn, vLn, mQ, mL) <= kinetic_energy(vQ, vL, mQ, mL) + 1e-12
+    if J > 0:
+        assert abs((vQn - vLn) @ q) < 1e-12  # the cable no longer stretches
+        # the surface takes only a vertical impulse: the horizontal momentum is kept
+        np.testing.assert_allclose((mQ * vQn + mL * vLn)[:2], p0[:2], atol=1e-12)
+
+
+def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=False):
     """Accelerations and constraint forces from the full Newton-Euler/KKT system."""
     r = rQ - rL
     d = np.linalg.norm(r)
     q = r / d
     rel = vQ - vL
-    # unknowns: aQ (3), aL (3), T, N
-    A = np.zeros((8, 8))
-    b = np.zeros(8)
+    # unknowns: aQ (3), aL (3), T, N, N_Q
+    A = np.zeros((9, 9))
+    b = np.zeros(9)
     A[0:3, 0:3] = mQ * np.eye(3)
-    A[0:3, 6] = q  # m_Q a_Q + T q = F_Q
+    A[0:3, 6] = q  # m_Q a_Q + T q - N_Q e3 = F_Q
+    A[0:3, 8] = -np.array([0.0, 0.0, 1.0])
     b[0:3] = FQ
     A[3:6, 3:6] = mL * np.eye(3)
     A[3:6, 6] = -q  # m_L a_L - T q - N e3 = F_L
@@ -105,8 +121,12 @@ def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
         A[7, 5] = 1.0
     else:
         A[7, 7] = 1.0
+    if qground:  # the quadrotor on its landing gear: z̈_Q = 0
+        A[8, 2] = 1.0
+    else:
+        A[8, 8] = 1.0
     sol = np.linalg.solve(A, b)
-    return sol[0:3], sol[3:6], sol[6], sol[7]
+    return sol[0:3], sol[3:6], sol[6], sol[7], sol[8]
 
 
 @settings(max_examples=200, deadline=None)
@@ -120,24 +140,40 @@ def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
     vLh=vec,
     taut=st.booleans(),
     ground=st.booleans(),
+    qground=st.booleans(),
     L=st.floats(0.2, 3.0),
 )
 def test_tension_and_normal_force_match_a_direct_newton_solve(
-    FQ, FL, mQ, mL, qv, vQ, vLh, taut, ground, L
+    FQ, FL, mQ, mL, qv, vQ, vLh, taut, ground, qground, L
 ):
     q = unit(qv)
+    if ground and qground:  # both on the surface: the cable lies along it
+        q = unit(np.array([q[0], q[1], 0.0]) if abs(q[2]) < 0.999 else np.array([1.0, 0, 0]))
+    elif qground and q[2] > 0:  # the quadrotor on the surface, the load above it
+        q = -q
     rL = np.array([0.3, -0.2, 0.0])
     rQ = rL + L * q
     vL = vLh.copy()
     if ground:
         vL[2] = 0.0
-    if taut:  # consistent with the velocity constraint of eq. 5
-        vQ = vQ - ((vQ - vL) @ q) * q
-    aQ, aL, T, N = constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-    aQ2, aL2, T2, N2 = newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+    if qground:
+        vQ = vQ.copy()
+        vQ[2] = 0.0
+    if taut:  # consistent with the velocity constraint of eq. 5, keeping a resting
+        # body's vertical speed at zero (with both at rest, q is horizontal)
+        rel = (vQ - vL) @ q
+        if qground and not ground:
+            vL = vL + rel * q
+        else:
+            vQ = vQ - rel * q
+    aQ, aL, T, N, NQ = constrained_accelerations(
+        FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground
+    )
+    aQ2, aL2, T2, N2, NQ2 = newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground)
     scale = 1.0 + np.abs(FQ).max() + np.abs(FL).max() + (vQ @ vQ + vL @ vL) * (mQ + mL)
     assert abs(T - T2) < 1e-9 * scale
     assert abs(N - N2) < 1e-9 * scale
+    assert abs(NQ - NQ2) < 1e-9 * scale
     np.testing.assert_allclose(aQ, aQ2, atol=1e-9 * scale / mQ)
     np.testing.assert_allclose(aL, aL2, atol=1e-9 * scale / mL)
 
@@ -164,7 +200,8 @@ def test_design_model_obeys_corrected_eq6_and_tension(qv, om, w):
     x[ly.ROT : ly.ROT + 9] = R.ravel()
     wv = np.array(w)
     dx = np.empty(ly.NX)
-    T, N = rhs(x, wv, np.zeros(ly.NU), P, ly.MODEL_DESIGN, 1, 0, dx, np.zeros(3), np.ones(4))
+    T, N, NQ = rhs(x, wv, np.zeros(ly.NU), P, ly.MODEL_DESIGN, 1, 0, dx, np.zeros(3), np.ones(4))
+    assert NQ == 0.0  # the quadrotor is in the air
     U, _ = rotor_wrench(wv, P)
     qz = R[:, 2]
     s = U * (q @ qz) + mQ * L * (qdot @ qdot)
@@ -202,24 +239,47 @@ def test_allocation_clips_to_rotor_limits():
 
 
 @settings(max_examples=100, deadline=None)
-@given(qv=vec, vQ=vec, vL=vec, dL=st.floats(-0.01, 0.01), mQ=mass, mL=mass, ground=st.booleans())
-def test_projection_restores_the_constraint_and_keeps_momentum(qv, vQ, vL, dL, mQ, mL, ground):
+@given(
+    qv=vec,
+    vQ=vec,
+    vL=vec,
+    dL=st.floats(-0.01, 0.01),
+    mQ=mass,
+    mL=mass,
+    ground=st.booleans(),
+    qground=st.booleans(),
+)
+def test_projection_restores_the_constraint_and_keeps_momentum(
+    qv, vQ, vL, dL, mQ, mL, ground, qground
+):
     q = unit(qv)
+    if ground and qground:
+        q = unit(np.array([q[0], q[1], 0.0]) if abs(q[2]) < 0.999 else np.array([1.0, 0, 0]))
+    elif qground and q[2] > 0:
+        q = -q
     L = 1.0
     rL = np.array([0.0, 0.0, 0.0])
     rQ = rL + (L + dL) * q
     if ground:
         vL = vL.copy()
         vL[2] = 0.0
+    if qground:
+        vQ = vQ.copy()
+        vQ[2] = 0.0
+    if ground and qground:
+        vL[:] = vQ  # (both resting and the cable along the surface: a horizontal state)
     p0 = mQ * vQ + mL * vL
     c0 = mQ * rQ + mL * rL
+    zQ0 = rQ[2]
     rQ, vQ, rL, vL = rQ.copy(), vQ.copy(), rL.copy(), vL.copy()
-    project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground)
+    project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground, qground)
     qn = (rQ - rL) / np.linalg.norm(rQ - rL)
     assert abs(np.linalg.norm(rQ - rL) - L) < 1e-12
     assert abs((vQ - vL) @ qn) < 1e-9 * (1 + np.abs(p0).max())
-    if not ground:
+    if ground == qground:
         np.testing.assert_allclose(mQ * vQ + mL * vL, p0, atol=1e-12)
         np.testing.assert_allclose(mQ * rQ + mL * rL, c0, atol=1e-12)
-    else:
-        assert vL[2] == 0.0 and rL[2] == 0.0
+    if ground:
+        assert abs(vL[2]) < 1e-15 and abs(rL[2]) < 1e-15
+    if qground:
+        assert abs(vQ[2]) < 1e-15 and abs(rQ[2] - zQ0) < 1e-15

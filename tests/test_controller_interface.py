@@ -104,12 +104,12 @@ def test_a_controller_named_module_colon_class_is_imported_with_its_options(
     m = short.with_updates(
         {"controller.name": "my_ctrl:Idle", "controller.options": {"thrust": 0.0}}
     )
-    r = fly(m)
-    # no thrust: the rotors sit at their lower limit and the quadrotor drops to the ground
-    depth = short.integration.crash_depth
-    assert r.status == "crashed"
-    assert r.t_final < 2 * np.sqrt(2 * depth / 9.0)  # nearly free fall from the surface height
-    assert r.log[-1, kn.L_X + ly.RQ + 2] == pytest.approx(short.surface.height - depth, abs=1e-3)
+    r = fly(m.with_updates({"integration.stop_time": 0.5}))
+    # no thrust: the rotors sit at their lower limit and the quadrotor, which starts on
+    # the surface, stays there on its landing gear (not a crash)
+    assert r.ok
+    ts = r.timeseries()
+    assert np.all(ts["quadrotor_on_ground"] == 1) and np.all(ts["z_Q"] == short.surface.height)
     sys.modules.pop("my_ctrl", None)
     for bad, msg in (
         ({"controller.name": "nosuchmodule:X"}, "controller.name: cannot import"),
@@ -136,18 +136,22 @@ def test_commands_are_checked():
 
 
 def test_a_thrust_cut_crashes_the_quadrotor_the_same_way_on_every_integrator(short):
+    from slungload.simulation.packing import initial_state
     from slungload.simulation.reference import fly_reference
 
-    fast = fly(short, controller="cut")
-    depth = short.integration.crash_depth
+    # cut 0.5 m above the surface: it touches down at ~3.1 m/s, over crash_speed
+    x0, f0 = initial_state(short)
+    h = 0.5
+    x0[ly.RQ + 2] = short.surface.height + h
+    f0[ly.F_QGROUND] = 0
+    fast = fly(short, initial_state=(x0, f0), controller="cut")
     assert fast.status == "crashed"
-    # free fall from rest at the surface height: z = -g t^2/2 reaches -depth at
-    # sqrt(2 depth/g), give or take the one control period that detects it
-    t_fall = np.sqrt(2 * depth / short.environment.gravity)
-    assert t_fall <= fast.t_final <= t_fall + 2e-3
+    # nearly free fall from rest (the rotors' lower limit gives 1 % of the weight)
+    t_fall = np.sqrt(2 * h / short.environment.gravity)
+    assert t_fall <= fast.t_final <= 1.01 * t_fall
     ref = fly_reference(short.with_updates({"integration.stop_time": 0.2}))
     assert ref.status == "ok"  # (the reference flies the paper's controller: no crash)
-    f = Flight(short, "design")
+    f = Flight(short, "design", initial_state=(x0, f0))
     u = np.zeros(ly.NU)
     u[ly.U_W : ly.U_W + 4] = short.quadrotor.rotor_speed_min
     while not f.done:
@@ -213,8 +217,8 @@ def test_initial_states_are_checked_on_both_paths(short):
         for bad, msg in (
             ((np.zeros(26), np.zeros(4)), "shapes must be"),
             ((np.zeros(3), np.zeros(2)), "shapes must be"),
-            ((np.full(ly.NX, np.nan), np.zeros(4)), "x0 must be finite"),
-            ((np.zeros(ly.NX), np.array([0, 2, 0, 0])), "flags0 must be 0 or 1"),
+            ((np.full(ly.NX, np.nan), np.zeros(ly.NF)), "x0 must be finite"),
+            ((np.zeros(ly.NX), np.array([0, 2, 0, 0, 0])), "flags0 must be 0 or 1"),
             (np.zeros(3), "must be a pair"),
         ):
             with pytest.raises(ValueError, match=f"initial_state: {msg}"):
@@ -376,6 +380,7 @@ def test_a_flight_that_turns_the_attitude_law_singular_says_so(short):
 
     x, f = initial_state(short, "design")
     x[ly.RQ + 2] += 0.3
+    f[ly.F_QGROUND] = 0  # (in the air)
     r = fly(short, initial_state=(x, f))
     assert r.status == "diverged"
     assert "the attitude error psi_R reached 2 at t = 0.000000 s" in r.failure_report()

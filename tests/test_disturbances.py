@@ -171,7 +171,7 @@ def test_fast_path_matches_the_reference_with_gusts_drag_and_a_fault():
     fast = fly(m)
     ref = fly_reference(m)
     assert [e.kind for e in fast.events] == [e.kind for e in ref.events]
-    assert [e.kind for e in fast.events] == ["taut", "phase", "motor fault"]
+    assert [e.kind for e in fast.events] == ["takeoff", "taut", "phase", "motor fault"]
     for a, b in zip(fast.events, ref.events, strict=True):
         assert a.t == pytest.approx(b.t, abs=1e-8)
     assert fast.log.shape == ref.log.shape

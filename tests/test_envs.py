@@ -92,21 +92,29 @@ def test_free_fall_terminates_with_penalty() -> None:
     env = PickUpTransportEnv(mission=SHORT, init_noise_m=0.0)
     env.reset(seed=0)
     cut = np.array([-1.0, 0.0, 0.0, 0.0], np.float32)  # zero thrust
+    # on the surface (the default start) the quadrotor rests on its landing gear
+    for _ in range(20):
+        _, _, terminated, truncated, info = env.step(cut)
+        assert not terminated and not truncated and info["failure"] == ""
+    f = env.unwrapped.flight
+    assert f.x[ly.RQ + 2] == SHORT.surface.height and f.flags[ly.F_QGROUND] == 1
+    climb = np.array([0.5, 0.0, 0.0, 0.0], np.float32)  # 1.5 times the weight
+    while f.x[ly.RQ + 2] < 0.3:
+        _, _, terminated, _, _ = env.step(climb)
+        assert not terminated
     n = 0
-    while n < 100:
+    while n < 200:
         _, reward, terminated, truncated, info = env.step(cut)
         n += 1
         if terminated:
             break
     assert terminated and not truncated and info["failure"] == "ground"
     assert info["status"] == "crashed"
-    # 5 cm of free fall take sqrt(2 * 0.05 / g) = 0.10 s
-    assert info["t"] == pytest.approx(0.101, abs=0.011) and n <= 11
-    assert env.unwrapped.flight.x[ly.RQ + 2] < -0.05 + 1e-3
-    assert reward < -env.failure_penalty
-    t = info["t"]
-    _, _, terminated, _, info = env.step(cut)  # stepping on: still failed, nothing flown
-    assert terminated and info["t"] == t
+    assert reward < -env.unwrapped.failure_penalty + 1.0
+    # it hit the surface faster than integration.crash_speed, and did not sink into it
+    hit = [e for e in f.result().events if e.kind == "touchdown"]
+    assert hit and hit[-1].speed_along_cable > SHORT.integration.crash_speed
+    assert f.x[ly.RQ + 2] == SHORT.surface.height
 
 
 def _rollout(env: PickUpTransportEnv, seed: int, actions: np.ndarray) -> list[tuple]:

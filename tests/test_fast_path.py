@@ -96,16 +96,18 @@ def test_geometric_guards_need_no_derivative():
            a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"])  # fmt: skip
     x = a["x0"].copy()
     x[ly.RL + 2] += 0.3  # lift the load off the surface
-    flags = np.array([0, 0, 0, 0], dtype=np.int64)
+    x[ly.RQ + 2] += 0.1  # and the quadrotor
+    flags = np.zeros(ly.NF, dtype=np.int64)
     u = np.full(ly.NU, 200.0)
     g_ws = np.empty(kn.N_GUARDS)
     dx = np.full(x.shape[0], 7.0)
     kn.guards_ws(1.0, x, flags, u, ctx, g_ws, dx, kn.workspace())
     assert (dx == 7.0).all()  # no derivative evaluated
-    np.testing.assert_array_equal(np.isnan(g_ws), [False, True, True, False])
+    np.testing.assert_array_equal(np.isnan(g_ws), [False, True, True, False, True, False])
     d = np.linalg.norm(x[ly.RQ : ly.RQ + 3] - x[ly.RL : ly.RL + 3])
     assert g_ws[0] == pytest.approx(a["P"][ly.P_LEN] - d, abs=1e-15)
     assert g_ws[3] == pytest.approx(x[ly.RL + 2] - a["P"][ly.P_ZSURF], abs=1e-15)
+    assert g_ws[5] == pytest.approx(x[ly.RQ + 2] - a["P"][ly.P_ZSURF], abs=1e-15)
 
 
 def test_runs_repeat_bit_for_bit():
@@ -273,6 +275,7 @@ def test_flight_periods_and_the_kernel_share_the_run_state():
     flags[ly.F_PHASE] = 1
     flags[ly.F_TAUT] = 1
     flags[ly.F_GROUND] = 0
+    flags[ly.F_QGROUND] = 0
     x = a["x0"].copy()
     x[ly.RQ : ly.RQ + 3] = x[ly.RL : ly.RL + 3] + [0.0, 0.0, m.cable.length]
     x[ly.RL + 2] += 0.2
@@ -353,8 +356,14 @@ def test_every_logged_row_is_written_whole(model):
     assert not np.any(log[:nrow] == sentinel)
     assert np.all(log[nrow:] == sentinel)  # and nothing beyond
     # the stepper's rows (Flight.log_row between periods, the rows fly_period writes
-    # itself and the closing row), rotors at rest: the quadrotor falls and crashes
-    f = Flight(m, model)
+    # itself and the closing row), rotors at rest from 0.7 m up: the quadrotor falls and
+    # crashes into the surface
+    from slungload.simulation.packing import initial_state
+
+    x0, f0 = initial_state(m, model)
+    x0[ly.RQ + 2] += 0.7
+    f0[ly.F_QGROUND] = 0
+    f = Flight(m, model, initial_state=(x0, f0))
     f.log[:] = sentinel
     rest = np.zeros(ly.NU)
     for _ in range(2000):

@@ -85,13 +85,13 @@ def test_thrust_cut_makes_the_cable_go_slack(paper_mission):
 
 
 def test_load_never_sinks_into_the_surface_and_lands_inelastically(paper_mission):
-    # (the tumbling pair's quadrotor passes under the surface: no crash check here, the
-    # test is about the load's contact)
+    # (the tumbling pair's quadrotor hits the surface too: no crash at any speed here,
+    # the test is about the load's contact)
     m = paper_mission.with_updates(
         {
             "quadrotor.rotor_speed_min": 0.0,
             "transport.duration": 1.5,
-            "integration.crash_depth": 100.0,
+            "integration.crash_speed": 100.0,
         }
     )
     x0, f0 = hanging_state(

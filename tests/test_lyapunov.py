@@ -45,7 +45,8 @@ def test_attitude_identity_eq40_on_the_design_model(paper_mission):
     x0, f0 = initial_state(m)
     x0[ly.ROT : ly.ROT + 9] = rotation([1.0, -0.5, 0.3], 0.5).ravel()
     x0[ly.OMG : ly.OMG + 3] = [0.6, -0.4, 0.3]
-    x0[ly.VQ : ly.VQ + 3] = [0.2, 0.1, -0.1]
+    x0[ly.VQ : ly.VQ + 3] = [0.2, 0.1, 0.1]  # (leaving the surface: in the air)
+    f0[ly.F_QGROUND] = 0
     r = fly(m, initial_state=(x0, f0))
     assert r.ok
     ts = r.timeseries()

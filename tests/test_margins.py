@@ -222,7 +222,7 @@ def test_os4_linear_growth_rate_matches_a_nonlinear_flight():
     rate = res["poles"][0]["s_re"]
     x = lin.chart.x.copy()
     x[ly.OMG] += 1e-3
-    r = fly(m, "os4", initial_state=(x, np.array([1, 1, 0, 0], dtype=np.int64)))
+    r = fly(m, "os4", initial_state=(x, np.array([1, 1, 0, 0, 0], dtype=np.int64)))
     t, om = r.log[:, 0], np.abs(r.log[:, 4 + ly.OMG])
     a = om[(t >= 2) & (t < 3)].max()
     b = om[(t >= 6) & (t < 7)].max()

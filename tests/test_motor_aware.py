@@ -157,7 +157,7 @@ def test_steady_wind_leaves_no_steady_quadrotor_error_in_the_pull():
     err = {}
     for name, m in (("aware", aware(**wind)), ("paper", default_mission().with_updates(wind))):
         r = fly(m, model="design")
-        assert r.ok and not r.events  # still pulling, cable slack
+        assert r.ok and [e.kind for e in r.events] == ["takeoff"]  # pulling, cable slack
         ts = r.timeseries()
         late = ts["t"] > 20.0
         e = np.sqrt(sum((ts[f"{c}_Q"] - ts[f"{c}_Qd"]) ** 2 for c in "xyz"))

@@ -565,12 +565,22 @@ class Integration(BaseModel):
         ge=0.0,
         le=0.1,
     )
-    crash_depth: StrictFloat = _field(
-        0.05,
-        "m",
-        "the quadrotor's centre this far below the surface ends the run as crashed (the"
-        " paper's mission starts it at the surface height)",
+    crash_speed: StrictFloat = _field(
+        1.0,
+        "m/s",
+        "the quadrotor touching down on the surface faster than this ends the run as"
+        " crashed; slower, it rests on its landing gear and takes off again when the"
+        " thrust lifts it",
         gt=0.0,
+        le=100.0,
+    )
+    crash_depth: StrictFloat | None = Field(
+        None,
+        exclude=True,
+        description="no longer used (the quadrotor once had no contact with the"
+        " surface and this depth under it was a crash): accepted so that older mission"
+        " files still load, with a warning; see crash_speed [m]",
+        json_schema_extra={"unit": "m"},
     )
     stop_time: StrictFloat = _field(
         0.0,
@@ -1292,6 +1302,12 @@ def plausibility_warnings(m: Mission) -> list[str]:
     thrust_max = 4.0 * q.thrust_coefficient * q.rotor_speed_max**2  # eq. 1, N
     weight = (q.mass + m.load.mass) * g
     out = []
+    if m.integration.crash_depth is not None:
+        out.append(
+            "integration.crash_depth: no longer used, ignored: the quadrotor rests on the"
+            " surface, and a touchdown faster than integration.crash_speed ="
+            f" {_fmt_num(m.integration.crash_speed)} m/s is a crash"
+        )
     if weight > 0.8 * thrust_max:
         out.append(
             f"load.mass: {_fmt_num(m.load.mass)} kg with the quadrotor's {_fmt_num(q.mass)} kg"
@@ -1430,6 +1446,8 @@ def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None
         lines.insert(len(lines) - 1, f"# {_one_line(doc)}")
     subtables: list[tuple[str, BaseModel, str | None]] = []
     for key, info in cls.model_fields.items():
+        if info.exclude:  # read for older files, never written (integration.crash_depth)
+            continue
         value = getattr(model, key)
         if isinstance(value, BaseModel):
             subtables.append((f"{name}.{key}", value, info.description))

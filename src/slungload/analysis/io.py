@@ -9,13 +9,14 @@ half-written one, and no temporary file is left behind when the writer fails.
 Time-series CSV format
 ----------------------
 One header row with :data:`TIMESERIES_COLUMNS`, then one row per sample.  ``phase`` is
-written as ``pull``/``transport``, ``mode`` as ``slack``/``taut``, ``load_on_ground`` as
-``0``/``1``; floats are written with ``repr`` (shortest string that round-trips exactly),
-NaN as an empty field.  Rows are written in the given order, so the two rows that share
-the same ``t`` around an event (just before / just after) are kept as they are.  The last
-nine columns ``R00``..``R22`` are the quadrotor attitude (rotation matrix body -> world,
-row-major, dimensionless); files written before they were added lack them, and
-:func:`read_timeseries_csv` returns the columns a file has.
+written as ``pull``/``transport``, ``mode`` as ``slack``/``taut``, ``load_on_ground`` and
+``quadrotor_on_ground`` as ``0``/``1``; floats are written with ``repr`` (shortest string
+that round-trips exactly), NaN as an empty field.  Rows are written in the given order, so
+the two rows that share the same ``t`` around an event (just before / just after) are kept
+as they are.  The last columns ``R00``..``R22`` are the quadrotor attitude (rotation
+matrix body -> world, row-major, dimensionless), then ``quadrotor_on_ground``; files
+written before they were added lack them, and :func:`read_timeseries_csv` returns the
+columns a file has.
 """
 
 from __future__ import annotations
@@ -83,6 +84,8 @@ TIMESERIES_COLUMNS: tuple[str, ...] = (
     # Attitude, appended last so that readers indexing the older columns by position
     # keep working: R (body -> world), row-major, R00 R01 R02 R10 ... R22.
     *(f"R{i}{j}" for i in range(3) for j in range(3)),
+    # 1 while the quadrotor rests on the surface (its landing gear; issue 17), last too
+    "quadrotor_on_ground",
 )
 
 #: Integer code -> CSV label of the ``phase`` column (0 = pull, 1 = transport).
@@ -91,7 +94,7 @@ PHASE_LABELS: dict[int, str] = {0: "pull", 1: "transport"}
 MODE_LABELS: dict[int, str] = {0: "slack", 1: "taut"}
 
 _LABEL_COLUMNS: dict[str, dict[int, str]] = {"phase": PHASE_LABELS, "mode": MODE_LABELS}
-_INT_COLUMNS: frozenset[str] = frozenset({"phase", "mode", "load_on_ground"})
+_INT_COLUMNS: frozenset[str] = frozenset({"phase", "mode", "load_on_ground", "quadrotor_on_ground"})
 
 
 def _current_umask() -> int:
@@ -231,7 +234,7 @@ def _code_error(name: str, codes: np.ndarray) -> str | None:
     """Why the integer ``codes`` of column ``name`` are not ones the log can hold (the
     writer and the reader both check), or None."""
     labels = _LABEL_COLUMNS.get(name)
-    if labels is None:  # load_on_ground
+    if labels is None:  # load_on_ground, quadrotor_on_ground
         if codes.size and not np.all((codes == 0) | (codes == 1)):
             return f"column {name!r} must be 0 or 1"
         return None
@@ -380,8 +383,8 @@ def read_timeseries_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read a CSV written by :func:`write_timeseries_csv`.
 
     Returns a dict with one array per header column, in header order: ``phase``,
-    ``mode`` and ``load_on_ground`` as int64 codes, everything else as float64 (empty
-    fields -> NaN).  Values are bit-exact with what was written.
+    ``mode``, ``load_on_ground`` and ``quadrotor_on_ground`` as int64 codes, everything
+    else as float64 (empty fields -> NaN).  Values are bit-exact with what was written.
     """
     text = Path(path).read_text(encoding="utf-8")
     head, _, body = text.partition("\n")

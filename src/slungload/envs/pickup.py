@@ -158,12 +158,12 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
     (clipped to the box); a step that terminates adds ``-failure_penalty``.
 
     **Termination** (a failure, ``info["failure"]``), checked after every control
-    period on the true state: ``"ground"``, the quadrotor falls below the surface by
-    more than ``integration.crash_depth`` (default 5 cm: ``z_Q < surface.height - 0.05``
-    m; the flight's status is then ``"crashed"``; the quadrotor is not modelled in
-    contact with the surface, and it may start at the surface's height, as in the
-    default mission); ``"status"``, the flight's status is otherwise not ok (diverged,
-    chattering events, event log full); ``"tilt"``, it tilts past 90° (``R[2, 2] < 0``).
+    period on the true state: ``"ground"``, the quadrotor hits the surface faster than
+    ``integration.crash_speed`` (default 1 m/s; the flight's status is then
+    ``"crashed"``; slower, it rests on its landing gear, as it does at the start of the
+    default mission, and may take off again); ``"status"``, the flight's status is
+    otherwise not ok (diverged, chattering events, event log full); ``"tilt"``, it tilts
+    past 90° (``R[2, 2] < 0``).
     **Truncation**: the mission's end, or ``horizon_s``.
 
     ``info``: ``status`` (the flight's, ``"ok"``, ``"diverged"``, ...), ``failure``
@@ -262,7 +262,6 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         #: thrust of a[0] = 0 in the wrench mode: the quadrotor's weight m_Q g (N)
         self.hover_thrust = q.mass * m.environment.gravity
         self._L = m.cable.length
-        self._z_crash = m.surface.height - m.integration.crash_depth
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         low = np.full(OBS_DIM, -np.inf, dtype=np.float32)
@@ -333,7 +332,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         t_episode = self.episode_s - 1e-9  # (a period starting there is not flown)
         if not failure:
             # the periods in one compiled call, stopping after the first that fails
-            f.fly(u, self.frame_skip, t_episode, self._z_crash, upright=True)
+            f.fly(u, self.frame_skip, t_episode, upright=True)
             failure = self._failure()
         self._failed = failure
         terminated = bool(failure)
@@ -363,8 +362,6 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
             return "ground"
         if f.status != ly.ST_OK:  # diverged (a NaN state too), chattering, log full
             return "status"
-        if not f.x[ly.RQ + 2] >= self._z_crash:
-            return "ground"
         if not f.x[ly.ROT + 8] >= 0.0:
             return "tilt"
         return ""

@@ -46,37 +46,43 @@ def cable_geometry_t(rQ, vQ, rL, vL):
 
 
 @njit(cache=True)
-def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
+def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=0):
     """Accelerations of quadrotor and load with the active contact constraints.
 
     ``FQ``, ``FL`` (N) are all external forces but the cable and the surface.
     Taut cable: the relative acceleration along the cable keeps ``d̈ = 0`` (eq. 5
-    differentiated twice); load on the surface: ``z̈_L = 0``. Solving both for the
-    tension T and the normal force N gives, with ``w = (|ṙ|² - ḋ²)/d`` (which is
-    ``L|q̇_L|²``, the centripetal term of the corrected eq. 6)::
+    differentiated twice); load on the surface (``ground``): ``z̈_L = 0``; quadrotor on
+    the surface (``qground``, its landing gear): ``z̈_Q = 0``. Solving them for the
+    tension T and the normal forces N (on the load) and N_Q (on the quadrotor) gives,
+    with ``w = (|ṙ|² - ḋ²)/d`` (which is ``L|q̇_L|²``, the centripetal term of the
+    corrected eq. 6) and ``g_L``, ``g_Q`` 1 for a body on the surface, else 0::
 
-        T = [F_Q·q/m_Q - (F_L·q - F_Lz q_z)/m_L + w] / [1/m_Q + (1 - q_z²)/m_L]
-        N = -F_Lz - T q_z                                    (load on the surface)
+        T   = [(F_Q·q - g_Q F_Qz q_z)/m_Q - (F_L·q - g_L F_Lz q_z)/m_L + w]
+              / [(1 - g_Q q_z²)/m_Q + (1 - g_L q_z²)/m_L]
+        N   = -F_Lz - T q_z                            (load on the surface)
+        N_Q = -F_Qz + T q_z                            (quadrotor on the surface)
 
-    and, with the load in the air, ``T = m_Q m_L/(m_Q+m_L) (F_Q/m_Q - F_L/m_L)·q + ...``,
+    With both bodies in the air, ``T = m_Q m_L/(m_Q+m_L) (F_Q/m_Q - F_L/m_L)·q + ...``,
     which for the design model is the paper-notes' ``T = m_L (U q_L·q_z + m_Q L|q̇_L|²)
-    /(m_Q + m_L)``. The returned T and N are what the constraints need; they may be
-    negative, which is what the guards of the hybrid integrator watch.
+    /(m_Q + m_L)``. The returned forces are what the constraints need; they may be
+    negative, which is what the guards of the hybrid integrator watch. The surface is
+    frictionless and pushes at the body's centre (docs/model-choices.md), so the
+    quadrotor's rotation is not touched.
 
-    Returns ``(aQ, aL, T, N)``.
+    Returns ``(aQ, aL, T, N, N_Q)``.
     """
-    aQ, aL, T, N = constrained_accelerations_t(
-        (FQ[0], FQ[1], FQ[2]), (FL[0], FL[1], FL[2]), mQ, mL, rQ, vQ, rL, vL, taut, ground
-    )
-    return np.array(aQ), np.array(aL), T, N
+    aQ, aL, T, N, NQ = constrained_accelerations_t(
+        (FQ[0], FQ[1], FQ[2]), (FL[0], FL[1], FL[2]), mQ, mL, rQ, vQ, rL, vL, taut, ground,
+        qground,
+    )  # fmt: skip
+    return np.array(aQ), np.array(aL), T, N, NQ
 
 
 @njit_noalloc(forceinline=True)
-def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
+def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground):
     """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL`` in, ``aQ``, ``aL``
     out (m/s²), so the right-hand side allocates nothing."""
     T = 0.0
-    N = 0.0
     q0 = 0.0
     q1 = 0.0
     q2 = 0.0
@@ -87,22 +93,27 @@ def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground):
         e1 = vQ[1] - vL[1]
         e2 = vQ[2] - vL[2]
         w = (e0**2 + e1**2 + e2**2 - ddot * ddot) / d
-        fq = (FQ[0] * q0 + FQ[1] * q1 + FQ[2] * q2) / mQ
-        flq = FL[0] * q0 + FL[1] * q1 + FL[2] * q2
+        fq = FQ[0] * q0 + FQ[1] * q1 + FQ[2] * q2
+        fl = FL[0] * q0 + FL[1] * q1 + FL[2] * q2
+        den_q = 1.0 / mQ
+        den_l = 1.0 / mL
+        # a body on the surface moves only across it: its vertical share drops out
+        if qground:
+            fq -= FQ[2] * q2
+            den_q *= 1.0 - q2 * q2
         if ground:
-            T = (fq - (flq - FL[2] * q2) / mL + w) / (1.0 / mQ + (1.0 - q2 * q2) / mL)
-            N = -FL[2] - T * q2
-        else:
-            T = (fq - flq / mL + w) / (1.0 / mQ + 1.0 / mL)
-    elif ground:
-        N = -FL[2]
-    aQ = ((FQ[0] - T * q0) / mQ, (FQ[1] - T * q1) / mQ, (FQ[2] - T * q2) / mQ)
-    aL = ((FL[0] + T * q0) / mL, (FL[1] + T * q1) / mL, (FL[2] + T * q2) / mL + N / mL)
-    return aQ, aL, T, N
+            fl -= FL[2] * q2
+            den_l *= 1.0 - q2 * q2
+        T = (fq / mQ - fl / mL + w) / (den_q + den_l)
+    N = -FL[2] - T * q2 if ground else 0.0
+    NQ = -FQ[2] + T * q2 if qground else 0.0
+    aQ = ((FQ[0] - T * q0) / mQ, (FQ[1] - T * q1) / mQ, (FQ[2] - T * q2 + NQ) / mQ)
+    aL = ((FL[0] + T * q0) / mL, (FL[1] + T * q1) / mL, (FL[2] + T * q2 + N) / mL)
+    return aQ, aL, T, N, NQ
 
 
 @njit(cache=True)
-def cable_impulse(vQ, vL, q, mQ, mL, surface_holds):
+def cable_impulse(vQ, vL, q, mQ, mL, surface_holds, quad_holds=False):
     """Inelastic jerk of the cable going taut, eqs. 9-10 (with the surface).
 
     The impulse ``J`` along ``q_L`` removes the separation speed ``ḋ = (v_Q - v_L)·q_L``
@@ -112,24 +123,32 @@ def cable_impulse(vQ, vL, q, mQ, mL, surface_holds):
     the surface and ``surface_holds`` (the impulse would push it into the surface,
     ``q_z < 0``, or lift it too gently to leave, see ``integration.resting_speed``),
     the surface takes the vertical part, so only the horizontal part of ``q_L`` moves
-    the load. Returns ``(J, vQ', vL')``, J in N s (0 when the cable is not stretching).
+    the load; ``quad_holds`` says the same of the quadrotor resting on the surface.
+    With ``p_Q``, ``p_L`` the parts of ``q_L`` that move each body::
+
+        J = ḋ / (q_L·p_Q/m_Q + q_L·p_L/m_L),   v_Q' = v_Q - J p_Q/m_Q,   v_L' = v_L + J p_L/m_L
+
+    Returns ``(J, vQ', vL')``, J in N s (0 when the cable is not stretching).
     """
-    J, vQn, vLn = cable_impulse_t(vQ, vL, (q[0], q[1], q[2]), mQ, mL, surface_holds)
+    J, vQn, vLn = cable_impulse_t(vQ, vL, (q[0], q[1], q[2]), mQ, mL, surface_holds, quad_holds)
     return J, np.array(vQn), np.array(vLn)
 
 
 @njit_noalloc
-def cable_impulse_t(vQ, vL, q, mQ, mL, surface_holds):
+def cable_impulse_t(vQ, vL, q, mQ, mL, surface_holds, quad_holds):
     """:func:`cable_impulse` with ``q`` and the new velocities as 3-tuples."""
     ddot = (vQ[0] - vL[0]) * q[0] + (vQ[1] - vL[1]) * q[1] + (vQ[2] - vL[2]) * q[2]
     if ddot <= 0.0:
         return 0.0, (vQ[0], vQ[1], vQ[2]), (vL[0], vL[1], vL[2])
     pz = 0.0 if surface_holds else q[2]
-    w = 1.0 / mQ + (q[0] * q[0] + q[1] * q[1] + pz * q[2]) / mL
+    qz = 0.0 if quad_holds else q[2]
+    h = q[0] * q[0] + q[1] * q[1]
+    # q_L·p_Q is 1 for a quadrotor in the air (|q_L| = 1; written so, not recomputed)
+    w = (h if quad_holds else 1.0) / mQ + (h + pz * q[2]) / mL
     J = ddot / w
     a = J / mQ
     b = J / mL
-    vQn = (vQ[0] - a * q[0], vQ[1] - a * q[1], vQ[2] - a * q[2])
+    vQn = (vQ[0] - a * q[0], vQ[1] - a * q[1], vQ[2] - a * qz)
     return J, vQn, (vL[0] + b * q[0], vL[1] + b * q[1], vL[2] + b * pz)
 
 
@@ -142,19 +161,24 @@ def kinetic_energy(vQ, vL, mQ, mL):
 
 
 @njit_noalloc(python=True)
-def project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground):
+def project_taut(rQ, vQ, rL, vL, mQ, mL, L, ground, qground=0):
     """Put a taut state back on the constraint manifold of eq. 5.
 
     RK4 keeps ``|r_Q - r_L| = L`` only to its truncation error; this moves both bodies
     along the cable, mass-weighted so the centre of mass and the linear momentum are
     unchanged, until the length and the relative speed along the cable are exact. With
-    the load on the surface only the quadrotor moves. Works in place.
+    one body on the surface (``ground``: the load, ``qground``: the quadrotor) only the
+    other moves; with both there the cable lies along the surface and both move,
+    mass-weighted, along it. Works in place.
     """
     d, q, ddot, _ = cable_geometry_t(rQ, vQ, rL, vL)
     delta = d - L
-    if ground:
+    if ground and not qground:
         aq = 1.0
         al = 0.0
+    elif qground and not ground:
+        aq = 0.0
+        al = 1.0
     else:
         aq = mL / (mQ + mL)
         al = mQ / (mQ + mL)

@@ -165,7 +165,7 @@ S_NRATE = 16
 S_SEED = 17  # seed of the sensor noise
 S_WDT = 18  # sample period of the wind series (s), see disturbances.wind
 S_TMAX = 19  # stop the run at this time (s) (a rollout horizon); inf: the mission's end
-S_CRASH = 20  # the quadrotor's centre this far (m) below the surface is a crash
+S_CRASH = 20  # a touchdown faster than this (m/s) into the surface is a crash
 NS = 21
 
 CTRL_MISSION = 0  # the paper's hybrid controller (controllers.mission)
@@ -200,7 +200,8 @@ F_PHASE = 0  # 0 pull, 1 transport
 F_TAUT = 1  # 0 slack, 1 taut
 F_GROUND = 2  # 1 while the load rests on the surface
 F_FAULT = 3  # 1 once the motor fault has occurred (P_FAULT_*)
-NF = 4
+F_QGROUND = 4  # 1 while the quadrotor rests on the surface (its landing gear)
+NF = 5
 
 # --- events ------------------------------------------------------------------
 EV_TAUT = 1  # slack -> taut, inelastic collision eqs. 9-10
@@ -209,6 +210,8 @@ EV_LIFTOFF = 3  # load leaves the surface
 EV_LANDING = 4  # load lands on the surface (inelastic)
 EV_PHASE = 5  # pull -> transport
 EV_FAULT = 6  # a rotor loses part of its thrust (P_FAULT_*)
+EV_TAKEOFF = 7  # the quadrotor leaves the surface
+EV_TOUCHDOWN = 8  # the quadrotor lands on the surface (inelastic; a crash above S_CRASH)
 EVENT_NAMES = {
     EV_TAUT: "taut",
     EV_SLACK: "slack",
@@ -216,6 +219,8 @@ EVENT_NAMES = {
     EV_LANDING: "landing",
     EV_PHASE: "phase",
     EV_FAULT: "motor fault",
+    EV_TAKEOFF: "takeoff",
+    EV_TOUCHDOWN: "touchdown",
 }
 
 # --- run status ----------------------------------------------------------------

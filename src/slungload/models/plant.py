@@ -70,18 +70,22 @@ def rotor_health_t(P, faulted):
 
 
 @njit(cache=True)
-def rhs(x, w, u, P, model, taut, ground, dx, v_wind, health):
-    """Time derivative of the state for rotor commands ``w`` (rad/s) and hybrid mode.
+def rhs(x, w, u, P, model, taut, ground, dx, v_wind, health, qground=0):
+    """Time derivative of the state for rotor commands ``w`` (rad/s) and hybrid mode
+    (``taut`` cable, load on the surface ``ground``, quadrotor on it ``qground``).
 
     ``v_wind`` (m/s, world frame) is the wind at this time, ``health`` the rotors'
     remaining thrust fractions (:func:`rotor_health`). Fills ``dx`` and returns
-    ``(T, N)``, the tension and normal force (N) that the active constraints need.
+    ``(T, N, N_Q)``, the tension and the normal forces on the load and on the
+    quadrotor (N) that the active constraints need.
     """
-    return rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, np.empty(PLANT_WORK))
+    return rhs_into(
+        x, w, u, P, model, taut, ground, dx, v_wind, health, np.empty(PLANT_WORK), qground
+    )
 
 
 @njit_noalloc
-def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
+def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work, qground):
     """:func:`rhs` with its scratch given (``PLANT_WORK`` floats): forces, torques and
     accelerations travel as 3-tuples, so nothing is allocated."""
     rho = P[P_RHO]
@@ -108,7 +112,7 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
         FL = (FL[0] + D[0], FL[1] + D[1], FL[2] + D[2])
     # positions and velocities as tuples, kept in registers (chosen when each view
     # still cost an atomic reference count, see slungload._jit)
-    aQ, aL, T, N = constrained_accelerations_t(
+    aQ, aL, T, N, NQ = constrained_accelerations_t(
         FQ,
         FL,
         P[P_MQ],
@@ -119,6 +123,7 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
         (x[VL], x[VL + 1], x[VL + 2]),
         taut,
         ground,
+        qground,
     )
     for i in range(3):
         dx[RQ + i] = x[VQ + i]
@@ -130,7 +135,7 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work):
             dx[ROT + i] = 0.0
     else:
         rigid_body_rates(x, tau, P, dx)
-    return T, N
+    return T, N, NQ
 
 
 @njit(cache=True)

@@ -15,6 +15,9 @@ slack          ``L - |r_Q - r_L|``         taut: collision, eqs. 9-10
 taut           tension ``T``               slack (no state change)
 load on ground normal force ``N``          lift-off (no state change)
 load in air    ``z_L - z_s``               landing: inelastic, ``ż_L = 0``
+quad on ground normal force ``N_Q``        take-off (no state change)
+quad in air    ``z_Q - z_s``               touchdown: inelastic, ``ż_Q = 0``; a crash
+                                           faster than ``integration.crash_speed``
 =============  ==========================  ======================================
 
 The pull phase ends at the taut event or at the end of its path, whichever comes
@@ -46,10 +49,13 @@ from slungload.models.layout import (
     EV_LIFTOFF,
     EV_PHASE,
     EV_SLACK,
+    EV_TAKEOFF,
     EV_TAUT,
+    EV_TOUCHDOWN,
     F_FAULT,
     F_GROUND,
     F_PHASE,
+    F_QGROUND,
     F_TAUT,
     G_KI_L,
     G_KI_Q,
@@ -116,17 +122,21 @@ L_TEN = L_DIAG + ND
 L_NRM = L_TEN + 1
 L_WACT = L_NRM + 1  # actual rotor speeds (rad/s), 4
 L_THRUST = L_WACT + 4  # actual total thrust (N)
-NLOG = L_THRUST + 1
+L_QGROUND = L_THRUST + 1  # 1 while the quadrotor rests on the surface
+L_QNRM = L_QGROUND + 1  # the surface's normal force on the quadrotor (N)
+NLOG = L_QNRM + 1
 
 # --- event record layout -------------------------------------------------------
 E_T = 0
 E_KIND = 1
-E_SPEED = 2  # separation speed along the cable before the jerk (m/s)
+E_SPEED = 2  # separation speed along the cable before the jerk; a touchdown's speed (m/s)
 E_DENERGY = 3  # kinetic energy lost (J)
 E_IMPULSE = 4  # impulse along the cable (N s)
 NE = 5
 
-N_GUARDS = 4
+N_GUARDS = 6
+#: a normal force on the quadrotor smaller than this (N) is round-off: it still rests
+CONTACT_FORCE_TOL = 1e-9
 MAX_EVENTS = 1000
 #: a body rate above this (rad/s) counts as divergence (:func:`is_bad`)
 OMEGA_LIMIT = 1e4
@@ -175,7 +185,8 @@ RUN_K1OK = 7  # 1 if V_K1 is the derivative at the current (t, x, flags, u)
 RUN_T0 = 8  # tension and normal force of that derivative (N)
 RUN_N0 = 9
 RUN_STATUS = 10  # ST_*
-NRUN = 11
+RUN_NQ0 = 11  # the quadrotor's normal force of that derivative (N)
+NRUN = 12
 
 
 @njit(cache=True)
@@ -263,7 +274,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     health = rotor_health_t(P, flags[F_FAULT])
     # the rotor commands as a tuple, not a view (see wind_ws)
     w_cmd = (u[U_W], u[U_W + 1], u[U_W + 2], u[U_W + 3])
-    T, N = rhs_into(
+    T, N, NQ = rhs_into(
         x,
         w_cmd,
         u,
@@ -275,16 +286,19 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         vw,
         health,
         wk[1][F_PLANT : F_PLANT + PLANT_WORK],
+        flags[F_QGROUND],
     )
     # the controller's integrator: the load error in the transport with a taut cable
     # (held while the load rests, under the motor-aware controller), the quadrotor's
-    # error in the pull (motor-aware); and the motor-aware controller's motor model
+    # error in the pull (motor-aware; held while the quadrotor rests on the surface,
+    # whose error there is the surface's doing); and the motor-aware controller's
+    # motor model
     Gn = ctx[7]
     for i in range(3):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, ctx[6], dx)
-    if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0:
+    if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(
             x[RQ], x[RQ + 1], x[RQ + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XIQ_MAX]
@@ -306,12 +320,13 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         dx[XI] = r0
         dx[XI + 1] = r1
         dx[XI + 2] = r2
-    return T, N
+    return T, N, NQ
 
 
 @njit(cache=True)
 def deriv(t, x, flags, u, ctx, dx, diag):
-    """State derivative of the closed loop; returns ``(T, N)`` (N)."""
+    """State derivative of the closed loop; returns ``(T, N, N_Q)`` (N): tension and
+    the normal forces on the load and on the quadrotor."""
     return deriv_ws(t, x, flags, u, ctx, dx, diag, workspace())
 
 
@@ -350,9 +365,9 @@ def rk4_outlined(t, x, h, flags, u, ctx, k1, out, stages, wk):
 
 
 @njit_noalloc
-def guard_values(x, flags, P, T, N, g):
+def guard_values(x, flags, P, T, N, NQ, g):
     """Guard values (positive while the current mode holds; NaN when inactive) from
-    the constraint forces ``T``, ``N`` of the derivative at this state."""
+    the constraint forces ``T``, ``N``, ``N_Q`` of the derivative at this state."""
     for i in range(N_GUARDS):
         g[i] = np.nan
     if flags[F_TAUT]:
@@ -366,20 +381,28 @@ def guard_values(x, flags, P, T, N, g):
         g[2] = N
     else:
         g[3] = x[RL + 2] - P[P_ZSURF]
+    if flags[F_QGROUND]:
+        # round-off about a thrust that equals the weight (the OS4 motors start at
+        # hover speed) reads as resting, strictly: no take-off at a zero that stays
+        # zero (which an event finder counts as a crossing), no touchdown just after
+        g[4] = NQ if abs(NQ) > CONTACT_FORCE_TOL else CONTACT_FORCE_TOL
+    else:
+        g[5] = x[RQ + 2] - P[P_ZSURF]
 
 
 @njit_noalloc(forceinline=True, python=True)
 def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     """:func:`guards` into ``g``; ``dx`` receives the derivative when one is needed.
 
-    Slack cable and load in the air: the guards are geometric and no derivative is
-    evaluated (unless the controller runs at every stage, ``S_CONT``, whose calls set
+    Slack cable and both bodies in the air: the guards are geometric and no derivative
+    is evaluated (unless the controller runs at every stage, ``S_CONT``, whose calls set
     the input as they always did)."""
     T = 0.0
     N = 0.0
-    if flags[F_TAUT] or flags[F_GROUND] or ctx[9][S_CONT] != 0.0:
-        T, N = deriv_ws(t, x, flags, u, ctx, dx, wk[1][F_DIAG : F_DIAG + ND], wk)
-    guard_values(x, flags, ctx[5], T, N, g)
+    NQ = 0.0
+    if flags[F_TAUT] or flags[F_GROUND] or flags[F_QGROUND] or ctx[9][S_CONT] != 0.0:
+        T, N, NQ = deriv_ws(t, x, flags, u, ctx, dx, wk[1][F_DIAG : F_DIAG + ND], wk)
+    guard_values(x, flags, ctx[5], T, N, NQ, g)
 
 
 @njit(cache=True)
@@ -399,7 +422,11 @@ def guard_kind(i):
         return EV_SLACK
     if i == 2:
         return EV_LIFTOFF
-    return EV_LANDING
+    if i == 3:
+        return EV_LANDING
+    if i == 4:
+        return EV_TAKEOFF
+    return EV_TOUCHDOWN
 
 
 @njit_noalloc(python=True)
@@ -407,8 +434,8 @@ def immediate_event(x, flags, g):
     """An event due at the current state itself (after an input change or a reset).
 
     A guard already below zero fires at once, but only when the motion agrees: the
-    cable must be stretching to jerk taut and the load descending to land (otherwise
-    round-off at ``d = L`` or ``z_L = z_s`` would make events out of nothing).
+    cable must be stretching to jerk taut and a body descending to land (otherwise
+    round-off at ``d = L`` or ``z = z_s`` would make events out of nothing).
     Returns the event kind or 0.
     """
     if flags[F_TAUT] == 0 and g[0] < 0.0:
@@ -423,12 +450,22 @@ def immediate_event(x, flags, g):
         return EV_LIFTOFF
     if flags[F_GROUND] == 0 and g[3] < 0.0 and x[VL + 2] <= 0.0:
         return EV_LANDING
+    if flags[F_QGROUND] == 1 and g[4] < 0.0:
+        return EV_TAKEOFF
+    if flags[F_QGROUND] == 0 and g[5] < 0.0 and x[VQ + 2] <= 0.0:
+        return EV_TOUCHDOWN
     return 0
 
 
 @njit_noalloc(python=True)
 def apply_event(kind, x, flags, P, S, rec):
-    """Reset map of an event; updates ``x`` and ``flags`` in place, fills ``rec``."""
+    """Reset map of an event; updates ``x`` and ``flags`` in place, fills ``rec``.
+
+    Taut: the inelastic jerk, eqs. 9-10 (:func:`slungload.models.contact.cable_impulse`).
+    Landing (load) and touchdown (quadrotor): the body stops in the surface's normal,
+    ``ż = 0`` (inelastic); with a taut cable the cable then slackens or jerks. A
+    touchdown records its speed into the surface (m/s), which :func:`crashes` judges.
+    """
     mQ = P[P_MQ]
     mL = P[P_ML]
     rec[E_SPEED] = 0.0
@@ -436,44 +473,68 @@ def apply_event(kind, x, flags, P, S, rec):
     rec[E_IMPULSE] = 0.0
     vQ = x[VQ : VQ + 3]
     vL = x[VL : VL + 3]
-    if kind == EV_TAUT or kind == EV_LANDING:
+    if kind == EV_TAUT or kind == EV_LANDING or kind == EV_TOUCHDOWN:
         e0 = kinetic_energy(vQ, vL, mQ, mL)
         if kind == EV_LANDING:
             x[RL + 2] = P[P_ZSURF]
             x[VL + 2] = 0.0
             flags[F_GROUND] = 1
+        elif kind == EV_TOUCHDOWN:
+            rec[E_SPEED] = -x[VQ + 2]
+            x[RQ + 2] = P[P_ZSURF]
+            x[VQ + 2] = 0.0
+            flags[F_QGROUND] = 1
         else:
             flags[F_TAUT] = 1
         if flags[F_TAUT]:
             _, q, ddot, _ = cable_geometry_t(x[RQ : RQ + 3], vQ, x[RL : RL + 3], vL)
-            rec[E_SPEED] = ddot
-            if kind == EV_LANDING and ddot < 0.0:
-                flags[F_TAUT] = 0  # the landing jerk slackens the cable
+            if kind != EV_TOUCHDOWN:
+                rec[E_SPEED] = ddot
+            if kind != EV_TAUT and ddot < 0.0:
+                flags[F_TAUT] = 0  # the landing's stop slackens the cable
             else:
+                # a body on the surface that the jerk would push into it stays there
                 holds = flags[F_GROUND] == 1 and q[2] < 0.0
-                J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds)
-                if flags[F_GROUND] and not holds and vLn[2] < S[S_VREST]:
-                    # Too gentle to throw the load up: it stays in resting contact and
-                    # lifts off when N reaches zero (no Zeno train of micro-bounces).
-                    holds = flags[F_GROUND] != 0  # True (not a literal: one compiled
-                    # cable_impulse_t)
-                    J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds)
+                qholds = flags[F_QGROUND] == 1 and q[2] > 0.0
+                J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds, qholds)
+                vrest = S[S_VREST]
+                if (flags[F_GROUND] and not holds and vLn[2] < vrest) or (
+                    flags[F_QGROUND] and not qholds and vQn[2] < vrest
+                ):
+                    # Too gentle to throw a body up: it stays in resting contact and
+                    # lifts off when its normal force reaches zero (no Zeno train of
+                    # micro-bounces). (Not literals: one compiled cable_impulse_t.)
+                    holds = flags[F_GROUND] != 0 and (holds or vLn[2] < vrest)
+                    qholds = flags[F_QGROUND] != 0 and (qholds or vQn[2] < vrest)
+                    J, vQn, vLn = cable_impulse_t(vQ, vL, q, mQ, mL, holds, qholds)
                 rec[E_IMPULSE] = J
                 for i in range(3):
                     x[VQ + i] = vQn[i]
                     x[VL + i] = vLn[i]
                 if flags[F_GROUND] and not holds:
                     flags[F_GROUND] = 0  # the jerk lifts the load off
+                if flags[F_QGROUND] and not qholds:
+                    flags[F_QGROUND] = 0  # ... or the quadrotor
                 rQ = x[RQ : RQ + 3]
                 rL = x[RL : RL + 3]
                 project_taut(
-                    rQ, x[VQ : VQ + 3], rL, x[VL : VL + 3], mQ, mL, P[P_LEN], flags[F_GROUND]
-                )
+                    rQ, x[VQ : VQ + 3], rL, x[VL : VL + 3], mQ, mL, P[P_LEN], flags[F_GROUND],
+                    flags[F_QGROUND],
+                )  # fmt: skip
         rec[E_DENERGY] = e0 - kinetic_energy(x[VQ : VQ + 3], x[VL : VL + 3], mQ, mL)
     elif kind == EV_SLACK:
         flags[F_TAUT] = 0
     elif kind == EV_LIFTOFF:
         flags[F_GROUND] = 0
+    elif kind == EV_TAKEOFF:
+        flags[F_QGROUND] = 0
+
+
+@njit_noalloc(python=True)
+def crashes(kind, rec, S):
+    """The event just applied (record ``rec``) ends the flight as crashed: a touchdown
+    faster than ``S_CRASH`` (m/s, ``integration.crash_speed``) into the surface."""
+    return kind == EV_TOUCHDOWN and rec[E_SPEED] > S[S_CRASH]
 
 
 @njit_noalloc
@@ -587,7 +648,7 @@ def record_event(events, nev, rec):
 
 
 @njit_noalloc(forceinline=True)
-def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
+def write_row_ws(log, row, t, x, flags, u, diag, T, N, NQ, ctx, wk):
     """Write log row ``row``: state, input, diagnostics, constraint forces, and the
     actual rotor speeds and thrust (:func:`slungload.models.plant.actual_rotors`)."""
     log[row, L_T] = t
@@ -602,6 +663,8 @@ def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
         log[row, L_DIAG + i] = diag[i]
     log[row, L_TEN] = T
     log[row, L_NRM] = N
+    log[row, L_QGROUND] = flags[F_QGROUND]
+    log[row, L_QNRM] = NQ
     S = ctx[9]
     vw = wind_ws(t, ctx, wk)
     health = rotor_health_t(ctx[5], flags[F_FAULT])
@@ -615,32 +678,33 @@ def write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk):
 
 
 @njit(cache=True)
-def write_row(log, row, t, x, flags, u, diag, T, N, ctx):
-    write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, workspace())
+def write_row(log, row, t, x, flags, u, diag, T, N, NQ, ctx):
+    write_row_ws(log, row, t, x, flags, u, diag, T, N, NQ, ctx, workspace())
 
 
 @njit_noalloc
 def log_state_ws(log, row, t, x, flags, u, ctx, dx, wk):
     """:func:`log_state`, the derivative at the logged state left in ``dx``.
 
-    Returns ``(row, T, N)``; the derivative is evaluated only if the row was written."""
+    Returns ``(row, T, N, N_Q)``; the derivative is evaluated only if the row was
+    written."""
     if row >= log.shape[0]:
-        return row, 0.0, 0.0
+        return row, 0.0, 0.0, 0.0
     flat = wk[1]
     diag = flat[F_LDIAG : F_LDIAG + ND]
     us = flat[F_US : F_US + NU]
     for i in range(NU):
         us[i] = u[i]
     controller_ws(t, x, flags, ctx, us, diag, wk)
-    T, N = deriv_ws(t, x, flags, u, ctx, dx, diag, wk)
-    write_row_ws(log, row, t, x, flags, u, diag, T, N, ctx, wk)
-    return row + 1, T, N
+    T, N, NQ = deriv_ws(t, x, flags, u, ctx, dx, diag, wk)
+    write_row_ws(log, row, t, x, flags, u, diag, T, N, NQ, ctx, wk)
+    return row + 1, T, N, NQ
 
 
 @njit(cache=True)
 def log_state(log, row, t, x, flags, u, ctx):
     """Log a row: the held input, fresh diagnostics, the constraint forces."""
-    row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, np.empty(x.shape[0]), workspace())
+    row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, np.empty(x.shape[0]), workspace())
     return row
 
 
@@ -730,6 +794,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
     k1_ok = run[RUN_K1OK] != 0.0
     T0 = run[RUN_T0]
     N0 = run[RUN_N0]
+    NQ0 = run[RUN_NQ0]
     status = ST_OK
     ctx = run_context(stat, wk)
     t_tick = (np.int64(run[RUN_TICK]) + 1) * dt
@@ -755,9 +820,9 @@ def fly_period(x, flags, u, stat, log, events, wk):
             t_stop = t_fault
         h = min(h_sub, t_stop - t)
         if not k1_ok:
-            T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
+            T0, N0, NQ0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
         k1_ok = False
-        guard_values(x, flags, P, T0, N0, g0)
+        guard_values(x, flags, P, T0, N0, NQ0, g0)
         kind = immediate_event(x, flags, g0)
         if kind == 0:
             rk4_from(t, x, h, flags, u, ctx, k1, xn, stages, wk)
@@ -781,12 +846,15 @@ def fly_period(x, flags, u, stat, log, events, wk):
         if kind == 0:
             kind = switch_closes_cable(t, x, flags, T_pull_end, P, S)
         if kind != 0:
-            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             apply_event(kind, x, flags, P, S, rec)
             rec[E_T] = t
             rec[E_KIND] = kind
             nev = record_event(events, nev, rec)
-            if nev >= events.shape[0]:
+            if crashes(kind, rec, S):
+                status = ST_CRASHED  # the quadrotor hit the surface
+                done = True
+            elif nev >= events.shape[0]:
                 status = ST_LOGFULL
                 done = True
             elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < chat_w:
@@ -795,7 +863,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
             if kind == EV_TAUT and flags[F_PHASE] == 0:
                 run[RUN_TSWITCH] = t  # pull ends at the jerk: transport starts here
                 ctx = run_context(stat, wk)
-            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
         elif flags[F_TAUT] and project:
             project_taut(
                 x[RQ : RQ + 3],
@@ -809,19 +877,16 @@ def fly_period(x, flags, u, stat, log, events, wk):
             )
         if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= T_pull_end - 1e-12):
             run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
-            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)
             carry_integral(x, Gn, Pc)
             ctx = run_context(stat, wk)
             nev = record_event(events, nev, rec)
-            row, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
         if t >= t_end - 1e-12 or t >= S[S_TMAX] - 1e-12:
             done = True
         if is_bad(x, S[S_DIVLIM]):
             status = ST_DIVERGED
-            done = True
-        elif x[RQ + 2] < P[P_ZSURF] - S[S_CRASH]:
-            status = ST_CRASHED  # the quadrotor hit the surface
             done = True
     run[RUN_T] = t
     run[RUN_ROW] = row
@@ -868,7 +933,7 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     t = run[RUN_T]
     xs = sensed_state(x, sensor_buf, tick, S, xm, meas, sensed)
     controller_ws(t, xs, flags, ctx, u, diag, wk)
-    row, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
+    row, _, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
     run[RUN_ROW] = row
     while True:
         # one call site: fly_period is inlined, and ``while not fly_period(...)``
@@ -886,14 +951,15 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
         row = np.int64(run[RUN_ROW])
         if row < log.shape[0]:
             if sensed:  # log the errors of the true state, not of the measured one
-                row, T0, N0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
+                row, T0, N0, NQ0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
             else:  # the controller has just filled diag for this very state
-                T0, N0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
-                write_row_ws(log, row, t, x, flags, u, diag, T0, N0, ctx, wk)
+                T0, N0, NQ0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
+                write_row_ws(log, row, t, x, flags, u, diag, T0, N0, NQ0, ctx, wk)
                 row += 1
             run[RUN_ROW] = row
             run[RUN_T0] = T0
             run[RUN_N0] = N0
+            run[RUN_NQ0] = NQ0
             run[RUN_K1OK] = 1.0 if reuse else 0.0  # (t, x, flags, u) stay until the step
         else:
             run[RUN_STATUS] = ST_LOGFULL
@@ -902,7 +968,7 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     row = np.int64(run[RUN_ROW])
     t = run[RUN_T]
     if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
-        row, _, _ = log_state_ws(log, row, t, x, flags, u, run_context(stat, wk), dxg, wk)
+        row, _, _, _ = log_state_ws(log, row, t, x, flags, u, run_context(stat, wk), dxg, wk)
         run[RUN_ROW] = row
     return status
 

@@ -44,8 +44,10 @@ class Event:
     """One discrete event of the hybrid run."""
 
     t: float  # s
-    kind: str  # taut, slack, liftoff, landing, phase
-    speed_along_cable: float  # separation speed before a jerk (m/s)
+    kind: str  # taut, slack, liftoff, landing, phase, motor fault, takeoff, touchdown
+    #: separation speed before a jerk; for a touchdown, the quadrotor's speed into the
+    #: surface (m/s)
+    speed_along_cable: float
     energy_lost: float  # J
     impulse: float  # N s
 
@@ -106,6 +108,8 @@ class FlightResult:
         ts["psi_R"] = d[:, ly.D_PSIR]
         # extra columns (not in the CSV) for analysis and tests
         ts["normal_force"] = lg[:, kn.L_NRM]
+        ts["quadrotor_on_ground"] = lg[:, kn.L_QGROUND].astype(int)
+        ts["quadrotor_normal_force"] = lg[:, kn.L_QNRM]
         ts["V_psi_R"] = d[:, ly.D_VR]
         ts["Vdot_psi_R_rhs"] = d[:, ly.D_VRDOT]
         ts["V_psi_L"] = d[:, ly.D_VL]
@@ -140,6 +144,8 @@ class FlightResult:
         if self.status == "diverged":
             where += self._divergence_reason(last[kn.L_X : kn.L_X + ly.NX])
             where += self._singular_law(row)
+        elif self.status == "crashed":
+            where += self._touchdown()
 
         def v(a: int) -> str:
             return np.array2string(x[a : a + 3], precision=4, suppress_small=False)
@@ -149,6 +155,17 @@ class FlightResult:
             f"load {'on the surface' if last[kn.L_GROUND] else 'in the air'}{where}: "
             f"r_Q = {v(ly.RQ)}, v_Q = {v(ly.VQ)}, r_L = {v(ly.RL)}, v_L = {v(ly.VL)}, "
             f"Omega = {v(ly.OMG)}"
+        )
+
+    def _touchdown(self) -> str:
+        """The touchdown that ended the run (:func:`kernel.crashes`): its speed."""
+        hits = [e for e in self.events if e.kind == "touchdown"]
+        if not hits:
+            return ""
+        lim = self.mission.integration.crash_speed
+        return (
+            f"; the quadrotor hit the surface at {hits[-1].speed_along_cable:.3g} m/s, faster than"
+            f" integration.crash_speed = {lim:g} m/s"
         )
 
     def _singular_law(self, row: np.ndarray) -> str:
@@ -295,8 +312,8 @@ def require_mission(value: object, name: str, optional: bool = False) -> None:
 
 def _state_error(x: np.ndarray, flags: np.ndarray, m: Mission) -> str | None:
     """Why the state ``x`` with ``flags`` contradicts itself or mission ``m``, else None:
-    R a rotation, a taut cable of length ``cable.length``, a load on the surface (or
-    not under it)."""
+    R a rotation, a taut cable of length ``cable.length``, a load and a quadrotor on the
+    surface (or not under it)."""
     R = x[ly.ROT : ly.ROT + 9].reshape(3, 3)
     if np.max(np.abs(R.T @ R - np.eye(3))) > STATE_TOLERANCE or np.linalg.det(R) <= 0.0:
         return "x0's attitude R must be a rotation matrix (R^T R = I, det R = +1)"
@@ -314,6 +331,19 @@ def _state_error(x: np.ndarray, flags: np.ndarray, m: Mission) -> str | None:
         )
     if zl < h - STATE_TOLERANCE:
         return f"the load is under the surface (z = {zl:.9g} m < surface.height = {h:g} m)"
+    zq = float(x[ly.RQ + 2])
+    if flags[ly.F_QGROUND] and abs(zq - h) > STATE_TOLERANCE:
+        return (
+            f"flags0 says the quadrotor rests on the surface, so its z must be surface.height"
+            f" = {h:g} m (got {zq:.9g} m)"
+        )
+    if flags[ly.F_QGROUND] and abs(float(x[ly.VQ + 2])) > STATE_TOLERANCE:
+        return (
+            "flags0 says the quadrotor rests on the surface, so its vertical speed must be 0"
+            f" (got {float(x[ly.VQ + 2]):.9g} m/s; in the air: flags0[F_QGROUND] = 0)"
+        )
+    if zq < h - STATE_TOLERANCE:
+        return f"the quadrotor is under the surface (z = {zq:.9g} m < surface.height = {h:g} m)"
     return None
 
 

@@ -204,14 +204,15 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
     S[ly.S_SEED] = sn.seed
     S[ly.S_WDT] = m.wind.sample_period if wind_sample_period is None else wind_sample_period
     S[ly.S_TMAX] = i.stop_time if i.stop_time > 0.0 else np.inf
-    S[ly.S_CRASH] = i.crash_depth
+    S[ly.S_CRASH] = i.crash_speed
     return S
 
 
 def initial_state(
     m: Mission, model: str = "design", P: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Hover at the start point (R = I, at rest), load at rest on the surface.
+    """Hover at the start point (R = I, at rest), load at rest on the surface; a
+    quadrotor starting at the surface's height rests on it (``F_QGROUND``).
 
     On OS4 the motors start in their steady state at the plant's own hover speed;
     ``P``, if given, is ``plant_parameters(m, model)`` already computed.
@@ -237,4 +238,6 @@ def initial_state(
             x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(w_h, P)
     flags = np.zeros(ly.NF, dtype=np.int64)
     flags[ly.F_GROUND] = 1 if m.load.position[2] <= m.surface.height + 1e-12 else 0
+    # the paper's mission starts the quadrotor at the surface's height: on its gear
+    flags[ly.F_QGROUND] = 1 if m.quadrotor.position[2] <= m.surface.height + 1e-12 else 0
     return x, flags

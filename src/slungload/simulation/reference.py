@@ -157,7 +157,10 @@ def fly_reference(
                 rec[kn.E_KIND] = kind
                 events.append(rec.copy())
                 n_chat = int(S[ly.S_CHAT_N])
-                if len(events) > n_chat and t - events[-1 - n_chat][kn.E_T] < S[ly.S_CHAT_W]:
+                if kn.crashes(kind, rec, S):
+                    status = ly.ST_CRASHED
+                    done = True
+                elif len(events) > n_chat and t - events[-1 - n_chat][kn.E_T] < S[ly.S_CHAT_W]:
                     status = ly.ST_CHATTER
                     done = True
                 if kind == ly.EV_TAUT and flags[ly.F_PHASE] == 0:
@@ -176,9 +179,6 @@ def fly_reference(
                 done = True
             if kn.is_bad(x, S[ly.S_DIVLIM]):
                 status = ly.ST_DIVERGED
-                done = True
-            elif x[ly.RQ + 2] < P[ly.P_ZSURF] - S[ly.S_CRASH]:
-                status = ly.ST_CRASHED
                 done = True
         if done:
             break

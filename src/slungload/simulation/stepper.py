@@ -229,8 +229,8 @@ class Flight:
             dx = np.empty(self.x.shape[0])
             d2 = np.empty(ly.ND)
             ctx = self.ctx()
-            T, N = kn.deriv(self.t, self.x, self.flags, self.u, ctx, dx, d2)
-            kn.write_row(self.log, row, self.t, self.x, self.flags, self.u, diag, T, N, ctx)
+            T, N, NQ = kn.deriv(self.t, self.x, self.flags, self.u, ctx, dx, d2)
+            kn.write_row(self.log, row, self.t, self.x, self.flags, self.u, diag, T, N, NQ, ctx)
             self._run[kn.RUN_ROW] = row + 1
 
     def step(self, u: np.ndarray) -> None:
