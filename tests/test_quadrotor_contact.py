@@ -93,6 +93,8 @@ def test_it_takes_off_when_the_thrust_reaches_its_weight(short, tmp_path, monkey
     dt = m.integration.control_period
     # the thrust held over [k dt, (k+1) dt) is W (0.5 + k dt): above W from k dt > 0.5
     assert len(up) == 1 and up[0].t == pytest.approx(0.5 + dt, abs=1e-9)
+    pk = r.metrics()["pickup"]
+    assert pk["quadrotor_takeoff_t_s"] == up[0].t and pk["quadrotor_touchdowns"] == 0
     ts = r.timeseries()
     before = ts["t"] < up[0].t
     weight = m.quadrotor.mass * m.environment.gravity
@@ -123,6 +125,8 @@ def test_a_gentle_touchdown_is_inelastic_and_not_a_crash(short):
     assert np.min(ts["z_Q"]) >= m.surface.height
     on = ts["t"] > down[0].t
     assert np.all(ts["quadrotor_on_ground"][on] == 1) and np.all(ts["vz_Q"][on] == 0.0)
+    pk = r.metrics()["pickup"]
+    assert pk["quadrotor_touchdowns"] == 1 and pk["quadrotor_takeoff_t_s"] is None
 
 
 def test_a_touchdown_faster_than_crash_speed_is_a_crash_and_says_so(short):

@@ -182,6 +182,16 @@ def summary_table(metrics: dict[str, Any]) -> Table:
         ]
         if pk["hops_before_liftoff"] and pk.get("highest_hop_m") is not None:
             rows.append(("pick-up: highest hop", f"{1e6 * pk['highest_hop_m']:.3g} µm"))
+        up = pk.get("quadrotor_takeoff_t_s")
+        down = pk.get("quadrotor_touchdowns") or 0
+        if up is not None or down:
+            rows.append(
+                (
+                    "quadrotor: left the surface at",
+                    ("-" if up is None else f"{up:.4g} s")
+                    + (f", touched down {down} times" if down else ""),
+                )
+            )
     if "settling_time_s" in tr:
         ts_ = tr["settling_time_s"]
         tol = f"{1e3 * tr['settle_tolerance_m']:.3g} mm"

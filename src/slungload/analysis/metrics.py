@@ -322,6 +322,11 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     )
     z_rel = ts["z_L"] - m.surface.height
     out["pickup"] = {"jerks": len(taut_events), **pickup(t, ts["load_on_ground"], z_rel)}
+    # the quadrotor's own contact with the surface (its landing gear): when it left it
+    # first, and how often it came back down (each touchdown's speed is in the events)
+    takeoffs = [e.t for e in result.events if e.kind == "takeoff"]
+    out["pickup"]["quadrotor_takeoff_t_s"] = takeoffs[0] if takeoffs else None
+    out["pickup"]["quadrotor_touchdowns"] = sum(e.kind == "touchdown" for e in result.events)
     t_arrive = result.t_switch + m.transport.duration if np.isfinite(result.t_switch) else None
     out["transport"]["settling_time_s"] = settling_time(t, el, t_arrive)
     out["transport"]["settle_tolerance_m"] = SETTLE_TOLERANCE_M
