@@ -283,3 +283,121 @@ def test_projection_restores_the_constraint_and_keeps_momentum(
         assert abs(vL[2]) < 1e-15 and abs(rL[2]) < 1e-15
     if qground:
         assert abs(vQ[2]) < 1e-15 and abs(rQ[2] - zQ0) < 1e-15
+
+
+def newton_solve_friction(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, qground=False):
+    """The resting load under the wind's drag ``DL``: static friction holds its
+    horizontal part if it can (``|D_h| <= mu N``), else kinetic friction ``mu N``
+    opposes it; the constrained Newton-Euler system solved directly in each case."""
+    Dz = np.array([0.0, 0.0, DL[2]])
+    stuck = newton_solve(FQ, FL + Dz, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)
+    dh = np.hypot(DL[0], DL[1])
+    if dh <= mu * stuck[3]:
+        return stuck
+    u = np.array([DL[0], DL[1], 0.0]) / dh
+    # friction -mu N u is linear in the unknown N: a column of the system
+    r = rQ - rL
+    d = np.linalg.norm(r)
+    q = r / d
+    rel = vQ - vL
+    A = np.zeros((9, 9))
+    b = np.zeros(9)
+    A[0:3, 0:3] = mQ * np.eye(3)
+    A[0:3, 6] = q
+    A[0:3, 8] = -np.array([0.0, 0.0, 1.0])
+    b[0:3] = FQ
+    A[3:6, 3:6] = mL * np.eye(3)
+    A[3:6, 6] = -q
+    A[3:6, 7] = -np.array([0.0, 0.0, 1.0]) + mu * u
+    b[3:6] = FL + DL
+    if taut:
+        A[6, 0:3] = q
+        A[6, 3:6] = -q
+        b[6] = -(rel @ rel - (rel @ q) ** 2) / d
+    else:
+        A[6, 6] = 1.0
+    A[7, 5] = 1.0
+    if qground:
+        A[8, 2] = 1.0
+    else:
+        A[8, 8] = 1.0
+    sol = np.linalg.solve(A, b)
+    if sol[7] < 0.0:  # no normal force to rub with: the drag acts whole (lift-off guard)
+        return newton_solve(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)
+    return sol[0:3], sol[3:6], sol[6], sol[7], sol[8]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    FQ=vec,
+    FL=vec,
+    DL=vec.map(lambda v: 0.2 * v),
+    mu=st.floats(0.0, 2.0),
+    mQ=mass,
+    mL=mass,
+    qv=vec,
+    vQ=vec,
+    taut=st.booleans(),
+)
+def test_resting_load_drag_against_a_direct_solve_with_coulomb_friction(
+    FQ, FL, DL, mu, mQ, mL, qv, vQ, taut
+):
+    q = unit(qv)
+    if q[2] < 0:
+        q = -q
+    rL = np.array([0.3, -0.2, 0.0])
+    rQ = rL + 1.0 * q
+    vL = np.zeros(3)
+    if taut:
+        vQ = vQ - (vQ @ q) * q
+    aQ, aL, T, N, _ = constrained_accelerations(
+        FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, True, False, DL, mu
+    )
+    aQ2, aL2, T2, N2, _ = newton_solve_friction(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut)
+    scale = 1.0 + np.abs(FQ).max() + np.abs(FL).max() + (vQ @ vQ) * (mQ + mL)
+    assert abs(T - T2) < 1e-9 * scale
+    assert abs(N - N2) < 1e-9 * scale
+    np.testing.assert_allclose(aL, aL2, atol=1e-9 * scale / mL)
+    np.testing.assert_allclose(aQ, aQ2, atol=1e-9 * scale / mQ)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    FQ=vec,
+    FLh=vec,
+    DL=vec.map(lambda v: 0.2 * v),
+    mu=st.floats(0.0, 2.0),
+    mQ=mass,
+    mL=mass,
+    qv=vec,
+    vQ=vec,
+)
+def test_at_zero_normal_force_the_resting_load_feels_what_a_flying_one_does(
+    FQ, FLh, DL, mu, mQ, mL, qv, vQ
+):
+    """Lift-off (N reaches 0) and landing see the same forces: at the vertical load
+    force where the resting load's N is zero, its accelerations, the tension and the
+    quadrotor's equal those of the same state in the air (no chattering between them)."""
+    q = unit(qv)
+    if q[2] < 0.05:
+        q = unit(np.array([q[0], q[1], 0.05 + abs(q[2])]))
+    rL = np.array([0.0, 0.0, 0.0])
+    rQ = rL + 1.0 * q
+    vL = np.zeros(3)
+    vQ = vQ - (vQ @ q) * q
+    # N falls as F_Lz rises (piecewise affine: held, then sliding): find its zero
+    from scipy.optimize import brentq
+
+    def normal(fz):
+        FL = np.array([FLh[0], FLh[1], fz])
+        return constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, 1, 1, 0, DL, mu)[3]
+
+    fz = brentq(normal, -1e4, 1e4, xtol=1e-14, rtol=1e-15)
+    FL = np.array([FLh[0], FLh[1], fz])
+    g = constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, 1, 1, 0, DL, mu)
+    a = constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, 1, 0, 0, DL, mu)
+    scale = 1.0 + np.abs(FQ).max() + np.abs(FL).max() + (vQ @ vQ) * (mQ + mL)
+    assert abs(g[3]) < 1e-9 * scale
+    assert abs(g[2] - a[2]) < 1e-9 * scale
+    np.testing.assert_allclose(g[1], a[1], atol=1e-9 * scale / mL)
+    np.testing.assert_allclose(g[0], a[0], atol=1e-9 * scale / mQ)

@@ -224,6 +224,14 @@ class Surface(BaseModel):
     model_config = _CONFIG
 
     height: StrictFloat = _field(0.0, "m", "height z of the horizontal surface")
+    friction: StrictFloat = _field(
+        0.5,
+        "no unit",
+        "Coulomb friction coefficient holding the resting load against the wind's drag,"
+        " up to friction x normal force (the cable slides it freely, as in the paper)",
+        ge=0.0,
+        le=10.0,
+    )
 
 
 class PullSection(BaseModel):

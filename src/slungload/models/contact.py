@@ -46,16 +46,19 @@ def cable_geometry_t(rQ, vQ, rL, vL):
 
 
 @njit(cache=True)
-def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=0):
+def constrained_accelerations(
+    FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=0, DL=(0.0, 0.0, 0.0), mu=0.0
+):
     """Accelerations of quadrotor and load with the active contact constraints.
 
-    ``FQ``, ``FL`` (N) are all external forces but the cable and the surface.
-    Taut cable: the relative acceleration along the cable keeps ``d̈ = 0`` (eq. 5
-    differentiated twice); load on the surface (``ground``): ``z̈_L = 0``; quadrotor on
-    the surface (``qground``, its landing gear): ``z̈_Q = 0``. Solving them for the
-    tension T and the normal forces N (on the load) and N_Q (on the quadrotor) gives,
-    with ``w = (|ṙ|² - ḋ²)/d`` (which is ``L|q̇_L|²``, the centripetal term of the
-    corrected eq. 6) and ``g_L``, ``g_Q`` 1 for a body on the surface, else 0::
+    ``FQ``, ``FL`` (N) are all external forces but the cable, the surface and the
+    wind's drag on the load ``DL`` (N). Taut cable: the relative acceleration along the
+    cable keeps ``d̈ = 0`` (eq. 5 differentiated twice); load on the surface
+    (``ground``): ``z̈_L = 0``; quadrotor on the surface (``qground``, its landing gear):
+    ``z̈_Q = 0``. Solving them for the tension T and the normal forces N (on the load)
+    and N_Q (on the quadrotor) gives, with ``w = (|ṙ|² - ḋ²)/d`` (which is ``L|q̇_L|²``,
+    the centripetal term of the corrected eq. 6) and ``g_L``, ``g_Q`` 1 for a body on
+    the surface, else 0::
 
         T   = [(F_Q·q - g_Q F_Qz q_z)/m_Q - (F_L·q - g_L F_Lz q_z)/m_L + w]
               / [(1 - g_Q q_z²)/m_Q + (1 - g_L q_z²)/m_L]
@@ -66,26 +69,39 @@ def constrained_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qgro
     which for the design model is the paper-notes' ``T = m_L (U q_L·q_z + m_Q L|q̇_L|²)
     /(m_Q + m_L)``. The returned forces are what the constraints need; they may be
     negative, which is what the guards of the hybrid integrator watch. The surface is
-    frictionless and pushes at the body's centre (docs/model-choices.md), so the
-    quadrotor's rotation is not touched.
+    frictionless for the cable and pushes at the body's centre (docs/model-choices.md),
+    so the quadrotor's rotation is not touched.
+
+    **The drag on a resting load.** Its vertical part acts; friction holds its
+    horizontal part ``D_h`` up to ``mu N`` (Coulomb). Beyond, the load is pushed by
+    ``D_h - mu N u`` (``u = D_h/|D_h|``), and as that changes T, N is solved with it:
+    ``N = N_D / (1 + k)``, ``k = mu q_z (u·q_h) / (m_L den)``, ``N_D`` the normal force
+    under the whole drag, ``den`` the denominator of T. At ``N = 0`` the load feels the
+    whole drag, as in the air: lift-off and landing see the same forces, so a load at
+    zero normal force does not chatter between the two.
 
     Returns ``(aQ, aL, T, N, N_Q)``.
     """
     aQ, aL, T, N, NQ = constrained_accelerations_t(
         (FQ[0], FQ[1], FQ[2]), (FL[0], FL[1], FL[2]), mQ, mL, rQ, vQ, rL, vL, taut, ground,
-        qground,
+        qground, (DL[0], DL[1], DL[2]), mu,
     )  # fmt: skip
     return np.array(aQ), np.array(aL), T, N, NQ
 
 
 @njit_noalloc(forceinline=True)
-def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground):
-    """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL`` in, ``aQ``, ``aL``
-    out (m/s²), so the right-hand side allocates nothing."""
+def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu):
+    """:func:`constrained_accelerations` on 3-tuples: ``FQ``, ``FL``, ``DL`` in,
+    ``aQ``, ``aL`` out (m/s²), so the right-hand side allocates nothing."""
+    if ground:  # friction holds the horizontal drag (unless it cannot, below)
+        FL = (FL[0], FL[1], FL[2] + DL[2])
+    else:
+        FL = (FL[0] + DL[0], FL[1] + DL[1], FL[2] + DL[2])
     T = 0.0
     q0 = 0.0
     q1 = 0.0
     q2 = 0.0
+    den = 1.0
     if taut:
         d, q, ddot, _ = cable_geometry_t(rQ, vQ, rL, vL)
         q0, q1, q2 = q
@@ -104,8 +120,24 @@ def constrained_accelerations_t(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qg
         if ground:
             fl -= FL[2] * q2
             den_l *= 1.0 - q2 * q2
-        T = (fq / mQ - fl / mL + w) / (den_q + den_l)
+        den = den_q + den_l
+        T = (fq / mQ - fl / mL + w) / den
     N = -FL[2] - T * q2 if ground else 0.0
+    if ground:
+        dh = np.sqrt(DL[0] * DL[0] + DL[1] * DL[1])
+        if dh > mu * N and dh > 0.0:
+            # friction cannot hold the drag: it slides the load, friction mu N against it
+            u0 = DL[0] / dh
+            u1 = DL[1] / dh
+            if taut:
+                uq = u0 * q0 + u1 * q1
+                T_D = T - (DL[0] * q0 + DL[1] * q1) / (mL * den)
+                N_D = -FL[2] - T_D * q2
+                N = N_D / (1.0 + mu * q2 * uq / (mL * den))
+                T = T_D + mu * max(N, 0.0) * uq / (mL * den)
+                N = -FL[2] - T * q2
+            f = mu * max(N, 0.0)
+            FL = (FL[0] + DL[0] - f * u0, FL[1] + DL[1] - f * u1, FL[2])
     NQ = -FQ[2] + T * q2 if qground else 0.0
     aQ = ((FQ[0] - T * q0) / mQ, (FQ[1] - T * q1) / mQ, (FQ[2] - T * q2 + NQ) / mQ)
     aL = ((FL[0] + T * q0) / mL, (FL[1] + T * q1) / mL, (FL[2] + T * q2 + N) / mL)

@@ -89,7 +89,8 @@ P_FAULT_ROTOR = 44  # degraded rotor 1..4 (0: none)
 P_FAULT_LOSS = 45  # fraction of that rotor's thrust (and drag torque) lost, 0..1
 P_FAULT_T = 46  # time the fault occurs (s)
 P_INFLOW = 47  # OS4 rotor inflow, INFLOW_* below
-NP = 48
+P_MU = 48  # friction coefficient holding the resting load against the wind's drag
+NP = 49
 
 MOTOR_TF = 0  # [S1] identified 3rd-order transfer function per motor
 MOTOR_FIRST_ORDER = 1  # tau dOmega/dt = Omega_cmd - Omega

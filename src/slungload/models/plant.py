@@ -32,6 +32,7 @@ from slungload.models.layout import (
     P_ML,
     P_MOTOR,
     P_MQ,
+    P_MU,
     P_RHO,
     RL,
     ROT,
@@ -104,12 +105,12 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work, qground)
         if P[P_CDA_Q] > 0.0:
             D = drag_force_t(x[VQ], x[VQ + 1], x[VQ + 2], v_wind, rho, P[P_CDA_Q])
             FQ = (FQ[0] + D[0], FQ[1] + D[1], FQ[2] + D[2])
-    if P[P_CDA_L] > 0.0 and not ground:
-        # a load resting on the surface is held by static friction against the wind
-        # (|drag| << mu N for any wind of interest); the surface stays frictionless for
+    DL = (0.0, 0.0, 0.0)
+    if P[P_CDA_L] > 0.0:
+        # on a resting load static friction holds the drag's horizontal part up to
+        # mu N (contact.constrained_accelerations); the surface stays frictionless for
         # the cable, as in the paper (docs/model-choices.md)
-        D = drag_force_t(x[VL], x[VL + 1], x[VL + 2], v_wind, rho, P[P_CDA_L])
-        FL = (FL[0] + D[0], FL[1] + D[1], FL[2] + D[2])
+        DL = drag_force_t(x[VL], x[VL + 1], x[VL + 2], v_wind, rho, P[P_CDA_L])
     # positions and velocities as tuples, kept in registers (chosen when each view
     # still cost an atomic reference count, see slungload._jit)
     aQ, aL, T, N, NQ = constrained_accelerations_t(
@@ -124,6 +125,8 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work, qground)
         taut,
         ground,
         qground,
+        DL,
+        P[P_MU],
     )
     for i in range(3):
         dx[RQ + i] = x[VQ + i]

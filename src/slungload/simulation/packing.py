@@ -28,6 +28,7 @@ def physical_parameters(m: Mission) -> np.ndarray:
     P[ly.P_RHO] = m.environment.air_density
     P[ly.P_CDA_Q] = q.drag_area
     P[ly.P_CDA_L] = m.load.drag_area
+    P[ly.P_MU] = m.surface.friction
     f = m.motor_fault
     if f.rotor > 0 and f.thrust_loss > 0.0:
         P[ly.P_FAULT_ROTOR] = f.rotor
