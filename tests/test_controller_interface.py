@@ -16,6 +16,13 @@ from slungload.simulation import kernel as kn
 from slungload.simulation.stepper import Flight, fly_with
 
 
+@pytest.fixture(autouse=True)
+def _code_allowed(monkeypatch):
+    """These tests fly controllers of their own by "module:Class": consent given (the
+    refusal without it: tests/test_consent.py)."""
+    monkeypatch.setenv("SLUNGLOAD_ALLOW_CODE", "1")
+
+
 @pytest.fixture(scope="module")
 def short():
     return default_mission().with_updates(

@@ -85,7 +85,7 @@ def test_it_takes_off_when_the_thrust_reaches_its_weight(short, tmp_path, monkey
     monkeypatch.syspath_prepend(str(tmp_path))
     try:
         m = short.with_updates({"controller.name": "ramp_ctrl:Ramp", "integration.stop_time": 0.8})
-        r = fly(m)
+        r = fly(m, allow_code=True)
     finally:
         sys.modules.pop("ramp_ctrl", None)
     assert r.ok

@@ -30,6 +30,27 @@ ModelOption = Annotated[
 ]
 
 
+AllowCodeOption = Annotated[
+    bool,
+    typer.Option(
+        "--allow-code",
+        help="let the mission's [controller] name import and run its module:Class"
+        " (a mission file is shared data: only for files you trust; same as"
+        " SLUNGLOAD_ALLOW_CODE=1)",
+    ),
+]
+
+
+def grant_code(allow_code: bool) -> None:
+    """``--allow-code``: allow this process's flights to import the mission's
+    ``module:Class`` (the consent of :mod:`slungload.controllers.registry`, read from
+    the environment by every flight of the command, its worker threads included)."""
+    if allow_code:
+        from slungload.controllers.registry import ALLOW_CODE_ENV
+
+        os.environ[ALLOW_CODE_ENV] = "1"
+
+
 def resolve_model(model: str | None, m: Mission) -> str:
     """The model a command flies: ``--model`` if given, else the mission's ``[flight]
     model``, else ``"os4"``."""

@@ -18,7 +18,9 @@ from rich.console import Console
 from rich.table import Table
 
 from slungload._cli_options import (
+    AllowCodeOption,
     ModelOption,
+    grant_code,
     model_error,
     out_dir_error,
     read_mission,
@@ -265,8 +267,10 @@ def run(
         bool,
         typer.Option("--html/--no-html", help="with --animate: also write DIR/flight.html"),
     ] = True,
+    allow_code: AllowCodeOption = False,
 ) -> None:
     """Fly the mission and write metrics.json, timeseries.csv, mission.toml, figures/."""
+    grant_code(allow_code)
     if bad := model_error(model):
         _fail(bad)
     if not html and not animate:

@@ -801,9 +801,12 @@ class ControllerChoice(BaseModel):
         "no unit",
         '"paper" (eqs. 17-42, compiled), "motor-aware" (the paper\'s laws with a lead on'
         " the rotor commands, integral action in both phases, compiled; docs/motor-aware.md),"
-        ' "sreenath-lee-kumar" (CDC 2013 baseline) or "module:Class" of your own'
-        " (constructed with `options` as keyword arguments)",
+        ' "sreenath-lee-kumar" (CDC 2013 baseline), a controller an installed package'
+        ' registers (entry point "slungload.controllers"), or "module:Class" of your own'
+        " (constructed with `options` as keyword arguments; it runs code, so only with"
+        " --allow-code or SLUNGLOAD_ALLOW_CODE=1)",
         min_length=1,
+        max_length=300,
     )
     options: dict[str, float] = _field(
         {}, "as the option", "keyword arguments of the controller (e.g. the baseline's gains)"
@@ -811,12 +814,19 @@ class ControllerChoice(BaseModel):
 
     @model_validator(mode="after")
     def _check(self) -> ControllerChoice:
-        if self.name not in (*COMPILED_CONTROLLERS, "sreenath-lee-kumar") and ":" not in self.name:
-            raise _cross_error(
-                "name",
-                'must be "paper", "motor-aware", "sreenath-lee-kumar" or "module:Class"'
-                f" (got {_fmt_value(self.name)})",
-            )
+        builtin = (*COMPILED_CONTROLLERS, "sreenath-lee-kumar")
+        if self.name not in builtin and ":" not in self.name:
+            from importlib.metadata import entry_points
+
+            # a controller an installed package registers (nothing is imported here)
+            registered = {ep.name for ep in entry_points(group="slungload.controllers")}
+            if self.name not in registered:
+                raise _cross_error(
+                    "name",
+                    'must be "paper", "motor-aware", "sreenath-lee-kumar", a registered'
+                    ' controller or "module:Class"'
+                    f" (got {_fmt_value(self.name)})",
+                )
         if self.name in COMPILED_CONTROLLERS and self.options:
             raise _cross_error(
                 "options", f"the {self.name} controller takes its gains from [gains], not options"

@@ -1,18 +1,68 @@
-"""The controller a mission names (``[controller] name``), ready to fly."""
+"""The controller a mission names (``[controller] name``), ready to fly.
+
+A mission file is data that people share, so naming a controller runs code only by
+consent (docs/reliability.md):
+
+- the built-in controllers (``"paper"``, ``"motor-aware"``, ``"sreenath-lee-kumar"``);
+- a controller **registered** by an installed package under the entry-point group
+  ``slungload.controllers`` (``name = "package.module:Class"`` in its
+  ``[project.entry-points."slungload.controllers"]``): installing the package is the
+  consent;
+- any other ``"module:Class"`` only if the user allows code for this run:
+  ``--allow-code`` on the command line, ``SLUNGLOAD_ALLOW_CODE=1`` in the environment,
+  or ``allow_code=True`` from Python. Without it the mission is refused in one line and
+  nothing is imported.
+"""
 
 from __future__ import annotations
 
 import importlib
+import os
+from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
 from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError
 
+#: the entry-point group through which packages register controllers
+ENTRY_POINT_GROUP = "slungload.controllers"
+#: the environment variable that allows a mission's ``module:Class`` to run
+ALLOW_CODE_ENV = "SLUNGLOAD_ALLOW_CODE"
+BUILT_IN = (*COMPILED_CONTROLLERS, "sreenath-lee-kumar")
 
-def make_controller(m: Mission) -> Any | None:
+
+def registered_controllers() -> dict[str, EntryPoint]:
+    """The controllers installed packages register (entry-point group
+    :data:`ENTRY_POINT_GROUP`), by name; reading them imports nothing."""
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def code_allowed(allow_code: bool | None = None) -> bool:
+    """Whether a mission may name an unregistered ``module:Class``: ``allow_code`` if
+    given, else the environment variable :data:`ALLOW_CODE_ENV` set to 1, true or yes."""
+    if allow_code is not None:
+        return bool(allow_code)
+    return os.environ.get(ALLOW_CODE_ENV, "").strip().lower() in ("1", "true", "yes")
+
+
+def consent_error(m: Mission, allow_code: bool | None = None) -> str | None:
+    """Why the controller ``m`` names may not be loaded, or None; nothing is imported."""
+    name = m.controller.name
+    if name in BUILT_IN or name in registered_controllers() or code_allowed(allow_code):
+        return None
+    return (
+        f"controller.name: {name!r} would import and run code from the mission file;"
+        " refused (allow it for this run with --allow-code, or "
+        f"{ALLOW_CODE_ENV}=1; or register the controller through the"
+        f" {ENTRY_POINT_GROUP!r} entry point of an installed package)"
+    )
+
+
+def make_controller(m: Mission, allow_code: bool | None = None) -> Any | None:
     """The controller object of ``m.controller``, or ``None`` for a compiled controller
-    (``"paper"``, ``"motor-aware"``). ``"module:Class"`` is imported and called with
+    (``"paper"``, ``"motor-aware"``). A registered name or, with consent
+    (:func:`code_allowed`), a ``"module:Class"`` is imported and called with
     ``options`` as keyword arguments. Raises :class:`MissionError` naming the field on
-    any failure."""
+    any failure, and before importing anything when consent is missing."""
     c = m.controller
     if c.name in COMPILED_CONTROLLERS:
         if c.options:
@@ -34,19 +84,29 @@ def make_controller(m: Mission) -> Any | None:
             if not value > 0.0:  # each gain is a stiffness or a damping of its loop
                 raise MissionError(f"controller.options.{key}: must be > 0 (got {value})")
         return SreenathLeeKumar(SLKGains(**c.options))
-    module, _, attr = c.name.partition(":")
+    if msg := consent_error(m, allow_code):
+        raise MissionError(msg)
+    registered = registered_controllers()
+    target = registered[c.name].value if c.name in registered else c.name
+    module, _, attr = target.partition(":")
     if not module or not attr:
         raise MissionError(f'controller.name: must be "module:Class" (got {c.name!r})')
     try:
         factory = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as e:
-        raise MissionError(f"controller.name: cannot import {c.name!r} ({e})") from None
+    except Exception as e:  # (whatever the module raises on import: one line)
+        raise MissionError(
+            f"controller.name: cannot import {c.name!r} ({type(e).__name__}: {e})"
+        ) from None
     if not callable(factory):
         raise MissionError(f"controller.name: {c.name} is not a class or a function")
     try:
         obj = factory(**c.options)
     except (TypeError, ValueError) as e:
         raise MissionError(f"controller.options: {c.name} rejected them ({e})") from None
+    except Exception as e:  # a constructor failing otherwise: still one line
+        raise MissionError(
+            f"controller.name: constructing {c.name} raised {type(e).__name__}: {e}"
+        ) from None
     if not callable(getattr(obj, "command", None)):
         raise MissionError(f"controller.name: {c.name} has no method command(obs)")
     return obj

@@ -393,6 +393,7 @@ def fly(
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,
     controller: str = "mission",
     plant: Mission | None = None,
+    allow_code: bool | None = None,
 ) -> FlightResult:
     """Fly mission ``m`` on the fast compiled path and return the result.
 
@@ -415,6 +416,9 @@ def fly(
     ``os4.parameter_set`` and ``os4.*`` settings: its ``[quadrotor]`` section is the
     controller's model only, so change the OS4 airframe through ``os4``; the load, the
     cable, wind and fault are taken from ``plant`` as on the other models.
+    ``allow_code``: whether ``m.controller`` may name an unregistered ``module:Class``,
+    which imports and runs code (default: the environment variable
+    ``SLUNGLOAD_ALLOW_CODE``; :mod:`slungload.controllers.registry`).
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)
@@ -435,7 +439,8 @@ def fly(
         from slungload.controllers.registry import make_controller
         from slungload.simulation.stepper import fly_with
 
-        r = fly_with(m, make_controller(m), model, plant, initial_state, progress, poll_s)
+        ctrl = make_controller(m, allow_code)
+        r = fly_with(m, ctrl, model, plant, initial_state, progress, poll_s)
         r.controller = m.controller.name  # as the mission names it
         return r
     a = pack(m, model, plant)

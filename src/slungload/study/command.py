@@ -8,7 +8,13 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from slungload._checks import install_hint
-from slungload._cli_options import ModelOption, Terminated, model_error
+from slungload._cli_options import (
+    AllowCodeOption,
+    ModelOption,
+    Terminated,
+    grant_code,
+    model_error,
+)
 
 if TYPE_CHECKING:
     from slungload.study.montecarlo import Study
@@ -54,6 +60,7 @@ def montecarlo_command(
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    allow_code: AllowCodeOption = False,
 ) -> None:
     """Fly N runs under sampled uncertainties; write runs.csv (and runs.parquet with the
     parquet extra), summary.json, summary.md and figures/. An interrupted study resumes:
@@ -61,6 +68,7 @@ def montecarlo_command(
     a larger --n extends it)."""
     from slungload.cli import _check_out_dir, _fail, _load, _select_gains, err, out
 
+    grant_code(allow_code)
     if bad := model_error(model):
         _fail(bad)
     from slungload.config import MAX_SEED
