@@ -415,23 +415,27 @@ def test_no_figures_writes_no_figures(edited_run):
 
 
 def test_no_figures_removes_an_earlier_runs_figures(tmp_path):
-    """--no-figures into an earlier run's directory: its figures, which would contradict
-    the new run's data, are removed; other files stay."""
+    """--no-figures into an earlier run's directory: the run replaces the directory
+    whole, so its figures, which would contradict the new run's data, go; a file no run
+    writes (the user's) makes the run refuse, before flying, and stays."""
     from slungload.analysis.figures import FIGURE_FILES
+    from slungload.analysis.rundir import FIGURE_NAME
 
-    figs = tmp_path / "figures"
-    figs.mkdir()
+    assert all(FIGURE_NAME.fullmatch(n) for n in FIGURE_FILES.values())
+    out = tmp_path / "run"
+    figs = out / "figures"
+    figs.mkdir(parents=True)
     for name in FIGURE_FILES.values():
         (figs / name).write_bytes(b"old")
     (figs / "notes.txt").write_text("mine", encoding="utf-8")
-    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
-    assert r.exit_code == 0, r.output
-    assert sorted(p.name for p in figs.iterdir()) == ["notes.txt"]
-    assert (tmp_path / "metrics.json").is_file()
-    (figs / "notes.txt").unlink()  # with nothing else in it, figures/ goes too
-    (figs / FIGURE_FILES[2]).write_bytes(b"old")
-    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
+    r = invoke("run", "--model", "design", "--out", str(out), "--no-figures", "--quiet")
+    assert r.exit_code == 2 and "figures/notes.txt" in r.output, r.output
+    assert (figs / "notes.txt").read_text(encoding="utf-8") == "mine"
+    assert len(list(figs.iterdir())) == len(FIGURE_FILES) + 1  # nothing touched
+    (figs / "notes.txt").unlink()
+    r = invoke("run", "--model", "design", "--out", str(out), "--no-figures", "--quiet")
     assert r.exit_code == 0 and not figs.exists(), r.output
+    assert (out / "metrics.json").is_file()
 
 
 def test_heavier_load_changes_the_flight(edited_run, default_run):
@@ -753,13 +757,17 @@ def test_replay_errors_and_an_explicit_model_wins(tmp_path):
 
 def test_a_run_removes_an_earlier_runs_animation(tmp_path):
     """An earlier run's flight.mp4 / flight.html in --out would show another flight: a
-    run that does not animate removes them (and leaves the user's other files)."""
-    for name in ("flight.mp4", "flight.html", "flight.gif", "notes.txt"):
-        (tmp_path / name).write_bytes(b"old")
-    r = invoke("run", "--model", "design", "--out", str(tmp_path), "--no-figures", "--quiet")
+    run that does not animate replaces the directory without them."""
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("flight.mp4", "flight.html", "flight.gif", "mission.toml"):
+        (out / name).write_bytes(b"old")
+    r = invoke("run", "--model", "design", "--out", str(out), "--no-figures", "--quiet")
     assert r.exit_code == 0, r.output
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(("flight", "notes"))) == [
-        "notes.txt"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.json",
+        "mission.toml",
+        "timeseries.csv",
     ]
 
 

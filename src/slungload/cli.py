@@ -7,7 +7,6 @@ field on error, exit code 2, nothing written), flies the mission through
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from pathlib import Path
@@ -290,6 +289,40 @@ def run(
         )
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir, figures=not no_figures)
+    from slungload.analysis.rundir import RunDirectory
+
+    here = Path.cwd().resolve()
+    if out_dir.resolve() in (here, *here.parents):
+        _fail(
+            f"--out: {out_dir} is the current directory or holds it; a run replaces its"
+            " directory whole: name a directory of its own"
+        )
+    run_dir = RunDirectory(out_dir)
+    if msg := run_dir.open():  # locked from here until the process ends
+        _fail(f"--out: {msg}")
+    try:
+        _run_locked(
+            m, model, gain_set, out_dir, run_dir, no_figures=no_figures, quiet=quiet,
+            animate=animate, html=html,
+        )  # fmt: skip
+    finally:
+        run_dir.close()
+
+
+def _run_locked(
+    m: Mission,
+    model: str,
+    gain_set: str,
+    out_dir: Path,
+    run_dir: Any,
+    *,
+    no_figures: bool,
+    quiet: bool,
+    animate: bool,
+    html: bool,
+) -> None:
+    """`run` once its output directory is locked: fly, write the run into the staging
+    directory, swap it in (analysis.rundir), animate, report."""
     animation_plan = None
     if animate:  # check the animation's needs (ffmpeg, plotly) before flying
         from slungload.analysis.animation import AnimationInputError, plan_animation
@@ -301,10 +334,9 @@ def run(
 
     # Imported here so that `slungload mission` and input errors stay instant.
     from slungload._progress import progress_bar
-    from slungload.analysis.figures import remove_figures, write_figures
+    from slungload.analysis.figures import write_figures
     from slungload.analysis.io import (
         atomic_write_text,
-        prepare_output_dir,
         write_json,
         write_timeseries_csv,
     )
@@ -324,7 +356,9 @@ def run(
 
     metrics = result.metrics()
     metrics["gain_set"] = gain_set
-    d = prepare_output_dir(out_dir, figures=not no_figures)
+    # the whole run goes into a fresh directory, swapped in for the previous one at
+    # the end: a kill leaves one run or the other, never a mix
+    d = run_dir.stage(subdirs=() if no_figures else ("figures",))
     record = m.flight.model_copy(
         update={"model": model, "gain_set": gain_set, "slungload_version": _version()}
     )
@@ -348,21 +382,7 @@ def run(
             write_figures(
                 ts, d / "figures", label=f"{model} model", hover_speed=hover, progress=step
             )
-    elif (d / "figures").is_dir():  # an earlier run's figures would contradict this run
-        remove_figures(d / "figures")
-        with contextlib.suppress(OSError):  # only if nothing else is in it
-            (d / "figures").rmdir()
-    from slungload.analysis.animation import RUN_DIR_ANIMATIONS
-
-    keep = set()
-    if animation_plan is not None:  # what this run's animation writes
-        keep = {animation_plan.out.resolve()}
-        if animation_plan.html:
-            keep.add(animation_plan.html_out.resolve())
-    for name in RUN_DIR_ANIMATIONS:  # an earlier run's would show another flight
-        p = d / name
-        if p.resolve() not in keep and p.is_file():
-            p.unlink()
+    d = run_dir.commit()  # (an earlier run's figures and animations go with it)
     out.print(summary_table(metrics))
     for w in metrics.get("warnings", []):
         err.print(f"warning: {w}", highlight=False, markup=False, soft_wrap=True)

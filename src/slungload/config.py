@@ -800,11 +800,10 @@ class ControllerChoice(BaseModel):
         "paper",
         "no unit",
         '"paper" (eqs. 17-42, compiled), "motor-aware" (the paper\'s laws with a lead on'
-        " the rotor commands, integral action in both phases, compiled; docs/motor-aware.md),"
-        ' "sreenath-lee-kumar" (CDC 2013 baseline), a controller an installed package'
-        ' registers (entry point "slungload.controllers"), or "module:Class" of your own'
-        " (constructed with `options` as keyword arguments; it runs code, so only with"
-        " --allow-code or SLUNGLOAD_ALLOW_CODE=1)",
+        " the motors and integral action, compiled; docs/motor-aware.md),"
+        ' "sreenath-lee-kumar" (CDC 2013 baseline), a controller a package registers'
+        ' (entry point "slungload.controllers") or "module:Class" (built with `options`;'
+        " it runs code: only with --allow-code or SLUNGLOAD_ALLOW_CODE=1)",
         min_length=1,
         max_length=300,
     )

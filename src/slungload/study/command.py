@@ -97,58 +97,68 @@ def montecarlo_command(
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
 
-    from slungload.study.montecarlo import (
-        SchedulerUnreachable,
-        Study,
-        StudyMismatch,
-        check_study_dir,
-        support_error,
-    )
+    from slungload.analysis.rundir import DirectoryLock
 
-    if bad := support_error(m):
-        _fail(bad)
-
-    study = Study(mission=m, model=model, seed=seed, gain_set=gain_set)
+    lock = DirectoryLock(out_dir)  # one writer per study directory
+    if msg := lock.acquire():
+        _fail(f"--out: {msg}")
     try:
-        check_study_dir(out_dir, study)
-    except StudyMismatch as e:
-        _fail(str(e))
-
-    from slungload._progress import progress_bar
-    from slungload.study.montecarlo import run_study
-
-    try:
-        with progress_bar(err, "montecarlo", n, quiet=quiet, count=True) as update:
-            rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, update)
-    except SchedulerUnreachable as e:  # raised before anything is written
-        _fail(str(e))
-        raise  # unreachable
-    except (KeyboardInterrupt, Terminated) as e:
-        err.print(
-            f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"
-            " again to resume",
-            highlight=False,
+        from slungload.study.montecarlo import (
+            SchedulerUnreachable,
+            Study,
+            StudyMismatch,
+            check_study_dir,
+            support_error,
         )
-        raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
-    s = write_outputs(study, rows, info, out_dir, figures=not no_figures)
-    lo, hi = s["success_rate_ci95"]
-    fe = s["errors_m"]["transport_final_load_error_m"]
-    p95 = "-" if fe["p95"] is None else f"{1e3 * fe['p95']:.3g} mm"
-    out.print(
-        f"{s['successes']}/{s['runs']} runs succeeded ({100 * s['success_rate']:.1f} %, 95 % CI "
-        f"{100 * lo:.1f}..{100 * hi:.1f} %); final load error p95 {p95}; "
-        f"{info['flown_now']} flown now, {info['resumed']} resumed, {info['wall_s']:.1f} s",
-        highlight=False,
-    )
-    files = [*s["tables"], "summary.json", "summary.md", *([] if no_figures else ["figures/"])]
-    out.print(f"wrote {out_dir}/ ({', '.join(files)})", highlight=False, soft_wrap=True)
-    if "runs.parquet" not in s["tables"]:
+
+        if bad := support_error(m):
+            _fail(bad)
+
+        study = Study(mission=m, model=model, seed=seed, gain_set=gain_set)
+        try:
+            check_study_dir(out_dir, study)
+        except StudyMismatch as e:
+            _fail(str(e))
+
+        from slungload._progress import progress_bar
+        from slungload.study.montecarlo import run_study
+
+        try:
+            with progress_bar(err, "montecarlo", n, quiet=quiet, count=True) as update:
+                rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, update)
+        except SchedulerUnreachable as e:  # raised before anything is written
+            _fail(str(e))
+            raise  # unreachable
+        except (KeyboardInterrupt, Terminated) as e:
+            err.print(
+                f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"
+                " again to resume",
+                highlight=False,
+            )
+            raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
+        s = write_outputs(study, rows, info, out_dir, figures=not no_figures)
+        lo, hi = s["success_rate_ci95"]
+        fe = s["errors_m"]["transport_final_load_error_m"]
+        p95 = "-" if fe["p95"] is None else f"{1e3 * fe['p95']:.3g} mm"
         out.print(
-            'runs.parquet not written: pyarrow is not installed (pip install "slungload[parquet]")',
+            f"{s['successes']}/{s['runs']} runs succeeded ({100 * s['success_rate']:.1f} %,"
+            f" 95 % CI {100 * lo:.1f}..{100 * hi:.1f} %); final load error p95 {p95}; "
+            f"{info['flown_now']} flown now, {info['resumed']} resumed, {info['wall_s']:.1f} s",
             highlight=False,
-            markup=False,  # (else "[parquet]" reads as a style tag and vanishes)
-            soft_wrap=True,
         )
+        files = [*s["tables"], "summary.json", "summary.md", *([] if no_figures else ["figures/"])]
+        out.print(f"wrote {out_dir}/ ({', '.join(files)})", highlight=False, soft_wrap=True)
+        if "runs.parquet" not in s["tables"]:
+            out.print(
+                "runs.parquet not written: pyarrow is not installed"
+                ' (pip install "slungload[parquet]")',
+                highlight=False,
+                markup=False,  # (else "[parquet]" reads as a style tag and vanishes)
+                soft_wrap=True,
+            )
+
+    finally:
+        lock.release()
 
 
 def write_outputs(
