@@ -364,3 +364,25 @@ def test_prepare_output_dir(tmp_path: Path) -> None:
     f.write_text("")
     with pytest.raises(NotADirectoryError):
         prepare_output_dir(f)
+
+
+def test_csv_is_streamed_in_chunks_byte_for_byte(tmp_path: Path, monkeypatch) -> None:
+    """The writer formats a chunk of rows at a time (its memory stays that of a chunk):
+    any chunk size writes the same bytes, and a bad code in a late chunk is refused
+    before anything is written."""
+    import slungload.analysis.io as io_mod
+
+    ts = make_timeseries()
+    whole = tmp_path / "whole.csv"
+    write_timeseries_csv(ts, whole)
+    monkeypatch.setattr(io_mod, "CSV_CHUNK_ROWS", 7)
+    chunked = tmp_path / "chunked.csv"
+    write_timeseries_csv(ts, chunked)
+    assert chunked.read_bytes() == whole.read_bytes()
+    bad = dict(ts)
+    bad["mode"] = ts["mode"].copy()
+    bad["mode"][-1] = 5
+    with pytest.raises(ValueError, match="unknown codes"):
+        write_timeseries_csv(bad, tmp_path / "bad.csv")
+    assert not (tmp_path / "bad.csv").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -638,3 +638,20 @@ def test_a_fault_distribution_error_names_its_own_field():
         }
     )
     assert support_error(m).startswith("montecarlo.fault_time: its uniform distribution")
+
+
+def test_a_flight_over_the_memory_budget_is_refused_naming_both_numbers() -> None:
+    """Issue 18: ``hold = 4900`` passed the period bound and went past 10 GB. The
+    estimate (log rows held whole, the series made of them) is checked before flying."""
+    from slungload.config import LOG_FLOATS_PER_PERIOD
+    from slungload.simulation import kernel as kn
+
+    assert LOG_FLOATS_PER_PERIOD == kn.NLOG  # the estimate counts the log's real row
+    m = default_mission()
+    assert m.memory_estimate_mb < 400.0  # the paper's mission: 28,000 periods
+    with pytest.raises(MissionError, match=r"integration.memory_budget: .*needs about 4,3\d\d MB"):
+        m.with_updates({"transport.hold": 4900.0})
+    with pytest.raises(MissionError, match="over the budget of 4096 MB"):
+        m.with_updates({"transport.hold": 4900.0})
+    big = m.with_updates({"transport.hold": 4900.0, "integration.memory_budget": 8000.0})
+    assert 4000.0 < big.memory_estimate_mb < 8000.0

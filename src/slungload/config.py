@@ -127,6 +127,14 @@ MAX_CONTROL_PERIODS = 5_000_000
 MAX_RK4_STEPS = 50_000_000
 #: the most samples of a gust series (3 floats each, held in memory: 240 MB)
 MAX_GUST_SAMPLES = 10_000_000
+#: floats in a row of the flight's log (simulation.kernel.NLOG; tested equal), one row
+#: per control period
+LOG_FLOATS_PER_PERIOD = 78
+#: memory a control period of flight costs beyond its log row (bytes): the time series'
+#: own columns and the metrics' error norms (measured: docs/reliability.md)
+EXTRA_BYTES_PER_PERIOD = 200
+#: what any run needs besides (MB): the interpreter, numpy, numba and the compiled core
+BASE_MEMORY_MB = 300.0
 #: seeds go to numpy's generators: below 2**63
 MAX_SEED = 2**63 - 1
 
@@ -605,6 +613,15 @@ class Integration(BaseModel):
         ge=0.0,
         le=1.0,
     )
+    memory_budget: StrictFloat = _field(
+        4096.0,
+        "MB",
+        "the most memory a flight may need (its log, held whole, the time series made of"
+        " it and the gust series; Mission.memory_estimate_mb): a longer flight is refused"
+        " before it starts; raise it for long holds on a large machine",
+        gt=0.0,
+        le=1e7,
+    )
 
 
 class Sensors(BaseModel):
@@ -1062,6 +1079,16 @@ class Mission(BaseModel):
                     f" memory (got {samples:,.0f}: {_fmt_num(flown)} s at"
                     f" {_fmt_num(self.wind.sample_period)} s)",
                 )
+        need = self.memory_estimate_mb
+        if need > self.integration.memory_budget:
+            raise _cross_error(
+                "integration.memory_budget",
+                f"the flight needs about {need:,.0f} MB of memory ({periods:,.0f} control"
+                f" periods of log, {8 * LOG_FLOATS_PER_PERIOD + EXTRA_BYTES_PER_PERIOD} bytes"
+                f" each, and the gust series, held in memory), over the budget of"
+                f" {self.integration.memory_budget:g} MB: shorten the flight or raise"
+                " integration.memory_budget",
+            )
         if self.controller.name != "motor-aware" and (used := motor_aware_settings(self.gains)):
             name, value, off = used[0]
             raise _cross_error(
@@ -1093,6 +1120,19 @@ class Mission(BaseModel):
         if self.integration.stop_time > 0.0:
             total = min(total, self.integration.stop_time)
         return total
+
+    @property
+    def memory_estimate_mb(self) -> float:
+        """The memory a flight of this mission needs (MB): its log (one row of
+        :data:`LOG_FLOATS_PER_PERIOD` floats per control period, held whole), the time
+        series and metrics made of it, the gust series (3 floats a sample) and the
+        process itself; checked against ``integration.memory_budget`` before flying."""
+        periods = self.longest_flight_s / self.integration.control_period
+        log = periods * (8 * LOG_FLOATS_PER_PERIOD + EXTRA_BYTES_PER_PERIOD)
+        gusts = 0.0
+        if self.wind.gust_wind_speed > 0.0:
+            gusts = 24.0 * (self.longest_flight_s + 1.0) / self.wind.sample_period
+        return BASE_MEMORY_MB + (log + gusts) / 1e6
 
     @property
     def take_up_s(self) -> float:

@@ -257,6 +257,10 @@ def _coded_strings(name: str, values: np.ndarray) -> list[str]:
     return [labels[c] for c in codes.tolist()]
 
 
+#: rows of the time-series CSV formatted at a time (a few MB of text)
+CSV_CHUNK_ROWS = 20_000
+
+
 def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
     """Write a simulation time series as CSV (atomically) and return the path.
 
@@ -275,16 +279,24 @@ def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) ->
         sizes = {c: a.shape[0] for c, a in arrays.items()}
         raise ValueError(f"time-series columns differ in length: {sizes}")
 
-    columns: list[list[str]] = []
-    for c in TIMESERIES_COLUMNS:
-        if c in _INT_COLUMNS:
-            columns.append(_coded_strings(c, arrays[c]))
-        else:
-            columns.append(_float_strings(arrays[c]))
-
-    lines = [",".join(TIMESERIES_COLUMNS)]
-    lines.extend(map(",".join, zip(*columns, strict=True)))
-    return atomic_write_text(path, "\n".join(lines) + "\n")
+    for c in _INT_COLUMNS:  # checked whole before anything is written
+        if c in arrays and (msg := _code_error(c, _int_codes(c, arrays[c]))):
+            raise ValueError(msg)
+    n = lengths.pop()
+    # streamed a chunk of rows at a time: writing needs no more memory than the flight
+    # (the whole text at once took about 8x the file's size)
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(",".join(TIMESERIES_COLUMNS) + "\n")
+        for lo in range(0, n, CSV_CHUNK_ROWS):
+            hi = min(n, lo + CSV_CHUNK_ROWS)
+            columns = [
+                _coded_strings(c, arrays[c][lo:hi])
+                if c in _INT_COLUMNS
+                else _float_strings(arrays[c][lo:hi])
+                for c in TIMESERIES_COLUMNS
+            ]
+            fh.write("\n".join(map(",".join, zip(*columns, strict=True))) + "\n")
+    return Path(path)
 
 
 def _parse_coded(name: str, fields: list[str]) -> np.ndarray:
