@@ -230,10 +230,12 @@ ST_DIVERGED = 1
 ST_CHATTER = 2
 ST_CRASHED = 3
 ST_LOGFULL = 4
+ST_INTERRUPTED = 5  # stopped on request (SIGTERM, Ctrl-C: progress[2] set)
 STATUS_NAMES = {
     ST_OK: "ok",
     ST_DIVERGED: "diverged",
     ST_CHATTER: "chattering",
     ST_CRASHED: "crashed",
     ST_LOGFULL: "log full",
+    ST_INTERRUPTED: "interrupted",
 }

@@ -78,7 +78,14 @@ def fly_batch(
                 progress(i + 1, n)
         return results
     with ThreadPoolExecutor(max_workers=min(jobs, n)) as pool:
-        for done, _ in enumerate(pool.map(one, range(n)), start=1):
-            if progress is not None:
-                progress(done, n)
+        try:
+            for done, _ in enumerate(pool.map(one, range(n)), start=1):
+                if progress is not None:
+                    progress(done, n)
+        except BaseException:  # Ctrl-C, SIGTERM: the flights under way stop too
+            from slungload.simulation.mission import stop_flights
+
+            pool.shutdown(wait=False, cancel_futures=True)
+            stop_flights()
+            raise
     return results

@@ -99,6 +99,7 @@ from slungload.models.layout import (
     ST_CHATTER,
     ST_CRASHED,
     ST_DIVERGED,
+    ST_INTERRUPTED,
     ST_LOGFULL,
     ST_OK,
     U_W,
@@ -935,10 +936,14 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     controller_ws(t, xs, flags, ctx, u, diag, wk)
     row, _, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
     run[RUN_ROW] = row
+    stoppable = progress.shape[0] > 2
     while True:
         # one call site: fly_period is inlined, and ``while not fly_period(...)``
         # compiles to two (loop rotation), each a copy of the whole period
         if fly_period(x, flags, u, stat, log, events, wk):
+            break
+        if stoppable and progress[2] != 0.0:  # asked to stop (SIGTERM, Ctrl-C)
+            run[RUN_STATUS] = ST_INTERRUPTED
             break
         tick += 1
         run[RUN_TICK] = tick
@@ -994,7 +999,9 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     before and just after each event; ``events`` (rows x ``NE``) one row per event.
     ``progress[0]`` is set to the simulated time at every control period, so a caller
     running this in a thread can show progress; ``progress[1]`` to the expected end
-    time once the transport phase has begun.
+    time once the transport phase has begun. Setting ``progress[2]`` (if it has three
+    entries) from another thread stops the flight at the end of the current control
+    period, status ``ST_INTERRUPTED`` (how SIGTERM and Ctrl-C stop a long flight).
 
     Everything is allocated here, once; the compiled loop (:func:`fly_loop`) allocates
     nothing and releases the GIL, so flights run in threads in parallel. (A plain

@@ -7,11 +7,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -283,7 +283,7 @@ def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
     log, event and progress buffers (the last three entries)."""
     log = new_log(m)
     events = np.zeros((kn.MAX_EVENTS, kn.NE))
-    prog = np.zeros(2)
+    prog = np.zeros(3)  # time, end time, stop request (kernel.simulate)
     return (
         a["x0"],
         a["flags0"],
@@ -448,24 +448,97 @@ def fly(
     a["S"][ly.S_CTRL] = CONTROLLERS[controller]
     args = kernel_args(m, a)
     log, events, prog = args[-3:]
-    if progress is None:
-        out = kn.simulate(*args)
-    else:
-        total = m.longest_flight_s
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            fut = pool.submit(kn.simulate, *args)
-            while True:
-                try:
-                    out = fut.result(timeout=poll_s)
-                    break
-                except FutureTimeout:
-                    end = prog[1] if np.isfinite(prog[1]) and prog[1] > 0 else total
-                    progress(float(prog[0]), float(end))
-        progress(float(out[3]), float(out[3]))
+    steps = m.longest_flight_s / m.integration.control_period * m.integration.substeps
+    with _stoppable(prog):
+        if progress is None and (
+            steps < THREAD_MIN_STEPS or threading.current_thread() is not threading.main_thread()
+        ):
+            # a short flight (over before a signal would wait long; a thread's hand-off
+            # would cost a 1 ms rollout a third more), or a study's worker thread, which
+            # stop_flights() reaches
+            out = kn.simulate(*args)
+        else:
+            # in a worker thread, so that the main thread takes SIGTERM and Ctrl-C at
+            # once (Python runs signal handlers there only) and stops the flight
+            out = _fly_in_thread(args, prog, progress, poll_s, m.longest_flight_s)
+            if progress is not None:
+                progress(float(out[3]), float(out[3]))
     status, nrow, nev, t, ctrans, t_switch = out
     r = build_result(m, model, a, status, log[:nrow], events[:nev], t, ctrans, t_switch)
     r.controller = m.controller.name if controller == "mission" else controller
     return r
+
+
+#: RK4 steps from which a flight on the main thread runs in a worker thread, so that
+#: SIGTERM and Ctrl-C stop it at once (about 0.1-0.5 s of flight on this machine)
+THREAD_MIN_STEPS = 20_000
+#: how long an interrupted flight is waited for (s): it ends within a control period,
+#: but a first call may be compiling, which no flag stops (a daemon thread: not waited
+#: for at exit)
+STOP_WAIT_S = 0.5
+
+
+def _fly_in_thread(
+    args: tuple,
+    prog: np.ndarray,
+    progress: Callable[[float, float], None] | None,
+    poll_s: float,
+    total: float,
+) -> tuple:
+    """:func:`kernel.simulate` in a daemon thread, the caller polling: progress is
+    reported, and an exception in the caller (SIGTERM, Ctrl-C) stops the flight."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["out"] = kn.simulate(*args)
+        except BaseException as e:  # handed to the caller
+            box["error"] = e
+
+    th = threading.Thread(target=target, name="slungload-flight", daemon=True)
+    th.start()
+    try:
+        while True:
+            th.join(timeout=poll_s)
+            if not th.is_alive():
+                break
+            if progress is not None:
+                end = prog[1] if np.isfinite(prog[1]) and prog[1] > 0 else total
+                progress(float(prog[0]), float(end))
+    except BaseException:
+        prog[2] = 1.0  # the compiled loop ends within a control period
+        th.join(timeout=STOP_WAIT_S)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["out"]
+
+
+_RUNNING: dict[int, np.ndarray] = {}
+_RUNNING_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _stoppable(prog: np.ndarray):
+    """Register a running flight's progress array, so that :func:`stop_flights` can
+    stop it."""
+    with _RUNNING_LOCK:
+        _RUNNING[id(prog)] = prog
+    try:
+        yield
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.pop(id(prog), None)
+
+
+def stop_flights() -> int:
+    """Ask every flight running in this process to stop at the end of its current
+    control period (status "interrupted"); returns how many were asked. A study's
+    interrupt handler calls it, so that SIGTERM and Ctrl-C end it within a second."""
+    with _RUNNING_LOCK:
+        for prog in _RUNNING.values():
+            prog[2] = 1.0
+        return len(_RUNNING)
 
 
 def check_progress(progress: Callable[[float, float], None] | None, poll_s: float) -> None:

@@ -361,6 +361,8 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
         for k in METRIC_KEYS:
             row[_col(k)] = None
         return row
+    if result.status == "interrupted":  # stopped with the study: no row to keep
+        raise StudyInterrupted(f"run {index} was stopped with the study")
     met = result.metrics(conditions=False)
     row["status"] = result.status
     row["failure"] = "" if result.ok else result.failure_report()
@@ -427,7 +429,14 @@ def local_backend(
         except BaseException:
             for f in futures:
                 f.cancel()
+            from slungload.simulation.mission import stop_flights
+
+            stop_flights()  # the flights under way end within a control period
             raise
+
+
+class StudyInterrupted(RuntimeError):
+    """A run stopped because the study was interrupted (its row is not recorded)."""
 
 
 class SchedulerUnreachable(ValueError):

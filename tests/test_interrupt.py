@@ -1,0 +1,96 @@
+"""SIGTERM and Ctrl-C end a command within a second, inside a long compiled flight too,
+keep what is whole, and exit 143 or 130 (issue 18)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slungload import default_mission, fly
+from slungload.config import mission_to_toml
+from slungload.simulation.mission import stop_flights
+
+EXE = str(Path(sys.executable).with_name("slungload"))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled():
+    """The compiled core in the cache first: a cold compile is not what is timed here."""
+    r = subprocess.run([EXE, "mission"], capture_output=True, timeout=600)
+    assert r.returncode == 0
+    fly(default_mission().with_updates({"pull.duration": 2.0, "transport.duration": 1.0}))
+
+
+def long_mission(tmp_path: Path) -> Path:
+    """A design-model flight of about ten seconds of compiled work (a 1000 s hold)."""
+    f = tmp_path / "long.toml"
+    f.write_text(mission_to_toml(default_mission().with_updates({"transport.hold": 1000.0})))
+    return f
+
+
+def stop_after(cmd: list[str], delay_s: float, sig: int) -> tuple[int, float, str]:
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay_s)
+    assert p.poll() is None, p.stderr.read()  # still flying when the signal comes
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    p.wait(timeout=30)
+    return p.returncode, time.monotonic() - t0, p.stderr.read()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+@pytest.mark.parametrize("quiet", [True, False])
+def test_a_long_flight_stops_within_a_second(tmp_path, sig, code, quiet):
+    out = tmp_path / "run"
+    cmd = [EXE, "run", "--mission", str(long_mission(tmp_path)), "--model", "design",
+           "--no-figures", "--out", str(out), *(["--quiet"] if quiet else [])]  # fmt: skip
+    rc, took, err = stop_after(cmd, 6.0, sig)
+    assert rc == code, err
+    assert took < 1.0, took
+    assert "Traceback" not in err
+    assert not out.exists()  # nothing half-written: the run had not been written yet
+    assert [e.name for e in tmp_path.iterdir() if e.name.startswith(".run.")] in (
+        [],
+        [".run.lock"],
+    )
+
+
+@pytest.mark.slow
+def test_a_study_stops_within_a_second_and_records_no_stopped_run(tmp_path):
+    f = long_mission(tmp_path)
+    out = tmp_path / "study"
+    cmd = [EXE, "montecarlo", "--mission", str(f), "--model", "design", "--n", "3",
+           "--jobs", "2", "--seed", "3", "--no-figures", "--quiet", "--out", str(out)]  # fmt: skip
+    rc, took, err = stop_after(cmd, 6.0, signal.SIGTERM)
+    assert rc == 143 and took < 1.0, (rc, took, err)
+    assert "resume" in err
+    rows = (out / "runs.jsonl").read_text().splitlines() if (out / "runs.jsonl").exists() else []
+    assert all(json.loads(r)["status"] != "interrupted" for r in rows)  # none recorded
+
+
+def test_stop_flights_ends_a_running_flight_as_interrupted():
+    """The mechanism: a flight in a worker thread, asked to stop, ends at the end of its
+    current control period with status "interrupted", its log whole to there."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    m = default_mission().with_updates({"transport.hold": 300.0})
+    with ThreadPoolExecutor(1) as pool:
+        fut = pool.submit(fly, m)
+        for _ in range(200):  # until the worker's flight has registered
+            time.sleep(0.01)
+            if stop_flights():
+                break
+        r = fut.result(timeout=60)
+    assert r.status == "interrupted"
+    assert r.t_final < m.longest_flight_s
+    t = r.timeseries()["t"]
+    assert np.all(np.diff(t) >= 0.0) and t[-1] == pytest.approx(r.t_final)
+    assert np.all(np.isfinite(r.log[:, 4:40]))
