@@ -804,3 +804,29 @@ def test_a_singular_law_mid_flight_stops_the_run_cleanly(tmp_path):
     metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
     assert metrics["status"].startswith("diverged") and metrics["t_final_s"] > 7.0
     assert len(read_timeseries_csv(d / "timeseries.csv")["t"]) > 7000  # the pull, kept
+
+
+def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, capsys):
+    """Issue 18: whatever escapes the commands' checks ends in one line naming the
+    exception and the log with its traceback, exit status 3 (not a page of traceback)."""
+    import sys
+
+    import slungload.cli as cli
+
+    def broken(m):
+        raise ZeroDivisionError("a bug nobody checked for\nsecond line")
+
+    monkeypatch.setattr(cli, "mission_to_toml", broken)
+    monkeypatch.setenv("SLUNGLOAD_LOG_DIR", str(tmp_path))
+    monkeypatch.setattr(sys, "argv", ["slungload", "mission"])
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+    assert e.value.code == cli.EXIT_INTERNAL == 3
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1, err
+    assert "unexpected ZeroDivisionError: a bug nobody checked for" in lines[0]
+    (log,) = tmp_path.glob("slungload-error-*.log")
+    assert str(log) in lines[0]
+    text = log.read_text()
+    assert "Traceback" in text and "broken" in text and "slungload mission" in text

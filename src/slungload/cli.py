@@ -27,7 +27,7 @@ from slungload._cli_options import (
     sets_gains,
 )
 from slungload.analysis.metrics import short_status
-from slungload.config import Mission, MissionError, default_mission, mission_to_toml
+from slungload.config import Mission, MissionError, _one_line, default_mission, mission_to_toml
 
 app = typer.Typer(
     add_completion=False,
@@ -37,6 +37,8 @@ app = typer.Typer(
     rich_markup_mode=None,
     help="Plan and fly a quadrotor that picks up a cable-suspended load and carries it.",
     context_settings={"help_option_names": ["-h", "--help"]},
+    # an unexpected exception is main()'s: one line and a log, not a page of traceback
+    pretty_exceptions_enable=False,
 )
 err = Console(stderr=True)
 out = Console()
@@ -589,10 +591,54 @@ class _PipeSafeStdout:
         return getattr(self._stream, name)
 
 
+#: the exit status of an unexpected exception (a bug, or a case nothing checks yet)
+EXIT_INTERNAL = 3
+
+
+def crash_log(exc: BaseException) -> Path | None:
+    """Write the traceback of ``exc`` to a new file and return its path (None if no
+    directory takes it): ``$SLUNGLOAD_LOG_DIR``, else the system's temporary directory."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(exc))
+    text = f"slungload {_version()}, python {sys.version.split()[0]}\n{' '.join(sys.argv)}\n{text}"
+    for d in (os.environ.get("SLUNGLOAD_LOG_DIR"), tempfile.gettempdir()):
+        if not d:
+            continue
+        try:
+            fd, name = tempfile.mkstemp(prefix="slungload-error-", suffix=".log", dir=d)
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            return Path(name)
+        except OSError:
+            continue
+    return None
+
+
 def main() -> None:
-    """The ``slungload`` command (the Typer app, its stdout safe for an early-closed pipe)."""
+    """The ``slungload`` command (the Typer app, its stdout safe for an early-closed pipe).
+
+    Whatever escapes the commands' own checks ends in one line naming the exception and
+    the log holding its traceback (:func:`crash_log`), exit status 3."""
     sys.stdout = _PipeSafeStdout(sys.stdout)  # type: ignore[assignment]
-    app()
+    try:
+        app()
+    except Exception as exc:  # (SystemExit, KeyboardInterrupt: the commands' own exits)
+        log = crash_log(exc)
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        where = f"traceback in {log}" if log else "no directory took the traceback"
+        err.print(
+            _one_line(
+                f"error: unexpected {type(exc).__name__}"
+                + (f": {first}" if first else "")
+                + f" ({where}; please report it)"
+            ),
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
+        raise SystemExit(EXIT_INTERNAL) from None
 
 
 if __name__ == "__main__":  # pragma: no cover
