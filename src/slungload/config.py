@@ -173,12 +173,15 @@ class Quadrotor(BaseModel):
     drag_coefficient: StrictFloat = _field(
         7.5e-7, "N m s^2", "rotor drag factor c_D: reaction torque = c_D * omega^2", gt=0.0
     )
+    # (bounded: no rotor spins at 10,000 rad/s, and eq. 1 squares the speed)
     rotor_speed_min: StrictFloat = _field(
-        23.9, "rad/s", "lowest rotor speed (OS4 simulator V1.1 byte range [S1])", ge=0.0
-    )
+        23.9, "rad/s", "lowest rotor speed (OS4 simulator V1.1 byte range [S1])", ge=0.0,
+        le=1e4,
+    )  # fmt: skip
     rotor_speed_max: StrictFloat = _field(
-        340.6, "rad/s", "highest rotor speed (OS4 simulator V1.1 byte range [S1])", gt=0.0
-    )
+        340.6, "rad/s", "highest rotor speed (OS4 simulator V1.1 byte range [S1])", gt=0.0,
+        le=1e4,
+    )  # fmt: skip
     drag_area: StrictFloat = _field(
         0.0,
         "m^2",
