@@ -167,9 +167,8 @@ def test_hostile_input_ends_in_one_line_or_a_clean_run(tmp_path):
         lines = [x for x in r["stderr"].splitlines() if x.strip()]
         if r["code"] not in (0, 1, 2) or "Traceback" in r["stderr"]:
             bad.append((r["name"], r["code"], r["stderr"][-300:]))
-        elif r["code"] == 2 and not (len(lines) == 1 and lines[0].startswith(("error:", "Usage"))):
-            if not (lines and lines[0].startswith("Usage")):  # (click's usage errors)
-                bad.append((r["name"], "not one line", r["stderr"][-300:]))
+        elif r["code"] == 2 and not (len(lines) == 1 and lines[0].startswith("error:")):
+            bad.append((r["name"], "not one line", r["stderr"][-300:]))
         elif r["code"] == 1 and not any(x.startswith("run stopped:") for x in lines):
             bad.append((r["name"], "exit 1 without its report", r["stderr"][-300:]))
     counts = {c: sum(r["code"] == c for r in results) for c in (0, 1, 2)}

@@ -621,9 +621,27 @@ def main() -> None:
 
     Whatever escapes the commands' own checks ends in one line naming the exception and
     the log holding its traceback (:func:`crash_log`), exit status 3."""
+    from typer import _click as click  # (typer carries its own click)
+
     sys.stdout = _PipeSafeStdout(sys.stdout)  # type: ignore[assignment]
     try:
-        app()
+        # not standalone: a usage error is ours to print, in one line (click's takes
+        # three); the commands' exit codes come back as the return value
+        rv = app(standalone_mode=False)
+    except click.exceptions.ClickException as e:
+        if type(e).__name__ == "NoArgsIsHelpError":  # `slungload` alone: the help
+            e.show()
+        else:
+            hint = f" (see {e.ctx.command_path} -h)" if getattr(e, "ctx", None) else ""
+            err.print(
+                _one_line(f"error: {e.format_message()}{hint}"),
+                highlight=False,
+                markup=False,
+                soft_wrap=True,
+            )
+        raise SystemExit(e.exit_code) from None
+    except typer.Abort:
+        raise SystemExit(1) from None
     except Exception as exc:  # (SystemExit, KeyboardInterrupt: the commands' own exits)
         log = crash_log(exc)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
@@ -639,6 +657,7 @@ def main() -> None:
             soft_wrap=True,
         )
         raise SystemExit(EXIT_INTERNAL) from None
+    raise SystemExit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover
