@@ -164,3 +164,18 @@ def test_a_divergence_report_names_the_limit_crossed():
     report = dataclasses.replace(r, status="diverged", log=log).failure_report()
     assert "a body rate passed 10000 rad/s" in report, report
     assert "passed" not in dataclasses.replace(r, status="crashed", log=log).failure_report()
+
+
+def test_a_full_log_says_which_table_filled():
+    """Issue 18: "log full" named neither the event table nor the log."""
+    import dataclasses
+
+    from slungload import default_mission, fly
+    from slungload.simulation import kernel as kn
+
+    r = fly(default_mission().with_updates({"integration.stop_time": 0.2}))
+    ev = r.events[0]
+    full = dataclasses.replace(r, status="log full", events=[ev] * kn.MAX_EVENTS)
+    assert f"the event table is full ({kn.MAX_EVENTS} events" in full.failure_report()
+    rows = dataclasses.replace(r, status="log full")
+    assert f"the log is full ({len(r.log)} rows" in rows.failure_report()

@@ -146,6 +146,8 @@ class FlightResult:
             where += self._singular_law(row)
         elif self.status == "crashed":
             where += self._touchdown()
+        elif self.status == "log full":
+            where += self._full_table()
 
         def v(a: int) -> str:
             return np.array2string(x[a : a + 3], precision=4, suppress_small=False)
@@ -156,6 +158,15 @@ class FlightResult:
             f"r_Q = {v(ly.RQ)}, v_Q = {v(ly.VQ)}, r_L = {v(ly.RL)}, v_L = {v(ly.VL)}, "
             f"Omega = {v(ly.OMG)}"
         )
+
+    def _full_table(self) -> str:
+        """Which of the flight's tables filled up (status "log full")."""
+        if len(self.events) >= kn.MAX_EVENTS:
+            return (
+                f"; the event table is full ({kn.MAX_EVENTS} events: slack/taut switches,"
+                " lift-offs, landings; integration.chatter_max_events stops a faster train)"
+            )
+        return f"; the log is full ({len(self.log)} rows, one per control period and event)"
 
     def _touchdown(self) -> str:
         """The touchdown that ended the run (:func:`kernel.crashes`): its speed."""
