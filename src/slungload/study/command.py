@@ -104,6 +104,7 @@ def montecarlo_command(
         _fail(f"--out: {msg}")
     try:
         from slungload.study.montecarlo import (
+            NoWorkers,
             SchedulerUnreachable,
             Study,
             StudyMismatch,
@@ -129,12 +130,18 @@ def montecarlo_command(
         except SchedulerUnreachable as e:  # raised before anything is written
             _fail(str(e))
             raise  # unreachable
+        except NoWorkers as e:
+            err.print(f"stopped: {e}", highlight=False, markup=False, soft_wrap=True)
+            raise typer.Exit(1) from None
         except (KeyboardInterrupt, Terminated) as e:
-            err.print(
-                f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the same command"
-                " again to resume",
-                highlight=False,
-            )
+            if (out_dir / "runs.jsonl").exists():
+                err.print(
+                    f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the"
+                    " same command again to resume",
+                    highlight=False,
+                )
+            else:  # (stopped before the study began: nothing to resume)
+                err.print("interrupted: nothing was written", highlight=False)
             raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
         s = write_outputs(study, rows, info, out_dir, figures=not no_figures)
         lo, hi = s["success_rate_ci95"]

@@ -443,10 +443,20 @@ class SchedulerUnreachable(ValueError):
     """The Dask scheduler's address is malformed or nobody answers there."""
 
 
+#: the address schemes of a Dask scheduler a study may name (``tls``: the certificates
+#: come from Dask's own configuration, ``distributed.comm.tls``)
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
 def connect(scheduler: str, timeout_s: float = 20.0) -> Any:
-    """A ``dask.distributed.Client`` of the cluster at ``scheduler`` (``tcp://host:port``);
-    raises :class:`SchedulerUnreachable` naming ``--scheduler`` if the address is
-    malformed or the scheduler does not answer within ``timeout_s``."""
+    """A ``dask.distributed.Client`` of the cluster at ``scheduler``
+    (``tcp://HOST:PORT``, ``tls://``, ``ws://``, ``wss://``); raises
+    :class:`SchedulerUnreachable` naming ``--scheduler`` if the address is malformed or
+    of another scheme, or if no Dask scheduler has answered within ``timeout_s``: the
+    connection and the handshake together, so that a port where something else listens
+    does not hang. TLS settings (``tls://``) are Dask's own configuration
+    (``distributed.comm.tls.ca-file``, ``...client.cert``, ``...client.key``: a
+    ``~/.config/dask/*.yaml`` file or ``DASK_DISTRIBUTED__COMM__TLS__...`` variables)."""
     try:
         from dask.distributed import Client
         from distributed.comm import parse_address
@@ -455,18 +465,41 @@ def connect(scheduler: str, timeout_s: float = 20.0) -> Any:
         raise RuntimeError(f"--backend dask needs dask.distributed: {install_hint('dask')}") from e
     try:
         scheme, location = parse_address(scheduler)
-        if scheme in ("tcp", "tls", "ws", "wss"):
-            parse_host_port(location)
-    except ValueError as e:
+        if scheme not in SCHEDULER_SCHEMES:
+            raise ValueError(f"scheme {scheme!r}; accepted: {', '.join(SCHEDULER_SCHEMES)}")
+        host, port = parse_host_port(location)
+        if not host or not port or not 0 < int(port) < 65536:
+            raise ValueError("it needs a host and a port of 1 .. 65535")
+    except (ValueError, TypeError) as e:
         raise SchedulerUnreachable(
             f"--scheduler: {scheduler!r} is not an address like tcp://HOST:PORT ({e})"
         ) from None
-    try:
-        return Client(scheduler, timeout=f"{timeout_s}s")
-    except (OSError, TimeoutError) as e:
-        raise SchedulerUnreachable(
-            f"--scheduler: no scheduler answers at {scheduler} ({e})"
-        ) from None
+    box: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = Client(scheduler, timeout=f"{timeout_s}s")
+        except Exception as e:  # handed back below, whatever the transport raised
+            box["error"] = e
+
+    th = threading.Thread(target=attempt, name="slungload-dask-connect", daemon=True)
+    th.start()
+    th.join(timeout_s + 2.0)  # (Client's own timeout covers the connection only)
+    if "client" in box:
+        return box["client"]
+    e = box.get("error")
+    why = f"{type(e).__name__}: {e}" if e is not None else f"no handshake in {timeout_s:g} s"
+    raise SchedulerUnreachable(
+        f"--scheduler: no Dask scheduler answers at {scheduler} ({why})"
+    ) from None
+
+
+class NoWorkers(RuntimeError):
+    """The cluster has had no worker for longer than the study waits."""
+
+
+#: how long a study waits with no worker in its cluster before it stops (s)
+NO_WORKER_TIMEOUT_S = 60.0
 
 
 def dask_backend(
@@ -475,10 +508,12 @@ def dask_backend(
     client: Any,
     on_row: Callable[[dict[str, Any]], None],
     chunk: int = 8,
+    no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
 ) -> None:
     """Send the runs, in chunks of ``chunk``, to the Dask cluster of ``client``
     (:func:`connect`). Needs the ``dask`` extra here and slungload on the
-    workers."""
+    workers. Raises :class:`NoWorkers` when the cluster has had no worker for
+    ``no_worker_timeout_s`` seconds (the rows received are kept)."""
     from dask.distributed import as_completed as dask_completed
 
     m, model, seed = study.mission, study.model, study.seed
@@ -487,9 +522,29 @@ def dask_backend(
         client.submit(run_chunk, m, model, seed, c, pure=False, key=f"slungload-{c[0]}")
         for c in chunks
     ]
-    for fut in dask_completed(futures):
-        for row in fut.result():
-            on_row(row)
+    pending = dask_completed(futures, timeout=None)
+    alone_since: float | None = None
+    while True:
+        batch = pending.next_batch(block=False)
+        for fut in batch:
+            for row in fut.result():
+                on_row(row)
+        if pending.is_empty():
+            return
+        if not batch:
+            # a cluster whose workers have all gone would wait forever: stop, resumable
+            workers = len(client.scheduler_info().get("workers", {}))
+            now = time.monotonic()
+            if workers:
+                alone_since = None
+            elif alone_since is None:
+                alone_since = now
+            elif now - alone_since > no_worker_timeout_s:
+                raise NoWorkers(
+                    f"the Dask cluster has had no worker for {no_worker_timeout_s:g} s; the"
+                    " finished runs are kept: start workers and run the same command again"
+                )
+            time.sleep(0.2)
 
 
 # ------------------------------------------------------------------ the study
