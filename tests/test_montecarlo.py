@@ -310,7 +310,7 @@ def test_a_bad_scheduler_or_study_record_is_refused_before_anything_is_written(t
     assert r.exit_code == 2 and r.stderr.startswith("error: --scheduler: "), r.output
     assert not out.exists()
     # nobody listens on port 1: refused after the timeout, still before any file
-    with pytest.raises(SchedulerUnreachable, match="no scheduler answers"):
+    with pytest.raises(SchedulerUnreachable, match="no Dask scheduler answers"):
         connect("tcp://127.0.0.1:1", timeout_s=0.5)
     out.mkdir()
     (out / "study.json").write_text("{ torn")
