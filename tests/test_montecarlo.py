@@ -404,3 +404,19 @@ def test_the_command_says_when_it_leaves_the_parquet_out(tmp_path, monkeypatch):
     assert 'pyarrow is not installed (pip install "slungload[parquet]")' in r.stdout
     assert "(runs.csv, summary.json, summary.md)" in r.stdout
     assert not (tmp_path / "s" / "runs.parquet").exists()
+
+
+def test_a_study_whose_threads_would_exceed_the_memory_budget_is_refused(tmp_path):
+    """Each worker thread holds one flight: jobs x the flight's memory is checked."""
+    from slungload.cli import app
+    from slungload.config import default_mission, mission_to_toml
+
+    m = default_mission().with_updates({"transport.hold": 2000.0})  # about 1.9 GB a flight
+    f = tmp_path / "long.toml"
+    f.write_text(mission_to_toml(m))
+    out = tmp_path / "mc"
+    args = ["montecarlo", "--mission", str(f), "--model", "design", "--n", "2", "--out"]
+    r = CliRunner().invoke(app, [*args, str(out), "--jobs", "4"])
+    assert r.exit_code == 2 and "--jobs: 4 flights at a time need about" in r.stderr, r.output
+    assert "over integration.memory_budget = 4096 MB" in r.stderr
+    assert not out.exists()

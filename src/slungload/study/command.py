@@ -96,6 +96,19 @@ def montecarlo_command(
     m, model = _load(mission, model)
     m, gain_set = _select_gains(m, mission, gains, model)
     _check_out_dir(out_dir)
+    if backend == "local":  # each worker thread holds one flight at a time
+        import os
+
+        from slungload.config import BASE_MEMORY_MB
+
+        threads = jobs or os.cpu_count() or 1
+        need = BASE_MEMORY_MB + threads * (m.memory_estimate_mb - BASE_MEMORY_MB)
+        if need > m.integration.memory_budget:
+            _fail(
+                f"--jobs: {threads} flights at a time need about {need:,.0f} MB of memory,"
+                f" over integration.memory_budget = {m.integration.memory_budget:g} MB:"
+                " fewer --jobs, a shorter flight, or a larger budget"
+            )
 
     from slungload.analysis.rundir import DirectoryLock
 
