@@ -213,6 +213,17 @@ def write_atomic(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def flight_violation(f: dict[str, Any]) -> float:
+    """Relative shortfall of the nominal flight (final <= 5 mm, transport max <= 30 mm,
+    one jerk) plus 1 if the 2 m/s flight does not end ok."""
+    st = f["still"]
+    if st["status"] != "ok":
+        return 2.0
+    v = max(0.0, (st["final_mm"] - 5.0) / 5.0) + max(0.0, (st["transport_max_mm"] - 30.0) / 30.0)
+    v += 0.2 * max(0, st["taut_jerks"] - 1)
+    return v + (0.0 if f["wind2"]["status"] == "ok" else 1.0)
+
+
 class Search:
     def __init__(self, a: argparse.Namespace) -> None:
         self.a = a
@@ -255,6 +266,12 @@ class Search:
             "objective": objective(s, self.a.weight, self.bw_ref),
             "violation": violation(s) if s else None,
         }
+        if self.a.fly and s is not None and s["stable"]:
+            m = mission_with(self.m0, vals)
+            w = m.with_updates({"wind.steady": [2.0, 0.0, 0.0], "load.drag_area": 0.005})
+            p["flights"] = {"still": quick_flight(m), "wind2": quick_flight(w)}
+            p["flight_violation"] = flight_violation(p["flights"])
+            p["objective"] += self.a.weight * p["flight_violation"]
         self.points.append(p)
         self.cache[k] = p
         if s is not None and len(self.points) % self.a.save_every == 0:
@@ -264,7 +281,15 @@ class Search:
                 f"{p['id']:4d} {stage:8s} obj {p['objective']:8.3f} PM"
                 f" {s['min_phase_margin_deg']:5.1f} DM {s['min_delay_margin_ms']:5.1f}"
                 f" z {s['min_damping']:.3f} bw {s['load_pole_hz']:.3f}"
-                f" {'' if s['stable'] else 'UNSTABLE'} t {time.perf_counter() - self.t0:.0f}",
+                f" {'' if s['stable'] else 'UNSTABLE'} t {time.perf_counter() - self.t0:.0f}"
+                + (
+                    f" fly {p['flight_violation']:.2f} final"
+                    f" {p['flights']['still']['final_mm']:.1f} tmax"
+                    f" {p['flights']['still']['transport_max_mm']:.1f}"
+                    f" wind {p['flights']['wind2']['status']}"
+                    if "flights" in p
+                    else ""
+                ),
                 flush=True,
             )
         return p
@@ -289,6 +314,10 @@ class Search:
         a = self.a
         for name, r in self.starts():
             self.evaluate(r, f"start:{name}")
+        if a.starts_json:
+            for row in json.loads(a.starts_json.read_text())["rows"]:
+                g = np.array([row["gains"][n] for n in NAMES])
+                self.evaluate(np.log(g / self.x0), f"start:{row['kind']}{row['fraction']:.2f}")
         # random points: log-normal around the shipped set and around the probes
         centres = [r for _, r in self.starts()]
         n_rand = a.n_random
@@ -389,6 +418,10 @@ class Search:
             "shipped": shipped,
             "n_feasible": len(feas),
             "feasible_best": feas[: self.a.keep],
+            "n_feasible_with_flights": sum(1 for p in feas if p.get("flight_violation") == 0.0),
+            "feasible_with_flights": [p for p in feas if p.get("flight_violation") == 0.0][
+                : self.a.keep
+            ],
             "closest": closest[: self.a.keep],
             "best_objective": best,
             "pareto_front": pareto(ok),
@@ -473,6 +506,98 @@ def check(a: argparse.Namespace) -> None:
         write_atomic(out, a.out)
 
 
+def quick_flight(m: Mission) -> dict[str, Any]:
+    """One flight of ``m`` on OS4 (no hold): status, errors (mm), events."""
+    from slungload import fly
+
+    r = fly(m, model="os4")
+    mt = r.metrics(conditions=False)
+    tr = mt["transport"] or {}
+    kinds = [e.kind for e in r.events]
+    return {
+        "status": r.status.split(":")[0],
+        "transport_max_mm": 1e3 * (tr.get("max_load_error_m") or np.nan),
+        "final_mm": 1e3 * (tr.get("final_load_error_m") or np.nan),
+        "taut_jerks": kinds.count("taut"),
+        "landings": kinds.count("landing"),
+    }
+
+
+def screen(a: argparse.Namespace) -> None:
+    """Fly every point of the search's Pareto front and best lists that meets the margin
+    targets: the nominal flight and the same in a 2 m/s steady wind."""
+    res = json.loads(a.results.read_text())
+    pts: dict[int, dict[str, Any]] = {}
+    for lst in ("feasible_best", "pareto_front"):
+        for p in res[lst]:
+            if p["violation"] == 0.0:
+                pts[p["id"]] = p
+    m0 = base_mission()
+    rows = []
+    t0 = time.perf_counter()
+    for i, p in sorted(pts.items()):
+        m = mission_with(m0, np.array([p["gains"][n] for n in NAMES]))
+        w = m.with_updates({"wind.steady": [2.0, 0.0, 0.0], "load.drag_area": 0.005})
+        row = {"id": i, "gains": p["gains"], "summary": p["summary"]}
+        row["still"], row["wind2"] = quick_flight(m), quick_flight(w)
+        rows.append(row)
+        print(i, f"bw {p['summary']['load_pole_hz']:.3f}", row["still"], row["wind2"], flush=True)
+        write_atomic(
+            {"command": " ".join(sys.argv), "wall_time_s": time.perf_counter() - t0,
+             "points": rows},
+            a.out,
+        )  # fmt: skip
+
+
+def line(a: argparse.Namespace) -> None:
+    """The straight line in log space from the shipped set to point ``--id``: margins
+    (search channels) and the two flights at each fraction; and the same with only the
+    cable-direction gains (k_psi_L, k_E_psi_L, C_psi_L) moved, the rest at the point's."""
+    res = json.loads(a.results.read_text())
+    p = next(
+        q
+        for lst in ("feasible_best", "pareto_front", "closest")
+        for q in res[lst]
+        if q["id"] == a.id
+    )
+    m0 = base_mission()
+    x0 = shipped_values(m0)
+    r1 = np.log(np.array([p["gains"][n] for n in NAMES]) / x0)
+    rows = []
+    for kind in ("all", "cable"):
+        for f in np.linspace(0.0, 1.0, a.steps):
+            r = f * r1 if kind == "all" else r1.copy()
+            if kind == "cable":
+                r[3:6] = f * r1[3:6]
+            vals = x0 * np.exp(r)
+            m = mission_with(m0, vals)
+            try:
+                summ = combine([trim_metrics(m, t, SEARCH_CHANNELS) for t in TRIMS])
+            except Exception as e:  # noqa: BLE001
+                summ = {"error": str(e)[:200]}
+            w = m.with_updates({"wind.steady": [2.0, 0.0, 0.0], "load.drag_area": 0.005})
+            row = {
+                "kind": kind,
+                "fraction": float(f),
+                "gains": dict(zip(NAMES, map(float, vals), strict=True)),
+                "summary": summ,
+                "still": quick_flight(m),
+                "wind2": quick_flight(w),
+            }
+            rows.append(row)
+            s = row["summary"]
+            print(
+                kind,
+                f"{f:.2f}",
+                {k: round(s[k], 3) for k in ("min_phase_margin_deg", "min_damping",
+                                             "load_pole_hz") if k in s},
+                row["still"],
+                row["wind2"],
+                flush=True,
+            )  # fmt: skip
+            write_atomic({"command": " ".join(sys.argv), "id": a.id, "rows": rows}, a.out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -491,6 +616,13 @@ def main() -> None:
     s.add_argument("--keep", type=int, default=15)
     s.add_argument("--save-every", type=int, default=20)
     s.add_argument("--verbose", action="store_true")
+    s.add_argument(
+        "--fly",
+        action="store_true",
+        help="add the nominal and 2 m/s flights to the objective (final <= 5 mm, transport"
+        " max <= 30 mm, one jerk; wind flight ok)",
+    )
+    s.add_argument("--starts-json", type=Path, default=None, help="a `line` output: its points")
     s.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-margins-results.json")
     c = sub.add_parser("check")
     c.add_argument("--results", type=Path, default=ROOT / "docs" / "taut-margins-results.json")
@@ -498,9 +630,21 @@ def main() -> None:
     c.add_argument("--n", type=int, default=3)
     c.add_argument("--shipped", action="store_true", help="check the shipped set too")
     c.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-margins-check.json")
+    q = sub.add_parser("screen")
+    q.add_argument("--results", type=Path, default=ROOT / "docs" / "taut-margins-results.json")
+    q.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-margins-screen.json")
+    li = sub.add_parser("line")
+    li.add_argument("--results", type=Path, default=ROOT / "docs" / "taut-margins-results.json")
+    li.add_argument("--id", type=int, default=623)
+    li.add_argument("--steps", type=int, default=9)
+    li.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-margins-line.json")
     a = ap.parse_args()
-    if a.cmd == "search":
+    if a.cmd == "line":
+        line(a)
+    elif a.cmd == "search":
         Search(a).run()
+    elif a.cmd == "screen":
+        screen(a)
     else:
         check(a)
 
