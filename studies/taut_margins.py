@@ -481,7 +481,7 @@ def check(a: argparse.Namespace) -> None:
     m0 = base_mission()
     out: dict[str, Any] = {"command": " ".join(sys.argv), "candidates": {}}
     todo: list[tuple[str, dict[str, float] | None]] = [("shipped", None)] if a.shipped else []
-    todo += [(f"c{i}", pts[i]["gains"]) for i in ids]
+    todo += [(f"{a.prefix}c{i}", pts[i]["gains"]) for i in ids]
     for name, g in todo:
         t = time.perf_counter()
         m = m0 if g is None else mission_with(m0, np.array([g[n] for n in NAMES]))
@@ -498,7 +498,8 @@ def check(a: argparse.Namespace) -> None:
         if g is not None:
             path = HERE / "candidates" / f"taut-{name}.toml"
             path.parent.mkdir(exist_ok=True)
-            path.write_text(gain_toml(name, g, f"search point id {name[1:]}, seed {res['seed']}"))
+            note = f"point id {name.split('c')[-1]} of {a.results.name}, seed {res['seed']}"
+            path.write_text(gain_toml(name, g, note))
             c["toml"] = str(path.relative_to(ROOT))
         c["wall_time_s"] = time.perf_counter() - t
         out["candidates"][name] = c
@@ -629,6 +630,7 @@ def main() -> None:
     c.add_argument("--ids", default="", help="point ids (comma-separated); default: the best")
     c.add_argument("--n", type=int, default=3)
     c.add_argument("--shipped", action="store_true", help="check the shipped set too")
+    c.add_argument("--prefix", default="", help="prefix of the candidates' names")
     c.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-margins-check.json")
     q = sub.add_parser("screen")
     q.add_argument("--results", type=Path, default=ROOT / "docs" / "taut-margins-results.json")
