@@ -122,8 +122,10 @@ class NaNAfter:
 
 
 @pytest.mark.slow
-def test_a_failing_controller_names_its_flight_in_the_batch():
+def test_a_failing_controller_names_its_flight_in_the_batch(monkeypatch):
     import pytest
+
+    monkeypatch.setenv("SLUNGLOAD_ALLOW_CODE", "1")  # (its own module:Class controller)
 
     from slungload.simulation.stepper import ControllerError
 

@@ -35,8 +35,16 @@ def long_mission(tmp_path: Path) -> Path:
     return f
 
 
-def stop_after(cmd: list[str], delay_s: float, sig: int) -> tuple[int, float, str]:
+def stop_after(
+    cmd: list[str], delay_s: float, sig: int, started: Path | None = None
+) -> tuple[int, float, str]:
+    """Signal the command ``delay_s`` after it starts (after the file ``started``
+    appears, if given: a loaded machine may still be importing at a fixed delay)."""
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if started is not None:
+        t_end = time.monotonic() + 120.0
+        while not started.exists() and time.monotonic() < t_end and p.poll() is None:
+            time.sleep(0.05)
     time.sleep(delay_s)
     assert p.poll() is None, p.stderr.read()  # still flying when the signal comes
     t0 = time.monotonic()
@@ -52,7 +60,7 @@ def test_a_long_flight_stops_within_a_second(tmp_path, sig, code, quiet):
     out = tmp_path / "run"
     cmd = [EXE, "run", "--mission", str(long_mission(tmp_path)), "--model", "design",
            "--no-figures", "--out", str(out), *(["--quiet"] if quiet else [])]  # fmt: skip
-    rc, took, err = stop_after(cmd, 6.0, sig)
+    rc, took, err = stop_after(cmd, 3.0, sig, started=tmp_path / ".run.lock")
     assert rc == code, err
     assert took < 1.0, took
     assert "Traceback" not in err
@@ -69,7 +77,7 @@ def test_a_study_stops_within_a_second_and_records_no_stopped_run(tmp_path):
     out = tmp_path / "study"
     cmd = [EXE, "montecarlo", "--mission", str(f), "--model", "design", "--n", "3",
            "--jobs", "2", "--seed", "3", "--no-figures", "--quiet", "--out", str(out)]  # fmt: skip
-    rc, took, err = stop_after(cmd, 6.0, signal.SIGTERM)
+    rc, took, err = stop_after(cmd, 2.0, signal.SIGTERM, started=out / "study.json")
     assert rc == 143 and took < 1.0, (rc, took, err)
     assert "resume" in err
     rows = (out / "runs.jsonl").read_text().splitlines() if (out / "runs.jsonl").exists() else []

@@ -201,4 +201,17 @@ def test_a_terminated_study_exits_143_with_the_resume_hint(tmp_path, monkeypatch
     monkeypatch.setattr(montecarlo, "run_study", stopped)
     r = CliRunner().invoke(app, ["montecarlo", "--n", "2", "--out", str(tmp_path / "mc")])
     assert r.exit_code == 143, r.output
+    # stopped before the study began (no study record): nothing to resume
+    assert "interrupted: nothing was written" in r.stderr
+
+    def begun(study: object, n: int, out: object, *args: object, **kw: object) -> None:
+        from pathlib import Path
+
+        Path(out).mkdir(parents=True, exist_ok=True)
+        (Path(out) / "study.json").write_text("{}")
+        raise Terminated(143)
+
+    monkeypatch.setattr(montecarlo, "run_study", begun)
+    r = CliRunner().invoke(app, ["montecarlo", "--n", "2", "--out", str(tmp_path / "mc2")])
+    assert r.exit_code == 143, r.output
     assert "interrupted: finished runs are kept" in r.stderr

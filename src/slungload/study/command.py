@@ -147,7 +147,7 @@ def montecarlo_command(
             err.print(f"stopped: {e}", highlight=False, markup=False, soft_wrap=True)
             raise typer.Exit(1) from None
         except (KeyboardInterrupt, Terminated) as e:
-            if (out_dir / "runs.jsonl").exists():
+            if (out_dir / "study.json").exists():  # the study began: it resumes
                 err.print(
                     f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the"
                     " same command again to resume",
