@@ -649,7 +649,8 @@ def test_a_flight_over_the_memory_budget_is_refused_naming_both_numbers() -> Non
     assert LOG_FLOATS_PER_PERIOD == kn.NLOG  # the estimate counts the log's real row
     m = default_mission()
     assert m.memory_estimate_mb < 400.0  # the paper's mission: 28,000 periods
-    with pytest.raises(MissionError, match=r"integration.memory_budget: .*needs about 4,3\d\d MB"):
+    about = r"integration.memory_budget: .*needs about 4,[34]\d\d MB"
+    with pytest.raises(MissionError, match=about):
         m.with_updates({"transport.hold": 4900.0})
     with pytest.raises(MissionError, match="over the budget of 4096 MB"):
         m.with_updates({"transport.hold": 4900.0})

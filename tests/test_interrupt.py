@@ -102,3 +102,19 @@ def test_stop_flights_ends_a_running_flight_as_interrupted():
     t = r.timeseries()["t"]
     assert np.all(np.diff(t) >= 0.0) and t[-1] == pytest.approx(r.t_final)
     assert np.all(np.isfinite(r.log[:, 4:40]))
+
+
+def test_a_signal_whose_exception_was_lost_still_stops_the_next_flight():
+    """A signal handler's exception raised while a finalizer runs (numba compiling) is
+    dropped by Python; the handler has also asked every flight to stop, and one that
+    starts afterwards stops at once (the command then exits as signalled)."""
+    from slungload.simulation import mission as ms
+
+    try:
+        ms.stop_flights(lock=False)  # what the commands' handlers do
+        r = fly(default_mission())
+        assert r.status == "interrupted"
+        assert r.t_final <= default_mission().integration.control_period + 1e-12
+    finally:
+        ms._STOP_REQUESTED[0] = False
+    assert fly(default_mission().with_updates({"integration.stop_time": 0.1})).ok

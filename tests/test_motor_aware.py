@@ -502,3 +502,33 @@ def test_the_torque_observer_finds_a_weak_rotors_torque():
     d_hat = np.array(torque_estimate(x, tuple(x[ly.OMG : ly.OMG + 3]), J, gain_vector(r.mission)))
     assert np.allclose(d_hat, d, rtol=0, atol=1e-2 * np.linalg.norm(d))
     assert ts["psi_R"][-1] < 1e-5  # under 0.3 deg of tilt
+
+
+def test_the_force_observer_finds_a_heavier_loads_weight():
+    """MA6 on the design model: a load 20 % heavier than the controller's model, hanging
+    after the transport. The pair's vertical momentum obeys ``ṗ = U R_33 - (m_Q+m_L) g
+    + f`` with ``f = -0.2 m_L g``; the estimate converges to it (within 0.5 % after a
+    10 s hold at 3 rad/s), and the compensated thrust leaves a smaller load error than
+    the same gains without it."""
+    from slungload.controllers.motor_aware import force_estimate, force_observer_active
+    from slungload.simulation.packing import physical_parameters
+
+    m = default_mission("os4").with_updates(
+        {"gains.motor.force_observer": 3.0, "transport.hold": 10.0}
+    )
+    plant = m.with_updates({"load.mass": 1.2 * m.load.mass})
+    r = fly(m, model="design", plant=plant)
+    assert r.ok
+    x = r.log[-1, kn.L_X : kn.L_X + ly.NX]
+    flags = np.array([1, 1, 0, 0, 0])
+    Gn, Pc = gain_vector(m), physical_parameters(m)
+    assert force_observer_active(flags, Gn)
+    f = force_estimate(x, flags, Gn, Pc)
+    expected = -0.2 * m.load.mass * m.environment.gravity
+    assert f == pytest.approx(expected, rel=5e-3)
+    # idle (load resting, or the pull) it estimates nothing and changes no thrust
+    assert force_estimate(x, np.array([0, 0, 1, 0, 0]), Gn, Pc) == 0.0
+    off = fly(m.with_updates({"gains.motor.force_observer": 0.0}), model="design", plant=plant)
+    e_on = r.metrics()["transport"]["max_load_error_m"]
+    e_off = off.metrics()["transport"]["max_load_error_m"]
+    assert e_on < e_off

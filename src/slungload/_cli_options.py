@@ -150,8 +150,35 @@ class Terminated(SystemExit):
     that clean-ups run as after Ctrl-C. Exit code 143 (128 + SIGTERM)."""
 
 
+#: the signals that arrived (SIGTERM, SIGINT), for code that finds its exception lost:
+#: one raised while a finalizer runs (numba compiling) is printed and dropped by Python
+_SIGNALLED: list[int] = []
+
+
+def signalled() -> int | None:
+    """The exit status a signal that arrived asks for (143, 130), or None."""
+    return 128 + _SIGNALLED[0] if _SIGNALLED else None
+
+
+def _stop_running_flights() -> None:
+    """Ask the flights under way to stop (from a signal handler: no lock taken)."""
+    import sys
+
+    mission = sys.modules.get("slungload.simulation.mission")
+    if mission is not None:
+        mission.stop_flights(lock=False)
+
+
 def _raise_terminated(signum: int, frame: object) -> None:
+    _SIGNALLED.append(signum)
+    _stop_running_flights()
     raise Terminated(128 + signum)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    _SIGNALLED.append(signum)
+    _stop_running_flights()
+    raise KeyboardInterrupt
 
 
 def exit_on_sigterm() -> None:
@@ -160,9 +187,16 @@ def exit_on_sigterm() -> None:
     study without its resume hint). Installed at the start of every command; a handler
     that a host program set, or a call off the main thread, is left alone."""
     import signal
+    import sys
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         return
+    _SIGNALLED.clear()  # (a command run in-process after another was signalled)
+    mission = sys.modules.get("slungload.simulation.mission")
+    if mission is not None:
+        mission._STOP_REQUESTED[0] = False
     if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
         signal.signal(signal.SIGTERM, _raise_terminated)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _raise_interrupt)

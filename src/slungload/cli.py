@@ -19,12 +19,14 @@ from rich.table import Table
 from slungload._cli_options import (
     AllowCodeOption,
     ModelOption,
+    Terminated,
     grant_code,
     model_error,
     out_dir_error,
     read_mission,
     resolve_model,
     sets_gains,
+    signalled,
 )
 from slungload.analysis.metrics import short_status
 from slungload.config import Mission, MissionError, _one_line, default_mission, mission_to_toml
@@ -355,6 +357,10 @@ def _run_locked(
                 update(t, total=max(t_end, t))
 
         result = fly(m, model=model, progress=report)
+    if (code := signalled()) is not None or result.status == "interrupted":
+        # a signal whose exception was lost (it fell in a finalizer): stop here all the
+        # same, with nothing written
+        raise Terminated(code or 130)
 
     metrics = result.metrics()
     metrics["gain_set"] = gain_set

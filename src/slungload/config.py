@@ -129,7 +129,7 @@ MAX_RK4_STEPS = 50_000_000
 MAX_GUST_SAMPLES = 10_000_000
 #: floats in a row of the flight's log (simulation.kernel.NLOG; tested equal), one row
 #: per control period
-LOG_FLOATS_PER_PERIOD = 78
+LOG_FLOATS_PER_PERIOD = 79
 #: memory a control period of flight costs beyond its log row (bytes): the time series'
 #: own columns and the metrics' error norms (measured: docs/reliability.md)
 EXTRA_BYTES_PER_PERIOD = 200
@@ -444,6 +444,24 @@ class MotorGains(BaseModel):
         "bound on each body-axis component of the torque it subtracts",
         gt=0.0,
         le=100.0,
+    )
+    force_observer: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "bandwidth of the observer of the vertical force on quadrotor and load together"
+        " (MA6, while the load hangs): what the thrust of the modelled rotor speeds and"
+        " gravity leave out of the two bodies' vertical momentum (the rotors' loss in a"
+        " climb or a vertical gust, a load heavier than the model), added to the thrust;"
+        " 0 = off",
+        ge=0.0,
+        le=100.0,
+    )
+    force_observer_limit: StrictFloat = _field(
+        2.0,
+        "N",
+        "bound on the vertical force the observer adds to the thrust",
+        gt=0.0,
+        le=1000.0,
     )
     take_up_gap: StrictFloat = _field(
         0.0,

@@ -197,6 +197,8 @@ def _slot_name(s: int) -> str:
     controller's motor model (its lead) and command filter."""
     if s >= ly.MOT:
         return f"motor_{s - ly.MOT}"
+    if s == ly.XF:
+        return "force_observer"
     if s >= ly.XR:
         return f"observer_{s - ly.XR}"
     if s >= ly.CF:
@@ -653,6 +655,9 @@ def _motor_slots(
         if Gn[ly.G_TOBS] > 0.0:  # the torque observer's state (N m s)
             slots += list(range(ly.XR, ly.XR + 3))
             steps += [1e-6] * 3
+        if Gn[ly.G_FOBS] > 0.0:  # the vertical force observer's state (N s)
+            slots.append(ly.XF)
+            steps.append(1e-5)
     if model != "os4":
         return slots, steps
     kind = int(P[ly.P_MOTOR])
@@ -756,6 +761,13 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
             Om = x[ly.OMG : ly.OMG + 3]
             tm = rotor_wrench(w, lp.Pc)[1] - np.cross(Om, J * Om)
             x[ly.XR : ly.XR + 3] = J * Om + tm / lp.Gn[ly.G_TOBS]
+        if lp.Gn[ly.G_FOBS] > 0.0:  # the force observer at rest (dz/dt = 0, MA6)
+            from slungload.controllers.motor_aware import force_observer_rate
+
+            x[ly.XF] = 0.0
+            x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc) / (
+                lp.Gn[ly.G_FOBS] if lp.flags[ly.F_TAUT] else 200.0
+            )
         if lp.model == "os4":
             for i in range(4):
                 x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)

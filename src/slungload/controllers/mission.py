@@ -33,6 +33,7 @@ from slungload.controllers.motor_aware import (
     climb_compensated_thrust,
     filter_ready,
     filtered_attitude_into,
+    force_compensated_thrust,
     lead_commands_into,
     lift_ramp_thrust,
     torque_compensation_into,
@@ -275,6 +276,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         u[U_TAU + i] = tau[i]
     if Gn[G_MOTOR_AWARE] != 0.0:
         U = climb_compensated_thrust(U, R, vQ, Gn)
+        U = force_compensated_thrust(U, x, flags, Gn, Pc)  # MA6 (off: unchanged)
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:
         sat = lead_commands_into(x, Pc, Gn, u[U_W : U_W + 4]) or sat

@@ -53,6 +53,13 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
 6. **A torque disturbance observer** (MA5, off unless ``torque_observer`` > 0):
    ``d̂ = ℓ (J Ω - z)``, ``ż = τ(ω̂) - Ω × JΩ + d̂`` (state slots ``XR``), subtracted from
    the attitude law's torque (:func:`torque_estimate`, :func:`torque_compensation_into`).
+7. **A vertical force observer** (MA6, off unless ``force_observer`` > 0): the same
+   momentum observer on the vertical momentum of quadrotor and load together,
+   ``p = m_Q ż_Q + m_L ż_L``: ``f̂ = ℓ (p - z)``, ``ż = U(ω̂) R_33 - (m_Q + m_L) g + f̂``
+   (state slot ``XF``); the cable is internal to the pair, so the estimate is the
+   vertical force the model leaves out (the rotors' loss in a climb or a vertical gust,
+   a heavier load), added to the thrust while the load hangs
+   (:func:`force_estimate`, :func:`force_compensated_thrust`).
 """
 
 from __future__ import annotations
@@ -65,11 +72,16 @@ from slungload.models.design import rotor_wrench_t
 from slungload.models.layout import (
     CF,
     CM,
+    F_GROUND,
+    F_PHASE,
+    F_TAUT,
     G_CF_W,
     G_CF_Z,
     G_CLIMB_LOSS,
     G_CMD_OFFSET,
     G_CMD_STEP,
+    G_FOBS,
+    G_FOBS_MAX,
     G_KI_L,
     G_KI_Q,
     G_LEAD,
@@ -81,13 +93,18 @@ from slungload.models.layout import (
     G_TOBS_MAX,
     G_XI_MAX,
     OMG,
+    P_G,
     P_JXX,
     P_ML,
     P_MQ,
     P_WMAX,
     P_WMIN,
+    ROT,
     U_QZD,
     U_W,
+    VL,
+    VQ,
+    XF,
     XI,
     XR,
 )
@@ -247,6 +264,65 @@ def torque_compensation_into(x, Om, J, Gn, tau):
     lim = Gn[G_TOBS_MAX]
     for i in range(3):
         tau[i] -= min(max(d[i], -lim), lim)
+
+
+#: the rate (1/s) at which the force observer's state follows the momentum while it
+#: is idle (before the load hangs), so that its estimate starts near zero at lift-off
+FOBS_IDLE = 200.0
+
+
+@njit_noalloc(python=True)
+def force_observer_active(flags, Gn):
+    """MA6 acts while the load hangs on a taut cable in the transport."""
+    return (
+        Gn[G_MOTOR_AWARE] != 0.0
+        and Gn[G_FOBS] > 0.0
+        and flags[F_PHASE] == 1
+        and flags[F_TAUT] == 1
+        and flags[F_GROUND] == 0
+    )
+
+
+@njit_noalloc(python=True)
+def force_estimate(x, flags, Gn, Pc):
+    """MA6: the estimate (N, world z) of the vertical force on quadrotor and load that
+    the model leaves out, ``f̂ = ℓ (p - z)`` with ``p = m_Q ż_Q + m_L ż_L`` (N s), ``z =
+    x[XF]`` and ``ℓ = G_FOBS`` (rad/s), while :func:`force_observer_active`; else 0.
+    With ``ṗ = U R_33 - (m_Q + m_L) g + f`` (the tension is internal to the pair) and
+    ``ż`` of :func:`force_observer_rate`, ``d/dt (f̂ - f) = -ℓ (f̂ - f)`` for a constant
+    ``f``, as for MA5's torque (docs/motor-aware.md)."""
+    if not force_observer_active(flags, Gn):
+        return 0.0
+    p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
+    return Gn[G_FOBS] * (p - x[XF])
+
+
+@njit_noalloc(python=True)
+def force_observer_rate(x, flags, Gn, Pc):
+    """``dz/dt`` of MA6's state (N): ``U(ω̂) R_33 - W + k (p - z)``, the thrust of eq. 1
+    at the model's rotor speeds, ``W`` the weight the rotors carry (both bodies with a
+    taut cable, the quadrotor's alone with a slack one), ``k = ℓ`` while the observer
+    acts (then ``k (p - z)`` is :func:`force_estimate`), :data:`FOBS_IDLE` before; 0 when
+    it is off."""
+    if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_FOBS] <= 0.0:
+        return 0.0
+    U = rotor_wrench_t(x[CM : CM + 4], Pc)[0]
+    W = (Pc[P_MQ] + Pc[P_ML]) * Pc[P_G] if flags[F_TAUT] else Pc[P_MQ] * Pc[P_G]
+    p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
+    k = Gn[G_FOBS] if force_observer_active(flags, Gn) else FOBS_IDLE
+    return U * x[ROT + 8] - W + k * (p - x[XF])
+
+
+@njit_noalloc(python=True)
+def force_compensated_thrust(U, x, flags, Gn, Pc):
+    """The thrust (N) with MA6's estimate taken off: ``U - sat(f̂) / R_33`` (the
+    estimate bounded by ``G_FOBS_MAX``); ``U`` when the observer is off or idle."""
+    f = force_estimate(x, flags, Gn, Pc)
+    if f == 0.0:
+        return U
+    lim = Gn[G_FOBS_MAX]
+    f = min(max(f, -lim), lim)
+    return U - f / max(x[ROT + 8], 0.5)
 
 
 @njit_noalloc(python=True)

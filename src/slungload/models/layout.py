@@ -22,6 +22,8 @@ CF         6      the motor-aware controller's command filter: the filtered thru
                   direction and its rate (1, 1/s)
 XR         3      the motor-aware controller's torque observer: its internal state,
                   body frame (N m s)
+XF         1      the motor-aware controller's vertical force observer: its internal
+                  state (N s)
 MOT        12     OS4 only: motor states
 =========  =====  ==================================================
 """
@@ -39,9 +41,10 @@ XI = 24  # integral of the position error (m s), integral action, 3
 CM = 27  # motor-aware controller: its model of the rotor speeds (rad/s), 4
 CF = 31  # motor-aware controller: command filter, thrust direction (3) and its rate (3)
 XR = 37  # motor-aware controller: torque observer's state z (N m s), body frame, 3
-NX = 40
-MOT = 40  # OS4 only: 3 motor states per rotor (12), see models/os4.py
-NX_OS4 = 52
+XF = 40  # motor-aware controller: vertical force observer's state (N s), 1
+NX = 41
+MOT = 41  # OS4 only: 3 motor states per rotor (12), see models/os4.py
+NX_OS4 = 53
 
 # --- physical parameters (plant and the controller's model) ----------------
 P_MQ = 0  # quadrotor mass m_Q (kg)
@@ -130,7 +133,9 @@ G_CMD_OFFSET = 25  # ... and its grid's offset: commands are k * step - offset (
 G_LIFT_RAMP = 26  # the transport's thrust is blended in from m_Q g over this time (s); 0: off
 G_TOBS = 27  # bandwidth of the torque disturbance observer (rad/s); 0: off
 G_TOBS_MAX = 28  # bound on each component of the torque it subtracts (N m)
-NG = 29
+G_FOBS = 29  # bandwidth of the vertical force observer (rad/s); 0: off
+G_FOBS_MAX = 30  # bound on the vertical force it compensates (N)
+NG = 31
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

@@ -34,7 +34,11 @@ from numba import njit
 from slungload._jit import njit_noalloc
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, control_into, pull_position_t
-from slungload.controllers.motor_aware import carry_integral, state_rates_into
+from slungload.controllers.motor_aware import (
+    carry_integral,
+    force_observer_rate,
+    state_rates_into,
+)
 from slungload.disturbances.wind import wind_at_t
 from slungload.models.contact import (
     cable_geometry_t,
@@ -105,6 +109,7 @@ from slungload.models.layout import (
     U_W,
     VL,
     VQ,
+    XF,
     XI,
 )
 from slungload.models.plant import PLANT_WORK, actual_rotors_into, rhs_into, rotor_health_t
@@ -299,6 +304,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, ctx[6], dx)
+    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6])  # MA6 (off: 0)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(

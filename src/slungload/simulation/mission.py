@@ -535,6 +535,8 @@ def _stoppable(prog: np.ndarray):
     stop it."""
     with _RUNNING_LOCK:
         _RUNNING[id(prog)] = prog
+    if _STOP_REQUESTED[0]:
+        prog[2] = 1.0
     try:
         yield
     finally:
@@ -542,14 +544,26 @@ def _stoppable(prog: np.ndarray):
             _RUNNING.pop(id(prog), None)
 
 
-def stop_flights() -> int:
+#: set by a command's signal handler: flights started after it stop at once too (a
+#: signal whose exception was lost must not let the next flight run its course)
+_STOP_REQUESTED = [False]
+
+
+def stop_flights(lock: bool = True) -> int:
     """Ask every flight running in this process to stop at the end of its current
     control period (status "interrupted"); returns how many were asked. A study's
-    interrupt handler calls it, so that SIGTERM and Ctrl-C end it within a second."""
-    with _RUNNING_LOCK:
-        for prog in _RUNNING.values():
-            prog[2] = 1.0
-        return len(_RUNNING)
+    interrupt handler calls it, and the commands' signal handlers (``lock=False``: a
+    handler must not wait for a lock the code it interrupted may hold), so that
+    SIGTERM and Ctrl-C end a command within a second."""
+    if not lock:
+        _STOP_REQUESTED[0] = True
+        progs = list(_RUNNING.values())
+    else:
+        with _RUNNING_LOCK:
+            progs = list(_RUNNING.values())
+    for prog in progs:
+        prog[2] = 1.0
+    return len(progs)
 
 
 def check_progress(progress: Callable[[float, float], None] | None, poll_s: float) -> None:

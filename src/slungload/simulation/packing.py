@@ -150,6 +150,8 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_LIFT_RAMP] = m.gains.motor.lift_ramp
         G[ly.G_TOBS] = m.gains.motor.torque_observer
         G[ly.G_TOBS_MAX] = m.gains.motor.torque_observer_limit
+        G[ly.G_FOBS] = m.gains.motor.force_observer
+        G[ly.G_FOBS_MAX] = m.gains.motor.force_observer_limit
         G[ly.G_TAU_M] = m.gains.motor.time_constant
         G[ly.G_KI_Q] = pg["k_i"]
         G[ly.G_XIQ_MAX] = pg["integral_limit"]

@@ -14,6 +14,7 @@ from slungload._cli_options import (
     Terminated,
     grant_code,
     model_error,
+    signalled,
 )
 
 if TYPE_CHECKING:
@@ -120,6 +121,7 @@ def montecarlo_command(
             NoWorkers,
             SchedulerUnreachable,
             Study,
+            StudyInterrupted,
             StudyMismatch,
             check_study_dir,
             support_error,
@@ -146,7 +148,7 @@ def montecarlo_command(
         except NoWorkers as e:
             err.print(f"stopped: {e}", highlight=False, markup=False, soft_wrap=True)
             raise typer.Exit(1) from None
-        except (KeyboardInterrupt, Terminated) as e:
+        except (KeyboardInterrupt, Terminated, StudyInterrupted) as e:
             if (out_dir / "study.json").exists():  # the study began: it resumes
                 err.print(
                     f"interrupted: finished runs are kept in {out_dir}/runs.jsonl; run the"
@@ -155,7 +157,8 @@ def montecarlo_command(
                 )
             else:  # (stopped before the study began: nothing to resume)
                 err.print("interrupted: nothing was written", highlight=False)
-            raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
+            code = 143 if isinstance(e, Terminated) else 130
+            raise typer.Exit(signalled() or code) from None
         s = write_outputs(study, rows, info, out_dir, figures=not no_figures)
         lo, hi = s["success_rate_ci95"]
         fe = s["errors_m"]["transport_final_load_error_m"]
