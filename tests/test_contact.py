@@ -94,8 +94,9 @@ def test_collision_with_the_quadrotor_held_by_the_surface_keeps_it_there(vQh, vL
         np.testing.assert_allclose((mQ * vQn + mL * vLn)[:2], p0[:2], atol=1e-12)
 
 
-def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=False):
-    """Accelerations and constraint forces from the full Newton-Euler/KKT system."""
+def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=False, rub=None):
+    """Accelerations and constraint forces from the full Newton-Euler/KKT system;
+    ``rub``: a kinetic friction ``-rub N`` on the resting load (``rub = mu u``)."""
     r = rQ - rL
     d = np.linalg.norm(r)
     q = r / d
@@ -109,7 +110,7 @@ def newton_solve(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground=False):
     b[0:3] = FQ
     A[3:6, 3:6] = mL * np.eye(3)
     A[3:6, 6] = -q  # m_L a_L - T q - N e3 = F_L
-    A[3:6, 7] = -np.array([0.0, 0.0, 1.0])
+    A[3:6, 7] = -np.array([0.0, 0.0, 1.0]) + (0.0 if rub is None else rub)
     b[3:6] = FL
     if taut:  # d/dt² |r| = 0:  q·(a_Q - a_L) + (|ṙ|² - (ṙ·q)²)/d = 0
         A[6, 0:3] = q
@@ -296,35 +297,10 @@ def newton_solve_friction(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, qground=
         return stuck
     u = np.array([DL[0], DL[1], 0.0]) / dh
     # friction -mu N u is linear in the unknown N: a column of the system
-    r = rQ - rL
-    d = np.linalg.norm(r)
-    q = r / d
-    rel = vQ - vL
-    A = np.zeros((9, 9))
-    b = np.zeros(9)
-    A[0:3, 0:3] = mQ * np.eye(3)
-    A[0:3, 6] = q
-    A[0:3, 8] = -np.array([0.0, 0.0, 1.0])
-    b[0:3] = FQ
-    A[3:6, 3:6] = mL * np.eye(3)
-    A[3:6, 6] = -q
-    A[3:6, 7] = -np.array([0.0, 0.0, 1.0]) + mu * u
-    b[3:6] = FL + DL
-    if taut:
-        A[6, 0:3] = q
-        A[6, 3:6] = -q
-        b[6] = -(rel @ rel - (rel @ q) ** 2) / d
-    else:
-        A[6, 6] = 1.0
-    A[7, 5] = 1.0
-    if qground:
-        A[8, 2] = 1.0
-    else:
-        A[8, 8] = 1.0
-    sol = np.linalg.solve(A, b)
-    if sol[7] < 0.0:  # no normal force to rub with: the drag acts whole (lift-off guard)
+    sol = newton_solve(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, rub=mu * u)
+    if sol[3] < 0.0:  # no normal force to rub with: the drag acts whole (lift-off guard)
         return newton_solve(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)
-    return sol[0:3], sol[3:6], sol[6], sol[7], sol[8]
+    return sol
 
 
 @settings(max_examples=300, deadline=None)
