@@ -99,3 +99,21 @@ def test_the_command_line_refuses_in_one_line_and_accepts_with_allow_code(module
                        env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert marker.exists() and (out / "metrics.json").exists()
+
+
+def test_with_consent_a_failing_module_or_constructor_is_one_line(tmp_path, monkeypatch):
+    """Issue 18: a constructor raising anything but TypeError/ValueError escaped as a
+    traceback; so did a module raising on import."""
+    (tmp_path / "bad_ctor.py").write_text(
+        "class Broken:\n    def __init__(self):\n        raise RuntimeError('no GPU here')\n"
+    )
+    (tmp_path / "bad_import.py").write_text("raise OSError('cannot open the radio')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        with pytest.raises(MissionError, match="constructing bad_ctor:Broken raised RuntimeError"):
+            make_controller(short("bad_ctor:Broken"), allow_code=True)
+        with pytest.raises(MissionError, match="cannot import 'bad_import:X' .OSError"):
+            make_controller(short("bad_import:X"), allow_code=True)
+    finally:
+        for name in ("bad_ctor", "bad_import"):
+            sys.modules.pop(name, None)
