@@ -41,6 +41,9 @@ BUILTIN: dict[str, str | None] = {
     # the same with the torque observer (MA5) on: holds a weak rotor, gives up slower
     # motors and strong steady wind (the file's header, docs/robustness.md)
     "os4-motor-aware-observer": "os4-motor-aware-observer.toml",
+    # the same with the vertical force observer (MA6) on: holds an uncertain rotor
+    # inflow, costs the nominal final error and the pick-up in wind (the file's header)
+    "os4-motor-aware-inflow": "os4-motor-aware-inflow.toml",
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
