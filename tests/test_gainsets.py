@@ -140,7 +140,7 @@ def test_default_mission_for_a_model_is_what_run_flies():
 def test_the_inflow_set_holds_s1s_rotors_better_than_the_default():
     """os4-motor-aware-inflow (MA6 at 5 rad/s) against os4-motor-aware on [S1]'s rotor
     inflow, which loses three times the thrust in a climb: both fly, the force
-    observer's load error is the smaller (measured 38 against 52 mm)."""
+    observer's load error is the smaller (measured 33 against 52 mm)."""
     m = default_mission().with_updates({"os4.inflow": "s1"})
     base = fly(with_gains(m, load_gain_set("os4-motor-aware")), model="os4").metrics()
     inflow = fly(with_gains(m, load_gain_set("os4-motor-aware-inflow")), model="os4").metrics()

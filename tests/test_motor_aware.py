@@ -522,12 +522,14 @@ def test_the_force_observer_finds_a_heavier_loads_weight():
     x = r.log[-1, kn.L_X : kn.L_X + ly.NX]
     flags = np.array([1, 1, 0, 0, 0])
     Gn, Pc = gain_vector(m), physical_parameters(m)
-    assert force_observer_active(flags, Gn)
-    f = force_estimate(x, flags, Gn, Pc)
+    tau = r.t_final - r.t_switch
+    assert force_observer_active(flags, Gn, tau)
+    f = force_estimate(x, flags, Gn, Pc, tau)
     expected = -0.2 * m.load.mass * m.environment.gravity
     assert f == pytest.approx(expected, rel=5e-3)
     # idle (load resting, or the pull) it estimates nothing and changes no thrust
-    assert force_estimate(x, np.array([0, 0, 1, 0, 0]), Gn, Pc) == 0.0
+    assert force_estimate(x, np.array([0, 0, 1, 0, 0]), Gn, Pc, tau) == 0.0
+    assert force_estimate(x, flags, Gn, Pc, 0.5) == 0.0  # the pick-up's first second
     off = fly(m.with_updates({"gains.motor.force_observer": 0.0}), model="design", plant=plant)
     e_on = r.metrics()["transport"]["max_load_error_m"]
     e_off = off.metrics()["transport"]["max_load_error_m"]

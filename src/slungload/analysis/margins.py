@@ -765,7 +765,7 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
             from slungload.controllers.motor_aware import force_observer_rate
 
             x[ly.XF] = 0.0
-            x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc) / (
+            x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc, t - lp.t_switch) / (
                 lp.Gn[ly.G_FOBS] if lp.flags[ly.F_TAUT] else 200.0
             )
         if lp.model == "os4":

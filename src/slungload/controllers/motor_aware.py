@@ -267,38 +267,45 @@ def torque_compensation_into(x, Om, J, Gn, tau):
 
 
 #: the rate (1/s) at which the force observer's state follows the momentum while it
-#: is idle (before the load hangs), so that its estimate starts near zero at lift-off
+#: is idle (before the load hangs), so that its estimate starts near zero when it acts
 FOBS_IDLE = 200.0
+#: MA6 acts from this long into the transport (s), once the pick-up's hops are over: at
+#: each of them the surface stops the load's momentum, which is no force to compensate
+FOBS_GATE_S = 1.0
+#: ... and its compensation is blended in over this time (s), a quintic smoothstep
+FOBS_BLEND_S = 0.5
 
 
 @njit_noalloc(python=True)
-def force_observer_active(flags, Gn):
-    """MA6 acts while the load hangs on a taut cable in the transport."""
+def force_observer_active(flags, Gn, tau):
+    """MA6 acts while the load hangs on a taut cable, ``tau`` (s) into the transport
+    from :data:`FOBS_GATE_S` on."""
     return (
         Gn[G_MOTOR_AWARE] != 0.0
         and Gn[G_FOBS] > 0.0
         and flags[F_PHASE] == 1
         and flags[F_TAUT] == 1
         and flags[F_GROUND] == 0
+        and tau >= FOBS_GATE_S
     )
 
 
 @njit_noalloc(python=True)
-def force_estimate(x, flags, Gn, Pc):
+def force_estimate(x, flags, Gn, Pc, tau):
     """MA6: the estimate (N, world z) of the vertical force on quadrotor and load that
     the model leaves out, ``f̂ = ℓ (p - z)`` with ``p = m_Q ż_Q + m_L ż_L`` (N s), ``z =
     x[XF]`` and ``ℓ = G_FOBS`` (rad/s), while :func:`force_observer_active`; else 0.
     With ``ṗ = U R_33 - (m_Q + m_L) g + f`` (the tension is internal to the pair) and
     ``ż`` of :func:`force_observer_rate`, ``d/dt (f̂ - f) = -ℓ (f̂ - f)`` for a constant
     ``f``, as for MA5's torque (docs/motor-aware.md)."""
-    if not force_observer_active(flags, Gn):
+    if not force_observer_active(flags, Gn, tau):
         return 0.0
     p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
     return Gn[G_FOBS] * (p - x[XF])
 
 
 @njit_noalloc(python=True)
-def force_observer_rate(x, flags, Gn, Pc):
+def force_observer_rate(x, flags, Gn, Pc, tau):
     """``dz/dt`` of MA6's state (N): ``U(ω̂) R_33 - W + k (p - z)``, the thrust of eq. 1
     at the model's rotor speeds, ``W`` the weight the rotors carry (both bodies with a
     taut cable, the quadrotor's alone with a slack one), ``k = ℓ`` while the observer
@@ -309,20 +316,24 @@ def force_observer_rate(x, flags, Gn, Pc):
     U = rotor_wrench_t(x[CM : CM + 4], Pc)[0]
     W = (Pc[P_MQ] + Pc[P_ML]) * Pc[P_G] if flags[F_TAUT] else Pc[P_MQ] * Pc[P_G]
     p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
-    k = Gn[G_FOBS] if force_observer_active(flags, Gn) else FOBS_IDLE
+    k = Gn[G_FOBS] if force_observer_active(flags, Gn, tau) else FOBS_IDLE
     return U * x[ROT + 8] - W + k * (p - x[XF])
 
 
 @njit_noalloc(python=True)
-def force_compensated_thrust(U, x, flags, Gn, Pc):
-    """The thrust (N) with MA6's estimate taken off: ``U - sat(f̂) / R_33`` (the
-    estimate bounded by ``G_FOBS_MAX``); ``U`` when the observer is off or idle."""
-    f = force_estimate(x, flags, Gn, Pc)
+def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
+    """The thrust (N) with MA6's estimate taken off, ``tau`` (s) into the transport:
+    ``U - σ sat(f̂) / R_33`` (the estimate bounded by ``G_FOBS_MAX``, blended in by the
+    smoothstep ``σ`` over :data:`FOBS_BLEND_S` from the gate); ``U`` when the observer
+    is off or idle."""
+    f = force_estimate(x, flags, Gn, Pc, tau)
     if f == 0.0:
         return U
     lim = Gn[G_FOBS_MAX]
     f = min(max(f, -lim), lim)
-    return U - f / max(x[ROT + 8], 0.5)
+    s = min((tau - FOBS_GATE_S) / FOBS_BLEND_S, 1.0)
+    sigma = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    return U - sigma * f / max(x[ROT + 8], 0.5)
 
 
 @njit_noalloc(python=True)

@@ -304,7 +304,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, ctx[6], dx)
-    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6])  # MA6 (off: 0)
+    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6 (off: 0)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(
