@@ -450,3 +450,42 @@ def test_a_run_that_ends_on_nan_states_is_drawn_to_its_last_finite_state(run_dir
     csv.write_text("\n".join([rows[0], *reversed(rows[1:])]) + "\n", encoding="utf-8")
     with pytest.raises(AnimationInputError, match="times go backwards"):
         load_run(run_dir)
+
+
+def _read_only(path):
+    """A command prefix that runs with ``path`` bind-mounted read-only (a private mount
+    namespace: as root no directory is read-only otherwise), or None where that cannot
+    be had."""
+    import shutil
+    import subprocess
+
+    if shutil.which("unshare") is None:
+        return None
+    probe = subprocess.run(
+        ["unshare", "-m", "sh", "-c", f"mount --bind -o ro {path} {path}"],
+        capture_output=True,
+    )
+    if probe.returncode != 0:
+        return None
+    return ["unshare", "-m", "sh", "-c", f'mount --bind -o ro {path} {path} && exec "$0" "$@"']
+
+
+def test_a_read_only_target_is_refused_before_rendering(run_dir, tmp_path):
+    """Issue 18: animate into a read-only directory rendered for 19 s, then raised."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    target = tmp_path / "ro"
+    target.mkdir()
+    prefix = _read_only(target)
+    if prefix is None:
+        pytest.skip("no private read-only mount here (unshare -m)")
+    exe = str(Path(sys.executable).with_name("slungload"))
+    r = subprocess.run(
+        [*prefix, exe, "animate", str(run_dir), "--out", str(target / "f.gif"), "--no-html"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert "cannot write in" in lines[0] and "Read-only" in lines[0]

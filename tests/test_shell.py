@@ -215,3 +215,24 @@ def test_a_terminated_study_exits_143_with_the_resume_hint(tmp_path, monkeypatch
     r = CliRunner().invoke(app, ["montecarlo", "--n", "2", "--out", str(tmp_path / "mc2")])
     assert r.exit_code == 143, r.output
     assert "interrupted: finished runs are kept" in r.stderr
+
+
+def test_an_unwritable_cache_falls_back_to_the_temporary_directory(monkeypatch):
+    """Issue 18: with an unwritable cache and home, every command failed at import
+    ("cannot cache function 'fma': no locator available"). A cache directory that takes
+    no files is replaced by one in the temporary directory (a compile per boot)."""
+    import tempfile
+    from pathlib import Path
+
+    import numba
+
+    from slungload import _numba_cache
+
+    before = numba.config.CACHE_DIR
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "/proc/slungload-nowhere")  # no one writes there
+    try:
+        target = _numba_cache.configure()
+        assert Path(tempfile.gettempdir()) in target.parents
+        assert target.name.startswith("slungload-") and target.is_dir()
+    finally:
+        numba.config.CACHE_DIR = before

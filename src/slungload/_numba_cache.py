@@ -24,6 +24,7 @@ import os
 import re
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -57,14 +58,32 @@ def configure() -> Path:
         root = Path(xdg) / "slungload" / "numba"
     digest = source_hash(pkg)
     target = root / f"slungload-{digest}"
+    if not _writable(target):
+        # an unwritable cache and home (a locked-down account, a read-only container):
+        # numba would find no place for any cached function and fail at import; the
+        # temporary directory only costs a compile per boot
+        uid = getattr(os, "getuid", lambda: 0)()
+        target = Path(tempfile.gettempdir()) / f"slungload-numba-{uid}" / target.name
+        _writable(target)
     numba.config.CACHE_DIR = str(target)
     _use_package_locator(pkg, digest)
     try:
-        target.mkdir(parents=True, exist_ok=True)
         (target / MARKER).touch()  # in use now (see prune_stale)
     except OSError:  # a read-only or shared cache: numba copes, and so do we
         pass
     return target
+
+
+def _writable(d: Path) -> bool:
+    """Whether files can be made in directory ``d`` (made if need be)."""
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=".probe-", dir=d)
+        os.close(fd)
+        os.unlink(name)
+        return True
+    except OSError:
+        return False
 
 
 def _use_package_locator(pkg: Path, digest: str) -> None:

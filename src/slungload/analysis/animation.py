@@ -489,6 +489,16 @@ def plan_animation(
         )
     if out_path is None:
         out_path = run_dir / f"flight.{fmt}"
+    if check_run_dir or out is not None:
+        # writable, checked before rendering (a read-only target failed after 19 s)
+        from slungload._cli_options import out_file_error
+
+        targets = [(out_path, "--out")]
+        if html and check_run_dir:
+            targets.append((run_dir / "flight.html", "RUN_DIR"))
+        for path, option in targets:
+            if msg := out_file_error(path, option):
+                raise AnimationInputError(msg)
     return AnimationPlan(
         run_dir=run_dir,
         out=out_path,
