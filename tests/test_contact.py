@@ -303,18 +303,20 @@ def newton_solve_friction(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, qground=
     return sol
 
 
+#: a resting load's state and forces, the wind's drag and the friction coefficient
+RESTING_DRAG = {
+    "FQ": vec,
+    "DL": vec.map(lambda v: 0.2 * v),
+    "mu": st.floats(0.0, 2.0),
+    "mQ": mass,
+    "mL": mass,
+    "qv": vec,
+    "vQ": vec,
+}
+
+
 @settings(max_examples=300, deadline=None)
-@given(
-    FQ=vec,
-    FL=vec,
-    DL=vec.map(lambda v: 0.2 * v),
-    mu=st.floats(0.0, 2.0),
-    mQ=mass,
-    mL=mass,
-    qv=vec,
-    vQ=vec,
-    taut=st.booleans(),
-)
+@given(FL=vec, taut=st.booleans(), **RESTING_DRAG)
 def test_resting_load_drag_against_a_direct_solve_with_coulomb_friction(
     FQ, FL, DL, mu, mQ, mL, qv, vQ, taut
 ):
@@ -338,16 +340,7 @@ def test_resting_load_drag_against_a_direct_solve_with_coulomb_friction(
 
 
 @settings(max_examples=200, deadline=None)
-@given(
-    FQ=vec,
-    FLh=vec,
-    DL=vec.map(lambda v: 0.2 * v),
-    mu=st.floats(0.0, 2.0),
-    mQ=mass,
-    mL=mass,
-    qv=vec,
-    vQ=vec,
-)
+@given(FLh=vec, **RESTING_DRAG)
 def test_at_zero_normal_force_the_resting_load_feels_what_a_flying_one_does(
     FQ, FLh, DL, mu, mQ, mL, qv, vQ
 ):

@@ -127,6 +127,9 @@ MAX_CONTROL_PERIODS = 5_000_000
 MAX_RK4_STEPS = 50_000_000
 #: the most samples of a gust series (3 floats each, held in memory: 240 MB)
 MAX_GUST_SAMPLES = 10_000_000
+#: the entry-point group through which installed packages register controllers
+#: (controllers.registry)
+CONTROLLER_ENTRY_POINTS = "slungload.controllers"
 #: floats in a row of the flight's log (simulation.kernel.NLOG; tested equal), one row
 #: per control period
 LOG_FLOATS_PER_PERIOD = 79
@@ -856,7 +859,7 @@ class ControllerChoice(BaseModel):
             from importlib.metadata import entry_points
 
             # a controller an installed package registers (nothing is imported here)
-            registered = {ep.name for ep in entry_points(group="slungload.controllers")}
+            registered = {ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}
             if self.name not in registered:
                 raise _cross_error(
                     "name",

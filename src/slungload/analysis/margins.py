@@ -762,12 +762,12 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
             tm = rotor_wrench(w, lp.Pc)[1] - np.cross(Om, J * Om)
             x[ly.XR : ly.XR + 3] = J * Om + tm / lp.Gn[ly.G_TOBS]
         if lp.Gn[ly.G_FOBS] > 0.0:  # the force observer at rest (dz/dt = 0, MA6)
-            from slungload.controllers.motor_aware import force_observer_rate
+            from slungload.controllers.motor_aware import force_observer_gain, force_observer_rate
 
-            x[ly.XF] = 0.0
-            x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc, t - lp.t_switch) / (
-                lp.Gn[ly.G_FOBS] if lp.flags[ly.F_TAUT] else 200.0
-            )
+            tau = t - lp.t_switch
+            x[ly.XF] = 0.0  # then the rate is k p + the rest, zero at z = rate / k
+            k = force_observer_gain(lp.flags, lp.Gn, tau)
+            x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc, tau) / k
         if lp.model == "os4":
             for i in range(4):
                 x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)

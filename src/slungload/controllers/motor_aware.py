@@ -151,6 +151,13 @@ def climb_compensated_thrust(U, R, vQ, Gn):
 
 
 @njit_noalloc(python=True)
+def smoothstep5(s):
+    """The quintic smoothstep ``s³ (10 - 15 s + 6 s²)`` on ``0 <= s <= 1``: 0 to 1 with
+    its first two derivatives zero at both ends (MA4's thrust ramp, MA6's blend)."""
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+@njit_noalloc(python=True)
 def lift_ramp_thrust(U, t_taut, mQ, g, Gn):
     """The transport's thrust (N) ``t_taut`` (s) after the cable went taut (MA4): the load
     law's ``U`` blended in from the quadrotor's own weight ``m_Q g`` by the quintic
@@ -160,8 +167,7 @@ def lift_ramp_thrust(U, t_taut, mQ, g, Gn):
     T = Gn[G_LIFT_RAMP]
     if T <= 0.0 or t_taut >= T:
         return U
-    s = t_taut / T if t_taut > 0.0 else 0.0
-    sigma = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    sigma = smoothstep5(t_taut / T if t_taut > 0.0 else 0.0)
     U0 = mQ * g
     return U0 + (U - U0) * sigma
 
@@ -291,6 +297,20 @@ def force_observer_active(flags, Gn, tau):
 
 
 @njit_noalloc(python=True)
+def vertical_momentum(x, Pc):
+    """The vertical momentum of quadrotor and load together, ``m_Q ż_Q + m_L ż_L`` (N s):
+    what MA6 observes (the cable's pull is internal to the pair)."""
+    return Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
+
+
+@njit_noalloc(python=True)
+def force_observer_gain(flags, Gn, tau):
+    """The rate (1/s) at which MA6's state follows the momentum: its bandwidth ``ℓ``
+    while it acts, :data:`FOBS_IDLE` before."""
+    return Gn[G_FOBS] if force_observer_active(flags, Gn, tau) else FOBS_IDLE
+
+
+@njit_noalloc(python=True)
 def force_estimate(x, flags, Gn, Pc, tau):
     """MA6: the estimate (N, world z) of the vertical force on quadrotor and load that
     the model leaves out, ``f̂ = ℓ (p - z)`` with ``p = m_Q ż_Q + m_L ż_L`` (N s), ``z =
@@ -300,8 +320,7 @@ def force_estimate(x, flags, Gn, Pc, tau):
     ``f``, as for MA5's torque (docs/motor-aware.md)."""
     if not force_observer_active(flags, Gn, tau):
         return 0.0
-    p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
-    return Gn[G_FOBS] * (p - x[XF])
+    return Gn[G_FOBS] * (vertical_momentum(x, Pc) - x[XF])
 
 
 @njit_noalloc(python=True)
@@ -315,9 +334,11 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
         return 0.0
     U = rotor_wrench_t(x[CM : CM + 4], Pc)[0]
     W = (Pc[P_MQ] + Pc[P_ML]) * Pc[P_G] if flags[F_TAUT] else Pc[P_MQ] * Pc[P_G]
-    p = Pc[P_MQ] * x[VQ + 2] + Pc[P_ML] * x[VL + 2]
-    k = Gn[G_FOBS] if force_observer_active(flags, Gn, tau) else FOBS_IDLE
-    return U * x[ROT + 8] - W + k * (p - x[XF])
+    return (
+        U * x[ROT + 8]
+        - W
+        + force_observer_gain(flags, Gn, tau) * (vertical_momentum(x, Pc) - x[XF])
+    )
 
 
 @njit_noalloc(python=True)
@@ -331,8 +352,7 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
         return U
     lim = Gn[G_FOBS_MAX]
     f = min(max(f, -lim), lim)
-    s = min((tau - FOBS_GATE_S) / FOBS_BLEND_S, 1.0)
-    sigma = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    sigma = smoothstep5(min((tau - FOBS_GATE_S) / FOBS_BLEND_S, 1.0))
     return U - sigma * f / max(x[ROT + 8], 0.5)
 
 

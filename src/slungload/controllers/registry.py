@@ -21,10 +21,10 @@ import os
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
-from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError
+from slungload.config import COMPILED_CONTROLLERS, CONTROLLER_ENTRY_POINTS, Mission, MissionError
 
 #: the entry-point group through which packages register controllers
-ENTRY_POINT_GROUP = "slungload.controllers"
+ENTRY_POINT_GROUP = CONTROLLER_ENTRY_POINTS
 #: the environment variable that allows a mission's ``module:Class`` to run
 ALLOW_CODE_ENV = "SLUNGLOAD_ALLOW_CODE"
 BUILT_IN = (*COMPILED_CONTROLLERS, "sreenath-lee-kumar")
