@@ -7,7 +7,13 @@ import pytest
 
 from slungload import default_mission, fly
 from slungload.config import MissionError
-from slungload.gainsets import BUILTIN, DEFAULT_FOR_MODEL, load_gain_set, with_gains
+from slungload.gainsets import (
+    BUILTIN,
+    DEFAULT_FOR_MODEL,
+    gain_set_names,
+    load_gain_set,
+    with_gains,
+)
 
 
 def test_every_builtin_set_loads_and_paper_is_tables_1_and_2():
@@ -137,13 +143,27 @@ def test_default_mission_for_a_model_is_what_run_flies():
         default_mission("moon")
 
 
-def test_the_inflow_set_holds_s1s_rotors_better_than_the_default():
-    """os4-motor-aware-inflow (MA6 at 5 rad/s) against os4-motor-aware on [S1]'s rotor
-    inflow, which loses three times the thrust in a climb: both fly, the force
-    observer's load error is the smaller (measured 33 against 52 mm)."""
-    m = default_mission().with_updates({"os4.inflow": "s1"})
-    base = fly(with_gains(m, load_gain_set("os4-motor-aware")), model="os4").metrics()
-    inflow = fly(with_gains(m, load_gain_set("os4-motor-aware-inflow")), model="os4").metrics()
-    assert base["status"] == inflow["status"] == "ok"
-    assert inflow["transport"]["max_load_error_m"] < 0.85 * base["transport"]["max_load_error_m"]
-    assert inflow["transport"]["final_load_error_m"] < base["transport"]["final_load_error_m"]
+def test_the_force_observer_holds_s1s_rotors_better():
+    """The default set with its vertical force observer (MA6) against the same set
+    without it, on [S1]'s rotor inflow, which loses three times the thrust in a climb:
+    both fly, the observer's load errors are the smaller (measured transport 33 against
+    52 mm, final 5.0 against 11.2 mm)."""
+    m = with_gains(default_mission().with_updates({"os4.inflow": "s1"}),
+                   load_gain_set("os4-motor-aware"))  # fmt: skip
+    assert m.gains.motor.force_observer > 0.0
+    on = fly(m, model="os4").metrics()
+    off = fly(m.with_updates({"gains.motor.force_observer": 0.0}), model="os4").metrics()
+    assert on["status"] == off["status"] == "ok"
+    assert on["transport"]["max_load_error_m"] < 0.85 * off["transport"]["max_load_error_m"]
+    assert on["transport"]["final_load_error_m"] < 0.6 * off["transport"]["final_load_error_m"]
+
+
+def test_a_renamed_set_loads_what_it_became_with_a_warning():
+    """``os4-motor-aware-inflow`` (MA6 on) became part of ``os4-motor-aware``: the old
+    name still loads, the new set, and says so."""
+    with pytest.warns(
+        DeprecationWarning, match="'os4-motor-aware-inflow' is now 'os4-motor-aware'"
+    ):
+        g = load_gain_set("os4-motor-aware-inflow")
+    assert g == load_gain_set("os4-motor-aware")
+    assert "os4-motor-aware-inflow" not in gain_set_names()

@@ -504,6 +504,115 @@ def test_the_torque_observer_finds_a_weak_rotors_torque():
     assert ts["psi_R"][-1] < 1e-5  # under 0.3 deg of tilt
 
 
+def _pair_observer_ode(m, f_ext, tau0, handoff=False):
+    """Quadrotor and load climbing and sinking together, tilted, their rotors following
+    the controller's motor model and losing MA2's climb loss ``c q_z·v_Q``: ``ṗ =
+    (U(ω̂) - c q_z·v_Q) R_33 - (m_Q+m_L) g + f``, with MA6's state (and, with
+    ``handoff``, the load's vertical integral driven by the hand-off alone); ``tau0`` s
+    into the transport at t = 0. Returns the state map, the right-hand side and the
+    parameters."""
+    from slungload.controllers.motor_aware import (
+        force_observer_rate,
+        integral_handoff_rate,
+        state_rates_into,
+    )
+    from slungload.models.design import rotor_wrench
+
+    G, Pc = gain_vector(m), physical_parameters(m)
+    mQ, mL, g = Pc[ly.P_MQ], Pc[ly.P_ML], Pc[ly.P_G]
+    c = G[ly.G_CLIMB_LOSS]
+    flags = np.array([1, 1, 0, 0, 0])  # transport, taut, load off the surface
+    th = 0.2  # a fixed tilt about x (rad)
+    R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(th), -np.sin(th)], [0.0, np.sin(th), np.cos(th)]])
+
+    def state(y):
+        x = np.zeros(ly.NX)
+        x[ly.ROT : ly.ROT + 9] = R.ravel()
+        x[ly.VQ : ly.VQ + 3] = (0.3, -0.1, y[0])
+        x[ly.VL + 2] = y[0]
+        x[ly.CM : ly.CM + 4] = y[1:5]
+        x[ly.XF] = y[5]
+        x[ly.XI + 2] = y[6]
+        return x
+
+    def rhs(t, y):
+        x = state(y)
+        u = np.zeros(ly.NU)
+        u[ly.U_W : ly.U_W + 4] = 235.0 + 40.0 * np.sin(np.array([1.0, 2.3, 3.1, 0.7]) * t)
+        dx = np.zeros(ly.NX)
+        state_rates_into(x, u, G, Pc, dx)
+        vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
+        U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
+        pdot = U * R[2, 2] - (mQ + mL) * g + f_ext
+        tau = tau0 + t
+        dxi = integral_handoff_rate(x, flags, G, Pc, tau) if handoff else 0.0
+        return np.concatenate(
+            [[pdot / (mQ + mL)], dx[ly.CM : ly.CM + 4],
+             [force_observer_rate(x, flags, G, Pc, tau), dxi]]
+        )  # fmt: skip
+
+    return state, rhs, G, Pc, flags
+
+
+def test_the_force_observer_converges_at_its_bandwidth_along_a_trajectory():
+    """MA6 along a trajectory (:func:`_pair_observer_ode`), integrated by DOP853 with the
+    observer's rate: its estimate is exactly ``f (1 - e^{-ℓt})`` while the pair climbs and
+    sinks. The climb loss is in the observer's model, which MA2's allocation adds: without
+    it the observer takes the feedforward for a force and it is counted twice."""
+    from scipy.integrate import solve_ivp
+
+    from slungload.controllers.motor_aware import force_estimate
+
+    ell, f_ext = 4.0, -0.37
+    m = default_mission("os4").with_updates(
+        {"gains.motor.force_observer": ell, "gains.motor.climb_thrust_loss": 0.89}
+    )
+    state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, tau0=5.0)
+    y0 = np.array([0.0, 230.0, 240.0, 225.0, 235.0, 0.0, 0.0])  # z(0) = p(0): estimate 0
+    sol = solve_ivp(rhs, (0.0, 2.0), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success
+    for t in (0.1, 0.5, 1.0, 2.0):
+        est = force_estimate(state(sol.sol(t)), flags, G, Pc, 5.0 + t)
+        assert est == pytest.approx(f_ext * (1.0 - np.exp(-ell * t)), rel=1e-8), t
+    assert np.ptp(sol.y[0]) > 0.1  # it did climb and sink (m/s)
+
+
+def test_the_load_integral_hands_the_vertical_force_over_to_the_observer():
+    """MA6's hand-off: from the gate, with the observer already at ``f̂ = f``, the load's
+    vertical integral moves by exactly ``-f / ((m_Q + m_L) k_iL)`` while the estimate is
+    blended in, so the vertical force the two ask for together, ``-(m_Q + m_L) k_iL ξ_z -
+    σ f̂``, is the same after the blend as before it (the integral's own rate left out)."""
+    from scipy.integrate import solve_ivp
+
+    from slungload.controllers.motor_aware import (
+        FOBS_BLEND_S,
+        FOBS_GATE_S,
+        force_compensated_thrust,
+        force_estimate,
+    )
+
+    ell, f_ext, xi0 = 5.0, 0.42, -0.05
+    m = default_mission("os4").with_updates({"gains.motor.force_observer": ell})
+    state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, tau0=FOBS_GATE_S, handoff=True)
+    w0 = [230.0, 240.0, 225.0, 235.0]
+    x0 = state(np.concatenate([[0.0], w0, [0.0, xi0]]))
+    x0[ly.XF] = -f_ext / ell  # z = p - f / ℓ: the estimate is f from the start
+    y0 = np.concatenate([[0.0], w0, [x0[ly.XF], xi0]])
+    T = FOBS_BLEND_S + 0.3
+    sol = solve_ivp(rhs, (0.0, T), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success
+    mp_ki = (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]
+    for t in (0.0, 0.2, FOBS_BLEND_S, T):
+        x = state(sol.sol(t))
+        tau = FOBS_GATE_S + t
+        assert force_estimate(x, flags, G, Pc, tau) == pytest.approx(f_ext, rel=1e-8)
+        # what the thrust loses to the estimate, as a vertical force: σ f̂
+        comp = (1.0 - force_compensated_thrust(1.0, x, flags, G, Pc, tau)) * x[ly.ROT + 8]
+        total = -mp_ki * x[ly.XI + 2] - comp
+        assert total == pytest.approx(-mp_ki * xi0, rel=1e-8), t
+    assert sol.y[6, -1] - xi0 == pytest.approx(-f_ext / mp_ki, rel=1e-8)
+
+
 def test_the_force_observer_finds_a_heavier_loads_weight():
     """MA6 on the design model: a load 20 % heavier than the controller's model, hanging
     after the transport. The pair's vertical momentum obeys ``ṗ = U R_33 - (m_Q+m_L) g

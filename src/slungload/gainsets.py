@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -41,9 +42,14 @@ BUILTIN: dict[str, str | None] = {
     # the same with the torque observer (MA5) on: holds a weak rotor, gives up slower
     # motors and strong steady wind (the file's header, docs/robustness.md)
     "os4-motor-aware-observer": "os4-motor-aware-observer.toml",
-    # the same with the vertical force observer (MA6) on: holds an uncertain rotor
-    # inflow, costs the nominal final error and the pick-up in wind (the file's header)
-    "os4-motor-aware-inflow": "os4-motor-aware-inflow.toml",
+}
+
+#: names kept for files written before: old name -> (built-in set, why it went)
+RENAMED: dict[str, tuple[str, str]] = {
+    "os4-motor-aware-inflow": (
+        "os4-motor-aware",
+        "its vertical force observer (MA6) is part of os4-motor-aware now",
+    ),
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
@@ -56,7 +62,12 @@ def gain_set_names() -> list[str]:
 
 
 def load_gain_set(spec: str) -> Gains:
-    """A built-in set by name, or the ``[gains]`` table of a TOML file."""
+    """A built-in set by name, or the ``[gains]`` table of a TOML file. A name in
+    :data:`RENAMED` gives the set it became, with a :class:`DeprecationWarning`."""
+    if spec in RENAMED:
+        new, why = RENAMED[spec]
+        warnings.warn(f"gain set {spec!r} is now {new!r} ({why})", DeprecationWarning, stacklevel=2)
+        spec = new
     if spec in BUILTIN:
         name = BUILTIN[spec]
         if name is None:

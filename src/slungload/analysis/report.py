@@ -217,7 +217,7 @@ def resolve_runs(mission: Mission, runs: Sequence[tuple[str, str]]) -> list[RunS
             raise MissionError(f"{tag}: unknown model {model!r} (models: {', '.join(models)})")
         if spec == MISSION_GAINS:
             gains, label = mission.gains, MISSION_GAINS
-        elif spec in gainsets.BUILTIN:
+        elif spec in gainsets.BUILTIN or spec in gainsets.RENAMED:
             try:
                 gains = gainsets.load_gain_set(spec)
             except MissionError as e:

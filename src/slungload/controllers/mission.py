@@ -34,6 +34,7 @@ from slungload.controllers.motor_aware import (
     filter_ready,
     filtered_attitude_into,
     force_compensated_thrust,
+    integral_handoff_rate,
     lead_commands_into,
     lift_ramp_thrust,
     torque_compensation_into,
@@ -221,6 +222,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
             for i in range(3):  # held while the load rests (motor_aware module doc)
                 xi_rate[i] = 0.0
+        xi_rate[2] += integral_handoff_rate(x, flags, Gn, Pc, t - t_switch)  # MA6 (off: 0)
         Ud, psiL, VL_, VLdot, EL = load_thrust_command_into(
             rQ,
             vQ,

@@ -53,13 +53,16 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
 6. **A torque disturbance observer** (MA5, off unless ``torque_observer`` > 0):
    ``d̂ = ℓ (J Ω - z)``, ``ż = τ(ω̂) - Ω × JΩ + d̂`` (state slots ``XR``), subtracted from
    the attitude law's torque (:func:`torque_estimate`, :func:`torque_compensation_into`).
-7. **A vertical force observer** (MA6, off unless ``force_observer`` > 0): the same
-   momentum observer on the vertical momentum of quadrotor and load together,
-   ``p = m_Q ż_Q + m_L ż_L``: ``f̂ = ℓ (p - z)``, ``ż = U(ω̂) R_33 - (m_Q + m_L) g + f̂``
-   (state slot ``XF``); the cable is internal to the pair, so the estimate is the
-   vertical force the model leaves out (the rotors' loss in a climb or a vertical gust,
-   a heavier load), added to the thrust while the load hangs
-   (:func:`force_estimate`, :func:`force_compensated_thrust`).
+7. **A vertical force observer** (MA6, off unless ``force_observer`` > 0; on in the
+   shipped ``os4-motor-aware``): the same momentum observer on the vertical momentum of
+   quadrotor and load together, ``p = m_Q ż_Q + m_L ż_L``: ``f̂ = ℓ (p - z)``, ``ż = (U(ω̂)
+   - c q_z·v_Q) R_33 - (m_Q + m_L) g + f̂`` (state slot ``XF``; ``c`` MA2's climb loss,
+   which the allocation adds and the rotors lose); the cable is internal to the pair, so
+   the estimate is the vertical force the model leaves out (the rotors' loss in a climb
+   beyond MA2's, a vertical gust, a heavier load), taken off the thrust while the load
+   hangs, from :data:`FOBS_GATE_S` into the transport (:func:`force_estimate`,
+   :func:`force_compensated_thrust`). While it is blended in, the load's vertical
+   integral hands over the force it carried (:func:`integral_handoff_rate`).
 """
 
 from __future__ import annotations
@@ -332,7 +335,10 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
     it is off."""
     if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_FOBS] <= 0.0:
         return 0.0
-    U = rotor_wrench_t(x[CM : CM + 4], Pc)[0]
+    # the thrust the rotors are expected to give: eq. 1 at the model's speeds less MA2's
+    # climb loss, which the allocation already adds (else the observer would add it twice)
+    vz = x[ROT + 2] * x[VQ] + x[ROT + 5] * x[VQ + 1] + x[ROT + 8] * x[VQ + 2]
+    U = rotor_wrench_t(x[CM : CM + 4], Pc)[0] - Gn[G_CLIMB_LOSS] * vz
     W = (Pc[P_MQ] + Pc[P_ML]) * Pc[P_G] if flags[F_TAUT] else Pc[P_MQ] * Pc[P_G]
     return (
         U * x[ROT + 8]
@@ -354,6 +360,27 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
     f = min(max(f, -lim), lim)
     sigma = smoothstep5(min((tau - FOBS_GATE_S) / FOBS_BLEND_S, 1.0))
     return U - sigma * f / max(x[ROT + 8], 0.5)
+
+
+@njit_noalloc(python=True)
+def integral_handoff_rate(x, flags, Gn, Pc, tau):
+    """The rate (m) added to the load's vertical integral ``ξ_z`` while MA6's
+    compensation is blended in, ``tau`` (s) into the transport: ``-σ'(τ) sat(f̂) /
+    ((m_Q + m_L) k_iL)``. By the gate the integral already carries the steady vertical
+    force that the observer then estimates too; this hands it over, so that the vertical
+    force both ask for, ``-(m_Q + m_L) k_iL ξ_z - σ sat(f̂)``, changes only by the
+    integral's own rate and the estimate's ``σ d sat(f̂)/dt`` (docs/motor-aware.md, MA6).
+    0 outside the blend, and without integral action."""
+    ki = Gn[G_KI_L]
+    if ki <= 0.0 or not force_observer_active(flags, Gn, tau):
+        return 0.0
+    s = (tau - FOBS_GATE_S) / FOBS_BLEND_S
+    if s >= 1.0:
+        return 0.0
+    lim = Gn[G_FOBS_MAX]
+    f = min(max(force_estimate(x, flags, Gn, Pc, tau), -lim), lim)
+    dsigma = 30.0 * s * s * (1.0 - s) * (1.0 - s) / FOBS_BLEND_S  # d smoothstep5 / dtau
+    return -dsigma * f / ((Pc[P_MQ] + Pc[P_ML]) * ki)
 
 
 @njit_noalloc(python=True)

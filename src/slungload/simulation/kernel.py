@@ -37,6 +37,7 @@ from slungload.controllers.mission import CONTROL_ROWS, control_into, pull_posit
 from slungload.controllers.motor_aware import (
     carry_integral,
     force_observer_rate,
+    integral_handoff_rate,
     state_rates_into,
 )
 from slungload.disturbances.wind import wind_at_t
@@ -326,7 +327,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         )
         dx[XI] = r0
         dx[XI + 1] = r1
-        dx[XI + 2] = r2
+        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6
     return T, N, NQ
 
 
