@@ -39,8 +39,8 @@ BUILTIN: dict[str, str | None] = {
     # the motor-aware controller (docs/motor-aware.md) with gains chosen with margins as
     # constraints, on the physical rotor inflow: what `slungload run` flies on OS4
     "os4-motor-aware": "os4-motor-aware.toml",
-    # the same with the torque observer (MA5) on: holds a weak rotor, gives up slower
-    # motors and strong steady wind (the file's header, docs/robustness.md)
+    # the same with the torque observer (MA5) at 5 rad/s (the default's 2): holds a rotor
+    # losing 40 %, gives up motors x2 (the file's header, docs/robustness.md)
     "os4-motor-aware-observer": "os4-motor-aware-observer.toml",
 }
 

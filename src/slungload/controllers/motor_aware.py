@@ -50,7 +50,8 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
    transport's thrust is blended in from ``m_Q g`` over ``lift_ramp``
    (:func:`lift_ramp_thrust`, MA4), and the transport path starts ``lift_offset`` above
    it.
-6. **A torque disturbance observer** (MA5, off unless ``torque_observer`` > 0):
+6. **A torque disturbance observer** (MA5, off unless ``torque_observer`` > 0; 2 rad/s
+   in the shipped ``os4-motor-aware``, 5 in ``os4-motor-aware-observer``):
    ``d̂ = ℓ (J Ω - z)``, ``ż = τ(ω̂) - Ω × JΩ + d̂`` (state slots ``XR``), subtracted from
    the attitude law's torque (:func:`torque_estimate`, :func:`torque_compensation_into`).
 7. **A vertical force observer** (MA6, off unless ``force_observer`` > 0; on in the
