@@ -135,42 +135,14 @@ def test_carry_integral_asks_the_transport_for_the_same_force():
     x = np.zeros(ly.NX)
     x[ly.XI : ly.XI + 3] = [0.01, -0.02, 0.03]
     force = Pc[ly.P_MQ] * G[ly.G_KI_Q] * x[ly.XI : ly.XI + 3]
-    carry_integral(x, G, Pc, 8.0)
+    carry_integral(x, G, Pc)
     np.testing.assert_allclose(
         (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L] * x[ly.XI : ly.XI + 3], force, rtol=1e-14
     )
     G0 = gain_vector(default_mission())  # the paper's: nothing changes
     y = x.copy()
-    carry_integral(y, G0, Pc, 8.0)
+    carry_integral(y, G0, Pc)
     np.testing.assert_array_equal(y, x)
-
-
-def test_carry_integral_carries_the_pulls_force_estimate_in_z():
-    """With MA6 acting in the pull, the vertical force the pull asked for, its integral's
-    ``-m_Q k_iQ ξ_z`` less the observer's ``σ f̂``, is what the transport's integral asks
-    for after the switch (before the observer's own gate the pull's estimate was not
-    applied, and nothing is carried)."""
-    from slungload.controllers.motor_aware import FOBS_GATE_S, force_estimate
-
-    m = aware(**{"gains.motor.force_observer": 4.0})
-    Pc, G = physical_parameters(m), gain_vector(m)
-    x = np.zeros(ly.NX)
-    x[ly.XI : ly.XI + 3] = [0.01, -0.02, 0.03]
-    x[ly.VQ + 2] = 0.2
-    x[ly.XF] = 0.05  # f̂ = ℓ (m_Q ż_Q - z)
-    pull = np.array([0, 0, 1, 0, 0])  # the pull, slack, the load resting
-    f_hat = force_estimate(x, pull, G, Pc, 8.0)
-    assert abs(f_hat) > 0.1
-    before = -Pc[ly.P_MQ] * G[ly.G_KI_Q] * x[ly.XI + 2] - f_hat  # σ = 1 at 8 s
-    y = x.copy()
-    carry_integral(y, G, Pc, 8.0)
-    after = -(Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L] * y[ly.XI + 2]
-    assert after == pytest.approx(before, rel=1e-12)
-    early = x.copy()
-    carry_integral(early, G, Pc, 0.5 * FOBS_GATE_S)
-    assert -(Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L] * early[ly.XI + 2] == pytest.approx(
-        -Pc[ly.P_MQ] * G[ly.G_KI_Q] * x[ly.XI + 2], rel=1e-12
-    )
 
 
 WIND = {"wind.steady": [2.0, -1.0, 0.0], "quadrotor.drag_area": 0.05, "load.drag_area": 0.005}
@@ -532,13 +504,12 @@ def test_the_torque_observer_finds_a_weak_rotors_torque():
     assert ts["psi_R"][-1] < 1e-5  # under 0.3 deg of tilt
 
 
-def _pair_observer_ode(m, f_ext, tau0, handoff=False, pull=False):
+def _pair_observer_ode(m, f_ext, tau0, handoff=False):
     """Quadrotor and load climbing and sinking together, tilted, their rotors following
     the controller's motor model and losing MA2's climb loss ``c q_z·v_Q``: ``ṗ =
     (U(ω̂) - c q_z·v_Q) R_33 - (m_Q+m_L) g + f``, with MA6's state (and, with
     ``handoff``, the load's vertical integral driven by the hand-off alone); ``tau0`` s
-    into the transport at t = 0; with ``pull``, the quadrotor alone in the pull (the load
-    resting, ``ṗ = ... - m_Q g + f``). Returns the state map, the right-hand side and the
+    into the transport at t = 0. Returns the state map, the right-hand side and the
     parameters."""
     from slungload.controllers.motor_aware import (
         force_observer_rate,
@@ -551,10 +522,6 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False, pull=False):
     mQ, mL, g = Pc[ly.P_MQ], Pc[ly.P_ML], Pc[ly.P_G]
     c = G[ly.G_CLIMB_LOSS]
     flags = np.array([1, 1, 0, 0, 0])  # transport, taut, load off the surface
-    mass = mQ + mL
-    if pull:
-        flags = np.array([0, 0, 1, 0, 0])  # pull, slack, load resting, quadrotor flying
-        mass = mQ
     th = 0.2  # a fixed tilt about x (rad)
     R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(th), -np.sin(th)], [0.0, np.sin(th), np.cos(th)]])
 
@@ -562,7 +529,7 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False, pull=False):
         x = np.zeros(ly.NX)
         x[ly.ROT : ly.ROT + 9] = R.ravel()
         x[ly.VQ : ly.VQ + 3] = (0.3, -0.1, y[0])
-        x[ly.VL + 2] = 0.0 if pull else y[0]
+        x[ly.VL + 2] = y[0]
         x[ly.CM : ly.CM + 4] = y[1:5]
         x[ly.XF] = y[5]
         x[ly.XI + 2] = y[6]
@@ -576,24 +543,22 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False, pull=False):
         state_rates_into(x, u, G, Pc, dx)
         vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
         U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
-        pdot = U * R[2, 2] - mass * g + f_ext
+        pdot = U * R[2, 2] - (mQ + mL) * g + f_ext
         tau = tau0 + t
         dxi = integral_handoff_rate(x, flags, G, Pc, tau) if handoff else 0.0
         return np.concatenate(
-            [[pdot / mass], dx[ly.CM : ly.CM + 4],
+            [[pdot / (mQ + mL)], dx[ly.CM : ly.CM + 4],
              [force_observer_rate(x, flags, G, Pc, tau), dxi]]
         )  # fmt: skip
 
     return state, rhs, G, Pc, flags
 
 
-@pytest.mark.parametrize("pull", [False, True], ids=["transport", "pull"])
-def test_the_force_observer_converges_at_its_bandwidth_along_a_trajectory(pull):
+def test_the_force_observer_converges_at_its_bandwidth_along_a_trajectory():
     """MA6 along a trajectory (:func:`_pair_observer_ode`), integrated by DOP853 with the
     observer's rate: its estimate is exactly ``f (1 - e^{-ℓt})`` while the pair climbs and
     sinks. The climb loss is in the observer's model, which MA2's allocation adds: without
-    it the observer takes the feedforward for a force and it is counted twice. In the pull
-    the same holds for the quadrotor alone, the load resting."""
+    it the observer takes the feedforward for a force and it is counted twice."""
     from scipy.integrate import solve_ivp
 
     from slungload.controllers.motor_aware import force_estimate
@@ -602,7 +567,7 @@ def test_the_force_observer_converges_at_its_bandwidth_along_a_trajectory(pull):
     m = default_mission("os4").with_updates(
         {"gains.motor.force_observer": ell, "gains.motor.climb_thrust_loss": 0.89}
     )
-    state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, tau0=5.0, pull=pull)
+    state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, tau0=5.0)
     y0 = np.array([0.0, 230.0, 240.0, 225.0, 235.0, 0.0, 0.0])  # z(0) = p(0): estimate 0
     sol = solve_ivp(rhs, (0.0, 2.0), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     assert sol.success
@@ -671,10 +636,8 @@ def test_the_force_observer_finds_a_heavier_loads_weight():
     f = force_estimate(x, flags, Gn, Pc, tau)
     expected = -0.2 * m.load.mass * m.environment.gravity
     assert f == pytest.approx(expected, rel=5e-3)
-    # idle (the load resting in the transport, the quadrotor resting in the pull) it
-    # estimates nothing and changes no thrust
-    assert force_estimate(x, np.array([1, 1, 1, 0, 0]), Gn, Pc, tau) == 0.0
-    assert force_estimate(x, np.array([0, 0, 1, 0, 1]), Gn, Pc, tau) == 0.0
+    # idle (load resting, or the pull) it estimates nothing and changes no thrust
+    assert force_estimate(x, np.array([0, 0, 1, 0, 0]), Gn, Pc, tau) == 0.0
     assert force_estimate(x, flags, Gn, Pc, 0.5) == 0.0  # the pick-up's first second
     off = fly(m.with_updates({"gains.motor.force_observer": 0.0}), model="design", plant=plant)
     e_on = r.metrics()["transport"]["max_load_error_m"]

@@ -78,7 +78,6 @@ from slungload.models.layout import (
     CM,
     F_GROUND,
     F_PHASE,
-    F_QGROUND,
     F_TAUT,
     G_CF_W,
     G_CF_Z,
@@ -280,31 +279,25 @@ def torque_compensation_into(x, Om, J, Gn, tau):
 #: the rate (1/s) at which the force observer's state follows the momentum while it
 #: is idle (before the load hangs), so that its estimate starts near zero when it acts
 FOBS_IDLE = 200.0
-#: MA6 acts from this long into each phase (s): in the transport once the pick-up's hops
-#: are over (at each of them the surface stops the load's momentum, which is no force to
-#: compensate), in the pull once the quadrotor has left the surface
+#: MA6 acts from this long into the transport (s), once the pick-up's hops are over: at
+#: each of them the surface stops the load's momentum, which is no force to compensate
 FOBS_GATE_S = 1.0
 #: ... and its compensation is blended in over this time (s), a quintic smoothstep
 FOBS_BLEND_S = 0.5
 
 
 @njit_noalloc(python=True)
-def phase_time(t, t_switch, flags):
-    """The time (s) into the current phase: ``t`` in the pull (which starts at 0),
-    ``t - t_switch`` in the transport; what MA6's gate and blend count."""
-    return t if flags[F_PHASE] == 0 else t - t_switch
-
-
-@njit_noalloc(python=True)
 def force_observer_active(flags, Gn, tau):
-    """MA6 acts ``tau`` (s, :func:`phase_time`) into a phase from :data:`FOBS_GATE_S`
-    on: in the pull while the quadrotor flies on a slack cable (the load resting, its
-    momentum zero), in the transport while the load hangs on a taut one."""
-    if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_FOBS] <= 0.0 or tau < FOBS_GATE_S:
-        return False
-    if flags[F_PHASE] == 0:
-        return flags[F_TAUT] == 0 and flags[F_QGROUND] == 0
-    return flags[F_TAUT] == 1 and flags[F_GROUND] == 0
+    """MA6 acts while the load hangs on a taut cable, ``tau`` (s) into the transport
+    from :data:`FOBS_GATE_S` on."""
+    return (
+        Gn[G_MOTOR_AWARE] != 0.0
+        and Gn[G_FOBS] > 0.0
+        and flags[F_PHASE] == 1
+        and flags[F_TAUT] == 1
+        and flags[F_GROUND] == 0
+        and tau >= FOBS_GATE_S
+    )
 
 
 @njit_noalloc(python=True)
@@ -372,18 +365,14 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
 
 @njit_noalloc(python=True)
 def integral_handoff_rate(x, flags, Gn, Pc, tau):
-    """The rate (m) added to the phase's vertical integral ``ξ_z`` while MA6's
-    compensation is blended in, ``tau`` (s, :func:`phase_time`) into the phase: ``-σ'(τ)
-    sat(f̂) / (m k_i)``, with ``m k_i`` = ``m_Q k_iQ`` in the pull, ``(m_Q + m_L) k_iL``
-    in the transport. By the gate the integral already carries the steady vertical force
-    that the observer then estimates too; this hands it over, so that the vertical force
-    both ask for, ``-m k_i ξ_z - σ sat(f̂)``, changes only by the integral's own rate and
-    the estimate's ``σ d sat(f̂)/dt`` (docs/motor-aware.md, MA6). 0 outside the blend,
-    and without integral action."""
-    if flags[F_PHASE] == 0:
-        ki, m = Gn[G_KI_Q], Pc[P_MQ]
-    else:
-        ki, m = Gn[G_KI_L], Pc[P_MQ] + Pc[P_ML]
+    """The rate (m) added to the load's vertical integral ``ξ_z`` while MA6's
+    compensation is blended in, ``tau`` (s) into the transport: ``-σ'(τ) sat(f̂) /
+    ((m_Q + m_L) k_iL)``. By the gate the integral already carries the steady vertical
+    force that the observer then estimates too; this hands it over, so that the vertical
+    force both ask for, ``-(m_Q + m_L) k_iL ξ_z - σ sat(f̂)``, changes only by the
+    integral's own rate and the estimate's ``σ d sat(f̂)/dt`` (docs/motor-aware.md, MA6).
+    0 outside the blend, and without integral action."""
+    ki = Gn[G_KI_L]
     if ki <= 0.0 or not force_observer_active(flags, Gn, tau):
         return 0.0
     s = (tau - FOBS_GATE_S) / FOBS_BLEND_S
@@ -392,32 +381,22 @@ def integral_handoff_rate(x, flags, Gn, Pc, tau):
     lim = Gn[G_FOBS_MAX]
     f = min(max(force_estimate(x, flags, Gn, Pc, tau), -lim), lim)
     dsigma = 30.0 * s * s * (1.0 - s) * (1.0 - s) / FOBS_BLEND_S  # d smoothstep5 / dtau
-    return -dsigma * f / (m * ki)
+    return -dsigma * f / ((Pc[P_MQ] + Pc[P_ML]) * ki)
 
 
 @njit_noalloc(python=True)
-def carry_integral(x, Gn, Pc, t_pull):
-    """At the switch to the transport, ``t_pull`` (s) into the mission: the quadrotor's
-    integral ``ξ_Q`` (m s) becomes the load's ``ξ_L`` that asks for the same force,
-    ``(m_Q + m_L) k_iL ξ_L = m_Q k_iQ ξ_Q`` (eqs. 19 and 33 with integral action), plus,
-    in z, the vertical force MA6 took off the pull's thrust, ``σ sat(f̂)``, which the
-    transport's observer only takes up from its own gate on (:func:`integral_handoff_rate`
-    hands it back); clipped to the transport's bound; zero if the transport has no
-    integral action. Nothing changes under the paper's controller."""
+def carry_integral(x, Gn, Pc):
+    """At the switch to the transport: the quadrotor's integral ``ξ_Q`` (m s) becomes the
+    load's ``ξ_L`` that asks for the same force, ``(m_Q + m_L) k_iL ξ_L = m_Q k_iQ ξ_Q``
+    (eqs. 19 and 33 with integral action), clipped to the transport's bound; zero if the
+    transport has no integral action. Nothing changes under the paper's controller."""
     if Gn[G_MOTOR_AWARE] == 0.0:
         return
     ki_L = Gn[G_KI_L]
-    mp = Pc[P_MQ] + Pc[P_ML]
     f = 0.0
-    fz = 0.0
     if ki_L > 0.0:
-        f = Pc[P_MQ] * Gn[G_KI_Q] / (mp * ki_L)
-        if Gn[G_FOBS] > 0.0 and t_pull >= FOBS_GATE_S:  # the pull's MA6 acted up to here
-            lim_f = Gn[G_FOBS_MAX]
-            est = min(max(Gn[G_FOBS] * (vertical_momentum(x, Pc) - x[XF]), -lim_f), lim_f)
-            sigma = smoothstep5(min((t_pull - FOBS_GATE_S) / FOBS_BLEND_S, 1.0))
-            fz = sigma * est / (mp * ki_L)
+        f = Pc[P_MQ] * Gn[G_KI_Q] / ((Pc[P_MQ] + Pc[P_ML]) * ki_L)
     lim = Gn[G_XI_MAX]
     for i in range(3):
-        v = f * x[XI + i] + (fz if i == 2 else 0.0)
+        v = f * x[XI + i]
         x[XI + i] = min(max(v, -lim), lim)

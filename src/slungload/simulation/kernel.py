@@ -38,7 +38,6 @@ from slungload.controllers.motor_aware import (
     carry_integral,
     force_observer_rate,
     integral_handoff_rate,
-    phase_time,
     state_rates_into,
 )
 from slungload.disturbances.wind import wind_at_t
@@ -306,8 +305,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, ctx[6], dx)
-    tau = phase_time(t, ctx[0], flags)  # MA6's clock: the time into the phase
-    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6], tau)  # MA6 (off: 0)
+    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6 (off: 0)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
         r0, r1, r2 = integral_rate_t(
@@ -315,7 +313,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         )
         dx[XI] = r0
         dx[XI + 1] = r1
-        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[6], tau)  # MA6
+        dx[XI + 2] = r2
     elif (
         Gn[G_KI_L] > 0.0
         and flags[F_PHASE] == 1
@@ -329,7 +327,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         )
         dx[XI] = r0
         dx[XI + 1] = r1
-        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[6], tau)  # MA6
+        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6
     return T, N, NQ
 
 
@@ -889,7 +887,7 @@ def fly_period(x, flags, u, stat, log, events, wk):
             run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
             row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
             t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)
-            carry_integral(x, Gn, Pc, t)
+            carry_integral(x, Gn, Pc)
             ctx = run_context(stat, wk)
             nev = record_event(events, nev, rec)
             row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)

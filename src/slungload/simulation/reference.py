@@ -171,7 +171,7 @@ def fly_reference(
                 t_switch = min(t_switch, t)
                 log(t)
                 ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
-                carry_integral(x, Gn, Pc, t)
+                carry_integral(x, Gn, Pc)
                 ctx = context()
                 events.append(rec.copy())
                 log(t)
