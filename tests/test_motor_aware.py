@@ -419,6 +419,18 @@ def test_with_the_lift_ramp_the_tension_builds_on_the_surface():
     assert on.sum() > 10 and np.all(np.diff(T) > -1e-9) and T[-1] < m.load.mass * 9.81 + 1e-6
 
 
+def _rates_under_varying_commands(x, t, G, Pc, base, amp):
+    """The controller states' rates (``state_rates_into``) with the rotor commands
+    ``base + amp sin(ω_i t)`` (rad/s): what drives the synthetic trajectories below."""
+    from slungload.controllers.motor_aware import state_rates_into
+
+    u = np.zeros(ly.NU)
+    u[ly.U_W : ly.U_W + 4] = base + amp * np.sin(np.array([1.0, 2.3, 3.1, 0.7]) * t)
+    dx = np.zeros(ly.NX)
+    state_rates_into(x, u, G, Pc, dx)
+    return dx
+
+
 def test_the_torque_observer_converges_at_its_bandwidth_along_a_trajectory():
     """MA5 along a trajectory: a rigid body ``J Ω̇ = τ + d - Ω × JΩ`` whose rotors follow
     the controller's own motor model (``τ`` = eq. 1 at ``ω̂``), driven by varying rotor
@@ -427,7 +439,7 @@ def test_the_torque_observer_converges_at_its_bandwidth_along_a_trajectory():
     while the body tumbles."""
     from scipy.integrate import solve_ivp
 
-    from slungload.controllers.motor_aware import state_rates_into, torque_estimate
+    from slungload.controllers.motor_aware import torque_estimate
     from slungload.models.design import rotor_wrench
 
     ell = 5.0
@@ -445,10 +457,7 @@ def test_the_torque_observer_converges_at_its_bandwidth_along_a_trajectory():
 
     def f(t, y):
         x = state(y)
-        u = np.zeros(ly.NU)
-        u[ly.U_W : ly.U_W + 4] = 230.0 + 30.0 * np.sin(np.array([1.0, 2.3, 3.1, 0.7]) * t)
-        dx = np.zeros(ly.NX)
-        state_rates_into(x, u, G, Pc, dx)
+        dx = _rates_under_varying_commands(x, t, G, Pc, 230.0, 30.0)
         Om = y[0:3]
         Omdot = (rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[1] + d - np.cross(Om, J * Om)) / J
         return np.concatenate([Omdot, dx[ly.CM : ly.CM + 4], dx[ly.XR : ly.XR + 3]])
@@ -514,7 +523,6 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False):
     from slungload.controllers.motor_aware import (
         force_observer_rate,
         integral_handoff_rate,
-        state_rates_into,
     )
     from slungload.models.design import rotor_wrench
 
@@ -537,10 +545,7 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False):
 
     def rhs(t, y):
         x = state(y)
-        u = np.zeros(ly.NU)
-        u[ly.U_W : ly.U_W + 4] = 235.0 + 40.0 * np.sin(np.array([1.0, 2.3, 3.1, 0.7]) * t)
-        dx = np.zeros(ly.NX)
-        state_rates_into(x, u, G, Pc, dx)
+        dx = _rates_under_varying_commands(x, t, G, Pc, 235.0, 40.0)
         vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
         U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
         pdot = U * R[2, 2] - (mQ + mL) * g + f_ext
