@@ -162,7 +162,7 @@ def test_a_renamed_set_loads_what_it_became_with_a_warning():
     """``os4-motor-aware-inflow`` (MA6 on) became part of ``os4-motor-aware``: the old
     name still loads, the new set, and says so."""
     with pytest.warns(
-        DeprecationWarning, match="'os4-motor-aware-inflow' is now 'os4-motor-aware'"
+        FutureWarning, match="'os4-motor-aware-inflow' is now 'os4-motor-aware'"
     ):
         g = load_gain_set("os4-motor-aware-inflow")
     assert g == load_gain_set("os4-motor-aware")

@@ -63,10 +63,11 @@ def gain_set_names() -> list[str]:
 
 def load_gain_set(spec: str) -> Gains:
     """A built-in set by name, or the ``[gains]`` table of a TOML file. A name in
-    :data:`RENAMED` gives the set it became, with a :class:`DeprecationWarning`."""
+    :data:`RENAMED` gives the set it became, with a :class:`FutureWarning` (shown to
+    command-line users too)."""
     if spec in RENAMED:
         new, why = RENAMED[spec]
-        warnings.warn(f"gain set {spec!r} is now {new!r} ({why})", DeprecationWarning, stacklevel=2)
+        warnings.warn(f"gain set {spec!r} is now {new!r} ({why})", FutureWarning, stacklevel=2)
         spec = new
     if spec in BUILTIN:
         name = BUILTIN[spec]
