@@ -161,9 +161,7 @@ def test_the_force_observer_holds_s1s_rotors_better():
 def test_a_renamed_set_loads_what_it_became_with_a_warning():
     """``os4-motor-aware-inflow`` (MA6 on) became part of ``os4-motor-aware``: the old
     name still loads, the new set, and says so."""
-    with pytest.warns(
-        FutureWarning, match="'os4-motor-aware-inflow' is now 'os4-motor-aware'"
-    ):
+    with pytest.warns(FutureWarning, match="'os4-motor-aware-inflow' is now 'os4-motor-aware'"):
         g = load_gain_set("os4-motor-aware-inflow")
     assert g == load_gain_set("os4-motor-aware")
     assert "os4-motor-aware-inflow" not in gain_set_names()
