@@ -144,14 +144,20 @@ def lead_commands_into(x, Pc, Gn, w):
     return sat
 
 
+@njit_noalloc(python=True)
+def climb_loss(x, Gn):
+    """MA2: the thrust (N) the rotors lose to the axial airflow of a climb in state
+    ``x``, ``G_CLIMB_LOSS`` (N s/m) times the velocity along the thrust axis ``q_z · v_Q``
+    (the ground velocity, the controller knows no wind). The rotor's own thrust slope in
+    hover (docs/rotor-inflow.md), not a tuned gain."""
+    vz = x[ROT + 2] * x[VQ] + x[ROT + 5] * x[VQ + 1] + x[ROT + 8] * x[VQ + 2]
+    return Gn[G_CLIMB_LOSS] * vz
+
+
 @njit_noalloc
-def climb_compensated_thrust(U, R, vQ, Gn):
-    """The thrust (N) to allocate for the laws' ``U``: plus what the rotors lose to the
-    axial airflow of a climb, ``G_CLIMB_LOSS`` (N s/m) times the velocity along the thrust
-    axis ``q_z · v_Q`` (MA2; the ground velocity, the controller knows no wind). The
-    rotor's own thrust slope in hover (docs/rotor-inflow.md), not a tuned gain."""
-    vz = R[0, 2] * vQ[0] + R[1, 2] * vQ[1] + R[2, 2] * vQ[2]
-    return U + Gn[G_CLIMB_LOSS] * vz
+def climb_compensated_thrust(U, x, Gn):
+    """The thrust (N) to allocate for the laws' ``U``: plus :func:`climb_loss` (MA2)."""
+    return U + climb_loss(x, Gn)
 
 
 @njit_noalloc(python=True)
@@ -338,8 +344,7 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
         return 0.0
     # the thrust the rotors are expected to give: eq. 1 at the model's speeds less MA2's
     # climb loss, which the allocation already adds (else the observer would add it twice)
-    vz = x[ROT + 2] * x[VQ] + x[ROT + 5] * x[VQ + 1] + x[ROT + 8] * x[VQ + 2]
-    U = rotor_wrench_t(x[CM : CM + 4], Pc)[0] - Gn[G_CLIMB_LOSS] * vz
+    U = rotor_wrench_t(x[CM : CM + 4], Pc)[0] - climb_loss(x, Gn)
     W = (Pc[P_MQ] + Pc[P_ML]) * Pc[P_G] if flags[F_TAUT] else Pc[P_MQ] * Pc[P_G]
     return (
         U * x[ROT + 8]
@@ -349,17 +354,32 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
 
 
 @njit_noalloc(python=True)
+def bounded_force_estimate(x, flags, Gn, Pc, tau):
+    """``sat(f̂)``: :func:`force_estimate` bounded by ``G_FOBS_MAX`` (N), what MA6
+    compensates."""
+    lim = Gn[G_FOBS_MAX]
+    return min(max(force_estimate(x, flags, Gn, Pc, tau), -lim), lim)
+
+
+@njit_noalloc(python=True)
+def force_blend(tau):
+    """MA6's share ``σ`` of its estimate and ``dσ/dτ`` (1/s), ``tau`` (s) into the
+    transport from the gate on: the quintic smoothstep over :data:`FOBS_BLEND_S`, then 1."""
+    s = (tau - FOBS_GATE_S) / FOBS_BLEND_S
+    if s >= 1.0:
+        return 1.0, 0.0
+    return smoothstep5(s), 30.0 * s * s * (1.0 - s) * (1.0 - s) / FOBS_BLEND_S
+
+
+@njit_noalloc(python=True)
 def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
     """The thrust (N) with MA6's estimate taken off, ``tau`` (s) into the transport:
-    ``U - σ sat(f̂) / R_33`` (the estimate bounded by ``G_FOBS_MAX``, blended in by the
-    smoothstep ``σ`` over :data:`FOBS_BLEND_S` from the gate); ``U`` when the observer
-    is off or idle."""
-    f = force_estimate(x, flags, Gn, Pc, tau)
+    ``U - σ sat(f̂) / R_33`` (:func:`bounded_force_estimate`, :func:`force_blend`);
+    ``U`` when the observer is off or idle."""
+    f = bounded_force_estimate(x, flags, Gn, Pc, tau)
     if f == 0.0:
         return U
-    lim = Gn[G_FOBS_MAX]
-    f = min(max(f, -lim), lim)
-    sigma = smoothstep5(min((tau - FOBS_GATE_S) / FOBS_BLEND_S, 1.0))
+    sigma, _ = force_blend(tau)
     return U - sigma * f / max(x[ROT + 8], 0.5)
 
 
@@ -375,12 +395,10 @@ def integral_handoff_rate(x, flags, Gn, Pc, tau):
     ki = Gn[G_KI_L]
     if ki <= 0.0 or not force_observer_active(flags, Gn, tau):
         return 0.0
-    s = (tau - FOBS_GATE_S) / FOBS_BLEND_S
-    if s >= 1.0:
+    _, dsigma = force_blend(tau)
+    if dsigma == 0.0:
         return 0.0
-    lim = Gn[G_FOBS_MAX]
-    f = min(max(force_estimate(x, flags, Gn, Pc, tau), -lim), lim)
-    dsigma = 30.0 * s * s * (1.0 - s) * (1.0 - s) / FOBS_BLEND_S  # d smoothstep5 / dtau
+    f = bounded_force_estimate(x, flags, Gn, Pc, tau)
     return -dsigma * f / ((Pc[P_MQ] + Pc[P_ML]) * ki)
 
 
