@@ -6,8 +6,12 @@
 The default mission, ``--frame-skip`` control periods of 1 ms per step (10: 10 ms
 steps), hover actions (zeros: thrust ``m_Q g``, no torque), episodes reset as they end;
 best of ``--repeat``. Reports the single environment (and the time of a reset) and the
-vector environment with 2 sub-environments on 1 and on 2 threads and with 4 on 2
-threads (steps counted over all sub-environments). Needs the ``gym`` extra.
+compiled vector environment with 2 sub-environments on 1 and on 2 threads and with 4 on 2
+threads (steps counted over all sub-environments), and ``--envs`` sub-environments (1,000
+by default) built through ``gymnasium.make_vec(..., vectorization_mode=
+"vector_entry_point")`` on 1 and on 2 threads, in control periods per second (every
+sub-environment's periods; the resets of the episodes that end are in the time). Needs
+the ``gym`` extra.
 """
 
 from __future__ import annotations
@@ -52,12 +56,35 @@ def vector(model: str, steps: int, n: int, threads: int, frame_skip: int) -> flo
     return rate
 
 
+def make_vec(model: str, n: int, threads: int, frame_skip: int, seconds: float) -> float:
+    """Control periods per second of ``n`` sub-environments built by ``gym.make_vec``."""
+    import gymnasium as gym
+
+    venv = gym.make_vec(
+        "slungload.envs:slungload/PickUpTransport-v0", num_envs=n,
+        vectorization_mode="vector_entry_point", num_threads=threads, model=model,
+        frame_skip=frame_skip,
+    )  # fmt: skip
+    venv.reset(seed=0)
+    a = np.zeros((n, 4), np.float32)
+    venv.step(a)
+    k, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        venv.step(a)
+        k += 1
+    rate = k * n * frame_skip / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=3000, help="env steps per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--models", nargs="+", default=["design", "os4"])
     ap.add_argument("--frame-skip", type=int, default=10, help="control periods per step")
+    ap.add_argument("--envs", type=int, default=1000, help="sub-environments of make_vec")
+    ap.add_argument("--seconds", type=float, default=3.0, help="stepping time per make_vec run")
     args = ap.parse_args()
     fs = args.frame_skip
     print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; frame_skip {fs}")
@@ -68,6 +95,14 @@ def main() -> None:
         for n, threads in [(2, 1), (2, 2), (4, 2)]:
             rate = max(vector(model, args.steps, n, threads, fs) for _ in range(args.repeat))
             print(f"{model}: vector env, {n} envs, {threads} thread(s) {rate:8,.0f} steps/s")
+        for threads in (1, 2):
+            rate = max(
+                make_vec(model, args.envs, threads, fs, args.seconds) for _ in range(args.repeat)
+            )
+            print(
+                f"{model}: make_vec, {args.envs} envs, {threads} thread(s) "
+                f"{rate:12,.0f} control periods/s"
+            )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,12 @@ def test_bench_batch_runs():
 
 def test_bench_gym_runs():
     pytest.importorskip("gymnasium")
-    out = _run("bench_gym.py", "--steps", "20", "--repeat", "1", "--models", "design")
+    out = _run(
+        "bench_gym.py", "--steps", "20", "--repeat", "1", "--models", "design", "--envs", "8",
+        "--seconds", "0.2",
+    )  # fmt: skip
     assert "PickUpTransportEnv" in out and "vector env, 4 envs, 2 thread(s)" in out
+    assert "make_vec, 8 envs, 2 thread(s)" in out and "control periods/s" in out
 
 
 @pytest.mark.slow

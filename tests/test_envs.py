@@ -164,17 +164,110 @@ def test_vector_matches_single_envs_across_autoreset() -> None:
         assert venv.observation_space.contains(obs_v)
         for i, env in enumerate(singles):
             if done[i]:  # next-step autoreset
-                o, _ = env.reset()
+                o, info = env.reset()
                 r, te, tr = 0.0, False, False
                 n_resets[i] += 1
             else:
                 o, r, te, tr, info = env.step(actions[k, i])
-                assert info_v["t"][i] == info["t"] and info_v["failure"][i] == info["failure"]
+            for key, value in info.items():  # every key, as SyncVectorEnv gathers them
+                assert info_v["_" + key][i] and info_v[key][i] == value, (k, i, key)
+            if "load_error_m" not in info and "_load_error_m" in info_v:
+                assert not info_v["_load_error_m"][i]
             assert np.array_equal(obs_v[i], o), (k, i)
             assert rew_v[i] == r and term_v[i] == te and trunc_v[i] == tr, (k, i)
             done[i] = te or tr
     assert n_resets[0] >= 2 and n_resets[2] >= 2
     venv.close()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_make_vec_builds_the_compiled_vector_env_with_no_other_import(threads: int) -> None:
+    """``gym.make_vec("slungload.envs:...", vectorization_mode="vector_entry_point")``
+    in a fresh interpreter builds the compiled vector env, whose steps equal single
+    environments' on OS4 with sensor noise and delay (threads stepping ranges of them)."""
+    code = f"""
+import gymnasium as gym, numpy as np, sys
+assert "slungload" not in sys.modules
+m = dict(model="os4", horizon_s=0.3, frame_skip=20)
+v = gym.make_vec("slungload.envs:slungload/PickUpTransport-v0", num_envs=5,
+                 vectorization_mode="vector_entry_point", num_threads={threads}, **m)
+print(type(v.unwrapped).__name__, v.unwrapped.num_threads)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["PickUpTransportVectorEnv", str(threads)]
+    kw = dict(mission=NOISY, model="os4", horizon_s=0.3, frame_skip=20)
+    venv = gym.make_vec(
+        ENV_ID, num_envs=5, vectorization_mode="vector_entry_point", num_threads=threads, **kw
+    )
+    singles = [PickUpTransportEnv(**kw) for _ in range(5)]
+    obs_v, _ = venv.reset(seed=9)
+    rng = np.random.default_rng(1)
+    for k in range(20):  # 15-step episodes: every env resets once
+        a = rng.uniform(-0.3, 0.3, (5, 4)).astype(np.float32)
+        obs_v, rew_v, term_v, trunc_v, _ = venv.step(a)
+        for i, env in enumerate(singles):
+            if k == 0:
+                env.reset(seed=9 + i)
+            if k == 15:
+                o, r = env.reset()[0], 0.0
+            else:
+                o, r, *_ = env.step(a[i])
+            assert np.array_equal(obs_v[i], o) and rew_v[i] == r, (k, i)
+    venv.close()
+
+
+def _observation_reference(env: PickUpTransportEnv) -> tuple[np.ndarray, float]:
+    """The observation and tracking error written out in numpy from the flight's
+    measured state and references (the env computes them in compiled code)."""
+    f = env.flight
+    xm = f.measured()
+    rq, rl = f.references()
+    L = env.mission.cable.length
+    target = rq[0] if rq is not None else rl[0] + [0.0, 0.0, L]
+    o = np.zeros(pk.OBS_DIM)
+    o[pk.OBS_QUAD_ERROR] = xm[ly.RQ : ly.RQ + 3] - target
+    o[pk.OBS_V_Q] = xm[ly.VQ : ly.VQ + 3]
+    o[pk.OBS_R] = xm[ly.ROT : ly.ROT + 9]
+    o[pk.OBS_OMEGA] = xm[ly.OMG : ly.OMG + 3]
+    o[pk.OBS_LOAD_REL] = xm[ly.RL : ly.RL + 3] - xm[ly.RQ : ly.RQ + 3]
+    o[pk.OBS_V_L] = xm[ly.VL : ly.VL + 3]
+    if rl is not None:
+        o[pk.OBS_LOAD_ERROR] = xm[ly.RL : ly.RL + 3] - rl[0]
+    o[pk.OBS_TAUT] = f.flags[ly.F_TAUT]
+    o[pk.OBS_GROUND] = f.flags[ly.F_GROUND]
+    o[pk.OBS_PHASE] = f.flags[ly.F_PHASE]
+    o[pk.OBS_TIME] = f.t / env.episode_s
+    x = f.x
+    e = np.linalg.norm(
+        x[ly.RQ : ly.RQ + 3] - target if rl is None else x[ly.RL : ly.RL + 3] - rl[0]
+    )
+    return np.clip(o.astype(np.float32), env._obs_low, env._obs_high), min(e, pk.ERROR_CLIP_M)
+
+
+def test_compiled_observation_and_reward_against_numpy() -> None:
+    """Through the pull, the jerk and the transport, with sensor noise and delay: the
+    compiled observation equals the numpy one of the flight's measured state and
+    references (float32 rounding of the same numbers), and the reward is minus the
+    tracking error, the effort and the bonus as documented."""
+    m = NOISY.with_updates({"pull.duration": 1.0, "transport.duration": 1.0})
+    env = PickUpTransportEnv(mission=m, model="design", frame_skip=5, init_noise_m=0.0)
+    env.reset(seed=4)
+    seen = set()
+    a = np.array([0.5, 0.0, 0.0, 0.0], np.float32)  # climb: the cable goes taut, lifts
+    for _ in range(300):
+        obs, reward, terminated, truncated, info = env.step(a)
+        # (measuring again is idempotent: same period, same buffer, same seeded noise)
+        ref, e = _observation_reference(env)
+        assert np.allclose(obs, ref, rtol=1e-6, atol=1e-6), info["t"]
+        assert info["tracking_error_m"] == pytest.approx(e, rel=1e-12, abs=1e-15)
+        f = env.flight
+        bonus = env.airborne_bonus if f.phase == "transport" and not f.flags[ly.F_GROUND] else 0.0
+        expect = -e - env.effort_weight * float(np.mean(a.astype(float) ** 2)) + bonus
+        assert reward == pytest.approx(expect - (env.failure_penalty if terminated else 0.0))
+        seen.add((info["phase"], info["taut"], info["load_on_ground"]))
+        if terminated or truncated:
+            break
+    assert {("pull", False, True), ("transport", True, False)} <= seen, seen
 
 
 def test_hover_action_keeps_quadrotor_still() -> None:
@@ -333,11 +426,15 @@ def test_bad_numbers_actions_and_thread_counts_are_refused_before_flying() -> No
     assert env.flight.t == t0  # nothing was flown
     v = PickUpTransportVectorEnv(num_envs=2, mission=SHORT)
     v.reset(seed=0)
-    times = [e.flight.t for e in v.envs]
+    times = v.times
     for bad in (np.zeros((3, 4)), np.zeros(8)):
         with pytest.raises(ValueError, match=r"actions: must have shape \(2, 4\)"):
             v.step(bad)
-    assert [e.flight.t for e in v.envs] == times
+    with pytest.raises(
+        ValueError, match=r"actions: must be finite \(not in sub-environments \[1\]\)"
+    ):
+        v.step(np.array([[0.0] * 4, [0.0, np.nan, 0.0, 0.0]]))
+    assert np.array_equal(v.times, times)  # nothing was flown
     with pytest.raises(TypeError, match="num_threads: must be an int"):
         PickUpTransportVectorEnv(num_envs=2, num_threads=1.5)
 

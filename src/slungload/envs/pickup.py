@@ -24,27 +24,25 @@ from gymnasium import spaces
 
 from slungload._checks import is_int, is_real
 from slungload.config import Mission, MissionError, default_mission, load_start_error
-from slungload.controllers.interface import Command
+from slungload.envs import kernel as ek
+from slungload.envs.kernel import (  # noqa: F401  (the observation's layout, re-exported)
+    ERROR_CLIP_M,
+    OBS_DIM,
+    OBS_GROUND,
+    OBS_LOAD_ERROR,
+    OBS_LOAD_REL,
+    OBS_OMEGA,
+    OBS_PHASE,
+    OBS_QUAD_ERROR,
+    OBS_R,
+    OBS_TAUT,
+    OBS_TIME,
+    OBS_V_L,
+    OBS_V_Q,
+)
 from slungload.models import layout as ly
 from slungload.simulation.packing import initial_state, physical_parameters
-from slungload.simulation.stepper import Flight, command_to_input, held_input_error
-
-# --- observation indices (float32 vector of length OBS_DIM) --------------------
-OBS_QUAD_ERROR = slice(0, 3)  # measured r_Q minus the quadrotor target (m)
-OBS_V_Q = slice(3, 6)  # measured quadrotor velocity (m/s)
-OBS_R = slice(6, 15)  # measured attitude R, body to world, row-major (no unit)
-OBS_OMEGA = slice(15, 18)  # measured body angular velocity (rad/s)
-OBS_LOAD_REL = slice(18, 21)  # measured r_L - r_Q (m)
-OBS_V_L = slice(21, 24)  # measured load velocity (m/s)
-OBS_LOAD_ERROR = slice(24, 27)  # transport: measured r_L - r_L^d (m); pull: zeros
-OBS_TAUT = 27  # 1 while the cable is taut
-OBS_GROUND = 28  # 1 while the load rests on the surface
-OBS_PHASE = 29  # 0 pull, 1 transport
-OBS_TIME = 30  # t / episode length (no unit, 0..1)
-OBS_DIM = 31
-
-#: tracking errors entering the reward are clipped to this (m)
-ERROR_CLIP_M = 10.0
+from slungload.simulation.stepper import Flight, held_input_error
 
 ActionMode = Literal["wrench", "rotors"]
 ModelName = Literal["design", "os4"]
@@ -125,7 +123,7 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
       roll/pitch torque one rotor pair gives and the largest yaw torque both pairs give
       (0.83, 0.83 and 0.17 N m for the default quadrotor). The wrench becomes rotor
       speeds through eq. 1 inverted, each ``ω_i²`` clipped to the rotor range
-      (:func:`~slungload.simulation.stepper.command_to_input`), so a wrench beyond
+      (:func:`~slungload.envs.kernel.action_input_into`), so a wrench beyond
       the rotors' reach saturates.
 
     **Observation** (``Box`` of ``float32``, length 31; SI units; world frame z up;
@@ -271,21 +269,30 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         high[OBS_TAUT : OBS_TIME + 1] = 1.0
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._obs_low, self._obs_high = low, high
+        #: the settings of the compiled step (slungload.envs.kernel, layout E_*)
+        self._E = np.zeros(ek.NE_ENV)
+        E = self._E
+        E[ek.E_MODE] = ek.MODE_ROTORS if action_mode == "rotors" else ek.MODE_WRENCH
+        E[ek.E_SKIP] = self.frame_skip
+        E[ek.E_TMAX] = mission_s  # (each reset sets the flight's own, Flight.t_max)
+        E[ek.E_EPISODE] = self.episode_s
+        E[ek.E_HOVER] = self.hover_thrust
+        E[ek.E_TAU : ek.E_TAU + 3] = self.tau_max
+        E[ek.E_WMIN], E[ek.E_WMAX] = self._w_min, self._w_max
+        E[ek.E_L] = self._L
+        E[ek.E_EFFORT] = self.effort_weight
+        E[ek.E_BONUS] = self.airborne_bonus
+        E[ek.E_PENALTY] = self.failure_penalty
+        self._obs = np.zeros(OBS_DIM, dtype=np.float32)
+        self._info_row = np.zeros(ek.NI)
         self.flight: Flight | None = None
 
     # --- actions ------------------------------------------------------------------
     def action_to_input(self, action: np.ndarray) -> np.ndarray:
         """The kernel input (layout ``U_*``; rotor speeds in rad/s) of an action."""
-        return self._input_of(_action(action))
-
-    def _input_of(self, a: np.ndarray) -> np.ndarray:
-        """:meth:`action_to_input` of an action :func:`_action` has checked and clipped."""
-        if self.action_mode == "rotors":
-            w = self._w_min + 0.5 * (a + 1.0) * (self._w_max - self._w_min)
-            cmd = Command(rotor_speeds=w)
-        else:
-            cmd = Command(thrust=(a[0] + 1.0) * self.hover_thrust, torque=a[1:] * self.tau_max)
-        return command_to_input(cmd, self._Pc)
+        u = np.zeros(ly.NU)
+        ek.action_input_into(_action(action), self._E, self._Pc, u)
+        return u
 
     # --- gymnasium API ------------------------------------------------------------
     def reset(
@@ -293,7 +300,19 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start a new episode (``options`` is not used). Returns ``(obs, info)``."""
         super().reset(seed=seed)
-        rng = self.np_random
+        self.flight = self.new_flight(self.np_random)
+        self._info_row[:] = 0.0
+        f = self.flight
+        self._E[ek.E_TMAX] = f.t_max
+        ek.observe_into(
+            f.x, f.flags, f.stat, f.wk, f._sensor_buf, f.stream, self._E, self._obs_low,
+            self._obs_high, self._obs, self._info_row,
+        )  # fmt: skip
+        return self._obs.copy(), info_dict(self._info_row)
+
+    def new_flight(self, rng: np.random.Generator) -> Flight:
+        """The flight of a new episode: the mission with a sensor noise seed drawn from
+        ``rng``, from its start perturbed by ``init_noise_m`` (drawn from ``rng`` too)."""
         m = self.mission
         sensor_seed = int(rng.integers(0, 2**31 - 1))
         mission = m.model_copy(
@@ -315,109 +334,50 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
                     f"init_noise_m: {n:g} m left the cable slack in none of 100 draws; "
                     "choose a smaller perturbation"
                 )
-        self.flight = Flight(mission, self.model, initial_state=(x0, flags0))
-        self._failed = ""
-        targets = self._targets()
-        obs, info = self._observe(targets), self._info("", targets)
-        return obs, info
+        return Flight(mission, self.model, initial_state=(x0, flags0))
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Fly ``frame_skip`` control periods with the action held."""
+        """Fly ``frame_skip`` control periods with the action held (in one compiled
+        call, :func:`slungload.envs.kernel.step_env`, stopping after the first period
+        that fails)."""
         f = self.flight
         if f is None:
             raise RuntimeError("PickUpTransportEnv.step: call reset() first")
         a = _action(action)
-        u = self._input_of(a)
-        failure = self._failed  # stepping on after a failure: still failed, nothing flown
-        t_episode = self.episode_s - 1e-9  # (a period starting there is not flown)
-        if not failure:
-            # the periods in one compiled call, stopping after the first that fails
-            f.fly(u, self.frame_skip, t_episode, upright=True)
-            failure = self._failure()
-        self._failed = failure
-        terminated = bool(failure)
-        truncated = not terminated and (f.done or f.t >= t_episode)
-        targets = self._targets()  # (the references at the step's end, evaluated once)
-        obs = self._observe(targets)
-        info = self._info(failure, targets)
-        e = info["tracking_error_m"]
-        reward = -e - self.effort_weight * float(np.mean(a * a))
-        if f.phase == "transport" and not f.flags[ly.F_GROUND]:
-            reward += self.airborne_bonus
-        if terminated:
-            reward -= self.failure_penalty
-        return obs, float(reward), terminated, bool(truncated), info
+        row = self._info_row
+        ek.step_env(
+            a, f.x, f.flags, f.u, f.stat, f.log, f.events, f.wk, f._sensor_buf, f.stream,
+            self._E, self._obs_low, self._obs_high, self._obs, row,
+        )  # fmt: skip
+        return (
+            self._obs.copy(),
+            float(row[ek.I_REWARD]),
+            bool(row[ek.I_TERM]),
+            bool(row[ek.I_TRUNC]),
+            info_dict(row),
+        )
 
     def close(self) -> None:
         """Drop the flight."""
         self.flight = None
 
-    # --- helpers ------------------------------------------------------------------
-    def _failure(self) -> str:
-        return self._failure_of(self.flight)
-
     def _failure_of(self, f: Flight) -> str:
         """The failure (termination) of flight ``f``'s current state, or ``""``."""
-        if f.status == ly.ST_CRASHED:
-            return "ground"
-        if f.status != ly.ST_OK:  # diverged (a NaN state too), chattering, log full
-            return "status"
-        if not f.x[ly.ROT + 8] >= 0.0:
-            return "tilt"
-        return ""
-
-    def _targets(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """The quadrotor target and, in transport, the load reference (m)."""
-        rq, rl = self.flight.references()
-        if rq is not None:
-            return rq[0], None
-        return rl[0] + np.array([0.0, 0.0, self._L]), rl[0]
-
-    def _observe(self, targets: tuple[np.ndarray, np.ndarray | None]) -> np.ndarray:
-        f = self.flight
-        xm = f.measured()
-        q_target, l_ref = targets
-        r_q = xm[ly.RQ : ly.RQ + 3]
-        o = np.zeros(OBS_DIM)
-        o[OBS_QUAD_ERROR] = r_q - q_target
-        o[OBS_V_Q] = xm[ly.VQ : ly.VQ + 3]
-        o[OBS_R] = xm[ly.ROT : ly.ROT + 9]
-        o[OBS_OMEGA] = xm[ly.OMG : ly.OMG + 3]
-        o[OBS_LOAD_REL] = xm[ly.RL : ly.RL + 3] - r_q
-        o[OBS_V_L] = xm[ly.VL : ly.VL + 3]
-        if l_ref is not None:
-            o[OBS_LOAD_ERROR] = xm[ly.RL : ly.RL + 3] - l_ref
-        o[OBS_TAUT] = float(f.flags[ly.F_TAUT])
-        o[OBS_GROUND] = float(f.flags[ly.F_GROUND])
-        o[OBS_PHASE] = float(f.flags[ly.F_PHASE])
-        o[OBS_TIME] = f.t / self.episode_s
-        with np.errstate(over="ignore", invalid="ignore"):
-            o32 = o.astype(np.float32)
-        o32[~np.isfinite(o32)] = 0.0
-        return np.clip(o32, self._obs_low, self._obs_high, out=o32)
-
-    def _info(self, failure: str, targets: tuple[np.ndarray, np.ndarray | None]) -> dict[str, Any]:
-        f = self.flight
-        q_target, l_ref = targets
-        eq = _error(f.x[ly.RQ : ly.RQ + 3], q_target)
-        info: dict[str, Any] = {
-            "status": ly.STATUS_NAMES.get(int(f.status), str(f.status)),
-            "failure": failure,
-            "t": float(f.t),
-            "phase": f.phase,
-            "taut": bool(f.flags[ly.F_TAUT]),
-            "load_on_ground": bool(f.flags[ly.F_GROUND]),
-            "quad_error_m": eq,
-            "tracking_error_m": eq,
-        }
-        if l_ref is not None:
-            el = _error(f.x[ly.RL : ly.RL + 3], l_ref)
-            info["load_error_m"] = el
-            info["tracking_error_m"] = el
-        return info
+        return ek.FAILURE_NAMES[ek.failure_of(f._run, f.x)]
 
 
-def _error(r: np.ndarray, r_ref: np.ndarray) -> float:
-    """``|r - r_ref|`` (m), clipped to :data:`ERROR_CLIP_M` (and that when not finite)."""
-    e = float(np.linalg.norm(r - r_ref))
-    return min(e, ERROR_CLIP_M) if np.isfinite(e) else ERROR_CLIP_M
+def info_dict(row: np.ndarray) -> dict[str, Any]:
+    """The ``info`` of a step from its row ``I_*`` (:mod:`slungload.envs.kernel`)."""
+    info: dict[str, Any] = {
+        "status": ly.STATUS_NAMES.get(int(row[ek.I_STATUS]), str(row[ek.I_STATUS])),
+        "failure": ek.FAILURE_NAMES[int(row[ek.I_FAIL])],
+        "t": float(row[ek.I_T]),
+        "phase": "transport" if row[ek.I_PHASE] == 1.0 else "pull",
+        "taut": bool(row[ek.I_TAUT]),
+        "load_on_ground": bool(row[ek.I_GROUND]),
+        "quad_error_m": float(row[ek.I_QERR]),
+        "tracking_error_m": float(row[ek.I_TRACK]),
+    }
+    if row[ek.I_PHASE] == 1.0:
+        info["load_error_m"] = float(row[ek.I_LERR])
+    return info

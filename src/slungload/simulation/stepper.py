@@ -48,14 +48,21 @@ if TYPE_CHECKING:
     from slungload.controllers.interface import Controller, Observation
 
 
-@njit(cache=True)
-def _seeded_measure(x, buf, tick, S, stream):
-    """:func:`measure` with the noise generator seeded for this flight and period, so
-    flights stepped in any interleaving (several environments on one thread) each get
-    their own reproducible noise."""
+@njit_noalloc
+def seed_noise(S, tick, stream):
+    """Seed the sensor noise generator for this flight (``S_SEED``, ``stream``) and
+    control period ``tick``, so that flights stepped in any interleaving (several
+    environments on one thread, or on several: numba's generator is per thread) each
+    get their own reproducible noise. Nothing happens without noise."""
     if S[ly.S_NPOS] > 0 or S[ly.S_NVEL] > 0 or S[ly.S_NATT] > 0 or S[ly.S_NRATE] > 0:
         # (numba's nopython generator is seeded through the legacy API)
         np.random.seed((int(S[ly.S_SEED]) * 1000003 + stream * 7919 + tick) % 4294967295)  # noqa: NPY002
+
+
+@njit(cache=True)
+def _seeded_measure(x, buf, tick, S, stream):
+    """:func:`measure` with the noise generator seeded by :func:`seed_noise`."""
+    seed_noise(S, tick, stream)
     return measure(x, buf, tick, S)
 
 
