@@ -56,8 +56,12 @@ def vector(model: str, steps: int, n: int, threads: int, frame_skip: int) -> flo
     return rate
 
 
-def make_vec(model: str, n: int, threads: int, frame_skip: int, seconds: float) -> float:
-    """Control periods per second of ``n`` sub-environments built by ``gym.make_vec``."""
+def make_vec(
+    model: str, n: int, threads: int, frame_skip: int, seconds: float, climb: float
+) -> float:
+    """Control periods per second of ``n`` sub-environments built by ``gym.make_vec``,
+    the thrust action ``climb`` (``a[0]``; 0 hovers, on the design model resting on the
+    surface, where a period costs least)."""
     import gymnasium as gym
 
     venv = gym.make_vec(
@@ -67,6 +71,7 @@ def make_vec(model: str, n: int, threads: int, frame_skip: int, seconds: float) 
     )  # fmt: skip
     venv.reset(seed=0)
     a = np.zeros((n, 4), np.float32)
+    a[:, 0] = climb
     venv.step(a)
     k, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -85,6 +90,10 @@ def main() -> None:
     ap.add_argument("--frame-skip", type=int, default=10, help="control periods per step")
     ap.add_argument("--envs", type=int, default=1000, help="sub-environments of make_vec")
     ap.add_argument("--seconds", type=float, default=3.0, help="stepping time per make_vec run")
+    ap.add_argument(
+        "--climb", type=float, default=0.02,
+        help="make_vec's thrust action a[0] (0.02: 2 %% above the weight, airborne)",
+    )  # fmt: skip
     args = ap.parse_args()
     fs = args.frame_skip
     print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; frame_skip {fs}")
@@ -97,10 +106,11 @@ def main() -> None:
             print(f"{model}: vector env, {n} envs, {threads} thread(s) {rate:8,.0f} steps/s")
         for threads in (1, 2):
             rate = max(
-                make_vec(model, args.envs, threads, fs, args.seconds) for _ in range(args.repeat)
+                make_vec(model, args.envs, threads, fs, args.seconds, args.climb)
+                for _ in range(args.repeat)
             )
             print(
-                f"{model}: make_vec, {args.envs} envs, {threads} thread(s) "
+                f"{model}: make_vec, {args.envs} envs, {threads} thread(s), a[0] = {args.climb:g} "
                 f"{rate:12,.0f} control periods/s"
             )
 

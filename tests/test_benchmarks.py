@@ -32,7 +32,7 @@ def test_bench_gym_runs():
         "--seconds", "0.2",
     )  # fmt: skip
     assert "PickUpTransportEnv" in out and "vector env, 4 envs, 2 thread(s)" in out
-    assert "make_vec, 8 envs, 2 thread(s)" in out and "control periods/s" in out
+    assert "make_vec, 8 envs, 2 thread(s), a[0] = 0.02" in out and "control periods/s" in out
 
 
 @pytest.mark.slow

@@ -38,6 +38,9 @@ from slungload.simulation.stepper import Flight
 #: mission's and shared: only the sensor seed and the start differ between episodes)
 _STAT_STACKED = 8
 
+#: with ``num_threads=None``, threads from this many sub-environments on (fewer: one)
+THREADS_FROM_ENVS = 32
+
 
 class PickUpTransportVectorEnv(VectorEnv):
     """``num_envs`` :class:`~slungload.envs.pickup.PickUpTransportEnv` stepped together in
@@ -46,8 +49,9 @@ class PickUpTransportVectorEnv(VectorEnv):
     Args:
         num_envs: number of sub-environments.
         num_threads: worker threads, each stepping a contiguous range of the
-            sub-environments in one compiled call (``None``, the default:
-            ``min(num_envs, os.cpu_count())``; 1 steps them all in the calling thread).
+            sub-environments in one compiled call (``None``, the default: the number of
+            cores from :data:`THREADS_FROM_ENVS` sub-environments on, else 1; 1 steps
+            them all in the calling thread; never more than ``num_envs``).
         copy: return copies of the batched observations (as ``SyncVectorEnv``).
         **env_options: the keyword arguments of
             :class:`~slungload.envs.pickup.PickUpTransportEnv`
@@ -87,7 +91,9 @@ class PickUpTransportVectorEnv(VectorEnv):
         self.num_envs = n = int(num_envs)
         self.render_mode = None
         self.copy = copy
-        n_threads = min(n, os.cpu_count() or 1) if num_threads is None else num_threads
+        if num_threads is None:  # a hand-off costs more than a few environments' frames
+            num_threads = (os.cpu_count() or 1) if n >= THREADS_FROM_ENVS else 1
+        n_threads = num_threads
         self.num_threads = int(min(n_threads, n))
         self._pool = (
             ThreadPoolExecutor(self.num_threads, thread_name_prefix="slungload-env")
