@@ -757,16 +757,126 @@ def run_context(stat, wk):
     return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
 
 
+# --- the hybrid step's decisions, shared by both integrators -----------------------
+# A control period is a loop of: the fault's onset (fault_onset), the next stop
+# (next_stop), an advance to that stop or to the first guard crossing before it (RK4
+# with Illinois here, fly_period; DOP853 with scipy's events in
+# simulation.reference), and the resolution of what the advance ended on
+# (resolve_step). Only the advance differs between the integrators.
+
+
+@njit_noalloc(forceinline=True, python=True)
+def fault_onset(t, flags, rec, events, nev):
+    """The motor fault sets in at ``t`` (s): ``F_FAULT`` raised, the event recorded
+    (``rec`` is scratch); returns the new event count."""
+    flags[F_FAULT] = 1
+    for i in range(NE):
+        rec[i] = 0.0
+    rec[E_T] = t
+    rec[E_KIND] = EV_FAULT
+    return record_event(events, nev, rec)
+
+
+@njit_noalloc(forceinline=True, python=True)
+def next_stop(t_tick, flags, T_pull_end, t_end, S, fault_pending, t_fault):
+    """Where an advance must stop (s): the end of the control period ``t_tick``, the end
+    of the pull phase ``T_pull_end``, the end of the mission ``t_end``, the stop time
+    ``S_TMAX`` or a pending motor fault's time ``t_fault``, whichever comes first."""
+    t_stop = t_tick
+    if flags[F_PHASE] == 0 and T_pull_end < t_stop:
+        t_stop = T_pull_end
+    if t_end < t_stop:
+        t_stop = t_end
+    if S[S_TMAX] < t_stop:
+        t_stop = S[S_TMAX]
+    if fault_pending and t_fault < t_stop:
+        t_stop = t_fault
+    return t_stop
+
+
+@njit_noalloc(forceinline=True, python=True)
+def resolve_step(kind, t, x, flags, u, stat, log, events, wk, T_pull_end, project, row, nev):
+    """Resolve what an advance ended on at ``t`` (s), ``kind`` the guard event it
+    located (``EV_*``) or 0, in place on ``x``, ``flags``, ``log``, ``events`` and the run
+    state of ``wk`` (``RUN_TSWITCH``, ``RUN_TEND``).
+
+    In order: the deterministic switch at the pull's end (:func:`switch_closes_cable`);
+    an event logged before, its reset map applied (:func:`apply_event`), recorded and
+    logged after, ending the flight if the quadrotor crashed, the event buffer is full
+    or the events chatter (``S_CHAT_N`` within ``S_CHAT_W`` s); a taut event in the pull
+    starting the transport there; with no event and ``project``, the projection onto the
+    taut cable; the switch to the transport phase (its path, the integral carried over,
+    logged before and after); the end of the mission or the stop time; divergence.
+    Returns ``(row, nev, status, done)``."""
+    run = wk[W_RUN]
+    rec = wk[W_REC]
+    dxg = wk[W_VEC][V_DX]
+    P = stat[3]
+    S = stat[7]
+    chat_n = int(S[S_CHAT_N])
+    status = ST_OK
+    done = False
+    ctx = run_context(stat, wk)
+    if kind == 0:
+        kind = switch_closes_cable(t, x, flags, T_pull_end, P, S)
+    if kind != 0:
+        row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+        apply_event(kind, x, flags, P, S, rec)
+        rec[E_T] = t
+        rec[E_KIND] = kind
+        nev = record_event(events, nev, rec)
+        if crashes(kind, rec, S):
+            status = ST_CRASHED  # the quadrotor hit the surface
+            done = True
+        elif nev >= events.shape[0]:
+            status = ST_LOGFULL
+            done = True
+        elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < S[S_CHAT_W]:
+            status = ST_CHATTER
+            done = True
+        if kind == EV_TAUT and flags[F_PHASE] == 0:
+            run[RUN_TSWITCH] = t  # pull ends at the jerk: transport starts here
+            ctx = run_context(stat, wk)
+        row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+    elif flags[F_TAUT] and project:
+        project_taut(
+            x[RQ : RQ + 3],
+            x[VQ : VQ + 3],
+            x[RL : RL + 3],
+            x[VL : VL + 3],
+            P[P_MQ],
+            P[P_ML],
+            P[P_LEN],
+            flags[F_GROUND],
+        )
+    if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= T_pull_end - 1e-12):
+        run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
+        row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+        run[RUN_TEND] = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, stat[6], rec, wk)
+        carry_integral(x, stat[5], stat[4])
+        ctx = run_context(stat, wk)
+        nev = record_event(events, nev, rec)
+        row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+    if t >= run[RUN_TEND] - 1e-12 or t >= S[S_TMAX] - 1e-12:
+        done = True
+    if is_bad(x, S[S_DIVLIM]):
+        status = ST_DIVERGED
+        done = True
+    return row, nev, status, done
+
+
 @njit_noalloc(nogil=True, forceinline=True)
 def fly_period(x, flags, u, stat, log, events, wk):
     """Fly from the run's time to the end of its control period with the input ``u`` held.
 
     The step of the hybrid integrator (module doc): RK4 substeps, each ending at the
-    period's end, the end of the pull path, the end of the mission, the stop time or
-    the motor fault, whichever comes first; the guards at both ends; a crossing located
-    inside the step, the state advanced to it and the reset map applied (logged before
-    and after); the deterministic switch; the projection onto the taut cable; the phase
-    switch to the transport path; and the checks for divergence and a crash.
+    stop of :func:`next_stop` (the period's end, the end of the pull path, the end of the
+    mission, the stop time or the motor fault, whichever comes first); the guards at
+    both ends; a crossing located inside the step by the Illinois method and the state
+    advanced to it; then :func:`resolve_step` (the reset map, logged before and after;
+    the deterministic switch; the projection onto the taut cable; the phase switch to
+    the transport path; the checks for divergence and a crash), the part the reference
+    integrator shares.
 
     ``x``, ``flags``, ``log``, ``events`` and the run state in ``wk`` are updated in
     place. Returns True when the flight is over (status ``wk[W_RUN][RUN_STATUS]``: not
@@ -791,13 +901,10 @@ def fly_period(x, flags, u, stat, log, events, wk):
     dt = S[S_DT]
     h_sub = dt / int(S[S_SUB])
     project = S[S_PROJECT] != 0.0
-    chat_n = int(S[S_CHAT_N])
-    chat_w = S[S_CHAT_W]
     t_fault = P[P_FAULT_T]
     t = run[RUN_T]
     row = np.int64(run[RUN_ROW])
     nev = np.int64(run[RUN_NEV])
-    t_end = run[RUN_TEND]
     fault_pending = run[RUN_FAULT] != 0.0
     k1_ok = run[RUN_K1OK] != 0.0
     T0 = run[RUN_T0]
@@ -810,22 +917,9 @@ def fly_period(x, flags, u, stat, log, events, wk):
     while t < t_tick - 1e-13 and not done:
         if fault_pending and t >= t_fault - 1e-12:
             fault_pending = False
-            flags[F_FAULT] = 1
             k1_ok = False
-            for i in range(NE):
-                rec[i] = 0.0
-            rec[E_T] = t
-            rec[E_KIND] = EV_FAULT
-            nev = record_event(events, nev, rec)
-        t_stop = t_tick
-        if flags[F_PHASE] == 0 and T_pull_end < t_stop:
-            t_stop = T_pull_end
-        if t_end < t_stop:
-            t_stop = t_end
-        if S[S_TMAX] < t_stop:
-            t_stop = S[S_TMAX]
-        if fault_pending and t_fault < t_stop:
-            t_stop = t_fault
+            nev = fault_onset(t, flags, rec, events, nev)
+        t_stop = next_stop(t_tick, flags, T_pull_end, run[RUN_TEND], S, fault_pending, t_fault)
         h = min(h_sub, t_stop - t)
         if not k1_ok:
             T0, N0, NQ0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
@@ -851,55 +945,13 @@ def fly_period(x, flags, u, stat, log, events, wk):
             t = t + theta
             if kind == 0 and t_stop - t < 1e-12:
                 t = t_stop  # land exactly on ticks and phase ends
-        if kind == 0:
-            kind = switch_closes_cable(t, x, flags, T_pull_end, P, S)
-        if kind != 0:
-            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-            apply_event(kind, x, flags, P, S, rec)
-            rec[E_T] = t
-            rec[E_KIND] = kind
-            nev = record_event(events, nev, rec)
-            if crashes(kind, rec, S):
-                status = ST_CRASHED  # the quadrotor hit the surface
-                done = True
-            elif nev >= events.shape[0]:
-                status = ST_LOGFULL
-                done = True
-            elif nev > chat_n and t - events[nev - 1 - chat_n, E_T] < chat_w:
-                status = ST_CHATTER
-                done = True
-            if kind == EV_TAUT and flags[F_PHASE] == 0:
-                run[RUN_TSWITCH] = t  # pull ends at the jerk: transport starts here
-                ctx = run_context(stat, wk)
-            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-        elif flags[F_TAUT] and project:
-            project_taut(
-                x[RQ : RQ + 3],
-                x[VQ : VQ + 3],
-                x[RL : RL + 3],
-                x[VL : VL + 3],
-                P[P_MQ],
-                P[P_ML],
-                P[P_LEN],
-                flags[F_GROUND],
-            )
-        if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= T_pull_end - 1e-12):
-            run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
-            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-            t_end = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, M, rec, wk)
-            carry_integral(x, Gn, Pc)
-            ctx = run_context(stat, wk)
-            nev = record_event(events, nev, rec)
-            row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-        if t >= t_end - 1e-12 or t >= S[S_TMAX] - 1e-12:
-            done = True
-        if is_bad(x, S[S_DIVLIM]):
-            status = ST_DIVERGED
-            done = True
+        row, nev, status, done = resolve_step(
+            kind, t, x, flags, u, stat, log, events, wk, T_pull_end, project, row, nev
+        )
+        ctx = run_context(stat, wk)
     run[RUN_T] = t
     run[RUN_ROW] = row
     run[RUN_NEV] = nev
-    run[RUN_TEND] = t_end
     run[RUN_FAULT] = 1.0 if fault_pending else 0.0
     run[RUN_K1OK] = 0.0
     run[RUN_STATUS] = status

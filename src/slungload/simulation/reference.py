@@ -1,11 +1,16 @@
 """Reference integrator: scipy ``solve_ivp`` (DOP853) with terminal, directed events.
 
 It flies the same closed loop as :func:`slungload.simulation.kernel.simulate` through
-the same compiled functions (plant, controller, guards, reset maps, phase switch);
-only the integration and the event location differ: DOP853 at tight tolerances over
-each control period, with the active guards as terminal events of direction -1
-(positive while a mode holds). It is slow and exists to validate the fast path. No
-constraint projection is applied here, so any drift is the integrator's own.
+the same compiled functions: the plant, the controller, the guards, and the hybrid
+step's decisions (:func:`~slungload.simulation.kernel.fault_onset`,
+:func:`~slungload.simulation.kernel.next_stop`,
+:func:`~slungload.simulation.kernel.resolve_step`: reset maps, event records, chatter,
+a full event buffer, the phase switch, the end and divergence), on the kernel's run
+state, log and event buffers. Only the advance differs: DOP853 at tight tolerances to
+the next stop, with the active guards as terminal events of direction -1 (positive
+while a mode holds), where the kernel takes RK4 steps and locates crossings by the
+Illinois method. It is slow and exists to validate the fast path. No constraint
+projection is applied here, so any drift is the integrator's own.
 """
 
 from __future__ import annotations
@@ -17,11 +22,16 @@ from scipy.integrate import solve_ivp
 
 from slungload._checks import is_real
 from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError, load_start_error
-from slungload.controllers.motor_aware import carry_integral
 from slungload.models import layout as ly
 from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
-from slungload.simulation.mission import FlightResult, build_result, pack, require_mission
+from slungload.simulation.mission import (
+    FlightResult,
+    build_result,
+    new_log,
+    pack,
+    require_mission,
+)
 
 
 class ReferenceSolverError(RuntimeError):
@@ -59,28 +69,23 @@ def fly_reference(
     flags = a["flags0"].copy()
     cpull, Tpull = a["cpull"], float(a["Tpull"])
     P, Pc, Gn, M, S, W = a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"]
+    stat = kn.mission_arrays(cpull, Tpull, P, Pc, Gn, M, S, W)
     T_pull_end = kn.pull_phase_end(Tpull, M)
-    fault_pending = P[ly.P_FAULT_ROTOR] > 0 and flags[ly.F_FAULT] == 0
     t_fault = float(P[ly.P_FAULT_T])
-    Ttrans = float(M[ly.M_TTRANS])
     dt = S[ly.S_DT]
-    ctrans = np.zeros((3, 12))
-    t_switch = np.inf
-    t_end = np.inf
     u = np.zeros(ly.NU)
     diag = np.empty(ly.ND)
-    rec = np.zeros(kn.NE)
-    rows: list[np.ndarray] = []
-    events: list[np.ndarray] = []
-    status = ly.ST_OK
+    log = new_log(m)
+    events = np.zeros((kn.MAX_EVENTS, kn.NE))
+    # the kernel's run state (transport start and end, the fault to come) and scratch
+    wk = kn.workspace()
+    kn.start_run(x, flags, P, M, wk)
+    run = wk[kn.W_RUN]
+    rec = wk[kn.W_REC]
+    fault_pending = run[kn.RUN_FAULT] != 0.0
 
-    def context() -> tuple:
-        return (t_switch, cpull, Tpull, ctrans, Ttrans, P, Pc, Gn, M, S, W)
-
-    def log(t: float) -> None:
-        row = np.full((1, kn.NLOG), np.nan)
-        kn.log_state(row, 0, t, x, flags, u, ctx)
-        rows.append(row[0])
+    def context() -> tuple:  # (kernel.run_context, built here: see Flight.ctx)
+        return (run[kn.RUN_TSWITCH], cpull, Tpull, wk[kn.W_CTRANS], stat[2], P, Pc, Gn, M, S, W)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         dx = np.empty_like(y)
@@ -97,33 +102,27 @@ def fly_reference(
 
     t = 0.0
     tick = 0
-    if flags[ly.F_PHASE] == 1:
-        t_switch = 0.0
-        ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
+    row = 0
+    nev = 0
+    status = ly.ST_OK
     ctx = context()
     sensor_buf = start_sensors(x, S)
     kn.controller(t, measure(x, sensor_buf, 0, S), flags, ctx, u, diag)
-    log(t)
+    row = kn.log_state(log, row, t, x, flags, u, ctx)
     done = False
     while not done:
         t_tick = (tick + 1) * dt
         while t < t_tick - 1e-13 and not done:
             if fault_pending and t >= t_fault - 1e-12:
                 fault_pending = False
-                flags[ly.F_FAULT] = 1
-                rec[:] = 0.0
-                rec[kn.E_T] = t
-                rec[kn.E_KIND] = ly.EV_FAULT
-                events.append(rec.copy())
-            t_stop = t_tick
-            if flags[ly.F_PHASE] == 0 and T_pull_end < t_stop:
-                t_stop = T_pull_end
-            t_stop = min(t_stop, t_end, S[ly.S_TMAX])
-            if fault_pending:
-                t_stop = min(t_stop, t_fault)
+                nev = kn.fault_onset(t, flags, rec, events, nev)
+            t_stop = kn.next_stop(
+                t_tick, flags, T_pull_end, run[kn.RUN_TEND], S, fault_pending, t_fault
+            )
+            ctx = context()
             g0 = kn.guards(t, x, flags, u, ctx)
             kind = kn.immediate_event(x, flags, g0)
-            if kind == 0:
+            if kind == 0:  # the advance: DOP853 to the stop or the first crossing
                 active = [i for i in range(kn.N_GUARDS) if np.isfinite(g0[i])]
                 sol = solve_ivp(
                     f,
@@ -148,44 +147,23 @@ def fly_reference(
                 else:
                     x = np.array(sol.y[:, -1])
                     t = t_stop
-            if kind == 0:
-                kind = kn.switch_closes_cable(t, x, flags, T_pull_end, P, S)
-            if kind != 0:
-                log(t)
-                kn.apply_event(kind, x, flags, P, S, rec)
-                rec[kn.E_T] = t
-                rec[kn.E_KIND] = kind
-                events.append(rec.copy())
-                n_chat = int(S[ly.S_CHAT_N])
-                if kn.crashes(kind, rec, S):
-                    status = ly.ST_CRASHED
-                    done = True
-                elif len(events) > n_chat and t - events[-1 - n_chat][kn.E_T] < S[ly.S_CHAT_W]:
-                    status = ly.ST_CHATTER
-                    done = True
-                if kind == ly.EV_TAUT and flags[ly.F_PHASE] == 0:
-                    t_switch = t
-                    ctx = context()
-                log(t)
-            if flags[ly.F_PHASE] == 0 and (t_switch <= t or t >= T_pull_end - 1e-12):
-                t_switch = min(t_switch, t)
-                log(t)
-                ctrans, t_end = kn.begin_transport(t, t_switch, x, flags, M, rec)
-                carry_integral(x, Gn, Pc)
-                ctx = context()
-                events.append(rec.copy())
-                log(t)
-            if t >= t_end - 1e-12 or t >= S[ly.S_TMAX] - 1e-12:
-                done = True
-            if kn.is_bad(x, S[ly.S_DIVLIM]):
-                status = ly.ST_DIVERGED
-                done = True
+            # (no projection: any drift is the integrator's own)
+            row, nev, status, done = kn.resolve_step(
+                kind, t, x, flags, u, stat, log, events, wk, T_pull_end, False, row, nev
+            )
+            ctx = context()
         if done:
             break
         tick += 1
         kn.controller(t, measure(x, sensor_buf, tick, S), flags, ctx, u, diag)
-        log(t)
-    if rows[-1][kn.L_T] != t or status != ly.ST_OK:
-        log(t)
-    ev = np.array(events) if events else np.zeros((0, kn.NE))
-    return build_result(m, model, a, status, np.array(rows), ev, t, ctrans, t_switch)
+        if row >= log.shape[0]:  # as the kernel's loop: no room left for this period
+            status = ly.ST_LOGFULL
+            break
+        row = kn.log_state(log, row, t, x, flags, u, ctx)
+    if log[row - 1, kn.L_T] != t or status != ly.ST_OK:
+        row = kn.log_state(log, row, t, x, flags, u, context())
+    n = min(row, log.shape[0])
+    ev = events[: min(nev, kn.MAX_EVENTS)]
+    return build_result(
+        m, model, a, status, log[:n], ev, t, wk[kn.W_CTRANS].copy(), run[kn.RUN_TSWITCH]
+    )
