@@ -45,6 +45,15 @@ from slungload.models.layout import (
 )
 from slungload.models.sensors import MEASURE_ROWS, measure_into
 from slungload.simulation.kernel import (
+    A_CPULL,
+    A_GN,
+    A_M,
+    A_P,
+    A_PC,
+    A_S,
+    A_TPULL,
+    A_TTRANS,
+    A_W,
     R_MEAS,
     RUN_STATUS,
     RUN_T,
@@ -259,7 +268,7 @@ def step_env(a, x, flags, u, stat, log, events, wk, buf, stream, E, low, high, o
     (m). Terminated: a failure (``info[I_FAIL]``); truncated: not terminated and the
     flight is over (its end or stop time) or the episode's length is reached."""
     run = wk[W_RUN]
-    action_input_into(a, E, stat[4], u)
+    action_input_into(a, E, stat[A_PC], u)
     failure = np.int64(info[I_FAIL])
     t_episode = E[E_EPISODE] - 1e-9  # (a period starting there is not flown)
     if failure == FAIL_NONE:
@@ -288,15 +297,15 @@ def step_env(a, x, flags, u, stat, log, events, wk, buf, stream, E, low, high, o
 @njit_noalloc(nogil=True, python=True)
 def step_envs(i0, i1, A, X, FLAGS, U, stat, log, EVENTS, wk, BUF, E, low, high, skip, OBS, INFO):
     """:func:`step_env` for environments ``i0 .. i1 - 1`` of a stack (every array with a
-    first axis of ``num_envs``; the wind series ``stat[8]`` and the log, which the
+    first axis of ``num_envs``; the wind series ``stat[A_W]`` and the log, which the
     environments do not keep, are shared), skipping those with ``skip[i]`` (the ones
     the vector environment resets this step). ``stream`` is 0, as for one environment."""
     for i in range(i0, i1):
         if skip[i]:
             continue
         st = (
-            stat[0][i], stat[1][i], stat[2][i], stat[3][i], stat[4][i], stat[5][i],
-            stat[6][i], stat[7][i], stat[8],
+            stat[A_CPULL][i], stat[A_TPULL][i], stat[A_TTRANS][i], stat[A_P][i],
+            stat[A_PC][i], stat[A_GN][i], stat[A_M][i], stat[A_S][i], stat[A_W],
         )  # fmt: skip
         w = (
             wk[0][i], wk[1][i], wk[2][i], wk[3][i], wk[4][i], wk[5][i], wk[6][i], wk[7][i],

@@ -34,9 +34,10 @@ from slungload.models import layout as ly
 from slungload.simulation import kernel as kn
 from slungload.simulation.stepper import Flight
 
-#: the entries of Flight.stat stacked per environment (the wind series, index 8, is the
-#: mission's and shared: only the sensor seed and the start differ between episodes)
-_STAT_STACKED = 8
+#: the entries of Flight.stat stacked per environment (those before the wind series,
+#: which is the mission's and shared: only the sensor seed and the start differ between
+#: episodes)
+_STAT_STACKED = kn.A_W
 
 #: with ``num_threads=None``, threads from this many sub-environments on (fewer: one)
 THREADS_FROM_ENVS = 32

@@ -148,6 +148,35 @@ MAX_EVENTS = 1000
 #: a body rate above this (rad/s) counts as divergence (:func:`is_bad`)
 OMEGA_LIMIT = 1e4
 
+# --- the mission's arrays and the context: tuples with named slots ---------------
+# ``stat`` (:func:`mission_arrays`) holds what stays the same over a flight; the
+# context ``ctx`` (:func:`run_context`), read by the plant, controller and guards, adds
+# the run's transport start and path. Numba indexes a tuple of mixed types by constant
+# only: these names are those constants.
+A_CPULL = 0  # the pull path's coefficients (3, 8), eqs. 11-13
+A_TPULL = 1  # its duration (s)
+A_TTRANS = 2  # the transport path's duration (s)
+A_P = 3  # the plant's parameters (layout P_*)
+A_PC = 4  # the controller's model (layout P_*)
+A_GN = 5  # the gains (layout G_*)
+A_M = 6  # the mission (layout M_*)
+A_S = 7  # the run's settings (layout S_*)
+A_W = 8  # the wind series (n, 3), m/s
+NA = 9
+C_TSWITCH = 0  # start of the transport phase (s; inf before)
+C_CPULL = 1
+C_TPULL = 2
+C_CTRANS = 3  # the transport path's coefficients (3, 12), eqs. 15-16
+C_TTRANS = 4
+C_P = 5
+C_PC = 6
+C_GN = 7
+C_M = 8
+C_S = 9
+C_W = 10
+NC = 11
+
+
 # --- workspace -------------------------------------------------------------------
 # Nothing on the fast path allocates: one workspace per run holds every scratch array,
 # sliced (never reshaped: a reshape in compiled code costs more than the arithmetic),
@@ -256,14 +285,14 @@ def wind_ws(t, ctx, wk):
     rows = wk[0]
     t_c = rows[R_WIND, 0]
     if t_c != t:
-        if t_c != t_c or ctx[10].shape[0] > 1:
+        if t_c != t_c or ctx[C_W].shape[0] > 1:
             _refresh_wind(t, ctx, rows)
     return rows[R_WIND + 1, 0], rows[R_WIND + 1, 1], rows[R_WIND + 1, 2]
 
 
 @njit_noalloc
 def _refresh_wind(t, ctx, rows):
-    w0, w1, w2 = wind_at_t(t, ctx[10], ctx[9][S_WDT])
+    w0, w1, w2 = wind_at_t(t, ctx[C_W], ctx[C_S][S_WDT])
     rows[R_WIND, 0] = t
     rows[R_WIND + 1, 0] = w0
     rows[R_WIND + 1, 1] = w1
@@ -273,8 +302,8 @@ def _refresh_wind(t, ctx, rows):
 @njit_noalloc(forceinline=True)
 def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     """:func:`deriv` with the scratch of workspace ``wk``."""
-    P = ctx[5]
-    S = ctx[9]
+    P = ctx[C_P]
+    S = ctx[C_S]
     if S[S_CONT] != 0.0:
         controller_ws(t, x, flags, ctx, u, diag, wk)
     vw = wind_ws(t, ctx, wk)
@@ -300,14 +329,14 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     # error in the pull (motor-aware; held while the quadrotor rests on the surface,
     # whose error there is the surface's doing); and the motor-aware controller's
     # motor model
-    Gn = ctx[7]
+    Gn = ctx[C_GN]
     for i in range(3):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
-    state_rates_into(x, u, Gn, ctx[6], dx)
-    dx[XF] = force_observer_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6 (off: 0)
+    state_rates_into(x, u, Gn, ctx[C_PC], dx)
+    dx[XF] = force_observer_rate(x, flags, Gn, ctx[C_PC], t - ctx[C_TSWITCH])  # MA6 (off: 0)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
-        ref = pull_position_t(ctx[1], ctx[2], ctx[8], t)
+        ref = pull_position_t(ctx[C_CPULL], ctx[C_TPULL], ctx[C_M], t)
         r0, r1, r2 = integral_rate_t(
             x[RQ], x[RQ + 1], x[RQ + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XIQ_MAX]
         )
@@ -321,13 +350,13 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         and not (aware and flags[F_GROUND] != 0)
     ):
         # scalars and tuples (from before the reference counts were switched off)
-        ref = evaluate_position_t(ctx[3], ctx[4], t - ctx[0])
+        ref = evaluate_position_t(ctx[C_CTRANS], ctx[C_TTRANS], t - ctx[C_TSWITCH])
         r0, r1, r2 = integral_rate_t(
             x[RL], x[RL + 1], x[RL + 2], ref, x[XI], x[XI + 1], x[XI + 2], Gn[G_XI_MAX]
         )
         dx[XI] = r0
         dx[XI + 1] = r1
-        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[6], t - ctx[0])  # MA6
+        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[C_PC], t - ctx[C_TSWITCH])  # MA6
     return T, N, NQ
 
 
@@ -408,9 +437,9 @@ def guards_ws(t, x, flags, u, ctx, g, dx, wk):
     T = 0.0
     N = 0.0
     NQ = 0.0
-    if flags[F_TAUT] or flags[F_GROUND] or flags[F_QGROUND] or ctx[9][S_CONT] != 0.0:
+    if flags[F_TAUT] or flags[F_GROUND] or flags[F_QGROUND] or ctx[C_S][S_CONT] != 0.0:
         T, N, NQ = deriv_ws(t, x, flags, u, ctx, dx, wk[1][F_DIAG : F_DIAG + ND], wk)
-    guard_values(x, flags, ctx[5], T, N, NQ, g)
+    guard_values(x, flags, ctx[C_P], T, N, NQ, g)
 
 
 @njit(cache=True)
@@ -553,7 +582,7 @@ def locate_ws(t, x, h, i, g0, g1, flags, u, ctx, k1, xc, gc, stages, dx, wk):
     derivative at the start (shared by every trial step from ``x``); ``xc``, ``gc``,
     ``stages``, ``dx`` are scratch. The crossing is bracketed to ``S_EVTOL`` seconds;
     the left end is returned."""
-    tol = ctx[9][S_EVTOL]
+    tol = ctx[C_S][S_EVTOL]
     a = 0.0
     fa = g0
     b = h
@@ -673,13 +702,13 @@ def write_row_ws(log, row, t, x, flags, u, diag, T, N, NQ, ctx, wk):
     log[row, L_NRM] = N
     log[row, L_QGROUND] = flags[F_QGROUND]
     log[row, L_QNRM] = NQ
-    S = ctx[9]
+    S = ctx[C_S]
     vw = wind_ws(t, ctx, wk)
-    health = rotor_health_t(ctx[5], flags[F_FAULT])
+    health = rotor_health_t(ctx[C_P], flags[F_FAULT])
     w = wk[1][F_WACT : F_WACT + 4]
     # the commands as a tuple, as deriv_ws passes them: one compiled signature
     w_cmd = (u[U_W], u[U_W + 1], u[U_W + 2], u[U_W + 3])
-    U = actual_rotors_into(x, w_cmd, u, ctx[5], int(S[S_MODEL]), vw, health, w)
+    U = actual_rotors_into(x, w_cmd, u, ctx[C_P], int(S[S_MODEL]), vw, health, w)
     for i in range(4):
         log[row, L_WACT + i] = w[i]
     log[row, L_THRUST] = U
@@ -749,6 +778,13 @@ def start_run(x, flags, P, M, wk):
         run[RUN_TEND] = begin_transport_ws(0.0, 0.0, x, flags, M, wk[W_REC], wk)
 
 
+def python_context(stat: tuple, wk: tuple) -> tuple:
+    """:func:`run_context` for Python callers (a compiled function without reference
+    counting must not hand arrays back to Python): the same tuple, slots ``C_*``."""
+    cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = stat
+    return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
+
+
 @njit_noalloc
 def run_context(stat, wk):
     """The context tuple of the ``*_ws`` functions from the mission's arrays
@@ -811,8 +847,8 @@ def resolve_step(kind, t, x, flags, u, stat, log, events, wk, T_pull_end, projec
     run = wk[W_RUN]
     rec = wk[W_REC]
     dxg = wk[W_VEC][V_DX]
-    P = stat[3]
-    S = stat[7]
+    P = stat[A_P]
+    S = stat[A_S]
     chat_n = int(S[S_CHAT_N])
     status = ST_OK
     done = False
@@ -852,8 +888,8 @@ def resolve_step(kind, t, x, flags, u, stat, log, events, wk, T_pull_end, projec
     if flags[F_PHASE] == 0 and (run[RUN_TSWITCH] <= t or t >= T_pull_end - 1e-12):
         run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
         row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
-        run[RUN_TEND] = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, stat[6], rec, wk)
-        carry_integral(x, stat[5], stat[4])
+        run[RUN_TEND] = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, stat[A_M], rec, wk)
+        carry_integral(x, stat[A_GN], stat[A_PC])
         ctx = run_context(stat, wk)
         nev = record_event(events, nev, rec)
         row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
@@ -978,7 +1014,7 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     The derivative the log row evaluates is the first RK stage of the next step when
     nothing has changed since (not with the controller at every stage, ``S_CONT``:
     there the derivative sets the input)."""
-    S = stat[7]
+    S = stat[A_S]
     run = wk[W_RUN]
     V = wk[W_VEC]
     k1 = V[V_K1]

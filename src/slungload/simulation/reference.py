@@ -84,8 +84,8 @@ def fly_reference(
     rec = wk[kn.W_REC]
     fault_pending = run[kn.RUN_FAULT] != 0.0
 
-    def context() -> tuple:  # (kernel.run_context, built here: see Flight.ctx)
-        return (run[kn.RUN_TSWITCH], cpull, Tpull, wk[kn.W_CTRANS], stat[2], P, Pc, Gn, M, S, W)
+    def context() -> tuple:
+        return kn.python_context(stat, wk)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         dx = np.empty_like(y)

@@ -189,11 +189,8 @@ class Flight:
         return self.wk[kn.W_CTRANS]
 
     def ctx(self) -> tuple:
-        """The context tuple of the kernel's functions (as :func:`kernel.run_context`
-        builds it; built here because a compiled function without reference counting
-        must not hand arrays back to Python)."""
-        cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = self.stat
-        return (self.t_switch, cpull, Tpull, self.ctrans, Ttrans, P, Pc, Gn, M, S, W)
+        """The context tuple of the kernel's functions (:func:`kernel.python_context`)."""
+        return kn.python_context(self.stat, self.wk)
 
     @property
     def done(self) -> bool:
