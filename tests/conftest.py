@@ -4,6 +4,7 @@ the property tests' Hypothesis profile."""
 from __future__ import annotations
 
 import os
+import resource
 
 import numpy as np
 import pytest
@@ -17,6 +18,36 @@ from slungload.models import layout as ly
 settings.register_profile("repeatable", derandomize=True)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
+
+
+# --- CPU time of the quick part and of the slow part (printed at the end) ------------
+_CPU = {"quick": 0.0, "slow": 0.0}
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of the subprocesses it has waited for."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    t0 = _cpu_s()
+    try:
+        return (yield)
+    finally:
+        _CPU["slow" if item.get_closest_marker("slow") else "quick"] += _cpu_s() - t0
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    q, s = _CPU["quick"], _CPU["slow"]
+    if q or s:
+        terminalreporter.write_line(
+            f"CPU time: {q:.0f} s in the tests a default quick run takes "
+            f"(pytest -m 'not slow'), {s:.0f} s in the slow ones, {_cpu_s():.0f} s in all "
+            "(this process and its subprocesses, compilation included)"
+        )
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,6 @@ import json
 import platform
 
 import pytest
-
 from reference_flights import DATA, fly_all
 
 
