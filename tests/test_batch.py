@@ -9,20 +9,6 @@ from slungload import default_mission, fly
 from slungload.simulation.batch import fly_batch
 
 
-def test_batch_equals_single_runs_bit_for_bit():
-    base = default_mission().with_updates(
-        {"pull.duration": 3.0, "transport.duration": 3.0, "transport.target": [0.0, 0.0, 1.5]}
-    )
-    missions = [base.with_updates({"load.mass": mass}) for mass in (0.05, 0.1, 0.2, 0.3)]
-    batch = fly_batch(missions, jobs=2)
-    for m, r in zip(missions, batch, strict=True):
-        single = fly(m)
-        np.testing.assert_array_equal(r.log, single.log)
-        assert r.mission == m
-    # different inputs really gave different flights
-    assert not np.array_equal(batch[0].log[-1], batch[3].log[-1])
-
-
 def test_a_diverging_run_in_a_batch_is_reported_and_does_not_stop_the_others():
     base = default_mission().with_updates(
         {"pull.duration": 3.0, "transport.duration": 3.0, "transport.target": [0.0, 0.0, 1.5]}

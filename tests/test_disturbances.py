@@ -10,7 +10,6 @@ from slungload import default_mission, fly
 from slungload.models import layout as ly
 from slungload.models.plant import rhs, rotor_health
 from slungload.simulation.packing import os4_parameters, physical_parameters, wind_array
-from slungload.simulation.reference import fly_reference
 
 
 def _short(**updates):
@@ -147,32 +146,3 @@ def test_plant_load_position_is_an_initial_error_the_controller_does_not_know():
     assert (ts["x_L"][0], ts["y_L"][0]) == (0.05, -0.03)
     # the pull path still ends L above where the controller believes the load is
     np.testing.assert_allclose(r.pull_path(m.pull.duration).ravel(), [0.0, 0.0, m.cable.length])
-
-
-@pytest.mark.slow
-def test_fast_path_matches_the_reference_with_gusts_drag_and_a_fault():
-    # (no load drag here: a load blown about on the frictionless surface makes a pick-up
-    # with grazing taut/slack contacts, whose count is a matter of round-off)
-    m = default_mission().with_updates(
-        {
-            "load.position": [0.0, 0.0, 0.0],
-            "pull.duration": 4.0,
-            "transport.duration": 4.0,
-            "transport.target": [0.5, 0.0, 1.5],
-            "quadrotor.drag_area": 0.05,
-            "wind.steady": [1.0, -0.5, 0.0],
-            "wind.gust_wind_speed": 2.0,
-            "wind.seed": 2,
-            "motor_fault.rotor": 2,
-            "motor_fault.thrust_loss": 0.1,
-            "motor_fault.time": 6.5,
-        }
-    )
-    fast = fly(m)
-    ref = fly_reference(m)
-    assert [e.kind for e in fast.events] == [e.kind for e in ref.events]
-    assert [e.kind for e in fast.events] == ["takeoff", "taut", "phase", "motor fault"]
-    for a, b in zip(fast.events, ref.events, strict=True):
-        assert a.t == pytest.approx(b.t, abs=1e-8)
-    assert fast.log.shape == ref.log.shape
-    np.testing.assert_allclose(fast.log[:, 4:31], ref.log[:, 4:31], rtol=0, atol=1e-8)

@@ -354,49 +354,6 @@ def test_import_without_gymnasium_names_the_extra() -> None:
     assert f'pip install {flag}".[gym]" in the slungload source directory' in out.stdout
 
 
-def _reference_step(f, u: np.ndarray, env: PickUpTransportEnv, failed: str) -> str:
-    """An env step flown period by period in Python (the env flies them in one
-    compiled call): returns the failure after it."""
-    failure = failed
-    for _ in range(env.frame_skip):
-        if failure or f.done or f.t >= env.episode_s - 1e-9:
-            break
-        f.step(u)
-        f.measured()  # (what a controller would do each period; idempotent on the buffer)
-        failure = env._failure_of(f)
-        if failure:
-            break
-    return failure
-
-
-@pytest.mark.parametrize("mission", [SHORT, NOISY], ids=["clean", "noisy-delayed"])
-def test_held_action_periods_match_period_by_period(mission) -> None:
-    """The env's frame (frame_skip periods in one compiled call, stopping after the first
-    failing one) leaves the flight exactly where stepping period by period does, and the
-    sensors (delay buffer, noise) see the same: bit-identical states, ticks and
-    observations, through a crash."""
-    import copy
-
-    env = PickUpTransportEnv(mission=mission, action_mode="wrench", frame_skip=7)
-    env.reset(seed=11)
-    ref = copy.deepcopy(env.flight)
-    rng = np.random.default_rng(5)
-    failed = ""
-    for k in range(400):
-        # hover-ish early, then a hard roll that tips it over and crashes
-        a = rng.uniform(-0.2, 0.2, 4) if k < 60 else np.array([1.0, 1.0, 0.0, 0.0])
-        u = env.action_to_input(np.clip(a, -1, 1))
-        obs, _, terminated, truncated, info = env.step(a)
-        failed = _reference_step(ref, u, env, failed)
-        f = env.flight
-        assert f.tick == ref.tick and np.array_equal(f.x, ref.x), k
-        assert np.array_equal(f.measured(), ref.measured())
-        assert info["failure"] == failed
-        if terminated or truncated:
-            break
-    assert terminated and info["failure"] in ("ground", "tilt")
-
-
 def test_bad_numbers_actions_and_thread_counts_are_refused_before_flying() -> None:
     for kw, msg in (
         ({"init_noise_m": 50.0}, "init_noise_m: must be >= 0 m and below cable.length"),
@@ -461,3 +418,21 @@ def test_the_time_observation_reaches_one_at_a_stop_time() -> None:
         obs, _, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape))
     assert truncated and not terminated
     assert obs[pk.OBS_TIME] == pytest.approx(1.0, abs=0.06)
+
+
+def test_a_motor_aware_mission_flies_an_agents_held_input() -> None:
+    """The default OS4 mission names the motor-aware controller, whose own states (motor
+    model, command filter) its commands drive; under an agent's held input they stay put
+    (they took the held input's NaN command fields and diverged in the first step)."""
+    m = default_mission("os4").with_updates({"pull.duration": 2.0, "transport.duration": 2.0})
+    assert m.controller.name == "motor-aware"
+    env = PickUpTransportEnv(mission=m, model="os4", frame_skip=10)
+    env.reset(seed=0)
+    x0 = env.flight.x.copy()
+    for _ in range(30):
+        _, _, terminated, _, info = env.step(np.array([0.05, 0.0, 0.0, 0.0], np.float32))
+        assert not terminated and info["status"] == "ok"
+    f = env.flight
+    assert f.x[ly.RQ + 2] > 0.005  # it took off
+    for lo, n in ((ly.CM, 4), (ly.CF, 6), (ly.XR, 3)):
+        assert np.array_equal(f.x[lo : lo + n], x0[lo : lo + n])

@@ -115,7 +115,10 @@ class Flight:
     kernel's own period (:func:`slungload.simulation.kernel.fly_period`), :meth:`fly`
     several; the sensors' delay buffer sees every period flown; :meth:`result`
     builds the :class:`FlightResult`. The run's state (time, log rows, events, phase
-    switch) lives in the kernel's workspace ``wk``.
+    switch) lives in the kernel's workspace ``wk``. The mission's path, take-up and lift
+    offset are flown as its controller settings say, but the compiled controller's own
+    states do not move (it does not fly here): a mission of the motor-aware controller
+    flies the plant under the held input exactly as the paper's does.
     """
 
     def __init__(
@@ -132,6 +135,12 @@ class Flight:
         self.model = model
         a = pack(mission, model, plant)
         set_initial_state(a, initial_state, model, plant or mission)
+        # the compiled controller does not fly a held input: the motor-aware controller's
+        # own states (motor model, command filter, torque observer), driven by its
+        # commands, stay where they start (driven by the held input's NaN command
+        # fields they made the flight diverge at once)
+        a["Gn"] = a["Gn"].copy()
+        a["Gn"][ly.G_MOTOR_AWARE] = 0.0
         self.arrays = a
         self.x = a["x0"].copy()
         self.flags = a["flags0"].copy()
