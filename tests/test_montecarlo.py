@@ -420,3 +420,23 @@ def test_a_study_whose_threads_would_exceed_the_memory_budget_is_refused(tmp_pat
     assert r.exit_code == 2 and "--jobs: 4 flights at a time need about" in r.stderr, r.output
     assert "over integration.memory_budget = 4096 MB" in r.stderr
     assert not out.exists()
+
+
+def test_every_distribution_of_montecarlo_feeds_one_entry_of_the_table():
+    """Each sampled distribution of ``[montecarlo]`` feeds columns of exactly one
+    uncertainty of the table, and every column the table fills is a row column: a
+    distribution added to the schema without its entry (or the reverse) fails here."""
+    from slungload.config import Distribution, MonteCarlo
+    from slungload.study.montecarlo import COLUMNS
+    from slungload.study.uncertainties import INPUT_KEYS, UNCERTAINTIES
+
+    fed = [f.name for u in UNCERTAINTIES for f in u.feeds]
+    assert len(fed) == len(set(fed))
+    dists = {k for k, f in MonteCarlo.model_fields.items() if f.annotation is Distribution}
+    assert set(fed) == dists
+    cols = [c for u in UNCERTAINTIES for c, _ in u.columns]
+    assert len(cols) == len(set(cols)) and tuple(cols) == INPUT_KEYS
+    assert set(INPUT_KEYS) <= set(COLUMNS)
+    for u in UNCERTAINTIES:
+        for f in u.feeds:
+            assert set(f.columns) <= {c for c, _ in u.columns}

@@ -5,7 +5,8 @@ a seed and a number of runs. Run ``i`` draws its uncertainties from
 ``numpy.random.default_rng([seed, i])``, so every run can be repeated on its own, in
 any order, on any machine, and a study can be resumed or extended without redoing the
 runs it has (:func:`run_study`). The distributions are the mission's ``[montecarlo]``
-table (:class:`slungload.config.MonteCarlo`).
+table (:class:`slungload.config.MonteCarlo`); what each uncertainty draws and changes
+is one entry of :data:`slungload.study.uncertainties.UNCERTAINTIES`.
 
 What the plant gets and the controller does not know: load mass, cable length, initial
 load position, wind (steady, with a random horizontal direction, plus Dryden gusts)
@@ -30,6 +31,14 @@ import numpy as np
 
 from slungload._checks import install_hint, is_int
 from slungload.config import Mission, MissionError, mission_to_toml
+from slungload.study.uncertainties import (  # noqa: F401  (the study's names for them)
+    FEEDS,
+    INPUT_KEYS,
+    INPUT_UNITS,
+    UNCERTAINTIES,
+    run_missions,
+    sample_inputs,
+)
 
 if TYPE_CHECKING:
     from slungload.simulation.mission import FlightResult
@@ -61,56 +70,6 @@ METRIC_KEYS: tuple[str, ...] = (
     "transport.longest_time_at_rotor_limit_s",
     "transport.arrived_on_time",
 )
-
-#: Sampled inputs per row, in table order (units in :data:`INPUT_UNITS`).
-INPUT_KEYS: tuple[str, ...] = (
-    "load_mass",
-    "cable_length",
-    "load_dx",
-    "load_dy",
-    "wind_speed",
-    "wind_direction",
-    "gust_wind_speed",
-    "wind_seed",
-    "load_drag_area",
-    "airframe_drag_area",
-    "sensor_delay",
-    "noise_position",
-    "noise_velocity",
-    "noise_attitude",
-    "noise_rate",
-    "sensor_seed",
-    "motor_time_factor",
-    "fault_rotor",
-    "fault_thrust_loss",
-    "fault_time",
-    "inflow_s1",
-)
-
-INPUT_UNITS: dict[str, str] = {
-    "load_mass": "kg",
-    "cable_length": "m",
-    "load_dx": "m",
-    "load_dy": "m",
-    "wind_speed": "m/s",
-    "wind_direction": "rad",
-    "gust_wind_speed": "m/s",
-    "wind_seed": "",
-    "load_drag_area": "m^2",
-    "airframe_drag_area": "m^2",
-    "sensor_delay": "s",
-    "noise_position": "m",
-    "noise_velocity": "m/s",
-    "noise_attitude": "rad",
-    "noise_rate": "rad/s",
-    "sensor_seed": "",
-    "motor_time_factor": "",
-    "fault_rotor": "",
-    "fault_thrust_loss": "",
-    "fault_time": "s",
-    "inflow_s1": "",
-}
-
 
 #: the error columns of the rows that the summary gives percentiles of (values in m),
 #: with the names the summary and the figures show them under
@@ -174,113 +133,6 @@ class Study:
 
 
 # ------------------------------------------------------------------ sampling
-
-
-def sample_inputs(m: Mission, seed: int, index: int) -> dict[str, float | int]:
-    """The uncertainties of run ``index`` of a study seeded ``seed``.
-
-    Every quantity takes a fixed number of draws from ``default_rng([seed, index])``
-    (whether it is fixed, random or unused), so changing one distribution leaves the
-    others' draws unchanged.
-    """
-    if seed < 0 or index < 0:
-        raise ValueError(f"seed and index must be >= 0 (got {seed}, {index})")
-    mc = m.montecarlo
-    rng = np.random.default_rng([seed, index])
-    out: dict[str, float | int] = {}
-    out["load_mass"] = m.load.mass * mc.load_mass_factor.sample(rng)
-    out["cable_length"] = m.cable.length * mc.cable_length_factor.sample(rng)
-    out["load_dx"] = mc.load_position_error.sample(rng)
-    out["load_dy"] = mc.load_position_error.sample(rng)
-    out["wind_speed"] = mc.wind_speed.sample(rng)
-    out["wind_direction"] = 2.0 * math.pi * float(rng.random())
-    out["gust_wind_speed"] = mc.gust_wind_speed.sample(rng)
-    out["wind_seed"] = int(rng.integers(0, 2**31 - 1))
-    out["load_drag_area"] = mc.load_drag_area.sample(rng)
-    out["airframe_drag_area"] = mc.airframe_drag_area.sample(rng)
-    out["sensor_delay"] = mc.sensor_delay.sample(rng)
-    out["noise_position"] = mc.noise_position.sample(rng)
-    out["noise_velocity"] = mc.noise_velocity.sample(rng)
-    out["noise_attitude"] = mc.noise_attitude.sample(rng)
-    out["noise_rate"] = mc.noise_rate.sample(rng)
-    out["sensor_seed"] = int(rng.integers(0, 2**31 - 1))
-    out["motor_time_factor"] = mc.motor_time_factor.sample(rng)
-    has_fault = float(rng.random()) < mc.fault_probability
-    rotor = int(rng.integers(1, 5))
-    loss = mc.fault_thrust_loss.sample(rng)
-    t_fault = mc.fault_time.sample(rng)
-    out["fault_rotor"] = rotor if has_fault else 0
-    out["fault_thrust_loss"] = loss if has_fault else 0.0
-    out["fault_time"] = t_fault if has_fault else 0.0
-    # drawn last, so that the other quantities' draws are those of before
-    out["inflow_s1"] = 1 if float(rng.random()) < mc.inflow_s1_probability else 0
-    return out
-
-
-def run_missions(m: Mission, inputs: dict[str, float | int]) -> tuple[Mission, Mission]:
-    """``(flown, plant)``: the controller's mission (with the sampled sensors) and the
-    plant's (everything else sampled). Raises :class:`MissionError` if a sample is not a
-    valid mission (for instance a cable too short for the start)."""
-    c, s = math.cos(inputs["wind_direction"]), math.sin(inputs["wind_direction"])
-    v = float(inputs["wind_speed"])
-    rl = m.load.position
-    flown = m.with_updates(
-        {
-            "sensors.delay": float(inputs["sensor_delay"]),
-            "sensors.noise_position": float(inputs["noise_position"]),
-            "sensors.noise_velocity": float(inputs["noise_velocity"]),
-            "sensors.noise_attitude": float(inputs["noise_attitude"]),
-            "sensors.noise_rate": float(inputs["noise_rate"]),
-            "sensors.seed": int(inputs["sensor_seed"]),
-        }
-    )
-    plant = m.with_updates(
-        {
-            "load.mass": float(inputs["load_mass"]),
-            "cable.length": float(inputs["cable_length"]),
-            "load.position": [rl[0] + inputs["load_dx"], rl[1] + inputs["load_dy"], rl[2]],
-            "load.drag_area": float(inputs["load_drag_area"]),
-            "quadrotor.drag_area": float(inputs["airframe_drag_area"]),
-            "wind.steady": [v * c, v * s, 0.0],
-            "wind.gust_wind_speed": float(inputs["gust_wind_speed"]),
-            "wind.seed": int(inputs["wind_seed"]),
-            "os4.motor_time_scale": float(inputs["motor_time_factor"]),
-            "motor_fault.rotor": int(inputs["fault_rotor"]),
-            "motor_fault.thrust_loss": float(inputs["fault_thrust_loss"]),
-            "motor_fault.time": float(inputs["fault_time"]),
-            "os4.inflow": "s1" if inputs.get("inflow_s1", 0) else m.os4.inflow,
-        }
-    )
-    return flown, plant
-
-
-#: the inputs of :func:`sample_inputs` that each distribution of ``[montecarlo]`` sets:
-#: ``(keys, value(m, v), neutral(m))``: how a drawn ``v`` becomes the inputs' value (a
-#: factor multiplies the nominal mission's value), and the draw that leaves the nominal
-#: mission as it is; a test checks the table against :func:`sample_inputs` itself
-FEEDS: dict[
-    str, tuple[tuple[str, ...], Callable[[Mission, float], float], Callable[[Mission], float]]
-] = {
-    "load_mass_factor": (("load_mass",), lambda m, v: m.load.mass * v, lambda m: 1.0),
-    "cable_length_factor": (("cable_length",), lambda m, v: m.cable.length * v, lambda m: 1.0),
-    "load_position_error": (("load_dx", "load_dy"), lambda m, v: v, lambda m: 0.0),
-    "wind_speed": (("wind_speed",), lambda m, v: v, lambda m: 0.0),
-    "gust_wind_speed": (("gust_wind_speed",), lambda m, v: v, lambda m: m.wind.gust_wind_speed),
-    "load_drag_area": (("load_drag_area",), lambda m, v: v, lambda m: m.load.drag_area),
-    "airframe_drag_area": (
-        ("airframe_drag_area",),
-        lambda m, v: v,
-        lambda m: m.quadrotor.drag_area,
-    ),
-    "sensor_delay": (("sensor_delay",), lambda m, v: v, lambda m: m.sensors.delay),
-    "noise_position": (("noise_position",), lambda m, v: v, lambda m: m.sensors.noise_position),
-    "noise_velocity": (("noise_velocity",), lambda m, v: v, lambda m: m.sensors.noise_velocity),
-    "noise_attitude": (("noise_attitude",), lambda m, v: v, lambda m: m.sensors.noise_attitude),
-    "noise_rate": (("noise_rate",), lambda m, v: v, lambda m: m.sensors.noise_rate),
-    "motor_time_factor": (("motor_time_factor",), lambda m, v: v, lambda m: m.os4.motor_time_scale),
-    "fault_thrust_loss": (("fault_thrust_loss",), lambda m, v: v, lambda m: 0.0),
-    "fault_time": (("fault_time",), lambda m, v: v, lambda m: 0.0),
-}
 
 
 def _support(d: Any) -> tuple[float, ...]:
