@@ -162,17 +162,27 @@ def test_the_pull_integral_is_held_while_the_quadrotor_rests():
     the surface holds the quadrotor below its path."""
     m = default_mission("os4")
     assert m.gains.pull.k_i > 0.0
-    f = Flight(m, "os4")
-    x = f.x.copy()
+    # the compiled controller's context (not a Flight's: a held input freezes the
+    # controller's states)
+    from slungload.simulation.mission import pack
+
+    a = pack(m, "os4")
+    stat = kn.mission_arrays(
+        a["cpull"], a["Tpull"], a["P"], a["Pc"], a["Gn"], a["M"], a["S"], a["W"]
+    )
+    wk = kn.workspace()
+    kn.start_run(a["x0"].copy(), a["flags0"].copy(), a["P"], a["M"], wk)
+    ctx = kn.python_context(stat, wk)
+    x = a["x0"].copy()
     x[ly.RQ + 2] = m.surface.height
     x[ly.RQ + 0] -= 0.01  # a position error the integral would see
     u = np.zeros(ly.NU)
     diag = np.empty(ly.ND)
     dx = np.empty_like(x)
     for resting, moves in ((1, False), (0, True)):
-        flags = f.flags.copy()
+        flags = a["flags0"].copy()
         flags[ly.F_QGROUND] = resting
-        kn.deriv(0.5, x, flags, u, f.ctx(), dx, diag)
+        kn.deriv(0.5, x, flags, u, ctx, dx, diag)
         assert np.any(dx[ly.XI : ly.XI + 3] != 0.0) == moves
 
 

@@ -1414,11 +1414,20 @@ def plausibility_warnings(m: Mission) -> list[str]:
 def default_mission(model: str | None = None) -> Mission:
     """The paper's mission (Section 5, Tables 1 and 2).
 
-    With ``model`` ("os4", "design" or "slow"), the mission as ``slungload run --model
-    MODEL`` flies it: the gains of the set the command line takes for that model
-    (``gainsets.DEFAULT_FOR_MODEL``: ``os4-motor-aware`` and its controller on OS4, the
-    paper's elsewhere) and ``[flight] model`` set, so that ``fly(default_mission("os4"))``
-    flies what the command does; the set's name is in ``flight.gain_set``."""
+    Parameters
+    ----------
+    model : {"os4", "design", "slow"} or None, optional
+        With a model, the mission as ``slungload run --model MODEL`` flies it: the gains
+        of the set the command line takes for that model (``gainsets.DEFAULT_FOR_MODEL``:
+        ``os4-motor-aware`` and its controller on OS4, the paper's elsewhere) and
+        ``[flight] model`` set, so that ``fly(default_mission("os4"))`` flies what the
+        command does. Default: None, the paper's mission as published.
+
+    Returns
+    -------
+    Mission
+        The mission; with ``model``, the gain set's name is in ``flight.gain_set``.
+    """
     m = Mission()
     if model is None:
         return m
@@ -1491,7 +1500,23 @@ def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, An
 
 
 def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file; raise :class:`MissionError` on any problem."""
+    """Read and validate a mission TOML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The mission TOML file.
+
+    Returns
+    -------
+    Mission
+        The validated mission.
+
+    Raises
+    ------
+    MissionError
+        On any problem.
+    """
     data = read_toml_file(path)
     try:
         return mission_from_dict(data, source=str(path))

@@ -62,9 +62,24 @@ def gain_set_names() -> list[str]:
 
 
 def load_gain_set(spec: str) -> Gains:
-    """A built-in set by name, or the ``[gains]`` table of a TOML file. A name in
-    :data:`RENAMED` gives the set it became, with a :class:`FutureWarning` (shown to
-    command-line users too)."""
+    """A built-in set by name, or the ``[gains]`` table of a TOML file.
+
+    Parameters
+    ----------
+    spec : str
+        The name of a built-in set, or the path of a TOML file with a ``[gains]`` table. A
+        name in :data:`RENAMED` gives the set it became.
+
+    Returns
+    -------
+    Gains
+        The gain set.
+
+    Warns
+    -----
+    FutureWarning
+        For a name in :data:`RENAMED` (shown to command-line users too).
+    """
     if spec in RENAMED:
         new, why = RENAMED[spec]
         warnings.warn(f"gain set {spec!r} is now {new!r} ({why})", FutureWarning, stacklevel=2)
@@ -85,10 +100,23 @@ def load_gain_set(spec: str) -> Gains:
 
 
 def with_gains(m: Mission, g: Gains) -> Mission:
-    """``m`` flown with gain set ``g`` (validated again). A set with the motor-aware
-    controller's settings (:func:`slungload.config.motor_aware_settings`) is flown by that
-    controller, any other by the paper's, when ``m`` names one of the two; a controller of
-    the interface stays."""
+    """``m`` flown with gain set ``g`` (validated again).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission. A set with the motor-aware controller's settings
+        (:func:`slungload.config.motor_aware_settings`) is flown by that controller, any
+        other by the paper's, when ``m`` names one of the two; a controller of the
+        interface stays.
+    g : Gains
+        The gain set.
+
+    Returns
+    -------
+    Mission
+        ``m`` with the gains ``g`` (and the controller as above), validated again.
+    """
     if not isinstance(m, Mission) or not isinstance(g, Gains):
         raise TypeError(
             f"with_gains: needs a Mission and a Gains (got {type(m).__name__}, {type(g).__name__})"

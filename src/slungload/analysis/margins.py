@@ -785,15 +785,15 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
         Plant model.
     trim : {"slack-hover", "taut-hover", "transport-peak"}
         Where (module doc).
-    newton_tol : float
+    newton_tol : float, optional
         Hovers: the closed-loop vector field's norm (in the chart's units) at which the
-        equilibrium counts as found.
+        equilibrium counts as found. Default: 1e-10.
 
     Returns
     -------
     Linearisation
-        ``A``, ``B`` (continuous plant), ``K`` (controller), the chart, ``dt`` and the
-        delay, and the Jacobians' error estimates.
+        ``A``, ``B`` (continuous plant), ``K`` (controller), the chart, ``dt`` (s) and the
+        delay (periods), and the Jacobians' error estimates.
     """
     if trim not in TRIMS:
         raise ValueError(f"trim: must be one of {', '.join(TRIMS)} (got {trim!r})")
@@ -909,8 +909,22 @@ def analyse(lin: Linearisation) -> dict[str, Any]:
 def mission_margins(m: Mission, model: str, trims: Sequence[str] = TRIMS) -> dict[str, Any]:
     """Loop analysis of mission ``m`` (its gains) on ``model`` at each of ``trims``.
 
-    Returns a JSON-ready dict with the model, the control period (s), the sensor delay
-    (periods), the method, and one :func:`analyse` entry per trim under ``trims``."""
+    Parameters
+    ----------
+    m : Mission
+        The mission, with the gains to analyse.
+    model : {"design", "os4"}
+        Plant model.
+    trims : sequence of str, optional
+        The trims to analyse (as in :func:`linearise`). Default: :data:`TRIMS`,
+        ``("slack-hover", "taut-hover", "transport-peak")``.
+
+    Returns
+    -------
+    dict
+        A JSON-ready dict with the model, the control period (s), the sensor delay
+        (periods), the method, and one :func:`analyse` entry per trim under ``"trims"``.
+    """
     if msg := margins_error(m, model):
         raise MissionError(msg)
     out = []

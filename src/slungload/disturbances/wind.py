@@ -174,6 +174,31 @@ def wind_series(
 
     The gust u axis points along the horizontal part of ``steady_m_s``; if that is zero,
     along +x. v is horizontal, ``z × u``; w is +z.
+
+    Parameters
+    ----------
+    duration_s : float
+        Length of the series (s, >= 0).
+    dt_s : float
+        Sample interval (s, > 0).
+    steady_m_s : sequence of float or numpy.ndarray
+        Steady wind, 3 components (m/s, inertial z-up frame).
+    altitude_m : float
+        Altitude of the Dryden scales (m; as in :func:`dryden_parameters`).
+    wind_speed_at_6m_m_s : float
+        W20, the mean wind at 20 ft (6 m) (m/s), which sets the gust intensities.
+    airspeed_m_s : float
+        Airspeed V (m/s, > 0) that converts the length scales into time constants
+        (as in :func:`dryden_gusts`).
+    seed : int or None, optional
+        Seed of ``numpy.random.default_rng``: the same seed gives the same series.
+        Default: None.
+
+    Returns
+    -------
+    numpy.ndarray
+        The total wind ``(n, 3)`` (m/s, inertial z-up frame) at ``t_k = k dt_s``,
+        ``n = floor(duration_s / dt_s) + 1``.
     """
     steady = np.asarray(steady_m_s, dtype=float).reshape(3)
     g = dryden_gusts(duration_s, dt_s, altitude_m, wind_speed_at_6m_m_s, airspeed_m_s, seed)

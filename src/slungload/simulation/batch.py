@@ -28,15 +28,39 @@ def fly_batch(
 ) -> list[Any]:
     """Fly every mission of ``missions`` on ``model``; results in the same order.
 
-    ``jobs``: worker threads (default: the number of cores). ``plants``: per-mission
-    plant parameters (see :func:`slungload.fly`). ``progress(done, total)`` is called
-    as flights finish. ``reduce(result)``, if given, is applied in the worker to each
-    :class:`FlightResult` and its value kept instead (so a batch of thousands need not
-    hold every log in memory). A flight that diverges is returned with its status; it
-    does not stop the others. A controller of the interface that fails (an invalid
-    command: :class:`~slungload.simulation.stepper.ControllerError`) stops the batch, the
-    error naming the flight's index; every mission's start is checked before the first
-    flight.
+    A flight that diverges is returned with its status; it does not stop the others.
+    Every mission's start is checked before the first flight.
+
+    Parameters
+    ----------
+    missions : sequence of Mission
+        The missions to fly.
+    model : {"design", "os4", "slow"}, optional
+        Plant model of every flight (as in :func:`slungload.fly`). Default: ``"design"``.
+    jobs : int or None, optional
+        Worker threads. Default: None, the number of cores.
+    plants : sequence of (Mission or None), or None, optional
+        Per-mission plant parameters (see :func:`slungload.fly`), one entry per mission.
+        Default: None (each mission is its own plant).
+    progress : callable or None, optional
+        ``progress(done, total)`` (numbers of flights) is called as flights finish.
+        Default: None.
+    reduce : callable or None, optional
+        ``reduce(result)``, if given, is applied in the worker to each
+        :class:`FlightResult` and its value kept instead (so a batch of thousands need not
+        hold every log in memory). Default: None.
+
+    Returns
+    -------
+    list
+        One entry per mission, in the order of ``missions``: its :class:`FlightResult`
+        (times in s, log in SI units), or ``reduce``'s value of it.
+
+    Raises
+    ------
+    ~slungload.simulation.stepper.ControllerError
+        A controller of the interface that fails (an invalid command) stops the batch, the
+        error naming the flight's index.
     """
     n = len(missions)
     if plants is not None and len(plants) != n:

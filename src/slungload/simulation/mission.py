@@ -408,28 +408,50 @@ def fly(
 ) -> FlightResult:
     """Fly mission ``m`` on the fast compiled path and return the result.
 
-    ``model`` is ``"os4"`` (the evaluation model), ``"design"`` (eqs. 1-10) or
-    ``"slow"`` (the design model with ideal attitude, Sec. 4.4); default: the mission's
-    ``[flight] model``, else ``"design"``. The gains are the mission's own
-    (``default_mission()``: the paper's; ``default_mission("os4")``: those
-    ``slungload run`` takes on OS4, named in ``m.flight.gain_set``).
-    ``progress(t_s, t_end_s)``, if given, is called about every ``poll_s`` seconds of
-    wall time while the compiled core runs in a worker thread (it releases the GIL).
-    ``initial_state = (x0, flags0)`` starts from any state (layouts in
-    :mod:`slungload.models.layout`; with ``flags0[F_PHASE] == 1`` the transport path
-    starts at t = 0 from the load's position). ``controller`` is ``"mission"`` (the
-    paper's laws, or the controller ``m.controller`` names) or ``"cut"`` (rotors held at
-    their lower speed limit).
-    ``plant``: a mission whose physical parameters (masses, cable, inertia, rotor
-    factors, OS4 settings), initial state, wind and motor fault the plant uses instead
-    of ``m``'s, which the controller keeps as its model (mismatch studies). On OS4 the
-    airframe (mass, inertia, arm, rotor factors and limits) is the plant's
-    ``os4.parameter_set`` and ``os4.*`` settings: its ``[quadrotor]`` section is the
-    controller's model only, so change the OS4 airframe through ``os4``; the load, the
-    cable, wind and fault are taken from ``plant`` as on the other models.
-    ``allow_code``: whether ``m.controller`` may name an unregistered ``module:Class``,
-    which imports and runs code (default: the environment variable
-    ``SLUNGLOAD_ALLOW_CODE``; :mod:`slungload.controllers.registry`).
+    The gains are the mission's own (``default_mission()``: the paper's;
+    ``default_mission("os4")``: those ``slungload run`` takes on OS4, named in
+    ``m.flight.gain_set``).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission to fly, with its gains; the controller's model when ``plant`` is given.
+    model : {"os4", "design", "slow"} or None, optional
+        Plant model: ``"os4"`` (the evaluation model), ``"design"`` (eqs. 1-10) or
+        ``"slow"`` (the design model with ideal attitude, Sec. 4.4). Default: the
+        mission's ``[flight] model``, else ``"design"``.
+    progress : callable or None, optional
+        ``progress(t_s, t_end_s)`` (flight time reached and the flight's end, s): if
+        given, called about every ``poll_s`` seconds of wall time while the compiled core
+        runs in a worker thread (it releases the GIL). Default: None.
+    poll_s : float, optional
+        Wall time (s) between calls of ``progress``. Default: 0.1.
+    initial_state : tuple of (numpy.ndarray, numpy.ndarray) or None, optional
+        ``(x0, flags0)``: starts from any state (layouts and units, SI, in
+        :mod:`slungload.models.layout`; with ``flags0[F_PHASE] == 1`` the transport path
+        starts at t = 0 from the load's position). Default: None, the mission's start
+        (``plant``'s if given).
+    controller : {"mission", "cut"}, optional
+        ``"mission"`` (the paper's laws, or the controller ``m.controller`` names) or
+        ``"cut"`` (rotors held at their lower speed limit). Default: ``"mission"``.
+    plant : Mission or None, optional
+        A mission whose physical parameters (masses, cable, inertia, rotor factors, OS4
+        settings), initial state, wind and motor fault the plant uses instead of ``m``'s,
+        which the controller keeps as its model (mismatch studies). On OS4 the airframe
+        (mass, inertia, arm, rotor factors and limits) is the plant's ``os4.parameter_set``
+        and ``os4.*`` settings: its ``[quadrotor]`` section is the controller's model
+        only, so change the OS4 airframe through ``os4``; the load, the cable, wind and
+        fault are taken from ``plant`` as on the other models. Default: None (``m``).
+    allow_code : bool or None, optional
+        Whether ``m.controller`` may name an unregistered ``module:Class``, which imports
+        and runs code (:mod:`slungload.controllers.registry`). Default: None, the
+        environment variable ``SLUNGLOAD_ALLOW_CODE``.
+
+    Returns
+    -------
+    FlightResult
+        The flight: status, final time ``t_final`` and switch time ``t_switch`` (s), the
+        log (rows follow ``kernel.L_*``, SI units), the events and the paths.
     """
     require_mission(m, "m")
     require_mission(plant, "plant", optional=True)

@@ -45,10 +45,35 @@ def fly_reference(
     atol: float = 1e-13,
     plant: Mission | None = None,
 ) -> FlightResult:
-    """Fly mission ``m`` with DOP853; same outputs as :func:`slungload.fly` (``plant``
-    as there). ``rtol`` must lie in (0, 1) and ``atol`` be > 0, both finite (a NaN
-    tolerance makes the solver's step control never converge). Raises
-    :class:`ReferenceSolverError` naming the time if the solver fails."""
+    """Fly mission ``m`` with DOP853; same outputs as :func:`slungload.fly`.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission to fly.
+    model : {"design", "os4", "slow"}, optional
+        Plant model (as in :func:`slungload.fly`). Default: ``"design"``.
+    rtol : float, optional
+        The solver's relative tolerance (dimensionless); must lie in (0, 1) and be finite
+        (a NaN tolerance makes the solver's step control never converge). Default: 1e-12.
+    atol : float, optional
+        The solver's absolute tolerance (in the state's SI units); must be > 0 and finite.
+        Default: 1e-13.
+    plant : Mission or None, optional
+        The plant's mission, as in :func:`slungload.fly`. Default: None (``m``).
+
+    Returns
+    -------
+    FlightResult
+        The same outputs as :func:`slungload.fly` (times in s, log in SI units).
+
+    Raises
+    ------
+    ValueError
+        If ``rtol`` or ``atol`` is out of its range.
+    ReferenceSolverError
+        Naming the time (s), if the solver fails.
+    """
     for name, value, high in (("rtol", rtol, 1.0), ("atol", atol, math.inf)):
         if not is_real(value):
             raise TypeError(f"{name}: must be a number (got {value!r})")

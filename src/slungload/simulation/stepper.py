@@ -362,13 +362,34 @@ def fly_with(
     progress: Callable[[float, float], None] | None = None,
     poll_s: float = 0.1,
 ) -> FlightResult:
-    """Fly ``mission`` with ``controller`` (the interface of
-    :mod:`slungload.controllers.interface`: ``command(obs) -> Command``, optional
-    ``reset(mission)``) on ``model``. Returns the same :class:`FlightResult` as
-    :func:`slungload.fly` (``plant``, ``initial_state``, ``progress(t_s, t_end_s)``
-    about every ``poll_s`` s of wall time, as there); the log's columns of the paper's
-    laws (Lyapunov functions, their errors) are NaN, and its ``controller`` names
-    ``controller``'s class."""
+    """Fly ``mission`` with ``controller`` on ``model``.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission to fly; the controller's model when ``plant`` is given.
+    controller : Controller
+        A controller of the interface of :mod:`slungload.controllers.interface`:
+        ``command(obs) -> Command``, optional ``reset(mission)``.
+    model : {"design", "os4"}, optional
+        Plant model (as in :func:`slungload.fly`). Default: ``"design"``.
+    plant : Mission or None, optional
+        The plant's mission, as in :func:`slungload.fly`. Default: None (``mission``).
+    initial_state : tuple of (numpy.ndarray, numpy.ndarray) or None, optional
+        ``(x0, flags0)``, as in :func:`slungload.fly`. Default: None, the mission's start.
+    progress : callable or None, optional
+        ``progress(t_s, t_end_s)`` (s), called about every ``poll_s`` s of wall time, as in
+        :func:`slungload.fly`. Default: None.
+    poll_s : float, optional
+        Wall time (s) between calls of ``progress``. Default: 0.1.
+
+    Returns
+    -------
+    FlightResult
+        The same :class:`FlightResult` as :func:`slungload.fly` (times in s, log in SI
+        units); the log's columns of the paper's laws (Lyapunov functions, their errors)
+        are NaN, and its ``controller`` names ``controller``'s class.
+    """
     if not callable(getattr(controller, "command", None)):
         raise TypeError("controller: needs a method command(obs) -> Command")
     require_mission(mission, "mission")

@@ -258,7 +258,24 @@ def run_chunk(m: Mission, model: str, seed: int, indices: Sequence[int]) -> list
 
 
 def replay(m: Mission, model: str, seed: int, index: int) -> FlightResult:
-    """Fly run ``index`` again and return its :class:`FlightResult` (for plots)."""
+    """Fly run ``index`` again and return its :class:`FlightResult` (for plots).
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission.
+    model : {"os4", "design", "slow"}
+        Plant model.
+    seed : int
+        The study's seed.
+    index : int
+        The run to fly again.
+
+    Returns
+    -------
+    FlightResult
+        The run's flight (times in s, log in SI units).
+    """
     from slungload.simulation.mission import fly
 
     flown, plant = run_missions(m, sample_inputs(m, seed, index))
@@ -473,10 +490,38 @@ def run_study(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """Fly runs ``0 .. n-1`` of ``study`` (skipping those already in ``out``) and return
-    ``(rows sorted by index, info)``. Each finished run is appended to
-    ``out/runs.jsonl`` at once, so an interrupted study resumes where it stopped.
-    ``info`` holds the counts and the wall time of this call.
+    """Fly runs ``0 .. n-1`` of ``study`` (skipping those already in ``out``).
+
+    Each finished run is appended to ``out/runs.jsonl`` at once, so an interrupted study
+    resumes where it stopped.
+
+    Parameters
+    ----------
+    study : Study
+        The study: nominal mission, plant model, seed and gain set.
+    n : int
+        Number of runs (>= 1): runs ``0 .. n-1``.
+    out : str or os.PathLike
+        The study's directory; ``out/runs.jsonl`` holds the finished runs.
+    jobs : int or None, optional
+        Worker threads of the local backend (>= 1). Default: None, the number of cores.
+    backend : {"local", "dask"}, optional
+        Fly on this machine or on a Dask cluster. Default: ``"local"``.
+    scheduler : str or None, optional
+        The Dask scheduler's address (``tcp://HOST:PORT``), which the ``"dask"`` backend
+        needs. Default: None.
+    progress : callable or None, optional
+        ``progress(done, total)`` (numbers of runs, those resumed included), called as
+        runs finish. Default: None.
+
+    Returns
+    -------
+    rows : list of dict
+        The runs' rows (columns :data:`COLUMNS`), sorted by index; units in the column
+        names' suffixes (``_m``, ``_s``, ``_rad_s``, ...).
+    info : dict
+        The counts (``flown_now``, ``resumed``) and the wall time of this call
+        (``wall_s``, s).
     """
     if not isinstance(study, Study):
         raise TypeError(f"study: must be a Study (got {type(study).__name__})")
@@ -584,9 +629,23 @@ def _percentiles(values: Iterable[Any]) -> dict[str, float | int | None]:
 
 
 def summarise(rows: Sequence[dict[str, Any]], study: Study) -> dict[str, Any]:
-    """Success rate (Wilson 95 % interval), status counts, error percentiles, and each
-    varied input's rank correlation with the final load error (failures ranked worst),
-    with the success rate in each quarter of its range: where the controller breaks."""
+    """Summarise a study's rows: success rate, statuses, errors, sensitivities.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The study's rows (as :func:`run_study` returns them).
+    study : Study
+        The study the rows belong to.
+
+    Returns
+    -------
+    dict
+        Success rate (Wilson 95 % interval), status counts, error percentiles (m), and
+        each varied input's rank correlation with the final load error (failures ranked
+        worst), with the success rate in each quarter of its range: where the controller
+        breaks.
+    """
     from scipy.stats import spearmanr
 
     n = len(rows)

@@ -202,8 +202,25 @@ FEEDS: dict[
 
 
 def sample_inputs(m: Mission, seed: int, index: int) -> dict[str, float | int]:
-    """The uncertainties of run ``index`` of a study seeded ``seed``: each entry of
-    :data:`UNCERTAINTIES` drawn in order from ``default_rng([seed, index])``."""
+    """The uncertainties of run ``index`` of a study seeded ``seed``.
+
+    Each entry of :data:`UNCERTAINTIES` is drawn in order from
+    ``default_rng([seed, index])``.
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission (its ``[montecarlo]`` distributions).
+    seed : int
+        The study's seed (>= 0).
+    index : int
+        The run (>= 0).
+
+    Returns
+    -------
+    dict of str to float or int
+        The drawn inputs by column name (units in :data:`INPUT_UNITS`).
+    """
     if seed < 0 or index < 0:
         raise ValueError(f"seed and index must be >= 0 (got {seed}, {index})")
     rng = np.random.default_rng([seed, index])
@@ -216,9 +233,29 @@ def sample_inputs(m: Mission, seed: int, index: int) -> dict[str, float | int]:
 
 
 def run_missions(m: Mission, inputs: dict[str, float | int]) -> tuple[Mission, Mission]:
-    """``(flown, plant)``: the controller's mission (with the sampled sensors) and the
-    plant's (everything else sampled). Raises :class:`~slungload.config.MissionError` if
-    a sample is not a valid mission (for instance a cable too short for the start)."""
+    """``(flown, plant)``: the missions a run flies with sampled ``inputs``.
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission.
+    inputs : dict of str to float or int
+        The run's sampled uncertainties (:func:`sample_inputs`; units in
+        :data:`INPUT_UNITS`).
+
+    Returns
+    -------
+    flown : Mission
+        The controller's mission (with the sampled sensors).
+    plant : Mission
+        The plant's mission (everything else sampled).
+
+    Raises
+    ------
+    ~slungload.config.MissionError
+        If a sample is not a valid mission (for instance a cable too short for the
+        start).
+    """
     sensed: dict[str, Any] = {}
     plant: dict[str, Any] = {}
     for u in UNCERTAINTIES:
