@@ -85,6 +85,7 @@ from slungload.models.layout import (
     P_WMIN,
     P_ZSURF,
     RL,
+    ROT,
     RQ,
     S_CHAT_N,
     S_CHAT_W,
@@ -114,7 +115,13 @@ from slungload.models.layout import (
     XI,
 )
 from slungload.models.plant import PLANT_WORK, actual_rotors_into, rhs_into, rotor_health_t
-from slungload.models.sensors import MEASURE_ROWS, measure_into, sensors_active, start_sensors
+from slungload.models.sensors import (
+    MEASURE_ROWS,
+    measure_into,
+    record_state,
+    sensors_active,
+    start_sensors,
+)
 from slungload.trajectories import evaluate_position_t, min_derivative_coefficients_into
 
 # --- log row layout ----------------------------------------------------------
@@ -1006,14 +1013,37 @@ def sensed_state(x, buf, tick, S, xm, scratch, sensed):
     return xm
 
 
-@njit_noalloc(nogil=True, python=True)
-def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
-    """The kernel's loop over control periods: measure, control, log, fly the period
-    (:func:`fly_period`) until the flight is over; returns the status.
+@njit_noalloc(python=True)
+def flight_over(run, t_max):
+    """The flight of run state ``run`` (``wk[W_RUN]``) has ended: its status is not ok,
+    or its time has reached the mission's end or ``t_max`` (s)."""
+    t = run[RUN_T]
+    return run[RUN_STATUS] != ST_OK or t >= min(run[RUN_TEND], t_max) - 1e-12
 
-    The derivative the log row evaluates is the first RK stage of the next step when
-    nothing has changed since (not with the controller at every stage, ``S_CONT``:
-    there the derivative sets the input)."""
+
+@njit_noalloc(nogil=True, forceinline=True)
+def period_loop(
+    x, flags, u, diag, stat, log, events, wk, buf, n, t_max, t_stop, z_floor, upright,
+    control, progress,
+):  # fmt: skip
+    """The loop over control periods, for every driver: up to ``n`` periods of
+    :func:`fly_period`; returns the number flown.
+
+    ``control`` True (the kernel, :func:`fly_loop`): before each period the compiled
+    controller sees the measured state (delay buffer ``buf``, noise) and sets ``u``
+    (diagnostics in ``diag``), and a log row is written (``ST_LOGFULL`` when there is no
+    room); it stops when the flight is over, or when asked (``progress[2]`` set, if
+    ``progress`` has three entries: ``ST_INTERRUPTED``), and reports the time in
+    ``progress[0:2]``. The log row's derivative is the next step's first RK stage when
+    nothing has changed since (not with the controller at every stage, ``S_CONT``: there
+    the derivative sets the input).
+
+    ``control`` False (a held input ``u``: :class:`slungload.simulation.stepper.Flight`,
+    the environments, ``fly_with``): before each period it stops at the flight's end
+    (:func:`flight_over`, with ``t_max``, s) or at ``t_stop`` (s); after each, when the
+    status is not ok, the quadrotor is below ``z_floor`` (m) or, with ``upright``,
+    tilted past 90° (``R[2, 2] < 0``). With a sensor delay each period's state goes
+    into ``buf``, as measuring it would."""
     S = stat[A_S]
     run = wk[W_RUN]
     V = wk[W_VEC]
@@ -1024,50 +1054,77 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
     meas = wk[W_ROWS][R_MEAS : R_MEAS + MEASURE_ROWS]
     reuse = S[S_CONT] == 0.0
     sensed = sensors_active(S)
-    ctx = run_context(stat, wk)
-    tick = np.int64(run[RUN_TICK])
-    t = run[RUN_T]
-    xs = sensed_state(x, sensor_buf, tick, S, xm, meas, sensed)
-    controller_ws(t, xs, flags, ctx, u, diag, wk)
-    row, _, _, _ = log_state_ws(log, np.int64(run[RUN_ROW]), t, x, flags, u, ctx, dxg, wk)
-    run[RUN_ROW] = row
+    delayed = buf.shape[0] > 1
     stoppable = progress.shape[0] > 2
-    while True:
-        # one call site: fly_period is inlined, and ``while not fly_period(...)``
-        # compiles to two (loop rotation), each a copy of the whole period
-        if fly_period(x, flags, u, stat, log, events, wk):
+    first = True
+    flown = 0
+    while flown < n:
+        if not control and (flight_over(run, t_max) or run[RUN_T] >= t_stop):
             break
-        if stoppable and progress[2] != 0.0:  # asked to stop (SIGTERM, Ctrl-C)
-            run[RUN_STATUS] = ST_INTERRUPTED
-            break
-        tick += 1
-        run[RUN_TICK] = tick
-        t = run[RUN_T]
-        progress[0] = t
-        progress[1] = run[RUN_TEND]
-        ctx = run_context(stat, wk)
-        xs = sensed_state(x, sensor_buf, tick, S, xm, meas, sensed)
-        controller_ws(t, xs, flags, ctx, u, diag, wk)
-        row = np.int64(run[RUN_ROW])
-        if row < log.shape[0]:
-            if sensed:  # log the errors of the true state, not of the measured one
-                row, T0, N0, NQ0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
-            else:  # the controller has just filled diag for this very state
-                T0, N0, NQ0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
-                write_row_ws(log, row, t, x, flags, u, diag, T0, N0, NQ0, ctx, wk)
-                row += 1
-            run[RUN_ROW] = row
-            run[RUN_T0] = T0
-            run[RUN_N0] = N0
-            run[RUN_NQ0] = NQ0
-            run[RUN_K1OK] = 1.0 if reuse else 0.0  # (t, x, flags, u) stay until the step
+        if control:
+            tick = np.int64(run[RUN_TICK])
+            t = run[RUN_T]
+            ctx = run_context(stat, wk)
+            xs = sensed_state(x, buf, tick, S, xm, meas, sensed)
+            controller_ws(t, xs, flags, ctx, u, diag, wk)
+            row = np.int64(run[RUN_ROW])
+            if first:  # (a fresh derivative: the first period's k1 is computed there)
+                row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
+                run[RUN_ROW] = row
+            elif row < log.shape[0]:
+                if sensed:  # log the errors of the true state, not of the measured one
+                    row, T0, N0, NQ0 = log_state_ws(log, row, t, x, flags, u, ctx, k1, wk)
+                else:  # the controller has just filled diag for this very state
+                    T0, N0, NQ0 = deriv_ws(t, x, flags, u, ctx, k1, diag_s, wk)
+                    write_row_ws(log, row, t, x, flags, u, diag, T0, N0, NQ0, ctx, wk)
+                    row += 1
+                run[RUN_ROW] = row
+                run[RUN_T0] = T0
+                run[RUN_N0] = N0
+                run[RUN_NQ0] = NQ0
+                run[RUN_K1OK] = 1.0 if reuse else 0.0  # (t, x, flags, u) stay until the step
+            else:
+                run[RUN_STATUS] = ST_LOGFULL
+                break
+            first = False
+        # one call site: fly_period is inlined, and a loop around it compiled to two
+        # (loop rotation) would copy the whole period twice
+        done = fly_period(x, flags, u, stat, log, events, wk)
+        flown += 1
+        if control:
+            if done:
+                break
+            if stoppable and progress[2] != 0.0:  # asked to stop (SIGTERM, Ctrl-C)
+                run[RUN_STATUS] = ST_INTERRUPTED
+                break
+            run[RUN_TICK] += 1
+            progress[0] = run[RUN_T]
+            progress[1] = run[RUN_TEND]
         else:
-            run[RUN_STATUS] = ST_LOGFULL
-            break
+            run[RUN_TICK] += 1
+            if delayed:
+                record_state(x, buf, np.int64(run[RUN_TICK]))
+            if run[RUN_STATUS] != ST_OK or not x[RQ + 2] >= z_floor:
+                break
+            if upright and not x[ROT + 8] >= 0.0:
+                break
+    return flown
+
+
+@njit_noalloc(nogil=True, python=True)
+def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
+    """The kernel's flight: :func:`period_loop` with the compiled controller until the
+    flight is over, then the closing log row; returns the status."""
+    period_loop(
+        x, flags, u, diag, stat, log, events, wk, sensor_buf, np.int64(1) << 62, np.inf,
+        np.inf, -np.inf, False, True, progress,
+    )  # fmt: skip
+    run = wk[W_RUN]
     status = np.int64(run[RUN_STATUS])
     row = np.int64(run[RUN_ROW])
     t = run[RUN_T]
     if status != ST_OK or (row > 0 and log[row - 1, L_T] != t):
+        dxg = wk[W_VEC][V_DX]
         row, _, _, _ = log_state_ws(log, row, t, x, flags, u, run_context(stat, wk), dxg, wk)
         run[RUN_ROW] = row
     return status

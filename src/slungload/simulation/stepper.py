@@ -31,7 +31,7 @@ from slungload.config import Mission, MissionError
 from slungload.controllers.mission import pull_reference_into
 from slungload.models import layout as ly
 from slungload.models.design import allocate
-from slungload.models.sensors import measure, record_state, start_sensors
+from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
 from slungload.simulation.mission import (
     FlightResult,
@@ -66,19 +66,15 @@ def _seeded_measure(x, buf, tick, S, stream):
     return measure(x, buf, tick, S)
 
 
-@njit_noalloc(python=True)
-def flight_over(run, t_max):
-    """The flight of run state ``run`` (``wk[W_RUN]``) has ended: its status is not ok,
-    or its time has reached the mission's end or ``t_max`` (s)."""
-    t = run[kn.RUN_T]
-    return run[kn.RUN_STATUS] != ly.ST_OK or t >= min(run[kn.RUN_TEND], t_max) - 1e-12
+flight_over = kn.flight_over  # (the stepper's name for it, kept)
 
 
 @njit_noalloc(nogil=True, python=True)
 def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, upright, buf):
-    """Fly up to ``n`` control periods with the input ``u`` held, each the kernel's
-    (:func:`slungload.simulation.kernel.fly_period`), in one compiled call; returns the
-    number flown.
+    """Fly up to ``n`` control periods with the input ``u`` held, in one compiled call;
+    returns the number flown: the kernel's loop over periods
+    (:func:`slungload.simulation.kernel.period_loop`, each period the kernel's
+    :func:`~slungload.simulation.kernel.fly_period`) with a held input.
 
     Before each period it stops at the flight's end (:func:`flight_over`: status not
     ok, the mission's end or ``t_max``, s) or at ``t_stop`` (s); after each, when the
@@ -87,22 +83,11 @@ def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, u
     goes into the delay buffer ``buf`` (:func:`slungload.models.sensors.record_state`),
     as measuring it would.
     """
-    run = wk[kn.W_RUN]
-    delayed = buf.shape[0] > 1
-    flown = 0
-    for _ in range(n):
-        if flight_over(run, t_max) or run[kn.RUN_T] >= t_stop:
-            break
-        kn.fly_period(x, flags, u, stat, log, events, wk)
-        run[kn.RUN_TICK] += 1
-        flown += 1
-        if delayed:
-            record_state(x, buf, np.int64(run[kn.RUN_TICK]))
-        if run[kn.RUN_STATUS] != ly.ST_OK or not x[ly.RQ + 2] >= z_floor:
-            break
-        if upright and not x[ly.ROT + 8] >= 0.0:
-            break
-    return flown
+    flat = wk[kn.W_FLAT]
+    return kn.period_loop(
+        x, flags, u, flat[kn.F_LDIAG : kn.F_LDIAG + ly.ND], stat, log, events, wk, buf, n,
+        t_max, t_stop, z_floor, upright, False, flat[0:0],
+    )  # fmt: skip
 
 
 class Flight:
