@@ -812,11 +812,12 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
     import sys
 
     import slungload.cli as cli
+    import slungload.cli.mission
 
     def broken(m):
         raise ZeroDivisionError("a bug nobody checked for\nsecond line")
 
-    monkeypatch.setattr(cli, "mission_to_toml", broken)
+    monkeypatch.setattr(slungload.cli.mission, "mission_to_toml", broken)
     monkeypatch.setenv("SLUNGLOAD_LOG_DIR", str(tmp_path))
     monkeypatch.setattr(sys, "argv", ["slungload", "mission"])
     with pytest.raises(SystemExit) as e:

@@ -24,8 +24,8 @@ from slungload.analysis.report import (
     _checks,
     default_runs,
     reproduce,
-    reproduce_command,
 )
+from slungload.cli.reproduce import reproduce_command
 from slungload.config import MissionError
 
 DIVERGING_GAINS = "[gains.transport]\nk_p = 1e6\n"

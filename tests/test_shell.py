@@ -161,7 +161,7 @@ import os, signal, sys, time
 from pathlib import Path
 from slungload.analysis.io import atomic_output
 if sys.argv[2] == "handler":
-    from slungload._cli_options import exit_on_sigterm
+    from slungload.cli.options import exit_on_sigterm
     exit_on_sigterm()
 with atomic_output(Path(sys.argv[1])) as tmp:
     tmp.write_bytes(b"half a video")
@@ -191,8 +191,8 @@ def test_sigterm_during_an_atomic_write_leaves_no_temporary_file(tmp_path):
 def test_a_terminated_study_exits_143_with_the_resume_hint(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
-    from slungload._cli_options import Terminated
     from slungload.cli import app
+    from slungload.cli.options import Terminated
     from slungload.study import montecarlo
 
     def stopped(*args: object, **kw: object) -> None:

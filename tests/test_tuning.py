@@ -15,6 +15,7 @@ import typer
 from typer.testing import CliRunner
 
 from slungload import default_mission, fly
+from slungload.cli.tune import tune_command
 from slungload.config import Gains, gains_to_toml, load_gains, load_mission
 from slungload.gainsets import load_gain_set, with_gains
 from slungload.tuning import (
@@ -23,7 +24,6 @@ from slungload.tuning import (
     fail_penalty,
     objective,
     tune,
-    tune_command,
     write_gain_file,
 )
 
@@ -453,7 +453,7 @@ def test_tune_checks_the_types_of_its_arguments_before_flying():
 
 
 def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path, monkeypatch):
-    import slungload.tuning as tuning
+    import slungload.cli.tune
     from slungload.config import mission_to_toml
 
     seen = []
@@ -462,7 +462,7 @@ def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path
         seen.append(start)
         raise SystemExit(0)  # stop before any flight
 
-    monkeypatch.setattr(tuning, "tune", capture)
+    monkeypatch.setattr(slungload.cli.tune, "tune", capture)  # (the command calls it)
     own = default_mission().with_updates({"gains.pull.k_p": 30.0})
     with_gains_file = tmp_path / "own.toml"
     with_gains_file.write_text(mission_to_toml(own))

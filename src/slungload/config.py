@@ -1358,7 +1358,8 @@ def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
 MAX_ERROR_CHARS = 400
 
 
-def _one_line(text: str) -> str:
+def one_line(text: str) -> str:
+    """``text`` on one line (whitespace runs as one space), cut to ``MAX_ERROR_CHARS``."""
     line = " ".join(text.split())
     return line if len(line) <= MAX_ERROR_CHARS else line[: MAX_ERROR_CHARS - 3] + "..."
 
@@ -1366,10 +1367,10 @@ def _one_line(text: str) -> str:
 def _format_validation_error(exc: ValidationError, source: str) -> str:
     errors = exc.errors()
     if not errors:
-        return _one_line(f"{source}: invalid mission")
+        return one_line(f"{source}: invalid mission")
     path, message = _describe(errors[0])
     more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
-    return _one_line(f"{source}: {path}: {message}{more}")
+    return one_line(f"{source}: {path}: {message}{more}")
 
 
 # ------------------------------------------------------------------------------ I/O
@@ -1445,7 +1446,7 @@ def default_mission(model: str | None = None) -> Mission:
 def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
     """Validate a (TOML-like) nested dict; raise :class:`MissionError` on any problem."""
     if not isinstance(d, Mapping):
-        raise MissionError(_one_line(f"{source}: must be a table, not {type(d).__name__}"))
+        raise MissionError(one_line(f"{source}: must be a table, not {type(d).__name__}"))
     try:
         return Mission.model_validate(dict(d))
     except ValidationError as exc:
@@ -1467,16 +1468,16 @@ def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, An
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        raise MissionError(_one_line(f"{source}: file not found")) from None
+        raise MissionError(one_line(f"{source}: file not found")) from None
     except OSError as exc:
-        raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
+        raise MissionError(one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
     if stat_.S_ISDIR(st.st_mode):
-        raise MissionError(_one_line(f"{source}: is a directory, not a {what}"))
+        raise MissionError(one_line(f"{source}: is a directory, not a {what}"))
     if not stat_.S_ISREG(st.st_mode):
-        raise MissionError(_one_line(f"{source}: not a regular file (a device or a pipe?)"))
+        raise MissionError(one_line(f"{source}: not a regular file (a device or a pipe?)"))
     if st.st_size > MAX_INPUT_BYTES:
         raise MissionError(
-            _one_line(
+            one_line(
                 f"{source}: {st.st_size:,} bytes, over the {MAX_INPUT_BYTES:,} a {what} may have"
             )
         )
@@ -1484,19 +1485,19 @@ def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, An
         with open(path, "rb") as f:
             raw = f.read(MAX_INPUT_BYTES + 1)
     except OSError as exc:
-        raise MissionError(_one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
+        raise MissionError(one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
     if len(raw) > MAX_INPUT_BYTES:  # it grew since the check
         raise MissionError(
-            _one_line(f"{source}: over the {MAX_INPUT_BYTES:,} bytes a {what} may have")
+            one_line(f"{source}: over the {MAX_INPUT_BYTES:,} bytes a {what} may have")
         )
     try:
         return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise MissionError(_one_line(f"{source}: not UTF-8 text: {exc.reason}")) from None
+        raise MissionError(one_line(f"{source}: not UTF-8 text: {exc.reason}")) from None
     except tomllib.TOMLDecodeError as exc:
-        raise MissionError(_one_line(f"{source}: invalid TOML: {exc}")) from None
+        raise MissionError(one_line(f"{source}: invalid TOML: {exc}")) from None
     except RecursionError:
-        raise MissionError(_one_line(f"{source}: invalid TOML: nested too deeply")) from None
+        raise MissionError(one_line(f"{source}: invalid TOML: nested too deeply")) from None
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -1521,7 +1522,7 @@ def load_mission(path: str | Path) -> Mission:
     try:
         return mission_from_dict(data, source=str(path))
     except RecursionError:
-        raise MissionError(_one_line(f"{path}: a value nested too deeply")) from None
+        raise MissionError(one_line(f"{path}: a value nested too deeply")) from None
 
 
 def _toml_value(v: Any) -> str:
@@ -1549,7 +1550,7 @@ def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None
     lines.append(f"[{name}]")
     doc = about or cls.__doc__
     if doc:
-        lines.insert(len(lines) - 1, f"# {_one_line(doc)}")
+        lines.insert(len(lines) - 1, f"# {one_line(doc)}")
     subtables: list[tuple[str, BaseModel, str | None]] = []
     for key, info in cls.model_fields.items():
         if info.exclude:  # read for older files, never written (integration.crash_depth)
@@ -1558,7 +1559,7 @@ def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None
         if isinstance(value, BaseModel):
             subtables.append((f"{name}.{key}", value, info.description))
             continue
-        lines.append(f"# {_one_line(info.description or key)}")
+        lines.append(f"# {one_line(info.description or key)}")
         lines.append(f"{key} = {_toml_value(value)}")
     for sub_name, sub, sub_about in subtables:
         lines.append("")

@@ -36,10 +36,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-import typer
 
 from slungload._checks import install_hint
 
@@ -48,7 +47,6 @@ __all__ = [
     "AnimationInputError",
     "AnimationPlan",
     "RunData",
-    "animate_command",
     "animate_run",
     "body_points",
     "cable_curve",
@@ -100,12 +98,6 @@ def _console():
     from rich.console import Console
 
     return Console(stderr=True)
-
-
-def _fail(message: str) -> None:
-    """Print one line and exit 2 (bad input: nothing has been written)."""
-    _console().print(f"error: {message}", highlight=False, markup=False, soft_wrap=True)
-    raise typer.Exit(2)
 
 
 # ----------------------------------------------------------------------------------------
@@ -491,7 +483,7 @@ def plan_animation(
         out_path = run_dir / f"flight.{fmt}"
     if check_run_dir or out is not None:
         # writable, checked before rendering (a read-only target failed after 19 s)
-        from slungload._cli_options import out_file_error
+        from slungload.analysis.io import out_file_error
 
         targets = [(out_path, "--out")]
         if html and check_run_dir:
@@ -851,44 +843,3 @@ def run_with_progress(
             bar.update(task, completed=k, total=n)
 
         return animate_run(plan, echo, report, run)
-
-
-def animate_command(
-    run_dir: Annotated[
-        Path,
-        typer.Argument(
-            metavar="RUN_DIR", help="a run directory written by `slungload run`", show_default=False
-        ),
-    ],
-    out: Annotated[
-        Path | None,
-        typer.Option("--out", help="animation file (.mp4 or .gif; default RUN_DIR/flight.mp4)"),
-    ] = None,
-    fmt: Annotated[
-        str | None,
-        typer.Option("--format", help="mp4 or gif (default: from --out, else mp4)"),
-    ] = None,
-    fps: Annotated[
-        str,
-        typer.Option("--fps", metavar="N", help="frames per second: 1 to 60 (1 to 50 for a GIF)"),
-    ] = str(DEFAULT_FPS),
-    speed: Annotated[
-        str,
-        typer.Option("--speed", metavar="X", help="playback speed, times real time (0.05-100)"),
-    ] = "1",
-    size: Annotated[
-        str, typer.Option("--size", metavar="WxH", help="frame size in pixels (even, 64-3840)")
-    ] = f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}",
-    html: Annotated[
-        bool, typer.Option("--html/--no-html", help="also write RUN_DIR/flight.html")
-    ] = True,
-    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
-) -> None:
-    """Animate a flight: RUN_DIR/flight.mp4 (or .gif) and the 3D view RUN_DIR/flight.html."""
-    try:
-        plan = plan_animation(run_dir, out, fmt, fps, speed, size, html)
-        run = load_run(run_dir)  # a broken CSV is bad input too: fail before writing
-    except AnimationInputError as e:
-        _fail(str(e))
-        raise
-    run_with_progress(plan, quiet, run)

@@ -395,7 +395,8 @@ _BUILDERS: dict[int, Callable[[_Series, str, float | None], Any]] = {
 }
 
 
-def _save(fig: Any, path: Path) -> None:
+def save_figure(fig: Any, path: Path) -> None:
+    """Write ``fig`` as a PNG at ``path`` atomically, the same data giving the same bytes."""
     buf = io.BytesIO()
     # No "Software" metadata: the bytes then depend only on the plotted data.
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
@@ -452,7 +453,7 @@ def write_figures(
             raise
         try:
             path = out / FIGURE_FILES[num]
-            _save(fig, path)
+            save_figure(fig, path)
         finally:
             plt.close(fig)
         written.append(path)

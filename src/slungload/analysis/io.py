@@ -29,7 +29,7 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -522,3 +522,61 @@ def prepare_output_dir(path: str | os.PathLike[str], figures: bool = True) -> Pa
         raise NotADirectoryError(f"{out} exists and is not a directory")
     (out / "figures" if figures else out).mkdir(parents=True, exist_ok=True)
     return out
+
+
+# --- can an output go there? (checked before any work) ---------------------------
+
+
+def _probe_writable(directory: Path) -> str | None:
+    """Why no entry can be made in the existing ``directory``, else None (it creates and
+    removes an empty directory there: permission bits alone do not tell, e.g. for root
+    or on a read-only file system)."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".slungload-probe-", dir=directory))
+    except OSError as e:
+        return e.strerror or str(e)
+    return None
+
+
+def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()) -> str | None:
+    """The one-line message if ``path`` cannot be (or hold) the output directory, else
+    None: it must be a directory or creatable, writable, and its ``subdirs`` (e.g. the
+    figures) directories or absent. Checked before any work, so that a run is never
+    flown to be lost at the end; nothing is left behind."""
+    for part in path.parts:
+        n = len(os.fsencode(part))
+        if n > 255:
+            return f"{option}: a name in the path is {n} bytes, over the 255 a file system takes"
+    try:
+        path.resolve(strict=False)
+    except (RuntimeError, OSError) as e:  # a symlink loop
+        return f"{option}: {path} cannot be resolved ({e.__class__.__name__}: a link loop?)"
+    if path.is_symlink() and not path.exists():
+        return f"{option}: {path} is a link to nothing ({os.readlink(path)})"
+    if path.exists() and not path.is_dir():
+        return f"{option}: {path} exists and is not a directory"
+    for sub in subdirs:
+        if (path / sub).exists() and not (path / sub).is_dir():
+            return f"{option}: {path / sub} exists and is not a directory"
+    existing = path.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"{option}: cannot create {path} ({existing} is not a directory)"
+    if why := _probe_writable(existing):
+        if existing != path.absolute():
+            return f"{option}: cannot create {path}: {existing} takes no new entries ({why})"
+        return f"{option}: cannot write in {existing} ({why})"
+    return None
+
+
+def out_file_error(path: Path, option: str = "--out") -> str | None:
+    """The one-line message if the file ``path`` cannot be written, else None."""
+    if path.is_dir():
+        return f"{option}: {path} is a directory"
+    parent = path.absolute().parent
+    if not parent.is_dir():
+        return f"{option}: directory {path.parent} does not exist"
+    if why := _probe_writable(parent):
+        return f"{option}: cannot write in {parent} ({why})"
+    return None

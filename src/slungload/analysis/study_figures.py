@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from slungload.analysis.figures import _save
+from slungload.analysis.figures import save_figure
 
 
 def _finite_mm(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
@@ -71,7 +71,7 @@ def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> 
     ax.tick_params(axis="x", labelrotation=20)
     fig.suptitle(title)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -103,6 +103,6 @@ def worst_paths(results: Sequence[tuple[int, Any]], path: Path, title: str) -> P
     side.set_title("load height")
     fig.suptitle(title)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
     return path

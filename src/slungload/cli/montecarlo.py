@@ -8,12 +8,19 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from slungload._checks import install_hint
-from slungload._cli_options import (
+from slungload.cli.options import (
+    EXIT_RUN_FAILED,
     AllowCodeOption,
     ModelOption,
     Terminated,
+    check_out_dir,
+    err,
+    fail,
     grant_code,
+    load_checked,
     model_error,
+    out,
+    select_gains,
     signalled,
 )
 
@@ -67,36 +74,34 @@ def montecarlo_command(
     parquet extra), summary.json, summary.md and figures/. An interrupted study resumes:
     run it again with the same --out (runs already in OUT/runs.jsonl are not flown again;
     a larger --n extends it)."""
-    from slungload.cli import _check_out_dir, _fail, _load, _select_gains, err, out
-
     grant_code(allow_code)
     if bad := model_error(model):
-        _fail(bad)
+        fail(bad)
     from slungload.config import MAX_SEED
 
     if not 1 <= n <= MAX_STUDY_RUNS:
-        _fail(
+        fail(
             f"--n: must be 1 .. {MAX_STUDY_RUNS:,} (got {n}): a study keeps a row per run in"
             " memory, about 2 kB each"
         )
     if not 0 <= seed <= MAX_SEED:
-        _fail(f"--seed: must be 0 .. {MAX_SEED} (numpy's seeds, got {seed})")
+        fail(f"--seed: must be 0 .. {MAX_SEED} (numpy's seeds, got {seed})")
     if jobs is not None and jobs < 1:
-        _fail(f"--jobs: must be >= 1 (got {jobs})")
+        fail(f"--jobs: must be >= 1 (got {jobs})")
     if backend not in ("local", "dask"):
-        _fail(f"--backend: must be local or dask (got {backend!r})")
+        fail(f"--backend: must be local or dask (got {backend!r})")
     if backend == "dask":
         if not scheduler:
-            _fail("--scheduler: the dask backend needs the scheduler's address (tcp://HOST:PORT)")
+            fail("--scheduler: the dask backend needs the scheduler's address (tcp://HOST:PORT)")
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
-            _fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
+            fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
     elif scheduler:
-        _fail("--scheduler: only used with --backend dask")
-    m, model = _load(mission, model)
-    m, gain_set = _select_gains(m, mission, gains, model)
-    _check_out_dir(out_dir)
+        fail("--scheduler: only used with --backend dask")
+    m, model = load_checked(mission, model)
+    m, gain_set = select_gains(m, mission, gains, model)
+    check_out_dir(out_dir)
     if backend == "local":  # each worker thread holds one flight at a time
         import os
 
@@ -105,7 +110,7 @@ def montecarlo_command(
         threads = jobs or os.cpu_count() or 1
         need = BASE_MEMORY_MB + threads * (m.memory_estimate_mb - BASE_MEMORY_MB)
         if need > m.integration.memory_budget:
-            _fail(
+            fail(
                 f"--jobs: {threads} flights at a time need about {need:,.0f} MB of memory,"
                 f" over integration.memory_budget = {m.integration.memory_budget:g} MB:"
                 " fewer --jobs, a shorter flight, or a larger budget"
@@ -115,7 +120,7 @@ def montecarlo_command(
 
     lock = DirectoryLock(out_dir)  # one writer per study directory
     if msg := lock.acquire():
-        _fail(f"--out: {msg}")
+        fail(f"--out: {msg}")
     try:
         from slungload.study.montecarlo import (
             NoWorkers,
@@ -128,13 +133,13 @@ def montecarlo_command(
         )
 
         if bad := support_error(m):
-            _fail(bad)
+            fail(bad)
 
         study = Study(mission=m, model=model, seed=seed, gain_set=gain_set)
         try:
             check_study_dir(out_dir, study)
         except StudyMismatch as e:
-            _fail(str(e))
+            fail(str(e))
 
         from slungload._progress import progress_bar
         from slungload.study.montecarlo import run_study
@@ -143,11 +148,11 @@ def montecarlo_command(
             with progress_bar(err, "montecarlo", n, quiet=quiet, count=True) as update:
                 rows, info = run_study(study, n, out_dir, jobs, backend, scheduler, update)
         except SchedulerUnreachable as e:  # raised before anything is written
-            _fail(str(e))
+            fail(str(e))
             raise  # unreachable
         except NoWorkers as e:
             err.print(f"stopped: {e}", highlight=False, markup=False, soft_wrap=True)
-            raise typer.Exit(1) from None
+            raise typer.Exit(EXIT_RUN_FAILED) from None
         except (KeyboardInterrupt, Terminated, StudyInterrupted) as e:
             if (out_dir / "study.json").exists():  # the study began: it resumes
                 err.print(

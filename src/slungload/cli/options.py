@@ -1,20 +1,57 @@
-"""Command-line options that several commands share: one declaration, one check."""
+"""What the commands share: their options (one declaration, one check), the exit-code
+table, the consoles, the one failure helper (:func:`fail`) and the checks every command
+that flies a mission makes before it starts (:func:`load_checked`, :func:`select_gains`,
+:func:`check_out_dir`)."""
 
 from __future__ import annotations
 
 import os
-import tempfile
 import tomllib
-from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
+from rich.console import Console
 
+from slungload.analysis.io import out_dir_error, out_file_error  # noqa: F401  (the options')
 from slungload.simulation.packing import MODEL_IDS
 
 if TYPE_CHECKING:
     from slungload.config import Mission
+
+# --- exit codes: every command's, in one table ------------------------------------
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1  # the flight (or a study, a tuning, an animation) did not succeed
+EXIT_BAD_INPUT = 2  # an input refused before any work: nothing has been written
+EXIT_INTERNAL = 3  # an unexpected exception (a bug): one line and a log (cli.main)
+
+err = Console(stderr=True)
+out = Console()
+
+
+def version() -> str:
+    """The package's version (for run records and crash logs)."""
+    from slungload import __version__
+
+    return __version__
+
+
+def fmt(v: object, unit: str = "", scale: float = 1.0, digits: int = 4) -> str:
+    """A value for a summary table: ``-`` for None, yes/no, else ``digits`` significant
+    digits of ``v * scale`` followed by ``unit``."""
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v * scale:.{digits}g}{unit}"  # type: ignore[operator]
+
+
+def fail(message: str) -> None:
+    """Print one line ``error: message`` and exit with :data:`EXIT_BAD_INPUT` (bad
+    input: nothing has been written)."""
+    err.print(f"error: {message}", highlight=False, markup=False, soft_wrap=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
 
 #: the plant models of ``--model``: those the compiled core knows
 MODELS = tuple(MODEL_IDS)
@@ -82,61 +119,6 @@ def model_error(model: str | None) -> str | None:
     return f"--model: must be one of {', '.join(MODELS)} (got {model!r})"
 
 
-def _probe_writable(directory: Path) -> str | None:
-    """Why no entry can be made in the existing ``directory``, else None (it creates and
-    removes an empty directory there: permission bits alone do not tell, e.g. for root
-    or on a read-only file system)."""
-    try:
-        os.rmdir(tempfile.mkdtemp(prefix=".slungload-probe-", dir=directory))
-    except OSError as e:
-        return e.strerror or str(e)
-    return None
-
-
-def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()) -> str | None:
-    """The one-line message if ``path`` cannot be (or hold) the output directory, else
-    None: it must be a directory or creatable, writable, and its ``subdirs`` (e.g. the
-    figures) directories or absent. Checked before any work, so that a run is never
-    flown to be lost at the end; nothing is left behind."""
-    for part in path.parts:
-        n = len(os.fsencode(part))
-        if n > 255:
-            return f"{option}: a name in the path is {n} bytes, over the 255 a file system takes"
-    try:
-        path.resolve(strict=False)
-    except (RuntimeError, OSError) as e:  # a symlink loop
-        return f"{option}: {path} cannot be resolved ({e.__class__.__name__}: a link loop?)"
-    if path.is_symlink() and not path.exists():
-        return f"{option}: {path} is a link to nothing ({os.readlink(path)})"
-    if path.exists() and not path.is_dir():
-        return f"{option}: {path} exists and is not a directory"
-    for sub in subdirs:
-        if (path / sub).exists() and not (path / sub).is_dir():
-            return f"{option}: {path / sub} exists and is not a directory"
-    existing = path.absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        return f"{option}: cannot create {path} ({existing} is not a directory)"
-    if why := _probe_writable(existing):
-        if existing != path.absolute():
-            return f"{option}: cannot create {path}: {existing} takes no new entries ({why})"
-        return f"{option}: cannot write in {existing} ({why})"
-    return None
-
-
-def out_file_error(path: Path, option: str = "--out") -> str | None:
-    """The one-line message if the file ``path`` cannot be written, else None."""
-    if path.is_dir():
-        return f"{option}: {path} is a directory"
-    parent = path.absolute().parent
-    if not parent.is_dir():
-        return f"{option}: directory {path.parent} does not exist"
-    if why := _probe_writable(parent):
-        return f"{option}: cannot write in {parent} ({why})"
-    return None
-
-
 def sets_gains(mission_file: Path | None) -> bool:
     """The ``--mission`` file (already loaded and validated) has a ``[gains]`` table of its
     own: `run`, `montecarlo` and `tune` then start from its gains, not a gain set's."""
@@ -200,3 +182,54 @@ def exit_on_sigterm() -> None:
         signal.signal(signal.SIGTERM, _raise_terminated)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _raise_interrupt)
+
+
+def load_checked(mission_file: Path | None, model: str | None = None) -> tuple[Mission, str]:
+    """The mission to fly, its controller resolved (a ``[controller] name`` that cannot be
+    imported or built is refused here, before anything is flown or written), and the
+    model to fly it on (:func:`resolve_model`)."""
+    from slungload.config import MissionError
+    from slungload.controllers.registry import make_controller
+
+    try:
+        m = read_mission(mission_file)
+    except MissionError as e:
+        fail(str(e))
+        raise  # unreachable, for type checkers
+    try:
+        make_controller(m)
+    except MissionError as e:
+        fail(f"--mission: {e}")
+    from slungload.simulation.mission import flight_error
+
+    model = resolve_model(model, m)
+    if msg := flight_error(m, model, start=False):  # (the start: read_mission)
+        fail(f"--mission: {mission_file}: {msg}")
+    from slungload.config import plausibility_warnings
+
+    for w in plausibility_warnings(m):
+        err.print(f"warning: {w}", highlight=False, markup=False, soft_wrap=True)
+    return m, model
+
+
+def select_gains(m: Mission, mission_file: Path | None, spec: str | None, model: str):
+    """The mission with the gains to fly, and the gain set's name for the record."""
+    from slungload.config import MissionError
+    from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
+
+    if spec is None and sets_gains(mission_file):
+        # a run's own mission.toml names the set its gains came from
+        return m, m.flight.gain_set or f"mission file {mission_file}"
+    name = spec if spec is not None else DEFAULT_FOR_MODEL.get(model, "paper")
+    try:
+        return with_gains(m, load_gain_set(name)), name
+    except MissionError as e:  # named by the option, as its other errors are
+        fail(f"--gains: {e}")
+        raise
+
+
+def check_out_dir(path: Path, figures: bool = True) -> None:
+    """Refuse an output directory that cannot hold the results (and, if ``figures``,
+    ``figures/``) before anything is flown."""
+    if bad := out_dir_error(path, subdirs=("figures",) if figures else ()):
+        fail(bad)

@@ -1,0 +1,241 @@
+"""``slungload tune``: tune the gains (:func:`slungload.tuning.tune`) and write them as a
+gain file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from slungload.analysis.metrics import short_status
+from slungload.cli.options import ModelOption, err, fail, model_error, sets_gains
+from slungload.config import Gains, MissionError
+from slungload.tuning import (
+    PHASES,
+    PULL_KEYS,
+    TRANSPORT_KEYS,
+    MarginConstraints,
+    TuneResult,
+    millimetres,
+    repeat_command,
+    tune,
+    write_gain_file,
+)
+
+
+def _load_start(spec: str) -> Gains:
+    from slungload.gainsets import load_gain_set
+
+    try:
+        return load_gain_set(spec)
+    except MissionError as e:
+        fail(f"--start: {e}")
+        raise  # unreachable
+
+
+def _check_out_file(path: Path) -> None:
+    from slungload.analysis.io import out_file_error
+
+    if bad := out_file_error(path):
+        fail(bad)
+
+
+def _why(metrics: dict[str, Any]) -> str:
+    """Where and how a flight stopped, without its state vectors."""
+    text = str(metrics.get("status", "?"))
+    return text.partition(": ")[2].split(":")[0] or text
+
+
+def _summary(result: TuneResult, out: Path):
+    from rich.table import Table
+
+    t = Table(title=f"slungload tune: {result.phase} on the {result.model} model")
+    t.add_column("quantity")
+    t.add_column("start", justify="right")
+    t.add_column("tuned", justify="right")
+    t.add_row("objective", f"{result.start_value:.5g}", f"{result.value:.5g}")
+    sm, bm = result.start_metrics, result.metrics
+    t.add_row("status", short_status(sm), short_status(bm))
+    t.add_row(
+        "pull: max quadrotor error",
+        millimetres(sm["pull"]["max_quad_error_m"]),
+        millimetres(bm["pull"]["max_quad_error_m"]),
+    )
+    t.add_row(
+        "transport: max load error",
+        millimetres(sm["transport"]["max_load_error_m"]),
+        millimetres(bm["transport"]["max_load_error_m"]),
+    )
+    if result.robust and result.robust_start and result.robust_best:
+        a, b = result.robust_start, result.robust_best
+        t.add_row(
+            f"robust: success on {b['runs']} sampled plants",
+            f"{a['success']}/{a['runs']}",
+            f"{b['success']}/{b['runs']}",
+        )
+    for stage in ("pull", "transport"):
+        if result.phase not in (stage, "both"):
+            continue
+        a, b = getattr(result.start_gains, stage), getattr(result.gains, stage)
+        for k in PULL_KEYS if stage == "pull" else TRANSPORT_KEYS:
+            t.add_row(f"{stage}.{k}", f"{getattr(a, k):.6g}", f"{getattr(b, k):.6g}")
+    return t
+
+
+def tune_command(
+    mission: Annotated[
+        Path | None,
+        typer.Option("--mission", help="mission TOML file (default: the paper's)"),
+    ] = None,
+    model: ModelOption = None,
+    phase: Annotated[
+        str,
+        typer.Option(
+            "--phase", help="gains to tune: pull, transport or both (pull, then transport)"
+        ),
+    ] = "both",
+    start: Annotated[
+        str | None,
+        typer.Option(
+            "--start",
+            help="start gains: a gain set name or a gain TOML file (default, as for run: the"
+            " mission file's [gains] if it has one, else the best set known for the model)",
+        ),
+    ] = None,
+    max_evals: Annotated[
+        int,
+        typer.Option(
+            "--max-evals", help="evaluations per tuned phase (each a flight, or --robust flights)"
+        ),
+    ] = 200,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the search")] = 0,
+    robust: Annotated[
+        int,
+        typer.Option(
+            "--robust",
+            help="sampled plants per evaluation (>= 0): minimise the mean objective over"
+            " runs 0..K-1 of the mission's Monte Carlo study; 0 = the nominal mission",
+        ),
+    ] = 0,
+    robust_seed: Annotated[
+        int, typer.Option("--robust-seed", help="study seed of the sampled plants (>= 0)")
+    ] = 0,
+    jobs: Annotated[
+        int | None, typer.Option("--jobs", help="threads for --robust (>= 1; default: cores)")
+    ] = None,
+    nominal_bounds: Annotated[
+        bool,
+        typer.Option(
+            "--nominal-bounds",
+            help="with --robust: also fly the nominal mission and penalise its errors over"
+            " the paper's bounds (40 mm pull, 250 mm transport)",
+        ),
+    ] = False,
+    min_phase_margin: Annotated[
+        float,
+        typer.Option(
+            "--min-phase-margin", help="deg: each loop's phase margin at the stage's trim (0: off)"
+        ),
+    ] = 0.0,
+    min_delay_margin: Annotated[
+        float, typer.Option("--min-delay-margin", help="s: each loop's delay margin (0: off)")
+    ] = 0.0,
+    min_damping: Annotated[
+        float,
+        typer.Option(
+            "--min-damping", help="damping ratio of every closed-loop pole under 5 Hz (0: off)"
+        ),
+    ] = 0.0,
+    out: Annotated[Path, typer.Option("--out", help="gain file written")] = Path(
+        "tuned-gains.toml"
+    ),
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Tune the controller gains on a mission and write them as a gain file."""
+    from rich.console import Console
+
+    if bad := model_error(model):
+        fail(bad)
+    if phase not in PHASES:
+        fail(f"--phase: must be one of {', '.join(PHASES)} (got {phase!r})")
+    from slungload.config import MAX_SEED
+
+    if not 1 <= max_evals <= 100_000:
+        fail(f"--max-evals: must be 1 .. 100,000 (got {max_evals})")
+    if not 0 <= seed <= MAX_SEED:
+        fail(f"--seed: must be 0 .. {MAX_SEED} (got {seed})")
+    if not 0 <= robust <= 10_000:
+        fail(f"--robust: must be 0 .. 10,000 sampled plants (got {robust})")
+    if not 0 <= robust_seed <= MAX_SEED:
+        fail(f"--robust-seed: must be 0 .. {MAX_SEED} (got {robust_seed})")
+    if jobs is not None and jobs < 1:
+        fail(f"--jobs: must be >= 1 (got {jobs})")
+    if nominal_bounds and robust == 0:
+        fail("--nominal-bounds: needs --robust K with K >= 1")
+    for opt, v in (
+        ("--min-phase-margin", min_phase_margin),
+        ("--min-delay-margin", min_delay_margin),
+        ("--min-damping", min_damping),
+    ):
+        if not 0.0 <= v < math.inf:
+            fail(f"{opt}: must be >= 0 (got {v})")
+    margins = MarginConstraints(min_phase_margin, min_delay_margin, min_damping)
+    from slungload.cli.options import read_mission, resolve_model
+
+    try:
+        m = read_mission(mission)
+    except MissionError as e:
+        fail(str(e))
+    model = resolve_model(model, m)
+    if (min_phase_margin or min_delay_margin or min_damping) and model not in ("design", "os4"):
+        fail(f"--model: margin constraints need the design or os4 model (got {model!r})")
+    from slungload.gainsets import DEFAULT_FOR_MODEL
+
+    if start is None and sets_gains(mission):
+        g = m.gains  # as `slungload run` flies a mission file's own gains
+    else:  # else, as run too, the best set known for the model
+        g = _load_start(start or DEFAULT_FOR_MODEL.get(model, "paper"))
+    _check_out_file(out)
+
+    n_stages = 2 if phase == "both" else 1
+    total = n_stages * max_evals
+    from slungload._progress import progress_bar
+
+    with progress_bar(
+        err, "tuning", total, quiet=quiet, count=True, detail="best {task.fields[best]}", best="-"
+    ) as update:
+        report = None
+        if update is not None:
+
+            def report(i: int, best: float, current: float) -> None:
+                update(i, best=f"{best:.4g}")
+
+        try:
+            result = tune(
+                m, model, phase, g, max_evals, seed, report, robust, robust_seed, jobs,
+                nominal_bounds, margins,
+            )  # fmt: skip
+        except ValueError as e:  # no valid sampled plant (the inputs are checked above)
+            msg = str(e)
+            fail(f"--robust: {msg.removeprefix('robust: ')}" if msg.startswith("robust") else msg)
+            raise  # unreachable
+    source = str(mission) if mission is not None else "the paper's (default)"
+    write_gain_file(result, out, source, repeat_command(result, mission, start))
+    o = Console()
+    o.print(_summary(result, out))
+    o.print(
+        f"wrote {out} ({result.evaluations} evaluations, {result.wall_time_s:.1f} s)",
+        highlight=False,
+        markup=False,
+    )
+    if short_status(result.metrics) != "ok":  # a lower objective is not yet a flight that works
+        err.print(
+            f"warning: the tuned gains do not fly the mission ({_why(result.metrics)})."
+            " Give more --max-evals, or --start from a set that flies (slungload run"
+            " --gains NAME tells)",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
