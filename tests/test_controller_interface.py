@@ -280,9 +280,9 @@ def test_an_unreadable_gain_file_is_a_one_line_error(tmp_path, monkeypatch):
         raise PermissionError(13, "Permission denied")
 
     # (chmod does not stop root) the reader opens the file with the built-in open
-    import slungload.config
+    import slungload.config.toml
 
-    monkeypatch.setattr(slungload.config, "open", denied, raising=False)
+    monkeypatch.setattr(slungload.config.toml, "open", denied, raising=False)
     with pytest.raises(MissionError, match="g.toml: cannot read: Permission denied"):
         load_gains(f)
 

@@ -1,4 +1,4 @@
-"""Mission configuration: validated, immutable pydantic v2 data objects.
+"""The mission's schema: validated, immutable pydantic v2 data objects.
 
 The defaults are the mission of the paper (Section 5): a quadrotor hovering at the
 origin pulls the cable taut along a 7th-order minimum-snap path to ``cable.length``
@@ -23,12 +23,8 @@ message is one line naming the offending field by its dotted path.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tomllib
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -40,40 +36,15 @@ from pydantic import (
     ValidationError,
     model_validator,
 )
-from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
-__all__ = [
-    "Cable",
-    "Environment",
-    "Gains",
-    "Integration",
-    "Load",
-    "Mission",
-    "MissionError",
-    "OS4",
-    "PullGains",
-    "PullSection",
-    "Quadrotor",
-    "Sensors",
-    "Surface",
-    "TransportGains",
-    "TransportSection",
-    "Wind",
-    "FlightRecord",
-    "MotorFault",
-    "MonteCarlo",
-    "Distribution",
-    "default_mission",
-    "load_mission",
-    "mission_from_dict",
-    "mission_to_toml",
-]
-
-
-class MissionError(ValueError):
-    """An invalid mission: the message is one line naming the field (dotted path)."""
-
+from slungload.config.errors import (
+    MissionError,
+    fmt_num,
+    fmt_value,
+    format_validation_error,
+    one_line,
+)
 
 # --------------------------------------------------------------------------- types
 
@@ -199,8 +170,8 @@ class Quadrotor(BaseModel):
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise _cross_error(
                 "rotor_speed_min",
-                f"must be < quadrotor.rotor_speed_max = {_fmt_num(self.rotor_speed_max)} rad/s "
-                f"(got {_fmt_num(self.rotor_speed_min)})",
+                f"must be < quadrotor.rotor_speed_max = {fmt_num(self.rotor_speed_max)} rad/s "
+                f"(got {fmt_num(self.rotor_speed_min)})",
             )
         return self
 
@@ -511,8 +482,8 @@ class MotorGains(BaseModel):
             raise _cross_error(
                 "take_up_speed",
                 "must be > 0 when take_up_gap > 0 and 0 when it is 0 (got take_up_gap ="
-                f" {_fmt_num(self.take_up_gap)} m, take_up_speed ="
-                f" {_fmt_num(self.take_up_speed)} m/s)",
+                f" {fmt_num(self.take_up_gap)} m, take_up_speed ="
+                f" {fmt_num(self.take_up_speed)} m/s)",
             )
         return self
 
@@ -865,7 +836,7 @@ class ControllerChoice(BaseModel):
                     "name",
                     'must be "paper", "motor-aware", "sreenath-lee-kumar", a registered'
                     ' controller or "module:Class"'
-                    f" (got {_fmt_value(self.name)})",
+                    f" (got {fmt_value(self.name)})",
                 )
         if self.name in COMPILED_CONTROLLERS and self.options:
             raise _cross_error(
@@ -900,11 +871,11 @@ class Distribution(BaseModel):
     def _check(self) -> Distribution:
         if self.kind in ("uniform", "loguniform") and not self.low <= self.high:
             raise _cross_error(
-                "high", f"must be >= low = {_fmt_num(self.low)} (got {_fmt_num(self.high)})"
+                "high", f"must be >= low = {fmt_num(self.low)} (got {fmt_num(self.high)})"
             )
         if self.kind == "loguniform" and self.low <= 0.0:
             raise _cross_error(
-                "low", f"must be > 0 for a loguniform distribution (got {_fmt_num(self.low)})"
+                "low", f"must be > 0 for a loguniform distribution (got {fmt_num(self.low)})"
             )
         return self
 
@@ -1051,14 +1022,14 @@ class Mission(BaseModel):
             if z < h:
                 raise _cross_error(
                     name,
-                    f"must not be under the surface (z >= {_fmt_num(h)} m), got z = {_fmt_num(z)}",
+                    f"must not be under the surface (z >= {fmt_num(h)} m), got z = {fmt_num(z)}",
                 )
         dist = math.dist(self.quadrotor.position, self.load.position)
         if dist >= self.cable.length:
             raise _cross_error(
                 "quadrotor.position",
                 f"the cable must start slack: distance to load.position must be < cable.length "
-                f"= {_fmt_num(self.cable.length)} m (got {dist:.6g} m)",
+                f"= {fmt_num(self.cable.length)} m (got {dist:.6g} m)",
             )
         lim = self.integration.divergence_limit
         for name, point, margin in (
@@ -1071,8 +1042,8 @@ class Mission(BaseModel):
             if not far < lim:
                 raise _cross_error(
                     name,
-                    f"must lie inside integration.divergence_limit = {_fmt_num(lim)} m on every "
-                    f"axis, where the run would be stopped as diverged (got {_fmt_num(far)} m"
+                    f"must lie inside integration.divergence_limit = {fmt_num(lim)} m on every "
+                    f"axis, where the run would be stopped as diverged (got {fmt_num(far)} m"
                     + (", cable.length above it included)" if margin else ")"),
                 )
         flown = self.longest_flight_s
@@ -1083,8 +1054,8 @@ class Mission(BaseModel):
                 "the flight (pull.duration, the take-up, transport.duration and transport.hold)"
                 f" must have "
                 f"at most {MAX_CONTROL_PERIODS:,} control periods, whose log rows are held in "
-                f"memory (got {periods:,.0f}: {_fmt_num(flown)} s at "
-                f"{_fmt_num(self.integration.control_period)} s)",
+                f"memory (got {periods:,.0f}: {fmt_num(flown)} s at "
+                f"{fmt_num(self.integration.control_period)} s)",
             )
         steps = periods * self.integration.substeps
         if steps > MAX_RK4_STEPS:
@@ -1100,8 +1071,8 @@ class Mission(BaseModel):
                 raise _cross_error(
                     "wind.sample_period",
                     f"the gust series may have at most {MAX_GUST_SAMPLES:,} samples, held in"
-                    f" memory (got {samples:,.0f}: {_fmt_num(flown)} s at"
-                    f" {_fmt_num(self.wind.sample_period)} s)",
+                    f" memory (got {samples:,.0f}: {fmt_num(flown)} s at"
+                    f" {fmt_num(self.wind.sample_period)} s)",
                 )
         need = self.memory_estimate_mb
         if need > self.integration.memory_budget:
@@ -1117,8 +1088,8 @@ class Mission(BaseModel):
             name, value, off = used[0]
             raise _cross_error(
                 name,
-                f"only the motor-aware controller uses it: must be {_fmt_num(off)} with"
-                f' [controller] name = "{self.controller.name}" (got {_fmt_num(value)});'
+                f"only the motor-aware controller uses it: must be {fmt_num(off)} with"
+                f' [controller] name = "{self.controller.name}" (got {fmt_num(value)});'
                 ' set name = "motor-aware"',
             )
         t_min = 10.0 * self.integration.control_period
@@ -1129,8 +1100,8 @@ class Mission(BaseModel):
             if duration < t_min:
                 raise _cross_error(
                     name,
-                    f"must be at least 10 control periods (>= {_fmt_num(t_min)} s) "
-                    f"(got {_fmt_num(duration)})",
+                    f"must be at least 10 control periods (>= {fmt_num(t_min)} s) "
+                    f"(got {fmt_num(duration)})",
                 )
         return self
 
@@ -1213,7 +1184,7 @@ def load_start_error(m: Mission) -> str | None:
         return None
     return (
         f"load.position: the load starts resting on the surface: z must be surface.height = "
-        f"{_fmt_num(h)} m (got z = {_fmt_num(z)}; any other start: fly(..., initial_state=...))"
+        f"{fmt_num(h)} m (got z = {fmt_num(z)}; any other start: fly(..., initial_state=...))"
     )
 
 
@@ -1250,132 +1221,6 @@ def _merged(current: Any, value: Any, section: Any) -> Any:
     return out
 
 
-# ------------------------------------------------------------------ error messages
-
-
-def _fmt_num(x: Any) -> str:
-    return repr(x) if isinstance(x, float | int) else str(x)
-
-
-def _fmt_bound(x: Any) -> str:
-    if isinstance(x, float) and x.is_integer() and abs(x) < 1e15:
-        return str(int(x))
-    return _fmt_num(x)
-
-
-def _fmt_value(x: Any) -> str:
-    if isinstance(x, tuple):
-        x = list(x)
-    text = repr(x)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _field_info(loc: tuple[Any, ...]) -> FieldInfo | None:
-    """The FieldInfo of the innermost named field along ``loc``, starting at Mission."""
-    model: Any = Mission
-    info: FieldInfo | None = None
-    for part in loc:
-        if not isinstance(part, str):
-            continue
-        if model is None or part not in getattr(model, "model_fields", {}):
-            return None
-        info = model.model_fields[part]
-        ann = info.annotation
-        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-    return info
-
-
-def _unit_of(info: FieldInfo | None) -> str:
-    extra = info.json_schema_extra if info is not None else None
-    if isinstance(extra, dict):
-        unit = extra.get("unit")
-        if isinstance(unit, str) and unit not in ("no unit", "dimensionless", "count", "bool"):
-            return unit
-    return ""
-
-
-def _dotted(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "mission"
-
-
-def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
-    """(dotted path, message) for one pydantic error."""
-    loc = tuple(err.get("loc", ()))
-    kind = err.get("type", "")
-    ctx = err.get("ctx") or {}
-    got = err.get("input")
-    if kind == "mission_constraint":
-        loc = loc + tuple(str(ctx["field"]).split("."))
-        return _dotted(loc), str(ctx["message"])
-    info = _field_info(loc)
-    unit = _unit_of(info)
-    u = f" {unit}" if unit else ""
-    ubr = f" (in {unit})" if unit else ""
-    path = _dotted(loc)
-    bounds = {
-        "greater_than": ("> ", "gt"),
-        "greater_than_equal": (">= ", "ge"),
-        "less_than": ("< ", "lt"),
-        "less_than_equal": ("<= ", "le"),
-    }
-    if kind in bounds:
-        op, key = bounds[kind]
-        return path, f"must be {op}{_fmt_bound(ctx.get(key))}{u} (got {_fmt_value(got)})"
-    tname = type(got).__name__
-    if kind == "extra_forbidden":
-        return path, "unknown key"
-    if kind in ("float_type", "float_parsing"):
-        return path, f"must be a number{ubr}, not {tname} {_fmt_value(got)}"
-    if kind == "finite_number":
-        return path, f"must be a finite number{ubr} (got {_fmt_value(got)})"
-    if kind in ("int_type", "int_parsing", "int_from_float"):
-        return path, f"must be an integer, not {tname} {_fmt_value(got)}"
-    if kind in ("bool_type", "bool_parsing"):
-        return path, f"must be true or false, not {tname} {_fmt_value(got)}"
-    if kind == "literal_error":
-        return path, f"must be one of {ctx.get('expected')} (got {_fmt_value(got)})"
-    if kind == "vector_type":
-        return path, f"must be a list of 3 numbers{ubr}, not {tname} {_fmt_value(got)}"
-    if kind == "vector_length":
-        return path, (
-            f"must be a list of 3 numbers{ubr}, got {ctx.get('length')} ({_fmt_value(got)})"
-        )
-    if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return path, f"must be a table (section), not {tname} {_fmt_value(got)}"
-    if kind == "missing":
-        return path, "missing"
-    msg = str(err.get("msg", kind))
-    return path, (msg[:1].lower() + msg[1:]) if msg else kind
-
-
-#: the longest error line (characters): a 100,000-character input is not echoed whole
-MAX_ERROR_CHARS = 400
-
-
-def one_line(text: str) -> str:
-    """``text`` on one line (whitespace runs as one space), cut to ``MAX_ERROR_CHARS``."""
-    line = " ".join(text.split())
-    return line if len(line) <= MAX_ERROR_CHARS else line[: MAX_ERROR_CHARS - 3] + "..."
-
-
-def _format_validation_error(exc: ValidationError, source: str) -> str:
-    errors = exc.errors()
-    if not errors:
-        return one_line(f"{source}: invalid mission")
-    path, message = _describe(errors[0])
-    more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
-    return one_line(f"{source}: {path}: {message}{more}")
-
-
-# ------------------------------------------------------------------------------ I/O
-
-
 def plausibility_warnings(m: Mission) -> list[str]:
     """Inputs that validate but that a quadrotor of this size can hardly carry or fly,
     each a line naming the field (warnings, not errors: a study may want them)."""
@@ -1388,24 +1233,24 @@ def plausibility_warnings(m: Mission) -> list[str]:
         out.append(
             "integration.crash_depth: no longer used, ignored: the quadrotor rests on the"
             " surface, and a touchdown faster than integration.crash_speed ="
-            f" {_fmt_num(m.integration.crash_speed)} m/s is a crash"
+            f" {fmt_num(m.integration.crash_speed)} m/s is a crash"
         )
     if weight > 0.8 * thrust_max:
         out.append(
-            f"load.mass: {_fmt_num(m.load.mass)} kg with the quadrotor's {_fmt_num(q.mass)} kg"
+            f"load.mass: {fmt_num(m.load.mass)} kg with the quadrotor's {fmt_num(q.mass)} kg"
             f" weighs {weight:.3g} N, over 80 % of the rotors' {thrust_max:.3g} N at full"
             " speed: little or nothing is left to control with"
         )
     L = m.cable.length
     if not 0.2 <= L <= 10.0:
         out.append(
-            f"cable.length: {_fmt_num(L)} m is far from the paper's 1 m (0.2 .. 10 m is"
+            f"cable.length: {fmt_num(L)} m is far from the paper's 1 m (0.2 .. 10 m is"
             " plausible for a vehicle of this size)"
         )
     far = math.dist(m.transport.target, m.load.position)
     if far / m.transport.duration > 3.0:
         out.append(
-            f"transport.duration: {_fmt_num(m.transport.duration)} s for {far:.3g} m is an"
+            f"transport.duration: {fmt_num(m.transport.duration)} s for {far:.3g} m is an"
             f" average of {far / m.transport.duration:.3g} m/s, twice that at the path's"
             " peak: fast for a slung load (the paper: 0.19 m/s)"
         )
@@ -1450,152 +1295,7 @@ def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
     try:
         return Mission.model_validate(dict(d))
     except ValidationError as exc:
-        raise MissionError(_format_validation_error(exc, source)) from None
+        raise MissionError(format_validation_error(exc, source)) from None
 
 
 #: the largest mission or gain file read (bytes): the paper's mission is 7 kB
-MAX_INPUT_BYTES = 1_000_000
-
-
-def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, Any]:
-    """The TOML table of the file at ``path``, checked before it is read whole: a regular
-    file (not a directory, device or FIFO, which could block or never end) of at most
-    :data:`MAX_INPUT_BYTES`, UTF-8, TOML, not nested beyond what the parser can take.
-    Raises :class:`MissionError` with one line naming the file."""
-    import stat as stat_
-
-    source = str(path)
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise MissionError(one_line(f"{source}: file not found")) from None
-    except OSError as exc:
-        raise MissionError(one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
-    if stat_.S_ISDIR(st.st_mode):
-        raise MissionError(one_line(f"{source}: is a directory, not a {what}"))
-    if not stat_.S_ISREG(st.st_mode):
-        raise MissionError(one_line(f"{source}: not a regular file (a device or a pipe?)"))
-    if st.st_size > MAX_INPUT_BYTES:
-        raise MissionError(
-            one_line(
-                f"{source}: {st.st_size:,} bytes, over the {MAX_INPUT_BYTES:,} a {what} may have"
-            )
-        )
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_INPUT_BYTES + 1)
-    except OSError as exc:
-        raise MissionError(one_line(f"{source}: cannot read: {exc.strerror or exc}")) from None
-    if len(raw) > MAX_INPUT_BYTES:  # it grew since the check
-        raise MissionError(
-            one_line(f"{source}: over the {MAX_INPUT_BYTES:,} bytes a {what} may have")
-        )
-    try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise MissionError(one_line(f"{source}: not UTF-8 text: {exc.reason}")) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MissionError(one_line(f"{source}: invalid TOML: {exc}")) from None
-    except RecursionError:
-        raise MissionError(one_line(f"{source}: invalid TOML: nested too deeply")) from None
-
-
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The mission TOML file.
-
-    Returns
-    -------
-    Mission
-        The validated mission.
-
-    Raises
-    ------
-    MissionError
-        On any problem.
-    """
-    data = read_toml_file(path)
-    try:
-        return mission_from_dict(data, source=str(path))
-    except RecursionError:
-        raise MissionError(one_line(f"{path}: a value nested too deeply")) from None
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write non-finite float {v!r}")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, tuple | list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return (
-            "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}" for k, x in v.items()) + "}"
-        )
-    raise TypeError(f"cannot write {type(v).__name__} as TOML")
-
-
-def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None = None) -> None:
-    cls = type(model)
-    lines.append(f"[{name}]")
-    doc = about or cls.__doc__
-    if doc:
-        lines.insert(len(lines) - 1, f"# {one_line(doc)}")
-    subtables: list[tuple[str, BaseModel, str | None]] = []
-    for key, info in cls.model_fields.items():
-        if info.exclude:  # read for older files, never written (integration.crash_depth)
-            continue
-        value = getattr(model, key)
-        if isinstance(value, BaseModel):
-            subtables.append((f"{name}.{key}", value, info.description))
-            continue
-        lines.append(f"# {one_line(info.description or key)}")
-        lines.append(f"{key} = {_toml_value(value)}")
-    for sub_name, sub, sub_about in subtables:
-        lines.append("")
-        _toml_table(sub, sub_name, lines, sub_about)
-
-
-def mission_to_toml(m: Mission) -> str:
-    """The full mission as commented TOML; :func:`load_mission` reads it back equal."""
-    lines = [
-        "# slungload mission. Every key is listed; units in brackets.",
-    ]
-    for key in Mission.model_fields:
-        lines.append("")
-        _toml_table(getattr(m, key), key, lines)
-    return "\n".join(lines) + "\n"
-
-
-def gains_to_toml(g: Gains, header: str = "") -> str:
-    """A gain set as commented TOML (a ``[gains]`` table), readable by :func:`load_gains`
-    and usable as a mission file on its own (``run --mission`` or ``--gains``)."""
-    lines = [f"# {line}" for line in header.splitlines()] if header else []
-    _toml_table(g, "gains", lines)
-    return "\n".join(lines) + "\n"
-
-
-def load_gains(path: str | Path) -> Gains:
-    """Read the ``[gains]`` table of a TOML file (a gain file or a whole mission file).
-
-    Raises :class:`MissionError` (one line naming the file and the field) if the file is
-    missing, not TOML, has no ``[gains]`` table, or a gain is invalid.
-    """
-    p = Path(path)
-    data = read_toml_file(p, "gain file")
-    if "gains" not in data:
-        raise MissionError(f"{p}: gains: missing (a gain file holds a [gains] table)")
-    # validated as the motor-aware controller's, which takes every gain; the controller a
-    # set is flown by is chosen where it is applied (gainsets.with_gains)
-    d = {"gains": data["gains"], "controller": {"name": "motor-aware"}}
-    return mission_from_dict(d, source=str(p)).gains
