@@ -58,6 +58,13 @@ DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-motor-aware"
 
 
 def gain_set_names() -> list[str]:
+    """The names of the built-in gain sets, sorted.
+
+    Returns
+    -------
+    list of str
+        The names of :data:`BUILTIN`.
+    """
     return sorted(BUILTIN)
 
 

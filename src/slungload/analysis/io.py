@@ -131,13 +131,25 @@ def _fsync_dir(directory: Path) -> None:
 
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` (same suffix, so a writer that picks its
-    format by the name still works); on success it is fsync'ed and moved over ``path``
-    with :func:`os.replace`, on any error (or SIGTERM, see :mod:`slungload.cli`) removed.
+    """Yield a temporary path beside ``path``, moved over ``path`` on success.
 
-    Until that rename an existing ``path`` is untouched. The new file gets the
-    permissions of the file it replaces, or ``0o666 & ~umask`` for a new file. A symbolic
-    link stays a link: the file it points to is the one replaced.
+    The temporary path has the same suffix, so a writer that picks its format by the name
+    still works; on success it is fsync'ed and moved over ``path`` with :func:`os.replace`,
+    on any error (or SIGTERM, see :mod:`slungload.cli`) removed.
+
+    Until that rename an existing ``path`` is untouched. The new file gets the permissions of
+    the file it replaces, or ``0o666 & ~umask`` for a new file. A symbolic link stays a link:
+    the file it points to is the one replaced.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The destination file.
+
+    Returns
+    -------
+    contextlib.AbstractContextManager of pathlib.Path
+        A context manager whose ``with`` block gets the temporary path to write.
     """
     path = Path(path)
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
@@ -164,7 +176,20 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (:func:`atomic_output`) and return the path."""
+    """Write ``data`` to ``path`` atomically (:func:`atomic_output`) and return the path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The destination file.
+    data : bytes
+        The content.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     data = bytes(data)
     with atomic_output(path) as tmp:
@@ -176,6 +201,20 @@ def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`).
 
     Newlines are written as given (no platform translation).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The destination file.
+    text : str
+        The content.
+    encoding : str, optional
+        The text's encoding. Default: ``"utf-8"``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
     """
     return atomic_write_bytes(path, text.encode(encoding))
 
@@ -266,6 +305,26 @@ def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) ->
 
     ``ts`` maps at least every name in :data:`TIMESERIES_COLUMNS` to a 1-D array; all
     arrays must have the same length.  Extra keys are ignored.
+
+    Parameters
+    ----------
+    ts : Mapping of str to array_like
+        The time series (SI units, as :meth:`FlightResult.timeseries` gives them).
+    path : str or os.PathLike
+        The destination file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    KeyError
+        If ``ts`` lacks a column of :data:`TIMESERIES_COLUMNS`.
+    ValueError
+        If a column is not 1-D, the columns differ in length, or a coded column holds
+        codes the format does not have.
     """
     missing = [c for c in TIMESERIES_COLUMNS if c not in ts]
     if missing:
@@ -394,9 +453,24 @@ def _read_body_fast(body: str, header: list[str]) -> dict[str, np.ndarray] | Non
 def read_timeseries_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read a CSV written by :func:`write_timeseries_csv`.
 
-    Returns a dict with one array per header column, in header order: ``phase``,
-    ``mode``, ``load_on_ground`` and ``quadrotor_on_ground`` as int64 codes, everything
-    else as float64 (empty fields -> NaN).  Values are bit-exact with what was written.
+    Values are bit-exact with what was written.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One array per header column, in header order: ``phase``, ``mode``,
+        ``load_on_ground`` and ``quadrotor_on_ground`` as int64 codes, everything else as
+        float64 (empty fields -> NaN).
+
+    Raises
+    ------
+    ValueError
+        If the file is empty, its header repeats a name, or a row does not parse.
     """
     text = Path(path).read_text(encoding="utf-8")
     head, _, body = text.partition("\n")
@@ -449,8 +523,22 @@ def to_jsonable(obj: Any) -> Any:
 
     numpy scalars and arrays become Python numbers and lists, NaN and +-inf become
     ``None`` (JSON ``null``), tuples/sets become lists, paths become strings, mapping keys
-    become strings, dataclasses and pydantic models become dicts.  Anything else raises
-    :class:`TypeError`.
+    become strings, dataclasses and pydantic models become dicts.
+
+    Parameters
+    ----------
+    obj : object
+        The object to convert.
+
+    Returns
+    -------
+    object
+        ``obj`` in plain JSON types.
+
+    Raises
+    ------
+    TypeError
+        For anything else.
     """
     if obj is None or isinstance(obj, (bool, str)):
         return obj
@@ -499,6 +587,23 @@ def write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
 
     The whole document is serialised before anything is written, so a serialisation
     error leaves an existing file untouched.
+
+    Parameters
+    ----------
+    obj : object
+        What to write, converted by :func:`to_jsonable`.
+    path : str or os.PathLike
+        The destination file.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    TypeError
+        If ``obj`` holds something :func:`to_jsonable` cannot convert.
     """
     buf = io.StringIO()
     json.dump(to_jsonable(obj), buf, indent=2, allow_nan=False)
@@ -512,10 +617,26 @@ def write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
 
 
 def prepare_output_dir(path: str | os.PathLike[str], figures: bool = True) -> Path:
-    """Create the output directory ``path`` and, if ``figures``, its ``figures/``
-    subdirectory, if needed.
+    """Create the output directory ``path`` and, if ``figures``, its ``figures/`` subdirectory.
 
-    Returns ``path`` as a :class:`~pathlib.Path`.  Existing contents are left alone.
+    Each is created if needed. Existing contents are left alone.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output directory.
+    figures : bool, optional
+        Whether to create the ``figures/`` subdirectory too. Default: True.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    NotADirectoryError
+        If ``path`` exists and is not a directory.
     """
     out = Path(path)
     if out.exists() and not out.is_dir():
@@ -539,10 +660,26 @@ def _probe_writable(directory: Path) -> str | None:
 
 
 def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()) -> str | None:
-    """The one-line message if ``path`` cannot be (or hold) the output directory, else
-    None: it must be a directory or creatable, writable, and its ``subdirs`` (e.g. the
-    figures) directories or absent. Checked before any work, so that a run is never
-    flown to be lost at the end; nothing is left behind."""
+    """The one-line message if ``path`` cannot be (or hold) the output directory, else None.
+
+    It must be a directory or creatable, writable, and its ``subdirs`` (e.g. the figures)
+    directories or absent. Checked before any work, so that a run is never flown to be lost
+    at the end; nothing is left behind.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The output directory.
+    option : str, optional
+        The option named in the message. Default: ``"--out"``.
+    subdirs : sequence of str, optional
+        Subdirectories of ``path`` that must be directories or absent. Default: ``()``.
+
+    Returns
+    -------
+    str or None
+        The message, or None if the directory can be used.
+    """
     for part in path.parts:
         n = len(os.fsencode(part))
         if n > 255:
@@ -571,7 +708,20 @@ def out_dir_error(path: Path, option: str = "--out", subdirs: Sequence[str] = ()
 
 
 def out_file_error(path: Path, option: str = "--out") -> str | None:
-    """The one-line message if the file ``path`` cannot be written, else None."""
+    """The one-line message if the file ``path`` cannot be written, else None.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The output file.
+    option : str, optional
+        The option named in the message. Default: ``"--out"``.
+
+    Returns
+    -------
+    str or None
+        The message, or None if the file can be written.
+    """
     if path.is_dir():
         return f"{option}: {path} is a directory"
     parent = path.absolute().parent

@@ -26,21 +26,64 @@ def _rms(a: np.ndarray) -> float | None:
 
 
 def tracking_errors(ts: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Norms of the quadrotor and load tracking errors (m), NaN where no reference."""
+    """Norms of the quadrotor and load tracking errors (m), NaN where no reference.
+
+    Parameters
+    ----------
+    ts : dict of str to numpy.ndarray
+        The time series of :meth:`FlightResult.timeseries` (positions and references, m).
+
+    Returns
+    -------
+    quad_error : numpy.ndarray
+        ``|r_Q - r_Q^d|`` at each time (m), NaN where there is no reference.
+    load_error : numpy.ndarray
+        ``|r_L - r_L^d|`` at each time (m), NaN where there is no reference.
+    """
     eq = np.sqrt(sum((ts[f"{a}_Q"] - ts[f"{a}_Qd"]) ** 2 for a in "xyz"))
     el = np.sqrt(sum((ts[f"{a}_L"] - ts[f"{a}_Ld"]) ** 2 for a in "xyz"))
     return eq, el
 
 
 def short_status(metrics: Mapping[str, Any]) -> str:
-    """The status word of ``metrics["status"]`` (``"ok"``, ``"crashed"``, ...) without
-    the failure report that :func:`compute_metrics` appends after a colon."""
+    """The status word of ``metrics["status"]`` (``"ok"``, ``"crashed"``, ...).
+
+    The failure report that :func:`compute_metrics` appends after a colon is left out.
+
+    Parameters
+    ----------
+    metrics : Mapping
+        The metrics of :func:`compute_metrics`.
+
+    Returns
+    -------
+    str
+        The status word, ``"?"`` if there is none.
+    """
     return str(metrics.get("status", "?")).partition(":")[0]
 
 
 def time_at_limit(t: np.ndarray, w: np.ndarray, w_max: float, w_min: float) -> float:
-    """Longest stretch (s) over which some rotor speed of ``w`` (rad/s, one row per time
-    of ``t``) sits at a speed limit (within a relative 1e-9)."""
+    """Longest stretch (s) over which some rotor speed sits at a speed limit.
+
+    A speed is at a limit within a relative 1e-9.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The times (s).
+    w : numpy.ndarray
+        Rotor speeds (rad/s), one row per time of ``t``.
+    w_max : float
+        The upper rotor speed limit (rad/s).
+    w_min : float
+        The lower rotor speed limit (rad/s).
+
+    Returns
+    -------
+    float
+        The longest time at a limit (s).
+    """
     at = np.any((w >= w_max * (1 - 1e-9)) | (w <= w_min * (1 + 1e-9)), axis=1)
     longest = 0.0
     start = None
@@ -66,10 +109,26 @@ SETTLE_TOLERANCE_M = 0.01
 
 
 def steady_window(t: np.ndarray, t_arrive: float | None, hold: float) -> tuple[float, float]:
-    """The time window (s) "after the transients" of a flight sampled at ``t``: the
-    second half of the hold at the target if the flight held ``hold >=``
+    """The time window (s) "after the transients" of a flight sampled at ``t``.
+
+    It is the second half of the hold at the target if the flight held ``hold >=``
     :data:`STEADY_MIN_HOLD_S` after arriving at ``t_arrive``, else its last
-    :data:`STEADY_TAIL_S`."""
+    :data:`STEADY_TAIL_S`.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The flight's sample times (s).
+    t_arrive : float or None
+        When the flight arrived at the target (s), None if it did not.
+    hold : float
+        The hold at the target (s).
+
+    Returns
+    -------
+    tuple of (float, float)
+        The window's start and end (s).
+    """
     t_end = float(t[-1])
     if t_arrive is not None and hold >= STEADY_MIN_HOLD_S and t_end >= t_arrive + hold - 1e-9:
         return t_arrive + 0.5 * hold, t_end
@@ -79,11 +138,32 @@ def steady_window(t: np.ndarray, t_arrive: float | None, hold: float) -> tuple[f
 def residual_oscillation(
     t: np.ndarray, r: np.ndarray, tilt: np.ndarray, w: np.ndarray, window: tuple[float, float]
 ) -> dict[str, Any]:
-    """How much the vehicle still moves over ``window`` (s), each signal less its
-    quadratic fit there: the largest distance (m) of the positions ``r`` (N, 3;
-    relative to the reference, NaN where there is none), the tilt's half range (deg;
-    ``tilt`` in rad), and the largest half range of one rotor's speed (rad/s; ``w``
-    (N, 4)), and whether any exceeds :data:`OSCILLATION_LIMITS`."""
+    """How much the vehicle still moves over ``window`` (s).
+
+    Each signal is taken less its quadratic fit there: the largest distance (m) of the
+    positions ``r``, the tilt's half range (deg), and the largest half range of one rotor's
+    speed (rad/s), and whether any exceeds :data:`OSCILLATION_LIMITS`.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times (s).
+    r : numpy.ndarray
+        Positions (m), shape (N, 3), relative to the reference, NaN where there is none.
+    tilt : numpy.ndarray
+        The tilt (rad), shape (N,).
+    w : numpy.ndarray
+        The rotor speeds (rad/s), shape (N, 4).
+    window : tuple of (float, float)
+        The window's start and end (s).
+
+    Returns
+    -------
+    dict
+        ``window_s`` (s), ``quad_position_amplitude_m`` (m), ``tilt_amplitude_deg`` (deg),
+        ``rotor_speed_amplitude_rad_s`` (rad/s) and ``oscillating``; None each but the window
+        with fewer than two samples in it.
+    """
     sel = (t >= window[0] - 1e-12) & (t <= window[1] + 1e-12) & np.all(np.isfinite(r), axis=1)
     if sel.sum() < 2:
         return {"window_s": list(window), "quad_position_amplitude_m": None,
@@ -119,9 +199,27 @@ def residual_oscillation(
 def settling_time(
     t: np.ndarray, err: np.ndarray, t_arrive: float | None, tol: float = SETTLE_TOLERANCE_M
 ) -> float | None:
-    """Time (s) after ``t_arrive`` (the path's end) from which the load error ``err`` (m)
-    stays within ``tol`` to the end of the flight: 0 if it already is at arrival, None if
-    the flight ends before arriving or outside the band."""
+    """Time (s) after ``t_arrive`` from which the load error stays within ``tol``.
+
+    The error must stay within ``tol`` to the end of the flight: 0 if it already is at
+    arrival, None if the flight ends before arriving or outside the band.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times (s).
+    err : numpy.ndarray
+        The load error (m) at each time.
+    t_arrive : float or None
+        The path's end (s), None if the transport never began.
+    tol : float, optional
+        The band (m). Default: :data:`SETTLE_TOLERANCE_M` (0.01 m).
+
+    Returns
+    -------
+    float or None
+        The settling time (s) after ``t_arrive``, or None.
+    """
     if t_arrive is None or t[-1] < t_arrive - 1e-9:
         return None
     after = t >= t_arrive - 1e-9
@@ -138,12 +236,31 @@ def settling_time(
 def pickup(
     t: np.ndarray, on_ground: np.ndarray, height: np.ndarray | None = None
 ) -> dict[str, Any]:
-    """The pick-up from the load's contact flag over time (the log has a row just before
-    and just after each event): ``liftoff_t_s``, when the load left the surface for the
-    last time (None if it never left, or is on it at the end), ``hops_before_liftoff``,
-    how often it left and came back down before that, and, given the load's ``height``
-    above the surface (m), ``highest_hop_m``, how high the highest of those hops went
-    (the logged samples' maximum; 0 without hops)."""
+    """The pick-up from the load's contact flag over time.
+
+    The log has a row just before and just after each event. The result has
+    ``liftoff_t_s``, when the load left the surface for the last time (None if it never
+    left, or is on it at the end), ``hops_before_liftoff``, how often it left and came back
+    down before that, and, given the load's ``height`` above the surface (m),
+    ``highest_hop_m``, how high the highest of those hops went (the logged samples' maximum;
+    0 without hops).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times (s).
+    on_ground : numpy.ndarray
+        The load's contact flag at each time (nonzero: on the surface).
+    height : numpy.ndarray or None, optional
+        The load's height above the surface (m) at each time. Default: None (no
+        ``highest_hop_m``).
+
+    Returns
+    -------
+    dict
+        ``liftoff_t_s`` (s or None), ``hops_before_liftoff`` and, given ``height``,
+        ``highest_hop_m`` (m).
+    """
     g = np.asarray(on_ground) != 0
     leaves = np.nonzero(g[:-1] & ~g[1:])[0] + 1
     final = not (not leaves.size or g[-1])
@@ -159,8 +276,20 @@ def pickup(
 
 
 def figure_hover_speeds(mt: Mapping[str, Any]) -> dict[int, float]:
-    """The hover lines of Figs. 6 and 10 (rad/s): the quadrotor alone in the pull, with
-    the load hanging in the transport."""
+    """The hover lines of Figs. 6 and 10 (rad/s).
+
+    The quadrotor alone in the pull, with the load hanging in the transport.
+
+    Parameters
+    ----------
+    mt : Mapping
+        The metrics of :func:`compute_metrics`.
+
+    Returns
+    -------
+    dict of int to float
+        Figure number (6, 10) to the hover rotor speed (rad/s).
+    """
     return {
         6: mt["pull"]["hover_rotor_speed_rad_s"],
         10: mt["transport"]["hover_rotor_speed_rad_s"],
@@ -168,9 +297,21 @@ def figure_hover_speeds(mt: Mapping[str, Any]) -> dict[int, float]:
 
 
 def flight_warnings(mt: Mapping[str, Any]) -> list[str]:
-    """What a flight that ends ``ok`` still gets wrong, in words: it keeps oscillating
-    after the transients, a rotor command sat at a limit, the load hopped before it left
-    the surface."""
+    """What a flight that ends ``ok`` still gets wrong, in words.
+
+    It keeps oscillating after the transients, a rotor command sat at a limit, the load
+    hopped before it left the surface.
+
+    Parameters
+    ----------
+    mt : Mapping
+        The metrics of :func:`compute_metrics`.
+
+    Returns
+    -------
+    list of str
+        The warnings, empty for a flight that does not end ``ok``.
+    """
     if short_status(mt) != "ok":
         return []
     out = []
@@ -201,7 +342,18 @@ def flight_warnings(mt: Mapping[str, Any]) -> list[str]:
 
 
 def reference_alpha(result: FlightResult) -> float:
-    """``max |r̈_L^d + g e3|`` over the transport path (m/s²), for eq. 51."""
+    """``max |r̈_L^d + g e3|`` over the transport path (m/s²), for eq. 51.
+
+    Parameters
+    ----------
+    result : FlightResult
+        The flight, with its transport path.
+
+    Returns
+    -------
+    float
+        The maximum (m/s²); ``g`` if there is no transport path.
+    """
     path = result.transport_path
     g = result.mission.environment.gravity
     if path is None:
@@ -213,9 +365,24 @@ def reference_alpha(result: FlightResult) -> float:
 
 
 def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, Any]:
-    """The run's metrics (the ``metrics.json`` of ``slungload run``); ``conditions=False``
-    skips the sufficient conditions (eqs. 28, 41, 51), which depend on the gains only
-    and on the initial errors (Monte Carlo rows leave them out)."""
+    """The run's metrics (the ``metrics.json`` of ``slungload run``).
+
+    ``conditions=False`` skips the sufficient conditions (eqs. 28, 41, 51), which depend on
+    the gains only and on the initial errors (Monte Carlo rows leave them out).
+
+    Parameters
+    ----------
+    result : FlightResult
+        The flight.
+    conditions : bool, optional
+        Whether to evaluate the sufficient conditions (eqs. 28, 41, 51). Default: True.
+
+    Returns
+    -------
+    dict
+        The metrics (SI units, each key's unit in its name: ``_m``, ``_s``, ``_rad_s``,
+        ``_J``).
+    """
     ts = result.timeseries()
     m = result.mission
     t = ts["t"]

@@ -18,6 +18,18 @@ class MissionError(ValueError):
 
 
 def fmt_num(x: Any) -> str:
+    """A number as an error message shows it: ``repr`` of a float or int, else ``str``.
+
+    Parameters
+    ----------
+    x : object
+        The value.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     return repr(x) if isinstance(x, float | int) else str(x)
 
 
@@ -28,6 +40,20 @@ def _fmt_bound(x: Any) -> str:
 
 
 def fmt_value(x: Any) -> str:
+    """An input value as an error message shows it: its ``repr``, cut to 60 characters.
+
+    A tuple is shown as a list.
+
+    Parameters
+    ----------
+    x : object
+        The value.
+
+    Returns
+    -------
+    str
+        The text, at most 60 characters.
+    """
     if isinstance(x, tuple):
         x = list(x)
     text = repr(x)
@@ -125,12 +151,40 @@ MAX_ERROR_CHARS = 400
 
 
 def one_line(text: str) -> str:
-    """``text`` on one line (whitespace runs as one space), cut to ``MAX_ERROR_CHARS``."""
+    """``text`` on one line (whitespace runs as one space), cut to ``MAX_ERROR_CHARS``.
+
+    Parameters
+    ----------
+    text : str
+        The text.
+
+    Returns
+    -------
+    str
+        The line, at most :data:`MAX_ERROR_CHARS` characters.
+    """
     line = " ".join(text.split())
     return line if len(line) <= MAX_ERROR_CHARS else line[: MAX_ERROR_CHARS - 3] + "..."
 
 
 def format_validation_error(exc: ValidationError, source: str) -> str:
+    """The one-line message of a mission's validation error.
+
+    It names ``source``, the first error's field by its dotted path, with its unit and
+    accepted range, and how many more errors there are.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The validation error.
+    source : str
+        What was validated (a file name), the message's first word.
+
+    Returns
+    -------
+    str
+        The message, one line of at most :data:`MAX_ERROR_CHARS` characters.
+    """
     errors = exc.errors()
     if not errors:
         return one_line(f"{source}: invalid mission")

@@ -489,8 +489,22 @@ class MotorGains(BaseModel):
 
 
 def motor_aware_settings(g: Gains) -> list[tuple[str, float, float]]:
-    """The settings of ``g`` that only the motor-aware controller uses and that differ from
-    their defaults (off), as ``(field, value, default)``."""
+    """The motor-aware controller's own settings of ``g`` that differ from their defaults.
+
+    These are the settings of ``g`` that only the motor-aware controller uses and that
+    differ from their defaults (off).
+
+    Parameters
+    ----------
+    g : Gains
+        The gain set.
+
+    Returns
+    -------
+    list of tuple of (str, float, float)
+        ``(field, value, default)`` for each such setting, ``field`` its dotted path (units
+        those of the field).
+    """
     out = []
     if g.pull.k_i != 0.0:
         out.append(("gains.pull.k_i", g.pull.k_i, 0.0))
@@ -1175,10 +1189,23 @@ STATE_TOLERANCE = 1e-9
 
 
 def load_start_error(m: Mission) -> str | None:
-    """Why the mission's own start cannot be flown, else None: the mission picks the
-    load up, so it starts resting on the surface (a load above it fell and crashed
-    without a word). Not a check of the mission itself: a flight from
-    ``fly(..., initial_state=...)`` does not use this start."""
+    """Why the mission's own start cannot be flown, else None.
+
+    The mission picks the load up, so it starts resting on the surface (a load above it
+    fell and crashed without a word). Not a check of the mission itself: a flight from
+    ``fly(..., initial_state=...)`` does not use this start.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission: its load position and surface height (m).
+
+    Returns
+    -------
+    str or None
+        The one-line reason, or None if the load starts on the surface (within
+        :data:`STATE_TOLERANCE`, m).
+    """
     h, z = m.surface.height, m.load.position[2]
     if abs(z - h) <= STATE_TOLERANCE:
         return None
@@ -1222,8 +1249,20 @@ def _merged(current: Any, value: Any, section: Any) -> Any:
 
 
 def plausibility_warnings(m: Mission) -> list[str]:
-    """Inputs that validate but that a quadrotor of this size can hardly carry or fly,
-    each a line naming the field (warnings, not errors: a study may want them)."""
+    """Inputs that validate but that a quadrotor of this size can hardly carry or fly.
+
+    Each is a line naming the field (warnings, not errors: a study may want them).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+
+    Returns
+    -------
+    list of str
+        The warnings, empty if there are none.
+    """
     q = m.quadrotor
     g = m.environment.gravity
     thrust_max = 4.0 * q.thrust_coefficient * q.rotor_speed_max**2  # eq. 1, N
@@ -1289,7 +1328,25 @@ def default_mission(model: str | None = None) -> Mission:
 
 
 def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
-    """Validate a (TOML-like) nested dict; raise :class:`MissionError` on any problem."""
+    """Validate a (TOML-like) nested dict; raise :class:`MissionError` on any problem.
+
+    Parameters
+    ----------
+    d : Mapping of str to object
+        The mission's sections, as a mission TOML file gives them.
+    source : str, optional
+        What the dict came from, the messages' first word. Default: ``"mission"``.
+
+    Returns
+    -------
+    Mission
+        The validated mission.
+
+    Raises
+    ------
+    MissionError
+        One line naming ``source`` and the field, if ``d`` is not a table or is invalid.
+    """
     if not isinstance(d, Mapping):
         raise MissionError(one_line(f"{source}: must be a table, not {type(d).__name__}"))
     try:

@@ -21,10 +21,29 @@ MAX_INPUT_BYTES = 1_000_000
 
 
 def read_toml_file(path: str | Path, what: str = "mission file") -> dict[str, Any]:
-    """The TOML table of the file at ``path``, checked before it is read whole: a regular
-    file (not a directory, device or FIFO, which could block or never end) of at most
-    :data:`MAX_INPUT_BYTES`, UTF-8, TOML, not nested beyond what the parser can take.
-    Raises :class:`MissionError` with one line naming the file."""
+    """The TOML table of the file at ``path``, checked before it is read whole.
+
+    The file must be a regular file (not a directory, device or FIFO, which could block or
+    never end) of at most :data:`MAX_INPUT_BYTES`, UTF-8, TOML, not nested beyond what the
+    parser can take.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+    what : str, optional
+        What the file is, for the messages. Default: ``"mission file"``.
+
+    Returns
+    -------
+    dict of str to object
+        The file's TOML table.
+
+    Raises
+    ------
+    MissionError
+        With one line naming the file, if it cannot be read or is not such a file.
+    """
     import stat as stat_
 
     source = str(path)
@@ -130,7 +149,18 @@ def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None
 
 
 def mission_to_toml(m: Mission) -> str:
-    """The full mission as commented TOML; :func:`load_mission` reads it back equal."""
+    """The full mission as commented TOML; :func:`load_mission` reads it back equal.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+
+    Returns
+    -------
+    str
+        The TOML text (every key listed, units in brackets in the comments).
+    """
     lines = [
         "# slungload mission. Every key is listed; units in brackets.",
     ]
@@ -141,8 +171,23 @@ def mission_to_toml(m: Mission) -> str:
 
 
 def gains_to_toml(g: Gains, header: str = "") -> str:
-    """A gain set as commented TOML (a ``[gains]`` table), readable by :func:`load_gains`
-    and usable as a mission file on its own (``run --mission`` or ``--gains``)."""
+    """A gain set as commented TOML (a ``[gains]`` table).
+
+    It is readable by :func:`load_gains` and usable as a mission file on its own
+    (``run --mission`` or ``--gains``).
+
+    Parameters
+    ----------
+    g : Gains
+        The gain set.
+    header : str, optional
+        Text written first, each line as a comment. Default: ``""`` (none).
+
+    Returns
+    -------
+    str
+        The TOML text.
+    """
     lines = [f"# {line}" for line in header.splitlines()] if header else []
     _toml_table(g, "gains", lines)
     return "\n".join(lines) + "\n"
@@ -151,8 +196,21 @@ def gains_to_toml(g: Gains, header: str = "") -> str:
 def load_gains(path: str | Path) -> Gains:
     """Read the ``[gains]`` table of a TOML file (a gain file or a whole mission file).
 
-    Raises :class:`MissionError` (one line naming the file and the field) if the file is
-    missing, not TOML, has no ``[gains]`` table, or a gain is invalid.
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+
+    Returns
+    -------
+    Gains
+        The validated gain set.
+
+    Raises
+    ------
+    MissionError
+        One line naming the file and the field, if the file is missing, not TOML, has no
+        ``[gains]`` table, or a gain is invalid.
     """
     p = Path(path)
     data = read_toml_file(p, "gain file")

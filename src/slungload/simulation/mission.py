@@ -213,11 +213,24 @@ class FlightResult:
 
 
 def pull_path(m: Mission) -> MinDerivativePath:
-    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load (the
-    motor-aware controller's ``take_up_gap`` short of it, :func:`pull_end_height`).
+    """The 7th-order minimum-snap path (eqs. 11-13) to ``L`` above the load.
 
-    The same start, end and duration give the same (read-only) path object: a batch
-    of missions that differ elsewhere solves it once, and a flight's result reuses it."""
+    The path ends the cable length ``L`` above the load, the motor-aware controller's
+    ``take_up_gap`` short of it (:func:`pull_end_height`). The same start, end and duration
+    give the same (read-only) path object: a batch of missions that differ elsewhere solves
+    it once, and a flight's result reuses it.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission: the quadrotor's start position, the load position (m) and the pull's
+        duration (s).
+
+    Returns
+    -------
+    MinDerivativePath
+        The pull path (positions in m, time in s), shared and read-only.
+    """
     start = tuple(float(v) for v in m.quadrotor.position)
     load = m.load.position
     # (+ 0.0 as in the vector sum this replaced: -0.0 becomes 0.0)
@@ -226,9 +239,21 @@ def pull_path(m: Mission) -> MinDerivativePath:
 
 
 def pull_end_height(m: Mission) -> float:
-    """How far above the load the pull path ends (m): the cable length ``L`` (eq. 11),
-    less the motor-aware controller's take-up gap, which its end then climbs at
-    ``take_up_speed`` (controllers.mission.pull_reference_into)."""
+    """How far above the load the pull path ends (m).
+
+    It is the cable length ``L`` (eq. 11), less the motor-aware controller's take-up gap,
+    which its end then climbs at ``take_up_speed`` (controllers.mission.pull_reference_into).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission: its cable length (m), controller and take-up gap (m).
+
+    Returns
+    -------
+    float
+        The height of the pull path's end above the load (m).
+    """
     L = float(m.cable.length)
     if m.controller.name == "motor-aware" and m.gains.motor.take_up_gap > 0.0:
         return L - float(m.gains.motor.take_up_gap)
@@ -250,6 +275,22 @@ def pack(m: Mission, model: str = "design", plant: Mission | None = None) -> dic
     ``plant`` (default ``m``) supplies what the controller does not know: the plant's
     parameters, the initial state (so a different ``load.position`` is an initial
     load position error), the wind and the motor fault.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with the controller's gains and model of the plant.
+    model : {"design", "slow", "os4"}, optional
+        Plant model. Default: ``"design"``.
+    plant : Mission or None, optional
+        The mission whose plant flies (parameters, initial state, wind, motor fault).
+        Default: None (``m``).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The packed arrays (SI units): ``x0``, ``flags0``, ``cpull``, ``Tpull``, ``P``,
+        ``Pc``, ``Gn``, ``M``, ``S`` and ``W``.
     """
     p = m if plant is None else plant
     P = plant_parameters(p, model)
@@ -270,9 +311,21 @@ def pack(m: Mission, model: str = "design", plant: Mission | None = None) -> dic
 
 
 def log_capacity(m: Mission) -> int:
-    """Rows of log a flight of ``m`` can need: one per control period to the end of the
-    mission or the stop time (``integration.stop_time``), whichever is first, plus
-    rows around the events."""
+    """Rows of log a flight of ``m`` can need.
+
+    One row per control period to the end of the mission or the stop time
+    (``integration.stop_time``), whichever is first, plus rows around the events.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission: its longest flight and control period (s).
+
+    Returns
+    -------
+    int
+        The number of log rows.
+    """
     return int(np.ceil(m.longest_flight_s / m.integration.control_period)) + 8 + 3 * kn.MAX_EVENTS
 
 
@@ -280,18 +333,45 @@ CONTROLLERS = {"mission": ly.CTRL_MISSION, "cut": ly.CTRL_CUT}
 
 
 def new_log(m: Mission) -> np.ndarray:
-    """An uninitialised log for a flight of ``m`` (:func:`log_capacity` rows of
-    ``kernel.NLOG``). The kernel writes each row whole (every column, tested) and only
-    the rows it reports written are ever read, so the buffer is not filled first:
-    filling the 31,000 rows of the paper's mission took 4.5-6 ms a flight, 5-10 % of a
-    warm run and most of a Gymnasium reset, and touched the pages the flight never
-    reaches (the capacity's room for events)."""
+    """An uninitialised log for a flight of ``m``.
+
+    The log has :func:`log_capacity` rows of ``kernel.NLOG``. The kernel writes each row whole
+    (every column, tested) and only the rows it reports written are ever read, so the buffer
+    is not filled first: filling the 31,000 rows of the paper's mission took 4.5-6 ms a
+    flight, 5-10 % of a warm run and most of a Gymnasium reset, and touched the pages the
+    flight never reaches (the capacity's room for events).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission to be flown.
+
+    Returns
+    -------
+    numpy.ndarray
+        An uninitialised array of shape ``(log_capacity(m), kernel.NLOG)``.
+    """
     return np.empty((log_capacity(m), kn.NLOG))
 
 
 def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
-    """The arguments of :func:`kernel.simulate` for the packed mission ``a``, with fresh
-    log, event and progress buffers (the last three entries)."""
+    """The arguments of :func:`kernel.simulate` for the packed mission ``a``.
+
+    The log, event and progress buffers (the last three entries) are fresh.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission flown (it sizes the log).
+    a : dict of str to numpy.ndarray
+        The packed arrays of :func:`pack`.
+
+    Returns
+    -------
+    tuple
+        The positional arguments of :func:`kernel.simulate`, ending with the log, event and
+        progress buffers.
+    """
     log = new_log(m)
     events = np.zeros((kn.MAX_EVENTS, kn.NE))
     prog = np.zeros(3)  # time, end time, stop request (kernel.simulate)
@@ -313,8 +393,25 @@ def kernel_args(m: Mission, a: dict[str, np.ndarray]) -> tuple:
 
 
 def require_mission(value: object, name: str, optional: bool = False) -> None:
-    """Refuse an argument ``name`` that is not a :class:`Mission` (or, if ``optional``,
-    None) before anything is packed or flown."""
+    """Refuse an argument ``name`` that is not a :class:`Mission`.
+
+    If ``optional``, None is accepted too. The check comes before anything is packed or
+    flown.
+
+    Parameters
+    ----------
+    value : object
+        The argument to check.
+    name : str
+        The argument's name, for the error message.
+    optional : bool, optional
+        Whether None is accepted. Default: False.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a :class:`Mission` (or None, if ``optional``).
+    """
     if isinstance(value, Mission) or (optional and value is None):
         return
     allowed = "a slungload Mission or None" if optional else "a slungload Mission"
@@ -364,11 +461,36 @@ def set_initial_state(
     model: str,
     start: Mission | None = None,
 ) -> None:
-    """Check ``initial_state = (x0, flags0)`` against the layouts of ``model`` (finite
+    """Check an initial state and, given packed arrays, start the flight from it.
+
+    ``initial_state = (x0, flags0)`` is checked against the layouts of ``model`` (finite
     state, flags of 0 and 1) and, given the mission ``start`` whose plant flies, against
     itself and that mission (:func:`_state_error`); None: the mission's own start, which
-    :func:`slungload.config.load_start_error` checks. With packed arrays ``a``, start
-    the flight from it."""
+    :func:`slungload.config.load_start_error` checks. With packed arrays ``a``, start the
+    flight from it.
+
+    Parameters
+    ----------
+    a : dict of str to numpy.ndarray or None
+        The packed arrays of :func:`pack`, whose ``x0`` and ``flags0`` are replaced; None:
+        check only.
+    initial_state : tuple of (numpy.ndarray, numpy.ndarray) or None
+        ``(x0, flags0)`` (layouts and SI units in :mod:`slungload.models.layout`); None: the
+        mission's own start.
+    model : str
+        The plant model, ``"os4"``, ``"design"`` or ``"slow"``.
+    start : Mission or None, optional
+        The mission whose plant flies, to check the state against. Default: None (not
+        checked against a mission).
+
+    Raises
+    ------
+    ValueError
+        If ``initial_state`` is not a pair of the layouts' shapes, not finite, has flags
+        other than 0 and 1, or contradicts itself or ``start``.
+    MissionError
+        If ``initial_state`` is None and ``start``'s own start is refused.
+    """
     if initial_state is None:
         if start is not None and (msg := load_start_error(start)):
             raise MissionError(msg)
@@ -572,11 +694,24 @@ _STOP_REQUESTED = [False]
 
 
 def stop_flights(lock: bool = True) -> int:
-    """Ask every flight running in this process to stop at the end of its current
-    control period (status "interrupted"); returns how many were asked. A study's
-    interrupt handler calls it, and the commands' signal handlers (``lock=False``: a
-    handler must not wait for a lock the code it interrupted may hold), so that
-    SIGTERM and Ctrl-C end a command within a second."""
+    """Ask every flight running in this process to stop.
+
+    Each stops at the end of its current control period (status "interrupted"). A study's
+    interrupt handler calls it, and the commands' signal handlers (``lock=False``: a handler
+    must not wait for a lock the code it interrupted may hold), so that SIGTERM and Ctrl-C
+    end a command within a second.
+
+    Parameters
+    ----------
+    lock : bool, optional
+        Whether to take the lock of the running flights' table; False also makes flights
+        started later stop at once. Default: True.
+
+    Returns
+    -------
+    int
+        How many flights were asked to stop.
+    """
     if not lock:
         _STOP_REQUESTED[0] = True
         progs = list(_RUNNING.values())
@@ -589,7 +724,22 @@ def stop_flights(lock: bool = True) -> int:
 
 
 def check_progress(progress: Callable[[float, float], None] | None, poll_s: float) -> None:
-    """The progress callback and its period (s) of :func:`fly` and ``fly_with``."""
+    """Check the progress callback and its period (s) of :func:`fly` and ``fly_with``.
+
+    Parameters
+    ----------
+    progress : callable or None
+        ``progress(t_s, t_end_s)``, or None.
+    poll_s : float
+        Wall time (s) between calls of ``progress``, > 0 and finite.
+
+    Raises
+    ------
+    TypeError
+        If ``progress`` is neither callable nor None.
+    ValueError
+        If ``poll_s`` is not a finite number of seconds > 0.
+    """
     if progress is not None and not callable(progress):
         raise TypeError(f"progress: must be callable or None (got {progress!r})")
     if not (is_real(poll_s) and 0.0 < poll_s < math.inf):
@@ -599,11 +749,29 @@ def check_progress(progress: Callable[[float, float], None] | None, poll_s: floa
 def flight_error(
     m: Mission, model: str, plant: Mission | None = None, start: bool = True
 ) -> str | None:
-    """Why ``m`` cannot be flown on ``model`` as its own ``[controller]`` flies it, else
-    None: the plant's start (``start``: :func:`slungload.config.load_start_error`), and
+    """Why ``m`` cannot be flown on ``model`` as its own ``[controller]`` flies it, else None.
+
+    It checks the plant's start (``start``: :func:`slungload.config.load_start_error`), and
     for a controller of the interface, what a held input needs
-    (:func:`slungload.simulation.stepper.held_input_error`). The one pre-flight check
-    of :func:`fly`, ``fly_batch``, Monte Carlo studies and the commands."""
+    (:func:`slungload.simulation.stepper.held_input_error`). The one pre-flight check of
+    :func:`fly`, ``fly_batch``, Monte Carlo studies and the commands.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its controller.
+    model : str
+        The plant model, ``"os4"``, ``"design"`` or ``"slow"``.
+    plant : Mission or None, optional
+        The mission whose plant flies, whose start is checked. Default: None (``m``).
+    start : bool, optional
+        Whether to check the plant's start. Default: True.
+
+    Returns
+    -------
+    str or None
+        The reason, or None if the mission can be flown.
+    """
     if start and (msg := load_start_error(plant or m)):
         return msg
     if m.controller.name not in COMPILED_CONTROLLERS:
@@ -624,9 +792,36 @@ def build_result(
     ctrans: np.ndarray,
     t_switch: float,
 ) -> FlightResult:
-    """The :class:`FlightResult` of a flown mission: its log rows and event rows as the
-    kernel left them (``status`` a ``ST_*`` code, ``ctrans`` the transport path's
-    coefficients, ``t_switch`` the start of the transport, inf if it never began)."""
+    """The :class:`FlightResult` of a flown mission.
+
+    It is built from the log rows and event rows as the kernel left them.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission flown.
+    model : str
+        The plant model flown.
+    a : dict of str to numpy.ndarray
+        The packed arrays of :func:`pack`.
+    status : int
+        The kernel's ``ST_*`` status code.
+    log : numpy.ndarray
+        The log rows written (columns ``kernel.L_*``, SI units).
+    events : numpy.ndarray
+        The event rows written (columns ``kernel.E_*``).
+    t : float
+        The final time (s).
+    ctrans : numpy.ndarray
+        The transport path's coefficients.
+    t_switch : float
+        The start of the transport (s), inf if it never began.
+
+    Returns
+    -------
+    FlightResult
+        The result of the flight.
+    """
     evs = [
         Event(
             t=float(e[kn.E_T]),

@@ -11,7 +11,18 @@ MODEL_IDS = {"design": ly.MODEL_DESIGN, "slow": ly.MODEL_SLOW, "os4": ly.MODEL_O
 
 
 def physical_parameters(m: Mission) -> np.ndarray:
-    """Plant parameters (layout ``P_*``) of the design model."""
+    """Plant parameters (layout ``P_*``) of the design model.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+
+    Returns
+    -------
+    numpy.ndarray
+        The parameter vector (layout ``P_*``, SI units).
+    """
     P = np.zeros(ly.NP)
     q = m.quadrotor
     P[ly.P_MQ] = q.mass
@@ -38,7 +49,18 @@ def physical_parameters(m: Mission) -> np.ndarray:
 
 
 def os4_parameters(m: Mission) -> np.ndarray:
-    """Plant parameters (layout ``P_*``) of the OS4 evaluation model."""
+    """Plant parameters (layout ``P_*``) of the OS4 evaluation model.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its ``os4`` settings.
+
+    Returns
+    -------
+    numpy.ndarray
+        The parameter vector (layout ``P_*``, SI units).
+    """
     from slungload.models import os4
 
     o = m.os4
@@ -96,17 +118,40 @@ def os4_parameters(m: Mission) -> np.ndarray:
 
 
 def plant_parameters(m: Mission, model: str) -> np.ndarray:
-    """The plant's parameters for ``model`` (the controller always uses the design model's)."""
+    """The plant's parameters for ``model`` (the controller always uses the design model's).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+    model : str
+        The plant model: ``"os4"``, else the design model's parameters.
+
+    Returns
+    -------
+    numpy.ndarray
+        The parameter vector (layout ``P_*``, SI units).
+    """
     return os4_parameters(m) if model == "os4" else physical_parameters(m)
 
 
 def wind_array(m: Mission) -> np.ndarray:
-    """The wind velocity series (n, 3) (m/s, world frame) sampled every
-    ``wind.sample_period`` from t = 0 over the whole mission (one row if steady).
+    """The wind velocity series (n, 3) (m/s, world frame).
 
-    Gusts: :func:`slungload.disturbances.wind.wind_series` (Dryden, seeded by
-    ``wind.seed``) advected at ``wind.advection_speed``, or at the steady wind's speed
-    (at least 1 m/s) when that is 0.
+    It is sampled every ``wind.sample_period`` from t = 0 over the whole mission (one row if
+    steady). Gusts: :func:`slungload.disturbances.wind.wind_series` (Dryden, seeded by
+    ``wind.seed``) advected at ``wind.advection_speed``, or at the steady wind's speed (at
+    least 1 m/s) when that is 0.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its ``wind`` settings.
+
+    Returns
+    -------
+    numpy.ndarray
+        The wind velocities, shape (n, 3) (m/s, world frame).
     """
     w = m.wind
     steady = np.asarray(w.steady, float)
@@ -122,7 +167,18 @@ def wind_array(m: Mission) -> np.ndarray:
 
 
 def gain_vector(m: Mission) -> np.ndarray:
-    """Effective gains (layout ``G_*``): the tables read as ``gains.table_values`` says."""
+    """Effective gains (layout ``G_*``): the tables read as ``gains.table_values`` says.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its gains and controller.
+
+    Returns
+    -------
+    numpy.ndarray
+        The gain vector (layout ``G_*``).
+    """
     pg = m.gains.pull_effective()
     tg = m.gains.transport_effective()
     G = np.zeros(ly.NG)
@@ -162,7 +218,18 @@ def gain_vector(m: Mission) -> np.ndarray:
 
 
 def mission_vector(m: Mission) -> np.ndarray:
-    """Mission geometry and timing (layout ``M_*``)."""
+    """Mission geometry and timing (layout ``M_*``).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+
+    Returns
+    -------
+    numpy.ndarray
+        The mission vector (layout ``M_*``; positions in m, times in s, yaw in rad).
+    """
     M = np.zeros(ly.NM)
     M[ly.M_RQ0 : ly.M_RQ0 + 3] = m.quadrotor.position
     M[ly.M_RL0 : ly.M_RL0 + 3] = m.load.position
@@ -181,8 +248,28 @@ def mission_vector(m: Mission) -> np.ndarray:
 
 
 def settings_vector(m: Mission, model: str, wind_sample_period: float | None = None) -> np.ndarray:
-    """Integration settings (layout ``S_*``); ``wind_sample_period`` (s) is that of the
-    plant's wind series (default ``m.wind.sample_period``)."""
+    """Integration settings (layout ``S_*``).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its integration and sensor settings.
+    model : {"design", "slow", "os4"}
+        Plant model.
+    wind_sample_period : float or None, optional
+        The sample period (s) of the plant's wind series. Default: None
+        (``m.wind.sample_period``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The settings vector (layout ``S_*``, SI units).
+
+    Raises
+    ------
+    ValueError
+        If ``model`` is not one of the models.
+    """
     if model not in MODEL_IDS:
         raise ValueError(f"model: must be one of {sorted(MODEL_IDS)} (got {model!r})")
     i = m.integration
@@ -214,11 +301,27 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
 def initial_state(
     m: Mission, model: str = "design", P: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Hover at the start point (R = I, at rest), load at rest on the surface; a
-    quadrotor starting at the surface's height rests on it (``F_QGROUND``).
+    """The initial state: hover at the start point, load at rest on the surface.
 
-    On OS4 the motors start in their steady state at the plant's own hover speed;
-    ``P``, if given, is ``plant_parameters(m, model)`` already computed.
+    Hover at the start point (R = I, at rest), load at rest on the surface; a quadrotor
+    starting at the surface's height rests on it (``F_QGROUND``). On OS4 the motors start in
+    their steady state at the plant's own hover speed.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+    model : str, optional
+        Plant model, ``"design"``, ``"slow"`` or ``"os4"``. Default: ``"design"``.
+    P : numpy.ndarray or None, optional
+        ``plant_parameters(m, model)`` if already computed. Default: None (computed).
+
+    Returns
+    -------
+    x : numpy.ndarray
+        The state (layout of :mod:`slungload.models.layout`, SI units).
+    flags : numpy.ndarray
+        The flags (``F_*``), of 0 and 1.
     """
     x = np.zeros(ly.NX_OS4 if model == "os4" else ly.NX)
     x[ly.RQ : ly.RQ + 3] = m.quadrotor.position

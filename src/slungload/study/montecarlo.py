@@ -145,11 +145,24 @@ def _support(d: Any) -> tuple[float, ...]:
 
 
 def support_error(m: Mission) -> str | None:
-    """The one-line message naming the distribution of ``m.montecarlo`` that reaches, at
-    an end of its range, a value that makes no valid mission (every run there would be
-    an invalid sample), else None. Each is tried alone, the other quantities left as in
-    the nominal mission; a normal distribution only at its mean; the fault's loss and
-    time with a fault on rotor 1, if faults can happen. Checked before a study flies."""
+    """The message naming a distribution of ``m.montecarlo`` that makes no valid mission, else None.
+
+    A distribution that reaches, at an end of its range, a value that makes no valid
+    mission (every run there would be an invalid sample) is named in one line. Each is tried
+    alone, the other quantities left as in the nominal mission; a normal distribution only
+    at its mean; the fault's loss and time with a fault on rotor 1, if faults can happen.
+    Checked before a study flies.
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission, with its ``montecarlo`` distributions.
+
+    Returns
+    -------
+    str or None
+        The one-line message, or None if every distribution's ends make valid missions.
+    """
     mc = m.montecarlo
     neutral = dict(sample_inputs(m, 0, 0))  # the raw draws: wind direction, seeds
     for keys, value, nominal in FEEDS.values():
@@ -192,6 +205,28 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
     """Fly run ``index`` of the study and return its row (:data:`COLUMNS`).
 
     Never raises for a bad sample or a failed flight: the row says so in ``status``.
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission.
+    model : {"os4", "design", "slow"}
+        Plant model.
+    seed : int
+        The study's seed.
+    index : int
+        The run to fly.
+
+    Returns
+    -------
+    dict
+        The run's row (columns :data:`COLUMNS`; units in the column names' suffixes, ``_m``,
+        ``_s``, ``_rad_s``, ...).
+
+    Raises
+    ------
+    StudyInterrupted
+        If the flight was stopped with the study (no row to keep).
     """
     from slungload.simulation.mission import fly
     from slungload.simulation.stepper import ControllerError
@@ -226,8 +261,23 @@ def run_one(m: Mission, model: str, seed: int, index: int) -> dict[str, Any]:
 
 
 def succeeded(metrics: dict[str, Any], m: Mission) -> bool:
-    """The study's rule for a run's success, from its :func:`FlightResult.metrics`: status
-    ``ok``, arrived on time, final load error below ``m.montecarlo.success_final_error``."""
+    """The study's rule for a run's success, from its :func:`FlightResult.metrics`.
+
+    Status ``ok``, arrived on time, final load error below
+    ``m.montecarlo.success_final_error``.
+
+    Parameters
+    ----------
+    metrics : dict
+        The run's metrics (:func:`slungload.analysis.metrics.compute_metrics`).
+    m : Mission
+        The study's nominal mission, with ``montecarlo.success_final_error`` (m).
+
+    Returns
+    -------
+    bool
+        Whether the run succeeded.
+    """
     transport = metrics.get("transport") or {}
     fe = transport.get("final_load_error_m")
     return bool(
@@ -239,9 +289,25 @@ def succeeded(metrics: dict[str, Any], m: Mission) -> bool:
 
 
 def sampled_missions(m: Mission, seed: int, n: int) -> list[tuple[int, Mission, Mission]]:
-    """``(index, flown, plant)`` of runs ``0 .. n-1`` of the study seeded ``seed``
-    (:func:`sample_inputs`, :func:`run_missions`), leaving out the samples that are not
-    valid missions: the same plants for every gain set flown on them."""
+    """``(index, flown, plant)`` of runs ``0 .. n-1`` of the study seeded ``seed``.
+
+    The missions come from :func:`sample_inputs` and :func:`run_missions`, leaving out the
+    samples that are not valid missions: the same plants for every gain set flown on them.
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission.
+    seed : int
+        The study's seed.
+    n : int
+        Number of runs: runs ``0 .. n-1``.
+
+    Returns
+    -------
+    list of tuple of (int, Mission, Mission)
+        ``(index, flown, plant)`` of each valid sample, by index.
+    """
     out = []
     for i in range(n):
         try:
@@ -253,7 +319,24 @@ def sampled_missions(m: Mission, seed: int, n: int) -> list[tuple[int, Mission, 
 
 
 def run_chunk(m: Mission, model: str, seed: int, indices: Sequence[int]) -> list[dict[str, Any]]:
-    """Rows of ``indices``, in order (the unit of work sent to a Dask worker)."""
+    """Rows of ``indices``, in order (the unit of work sent to a Dask worker).
+
+    Parameters
+    ----------
+    m : Mission
+        The study's nominal mission.
+    model : {"os4", "design", "slow"}
+        Plant model.
+    seed : int
+        The study's seed.
+    indices : sequence of int
+        The runs to fly.
+
+    Returns
+    -------
+    list of dict
+        The runs' rows (:func:`run_one`), in the order of ``indices``.
+    """
     return [run_one(m, model, seed, i) for i in indices]
 
 
@@ -288,7 +371,19 @@ def replay(m: Mission, model: str, seed: int, index: int) -> FlightResult:
 def local_backend(
     study: Study, indices: Sequence[int], jobs: int, on_row: Callable[[dict[str, Any]], None]
 ) -> None:
-    """Fly on this machine: ``jobs`` threads (the compiled kernel releases the GIL)."""
+    """Fly on this machine: ``jobs`` threads (the compiled kernel releases the GIL).
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    indices : sequence of int
+        The runs to fly.
+    jobs : int
+        Number of worker threads.
+    on_row : callable
+        ``on_row(row)``, called with each run's row as it finishes.
+    """
     m, model, seed = study.mission, study.model, study.seed
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(run_one, m, model, seed, i) for i in indices]
@@ -318,14 +413,35 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 
 
 def connect(scheduler: str, timeout_s: float = 20.0) -> Any:
-    """A ``dask.distributed.Client`` of the cluster at ``scheduler``
-    (``tcp://HOST:PORT``, ``tls://``, ``ws://``, ``wss://``); raises
-    :class:`SchedulerUnreachable` naming ``--scheduler`` if the address is malformed or
-    of another scheme, or if no Dask scheduler has answered within ``timeout_s``: the
-    connection and the handshake together, so that a port where something else listens
-    does not hang. TLS settings (``tls://``) are Dask's own configuration
-    (``distributed.comm.tls.ca-file``, ``...client.cert``, ``...client.key``: a
-    ``~/.config/dask/*.yaml`` file or ``DASK_DISTRIBUTED__COMM__TLS__...`` variables)."""
+    """A ``dask.distributed.Client`` of the cluster at ``scheduler``.
+
+    The address is ``tcp://HOST:PORT``, ``tls://``, ``ws://`` or ``wss://``. The connection
+    and the handshake together must finish within ``timeout_s``, so that a port where
+    something else listens does not hang. TLS settings (``tls://``) are Dask's own
+    configuration (``distributed.comm.tls.ca-file``, ``...client.cert``,
+    ``...client.key``: a ``~/.config/dask/*.yaml`` file or
+    ``DASK_DISTRIBUTED__COMM__TLS__...`` variables).
+
+    Parameters
+    ----------
+    scheduler : str
+        The scheduler's address.
+    timeout_s : float, optional
+        How long to wait for a Dask scheduler to answer (s). Default: 20.0.
+
+    Returns
+    -------
+    dask.distributed.Client
+        The connected client.
+
+    Raises
+    ------
+    SchedulerUnreachable
+        Naming ``--scheduler``, if the address is malformed or of another scheme, or if no
+        Dask scheduler has answered within ``timeout_s``.
+    RuntimeError
+        If dask.distributed is not installed.
+    """
     try:
         from dask.distributed import Client
         from distributed.comm import parse_address
@@ -379,10 +495,33 @@ def dask_backend(
     chunk: int = 8,
     no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
 ) -> None:
-    """Send the runs, in chunks of ``chunk``, to the Dask cluster of ``client``
-    (:func:`connect`). Needs the ``dask`` extra here and slungload on the
-    workers. Raises :class:`NoWorkers` when the cluster has had no worker for
-    ``no_worker_timeout_s`` seconds (the rows received are kept)."""
+    """Send the runs, in chunks of ``chunk``, to the Dask cluster of ``client``.
+
+    The client is one of :func:`connect`. Needs the ``dask`` extra here and slungload on
+    the workers.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    indices : sequence of int
+        The runs to fly.
+    client : dask.distributed.Client
+        The cluster's client (:func:`connect`).
+    on_row : callable
+        ``on_row(row)``, called with each run's row as it arrives.
+    chunk : int, optional
+        Runs per unit of work sent to a worker. Default: 8.
+    no_worker_timeout_s : float, optional
+        How long the cluster may have no worker before the study stops (s). Default:
+        :data:`NO_WORKER_TIMEOUT_S` (60 s).
+
+    Raises
+    ------
+    NoWorkers
+        When the cluster has had no worker for ``no_worker_timeout_s`` seconds (the rows
+        received are kept).
+    """
     from dask.distributed import as_completed as dask_completed
 
     m, model, seed = study.mission, study.model, study.seed
@@ -428,8 +567,21 @@ STUDY_FILE = "study.json"
 
 
 def read_checkpoint(path: Path) -> dict[int, dict[str, Any]]:
-    """Rows already flown. A torn last line from an interruption is ignored, and so is a
-    whole line that is not a row (its run is flown again; the rows after it are kept)."""
+    """Rows already flown.
+
+    A torn last line from an interruption is ignored, and so is a whole line that is not a
+    row (its run is flown again; the rows after it are kept).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The checkpoint file (``runs.jsonl``).
+
+    Returns
+    -------
+    dict of int to dict
+        The rows by run index; empty if the file does not exist.
+    """
     rows: dict[int, dict[str, Any]] = {}
     if not path.exists():
         return rows
@@ -446,7 +598,20 @@ def read_checkpoint(path: Path) -> dict[int, dict[str, Any]]:
 
 
 def check_study_dir(out: Path, study: Study) -> None:
-    """Raise :class:`StudyMismatch` if ``out`` holds another study."""
+    """Raise :class:`StudyMismatch` if ``out`` holds another study.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The study's directory.
+    study : Study
+        The study to be flown there.
+
+    Raises
+    ------
+    StudyMismatch
+        If ``out`` holds another study, or a study record that cannot be read.
+    """
     f = out / STUDY_FILE
     if not f.exists():
         return
@@ -607,7 +772,22 @@ def _truncate_torn_tail(path: Path) -> None:
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a success rate ``k / n`` (scipy's ``binomtest``)."""
+    """Wilson score interval of a success rate ``k / n`` (scipy's ``binomtest``).
+
+    Parameters
+    ----------
+    k : int
+        Number of successes.
+    n : int
+        Number of runs.
+    confidence : float, optional
+        The confidence level. Default: 0.95.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The interval's low and high ends (rates, 0 .. 1).
+    """
     from scipy.stats import binomtest
 
     ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
@@ -722,7 +902,18 @@ def summarise(rows: Sequence[dict[str, Any]], study: Study) -> dict[str, Any]:
 
 
 def summary_markdown(s: dict[str, Any]) -> str:
-    """The summary as a short Markdown report."""
+    """The summary as a short Markdown report.
+
+    Parameters
+    ----------
+    s : dict
+        The summary of :func:`summarise`.
+
+    Returns
+    -------
+    str
+        The report (errors in mm).
+    """
     lo, hi = s["success_rate_ci95"]
     lines = [
         f"# Monte Carlo study: {s['runs']} runs, {s['model']} model, gains {s['gain_set']}, "
@@ -771,8 +962,15 @@ def summary_markdown(s: dict[str, Any]) -> str:
 
 
 def parquet_available() -> bool:
-    """Whether pyarrow, which writes ``runs.parquet``, is installed (the ``parquet``
-    extra: ``pip install "slungload[parquet]"``)."""
+    """Whether pyarrow, which writes ``runs.parquet``, is installed.
+
+    It comes with the ``parquet`` extra: ``pip install "slungload[parquet]"``.
+
+    Returns
+    -------
+    bool
+        Whether pyarrow can be imported.
+    """
     import importlib.util
 
     try:
@@ -782,10 +980,23 @@ def parquet_available() -> bool:
 
 
 def write_tables(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """``runs.csv`` and, with pyarrow installed (:func:`parquet_available`),
-    ``runs.parquet`` (one row per run, :data:`COLUMNS`), each atomically; without pyarrow
-    an older ``runs.parquet`` in ``out`` is removed, since it would no longer match. Returns
-    the paths written."""
+    """``runs.csv`` and, with pyarrow installed, ``runs.parquet``, each written atomically.
+
+    Each has one row per run, :data:`COLUMNS`; pyarrow: :func:`parquet_available`. Without
+    pyarrow an older ``runs.parquet`` in ``out`` is removed, since it would no longer match.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The runs' rows.
+    out : pathlib.Path
+        The study's directory.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The paths written.
+    """
     import csv
     import io
 
