@@ -16,6 +16,24 @@ import pytest
 docscrape = pytest.importorskip("numpydoc.docscrape")
 
 API = (
+    "slungload.analysis.animation:animate_run",
+    "slungload.analysis.animation:body_points",
+    "slungload.analysis.animation:cable_curve",
+    "slungload.analysis.animation:frame_count",
+    "slungload.analysis.animation:frame_rows",
+    "slungload.analysis.animation:frame_times",
+    "slungload.analysis.animation:load_run",
+    "slungload.analysis.animation:parse_fps",
+    "slungload.analysis.animation:parse_size",
+    "slungload.analysis.animation:parse_speed",
+    "slungload.analysis.animation:plan_animation",
+    "slungload.analysis.animation:render_animation",
+    "slungload.analysis.animation:run_with_progress",
+    "slungload.analysis.animation:scene_limits",
+    "slungload.analysis.figures:error_unit",
+    "slungload.analysis.figures:remove_figures",
+    "slungload.analysis.figures:save_figure",
+    "slungload.analysis.figures:write_figures",
     "slungload.analysis.io:atomic_output",
     "slungload.analysis.io:atomic_write_bytes",
     "slungload.analysis.io:atomic_write_text",
@@ -26,8 +44,15 @@ API = (
     "slungload.analysis.io:to_jsonable",
     "slungload.analysis.io:write_json",
     "slungload.analysis.io:write_timeseries_csv",
+    "slungload.analysis.margins:analyse",
+    "slungload.analysis.margins:broken_loop",
+    "slungload.analysis.margins:closed_loop_poles",
+    "slungload.analysis.margins:jacobian",
     "slungload.analysis.margins:linearise",
+    "slungload.analysis.margins:loop_margins",
+    "slungload.analysis.margins:margins_error",
     "slungload.analysis.margins:mission_margins",
+    "slungload.analysis.margins:sampled_loop",
     "slungload.analysis.metrics:compute_metrics",
     "slungload.analysis.metrics:figure_hover_speeds",
     "slungload.analysis.metrics:flight_warnings",
@@ -39,25 +64,53 @@ API = (
     "slungload.analysis.metrics:steady_window",
     "slungload.analysis.metrics:time_at_limit",
     "slungload.analysis.metrics:tracking_errors",
+    "slungload.analysis.report:default_runs",
+    "slungload.analysis.report:parse_run",
+    "slungload.analysis.report:reproduce",
+    "slungload.analysis.report:resolve_runs",
+    "slungload.analysis.rundir:foreign_entries",
+    "slungload.analysis.rundir:lock_path",
+    "slungload.analysis.study_figures:error_histograms",
+    "slungload.analysis.study_figures:histogram_bins",
+    "slungload.analysis.study_figures:worst_paths",
+    "slungload.analysis.view3d:build_figure",
+    "slungload.analysis.view3d:path_data",
+    "slungload.analysis.view3d:write_flight_html",
     "slungload.config:default_mission",
     "slungload.config:load_mission",
     "slungload.config.errors:fmt_num",
     "slungload.config.errors:fmt_value",
     "slungload.config.errors:format_validation_error",
     "slungload.config.errors:one_line",
+    "slungload.config.schema:default_mission",
     "slungload.config.schema:load_start_error",
     "slungload.config.schema:mission_from_dict",
     "slungload.config.schema:motor_aware_settings",
     "slungload.config.schema:plausibility_warnings",
     "slungload.config.toml:gains_to_toml",
     "slungload.config.toml:load_gains",
+    "slungload.config.toml:load_mission",
     "slungload.config.toml:mission_to_toml",
     "slungload.config.toml:read_toml_file",
+    "slungload.controllers.conditions:eq28_cable_direction",
+    "slungload.controllers.conditions:eq41_attitude",
+    "slungload.controllers.conditions:eq51_load",
+    "slungload.controllers.conditions:eq51_margin",
+    "slungload.controllers.registry:code_allowed",
+    "slungload.controllers.registry:consent_error",
+    "slungload.controllers.registry:make_controller",
+    "slungload.controllers.registry:registered_controllers",
+    "slungload.disturbances.wind:dryden_gusts",
+    "slungload.disturbances.wind:dryden_parameters",
     "slungload.disturbances.wind:wind_series",
+    "slungload.envs.pickup:info_dict",
     "slungload.gainsets:gain_set_names",
     "slungload.gainsets:load_gain_set",
     "slungload.gainsets:with_gains",
     "slungload.simulation.batch:fly_batch",
+    "slungload.simulation.kernel:mission_arrays",
+    "slungload.simulation.kernel:python_context",
+    "slungload.simulation.kernel:simulate",
     "slungload.simulation.mission:build_result",
     "slungload.simulation.mission:check_progress",
     "slungload.simulation.mission:flight_error",
@@ -80,7 +133,11 @@ API = (
     "slungload.simulation.packing:settings_vector",
     "slungload.simulation.packing:wind_array",
     "slungload.simulation.reference:fly_reference",
+    "slungload.simulation.stepper:command_to_input",
+    "slungload.simulation.stepper:controller_label",
     "slungload.simulation.stepper:fly_with",
+    "slungload.simulation.stepper:held_input_error",
+    "slungload.simulation.stepper:observation",
     "slungload.study.montecarlo:check_study_dir",
     "slungload.study.montecarlo:connect",
     "slungload.study.montecarlo:dask_backend",
@@ -100,6 +157,19 @@ API = (
     "slungload.study.montecarlo:write_tables",
     "slungload.study.uncertainties:run_missions",
     "slungload.study.uncertainties:sample_inputs",
+    "slungload.trajectories:derivative_cost",
+    "slungload.tuning:bound_excess",
+    "slungload.tuning:fail_penalty",
+    "slungload.tuning:gain_file_header",
+    "slungload.tuning:margin_cost",
+    "slungload.tuning:margin_shortfall",
+    "slungload.tuning:millimetres",
+    "slungload.tuning:objective",
+    "slungload.tuning:paper_bounds",
+    "slungload.tuning:repeat_command",
+    "slungload.tuning:robust_objective",
+    "slungload.tuning:tune",
+    "slungload.tuning:write_gain_file",
 )
 
 
@@ -155,3 +225,27 @@ def test_the_check_fails_on_an_undocumented_parameter() -> None:
 
     doc = docscrape.NumpyDocString(inspect.getdoc(f))
     assert _documented(doc["Parameters"]) == {"a"} != set(inspect.signature(f).parameters)
+
+
+def test_every_public_python_function_is_in_the_checked_list() -> None:
+    """A public plain-Python function added anywhere but the command line (whose
+    commands document themselves in --help) must join :data:`API`, and so be documented
+    in numpydoc form; compiled functions (numba dispatchers) document their equations in
+    prose and are not plain functions."""
+    import pkgutil
+
+    import slungload
+
+    found = set()
+    for mod in pkgutil.walk_packages(slungload.__path__, "slungload."):
+        parts = mod.name.split(".")[1:]
+        if parts[0] == "cli" or any(p.startswith("_") for p in parts):
+            continue
+        module = importlib.import_module(mod.name)
+        for name, value in vars(module).items():
+            if name.startswith("_") or not inspect.isfunction(value):
+                continue
+            if value.__module__ == mod.name:
+                found.add(f"{mod.name}:{name}")
+    assert len(found) > 100  # (the walk found the package's modules)
+    assert found - set(API) == set(), sorted(found - set(API))

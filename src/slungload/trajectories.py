@@ -262,13 +262,19 @@ def derivative_cost(coefficients: np.ndarray, order: int, duration: float) -> fl
     With ``s = t/T``: ``x^(n)(t) = p^(n)(s) / T^n`` and ``dt = T ds``, so the cost is
     ``T^(1-2n) int_0^1 |p^(n)(s)|^2 ds``, computed by polynomial algebra (no quadrature).
 
-    Args:
-        coefficients: shape (3, N), coefficient of ``s^i`` in column ``i``.
-        order: ``n``.
-        duration: ``T`` (s).
+    Parameters
+    ----------
+    coefficients : numpy.ndarray
+        Shape (3, N), coefficient (m) of ``s^i`` in column ``i``.
+    order : int
+        ``n``, the order of the derivative.
+    duration : float
+        ``T`` (s).
 
-    Returns:
-        cost in m^2 / s^(2n-1).
+    Returns
+    -------
+    float
+        The cost in m^2 / s^(2n-1).
     """
     coefficients = np.asarray(coefficients, dtype=float)
     total = 0.0

@@ -145,9 +145,27 @@ MARGIN_TRIM = {"pull": "slack-hover", "transport": "taut-hover"}
 def margin_cost(
     m: Mission, model: str, stages: Sequence[str], c: MarginConstraints | None
 ) -> float:
-    """What the bounds ``c`` add to the objective (m) of ``m`` for ``stages``: per stage
-    ``MARGIN_WEIGHT`` times :func:`margin_shortfall`, or the failure penalty if that
-    stage's loop is unstable; 0 without bounds."""
+    """What the bounds ``c`` add to the objective (m) of ``m`` for ``stages``.
+
+    Per stage ``MARGIN_WEIGHT`` times :func:`margin_shortfall`, or the failure penalty if
+    that stage's loop is unstable; 0 without bounds.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission with the gains under test.
+    model : str
+        The plant model (``"design"`` or ``"os4"``).
+    stages : sequence of str
+        The tuned stages, ``"pull"`` and/or ``"transport"``.
+    c : MarginConstraints or None
+        The bounds; None or inactive adds nothing.
+
+    Returns
+    -------
+    float
+        The added cost (m).
+    """
     if c is None or not c.active:
         return 0.0
     total = 0.0
@@ -158,8 +176,28 @@ def margin_cost(
 
 
 def margin_shortfall(m: Mission, model: str, stage: str, c: MarginConstraints) -> float:
-    """The summed relative shortfall of the loop of ``stage`` under the bounds ``c``
-    (inf if that loop is unstable); see the module doc."""
+    """The summed relative shortfall of the loop of ``stage`` under the bounds ``c``.
+
+    See the module doc.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission with the gains under test.
+    model : str
+        The plant model (``"design"`` or ``"os4"``).
+    stage : {"pull", "transport"}
+        The stage, linearised at its trim (:data:`MARGIN_TRIM`).
+    c : MarginConstraints
+        The bounds: phase margin (deg), delay margin (s), damping of the poles below
+        ``max_frequency_hz`` (Hz).
+
+    Returns
+    -------
+    float
+        The shortfall (dimensionless, 0 when every bound is met); inf if that loop is
+        unstable.
+    """
     from slungload.analysis.margins import mission_margins
 
     tr = mission_margins(m, model, (MARGIN_TRIM[stage],))["trims"][0]
@@ -277,12 +315,43 @@ def _phase_terms(metrics: dict[str, Any], phase: str, worst: float) -> float:
 
 
 def fail_penalty(mission: Mission) -> float:
-    """The least extra cost (m) of a run that is not ok."""
+    """The least extra cost (m) of a run that is not ok.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission, whose ``integration.divergence_limit`` (m) scales the penalty.
+
+    Returns
+    -------
+    float
+        ``FAIL_PENALTY_FACTOR`` times the divergence limit (m).
+    """
     return FAIL_PENALTY_FACTOR * mission.integration.divergence_limit
 
 
 def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
-    """The objective (m) of a flight's ``metrics`` for ``phase`` (see the module doc)."""
+    """The objective (m) of a flight's ``metrics`` for ``phase`` (see the module doc).
+
+    Parameters
+    ----------
+    metrics : dict of str to Any
+        The flight's metrics (``FlightResult.metrics()``, SI units).
+    phase : {"pull", "transport", "both"}
+        The tuned phase.
+    mission : Mission
+        The mission flown (its divergence limit, m, and length, s).
+
+    Returns
+    -------
+    float
+        The objective (m).
+
+    Raises
+    ------
+    ValueError
+        If ``phase`` is not one of :data:`PHASES`.
+    """
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     phases = ("pull", "transport") if phase == "both" else (phase,)
@@ -300,17 +369,38 @@ def objective(metrics: dict[str, Any], phase: str, mission: Mission) -> float:
 
 
 def paper_bounds() -> dict[str, float]:
-    """The paper's tracking bounds (m) per phase (Sec. 5.3-5.4: 4 cm pull, 25 cm
-    transport; :data:`slungload.analysis.report.PAPER`)."""
+    """The paper's tracking bounds (m) per phase.
+
+    Sec. 5.3-5.4: 4 cm pull, 25 cm transport; :data:`slungload.analysis.report.PAPER`.
+
+    Returns
+    -------
+    dict of str to float
+        ``{"pull": ..., "transport": ...}``, in m.
+    """
     from slungload.analysis.report import PAPER
 
     return {"pull": PAPER["pull_quad_error_m"], "transport": PAPER["transport_load_error_m"]}
 
 
 def bound_excess(metrics: dict[str, Any], phase: str) -> float:
-    """How far a flight's errors exceed :func:`paper_bounds`: the sum over the phases of
-    ``phase`` of ``max(error / bound - 1, 0)``, 1 for a phase with no error (not reached)
-    and 1 more if the flight is not ok."""
+    """How far a flight's errors exceed :func:`paper_bounds`.
+
+    The sum over the phases of ``phase`` of ``max(error / bound - 1, 0)``, 1 for a phase
+    with no error (not reached) and 1 more if the flight is not ok.
+
+    Parameters
+    ----------
+    metrics : dict of str to Any
+        The flight's metrics (errors in m).
+    phase : {"pull", "transport", "both"}
+        The phases counted.
+
+    Returns
+    -------
+    float
+        The excess (dimensionless).
+    """
     bounds = paper_bounds()
     excess = 0.0 if str(metrics.get("status", "")).startswith("ok") else 1.0
     for p in ("pull", "transport") if phase == "both" else (phase,):
@@ -330,14 +420,42 @@ def robust_objective(
     jobs: int | None = None,
     nominal: Mission | None = None,
 ) -> tuple[float, dict[str, Any]]:
-    """The mean :func:`objective` of gains ``g`` over the sampled ``(index, flown,
-    plant)`` runs (:func:`slungload.study.montecarlo.sampled_missions`), and a summary:
-    ``runs``, ``success`` (the study's rule) and ``statuses``.
+    """The mean :func:`objective` of gains ``g`` over sampled runs, and a summary.
 
-    With ``nominal`` (the nominal mission), the gains also fly it, and the objective
-    adds :func:`fail_penalty` times its :func:`bound_excess`: exceeding a paper's bound
-    by a tenth costs a tenth of a failed flight. The summary then holds its errors
-    (``nominal_error_m``) and the excess (``nominal_excess``)."""
+    The runs are the sampled ``(index, flown, plant)`` runs
+    (:func:`slungload.study.montecarlo.sampled_missions`). With ``nominal`` (the nominal
+    mission), the gains also fly it, and the objective adds :func:`fail_penalty` times
+    its :func:`bound_excess`: exceeding a paper's bound by a tenth costs a tenth of a
+    failed flight.
+
+    Parameters
+    ----------
+    samples : sequence of tuple of (int, Mission, Mission)
+        The sampled runs ``(index, flown, plant)``, not empty.
+    g : Gains
+        The gains under test.
+    model : str
+        The plant model.
+    phase : {"pull", "transport", "both"}
+        The tuned phase.
+    jobs : int or None, optional
+        Threads to fly on. Default: None, the cores.
+    nominal : Mission or None, optional
+        The nominal mission, also flown. Default: None.
+
+    Returns
+    -------
+    value : float
+        The objective (m).
+    summary : dict of str to Any
+        ``runs``, ``success`` (the study's rule) and ``statuses``; with ``nominal`` also
+        its errors (``nominal_error_m``, m) and the excess (``nominal_excess``).
+
+    Raises
+    ------
+    ValueError
+        If ``samples`` is empty.
+    """
     from slungload.gainsets import with_gains
     from slungload.simulation.batch import fly_batch
     from slungload.study.montecarlo import succeeded
@@ -533,15 +651,51 @@ def tune(
 ) -> TuneResult:
     """Tune the gains of ``phase`` on ``mission`` flown on ``model`` (see the module doc).
 
-    ``start``: the gains to start from (default: the mission's). ``max_evals``:
-    evaluations per tuned phase (the start's included). ``progress(i, best, current)``
-    is called after each evaluation ``i`` (1-based, counted over all phases) with the
-    best and the current objective value of the phase being tuned. ``robust``: sampled
-    plants per evaluation (0: the nominal mission; see the module doc), drawn with study
-    seed ``robust_seed`` and flown on ``jobs`` threads (default: the cores).
-    ``nominal_bounds`` (with ``robust``): each evaluation also flies the nominal mission
-    and pays for the excess of its errors over the paper's bounds
-    (:func:`robust_objective`). ``margins``: bounds on each stage's loop (module doc).
+    Parameters
+    ----------
+    mission : Mission
+        The mission to tune on.
+    model : str, optional
+        The plant model. Default: ``"design"``.
+    phase : {"pull", "transport", "both"}, optional
+        The tuned phase. Default: ``"both"``.
+    start : Gains or None, optional
+        The gains to start from. Default: None, the mission's.
+    max_evals : int, optional
+        Evaluations per tuned phase (the start's included), > 0. Default: 200.
+    seed : int, optional
+        The seed of the initial simplex (Nelder-Mead), >= 0. Default: 0.
+    progress : callable or None, optional
+        ``progress(i, best, current)`` is called after each evaluation ``i`` (1-based,
+        counted over all phases) with the best and the current objective value (m) of
+        the phase being tuned. Default: None.
+    robust : int, optional
+        Sampled plants per evaluation (0: the nominal mission; see the module doc).
+        Default: 0.
+    robust_seed : int, optional
+        The study seed the sampled plants are drawn with, >= 0. Default: 0.
+    jobs : int or None, optional
+        Threads the sampled plants are flown on. Default: None, the cores.
+    nominal_bounds : bool, optional
+        With ``robust``: each evaluation also flies the nominal mission and pays for the
+        excess of its errors over the paper's bounds (:func:`robust_objective`).
+        Default: False.
+    margins : MarginConstraints or None, optional
+        Bounds on each stage's loop (module doc). Default: None.
+
+    Returns
+    -------
+    TuneResult
+        The tuned gains, the objective values (m) at the start and the best, the metrics
+        and the stages.
+
+    Raises
+    ------
+    TypeError
+        If an argument has the wrong type (the counts and seeds must be ints).
+    ValueError
+        If ``phase`` is unknown, ``max_evals < 1``, ``robust``, ``robust_seed`` or
+        ``seed`` is negative, or ``nominal_bounds`` is given without ``robust``.
     """
     from slungload.simulation.mission import fly, require_mission
 
@@ -668,15 +822,42 @@ def _version() -> str:
 
 
 def millimetres(x: Any) -> str:  # (a metrics value in m, as mm text)
+    """A metrics value in m as mm text.
+
+    Parameters
+    ----------
+    x : float or None
+        The value (m).
+
+    Returns
+    -------
+    str
+        ``"<value> mm"`` (4 significant digits), or ``"-"`` for None.
+    """
     return "-" if x is None else f"{1e3 * float(x):.4g} mm"
 
 
 def repeat_command(
     result: TuneResult, mission: str | os.PathLike[str] | None, start: str | None
 ) -> str:
-    """The ``slungload tune`` command line that repeats ``result``: ``mission`` the
-    mission file (None: the paper's), ``start`` the ``--start`` given (None: the
-    default). The wall time aside, the same command gives the same gains."""
+    """The ``slungload tune`` command line that repeats ``result``.
+
+    The wall time aside, the same command gives the same gains.
+
+    Parameters
+    ----------
+    result : TuneResult
+        The tuning's outcome.
+    mission : str or os.PathLike or None
+        The mission file (None: the paper's).
+    start : str or None
+        The ``--start`` given (None: the default).
+
+    Returns
+    -------
+    str
+        The command line, shell-quoted.
+    """
     import shlex
 
     cmd = ["slungload", "tune", "--model", result.model, "--phase", result.phase]
@@ -704,8 +885,25 @@ def repeat_command(
 def gain_file_header(
     result: TuneResult, mission_source: str | None = None, command: str | None = None
 ) -> str:
-    """The comment block of a tuned gain file: how the gains were obtained, and
-    ``command`` (:func:`repeat_command`) to obtain them again."""
+    """The comment block of a tuned gain file.
+
+    It says how the gains were obtained, and ``command`` (:func:`repeat_command`) to
+    obtain them again.
+
+    Parameters
+    ----------
+    result : TuneResult
+        The tuning's outcome.
+    mission_source : str or None, optional
+        The mission's source, shown if given. Default: None.
+    command : str or None, optional
+        The command that repeats the tuning (:func:`repeat_command`). Default: None.
+
+    Returns
+    -------
+    str
+        The lines of the block, joined by newlines (without comment marks).
+    """
     date = datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     lines = [
         f"slungload {_version()} tuned gain set ({date})",
@@ -754,8 +952,26 @@ def write_gain_file(
     mission_source: str | None = None,
     command: str | None = None,
 ) -> Path:
-    """Write ``result.gains`` as a commented ``[gains]`` TOML file, atomically
-    (:func:`gain_file_header` says how they were obtained)."""
+    """Write ``result.gains`` as a commented ``[gains]`` TOML file, atomically.
+
+    :func:`gain_file_header` says how they were obtained.
+
+    Parameters
+    ----------
+    result : TuneResult
+        The tuning's outcome.
+    path : str or pathlib.Path
+        The TOML file to write.
+    mission_source : str or None, optional
+        The mission's source, shown in the header. Default: None.
+    command : str or None, optional
+        The command that repeats the tuning (:func:`repeat_command`). Default: None.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
     from slungload.analysis.io import atomic_write_text
     from slungload.config import gains_to_toml
 

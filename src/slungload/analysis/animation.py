@@ -152,7 +152,22 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
 
     Without ``mission.toml`` the default mission's cable length, surface height and arm
     length are used; without attitude columns the body is drawn level.  Both cases add a
-    note.  Raises :class:`AnimationInputError` for a missing or unreadable CSV.
+    note.
+
+    Parameters
+    ----------
+    run_dir : str or os.PathLike
+        The run directory.
+
+    Returns
+    -------
+    RunData
+        The time series (SI units), attitude, sizes (m), model, status and notes.
+
+    Raises
+    ------
+    AnimationInputError
+        For a missing or unreadable CSV.
     """
     from slungload.analysis.io import read_timeseries_csv
     from slungload.config import MissionError, default_mission, load_mission
@@ -240,7 +255,22 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
 
 
 def frame_count(duration: float, fps: int, speed: float) -> int:
-    """Number of frames for ``duration`` s of flight at ``fps`` shown ``speed`` x faster."""
+    """Number of frames for ``duration`` s of flight at ``fps`` shown ``speed`` x faster.
+
+    Parameters
+    ----------
+    duration : float
+        The flight's duration (s).
+    fps : int
+        Frames per second of the video.
+    speed : float
+        Playback speed, times real time.
+
+    Returns
+    -------
+    int
+        ``round(duration * fps / speed)``, at least 2.
+    """
     return max(2, int(round(duration * fps / speed)))
 
 
@@ -249,13 +279,40 @@ def frame_times(t: np.ndarray, fps: int, speed: float) -> np.ndarray:
 
     There are ``round(duration * fps / speed)`` frames (at least 2), so the video lasts
     ``duration / speed`` s and its first and last frames show the first and last states.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The samples' times (s), non-decreasing.
+    fps : int
+        Frames per second of the video.
+    speed : float
+        Playback speed, times real time.
+
+    Returns
+    -------
+    numpy.ndarray
+        The frames' times (s).
     """
     t0, t1 = float(t[0]), float(t[-1])
     return np.linspace(t0, t1, frame_count(t1 - t0, fps, speed))
 
 
 def frame_rows(t: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Index of the last sample at or before each time (the later row of an event pair)."""
+    """Index of the last sample at or before each time (the later row of an event pair).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The samples' times (s), non-decreasing.
+    times : numpy.ndarray
+        The times (s) to look up.
+
+    Returns
+    -------
+    numpy.ndarray
+        The row indices, clipped to ``[0, t.size - 1]``.
+    """
     return np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 1)
 
 
@@ -264,10 +321,26 @@ def body_points(
 ) -> dict[str, np.ndarray]:
     """World points (m) of the quadrotor drawing at position ``r_q`` with attitude ``rot``.
 
-    Returns ``arms`` (5, 3): rotor 1 - rotor 3, a NaN break, rotor 2 - rotor 4;
-    ``rotors`` (4 (n + 2), 3): the four rotor discs (radius ``rotor_radius``, default
-    0.45 ``arm``) in the body x-y plane, separated by NaN rows; ``stick`` (2, 3): from the
-    centre 0.6 ``arm`` along the body z axis (the thrust direction).
+    Parameters
+    ----------
+    r_q : numpy.ndarray
+        The quadrotor's position (m), shape (3,).
+    rot : numpy.ndarray
+        Its attitude, the body -> world rotation matrix (3, 3).
+    arm : float
+        The arm length (m).
+    rotor_radius : float or None, optional
+        The rotor discs' radius (m). Default: None, 0.45 ``arm``.
+    n : int, optional
+        Segments per rotor disc. Default: 16.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``arms`` (5, 3): rotor 1 - rotor 3, a NaN break, rotor 2 - rotor 4; ``rotors``
+        (4 (n + 2), 3): the four rotor discs (radius ``rotor_radius``) in the body x-y
+        plane, separated by NaN rows; ``stick`` (2, 3): from the centre 0.6 ``arm`` along
+        the body z axis (the thrust direction).
     """
     rr = 0.45 * arm if rotor_radius is None else rotor_radius
     # eq. 1 numbering: rotor 1 on +y, 2 on -x, 3 on -y, 4 on +x (body frame)
@@ -299,6 +372,26 @@ def cable_curve(
     parabola through both ends whose sag is that of a V of the cable's ``length``
     (``0.5 sqrt(length^2 - chord^2)``), hanging down (perpendicular to the chord), and
     lying on the surface where it would pass through it.  Illustrative only.
+
+    Parameters
+    ----------
+    r_q : numpy.ndarray
+        The quadrotor's position (m), shape (3,).
+    r_l : numpy.ndarray
+        The load's position (m), shape (3,).
+    length : float
+        The cable's length (m).
+    taut : bool
+        Whether the cable is taut.
+    surface_height : float, optional
+        The surface's height (m). Default: ``-inf`` (no surface).
+    n : int, optional
+        Points of the slack curve. Default: 25.
+
+    Returns
+    -------
+    numpy.ndarray
+        The points (m), shape (2, 3) when taut, else (n, 3).
     """
     r_q, r_l = np.asarray(r_q, float), np.asarray(r_l, float)
     if taut:
@@ -319,7 +412,20 @@ def cable_curve(
 
 
 def scene_limits(run: RunData, margin: float = 0.3) -> np.ndarray:
-    """(3, 2) axis limits (m) holding every finite position, the body and the surface."""
+    """(3, 2) axis limits (m) holding every finite position, the body and the surface.
+
+    Parameters
+    ----------
+    run : RunData
+        The flight.
+    margin : float, optional
+        Padding (m) added to the arm length around the positions. Default: 0.3.
+
+    Returns
+    -------
+    numpy.ndarray
+        The limits (m), shape (3, 2): ``[low, high]`` for x, y and z.
+    """
     pts = np.vstack([run.positions(b) for b in ("Q", "L", "Qd", "Ld")])
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     # A diverging run can fly off by kilometres; limits follow the first 99.9 % of it.
@@ -371,6 +477,23 @@ def _have_plotly() -> bool:
 
 
 def parse_fps(text: str | int) -> int:
+    """The ``--fps`` value: a whole number of frames per second in :data:`FPS_RANGE`.
+
+    Parameters
+    ----------
+    text : str or int
+        The value given.
+
+    Returns
+    -------
+    int
+        The frames per second.
+
+    Raises
+    ------
+    AnimationInputError
+        Naming ``--fps``, if it is not a whole number from 1 to 60.
+    """
     lo, hi = FPS_RANGE
     try:
         v = float(text)
@@ -385,6 +508,23 @@ def parse_fps(text: str | int) -> int:
 
 
 def parse_speed(text: str | float) -> float:
+    """The ``--speed`` value: a playback speed (times real time) in :data:`SPEED_RANGE`.
+
+    Parameters
+    ----------
+    text : str or float
+        The value given.
+
+    Returns
+    -------
+    float
+        The speed, times real time.
+
+    Raises
+    ------
+    AnimationInputError
+        Naming ``--speed``, if it is not a number from 0.05 to 100.
+    """
     lo, hi = SPEED_RANGE
     try:
         v = float(text)
@@ -398,6 +538,23 @@ def parse_speed(text: str | float) -> float:
 
 
 def parse_size(text: str | tuple[int, int]) -> tuple[int, int]:
+    """The ``--size`` value ``WxH``: even pixel counts in :data:`SIZE_RANGE`.
+
+    Parameters
+    ----------
+    text : str or tuple of (int, int)
+        ``"WxH"`` or ``(W, H)``, in pixels.
+
+    Returns
+    -------
+    tuple of (int, int)
+        ``(W, H)`` in pixels.
+
+    Raises
+    ------
+    AnimationInputError
+        Naming ``--size``, if W or H is not an even integer from 64 to 3840.
+    """
     lo, hi = SIZE_RANGE
     if isinstance(text, tuple):
         text = f"{text[0]}x{text[1]}"
@@ -430,8 +587,39 @@ def plan_animation(
 
     The format is ``fmt``, else the suffix of ``out`` (``.mp4``/``.gif``), else MP4.  When
     MP4 was not asked for explicitly and ffmpeg is unavailable, the plan falls back to a
-    GIF and says so in ``notes``.  ``check_run_dir=False`` skips the checks of the run
-    directory (``slungload run --animate`` plans before the run has written it).
+    GIF and says so in ``notes``.
+
+    Parameters
+    ----------
+    run_dir : str or os.PathLike
+        The run directory.
+    out : str or os.PathLike or None, optional
+        The video file (``.mp4`` or ``.gif``). Default: None, ``run_dir/flight.<fmt>``.
+    fmt : {"mp4", "gif"} or None, optional
+        The format. Default: None, from ``out``'s suffix, else MP4.
+    fps : str or int, optional
+        Frames per second (:func:`parse_fps`). Default: ``DEFAULT_FPS`` (25).
+    speed : str or float, optional
+        Playback speed, times real time (:func:`parse_speed`). Default: ``DEFAULT_SPEED``
+        (1.0).
+    size : str or tuple of (int, int), optional
+        Frame size ``WxH`` in pixels (:func:`parse_size`). Default: ``DEFAULT_SIZE``
+        (960 x 720).
+    html : bool, optional
+        Also write the interactive HTML view (needs plotly). Default: True.
+    check_run_dir : bool, optional
+        False skips the checks of the run directory (``slungload run --animate`` plans
+        before the run has written it). Default: True.
+
+    Returns
+    -------
+    AnimationPlan
+        The validated options, with ``notes`` (e.g. the GIF fallback).
+
+    Raises
+    ------
+    AnimationInputError
+        On any invalid option, before any work.
     """
     run_dir = Path(run_dir)
     if check_run_dir:
@@ -729,8 +917,20 @@ def render_animation(
 ) -> dict[str, Any]:
     """Render the frames of ``run`` into ``plan.out`` (atomically); return a summary.
 
-    The summary has ``path``, ``frames``, ``size`` (W, H px), ``fps``, ``seconds`` (wall
-    time spent) and ``bytes``.
+    Parameters
+    ----------
+    run : RunData
+        The flight.
+    plan : AnimationPlan
+        The validated options (:func:`plan_animation`).
+    progress : callable or None, optional
+        Called as ``progress(done, total)`` after each frame. Default: None.
+
+    Returns
+    -------
+    dict of str to Any
+        The summary: ``path``, ``frames``, ``size`` (W, H px), ``fps``, ``seconds`` (wall
+        time spent, s) and ``bytes``.
     """
     from PIL import Image
 
@@ -793,9 +993,22 @@ def animate_run(
 ) -> dict[str, Any]:
     """Write the animation and (``plan.html``) the HTML view of the run of ``plan``.
 
-    ``run`` is the run already read with :func:`load_run` (read here if None).  ``echo``
-    receives one-line messages (notes, files written).  Returns the summary of
-    :func:`render_animation` with ``html`` (the HTML path or None) added.
+    Parameters
+    ----------
+    plan : AnimationPlan
+        The validated options (:func:`plan_animation`).
+    echo : callable or None, optional
+        Receives one-line messages (notes, files written). Default: None (silent).
+    progress : callable or None, optional
+        Called as ``progress(done, total)`` after each frame. Default: None.
+    run : RunData or None, optional
+        The run already read with :func:`load_run`. Default: None (read here).
+
+    Returns
+    -------
+    dict of str to Any
+        The summary of :func:`render_animation` with ``html`` (the HTML path or None)
+        added.
     """
     say = echo or (lambda s: None)
     if run is None:
@@ -819,7 +1032,22 @@ def animate_run(
 def run_with_progress(
     plan: AnimationPlan, quiet: bool = False, run: RunData | None = None
 ) -> dict[str, Any]:
-    """:func:`animate_run` with a progress bar on a terminal and messages on stdout."""
+    """:func:`animate_run` with a progress bar on a terminal and messages on stdout.
+
+    Parameters
+    ----------
+    plan : AnimationPlan
+        The validated options (:func:`plan_animation`).
+    quiet : bool, optional
+        No progress bar. Default: False.
+    run : RunData or None, optional
+        The run already read with :func:`load_run`. Default: None (read here).
+
+    Returns
+    -------
+    dict of str to Any
+        The summary of :func:`animate_run`.
+    """
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 

@@ -203,9 +203,21 @@ def _fig03(s: _Series, label: str, hover_speed: float | None) -> Any:
 
 
 def error_unit(err_m: np.ndarray) -> tuple[str, float]:
-    """The unit an error axis reads best in, and its factor from metres: mm when the
-    largest error is a millimetre or more, else µm (the design model's errors are
-    micrometres)."""
+    """The unit an error axis reads best in, and its factor from metres.
+
+    mm when the largest error is a millimetre or more, else µm (the design model's errors
+    are micrometres).
+
+    Parameters
+    ----------
+    err_m : numpy.ndarray
+        The errors (m); NaN entries are ignored.
+
+    Returns
+    -------
+    tuple of (str, float)
+        ``("mm", 1e3)`` or ``("µm", 1e6)``: the unit's name and the factor from metres.
+    """
     a = np.abs(np.asarray(err_m, dtype=float))
     big = float(np.nanmax(a)) if np.any(np.isfinite(a)) else 0.0
     return ("mm", 1e3) if big >= 1e-3 else ("µm", 1e6)
@@ -396,7 +408,15 @@ _BUILDERS: dict[int, Callable[[_Series, str, float | None], Any]] = {
 
 
 def save_figure(fig: Any, path: Path) -> None:
-    """Write ``fig`` as a PNG at ``path`` atomically, the same data giving the same bytes."""
+    """Write ``fig`` as a PNG at ``path`` atomically, the same data giving the same bytes.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : pathlib.Path
+        The PNG file to write.
+    """
     buf = io.BytesIO()
     # No "Software" metadata: the bytes then depend only on the plotted data.
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
@@ -414,25 +434,28 @@ def write_figures(
 
     Parameters
     ----------
-    ts:
+    ts : mapping of str to array_like
         Simulation time series (columns as in
-        :data:`slungload.analysis.io.TIMESERIES_COLUMNS`; absent columns count as NaN).
-    outdir:
+        :data:`slungload.analysis.io.TIMESERIES_COLUMNS`, SI units; absent columns count
+        as NaN).
+    outdir : str or os.PathLike
         Directory for the PNGs (created if needed), normally ``<run>/figures``.
-    label:
-        Optional text appended to every figure title, e.g. a run name.
-    hover_speed:
+    label : str, optional
+        Text appended to every figure title, e.g. a run name. Default: ``""``.
+    hover_speed : float or mapping of int to float or None, optional
         Rotor hover speed in rad/s, drawn as a dashed line in Figures 6 and 10: one
         value for both, or ``{6: ..., 10: ...}`` (the quadrotor alone in the pull, with
-        the load hanging in the transport).
-    progress:
+        the load hanging in the transport). Default: None (no line).
+    progress : callable or None, optional
         Called as ``progress(done, total)`` after each figure (skipped ones too).
+        Default: None.
 
     Returns
     -------
-    The paths written, in figure order.  Figures without data (e.g. the transport
-    figures 3, 7, 8, 10 when the run never left the pull phase) are skipped, and a file
-    of theirs left in ``outdir`` by an earlier run is removed.
+    list of pathlib.Path
+        The paths written, in figure order.  Figures without data (e.g. the transport
+        figures 3, 7, 8, 10 when the run never left the pull phase) are skipped, and a
+        file of theirs left in ``outdir`` by an earlier run is removed.
     """
     s = _Series(ts)
     out = Path(outdir)
@@ -465,9 +488,18 @@ def write_figures(
 
 
 def remove_figures(outdir: str | os.PathLike[str], keep: Iterable[Path] = ()) -> None:
-    """Remove the figure files of :data:`FIGURE_FILES` from ``outdir`` but those in
-    ``keep``: an earlier run's figures, which would contradict a new run's data. Other
-    files are left alone."""
+    """Remove the figure files of :data:`FIGURE_FILES` from ``outdir`` but those in ``keep``.
+
+    These are an earlier run's figures, which would contradict a new run's data. Other
+    files are left alone.
+
+    Parameters
+    ----------
+    outdir : str or os.PathLike
+        The figure directory.
+    keep : iterable of pathlib.Path, optional
+        Figure files to keep (paths in ``outdir``). Default: none.
+    """
     out = Path(outdir)
     kept = set(keep)
     for name in FIGURE_FILES.values():

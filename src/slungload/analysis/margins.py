@@ -137,10 +137,10 @@ def jacobian(
         ``f(x) -> ndarray`` of shape (n,); ``x`` of shape (m,), same units as ``x0``.
     x0 : ndarray, shape (m,)
         Point of linearisation.
-    steps : float or ndarray of shape (m,)
-        First step per coordinate, in that coordinate's units.
-    levels : int
-        Number of step halvings (3: error ``O(h⁶)``).
+    steps : float or ndarray of shape (m,), optional
+        First step per coordinate, in that coordinate's units. Default: 1e-2.
+    levels : int, optional
+        Number of step halvings (3: error ``O(h⁶)``). Default: 3.
 
     Returns
     -------
@@ -368,9 +368,33 @@ def sampled_loop(
 
     The plant is discretised by zero-order hold at ``dt`` (s) with python-control
     (``ss(A, B, I, 0).sample(dt)``); ``n = delay`` unit delays hold the controller's
-    output. Returns ``(Φ, Γ, C_out)``: state ``[ξ, delay line]`` (the delay line is
-    ``n`` blocks of ``v``'s size), ``x_{k+1} = Φ x_k + Γ v_k``, and the controller's
-    delayed output ``C_out x_k`` (all channels open; closing them is ``v = C_out x``)."""
+    output.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The plant's continuous-time state matrix, shape (m, m) (time in s).
+    B : numpy.ndarray
+        The plant's continuous-time input matrix, shape (m, nv).
+    K : numpy.ndarray
+        The controller's gain, shape (nv, m): ``v = K ξ``.
+    dt : float
+        The control period (s).
+    delay : int, optional
+        ``n``, the number of unit delays (control periods) of the controller's output.
+        Default: 0.
+
+    Returns
+    -------
+    Phi : numpy.ndarray
+        ``Φ``, with state ``[ξ, delay line]`` (the delay line is ``n`` blocks of ``v``'s
+        size): ``x_{k+1} = Φ x_k + Γ v_k``.
+    Gam : numpy.ndarray
+        ``Γ``, the input matrix of ``v_k``.
+    Cout : numpy.ndarray
+        ``C_out``: the controller's delayed output ``C_out x_k`` (all channels open;
+        closing them is ``v = C_out x``).
+    """
     import control
 
     m = A.shape[0]
@@ -398,9 +422,27 @@ def broken_loop(Phi: np.ndarray, Gam: np.ndarray, Cout: np.ndarray, channel: int
     """The loop broken at plant input ``channel``, the other channels closed.
 
     The loop is ``v = C_out x`` (positive feedback: the controller's output is the plant's
-    input). Returns the SISO discrete system ``L`` (python-control ``StateSpace``,
-    sample time ``dt``) with the negative-feedback convention of
-    ``control.stability_margins``: ``L = -(C_out x)_i / v_i``."""
+    input).
+
+    Parameters
+    ----------
+    Phi : numpy.ndarray
+        ``Φ`` of :func:`sampled_loop`.
+    Gam : numpy.ndarray
+        ``Γ`` of :func:`sampled_loop`.
+    Cout : numpy.ndarray
+        ``C_out`` of :func:`sampled_loop`.
+    channel : int
+        The plant input ``i`` at which the loop is broken.
+    dt : float
+        The sample time (s).
+
+    Returns
+    -------
+    control.StateSpace
+        The SISO discrete system ``L`` (sample time ``dt``) with the negative-feedback
+        convention of ``control.stability_margins``: ``L = -(C_out x)_i / v_i``.
+    """
     import control
 
     others = [j for j in range(Gam.shape[1]) if j != channel]
@@ -460,11 +502,14 @@ def loop_margins(L: Any, omega: np.ndarray | None = None) -> LoopMargins:
     L : control.LTI
         SISO open loop, continuous or discrete (sample time ``L.dt``, s).
     omega : ndarray, optional
-        Frequencies (rad/s) at which the response is evaluated.
+        Frequencies (rad/s) at which the response is evaluated. Default: None, the
+        4000-point grid above.
 
     Returns
     -------
     LoopMargins
+        Gain margin (dB), phase margin (deg), delay margin (s), their crossover
+        frequencies (Hz), and whether the closed loop is stable.
     """
     import control
 
@@ -503,12 +548,26 @@ def loop_margins(L: Any, omega: np.ndarray | None = None) -> LoopMargins:
 def closed_loop_poles(Phi: np.ndarray, dt: float, groups: Sequence[str]) -> list[dict[str, Any]]:
     """Poles of the sampled closed loop ``x_{k+1} = Φ x_k``, one per conjugate pair.
 
-    Each: ``z``; ``s = ln(z)/dt`` (1/s), natural frequency ``|s|/2π`` and damped
-    frequency ``|Im s|/2π`` (Hz), damping ratio ``ζ = -Re s/|s|``, and ``mode``: the
-    state group (``groups``) with the largest share of the pole's participation factors
-    ``|v_k w_k|`` (right and left eigenvectors; independent of the states' units).
-    Poles at ``z = 0`` (pure delay) are left out. Sorted by decay rate ``-Re s``, the
-    slowest (dominant) first."""
+    Parameters
+    ----------
+    Phi : numpy.ndarray
+        ``Φ``, the closed loop's transition matrix.
+    dt : float
+        The sample time (s).
+    groups : sequence of str
+        The state group of each state (row of ``Φ``).
+
+    Returns
+    -------
+    list of dict of str to Any
+        Each: ``z`` (``z_re``, ``z_im``); ``s = ln(z)/dt`` (``s_re``, ``s_im``, 1/s),
+        natural frequency ``|s|/2π`` and damped frequency ``|Im s|/2π`` (Hz), damping
+        ratio ``ζ = -Re s/|s|``, and ``mode``: the state group (``groups``) with the
+        largest share (``mode_share``) of the pole's participation factors ``|v_k w_k|``
+        (right and left eigenvectors; independent of the states' units). Poles at
+        ``z = 0`` (pure delay) are left out. Sorted by decay rate ``-Re s``, the slowest
+        (dominant) first.
+    """
     import scipy.linalg
 
     # left and right eigenvectors directly: the delay line's poles at z = 0 can be
@@ -546,8 +605,20 @@ def closed_loop_poles(Phi: np.ndarray, dt: float, groups: Sequence[str]) -> list
 
 # --- trims and the linearisation of the mission's loop ------------------------------
 def margins_error(m: Mission, model: str) -> str | None:
-    """Why the loop of ``m`` on ``model`` cannot be analysed here, else None (one line
-    naming the option or field)."""
+    """Why the loop of ``m`` on ``model`` cannot be analysed here, else None.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission (a compiled controller, ``integration.continuous_control`` false).
+    model : str
+        The plant model: ``"design"`` or ``"os4"``.
+
+    Returns
+    -------
+    str or None
+        The reason, one line naming the option or field; None if it can be analysed.
+    """
     if model not in ("design", "os4"):
         return f"--model: margins needs rotors and an attitude: design or os4 (got {model!r})"
     if m.controller.name not in COMPILED_CONTROLLERS:
@@ -874,10 +945,19 @@ def _relative_error(J: np.ndarray, E: np.ndarray) -> float:
 def analyse(lin: Linearisation) -> dict[str, Any]:
     """Margins per channel and closed-loop poles of one :class:`Linearisation`.
 
-    Returns a JSON-ready dict: ``trim``, ``description``, ``t_s``, ``frozen_reference``,
-    ``loops`` (one :class:`LoopMargins` per channel of :data:`CHANNELS`), ``poles``
-    (:func:`closed_loop_poles`), ``stable`` (every closed-loop ``|z| < 1``), the
-    Jacobians' relative error estimates and the trim's state summary."""
+    Parameters
+    ----------
+    lin : Linearisation
+        The linearised sampled loop.
+
+    Returns
+    -------
+    dict of str to Any
+        JSON-ready: ``trim``, ``description``, ``t_s`` (s), ``frozen_reference``,
+        ``loops`` (one :class:`LoopMargins` per channel of :data:`CHANNELS`), ``poles``
+        (:func:`closed_loop_poles`), ``stable`` (every closed-loop ``|z| < 1``), the
+        Jacobians' relative error estimates and the trim's state summary.
+    """
     Phi, Gam, Cout = lin.discrete()
     loops = []
     for i, name in enumerate(CHANNELS):

@@ -169,6 +169,16 @@ def default_runs(mission: Mission | None = None) -> list[tuple[str, str]]:
     A tuned set of model ``M`` is ``gainsets.DEFAULT_FOR_MODEL[M]`` (if not "paper") and
     any built-in name ``M-...-tuned``.  If ``mission`` carries gains other than the
     paper's, each model also flies them (gain spec ``"mission"``).
+
+    Parameters
+    ----------
+    mission : Mission or None, optional
+        The mission whose gains are checked. Default: None (no ``"mission"`` runs).
+
+    Returns
+    -------
+    list of tuple of (str, str)
+        The runs ``(model, gain spec)``, model by model.
     """
     runs: list[tuple[str, str]] = []
     for model in _models():
@@ -188,7 +198,23 @@ def default_runs(mission: Mission | None = None) -> list[tuple[str, str]]:
 
 
 def parse_run(text: str) -> tuple[str, str]:
-    """``"MODEL:GAINS"`` -> ``(model, gains)``; MissionError naming ``--run`` if malformed."""
+    """``"MODEL:GAINS"`` -> ``(model, gains)``; MissionError naming ``--run`` if malformed.
+
+    Parameters
+    ----------
+    text : str
+        The ``--run`` value, ``"MODEL:GAINS"``.
+
+    Returns
+    -------
+    tuple of (str, str)
+        The model and the gain spec, stripped.
+
+    Raises
+    ------
+    MissionError
+        Naming ``--run``, if ``text`` has no ``:`` or an empty part.
+    """
     model, sep, spec = text.partition(":")
     if not sep or not model.strip() or not spec.strip():
         raise MissionError(f"--run: must be MODEL:GAINS, e.g. design:paper (got {text!r})")
@@ -200,8 +226,28 @@ def _safe(text: str) -> str:
 
 
 def resolve_runs(mission: Mission, runs: Sequence[tuple[str, str]]) -> list[RunSpec]:
-    """Validate every (model, gain spec) and load the gains; raise MissionError (one line
-    naming ``--run``) on the first bad one.  Nothing is flown or written."""
+    """Validate every (model, gain spec) and load the gains.
+
+    Nothing is flown or written.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission the gains are checked against.
+    runs : sequence of tuple of (str, str)
+        The runs ``(model, gain spec)``.
+
+    Returns
+    -------
+    list of RunSpec
+        The validated runs with their gains and unique directory names
+        (``<model>-<gain set>``).
+
+    Raises
+    ------
+    MissionError
+        One line naming ``--run``, on the first bad one (or if ``runs`` is empty).
+    """
     if not runs:
         raise MissionError("--run: no runs given")
     models = _models()
@@ -591,6 +637,32 @@ def reproduce(
     validated first (:class:`MissionError` naming ``--run``, nothing written); then
     each is flown and written to ``out_dir/<model>-<gain set>/``; finally
     ``summary.json`` and ``report.md`` are written atomically.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission to fly.
+    runs : sequence of tuple of (str, str)
+        The runs ``(model, gain spec)``.
+    out_dir : str or os.PathLike
+        The report's directory (created if needed).
+    progress : callable or None, optional
+        ``progress(i, n, name, stage, t, t_end)`` (:data:`ProgressFn`): run ``i`` of
+        ``n`` named ``name`` at ``stage`` (``"flying"``, ``"writing"`` or ``"done"``),
+        flight time ``t`` of ``t_end`` (s). Default: None.
+    write_csv : bool, optional
+        Also write each run's time series as CSV (keyword only). Default: False.
+
+    Returns
+    -------
+    ReproductionReport
+        The paths written, the mission, the runs and the findings.
+
+    Raises
+    ------
+    MissionError
+        If a run is invalid (naming ``--run``, nothing written) or ``out_dir`` exists and
+        is not a directory.
     """
     import slungload
     from slungload.analysis.io import atomic_write_text, write_json

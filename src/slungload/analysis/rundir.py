@@ -38,7 +38,18 @@ def _sibling(out: Path, kind: str) -> Path:
 
 
 def lock_path(out: Path) -> Path:
-    """The lock file of directory ``out`` (beside it: the directory itself is swapped)."""
+    """The lock file of directory ``out`` (beside it: the directory itself is swapped).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The run directory.
+
+    Returns
+    -------
+    pathlib.Path
+        The path of its lock file, a sibling of ``out``.
+    """
     return _sibling(out, "lock")
 
 
@@ -100,8 +111,23 @@ FIGURE_NAME = re.compile(r"fig\d\d_[A-Za-z0-9_]+\.png")
 
 
 def foreign_entries(out: Path) -> list[str]:
-    """The entries of an existing directory ``out`` (and of its ``figures/``) that no
-    run writes: the user's, which replacing the directory would lose."""
+    """The entries of an existing directory ``out`` that no run writes.
+
+    These are the entries of ``out`` (and of its ``figures/``) that are the user's, which
+    replacing the directory would lose.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The run directory; need not exist.
+
+    Returns
+    -------
+    list of str
+        The foreign entries' names, sorted (``figures/NAME`` for those in ``figures/``,
+        ``"figures (a link)"`` if ``figures`` is a symbolic link); empty if ``out`` is not
+        a directory.
+    """
     if not out.is_dir():
         return []
     found = [

@@ -18,9 +18,24 @@ def _finite_mm(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
 
 
 def histogram_bins(a: np.ndarray, n: int = 30) -> tuple[np.ndarray | int, str]:
-    """Bins and axis scale for the positive values ``a``: ``n`` log-spaced bins on a log
-    axis when they span more than a decade, else linear ones (a log axis over a narrow
-    range labels its minor ticks on top of each other)."""
+    """Bins and axis scale for the positive values ``a``.
+
+    ``n`` log-spaced bins on a log axis when they span more than a decade, else linear
+    ones (a log axis over a narrow range labels its minor ticks on top of each other).
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        The values (in the histogram's unit), not empty.
+    n : int, optional
+        The number of bin edges. Default: 30.
+
+    Returns
+    -------
+    tuple of (numpy.ndarray or int, str)
+        The bin edges (or 10 bins when all values are equal) and the axis scale,
+        ``"log"`` or ``"linear"``.
+    """
     lo, hi = float(np.min(a)), float(np.max(a))
     if lo > 0.0 and hi > 10.0 * lo:
         return np.geomspace(lo, hi * 1.0001, n), "log"
@@ -30,8 +45,25 @@ def histogram_bins(a: np.ndarray, n: int = 30) -> tuple[np.ndarray | int, str]:
 
 
 def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> Path:
-    """Histograms (mm; :func:`histogram_bins`) of the pull and transport errors of all
-    runs that produced them, and the count of each status."""
+    """Histograms (mm; :func:`histogram_bins`) of the errors of all runs, and status counts.
+
+    The errors are the pull and transport errors of all runs that produced them; the
+    last panel is the count of each status.
+
+    Parameters
+    ----------
+    rows : sequence of dict of str to Any
+        The study's summary rows (errors in m, ``success`` and ``status``).
+    path : pathlib.Path
+        The PNG file to write.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -77,8 +109,22 @@ def error_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str) -> 
 
 
 def worst_paths(results: Sequence[tuple[int, Any]], path: Path, title: str) -> Path:
-    """Load paths of the worst runs (``(index, FlightResult)``): top view and height,
-    each with its transport reference."""
+    """Load paths of the worst runs: top view and height, each with its transport reference.
+
+    Parameters
+    ----------
+    results : sequence of tuple of (int, FlightResult)
+        The worst runs, ``(index, FlightResult)``.
+    path : pathlib.Path
+        The PNG file to write.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

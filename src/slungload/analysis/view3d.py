@@ -66,7 +66,23 @@ def _xyz(p: np.ndarray) -> dict[str, list[float | None]]:
 
 
 def path_data(run: RunData, max_points: int = MAX_PATH_POINTS) -> dict[str, Any]:
-    """The decimated paths (m) and their times (s) as plain JSON types (NaN -> None)."""
+    """The decimated paths (m) and their times (s) as plain JSON types (NaN -> None).
+
+    Parameters
+    ----------
+    run : RunData
+        The flight.
+    max_points : int, optional
+        At most this many samples, always with the first and the last.
+        Default: ``MAX_PATH_POINTS`` (3000).
+
+    Returns
+    -------
+    dict of str to Any
+        ``t`` (s) and ``load``, ``quadrotor``, ``quadrotor_reference``,
+        ``load_reference``, each with ``x``, ``y``, ``z`` (m; None where there is no
+        value).
+    """
     idx = _path_indices(run.t.size, max_points)
     data: dict[str, Any] = {"t": to_jsonable(run.t[idx])}
     for name, body in _PATHS.items():
@@ -93,8 +109,21 @@ def _body_xyz(run: RunData, i: int) -> tuple[dict[str, Any], dict[str, Any], dic
     return cable_trace, _xyz(frame), _xyz(r_l[None, :])
 
 
-def build_figure(run: RunData, max_frames: int = MAX_FRAMES) -> go.Figure:
-    """The plotly figure of ``run`` (see the module docstring for what it shows)."""
+def build_figure(run: RunData, max_frames: int = MAX_FRAMES) -> tuple[go.Figure, dict[str, Any]]:
+    """The plotly figure of ``run`` (see the module docstring for what it shows).
+
+    Parameters
+    ----------
+    run : RunData
+        The flight.
+    max_frames : int, optional
+        At most this many animation frames. Default: ``MAX_FRAMES`` (150).
+
+    Returns
+    -------
+    tuple of (plotly.graph_objects.Figure, dict)
+        The figure (world coordinates, m) and its path data (:func:`path_data`).
+    """
     import plotly.graph_objects as go
 
     paths = path_data(run)
@@ -236,7 +265,22 @@ def build_figure(run: RunData, max_frames: int = MAX_FRAMES) -> go.Figure:
 def write_flight_html(
     run: RunData, path: str | os.PathLike[str], max_frames: int = MAX_FRAMES
 ) -> Path:
-    """Write the self-contained interactive view of ``run`` to ``path`` (atomically)."""
+    """Write the self-contained interactive view of ``run`` to ``path`` (atomically).
+
+    Parameters
+    ----------
+    run : RunData
+        The flight.
+    path : str or os.PathLike
+        The HTML file to write.
+    max_frames : int, optional
+        At most this many animation frames. Default: ``MAX_FRAMES`` (150).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
     fig, paths = build_figure(run, max_frames)
     html = fig.to_html(include_plotlyjs=True, full_html=True, auto_play=False)
     blob = json.dumps(paths, allow_nan=False, separators=(",", ":"))

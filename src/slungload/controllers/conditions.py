@@ -27,13 +27,47 @@ class ConditionResult:
 
 
 def eq28_cable_direction(C_psi_L: float, E0: float, psi0: float) -> ConditionResult:
-    """Eq. 28: ``C_ψL > ½|E_ψL(0)|²/(2 - ψ_L(0))`` keeps ``ψ_L`` away from 2."""
+    """Eq. 28: ``C_ψL > ½|E_ψL(0)|²/(2 - ψ_L(0))`` keeps ``ψ_L`` away from 2.
+
+    Parameters
+    ----------
+    C_psi_L : float
+        The gain ``C_ψL`` (the left-hand side).
+    E0 : float
+        ``|E_ψL(0)|``, the cable direction's rate error (rad/s) at the start of the phase.
+    psi0 : float
+        ``ψ_L(0)``, the cable direction's error function (dimensionless, in [0, 2]) there.
+
+    Returns
+    -------
+    ConditionResult
+        Equation ``"28"``, whether it held, ``lhs = C_ψL`` and the right-hand side
+        (infinite if ``ψ_L(0) >= 2``).
+    """
     rhs = 0.5 * E0**2 / (2.0 - psi0) if psi0 < 2.0 else np.inf
     return ConditionResult("28", bool(C_psi_L > rhs), float(C_psi_L), float(rhs))
 
 
 def eq41_attitude(C_psi_R: float, E0: float, psi0: float, phase: str) -> ConditionResult:
-    """Eq. 41: ``C_ψR > ½|E_ψR(0)|²/(2 - ψ_R(0))`` keeps ``ψ_R`` away from 2."""
+    """Eq. 41: ``C_ψR > ½|E_ψR(0)|²/(2 - ψ_R(0))`` keeps ``ψ_R`` away from 2.
+
+    Parameters
+    ----------
+    C_psi_R : float
+        The gain ``C_ψR`` (the left-hand side).
+    E0 : float
+        ``|E_ψR(0)|``, the attitude's rate error (rad/s) at the start of the phase.
+    psi0 : float
+        ``ψ_R(0)``, the attitude's error function (dimensionless, in [0, 2]) there.
+    phase : str
+        The phase's name, shown in the equation's label.
+
+    Returns
+    -------
+    ConditionResult
+        Equation ``"41 (phase)"``, whether it held, ``lhs = C_ψR`` and the right-hand
+        side (infinite if ``ψ_R(0) >= 2``).
+    """
     rhs = 0.5 * E0**2 / (2.0 - psi0) if psi0 < 2.0 else np.inf
     return ConditionResult(f"41 ({phase})", bool(C_psi_R > rhs), float(C_psi_R), float(rhs))
 
@@ -54,7 +88,30 @@ def eq51_margin(
     k_E_psi_L: float,
     alpha: float,
 ) -> float:
-    """``λ_min(M_ψL) - ‖M_rL,ψL‖²/(4 λ_min(M_rL))`` of eq. 51 for one ``C_rL`` (eq. 50)."""
+    """``λ_min(M_ψL) - ‖M_rL,ψL‖²/(4 λ_min(M_rL))`` of eq. 51 for one ``C_rL`` (eq. 50).
+
+    Parameters
+    ----------
+    C_rL : float
+        The coupling constant ``C_rL`` of eq. 50.
+    kp : float
+        The load position gain ``k_p``.
+    kd : float
+        The load velocity gain ``k_d``.
+    k_psi_L : float
+        The gain ``k_ψL``.
+    C_psi_L : float
+        The gain ``C_ψL``.
+    k_E_psi_L : float
+        The gain ``k_EψL``.
+    alpha : float
+        ``α`` (m/s^2), the bound of ``|F|/(m_Q + m_L)`` over the phase.
+
+    Returns
+    -------
+    float
+        The margin; positive where eq. 51 holds, ``-inf`` if ``λ_min(M_rL) <= 0``.
+    """
     M_r = np.array([[kp * C_rL, -0.5 * C_rL * kd], [-0.5 * C_rL * kd, kd - C_rL]])
     M_psi = np.diag([k_psi_L * C_psi_L, k_E_psi_L])
     M_x = np.diag([C_rL * alpha, alpha])
@@ -73,6 +130,28 @@ def eq51_load(
     total mass; eq. 50 prints ``α = max|F|`` without it, a unit slip). ``C_rL`` is
     searched on a fine grid of its admissible interval
     ``0 < C_rL < min{√k_p, k_d, 4 k_p k_d/(k_d² + k_p)}``; the best margin is reported.
+
+    Parameters
+    ----------
+    kp : float
+        The load position gain ``k_p``.
+    kd : float
+        The load velocity gain ``k_d``.
+    k_psi_L : float
+        The gain ``k_ψL``.
+    C_psi_L : float
+        The gain ``C_ψL``.
+    k_E_psi_L : float
+        The gain ``k_EψL``.
+    alpha : float
+        ``α`` (m/s^2), the bound of ``|F|/(m_Q + m_L)`` over the phase.
+
+    Returns
+    -------
+    ConditionResult
+        Equation ``"51"``, whether the best margin is positive, ``lhs = λ_min(M_ψL)``,
+        ``rhs = lhs - best margin``, and a note with the best ``C_rL``, its interval and
+        ``α`` (m/s^2).
     """
     c_max = min(np.sqrt(kp), kd, 4 * kp * kd / (kd**2 + kp))
     grid = np.linspace(0.0, c_max, 2002)[1:-1]

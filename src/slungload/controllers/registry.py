@@ -31,21 +31,54 @@ BUILT_IN = (*COMPILED_CONTROLLERS, "sreenath-lee-kumar")
 
 
 def registered_controllers() -> dict[str, EntryPoint]:
-    """The controllers installed packages register (entry-point group
-    :data:`ENTRY_POINT_GROUP`), by name; reading them imports nothing."""
+    """The controllers installed packages register, by name; reading them imports nothing.
+
+    They are registered in the entry-point group :data:`ENTRY_POINT_GROUP`.
+
+    Returns
+    -------
+    dict of str to importlib.metadata.EntryPoint
+        The entry points, by name.
+    """
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
 def code_allowed(allow_code: bool | None = None) -> bool:
-    """Whether a mission may name an unregistered ``module:Class``: ``allow_code`` if
-    given, else the environment variable :data:`ALLOW_CODE_ENV` set to 1, true or yes."""
+    """Whether a mission may name an unregistered ``module:Class``.
+
+    Parameters
+    ----------
+    allow_code : bool or None, optional
+        The answer if given. Default: None, the environment variable
+        :data:`ALLOW_CODE_ENV` set to 1, true or yes.
+
+    Returns
+    -------
+    bool
+        True if it may.
+    """
     if allow_code is not None:
         return bool(allow_code)
     return os.environ.get(ALLOW_CODE_ENV, "").strip().lower() in ("1", "true", "yes")
 
 
 def consent_error(m: Mission, allow_code: bool | None = None) -> str | None:
-    """Why the controller ``m`` names may not be loaded, or None; nothing is imported."""
+    """Why the controller ``m`` names may not be loaded, or None; nothing is imported.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, whose ``controller.name`` is checked.
+    allow_code : bool or None, optional
+        Consent to import an unregistered ``module:Class`` (:func:`code_allowed`).
+        Default: None, the environment variable :data:`ALLOW_CODE_ENV`.
+
+    Returns
+    -------
+    str or None
+        The reason, one line naming the field and how to allow it; None if the controller
+        is built in, registered or allowed.
+    """
     name = m.controller.name
     if name in BUILT_IN or name in registered_controllers() or code_allowed(allow_code):
         return None
@@ -58,11 +91,32 @@ def consent_error(m: Mission, allow_code: bool | None = None) -> str | None:
 
 
 def make_controller(m: Mission, allow_code: bool | None = None) -> Any | None:
-    """The controller object of ``m.controller``, or ``None`` for a compiled controller
-    (``"paper"``, ``"motor-aware"``). A registered name or, with consent
-    (:func:`code_allowed`), a ``"module:Class"`` is imported and called with
-    ``options`` as keyword arguments. Raises :class:`MissionError` naming the field on
-    any failure, and before importing anything when consent is missing."""
+    """The controller object of ``m.controller``, or ``None`` for a compiled controller.
+
+    The compiled controllers are ``"paper"`` and ``"motor-aware"``. A registered name or,
+    with consent (:func:`code_allowed`), a ``"module:Class"`` is imported and called with
+    ``options`` as keyword arguments.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, whose ``[controller]`` (name and options) is built.
+    allow_code : bool or None, optional
+        Consent to import an unregistered ``module:Class`` (:func:`code_allowed`).
+        Default: None, the environment variable :data:`ALLOW_CODE_ENV`.
+
+    Returns
+    -------
+    object or None
+        The controller object (with a method ``command(obs)``), or None for a compiled
+        controller.
+
+    Raises
+    ------
+    MissionError
+        Naming the field on any failure, and before importing anything when consent is
+        missing.
+    """
     c = m.controller
     if c.name in COMPILED_CONTROLLERS:
         if c.options:

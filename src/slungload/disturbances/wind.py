@@ -46,12 +46,21 @@ def dryden_parameters(
 ) -> tuple[float, float, float, float, float, float]:
     """Low-altitude Dryden scales and intensities (MIL-F-8785C, h < 1000 ft).
 
-    ``altitude_m`` (m) is clamped to ``[MIN_ALTITUDE_M, MAX_ALTITUDE_M]`` = [3 m, 304.8 m]:
-    the formulas give ``L_w = h -> 0`` at the ground and are not valid above 1000 ft.
-    ``wind_speed_at_6m_m_s`` (m/s) is W20, the mean wind at 20 ft (6 m).
-    ``airspeed_m_s`` does not enter the scales (accepted for a uniform signature).
+    Parameters
+    ----------
+    altitude_m : float
+        Altitude (m), clamped to ``[MIN_ALTITUDE_M, MAX_ALTITUDE_M]`` = [3 m, 304.8 m]:
+        the formulas give ``L_w = h -> 0`` at the ground and are not valid above 1000 ft.
+    wind_speed_at_6m_m_s : float
+        W20 (m/s), the mean wind at 20 ft (6 m).
+    airspeed_m_s : float or None, optional
+        Airspeed (m/s); does not enter the scales (accepted for a uniform signature).
+        Default: None.
 
-    Returns ``(L_u, L_v, L_w, sigma_u, sigma_v, sigma_w)``: lengths in m, intensities in m/s.
+    Returns
+    -------
+    tuple of float
+        ``(L_u, L_v, L_w, sigma_u, sigma_v, sigma_w)``: lengths in m, intensities in m/s.
     """
     del airspeed_m_s
     h_m = min(max(float(altitude_m), MIN_ALTITUDE_M), MAX_ALTITUDE_M)
@@ -141,10 +150,35 @@ def dryden_gusts(
 ) -> np.ndarray:
     """Dryden gust samples ``(n, 3)`` = (u, v, w) in m/s at ``t_k = k dt_s``, k = 0..n-1.
 
-    ``n = floor(duration_s / dt_s) + 1``. ``airspeed_m_s`` V (m/s, > 0) converts the
-    length scales into time constants ``τ = L / V`` (Taylor's frozen turbulence). The
-    series is stationary from k = 0 with variance σ² per component; ``seed`` feeds
-    ``numpy.random.default_rng`` so the same seed gives the same series.
+    ``n = floor(duration_s / dt_s) + 1``. The series is stationary from k = 0 with
+    variance σ² per component.
+
+    Parameters
+    ----------
+    duration_s : float
+        Duration (s), >= 0.
+    dt_s : float
+        Sample period (s), > 0.
+    altitude_m : float
+        Altitude (m), for the scales and intensities (:func:`dryden_parameters`).
+    wind_speed_at_6m_m_s : float
+        W20 (m/s), the mean wind at 20 ft (6 m).
+    airspeed_m_s : float
+        Airspeed V (m/s, > 0): converts the length scales into time constants
+        ``τ = L / V`` (Taylor's frozen turbulence).
+    seed : int or None, optional
+        Feeds ``numpy.random.default_rng``, so the same seed gives the same series.
+        Default: None.
+
+    Returns
+    -------
+    numpy.ndarray
+        The gusts, shape ``(n, 3)``, in m/s.
+
+    Raises
+    ------
+    ValueError
+        If ``dt_s <= 0``, ``duration_s < 0`` or ``airspeed_m_s <= 0``.
     """
     if dt_s <= 0 or duration_s < 0:
         raise ValueError("need dt_s > 0 and duration_s >= 0")

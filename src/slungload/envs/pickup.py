@@ -367,7 +367,20 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
 
 
 def info_dict(row: np.ndarray) -> dict[str, Any]:
-    """The ``info`` of a step from its row ``I_*`` (:mod:`slungload.envs.kernel`)."""
+    """The ``info`` of a step from its row ``I_*`` (:mod:`slungload.envs.kernel`).
+
+    Parameters
+    ----------
+    row : numpy.ndarray
+        The step's info row, indexed by ``I_*`` (:mod:`slungload.envs.kernel`), SI units.
+
+    Returns
+    -------
+    dict of str to Any
+        ``status``, ``failure``, ``t`` (s), ``phase`` (``"pull"`` or ``"transport"``),
+        ``taut``, ``load_on_ground``, ``quad_error_m`` and ``tracking_error_m`` (m); in
+        the transport phase also ``load_error_m`` (m).
+    """
     info: dict[str, Any] = {
         "status": ly.STATUS_NAMES.get(int(row[ek.I_STATUS]), str(row[ek.I_STATUS])),
         "failure": ek.FAILURE_NAMES[int(row[ek.I_FAIL])],

@@ -786,8 +786,25 @@ def start_run(x, flags, P, M, wk):
 
 
 def python_context(stat: tuple, wk: tuple) -> tuple:
-    """:func:`run_context` for Python callers (a compiled function without reference
-    counting must not hand arrays back to Python): the same tuple, slots ``C_*``."""
+    """:func:`run_context` for Python callers.
+
+    A compiled function without reference counting must not hand arrays back to Python,
+    so this builds the same tuple in Python.
+
+    Parameters
+    ----------
+    stat : tuple
+        The mission's arrays ``(cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)``
+        (:func:`mission_arrays`).
+    wk : tuple
+        The workspace (:func:`workspace`), whose run state gives the switch time and the
+        transport path.
+
+    Returns
+    -------
+    tuple
+        The context tuple of the ``*_ws`` functions, slots ``C_*``.
+    """
     cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W = stat
     return (wk[W_RUN][RUN_TSWITCH], cpull, Tpull, wk[W_CTRANS], Ttrans, P, Pc, Gn, M, S, W)
 
@@ -1131,9 +1148,36 @@ def fly_loop(x, flags, u, diag, stat, log, events, progress, sensor_buf, wk):
 
 
 def mission_arrays(cpull, Tpull, P, Pc, Gn, M, S, W) -> tuple:
-    """The tuple ``stat = (cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)`` that
-    :func:`fly_period`, :func:`fly_loop` and :func:`run_context` take: the mission's
-    arrays, which stay the same over a flight."""
+    """The tuple ``stat`` that :func:`fly_period`, :func:`fly_loop` and :func:`run_context` take.
+
+    ``stat = (cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)``: the mission's arrays, which
+    stay the same over a flight.
+
+    Parameters
+    ----------
+    cpull : numpy.ndarray
+        The pull path's coefficients (m), shape (3, N), in normalised time.
+    Tpull : float or numpy.ndarray
+        The pull path's duration (s).
+    P : numpy.ndarray
+        The plant's parameters (layout ``P_*``, SI units).
+    Pc : numpy.ndarray
+        The controller's (design) model of the plant (layout ``P_*``, SI units).
+    Gn : numpy.ndarray
+        The gains (layout ``G_*``).
+    M : numpy.ndarray
+        The mission vector (layout ``M_*``, SI units).
+    S : numpy.ndarray
+        The settings vector (layout ``S_*``, SI units).
+    W : numpy.ndarray
+        The wind series (n, 3) in m/s, sampled every ``S[S_WDT]`` seconds.
+
+    Returns
+    -------
+    tuple
+        ``(cpull, Tpull, Ttrans, P, Pc, Gn, M, S, W)``, with ``Tpull`` and the transport
+        duration ``Ttrans = M[M_TTRANS]`` (s) as floats.
+    """
     return (cpull, float(Tpull), float(M[M_TTRANS]), P, Pc, Gn, M, S, W)
 
 
@@ -1145,20 +1189,52 @@ def simulate(x0, flags0, cpull, Tpull, P, Pc, Gn, M, S, W, log, events, progress
     step boundary: the flag ``F_FAULT`` is raised exactly at its time and recorded as
     an event.
 
-    Returns ``(status, n_rows, n_events, t_final, ctrans, t_switch)``.
-
-    ``log`` (rows x ``NLOG``) receives one row per control period plus a row just
-    before and just after each event; ``events`` (rows x ``NE``) one row per event.
-    ``progress[0]`` is set to the simulated time at every control period, so a caller
-    running this in a thread can show progress; ``progress[1]`` to the expected end
-    time once the transport phase has begun. Setting ``progress[2]`` (if it has three
-    entries) from another thread stops the flight at the end of the current control
-    period, status ``ST_INTERRUPTED`` (how SIGTERM and Ctrl-C stop a long flight).
-
     Everything is allocated here, once; the compiled loop (:func:`fly_loop`) allocates
     nothing and releases the GIL, so flights run in threads in parallel. (A plain
     function: compiled, it would re-optimise the whole loop it calls, seconds of the
     first run's compilation for nothing.)
+
+    Parameters
+    ----------
+    x0 : numpy.ndarray
+        The initial state (layout in :mod:`slungload.models.layout`, SI units).
+    flags0 : numpy.ndarray
+        The initial mode flags (layout ``F_*``).
+    cpull : numpy.ndarray
+        The pull path's coefficients (m), shape (3, N), in normalised time.
+    Tpull : float or numpy.ndarray
+        The pull path's duration (s).
+    P : numpy.ndarray
+        The plant's parameters (layout ``P_*``, SI units).
+    Pc : numpy.ndarray
+        The controller's (design) model of the plant (layout ``P_*``, SI units).
+    Gn : numpy.ndarray
+        The gains (layout ``G_*``).
+    M : numpy.ndarray
+        The mission vector (layout ``M_*``, SI units).
+    S : numpy.ndarray
+        The settings vector (layout ``S_*``, SI units).
+    W : numpy.ndarray
+        The wind series (n, 3) in m/s, sampled every ``S[S_WDT]`` seconds.
+    log : numpy.ndarray
+        The log (rows x ``NLOG``), filled in place: one row per control period plus a
+        row just before and just after each event (columns ``L_*``, SI units).
+    events : numpy.ndarray
+        The events (rows x ``NE``), filled in place: one row per event.
+    progress : numpy.ndarray
+        ``progress[0]`` is set to the simulated time (s) at every control period, so a
+        caller running this in a thread can show progress; ``progress[1]`` to the
+        expected end time (s) once the transport phase has begun. Setting
+        ``progress[2]`` (if it has three entries) from another thread stops the flight at
+        the end of the current control period, status ``ST_INTERRUPTED`` (how SIGTERM
+        and Ctrl-C stop a long flight).
+
+    Returns
+    -------
+    tuple
+        ``(status, n_rows, n_events, t_final, ctrans, t_switch)``: the status
+        (``ST_*``), the rows of ``log`` and of ``events`` filled, the final time (s), the
+        transport path's coefficients (m) and the switch time (s).
     """
     x = np.array(x0, dtype=np.float64)
     flags = np.array(flags0, dtype=np.int64)

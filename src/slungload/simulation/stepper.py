@@ -281,7 +281,23 @@ class Flight:
 
 
 def observation(f: Flight, xm: np.ndarray) -> Observation:
-    """The :class:`~slungload.controllers.interface.Observation` of measured state ``xm``."""
+    """The :class:`~slungload.controllers.interface.Observation` of measured state ``xm``.
+
+    Parameters
+    ----------
+    f : Flight
+        The flight: its time (s), phase, contact flags, references and mission.
+    xm : numpy.ndarray
+        The measured state (layout in :mod:`slungload.models.layout`, SI units), e.g.
+        :meth:`Flight.measured`.
+
+    Returns
+    -------
+    Observation
+        Time (s), phase, ``taut``, ``load_on_ground``, the quadrotor's position (m),
+        velocity (m/s), attitude ``R`` and body rate ``Omega`` (rad/s), the load's
+        position (m) and velocity (m/s), the references and the mission (copies).
+    """
     from slungload.controllers.interface import Observation
 
     rq, rl = f.references()
@@ -303,8 +319,26 @@ def observation(f: Flight, xm: np.ndarray) -> Observation:
 
 
 def command_to_input(cmd: Any, Pc: np.ndarray) -> np.ndarray:
-    """The kernel input (layout ``U_*``) of a :class:`Command`: its rotor speeds, or the
-    speeds that realise its thrust and torque (eq. 1 inverted, clipped to the limits)."""
+    """The kernel input (layout ``U_*``) of a :class:`Command`.
+
+    The input holds the command's rotor speeds, or the speeds that realise its thrust and
+    torque (eq. 1 inverted, clipped to the limits).
+
+    Parameters
+    ----------
+    cmd : Command
+        The controller's command: rotor speeds (rad/s), or thrust (N) and torque (N m).
+    Pc : numpy.ndarray
+        The controller's physical parameters (layout ``P_*``, SI units): the rotor speed
+        limits and the factors of eq. 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        The input, length ``NU``: rotor speeds (rad/s) in ``U_W:U_W+4``, the thrust (N)
+        and torque (N m) in ``U_UD`` and ``U_TAU:U_TAU+3`` (NaN when the command gives
+        rotor speeds), NaN in ``U_QZD:U_QZD+3``.
+    """
     u = np.zeros(ly.NU)
     if cmd.rotor_speeds is not None:
         w = np.clip(np.asarray(cmd.rotor_speeds, float), Pc[ly.P_WMIN], Pc[ly.P_WMAX])
@@ -408,8 +442,23 @@ def fly_with(
 
 
 def held_input_error(mission: Mission, model: str = "design") -> str | None:
-    """Why ``mission`` cannot be flown on ``model`` with an input held over each control
-    period (a controller of the interface, an agent, :class:`Flight`), else None."""
+    """Why ``mission`` cannot be flown on ``model`` with a held input, else None.
+
+    The input is held over each control period by a controller of the interface, an
+    agent, or :class:`Flight`.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission (``integration.continuous_control`` must be false).
+    model : {"design", "slow", "os4"}, optional
+        The plant model (``"slow"`` cannot be flown so). Default: ``"design"``.
+
+    Returns
+    -------
+    str or None
+        The reason, one line; None if it can be flown.
+    """
     if mission.integration.continuous_control:
         return (
             "integration.continuous_control: evaluates the paper's compiled controller at"
@@ -426,6 +475,17 @@ def held_input_error(mission: Mission, model: str = "design") -> str | None:
 
 
 def controller_label(controller: Any) -> str:
-    """``module:Class`` of a controller object, as a mission's ``[controller]`` names it."""
+    """``module:Class`` of a controller object, as a mission's ``[controller]`` names it.
+
+    Parameters
+    ----------
+    controller : object
+        The controller object.
+
+    Returns
+    -------
+    str
+        ``module:Class`` of its type (qualified name).
+    """
     cls = type(controller)
     return f"{cls.__module__}:{cls.__qualname__}"
