@@ -8,7 +8,15 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from slungload.cli.options import fail, fmt, load_checked, model_error, out, select_gains
+from slungload.cli.options import (
+    check_out_file,
+    fail,
+    fmt,
+    load_checked,
+    model_error,
+    out,
+    select_gains,
+)
 
 
 def _margin_tables(result: dict[str, Any], n_poles: int = 10) -> list[Table]:
@@ -88,10 +96,7 @@ def margins_cmd(
     if bad := margins_error(m, model):
         fail(bad)
     if json_file is not None:
-        from slungload.analysis.io import out_file_error
-
-        if bad := out_file_error(json_file, "--json"):
-            fail(bad)
+        check_out_file(json_file, "--json")
     from slungload.analysis.margins import mission_margins
 
     result = mission_margins(m, model)

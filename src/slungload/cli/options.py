@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import os
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
-from slungload.analysis.io import out_dir_error, out_file_error  # noqa: F401  (the options')
+from slungload.analysis.io import out_dir_error, out_file_error
 from slungload.simulation.packing import MODEL_IDS
 
 if TYPE_CHECKING:
@@ -228,8 +229,16 @@ def select_gains(m: Mission, mission_file: Path | None, spec: str | None, model:
         raise
 
 
-def check_out_dir(path: Path, figures: bool = True) -> None:
-    """Refuse an output directory that cannot hold the results (and, if ``figures``,
-    ``figures/``) before anything is flown."""
-    if bad := out_dir_error(path, subdirs=("figures",) if figures else ()):
+def check_out_dir(path: Path, subdirs: Sequence[str] = ("figures",)) -> None:
+    """Refuse an output directory that cannot hold the results (and its ``subdirs``,
+    the figures by default) before any work starts
+    (:func:`slungload.analysis.io.out_dir_error`)."""
+    if bad := out_dir_error(path, subdirs=subdirs):
+        fail(bad)
+
+
+def check_out_file(path: Path, option: str = "--out") -> None:
+    """Refuse an output file ``option`` names that cannot be written, before any work
+    starts (:func:`slungload.analysis.io.out_file_error`)."""
+    if bad := out_file_error(path, option):
         fail(bad)

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -12,15 +11,8 @@ import typer
 from rich.console import Console
 
 from slungload.analysis.report import default_runs, parse_run, reproduce, resolve_runs
-from slungload.cli.options import err, fail
+from slungload.cli.options import check_out_dir, err, fail
 from slungload.config import MissionError
-
-
-def _check_out_dir(path: Path, subdirs: Sequence[str] = ()) -> None:
-    from slungload.analysis.io import out_dir_error
-
-    if bad := out_dir_error(path, subdirs=subdirs):
-        fail(bad)
 
 
 def reproduce_command(
@@ -66,7 +58,7 @@ def reproduce_command(
         if msg := flight_error(m, s.model, start=False):
             fail(f"--run {s.model}:{s.gain_spec}: {msg}")
     # each run writes OUT/<run>/ and its figures/: all must be directories or absent
-    _check_out_dir(out_dir, [f"{s.name}/figures" for s in specs] + [s.name for s in specs])
+    check_out_dir(out_dir, [f"{s.name}/figures" for s in specs] + [s.name for s in specs])
 
     t0 = time.perf_counter()
     from slungload._progress import progress_bar

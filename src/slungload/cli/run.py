@@ -177,7 +177,7 @@ def run(
             highlight=False,
         )
     m, gain_set = select_gains(m, mission, gains, model)
-    check_out_dir(out_dir, figures=not no_figures)
+    check_out_dir(out_dir, () if no_figures else ("figures",))
     from slungload.analysis.rundir import RunDirectory
 
     here = Path.cwd().resolve()

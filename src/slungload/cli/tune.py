@@ -10,7 +10,7 @@ from typing import Annotated, Any
 import typer
 
 from slungload.analysis.metrics import short_status
-from slungload.cli.options import ModelOption, err, fail, model_error, sets_gains
+from slungload.cli.options import ModelOption, check_out_file, err, fail, model_error, sets_gains
 from slungload.config import Gains, MissionError
 from slungload.tuning import (
     PHASES,
@@ -33,13 +33,6 @@ def _load_start(spec: str) -> Gains:
     except MissionError as e:
         fail(f"--start: {e}")
         raise  # unreachable
-
-
-def _check_out_file(path: Path) -> None:
-    from slungload.analysis.io import out_file_error
-
-    if bad := out_file_error(path):
-        fail(bad)
 
 
 def _why(metrics: dict[str, Any]) -> str:
@@ -197,7 +190,7 @@ def tune_command(
         g = m.gains  # as `slungload run` flies a mission file's own gains
     else:  # else, as run too, the best set known for the model
         g = _load_start(start or DEFAULT_FOR_MODEL.get(model, "paper"))
-    _check_out_file(out)
+    check_out_file(out)
 
     n_stages = 2 if phase == "both" else 1
     total = n_stages * max_evals

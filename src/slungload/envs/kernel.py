@@ -64,8 +64,9 @@ from slungload.simulation.kernel import (
     W_ROWS,
     W_RUN,
     W_VEC,
+    flight_over,
 )
-from slungload.simulation.stepper import flight_over, fly_periods, seed_noise
+from slungload.simulation.stepper import fly_periods, seed_noise
 from slungload.trajectories import evaluate_position_t
 
 # --- the environment's settings, one float array (E_*) ----------------------------

@@ -42,6 +42,10 @@ _STAT_STACKED = kn.A_W
 #: with ``num_threads=None``, threads from this many sub-environments on (fewer: one)
 THREADS_FROM_ENVS = 32
 
+#: the names of the status and failure codes, indexed by code (for the infos)
+_STATUS_NAMES = np.array([ly.STATUS_NAMES[k] for k in range(len(ly.STATUS_NAMES))], dtype=object)
+_FAILURE_NAMES = np.array(ek.FAILURE_NAMES, dtype=object)
+
 
 class PickUpTransportVectorEnv(VectorEnv):
     """``num_envs`` :class:`~slungload.envs.pickup.PickUpTransportEnv` stepped together in
@@ -115,7 +119,7 @@ class PickUpTransportVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._ready = np.zeros(n, dtype=np.bool_)
         self._log = np.empty((0, kn.NLOG))  # the environments keep no log
-        self._stack: dict[str, Any] | None = None
+        self._X: np.ndarray | None = None  # the stack, allocated at the first reset
 
     # --- the stacked state ----------------------------------------------------------
     def _allocate(self, f: Flight) -> None:
@@ -130,11 +134,10 @@ class PickUpTransportVectorEnv(VectorEnv):
         self._WK = tuple(np.zeros((n, *w.shape)) for w in f.wk)
         self._EVENTS = np.zeros((n, *f.events.shape))
         self._BUF = np.zeros((n, *f._sensor_buf.shape))
-        self._stack = {"x": f.x.shape, "buf": f._sensor_buf.shape}
 
     def _load(self, i: int, f: Flight) -> None:
         """Put flight ``f`` into slot ``i`` of the stack."""
-        if self._stack is None:
+        if self._X is None:
             self._allocate(f)
         if not np.array_equal(f.stat[_STAT_STACKED], self._STAT[_STAT_STACKED]):
             raise RuntimeError("PickUpTransportVectorEnv: a reset changed the wind series")
@@ -258,9 +261,8 @@ class PickUpTransportVectorEnv(VectorEnv):
         status = np.full(n, None, dtype=object)
         failure = np.full(n, None, dtype=object)
         phase = np.full(n, None, dtype=object)
-        names = np.array([ly.STATUS_NAMES[k] for k in sorted(ly.STATUS_NAMES)], dtype=object)
-        status[m] = names[row[m, ek.I_STATUS].astype(int)]
-        failure[m] = np.array(ek.FAILURE_NAMES, dtype=object)[row[m, ek.I_FAIL].astype(int)]
+        status[m] = _STATUS_NAMES[row[m, ek.I_STATUS].astype(int)]
+        failure[m] = _FAILURE_NAMES[row[m, ek.I_FAIL].astype(int)]
         transport = row[:, ek.I_PHASE] == 1.0
         phase[m] = np.where(transport[m], "transport", "pull")
         out: dict[str, Any] = {}
@@ -286,7 +288,9 @@ class PickUpTransportVectorEnv(VectorEnv):
     @property
     def times(self) -> np.ndarray:
         """Each sub-environment's simulated time (s)."""
-        return self._WK[kn.W_RUN][:, kn.RUN_T].copy() if self._stack else np.zeros(self.num_envs)
+        if self._X is None:
+            return np.zeros(self.num_envs)
+        return self._WK[kn.W_RUN][:, kn.RUN_T].copy()
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the thread pool."""

@@ -66,9 +66,6 @@ def _seeded_measure(x, buf, tick, S, stream):
     return measure(x, buf, tick, S)
 
 
-flight_over = kn.flight_over  # (the stepper's name for it, kept)
-
-
 @njit_noalloc(nogil=True, python=True)
 def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, upright, buf):
     """Fly up to ``n`` control periods with the input ``u`` held, in one compiled call;
@@ -76,8 +73,9 @@ def fly_periods(x, flags, u, stat, log, events, wk, n, t_max, t_stop, z_floor, u
     (:func:`slungload.simulation.kernel.period_loop`, each period the kernel's
     :func:`~slungload.simulation.kernel.fly_period`) with a held input.
 
-    Before each period it stops at the flight's end (:func:`flight_over`: status not
-    ok, the mission's end or ``t_max``, s) or at ``t_stop`` (s); after each, when the
+    Before each period it stops at the flight's end
+    (:func:`~slungload.simulation.kernel.flight_over`: status not ok, the mission's end
+    or ``t_max``, s) or at ``t_stop`` (s); after each, when the
     status is not ok, the quadrotor is below ``z_floor`` (m) or, if ``upright``, tilted
     past 90° (``R[2, 2] < 0``). With a sensor delay the state of every period flown
     goes into the delay buffer ``buf`` (:func:`slungload.models.sensors.record_state`),
@@ -190,7 +188,7 @@ class Flight:
     def done(self) -> bool:
         """The flight has ended: its status is not ok, or the mission (or the stop
         time) is over."""
-        return bool(flight_over(self._run, float(self.t_max)))
+        return bool(kn.flight_over(self._run, float(self.t_max)))
 
     @property
     def phase(self) -> str:
