@@ -139,7 +139,7 @@ def test_default_mission_for_a_model_is_what_run_flies():
     d = default_mission("design")
     assert d.gains == default_mission().gains and fly(d.with_updates(stop)).model == "design"
     assert fly(default_mission().with_updates(stop)).model == "design"
-    with pytest.raises(ValueError, match="model: must be one of os4, design, slow"):
+    with pytest.raises(ValueError, match="model: must be one of design, slow, os4"):
         default_mission("moon")
 
 

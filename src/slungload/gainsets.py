@@ -19,6 +19,7 @@ from slungload.config import (
     load_gains,
     motor_aware_settings,
 )
+from slungload.models.plant import PLANTS
 
 #: built-in gain sets: name -> data file (None: the paper's Tables 1 and 2)
 BUILTIN: dict[str, str | None] = {
@@ -53,8 +54,8 @@ RENAMED: dict[str, tuple[str, str]] = {
 }
 
 #: the set `slungload run` flies by default on each model (the best known for the
-#: paper's mission; "paper" until a tuned set is shipped)
-DEFAULT_FOR_MODEL: dict[str, str] = {"design": "paper", "os4": "os4-motor-aware"}
+#: paper's mission; "paper" until a tuned set is shipped): each plant's ``default_gains``
+DEFAULT_FOR_MODEL: dict[str, str] = {p.name: p.default_gains for p in PLANTS if p.default_gains}
 
 
 def gain_set_names() -> list[str]:

@@ -90,6 +90,7 @@ import numpy as np
 from slungload.config import COMPILED_CONTROLLERS, Mission, MissionError
 from slungload.controllers.motor_aware import lead_commands_into
 from slungload.models import layout as ly
+from slungload.models.plant import MODEL_IDS, PLANTS, plant_spec
 
 __all__ = [
     "TRIMS",
@@ -195,8 +196,8 @@ def _tangent_basis(q: np.ndarray) -> np.ndarray:
 def _slot_name(s: int) -> str:
     """A coordinate's name for a plain state slot: OS4's motors, the motor-aware
     controller's motor model (its lead) and command filter."""
-    if s >= ly.MOT:
-        return f"motor_{s - ly.MOT}"
+    if s >= ly.NX:  # a plant's actuators (OS4: its motors)
+        return f"motor_{s - ly.NX}"
     if s == ly.XF:
         return "force_observer"
     if s >= ly.XR:
@@ -612,15 +613,17 @@ def margins_error(m: Mission, model: str) -> str | None:
     m : Mission
         The mission (a compiled controller, ``integration.continuous_control`` false).
     model : str
-        The plant model: ``"design"`` or ``"os4"``.
+        The plant model: a registered one with rotors and an attitude (``"design"``,
+        ``"os4"``, ...).
 
     Returns
     -------
     str or None
         The reason, one line naming the option or field; None if it can be analysed.
     """
-    if model not in ("design", "os4"):
-        return f"--model: margins needs rotors and an attitude: design or os4 (got {model!r})"
+    if model not in MODEL_IDS or not plant_spec(model).attitude:
+        ok = ", ".join(p.name for p in PLANTS if p.attitude)
+        return f"--model: margins needs rotors and an attitude: one of {ok} (got {model!r})"
     if m.controller.name not in COMPILED_CONTROLLERS:
         return (
             "--mission: controller.name: margins linearises the compiled controllers only"
@@ -729,18 +732,14 @@ def _motor_slots(
         if Gn[ly.G_FOBS] > 0.0:  # the vertical force observer's state (N s)
             slots.append(ly.XF)
             steps.append(1e-5)
-    if model != "os4":
-        return slots, steps
-    kind = int(P[ly.P_MOTOR])
-    for i in range(4):
-        k = ly.MOT + 3 * i
-        if kind == ly.MOTOR_TF:
-            for j, b in enumerate((P[ly.P_TF + 2], P[ly.P_TF + 1], P[ly.P_TF])):
-                slots.append(k + j)
-                steps.append(1e-2 / (P[ly.P_SLO] * abs(b)))
-        elif kind == ly.MOTOR_FIRST_ORDER:
-            slots.append(k)
-            steps.append(1e-2)
+    spec = plant_spec(model)
+    if spec.n_actuator:
+        if spec.linear_coordinates is None:
+            act = list(range(ly.NX, ly.NX + spec.n_actuator)), [1e-2] * spec.n_actuator
+        else:
+            act = spec.linear_coordinates(P)
+        slots += act[0]
+        steps += act[1]
     return slots, steps
 
 
@@ -749,7 +748,6 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
     from slungload.controllers.load import reference_attitude_feedforward
     from slungload.geometry import desired_rotation
     from slungload.jets import jet_normalize
-    from slungload.models.os4 import motor_state_for_speed
     from slungload.trajectories import evaluate
 
     m, Pc = lp.m, lp.Pc
@@ -817,7 +815,8 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
         x[ly.VQ : ly.VQ + 3] = ref[1] + L * qdot
         x[ly.ROT : ly.ROT + 9] = desired_rotation(f / np.linalg.norm(f), yaw).ravel()
         x[ly.OMG : ly.OMG + 3] = Om
-    if lp.model == "os4" or lp.Gn[ly.G_MOTOR_AWARE] != 0.0:
+    spec = plant_spec(lp.model)
+    if spec.n_actuator or lp.Gn[ly.G_MOTOR_AWARE] != 0.0:
         from slungload.models.design import allocate
 
         v = lp.control(t, x)
@@ -839,9 +838,8 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
             x[ly.XF] = 0.0  # then the rate is k p + the rest, zero at z = rate / k
             k = force_observer_gain(lp.flags, lp.Gn, tau)
             x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc, tau) / k
-        if lp.model == "os4":
-            for i in range(4):
-                x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(float(w[i]), lp.P)
+        if spec.n_actuator:  # the actuators at rest at the speeds asked
+            x[ly.NX :] = spec.actuator_trim(w, lp.P)
     return x, t, desc
 
 
@@ -852,7 +850,7 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
     ----------
     m : Mission
         The mission, with the gains to analyse.
-    model : {"design", "os4"}
+    model : str
         Plant model.
     trim : {"slack-hover", "taut-hover", "transport-peak"}
         Where (module doc).
@@ -993,7 +991,7 @@ def mission_margins(m: Mission, model: str, trims: Sequence[str] = TRIMS) -> dic
     ----------
     m : Mission
         The mission, with the gains to analyse.
-    model : {"design", "os4"}
+    model : str
         Plant model.
     trims : sequence of str, optional
         The trims to analyse (as in :func:`linearise`). Default: :data:`TRIMS`,

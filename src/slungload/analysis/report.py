@@ -157,14 +157,15 @@ class ReproductionReport:
         return not self.findings
 
 
-def _models() -> list[str]:
-    from slungload.simulation.packing import MODEL_IDS
+def _models(reports_only: bool = False) -> list[str]:
+    """The registered plants (only those the report flies by default, ``Plant.in_reports``)."""
+    from slungload.models.plant import PLANTS
 
-    return list(MODEL_IDS)
+    return [p.name for p in PLANTS if p.in_reports or not reports_only]
 
 
 def default_runs(mission: Mission | None = None) -> list[tuple[str, str]]:
-    """Every model but "slow", each with "paper" and with its tuned set(s) if shipped.
+    """Every model of the reports (not "slow"), each with "paper" and its tuned set(s).
 
     A tuned set of model ``M`` is ``gainsets.DEFAULT_FOR_MODEL[M]`` (if not "paper") and
     any built-in name ``M-...-tuned``.  If ``mission`` carries gains other than the
@@ -181,9 +182,7 @@ def default_runs(mission: Mission | None = None) -> list[tuple[str, str]]:
         The runs ``(model, gain spec)``, model by model.
     """
     runs: list[tuple[str, str]] = []
-    for model in _models():
-        if model == "slow":
-            continue
+    for model in _models(reports_only=True):
         specs = ["paper"]
         dflt = gainsets.DEFAULT_FOR_MODEL.get(model)
         if dflt and dflt in gainsets.BUILTIN and dflt not in specs:

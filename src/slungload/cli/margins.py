@@ -90,8 +90,6 @@ def margins_cmd(
     if bad := model_error(model):
         fail(bad)
     m, model = load_checked(mission, model)
-    if model not in ("design", "os4"):
-        fail(f"--model: margins needs rotors and an attitude: design or os4 (got {model!r})")
     m, gain_set = select_gains(m, mission, gains, model)
     if bad := margins_error(m, model):
         fail(bad)

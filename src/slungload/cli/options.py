@@ -15,7 +15,7 @@ import typer
 from rich.console import Console
 
 from slungload.analysis.io import out_dir_error, out_file_error
-from slungload.simulation.packing import MODEL_IDS
+from slungload.models.plant import MODEL_IDS, PLANTS
 
 if TYPE_CHECKING:
     from slungload.config import Mission
@@ -61,8 +61,9 @@ ModelOption = Annotated[
     str | None,
     typer.Option(
         "--model",
-        help="plant model: os4 (the evaluation model), design or slow (ideal attitude);"
-        " default: the mission file's [flight] model, else os4",
+        help="plant model, one of: "
+        + "; ".join(f"{p.name} ({p.summary})" for p in PLANTS)
+        + ". Default: the mission file's [flight] model, else os4",
         show_default=False,
     ),
 ]

@@ -12,6 +12,7 @@ import typer
 from slungload.analysis.metrics import short_status
 from slungload.cli.options import ModelOption, check_out_file, err, fail, model_error, sets_gains
 from slungload.config import Gains, MissionError
+from slungload.models.plant import PLANTS, plant_spec
 from slungload.tuning import (
     PHASES,
     PULL_KEYS,
@@ -182,8 +183,9 @@ def tune_command(
     except MissionError as e:
         fail(str(e))
     model = resolve_model(model, m)
-    if (min_phase_margin or min_delay_margin or min_damping) and model not in ("design", "os4"):
-        fail(f"--model: margin constraints need the design or os4 model (got {model!r})")
+    if (min_phase_margin or min_delay_margin or min_damping) and not plant_spec(model).attitude:
+        ok = ", ".join(p.name for p in PLANTS if p.attitude)
+        fail(f"--model: margin constraints need a model with an attitude: {ok} (got {model!r})")
     from slungload.gainsets import DEFAULT_FOR_MODEL
 
     if start is None and sets_gains(mission):

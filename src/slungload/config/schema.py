@@ -15,6 +15,7 @@ from pydantic import (
     Field,
     Strict,
     ValidationError,
+    field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -698,16 +699,26 @@ class FlightRecord(BaseModel):
 
     model_config = _CONFIG
 
-    model: Literal["", "os4", "design", "slow"] = _field(
+    model: str = _field(
         "",
         "no unit",
-        'plant model when --model is not given: "os4", "design" or "slow"; "" = the'
-        " command's default (os4)",
+        'plant model when --model is not given: "os4", "design", "slow" or another'
+        ' registered plant (models.plant.PLANTS); "" = the command\'s default (os4)',
     )
     gain_set: str = _field(
         "", "no unit", "where [gains] came from (a built-in set's name or a file), a record only"
     )
     slungload_version: str = _field("", "no unit", "the version that flew it, a record only")
+
+    @field_validator("model")
+    @classmethod
+    def _known_model(cls, v: str) -> str:
+        from slungload.models.plant import MODEL_IDS
+
+        if v and v not in MODEL_IDS:
+            names = ", ".join(f'"{k}"' for k in MODEL_IDS)
+            raise ValueError(f'must be "" or one of {names} (got {v!r})')
+        return v
 
 
 class MotorFault(BaseModel):
@@ -795,6 +806,38 @@ class OS4(BaseModel):
 #: the controllers the compiled kernel flies ([controller] name); any other flies through
 #: the Python interface (controllers.interface)
 COMPILED_CONTROLLERS = ("paper", "motor-aware")
+
+
+class PlantSettings(BaseModel):
+    """Settings of plants that take their own (models.plant.PLANTS, ``Plant.settings``),
+    one table per plant name: ``[plant.settings.first-order-motors]``."""
+
+    model_config = _CONFIG
+
+    settings: dict[str, dict[str, Any]] = _field(
+        {}, "as the setting", "each plant's own settings, by plant name (its docs give units)"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> PlantSettings:
+        from slungload.models.plant import MODEL_IDS, PLANTS
+
+        for name, table in self.settings.items():
+            if name not in MODEL_IDS:
+                names = ", ".join(MODEL_IDS)
+                raise _cross_error(
+                    f"settings.{name}", f"is not a registered plant (one of {names})"
+                )
+            spec = PLANTS[MODEL_IDS[name]]
+            if spec.settings is None:
+                raise _cross_error(f"settings.{name}", f"the {name} plant takes no settings")
+            try:
+                spec.settings.model_validate(dict(table))
+            except ValidationError as exc:
+                e = exc.errors()[0]
+                where = ".".join(str(p) for p in e["loc"])
+                raise _cross_error(f"settings.{name}.{where}", e["msg"]) from None
+        return self
 
 
 class ControllerChoice(BaseModel):
@@ -1004,6 +1047,9 @@ class Mission(BaseModel):
     )
     controller: ControllerChoice = Field(
         default_factory=ControllerChoice, description="the controller that flies"
+    )
+    plant: PlantSettings = Field(
+        default_factory=PlantSettings, description="settings of plants that take their own"
     )
 
     @model_validator(mode="after")
@@ -1282,9 +1328,10 @@ def default_mission(model: str | None = None) -> Mission:
 
     Parameters
     ----------
-    model : {"os4", "design", "slow"} or None, optional
-        With a model, the mission as ``slungload run --model MODEL`` flies it: the gains
-        of the set the command line takes for that model (``gainsets.DEFAULT_FOR_MODEL``:
+    model : str or None, optional
+        A registered plant (``"os4"``, ``"design"``, ``"slow"``, ...). With a model,
+        the mission as ``slungload run --model MODEL`` flies it: the gains of the set
+        the command line takes for that model (``gainsets.DEFAULT_FOR_MODEL``:
         ``os4-motor-aware`` and its controller on OS4, the paper's elsewhere) and
         ``[flight] model`` set, so that ``fly(default_mission("os4"))`` flies what the
         command does. Default: None, the paper's mission as published.
@@ -1298,8 +1345,9 @@ def default_mission(model: str | None = None) -> Mission:
     if model is None:
         return m
     from slungload.gainsets import DEFAULT_FOR_MODEL, load_gain_set, with_gains
+    from slungload.models.plant import MODEL_IDS
 
-    allowed = FlightRecord.model_fields["model"].annotation.__args__[1:]  # ("os4", ...)
+    allowed = tuple(MODEL_IDS)
     if model not in allowed:
         raise ValueError(f"model: must be one of {', '.join(allowed)} or None (got {model!r})")
     name = DEFAULT_FOR_MODEL.get(model, "paper")

@@ -41,11 +41,13 @@ from slungload.envs.kernel import (  # noqa: F401  (the observation's layout, re
     OBS_V_Q,
 )
 from slungload.models import layout as ly
+from slungload.models.plant import PLANTS
 from slungload.simulation.packing import initial_state, physical_parameters
 from slungload.simulation.stepper import Flight, held_input_error
 
 ActionMode = Literal["wrench", "rotors"]
-ModelName = Literal["design", "os4"]
+#: a registered plant with rotors and an attitude (models.plant.PLANTS): "design", "os4", ...
+ModelName = str
 
 
 class EnvOptions(TypedDict, total=False):
@@ -90,8 +92,9 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
     Args:
         mission: the mission (default :func:`slungload.default_mission`): masses,
             cable, start, target, durations, sensors, wind, control period, ...
-        model: plant model, ``"design"`` (the paper's eqs. 1-10) or ``"os4"`` (the
-            detailed OS4 evaluation model; its motors lag the commanded speeds).
+        model: plant model, ``"design"`` (the paper's eqs. 1-10), ``"os4"`` (the
+            detailed OS4 evaluation model; its motors lag the commanded speeds) or
+            another registered plant with rotors and an attitude.
         action_mode: ``"wrench"`` or ``"rotors"`` (below).
         frame_skip: control periods (``mission.integration.control_period``, 1 ms
             by default) per environment step, the action held over them (default 10:
@@ -190,8 +193,9 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
         failure_penalty: float = 100.0,
         render_mode: str | None = None,
     ) -> None:
-        if model not in ("design", "os4"):
-            raise ValueError(f"model: must be 'design' or 'os4' (got {model!r})")
+        flown = [p.name for p in PLANTS if p.attitude]
+        if model not in flown:
+            raise ValueError(f"model: must be one of {', '.join(flown)} (got {model!r})")
         if action_mode not in ("wrench", "rotors"):
             raise ValueError(f"action_mode: must be 'wrench' or 'rotors' (got {action_mode!r})")
         if not is_int(frame_skip):

@@ -12,15 +12,21 @@ The translational dynamics are eqs. 2 and 8 with the cable and surface of
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
+from slungload.disturbances.wind import drag_force_t
+from slungload.models import layout as ly
 from slungload.models.layout import (
+    MODEL_DESIGN,
     MODEL_SLOW,
     OMG,
     P_ARM,
     P_CD,
+    P_CDA_Q,
     P_CT,
     P_G,
     P_JXX,
@@ -28,12 +34,18 @@ from slungload.models.layout import (
     P_JZZ,
     P_ML,
     P_MQ,
+    P_RHO,
     P_WMAX,
     P_WMIN,
     ROT,
     U_QZD,
     U_UD,
+    VQ,
 )
+from slungload.models.spec import Plant
+
+if TYPE_CHECKING:
+    from slungload.config import Mission
 
 
 @njit(cache=True)
@@ -146,3 +158,120 @@ def rigid_body_rates(x, tau, P, dx):
     dx[OMG] = (tau[0] - (J2 - J1) * Om[1] * Om[2]) / J0
     dx[OMG + 1] = (tau[1] - (J0 - J2) * Om[2] * Om[0]) / J1
     dx[OMG + 2] = (tau[2] - (J1 - J0) * Om[0] * Om[1]) / J2
+
+
+# --- the two plants of this module (registered in models/plant.py) ---------------------
+@njit_noalloc(forceinline=True)
+def healthy_speeds_t(w, health):
+    """The speeds (rad/s) at which rotors keeping thrust fractions ``health`` act: thrust
+    and drag torque go with ω² (eq. 1), so a rotor keeping a fraction h of both acts as
+    if it spun at √h ω."""
+    return (
+        w[0] * np.sqrt(health[0]),
+        w[1] * np.sqrt(health[1]),
+        w[2] * np.sqrt(health[2]),
+        w[3] * np.sqrt(health[3]),
+    )
+
+
+@njit_noalloc(forceinline=True)
+def airframe_drag_t(x, FQ, v_wind, P):
+    """``FQ`` (N) plus the quadratic drag of the wind on the airframe (drag area
+    ``P_CDA_Q``, m²; none if 0)."""
+    if P[P_CDA_Q] > 0.0:
+        D = drag_force_t(x[VQ], x[VQ + 1], x[VQ + 2], v_wind, P[P_RHO], P[P_CDA_Q])
+        return (FQ[0] + D[0], FQ[1] + D[1], FQ[2] + D[2])
+    return FQ
+
+
+@njit_noalloc(forceinline=True)
+def design_forces_into(x, w, u, P, dx, v_wind, health, work):
+    """The design model as a plant: rotor forces at commanded speeds ``w`` (rad/s,
+    eq. 1, its rotors have no lag), the airframe's drag, and the attitude (eq. 3 and
+    Euler's equation, written into ``dx``). Returns ``(F_Q, F_L)`` (N, 3-tuples), the
+    cable and the surface aside."""
+    FQ, FL, tau = external_forces_t(x, healthy_speeds_t(w, health), u, P, MODEL_DESIGN)
+    rigid_body_rates(x, tau, P, dx)
+    return airframe_drag_t(x, FQ, v_wind, P), FL
+
+
+@njit_noalloc(forceinline=True)
+def slow_forces_into(x, w, u, P, dx, v_wind, health, work):
+    """The paper's slow model (Sec. 4.4) as a plant: the commanded thrust vector
+    ``U_d q_zQ^d`` of ``u`` acts at once, and the attitude stays put (its rates are 0
+    in ``dx``). Returns ``(F_Q, F_L)`` (N)."""
+    FQ, FL, _ = external_forces_t(x, healthy_speeds_t(w, health), u, P, MODEL_SLOW)
+    for i in range(12):
+        dx[ROT + i] = 0.0
+    return airframe_drag_t(x, FQ, v_wind, P), FL
+
+
+@njit_noalloc
+def design_rotors_into(x, w_cmd, u, P, v_wind, health, w):
+    """Actual rotor speeds into ``w`` (4,) (rad/s: the commanded ones, the rotors have
+    no lag); returns the thrust ``U = c_T Σ h_i ω_i²`` (N), eq. 1."""
+    U, _ = rotor_wrench_t(healthy_speeds_t(w_cmd, health), P)
+    for i in range(4):
+        w[i] = w_cmd[i]
+    return U
+
+
+@njit_noalloc
+def slow_rotors_into(x, w_cmd, u, P, v_wind, health, w):
+    """:func:`design_rotors_into` for the slow model: its thrust is the commanded
+    ``U_d`` (N)."""
+    design_rotors_into(x, w_cmd, u, P, v_wind, health, w)
+    return u[U_UD]
+
+
+def physical_parameters(m: Mission) -> np.ndarray:
+    """Plant parameters (layout ``P_*``) of the design model.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+
+    Returns
+    -------
+    numpy.ndarray
+        The parameter vector (layout ``P_*``, SI units).
+    """
+    P = np.zeros(ly.NP)
+    q = m.quadrotor
+    P[ly.P_MQ] = q.mass
+    P[ly.P_ML] = m.load.mass
+    P[ly.P_LEN] = m.cable.length
+    P[ly.P_G] = m.environment.gravity
+    P[ly.P_JXX : ly.P_JXX + 3] = q.inertia
+    P[ly.P_ARM] = q.arm_length
+    P[ly.P_CT] = q.thrust_coefficient
+    P[ly.P_CD] = q.drag_coefficient
+    P[ly.P_WMIN] = q.rotor_speed_min
+    P[ly.P_WMAX] = q.rotor_speed_max
+    P[ly.P_ZSURF] = m.surface.height
+    P[ly.P_RHO] = m.environment.air_density
+    P[ly.P_CDA_Q] = q.drag_area
+    P[ly.P_CDA_L] = m.load.drag_area
+    P[ly.P_MU] = m.surface.friction
+    f = m.motor_fault
+    if f.rotor > 0 and f.thrust_loss > 0.0:
+        P[ly.P_FAULT_ROTOR] = f.rotor
+        P[ly.P_FAULT_LOSS] = f.thrust_loss
+        P[ly.P_FAULT_T] = f.time
+    return P
+
+
+DESIGN = Plant(
+    name="design",
+    summary="the paper's design model, eqs. 1-10 (rotors without lag)",
+    parameters=physical_parameters,
+    default_gains="paper",
+)
+SLOW = Plant(
+    name="slow",
+    summary="the design model with ideal attitude (the paper's slow model, Sec. 4.4)",
+    parameters=physical_parameters,
+    attitude=False,
+    in_reports=False,
+)

@@ -93,7 +93,10 @@ P_FAULT_LOSS = 45  # fraction of that rotor's thrust (and drag torque) lost, 0..
 P_FAULT_T = 46  # time the fault occurs (s)
 P_INFLOW = 47  # OS4 rotor inflow, INFLOW_* below
 P_MU = 48  # friction coefficient holding the resting load against the wind's drag
-NP = 49
+# --- a registered plant's own constants (models/spec.py: Plant.parameters) ------------
+P_PLANT = 49  # the first of NP_PLANT slots a plant may fill with constants of its own
+NP_PLANT = 8
+NP = P_PLANT + NP_PLANT
 
 MOTOR_TF = 0  # [S1] identified 3rd-order transfer function per motor
 MOTOR_FIRST_ORDER = 1  # tau dOmega/dt = Omega_cmd - Omega

@@ -31,11 +31,15 @@ the design model (the cable attaches at the centre of mass, assumption 4).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.geometry import rot_apply_t, rot_apply_transpose_t
+from slungload.models import layout as ly
+from slungload.models.design import physical_parameters, rigid_body_rates
 from slungload.models.layout import (
     INFLOW_S1,
     MOT,
@@ -74,6 +78,10 @@ from slungload.models.layout import (
     ROT,
     VQ,
 )
+from slungload.models.spec import Plant
+
+if TYPE_CHECKING:
+    from slungload.config import Mission
 
 # rotor positions (in units of the arm d) and spin directions (+1: about +z), eq. 1
 ROTOR_XY = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])
@@ -493,6 +501,28 @@ def os4_forces_into(x, w_cmd, P, dx, v_wind, health, work):
     return os4_wrench_t(x, w, wdot, P, v_wind, health)
 
 
+@njit_noalloc(forceinline=True)
+def os4_plant_forces_into(x, w_cmd, u, P, dx, v_wind, health, work):
+    """OS4 as a plant: the motors (their part of ``dx``), the rotors' and airframe's
+    wrench (:func:`os4_forces_into`) and the attitude (eq. 3 and Euler's equation, into
+    ``dx``). Returns ``(F_Q, F_L)`` (N, 3-tuples), the cable and the surface aside."""
+    FQ, FL, tau = os4_forces_into(x, w_cmd, P, dx, v_wind, health, work)
+    rigid_body_rates(x, tau, P, dx)
+    return FQ, FL
+
+
+@njit_noalloc
+def os4_rotors_into(x, w_cmd, u, P, v_wind, health, w):
+    """Actual rotor speeds into ``w`` (4,) (rad/s: the motor outputs, or what reaches
+    ideal motors) and the blade-element thrust at the current air-relative inflow (N),
+    for the log."""
+    if P[P_MOTOR] == MOTOR_IDEAL:
+        motor_input_into(w_cmd, P, w)
+    else:
+        rotor_speeds_into(x, P, w)
+    return total_thrust_t(x, w, P, v_wind, health)
+
+
 #: rotor speed (rad/s) at which the hover factors of the momentum inflow are evaluated;
 #: in still air its thrust and drag moment go exactly with Ω² (λ is the same at any
 #: speed), so any speed gives the same factors
@@ -580,3 +610,150 @@ AERO = {
     # identified motor G(s) = (b2 s^2 + b1 s + b0)/(s^3 + a2 s^2 + a1 s + a0), [S1] systema.mdl
     "motor_tf": (3.3928, -340.09, 39451.0, 74.387, 5589.7, 42107.0),
 }
+
+
+def os4_parameters(m: Mission) -> np.ndarray:
+    """Plant parameters (layout ``P_*``) of the OS4 evaluation model.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission, with its ``os4`` settings.
+
+    Returns
+    -------
+    numpy.ndarray
+        The parameter vector (layout ``P_*``, SI units).
+    """
+    o = m.os4
+    ps = PARAMETER_SETS[o.parameter_set]
+    ae = AERO
+    P = physical_parameters(m)
+    g = m.environment.gravity
+    P[ly.P_MQ] = ps["mass"]
+    P[ly.P_JXX : ly.P_JXX + 3] = ps["inertia"]
+    P[ly.P_ARM] = ps["arm"]
+    P[ly.P_CT] = ps["thrust_factor"]
+    P[ly.P_CD] = ps["drag_factor"]
+    R = ae["rotor_radius"]
+    P[ly.P_RROT] = R
+    P[ly.P_SIGMA] = ae["blades"] * ae["chord"] / (np.pi * R)
+    P[ly.P_THETA0] = ae["theta0"]
+    P[ly.P_THETATW] = ae["theta_tw"]
+    P[ly.P_LIFTSLOPE] = ae["lift_slope"]
+    P[ly.P_CDBLADE] = ae["blade_drag"]
+    rho = m.environment.air_density
+    P[ly.P_RHO] = rho
+    P[ly.P_AHUB] = ae["hub_area"]
+    P[ly.P_CX : ly.P_CZ + 1] = ae["body_drag"]
+    P[ly.P_HROT] = o.rotor_plane_height
+    P[ly.P_INFLOW] = {"momentum": ly.INFLOW_MOMENTUM, "s1": ly.INFLOW_S1}[o.inflow]
+    P[ly.P_JROT] = ps["rotor_inertia"]
+    P[ly.P_BUOY] = rho * g * ae["volume"]
+    P[ly.P_WINFLOW] = ps["mass"] * g / 4.0
+    P[ly.P_OMH] = np.sqrt(P[ly.P_WINFLOW] / ps["thrust_factor"])
+    P[ly.P_MOTOR] = {
+        "transfer-function": ly.MOTOR_TF,
+        "first-order": ly.MOTOR_FIRST_ORDER,
+        "ideal": ly.MOTOR_IDEAL,
+    }[o.motor]
+    P[ly.P_TAUM] = o.motor_time_constant * o.motor_time_scale
+    P[ly.P_QUANT] = 1.0 if o.quantise else 0.0
+    P[ly.P_SLO] = ae["byte_slope"]
+    P[ly.P_SHI] = ae["byte_shift"]
+    P[ly.P_BINMIN] = ae["byte_range"][0]
+    # the highest whole byte not above rotor_speed_max (340.6 rad/s is byte 125 rounded)
+    top = np.floor((o.rotor_speed_max + ae["byte_shift"]) / ae["byte_slope"] + 0.05)
+    P[ly.P_BINMAX] = min(ae["byte_range"][1], top)
+    P[ly.P_WMIN] = ae["byte_slope"] * P[ly.P_BINMIN] - ae["byte_shift"]
+    P[ly.P_WMAX] = ae["byte_slope"] * P[ly.P_BINMAX] - ae["byte_shift"]
+    tf = np.array(ae["motor_tf"], float)
+    if o.motor_dc_gain == "unity":
+        tf[:3] *= tf[5] / tf[2]  # numerator scaled so that G(0) = 1
+    k = o.motor_time_scale
+    if k != 1.0:
+        # G(k s): every time constant times k, same DC gain. Monic again after dividing
+        # by k^3: b2, b1, b0 -> b2/k, b1/k^2, b0/k^3 and a2, a1, a0 alike.
+        tf = tf / np.array([k, k**2, k**3, k, k**2, k**3])
+    P[ly.P_TF : ly.P_TF + 6] = tf
+    return P
+
+
+def os4_hover_speed(P: np.ndarray) -> float:
+    """The rotor speed (rad/s) at which OS4 hovers in still air (buoyancy counted),
+    for the inflow ``P[P_INFLOW]`` selects.
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        OS4's parameters (:func:`os4_parameters`).
+
+    Returns
+    -------
+    float
+        The hover speed (rad/s).
+    """
+    return float(np.sqrt((P[ly.P_MQ] * P[ly.P_G] - P[ly.P_BUOY]) / (4 * hover_thrust_factor(P))))
+
+
+def os4_actuator_trim(w: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """The 12 motor states at rest at rotor speeds ``w`` (rad/s), rotor by rotor.
+
+    Parameters
+    ----------
+    w : numpy.ndarray
+        Rotor speeds (4,) (rad/s).
+    P : numpy.ndarray
+        OS4's parameters.
+
+    Returns
+    -------
+    numpy.ndarray
+        The motor states (12,), 3 per rotor (:func:`motor_state_for_speed`).
+    """
+    return np.concatenate([motor_state_for_speed(float(w[i]), P) for i in range(4)])
+
+
+def os4_linear_coordinates(P: np.ndarray) -> tuple[list[int], list[float]]:
+    """The motor states that carry dynamics for the motor kind ``P[P_MOTOR]`` and their
+    perturbation scales: 3 per rotor for the transfer function (1e-2 rad/s of speed
+    each), 1 for a first-order motor, none for ideal motors.
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        OS4's parameters.
+
+    Returns
+    -------
+    slots : list of int
+        State slots (absolute).
+    steps : list of float
+        Their perturbation scales.
+    """
+    slots: list[int] = []
+    steps: list[float] = []
+    kind = int(P[ly.P_MOTOR])
+    for i in range(4):
+        k = ly.MOT + 3 * i
+        if kind == ly.MOTOR_TF:
+            for j, b in enumerate((P[ly.P_TF + 2], P[ly.P_TF + 1], P[ly.P_TF])):
+                slots.append(k + j)
+                steps.append(1e-2 / (P[ly.P_SLO] * abs(b)))
+        elif kind == ly.MOTOR_FIRST_ORDER:
+            slots.append(k)
+            steps.append(1e-2)
+    return slots, steps
+
+
+OS4 = Plant(
+    name="os4",
+    summary="the OS4 evaluation model: blade-element rotors, motor dynamics, body drag",
+    parameters=os4_parameters,
+    n_actuator=ly.NX_OS4 - ly.NX,
+    hover_speed=os4_hover_speed,
+    actuator_trim=os4_actuator_trim,
+    linear_coordinates=os4_linear_coordinates,
+    default_gains="os4-motor-aware",
+    n_work=OS4_WORK,
+)

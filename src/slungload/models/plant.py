@@ -1,14 +1,25 @@
-"""The plant: one right-hand side for every model, dispatching on the model id.
+"""The plant: one right-hand side for every model, and the registry of the models.
 
-Each model supplies the external forces and torque (design model: eqs. 1-2; slow model:
-ideal attitude; OS4: blade-element rotors, motors, drag); the cable and the surface
-are always :func:`slungload.models.contact.constrained_accelerations`, and the
-attitude always eq. 3 with Euler's equation.
+Each model (a *plant*) is one module under ``models/`` with a :class:`~slungload.models.spec.Plant`
+record and two compiled functions of fixed signatures:
+
+- ``forces_into(x, w, u, P, dx, v_wind, health, work) -> (F_Q, F_L)``: the external
+  forces on quadrotor and load (N, 3-tuples), the cable and the surface aside, its
+  attitude rates and actuator derivatives written into ``dx`` (design model: eqs. 1-3;
+  slow model: ideal attitude; OS4: blade-element rotors, motors, drag);
+- ``rotors_into(x, w_cmd, u, P, v_wind, health, w) -> U``: the actual rotor speeds
+  into ``w`` (rad/s) and the total thrust (N), for the log.
+
+Registering one is a line of :data:`PLANTS` (its id is its position) and a branch in
+each of :func:`plant_forces_into` and :func:`plant_rotors_into`; numba compiles only
+calls it can see, so the branches are written out, and a test checks them against
+:data:`PLANTS`. The cable and the surface are always
+:func:`slungload.models.contact.constrained_accelerations`.
 
 Disturbances enter here and only here (the controller never sees them): the wind
 ``v_wind`` through quadratic drag on the load (``load.drag_area``) and on the airframe
-(design models: ``quadrotor.drag_area``; OS4: its own body drag and the rotors'
-air-relative inflow), and a degraded rotor through ``health``
+(each plant's own: the design models' ``quadrotor.drag_area``; OS4's body drag and the
+rotors' air-relative inflow), and a degraded rotor through ``health``
 (:func:`rotor_health`).
 """
 
@@ -19,38 +30,87 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t
+from slungload.models import design, os4
 from slungload.models.contact import constrained_accelerations_t
-from slungload.models.design import external_forces_t, rigid_body_rates, rotor_wrench_t
 from slungload.models.layout import (
-    MODEL_OS4,
-    MODEL_SLOW,
-    MOTOR_IDEAL,
+    NX,
     P_CDA_L,
-    P_CDA_Q,
     P_FAULT_LOSS,
     P_FAULT_ROTOR,
     P_ML,
-    P_MOTOR,
     P_MQ,
     P_MU,
     P_RHO,
     RL,
-    ROT,
     RQ,
-    U_UD,
     VL,
     VQ,
 )
-from slungload.models.os4 import (
-    OS4_WORK,
-    motor_input_into,
-    os4_forces_into,
-    rotor_speeds_into,
-    total_thrust_t,
-)
+from slungload.models.spec import Plant
 
-#: floats of scratch that :func:`rhs_into` and :func:`actual_rotors_into` need
-PLANT_WORK = OS4_WORK
+#: every plant the core can fly; a plant's id (``S_MODEL``) is its position here
+PLANTS: tuple[Plant, ...] = (design.DESIGN, design.SLOW, os4.OS4)
+
+#: model name -> id
+MODEL_IDS: dict[str, int] = {p.name: i for i, p in enumerate(PLANTS)}
+
+#: the longest state of any plant (the kernel's workspace vectors have this length)
+NX_MAX = NX + max(p.n_actuator for p in PLANTS)
+
+#: floats of scratch that :func:`rhs_into` needs (the most any plant takes)
+PLANT_WORK = max(1, *(p.n_work for p in PLANTS))
+
+
+def plant_spec(name: str) -> Plant:
+    """The registered plant called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A model name (``"design"``, ``"slow"``, ``"os4"``, ...).
+
+    Returns
+    -------
+    Plant
+        Its record.
+
+    Raises
+    ------
+    ValueError
+        Naming the registered models, if ``name`` is none of them.
+    """
+    if name not in MODEL_IDS:
+        raise ValueError(f"model: must be one of {', '.join(MODEL_IDS)} (got {name!r})")
+    return PLANTS[MODEL_IDS[name]]
+
+
+@njit_noalloc(forceinline=True)
+def plant_forces_into(model, x, w, u, P, dx, v_wind, health, work):
+    """The ``forces_into`` of plant ``model`` (its position in :data:`PLANTS`); NaN forces
+    for an id that is none (the run then stops as diverged)."""
+    if model == 0:
+        return design.design_forces_into(x, w, u, P, dx, v_wind, health, work)
+    if model == 1:
+        return design.slow_forces_into(x, w, u, P, dx, v_wind, health, work)
+    if model == 2:
+        return os4.os4_plant_forces_into(x, w, u, P, dx, v_wind, health, work)
+    nan = np.nan
+    return (nan, nan, nan), (nan, nan, nan)
+
+
+@njit_noalloc
+def plant_rotors_into(model, x, w_cmd, u, P, v_wind, health, w):
+    """The ``rotors_into`` of plant ``model``: actual rotor speeds into ``w`` (4,)
+    (rad/s), returns the total thrust (N); NaN for an id that is none."""
+    if model == 0:
+        return design.design_rotors_into(x, w_cmd, u, P, v_wind, health, w)
+    if model == 1:
+        return design.slow_rotors_into(x, w_cmd, u, P, v_wind, health, w)
+    if model == 2:
+        return os4.os4_rotors_into(x, w_cmd, u, P, v_wind, health, w)
+    for i in range(4):
+        w[i] = np.nan
+    return np.nan
 
 
 @njit(cache=True)
@@ -90,21 +150,7 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work, qground)
     """:func:`rhs` with its scratch given (``PLANT_WORK`` floats): forces, torques and
     accelerations travel as 3-tuples, so nothing is allocated."""
     rho = P[P_RHO]
-    if model == MODEL_OS4:
-        FQ, FL, tau = os4_forces_into(x, w, P, dx, v_wind, health, work)
-    else:
-        # thrust and drag torque go with ω² (eq. 1): a rotor keeping a fraction h of
-        # both acts as if it spun at √h ω
-        we = (
-            w[0] * np.sqrt(health[0]),
-            w[1] * np.sqrt(health[1]),
-            w[2] * np.sqrt(health[2]),
-            w[3] * np.sqrt(health[3]),
-        )
-        FQ, FL, tau = external_forces_t(x, we, u, P, model)
-        if P[P_CDA_Q] > 0.0:
-            D = drag_force_t(x[VQ], x[VQ + 1], x[VQ + 2], v_wind, rho, P[P_CDA_Q])
-            FQ = (FQ[0] + D[0], FQ[1] + D[1], FQ[2] + D[2])
+    FQ, FL = plant_forces_into(model, x, w, u, P, dx, v_wind, health, work)
     DL = (0.0, 0.0, 0.0)
     if P[P_CDA_L] > 0.0:
         # on a resting load static friction holds the drag's horizontal part up to
@@ -133,11 +179,6 @@ def rhs_into(x, w, u, P, model, taut, ground, dx, v_wind, health, work, qground)
         dx[VQ + i] = aQ[i]
         dx[RL + i] = x[VL + i]
         dx[VL + i] = aL[i]
-    if model == MODEL_SLOW:
-        for i in range(12):
-            dx[ROT + i] = 0.0
-    else:
-        rigid_body_rates(x, tau, P, dx)
     return T, N, NQ
 
 
@@ -157,21 +198,4 @@ def actual_rotors(x, w_cmd, u, P, model, v_wind, health):
 @njit_noalloc
 def actual_rotors_into(x, w_cmd, u, P, model, v_wind, health, w):
     """:func:`actual_rotors` writing the speeds into ``w`` (4,); returns ``U`` (N)."""
-    if model == MODEL_OS4:
-        if P[P_MOTOR] == MOTOR_IDEAL:
-            motor_input_into(w_cmd, P, w)
-        else:
-            rotor_speeds_into(x, P, w)
-        return total_thrust_t(x, w, P, v_wind, health)
-    we = (
-        w_cmd[0] * np.sqrt(health[0]),
-        w_cmd[1] * np.sqrt(health[1]),
-        w_cmd[2] * np.sqrt(health[2]),
-        w_cmd[3] * np.sqrt(health[3]),
-    )
-    U, _ = rotor_wrench_t(we, P)
-    if model == MODEL_SLOW:
-        U = u[U_UD]
-    for i in range(4):
-        w[i] = w_cmd[i]
-    return U
+    return plant_rotors_into(model, x, w_cmd, u, P, v_wind, health, w)

@@ -75,7 +75,6 @@ from slungload.models.layout import (
     ND,
     NU,
     NX,
-    NX_OS4,
     OMG,
     P_FAULT_ROTOR,
     P_FAULT_T,
@@ -114,7 +113,13 @@ from slungload.models.layout import (
     XF,
     XI,
 )
-from slungload.models.plant import PLANT_WORK, actual_rotors_into, rhs_into, rotor_health_t
+from slungload.models.plant import (
+    NX_MAX,
+    PLANT_WORK,
+    actual_rotors_into,
+    rhs_into,
+    rotor_health_t,
+)
 from slungload.models.sensors import (
     MEASURE_ROWS,
     measure_into,
@@ -192,7 +197,7 @@ NC = 11
 # a tuple; its entries (``W_*``) and their layouts:
 W_ROWS = 0  # rows of 3 (layout R_*)
 W_FLAT = 1  # flat floats (layout F_*)
-W_VEC = 2  # vectors of the longest state, NX_OS4 (layout V_*; the first n are used)
+W_VEC = 2  # vectors of the longest state, NX_MAX (layout V_*; the first n are used)
 W_STAGES = 3  # the RK4 stages, 4 such vectors
 W_GUARDS = 4  # guard values, 3 rows of N_GUARDS: at the start, the end and a trial
 W_REC = 5  # an event record, NE
@@ -244,8 +249,8 @@ def workspace():
     return (
         rows,
         np.zeros(NFW),
-        np.zeros((NV, NX_OS4)),
-        np.zeros((4, NX_OS4)),
+        np.zeros((NV, NX_MAX)),
+        np.zeros((4, NX_MAX)),
         np.zeros((3, N_GUARDS)),
         np.zeros(NE),
         run,

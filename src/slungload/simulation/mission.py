@@ -26,6 +26,7 @@ from slungload.config import (
     load_start_error,
 )
 from slungload.models import layout as ly
+from slungload.models.plant import plant_spec
 from slungload.simulation import kernel as kn
 from slungload.simulation.packing import (
     gain_vector,
@@ -478,7 +479,7 @@ def set_initial_state(
         ``(x0, flags0)`` (layouts and SI units in :mod:`slungload.models.layout`); None: the
         mission's own start.
     model : str
-        The plant model, ``"os4"``, ``"design"`` or ``"slow"``.
+        The plant model, a name of ``models.plant.PLANTS``.
     start : Mission or None, optional
         The mission whose plant flies, to check the state against. Default: None (not
         checked against a mission).
@@ -499,7 +500,7 @@ def set_initial_state(
         x0, flags0 = initial_state
     except (TypeError, ValueError):
         raise ValueError("initial_state: must be a pair (x0, flags0)") from None
-    nx = ly.NX_OS4 if model == "os4" else ly.NX
+    nx = ly.NX + plant_spec(model).n_actuator
     if np.shape(x0) != (nx,) or np.shape(flags0) != (ly.NF,):
         raise ValueError(
             f"initial_state: shapes must be ({nx},) and ({ly.NF},) on {model} "

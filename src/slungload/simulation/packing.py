@@ -6,115 +6,21 @@ import numpy as np
 
 from slungload.config import Mission
 from slungload.models import layout as ly
+from slungload.models.design import physical_parameters
+from slungload.models.os4 import os4_parameters
+from slungload.models.plant import MODEL_IDS, plant_spec
 
-MODEL_IDS = {"design": ly.MODEL_DESIGN, "slow": ly.MODEL_SLOW, "os4": ly.MODEL_OS4}
-
-
-def physical_parameters(m: Mission) -> np.ndarray:
-    """Plant parameters (layout ``P_*``) of the design model.
-
-    Parameters
-    ----------
-    m : Mission
-        The mission.
-
-    Returns
-    -------
-    numpy.ndarray
-        The parameter vector (layout ``P_*``, SI units).
-    """
-    P = np.zeros(ly.NP)
-    q = m.quadrotor
-    P[ly.P_MQ] = q.mass
-    P[ly.P_ML] = m.load.mass
-    P[ly.P_LEN] = m.cable.length
-    P[ly.P_G] = m.environment.gravity
-    P[ly.P_JXX : ly.P_JXX + 3] = q.inertia
-    P[ly.P_ARM] = q.arm_length
-    P[ly.P_CT] = q.thrust_coefficient
-    P[ly.P_CD] = q.drag_coefficient
-    P[ly.P_WMIN] = q.rotor_speed_min
-    P[ly.P_WMAX] = q.rotor_speed_max
-    P[ly.P_ZSURF] = m.surface.height
-    P[ly.P_RHO] = m.environment.air_density
-    P[ly.P_CDA_Q] = q.drag_area
-    P[ly.P_CDA_L] = m.load.drag_area
-    P[ly.P_MU] = m.surface.friction
-    f = m.motor_fault
-    if f.rotor > 0 and f.thrust_loss > 0.0:
-        P[ly.P_FAULT_ROTOR] = f.rotor
-        P[ly.P_FAULT_LOSS] = f.thrust_loss
-        P[ly.P_FAULT_T] = f.time
-    return P
-
-
-def os4_parameters(m: Mission) -> np.ndarray:
-    """Plant parameters (layout ``P_*``) of the OS4 evaluation model.
-
-    Parameters
-    ----------
-    m : Mission
-        The mission, with its ``os4`` settings.
-
-    Returns
-    -------
-    numpy.ndarray
-        The parameter vector (layout ``P_*``, SI units).
-    """
-    from slungload.models import os4
-
-    o = m.os4
-    ps = os4.PARAMETER_SETS[o.parameter_set]
-    ae = os4.AERO
-    P = physical_parameters(m)
-    g = m.environment.gravity
-    P[ly.P_MQ] = ps["mass"]
-    P[ly.P_JXX : ly.P_JXX + 3] = ps["inertia"]
-    P[ly.P_ARM] = ps["arm"]
-    P[ly.P_CT] = ps["thrust_factor"]
-    P[ly.P_CD] = ps["drag_factor"]
-    R = ae["rotor_radius"]
-    P[ly.P_RROT] = R
-    P[ly.P_SIGMA] = ae["blades"] * ae["chord"] / (np.pi * R)
-    P[ly.P_THETA0] = ae["theta0"]
-    P[ly.P_THETATW] = ae["theta_tw"]
-    P[ly.P_LIFTSLOPE] = ae["lift_slope"]
-    P[ly.P_CDBLADE] = ae["blade_drag"]
-    rho = m.environment.air_density
-    P[ly.P_RHO] = rho
-    P[ly.P_AHUB] = ae["hub_area"]
-    P[ly.P_CX : ly.P_CZ + 1] = ae["body_drag"]
-    P[ly.P_HROT] = o.rotor_plane_height
-    P[ly.P_INFLOW] = {"momentum": ly.INFLOW_MOMENTUM, "s1": ly.INFLOW_S1}[o.inflow]
-    P[ly.P_JROT] = ps["rotor_inertia"]
-    P[ly.P_BUOY] = rho * g * ae["volume"]
-    P[ly.P_WINFLOW] = ps["mass"] * g / 4.0
-    P[ly.P_OMH] = np.sqrt(P[ly.P_WINFLOW] / ps["thrust_factor"])
-    P[ly.P_MOTOR] = {
-        "transfer-function": ly.MOTOR_TF,
-        "first-order": ly.MOTOR_FIRST_ORDER,
-        "ideal": ly.MOTOR_IDEAL,
-    }[o.motor]
-    P[ly.P_TAUM] = o.motor_time_constant * o.motor_time_scale
-    P[ly.P_QUANT] = 1.0 if o.quantise else 0.0
-    P[ly.P_SLO] = ae["byte_slope"]
-    P[ly.P_SHI] = ae["byte_shift"]
-    P[ly.P_BINMIN] = ae["byte_range"][0]
-    # the highest whole byte not above rotor_speed_max (340.6 rad/s is byte 125 rounded)
-    top = np.floor((o.rotor_speed_max + ae["byte_shift"]) / ae["byte_slope"] + 0.05)
-    P[ly.P_BINMAX] = min(ae["byte_range"][1], top)
-    P[ly.P_WMIN] = ae["byte_slope"] * P[ly.P_BINMIN] - ae["byte_shift"]
-    P[ly.P_WMAX] = ae["byte_slope"] * P[ly.P_BINMAX] - ae["byte_shift"]
-    tf = np.array(ae["motor_tf"], float)
-    if o.motor_dc_gain == "unity":
-        tf[:3] *= tf[5] / tf[2]  # numerator scaled so that G(0) = 1
-    k = o.motor_time_scale
-    if k != 1.0:
-        # G(k s): every time constant times k, same DC gain. Monic again after dividing
-        # by k^3: b2, b1, b0 -> b2/k, b1/k^2, b0/k^3 and a2, a1, a0 alike.
-        tf = tf / np.array([k, k**2, k**3, k, k**2, k**3])
-    P[ly.P_TF : ly.P_TF + 6] = tf
-    return P
+__all__ = [
+    "MODEL_IDS",
+    "gain_vector",
+    "initial_state",
+    "mission_vector",
+    "os4_parameters",
+    "physical_parameters",
+    "plant_parameters",
+    "settings_vector",
+    "wind_array",
+]
 
 
 def plant_parameters(m: Mission, model: str) -> np.ndarray:
@@ -125,14 +31,19 @@ def plant_parameters(m: Mission, model: str) -> np.ndarray:
     m : Mission
         The mission.
     model : str
-        The plant model: ``"os4"``, else the design model's parameters.
+        The plant model, a name of ``models.plant.PLANTS``.
 
     Returns
     -------
     numpy.ndarray
         The parameter vector (layout ``P_*``, SI units).
+
+    Raises
+    ------
+    ValueError
+        If ``model`` is not a registered plant.
     """
-    return os4_parameters(m) if model == "os4" else physical_parameters(m)
+    return plant_spec(model).parameters(m)
 
 
 def wind_array(m: Mission) -> np.ndarray:
@@ -254,8 +165,8 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
     ----------
     m : Mission
         The mission, with its integration and sensor settings.
-    model : {"design", "slow", "os4"}
-        Plant model.
+    model : str
+        Plant model, a name of ``models.plant.PLANTS``.
     wind_sample_period : float or None, optional
         The sample period (s) of the plant's wind series. Default: None
         (``m.wind.sample_period``).
@@ -270,8 +181,7 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
     ValueError
         If ``model`` is not one of the models.
     """
-    if model not in MODEL_IDS:
-        raise ValueError(f"model: must be one of {sorted(MODEL_IDS)} (got {model!r})")
+    plant_spec(model)  # a clear error for a model that is none
     i = m.integration
     S = np.zeros(ly.NS)
     S[ly.S_DT] = i.control_period
@@ -323,7 +233,8 @@ def initial_state(
     flags : numpy.ndarray
         The flags (``F_*``), of 0 and 1.
     """
-    x = np.zeros(ly.NX_OS4 if model == "os4" else ly.NX)
+    spec = plant_spec(model)
+    x = np.zeros(ly.NX + spec.n_actuator)
     x[ly.RQ : ly.RQ + 3] = m.quadrotor.position
     yaw = m.quadrotor.yaw
     c, s = np.cos(yaw), np.sin(yaw)
@@ -334,14 +245,11 @@ def initial_state(
     q = m.quadrotor
     x[ly.CM : ly.CM + 4] = np.sqrt(q.mass * m.environment.gravity / (4.0 * q.thrust_coefficient))
     x[ly.CF : ly.CF + 3] = R[:, 2]  # its command filter at the thrust axis, at rest
-    if model == "os4":
-        from slungload.models.os4 import hover_thrust_factor, motor_state_for_speed
-
+    if spec.n_actuator:
+        # the actuators start at rest at the plant's own hover speed
         if P is None:
-            P = os4_parameters(m)
-        w_h = np.sqrt((P[ly.P_MQ] * P[ly.P_G] - P[ly.P_BUOY]) / (4 * hover_thrust_factor(P)))
-        for i in range(4):
-            x[ly.MOT + 3 * i : ly.MOT + 3 * i + 3] = motor_state_for_speed(w_h, P)
+            P = spec.parameters(m)
+        x[ly.NX :] = spec.actuator_trim(np.full(4, spec.hover_speed(P)), P)
     flags = np.zeros(ly.NF, dtype=np.int64)
     flags[ly.F_GROUND] = 1 if m.load.position[2] <= m.surface.height + 1e-12 else 0
     # the paper's mission starts the quadrotor at the surface's height: on its gear

@@ -31,6 +31,7 @@ from slungload.config import Mission, MissionError
 from slungload.controllers.mission import pull_reference_into
 from slungload.models import layout as ly
 from slungload.models.design import allocate
+from slungload.models.plant import PLANTS, plant_spec
 from slungload.models.sensors import measure, start_sensors
 from slungload.simulation import kernel as kn
 from slungload.simulation.mission import (
@@ -449,8 +450,9 @@ def held_input_error(mission: Mission, model: str = "design") -> str | None:
     ----------
     mission : Mission
         The mission (``integration.continuous_control`` must be false).
-    model : {"design", "slow", "os4"}, optional
-        The plant model (``"slow"`` cannot be flown so). Default: ``"design"``.
+    model : str, optional
+        The plant model (one without an attitude of its own, ``"slow"``, cannot be
+        flown so). Default: ``"design"``.
 
     Returns
     -------
@@ -463,11 +465,13 @@ def held_input_error(mission: Mission, model: str = "design") -> str | None:
             " every Runge-Kutta stage, over the input given here; a held input (a"
             " controller of your own, an agent) needs it false"
         )
-    if model == "slow":
+    spec = plant_spec(model)
+    if not spec.attitude:
+        ok = " or ".join(repr(p.name) for p in PLANTS if p.attitude)
         return (
-            "model: 'slow' flies the paper's thrust and thrust-direction commands (Sec. 4.4),"
-            " which a held input does not give; fly a controller of the interface on"
-            " 'design' or 'os4'"
+            f"model: {model!r} flies the paper's thrust and thrust-direction commands"
+            " (Sec. 4.4), which a held input does not give; fly a controller of the"
+            f" interface on {ok}"
         )
     return None
 
