@@ -30,7 +30,7 @@ from numba import njit
 
 from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t
-from slungload.models import design, os4
+from slungload.models import design, first_order_motors, os4
 from slungload.models.contact import constrained_accelerations_t
 from slungload.models.layout import (
     NX,
@@ -49,7 +49,7 @@ from slungload.models.layout import (
 from slungload.models.spec import Plant
 
 #: every plant the core can fly; a plant's id (``S_MODEL``) is its position here
-PLANTS: tuple[Plant, ...] = (design.DESIGN, design.SLOW, os4.OS4)
+PLANTS: tuple[Plant, ...] = (design.DESIGN, design.SLOW, os4.OS4, first_order_motors.PLANT)
 
 #: model name -> id
 MODEL_IDS: dict[str, int] = {p.name: i for i, p in enumerate(PLANTS)}
@@ -94,6 +94,8 @@ def plant_forces_into(model, x, w, u, P, dx, v_wind, health, work):
         return design.slow_forces_into(x, w, u, P, dx, v_wind, health, work)
     if model == 2:
         return os4.os4_plant_forces_into(x, w, u, P, dx, v_wind, health, work)
+    if model == 3:
+        return first_order_motors.forces_into(x, w, u, P, dx, v_wind, health, work)
     nan = np.nan
     return (nan, nan, nan), (nan, nan, nan)
 
@@ -108,6 +110,8 @@ def plant_rotors_into(model, x, w_cmd, u, P, v_wind, health, w):
         return design.slow_rotors_into(x, w_cmd, u, P, v_wind, health, w)
     if model == 2:
         return os4.os4_rotors_into(x, w_cmd, u, P, v_wind, health, w)
+    if model == 3:
+        return first_order_motors.rotors_into(x, w_cmd, u, P, v_wind, health, w)
     for i in range(4):
         w[i] = np.nan
     return np.nan
