@@ -273,10 +273,11 @@ def test_edited_mission_changes_the_numbers(repro, tmp_path):
 
 def test_default_runs_cover_models_with_paper_gains():
     from slungload import gainsets
-    from slungload.simulation.packing import MODEL_IDS
+    from slungload.models.plant import PLANTS
 
     runs = default_runs(default_mission())
-    models = [m for m in MODEL_IDS if m != "slow"]
+    models = [p.name for p in PLANTS if p.in_reports]
+    assert "design" in models and "os4" in models and "slow" not in models
     assert sorted({m for m, _ in runs}) == sorted(models)
     assert all((m, "paper") in runs for m in models)
     assert all(g in gainsets.BUILTIN for _, g in runs)
