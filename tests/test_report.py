@@ -21,8 +21,8 @@ from slungload import default_mission
 from slungload.analysis.figures import FIGURE_FILES
 from slungload.analysis.report import (
     PAPER,
-    _checks,
     default_runs,
+    paper_checks,
     reproduce,
 )
 from slungload.cli.reproduce import reproduce_command
@@ -236,18 +236,18 @@ def test_checks_follow_the_numbers(repro):
     base = run_metrics(out, "design-paper")
     m = copy.deepcopy(base)
     m["pull"]["max_quad_error_m"] = 0.0512345
-    got = {c.key: c for c in _checks("X", m)}
+    got = {c.key: c for c in paper_checks("X", m)}
     assert got["pull_quad_error"].meets is False
     assert "51.23 mm" in got["pull_quad_error"].finding
     assert "40 mm" in got["pull_quad_error"].finding
     m["pull"]["max_quad_error_m"] = 0.0399
-    assert _checks("X", m)[0].meets is True and _checks("X", m)[0].finding is None
+    assert paper_checks("X", m)[0].meets is True and paper_checks("X", m)[0].finding is None
     m["pull"]["t_taut_s"] = 7.1
     m["reproduction"]["taut_lead_s"] = 0.9
-    got = {c.key: c for c in _checks("X", m)}
+    got = {c.key: c for c in paper_checks("X", m)}
     assert got["taut_time"].meets is True
     m["transport"]["slack_episodes"] = 3
-    got = {c.key: c for c in _checks("X", m)}
+    got = {c.key: c for c in paper_checks("X", m)}
     assert got["slack"].meets is False and "3 times" in got["slack"].finding
 
 
