@@ -250,7 +250,7 @@ def test_a_failing_render_leaves_nothing(run_dir, tmp_path, monkeypatch):
     def boom(self, k, t):
         raise RuntimeError("render failed")
 
-    monkeypatch.setattr(animation._Scene, "frame", boom)
+    monkeypatch.setattr(animation.render._Scene, "frame", boom)
     before = listing(tmp_path)
     for out in (tmp_path / "x.mp4", tmp_path / "x.gif"):
         with pytest.raises(RuntimeError, match="render failed"):
@@ -359,11 +359,11 @@ def test_missing_run_dir_and_missing_csv(tmp_path):
 
 def test_without_the_extra_names_the_install_and_writes_nothing(run_dir, monkeypatch):
     before = listing(run_dir)
-    monkeypatch.setattr(animation, "_have_plotly", lambda: False)
+    monkeypatch.setattr(animation.plan, "_have_plotly", lambda: False)
     r = invoke("animate", run_dir)
     assert r.exit_code == 2
     assert len(lines(r.stderr)) == 1 and ANIMATE_EXTRA_HINT in r.stderr
-    monkeypatch.setattr(animation, "_ffmpeg_exe", lambda: None)
+    monkeypatch.setattr(animation.plan, "_ffmpeg_exe", lambda: None)
     r = invoke("animate", run_dir, "--format", "mp4", "--no-html")
     assert r.exit_code == 2
     assert len(lines(r.stderr)) == 1 and ANIMATE_EXTRA_HINT in r.stderr
@@ -371,7 +371,7 @@ def test_without_the_extra_names_the_install_and_writes_nothing(run_dir, monkeyp
 
 
 def test_without_ffmpeg_the_default_falls_back_to_gif(run_dir, monkeypatch):
-    monkeypatch.setattr(animation, "_ffmpeg_exe", lambda: None)
+    monkeypatch.setattr(animation.plan, "_ffmpeg_exe", lambda: None)
     r = invoke("animate", run_dir, "--fps", "2", "--size", "96x64", "--no-html", "--quiet")
     assert r.exit_code == 0, r.output
     assert "GIF" in r.output and ANIMATE_EXTRA_HINT in r.output
@@ -405,7 +405,7 @@ def test_run_animate_flies_then_animates(mission_file, tmp_path):
 
 
 def test_run_animate_without_the_extra_fails_before_flying(mission_file, tmp_path, monkeypatch):
-    monkeypatch.setattr(animation, "_have_plotly", lambda: False)
+    monkeypatch.setattr(animation.plan, "_have_plotly", lambda: False)
     out = tmp_path / "run"
     r = invoke("run", "--model", "design", "--mission", mission_file, "--out", out, "--animate")
     assert r.exit_code == 2

@@ -1,0 +1,179 @@
+"""The run an animation is drawn from: its time series, attitude, mission and metrics
+(:func:`load_run`)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ATTITUDE_COLUMNS = tuple(f"R{i}{j}" for i in range(3) for j in range(3))
+_REQUIRED = ("t", "phase", "mode", "x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L")
+
+
+class AnimationInputError(ValueError):
+    """Bad input to ``slungload animate``: the message names the option and its range."""
+
+
+@dataclass
+class RunData:
+    """A run directory read for drawing.
+
+    ``ts`` holds the CSV columns (SI units); lengths are in m.  ``attitude`` is an
+    (n, 3, 3) array of body -> world rotation matrices (identity rows where the CSV has
+    none).  ``notes`` are one-line remarks to show the user once (e.g. no attitude).
+    """
+
+    run_dir: Path
+    ts: dict[str, np.ndarray]
+    attitude: np.ndarray
+    has_attitude: bool
+    cable_length: float
+    surface_height: float
+    arm_length: float
+    model: str | None = None
+    status: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.ts["t"]
+
+    def positions(self, body: str) -> np.ndarray:
+        """(n, 3) positions (m) of ``body``: ``Q``, ``L``, ``Qd`` or ``Ld`` (NaN: none)."""
+        return np.column_stack([self.ts[f"{a}_{body}"] for a in "xyz"])
+
+
+def run_timeseries_path(run_dir: Path) -> Path:
+    """The time series of a run directory, or an error naming what is missing.
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        The output directory of ``slungload run``.
+
+    Returns
+    -------
+    pathlib.Path
+        Its ``timeseries.csv``.
+
+    Raises
+    ------
+    AnimationInputError
+        If the directory or its ``timeseries.csv`` does not exist.
+    """
+    if not run_dir.exists():
+        raise AnimationInputError(f"RUN_DIR: {run_dir} does not exist (run `slungload run`)")
+    if not run_dir.is_dir():
+        raise AnimationInputError(f"RUN_DIR: {run_dir} is not a directory")
+    csv = run_dir / "timeseries.csv"
+    if not csv.is_file():
+        raise AnimationInputError(
+            f"RUN_DIR: {run_dir} has no timeseries.csv (the output of `slungload run`)"
+        )
+    return csv
+
+
+def load_run(run_dir: str | os.PathLike[str]) -> RunData:
+    """Read ``timeseries.csv`` (required), ``mission.toml`` and ``metrics.json`` of a run.
+
+    Without ``mission.toml`` the default mission's cable length, surface height and arm
+    length are used; without attitude columns the body is drawn level.  Both cases add a
+    note.
+
+    Parameters
+    ----------
+    run_dir : str or os.PathLike
+        The run directory.
+
+    Returns
+    -------
+    RunData
+        The time series (SI units), attitude, sizes (m), model, status and notes.
+
+    Raises
+    ------
+    AnimationInputError
+        For a missing or unreadable CSV.
+    """
+    from slungload.analysis.io import read_timeseries_csv
+    from slungload.config import MissionError, default_mission, load_mission
+
+    run_dir = Path(run_dir)
+    csv = run_timeseries_path(run_dir)
+    try:
+        ts = read_timeseries_csv(csv)
+    except (ValueError, OSError, UnicodeDecodeError) as e:
+        raise AnimationInputError(f"RUN_DIR: {csv}: {e}") from None
+    missing = [c for c in _REQUIRED if c not in ts]
+    if missing:
+        raise AnimationInputError(f"RUN_DIR: {csv} lacks the columns {', '.join(missing)}")
+    n = ts["t"].size
+    if n == 0:
+        raise AnimationInputError(f"RUN_DIR: {csv} has no rows")
+    for c in ("x_Qd", "y_Qd", "z_Qd", "x_Ld", "y_Ld", "z_Ld"):
+        ts.setdefault(c, np.full(n, np.nan))
+    ts.setdefault("load_on_ground", np.zeros(n, dtype=np.int64))
+
+    notes: list[str] = []
+    # The CSV is time-ordered, except that a diverging run may end on rows whose time or
+    # positions are not finite: the animation stops at the last finite state.
+    pos = np.stack([ts[c] for c in ("x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L")], axis=1)
+    finite = np.isfinite(ts["t"]) & np.all(np.isfinite(pos), axis=1)
+    if not np.all(finite):
+        ts = {k: v[finite] for k, v in ts.items()}
+        n = ts["t"].size
+        if n == 0:
+            raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
+        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
+    if n > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
+        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
+
+    has_attitude = all(c in ts for c in ATTITUDE_COLUMNS)
+    attitude = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    if has_attitude:
+        r = np.stack([ts[c] for c in ATTITUDE_COLUMNS], axis=1).reshape(n, 3, 3)
+        ok = np.all(np.isfinite(r), axis=(1, 2))
+        attitude[ok] = r[ok]
+        has_attitude = bool(np.any(ok))
+    if not has_attitude:
+        notes.append(
+            "timeseries.csv has no attitude columns R00..R22 (written by an older "
+            "slungload): the quadrotor body is drawn level"
+        )
+
+    mission = None
+    mission_file = run_dir / "mission.toml"
+    if mission_file.is_file():
+        try:
+            mission = load_mission(mission_file)
+        except MissionError as e:
+            notes.append(f"mission.toml not readable ({e}): using the default mission's sizes")
+    else:
+        notes.append("no mission.toml: using the default mission's cable length and surface")
+    if mission is None:
+        mission = default_mission()
+
+    model = status = None
+    metrics_file = run_dir / "metrics.json"
+    if metrics_file.is_file():
+        try:
+            metrics = json.loads(metrics_file.read_text(encoding="utf-8"))
+            model, status = metrics.get("model"), metrics.get("status")
+        except (ValueError, OSError, AttributeError):
+            pass
+    return RunData(
+        run_dir=run_dir,
+        ts=ts,
+        attitude=attitude,
+        has_attitude=has_attitude,
+        cable_length=float(mission.cable.length),
+        surface_height=float(mission.surface.height),
+        arm_length=float(mission.quadrotor.arm_length),
+        model=model,
+        status=status,
+        notes=notes,
+    )
