@@ -137,15 +137,15 @@ def test_a_different_study_in_the_same_directory_is_refused(full, study):
 def test_without_pyarrow_only_the_csv_is_written_and_an_old_parquet_goes(
     full, tmp_path, monkeypatch
 ):
-    import slungload.study.montecarlo as mc
+    import slungload.study.summary as mc_summary
 
     rows, _, _ = full
     (tmp_path / "runs.parquet").write_bytes(b"an older study's")
-    monkeypatch.setattr(mc, "parquet_available", lambda: False)
+    monkeypatch.setattr(mc_summary, "parquet_available", lambda: False)
     assert [p.name for p in write_tables(rows, tmp_path)] == ["runs.csv"]
     assert not (tmp_path / "runs.parquet").exists() and (tmp_path / "runs.csv").exists()
     monkeypatch.undo()
-    assert mc.parquet_available()  # the test extra installs it
+    assert mc_summary.parquet_available()  # the test extra installs it
     assert [p.name for p in write_tables(rows, tmp_path)] == ["runs.parquet", "runs.csv"]
 
 
@@ -392,10 +392,10 @@ def test_replay_flies_a_study_run_again_bit_for_bit(full, study):
 def test_the_command_says_when_it_leaves_the_parquet_out(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
-    import slungload.study.montecarlo as mc
+    import slungload.study.summary as mc_summary
     from slungload.cli import app
 
-    monkeypatch.setattr(mc, "parquet_available", lambda: False)
+    monkeypatch.setattr(mc_summary, "parquet_available", lambda: False)
     r = CliRunner().invoke(
         app, ["montecarlo", "--model", "design", "--n", "2", "--out", str(tmp_path / "s"),
               "--no-figures", "--quiet"],
