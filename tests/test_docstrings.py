@@ -100,6 +100,7 @@ API = (
     "slungload.config.toml:read_toml_file",
     "slungload.config:default_mission",
     "slungload.config:load_mission",
+    "slungload.controllers.compiled:controller_spec",
     "slungload.controllers.conditions:eq28_cable_direction",
     "slungload.controllers.conditions:eq41_attitude",
     "slungload.controllers.conditions:eq51_load",

@@ -680,13 +680,13 @@ class _Loop:
         )  # fmt: skip
 
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
-        from slungload.controllers.mission import control
+        from slungload.controllers.compiled import compiled_control
 
         u = np.zeros(ly.NU)
         diag = np.empty(ly.ND)
-        control(
-            t, x, self.flags, self.t_switch, self.cpull, self.Tpull, self.ctrans, self.Ttrans,
-            self.Pc, self.Gn, self.M, u, diag,
+        compiled_control(
+            int(self.S[ly.S_CTRL]), t, x, self.flags, self.t_switch, self.cpull, self.Tpull,
+            self.ctrans, self.Ttrans, self.Pc, self.Gn, self.M, u, diag,
         )  # fmt: skip
         v = [u[ly.U_UD], *u[ly.U_TAU : ly.U_TAU + 3]]
         if self.filtered:  # the command filter's input is an output of the controller too

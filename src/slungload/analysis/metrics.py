@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from slungload.config import COMPILED_CONTROLLERS
+from slungload.controllers.compiled import CONTROLLER_IDS, CONTROLLERS
 from slungload.controllers.conditions import eq28_cable_direction, eq41_attitude, eq51_load
 from slungload.models import layout as ly
 
@@ -413,7 +413,11 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
     flown_by = result.controller or m.controller.name
     # eqs. 28, 41 and 51 are conditions on the paper's laws and gains: they say nothing
     # of another controller
-    want_conditions = conditions and flown_by in COMPILED_CONTROLLERS
+    want_conditions = (
+        conditions
+        and flown_by in CONTROLLER_IDS
+        and CONTROLLERS[CONTROLLER_IDS[flown_by]].paper_conditions
+    )
     conditions: dict[str, Any] = {}
     if want_conditions and pull.any():
         i0 = int(np.argmax(pull))

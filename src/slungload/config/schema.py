@@ -27,6 +27,7 @@ from slungload.config.errors import (
     format_validation_error,
     one_line,
 )
+from slungload.controllers.compiled import COMPILED_NAMES
 
 # --------------------------------------------------------------------------- types
 
@@ -803,9 +804,10 @@ class OS4(BaseModel):
     )
 
 
-#: the controllers the compiled kernel flies ([controller] name); any other flies through
-#: the Python interface (controllers.interface)
-COMPILED_CONTROLLERS = ("paper", "motor-aware")
+#: the controllers the compiled kernel flies ([controller] name; their registry is
+#: controllers.compiled); any other flies through the Python interface
+#: (controllers.interface)
+COMPILED_CONTROLLERS = COMPILED_NAMES
 
 
 class PlantSettings(BaseModel):
@@ -870,10 +872,10 @@ class ControllerChoice(BaseModel):
             # a controller an installed package registers (nothing is imported here)
             registered = {ep.name for ep in entry_points(group=CONTROLLER_ENTRY_POINTS)}
             if self.name not in registered:
+                names = ", ".join(f'"{n}"' for n in builtin)
                 raise _cross_error(
                     "name",
-                    'must be "paper", "motor-aware", "sreenath-lee-kumar", a registered'
-                    ' controller or "module:Class"'
+                    f'must be {names}, a registered controller or "module:Class"'
                     f" (got {fmt_value(self.name)})",
                 )
         if self.name in COMPILED_CONTROLLERS and self.options:

@@ -32,8 +32,9 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
+from slungload.controllers.compiled import compiled_control_into
 from slungload.controllers.load import integral_rate_t
-from slungload.controllers.mission import CONTROL_ROWS, control_into, pull_position_t
+from slungload.controllers.mission import CONTROL_ROWS, pull_position_t
 from slungload.controllers.motor_aware import (
     carry_integral,
     force_observer_rate,
@@ -48,7 +49,6 @@ from slungload.models.contact import (
     project_taut,
 )
 from slungload.models.layout import (
-    CTRL_CUT,
     EV_FAULT,
     EV_LANDING,
     EV_LIFTOFF,
@@ -81,7 +81,6 @@ from slungload.models.layout import (
     P_LEN,
     P_ML,
     P_MQ,
-    P_WMIN,
     P_ZSURF,
     RL,
     ROT,
@@ -264,25 +263,17 @@ def workspace():
 def controller_ws(t, x, flags, ctx, u, diag, wk):
     """:func:`controller` with the scratch of workspace ``wk``."""
     t_switch, cpull, Tpull, ctrans, Ttrans, _, Pc, Gn, M, S, _ = ctx
-    if S[S_CTRL] == CTRL_CUT:
-        for i in range(NU):
-            u[i] = 0.0
-        for i in range(4):
-            u[U_W + i] = Pc[P_WMIN]
-        for i in range(diag.shape[0]):
-            diag[i] = np.nan
-        return False
     rows = wk[0]
-    return control_into(
-        t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag,
+    return compiled_control_into(
+        int(S[S_CTRL]), t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag,
         rows[R_CTRL : R_CTRL + CONTROL_ROWS],
     )  # fmt: skip
 
 
 @njit(cache=True)
 def controller(t, x, flags, ctx, u, diag):
-    """The controller selected by ``S_CTRL``: the mission's, or the rotors held at
-    their lower limit (thrust cut; no diagnostics)."""
+    """The compiled controller selected by ``S_CTRL`` (controllers.compiled: the
+    paper's, the thrust cut, the motor-aware, ...)."""
     return controller_ws(t, x, flags, ctx, u, diag, workspace())
 
 

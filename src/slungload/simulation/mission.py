@@ -25,6 +25,7 @@ from slungload.config import (
     MissionError,
     load_start_error,
 )
+from slungload.controllers.compiled import CONTROLLER_IDS
 from slungload.models import layout as ly
 from slungload.models.plant import plant_spec
 from slungload.simulation import kernel as kn
@@ -601,7 +602,8 @@ def fly(
         return r
     a = pack(m, model, plant)
     set_initial_state(a, initial_state, model)
-    a["S"][ly.S_CTRL] = CONTROLLERS[controller]
+    if controller == "cut":
+        a["S"][ly.S_CTRL] = CONTROLLER_IDS["cut"]  # else the mission's, set by pack
     args = kernel_args(m, a)
     log, events, prog = args[-3:]
     steps = m.longest_flight_s / m.integration.control_period * m.integration.substeps

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from slungload.config import Mission
+from slungload.controllers.compiled import CONTROLLER_IDS
 from slungload.models import layout as ly
 from slungload.models.design import physical_parameters
 from slungload.models.os4 import os4_parameters
@@ -205,6 +206,9 @@ def settings_vector(m: Mission, model: str, wind_sample_period: float | None = N
     S[ly.S_WDT] = m.wind.sample_period if wind_sample_period is None else wind_sample_period
     S[ly.S_TMAX] = i.stop_time if i.stop_time > 0.0 else np.inf
     S[ly.S_CRASH] = i.crash_speed
+    # the mission's compiled controller (the paper's for one of the Python interface,
+    # which the kernel does not fly; fly(controller="cut") sets the cut's)
+    S[ly.S_CTRL] = CONTROLLER_IDS.get(m.controller.name, ly.CTRL_MISSION)
     return S
 
 
