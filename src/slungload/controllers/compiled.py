@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
+from slungload.controllers import hanging_load
 from slungload.controllers.mission import CONTROL_ROWS, control_into
 from slungload.controllers.spec import CompiledController
 from slungload.models.layout import NU, P_WMIN, U_W
@@ -39,7 +40,7 @@ MOTOR_AWARE = CompiledController(
 )
 
 #: every compiled controller; a controller's id (``S_CTRL``) is its position here
-CONTROLLERS: tuple[CompiledController, ...] = (PAPER, CUT, MOTOR_AWARE)
+CONTROLLERS: tuple[CompiledController, ...] = (PAPER, CUT, MOTOR_AWARE, hanging_load.HANGING_LOAD)
 
 #: controller name -> id
 CONTROLLER_IDS: dict[str, int] = {c.name: i for i, c in enumerate(CONTROLLERS)}
@@ -95,6 +96,10 @@ def compiled_control_into(
         return cut_into(Pc, u, diag)
     if kind == 0 or kind == 2:  # the motor-aware additions are switched on by Gn
         return control_into(
+            t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag, work
+        )
+    if kind == 3:
+        return hanging_load.control_into(
             t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag, work
         )
     for i in range(NU):

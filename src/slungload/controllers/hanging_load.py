@@ -1,0 +1,92 @@
+"""An example plug-in compiled controller, ``hanging-load``: a baseline without the S² law.
+
+The obvious controller for a slung load, and the one the paper's cable-direction law
+(eqs. 17-31) improves on: the quadrotor flies the load's path lifted by the cable length,
+``r_Q^d = r_L^d + L e_3``, with the paper's position law (eqs. 32-33) and attitude law
+(eqs. 34-42), and once the cable is taut it counts the load's weight in its thrust
+(the mass ``m_Q + m_L`` in eq. 32's ``f``). Nothing feeds back the load's swing, so a
+swing the path excites decays only through the coupling to the quadrotor's position
+loop. The pull phase is the paper's pull law, as is.
+
+Gains: ``[gains.pull]`` in both phases (``k_p``, ``k_d`` of eq. 33 and the attitude
+gains of eqs. 37-42); ``[gains.transport]`` is not read. ``[controller] name =
+"hanging-load"`` flies it. This module and its line in
+:data:`slungload.controllers.compiled.CONTROLLERS` (with its branch in the dispatcher
+there) are the whole controller (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slungload._jit import njit_noalloc
+from slungload.controllers.attitude import attitude_control_into
+from slungload.controllers.mission import pull_reference_into
+from slungload.controllers.position import thrust_direction_command_into
+from slungload.controllers.spec import CompiledController
+from slungload.models import layout as ly
+from slungload.models.design import allocate_into
+from slungload.trajectories import evaluate_into
+
+HANGING_LOAD = CompiledController(
+    "hanging-load",
+    "the quadrotor flies the load's path lifted by the cable length, counting the load's"
+    " weight once taut (a baseline without the S² law)",
+    paper_conditions=False,
+)
+
+
+@njit_noalloc
+def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, diag, work):
+    """Rotor commands (rad/s) into ``u`` and the references into ``diag`` (the Lyapunov
+    values of the attitude law; NaN for the S² law's, which it has not); ``work`` holds
+    ``CONTROL_ROWS`` rows of 3. Returns whether a rotor saturated."""
+    mQ = Pc[ly.P_MQ]
+    L = Pc[ly.P_LEN]
+    g = Pc[ly.P_G]
+    J = (Pc[ly.P_JXX], Pc[ly.P_JXX + 1], Pc[ly.P_JXX + 2])
+    rQ = (x[ly.RQ], x[ly.RQ + 1], x[ly.RQ + 2])
+    vQ = (x[ly.VQ], x[ly.VQ + 1], x[ly.VQ + 2])
+    Om = (x[ly.OMG], x[ly.OMG + 1], x[ly.OMG + 2])
+    R = work[0:3]
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = x[ly.ROT + 3 * i + j]
+    Rd = work[3:6]
+    refQ = work[6:11]  # the quadrotor's reference and 4 derivatives (eq. 32 needs the snap)
+    Omd = work[13]
+    Omd_dot = work[14]
+    tau = work[17]
+    sub = work[18:]
+    for i in range(diag.shape[0]):
+        diag[i] = np.nan
+    mass = mQ
+    if flags[ly.F_PHASE] == 0:
+        pull_reference_into(cpull, Tpull, M, t, refQ)
+    else:
+        evaluate_into(ctrans, Ttrans, t - t_switch, refQ.shape[0] - 1, refQ)
+        for i in range(3):
+            diag[ly.D_RLD + i] = refQ[0, i]
+        refQ[0, 2] += L  # the cable's length above the load's reference
+        if flags[ly.F_TAUT] != 0:
+            mass = mQ + Pc[ly.P_ML]  # the load hangs from it
+    zero = (0.0, 0.0, 0.0)
+    U = thrust_direction_command_into(
+        rQ, vQ, R, Om, refQ, M[ly.M_YAW], mass, g, Gn[ly.G_KP_Q], Gn[ly.G_KD_Q], 0.0,
+        zero, zero, Rd, Omd, Omd_dot, sub,
+    )  # fmt: skip
+    for i in range(3):
+        diag[ly.D_RQD + i] = refQ[0, i]
+    u[ly.U_UD] = U
+    for i in range(3):
+        u[ly.U_QZD + i] = Rd[i, 2]
+    psiR, VR, VRdot, ER = attitude_control_into(
+        R, Om, Rd, Omd, Omd_dot, Gn[ly.G_KR_1], Gn[ly.G_KER_1], Gn[ly.G_CR_1], J, tau, sub
+    )
+    diag[ly.D_PSIR] = psiR
+    diag[ly.D_VR] = VR
+    diag[ly.D_VRDOT] = VRdot
+    diag[ly.D_ER] = ER
+    for i in range(3):
+        u[ly.U_TAU + i] = tau[i]
+    return allocate_into(U, tau, Pc, u[ly.U_W : ly.U_W + 4])
