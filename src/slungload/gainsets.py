@@ -12,11 +12,11 @@ from importlib import resources
 from pathlib import Path
 
 from slungload.config import (
-    COMPILED_CONTROLLERS,
     Gains,
     Mission,
     MissionError,
     load_gains,
+    mission_from_dict,
     motor_aware_settings,
 )
 from slungload.models.plant import PLANTS
@@ -115,8 +115,8 @@ def with_gains(m: Mission, g: Gains) -> Mission:
     m : Mission
         The mission. A set with the motor-aware controller's settings
         (:func:`slungload.config.motor_aware_settings`) is flown by that controller, any
-        other by the paper's, when ``m`` names one of the two; a controller of the
-        interface stays.
+        other by the paper's, when ``m`` names one of the two; any other controller (a
+        registered compiled one, or one of the interface) stays.
     g : Gains
         The gain set.
 
@@ -124,12 +124,19 @@ def with_gains(m: Mission, g: Gains) -> Mission:
     -------
     Mission
         ``m`` with the gains ``g`` (and the controller as above), validated again.
+
+    Raises
+    ------
+    MissionError
+        One line naming the field, if ``m``'s controller cannot fly ``g`` (the
+        motor-aware settings of a set given to another controller).
     """
     if not isinstance(m, Mission) or not isinstance(g, Gains):
         raise TypeError(
             f"with_gains: needs a Mission and a Gains (got {type(m).__name__}, {type(g).__name__})"
         )
     d = {**m.model_dump(), "gains": g.model_dump()}
-    if m.controller.name in COMPILED_CONTROLLERS:
+    if m.controller.name in ("paper", "motor-aware"):  # the gain set's own controller
         d["controller"] = {"name": "motor-aware" if motor_aware_settings(g) else "paper"}
-    return Mission.model_validate(d)
+    # one line naming the field (a motor-aware set given to another controller, ...)
+    return mission_from_dict(d, source="gains")

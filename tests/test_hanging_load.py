@@ -1,0 +1,110 @@
+"""The example plug-in compiled controller ``hanging-load`` (controllers/hanging_load.py).
+
+Checked against what it claims: its pull is the paper's pull law, bit for bit; at a
+taut hover with the load hanging still its thrust carries both bodies exactly; and on
+the design model it carries the load to the target, less closely than the paper's
+cable-direction law."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slungload import fly
+from slungload.config import default_mission
+from slungload.controllers import compiled as cc
+from slungload.models import layout as ly
+from slungload.simulation import kernel as kn
+from slungload.simulation.mission import pack
+
+NAME = "hanging-load"
+
+
+@pytest.fixture(scope="module")
+def flights():
+    m = default_mission()
+    return fly(m, model="design"), fly(m.with_updates({"controller.name": NAME}), model="design")
+
+
+def test_its_pull_is_the_papers_pull_law_bit_for_bit(flights) -> None:
+    paper, hanging = flights
+    assert paper.t_switch == hanging.t_switch
+    n = int(np.searchsorted(paper.log[:, kn.L_T], paper.t_switch))
+    assert n > 7000  # the pull: 8 s at 1 kHz
+    np.testing.assert_array_equal(
+        hanging.log[:n, kn.L_X : kn.L_X + ly.NX], paper.log[:n, kn.L_X : kn.L_X + ly.NX]
+    )
+
+
+def test_at_a_taut_hover_its_thrust_carries_both_bodies() -> None:
+    """The load hanging still under the quadrotor at the transport path's start point,
+    the path at rest there: the thrust is (m_Q + m_L) g along e3, no torque."""
+    m = default_mission().with_updates(
+        {"controller.name": NAME, "transport.target": list(default_mission().load.position)}
+    )
+    a = pack(m)
+    Pc, Gn, M = a["Pc"], a["Gn"], a["M"]
+    L = Pc[ly.P_LEN]
+    x = a["x0"].copy()
+    rL = np.array(m.load.position) + np.array([0.0, 0.0, 0.3])
+    x[ly.RL : ly.RL + 3] = rL
+    x[ly.RQ : ly.RQ + 3] = rL + [0.0, 0.0, L]
+    flags = a["flags0"].copy()
+    flags[ly.F_PHASE], flags[ly.F_TAUT], flags[ly.F_GROUND], flags[ly.F_QGROUND] = 1, 1, 0, 0
+    from slungload.trajectories import min_derivative_coefficients
+
+    # a transport path at rest at rL (start = end): its reference is rL at every time
+    T = 10.0
+    z = np.zeros((5, 3))
+    ctrans = np.array(min_derivative_coefficients(rL, rL, 6, T, z, z), dtype=float)
+    u, diag = np.zeros(ly.NU), np.zeros(ly.ND)
+    args = (x, flags, 0.0, a["cpull"], float(a["Tpull"]), ctrans, T, Pc, Gn, M, u, diag)
+    cc.compiled_control(cc.CONTROLLER_IDS[NAME], 2.0, *args)
+    want = (Pc[ly.P_MQ] + Pc[ly.P_ML]) * Pc[ly.P_G]
+    assert u[ly.U_UD] == pytest.approx(want, rel=1e-12)
+    np.testing.assert_allclose(u[ly.U_QZD : ly.U_QZD + 3], [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(u[ly.U_TAU : ly.U_TAU + 3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(diag[ly.D_RLD : ly.D_RLD + 3], rL, atol=1e-12)
+    assert np.isnan(diag[ly.D_PSIL])  # no S² law
+
+
+def test_it_carries_the_load_on_the_design_model_less_closely_than_the_s2_law(flights) -> None:
+    paper, hanging = flights
+    assert hanging.ok and hanging.controller in (None, NAME)
+    mh, mp = hanging.metrics(), paper.metrics()
+    assert mh["controller"] == NAME
+    assert mh["conditions"].get("eq28") is None  # the paper's conditions are not its
+    eh = mh["transport"]["max_load_error_m"]
+    ep = mp["transport"]["max_load_error_m"]
+    assert eh < 0.25  # the paper's transport bound
+    assert eh > 100 * ep  # what the cable-direction feedback buys (measured: 3500 x)
+
+
+def test_a_gain_set_keeps_it_and_a_motor_aware_set_is_refused_naming_the_field() -> None:
+    from slungload.config import MissionError
+    from slungload.gainsets import load_gain_set, with_gains
+
+    m = default_mission().with_updates({"controller.name": NAME})
+    assert with_gains(m, load_gain_set("os4-tuned")).controller.name == NAME
+    with pytest.raises(MissionError, match=r"gains\.\S+: only the motor-aware controller"):
+        with_gains(m, load_gain_set("os4-motor-aware"))
+
+
+def test_its_taut_loop_leaves_the_pendulum_undamped_where_the_s2_law_damps_it() -> None:
+    """Linearised at a taut hover (analysis.margins) on the design model, its slowest
+    pair is the load's pendulum, at about sqrt(g / L), barely damped; the paper's loop
+    has no such mode (every dominant pole damped above 0.9)."""
+    from slungload.analysis.margins import analyse, linearise
+
+    m = default_mission()
+    g, L = m.environment.gravity, m.cable.length
+    poles = analyse(linearise(m.with_updates({"controller.name": NAME}), "design", "taut-hover"))[
+        "poles"
+    ]
+    swing = [p for p in poles if p["mode"] == "load"]
+    assert swing, poles
+    s = complex(swing[0]["s_re"], swing[0]["s_im"])
+    assert abs(s) == pytest.approx(np.sqrt(g / L), rel=0.05)
+    assert swing[0]["damping_ratio"] < 0.15
+    paper = analyse(linearise(m, "design", "taut-hover"))["poles"]
+    assert min(p["damping_ratio"] for p in paper[:6]) > 0.9
