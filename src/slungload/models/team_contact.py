@@ -1,0 +1,328 @@
+"""Cables and surface of a team: n quadrotors carrying one point-mass load (issue 20).
+
+The first piece of the team topology: its constrained dynamics and its simultaneous
+inelastic impulse, as plain numpy (the reference the compiled kernel will be checked
+against). Derived in docs/team.md. Conventions as for one vehicle
+(:mod:`slungload.models.contact`): ``q_i`` points from the load to quadrotor ``i``;
+cable ``i`` pulls the load along ``+q_i`` and its quadrotor along ``-q_i`` with tension
+``T_i >= 0``; the surface ``z = z_s`` pushes up with ``N >= 0`` on the load and
+``N_Qi >= 0`` on a quadrotor resting on its gear. The surface is frictionless.
+
+**Constraints.** Every active constraint ``k`` (a taut cable ``L_i - d_i >= 0``, the load
+or a quadrotor on the surface, ``z - z_s >= 0``) has a gradient row ``J_k`` over the
+velocities ``v = (v_Q1, ..., v_Qn, v_L)`` (3 (n + 1) values): for cable ``i``, ``-q_i``
+on quadrotor ``i`` and ``+q_i`` on the load; for a body on the surface, ``e_3`` on it.
+The constraint forces are ``J^T λ`` with ``λ = (T_i, N, N_Qi)``, and with the mass matrix
+``M``, ``A = J M^-1 J^T`` (the Delassus matrix):
+
+- **taut dynamics** (each active constraint held at the acceleration level,
+  ``J a + J̇ v = 0``): ``A λ = c - J M^-1 F``, where ``c_k = w_i = (|ṙ_i|² - ḋ_i²)/d_i``
+  for cable ``i`` (the centripetal term) and 0 for the surface;
+- **impulse** (cables reaching their length, with the surface): ``v⁺ = v⁻ + M^-1 J^T Λ``
+  with ``Λ >= 0``, ``J v⁺ >= 0`` and ``Λ·(J v⁺) = 0``: the linear complementarity
+  problem of an inelastic impact. Its solution minimises the kinetic energy
+  ``½ |M^½ v⁺|²`` over ``Λ >= 0`` (Gauss's principle), a non-negative least-squares
+  problem, ``min |M^-½ J^T Λ + M^½ v⁻|`` (scipy's ``nnls``). So it never adds energy
+  (``Λ = 0`` is feasible), conserves the total momentum when only cables act (their rows
+  sum to zero over the bodies), changes each body's velocity only along its
+  constraints' directions, and leaves no cable stretching.
+
+As for one vehicle, a body on the surface that the impulse would lift slower than
+``resting_speed`` stays there (the surface then takes the impulse's vertical part: the
+body's vertical velocity is held), so a gentle jerk does not start a train of hops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _check(rQ: np.ndarray, vQ: np.ndarray, mQ: np.ndarray) -> int:
+    rQ = np.asarray(rQ)
+    n = rQ.shape[0]
+    if rQ.shape != (n, 3) or np.shape(vQ) != (n, 3) or np.shape(mQ) != (n,) or n < 1:
+        raise ValueError(
+            "rQ, vQ: must have shape (n, 3) and mQ (n,), n >= 1 "
+            f"(got {np.shape(rQ)}, {np.shape(vQ)}, {np.shape(mQ)})"
+        )
+    return n
+
+
+def cable_directions(
+    rQ: np.ndarray, vQ: np.ndarray, rL: np.ndarray, vL: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each cable's length, direction and rates.
+
+    Parameters
+    ----------
+    rQ, vQ : numpy.ndarray
+        Quadrotor positions (m) and velocities (m/s), shape (n, 3).
+    rL, vL : numpy.ndarray
+        Load position (m) and velocity (m/s), shape (3,).
+
+    Returns
+    -------
+    d : numpy.ndarray
+        Distances ``|r_Qi - r_L|`` (m), shape (n,).
+    q : numpy.ndarray
+        Unit vectors from the load to each quadrotor, shape (n, 3).
+    ddot : numpy.ndarray
+        Separation rates ``ḋ_i`` (m/s), shape (n,).
+    w : numpy.ndarray
+        Centripetal terms ``(|ṙ_i|² - ḋ_i²)/d_i`` (m/s²), shape (n,).
+    """
+    r = np.asarray(rQ, float) - np.asarray(rL, float)
+    e = np.asarray(vQ, float) - np.asarray(vL, float)
+    d = np.sqrt((r * r).sum(axis=1))
+    q = r / d[:, None]
+    ddot = (e * q).sum(axis=1)
+    w = ((e * e).sum(axis=1) - ddot**2) / d
+    return d, q, ddot, w
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """The active constraints of a team: their rows ``J`` and what each one is.
+
+    Attributes
+    ----------
+    J : numpy.ndarray
+        Gradient rows (m, 3 (n + 1)) over ``(v_Q1, ..., v_Qn, v_L)``.
+    kind : list of tuple of (str, int)
+        ``("cable", i)``, ``("load", -1)`` or ``("gear", i)`` per row.
+    """
+
+    J: np.ndarray
+    kind: list[tuple[str, int]]
+
+
+def constraint_rows(
+    q: np.ndarray, taut: np.ndarray, ground: bool, qground: np.ndarray
+) -> Constraints:
+    """The rows of the active constraints: the taut cables, then the load on the
+    surface, then the quadrotors on theirs.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Cable directions, shape (n, 3).
+    taut : numpy.ndarray
+        Which cables are taut (or reaching their length), shape (n,), bool.
+    ground : bool
+        The load rests on the surface.
+    qground : numpy.ndarray
+        Which quadrotors rest on the surface, shape (n,), bool.
+
+    Returns
+    -------
+    Constraints
+        Their rows and kinds.
+    """
+    n = q.shape[0]
+    rows: list[np.ndarray] = []
+    kind: list[tuple[str, int]] = []
+    for i in range(n):
+        if taut[i]:
+            r = np.zeros(3 * (n + 1))
+            r[3 * i : 3 * i + 3] = -q[i]
+            r[3 * n :] = q[i]
+            rows.append(r)
+            kind.append(("cable", i))
+    if ground:
+        r = np.zeros(3 * (n + 1))
+        r[3 * n + 2] = 1.0
+        rows.append(r)
+        kind.append(("load", -1))
+    for i in range(n):
+        if qground[i]:
+            r = np.zeros(3 * (n + 1))
+            r[3 * i + 2] = 1.0
+            rows.append(r)
+            kind.append(("gear", i))
+    J = np.array(rows) if rows else np.zeros((0, 3 * (n + 1)))
+    return Constraints(J, kind)
+
+
+def _inverse_masses(mQ: np.ndarray, mL: float) -> np.ndarray:
+    return np.concatenate([np.repeat(1.0 / np.asarray(mQ, float), 3), np.full(3, 1.0 / mL)])
+
+
+def team_accelerations(
+    FQ: np.ndarray,
+    FL: np.ndarray,
+    mQ: np.ndarray,
+    mL: float,
+    rQ: np.ndarray,
+    vQ: np.ndarray,
+    rL: np.ndarray,
+    vL: np.ndarray,
+    taut: np.ndarray,
+    ground: bool = False,
+    qground: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+    """Accelerations of the team with its active constraints held (``A λ = c - J M⁻¹ F``).
+
+    Parameters
+    ----------
+    FQ : numpy.ndarray
+        External forces on the quadrotors (N), cables and surface aside, shape (n, 3).
+    FL : numpy.ndarray
+        External force on the load (N), shape (3,).
+    mQ : numpy.ndarray
+        Quadrotor masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    rQ, vQ : numpy.ndarray
+        Quadrotor positions (m) and velocities (m/s), shape (n, 3).
+    rL, vL : numpy.ndarray
+        Load position (m) and velocity (m/s), shape (3,).
+    taut : numpy.ndarray
+        Which cables are taut, shape (n,), bool.
+    ground : bool, optional
+        The load rests on the surface. Default: False.
+    qground : numpy.ndarray or None, optional
+        Which quadrotors rest on the surface, shape (n,). Default: None (none).
+
+    Returns
+    -------
+    aQ : numpy.ndarray
+        Quadrotor accelerations (m/s²), shape (n, 3).
+    aL : numpy.ndarray
+        Load acceleration (m/s²), shape (3,).
+    T : numpy.ndarray
+        Tensions (N), shape (n,), 0 for a slack cable. They may come out negative: the
+        hybrid integrator's guard then lets that cable go slack.
+    N : float
+        Normal force on the load (N), 0 in the air.
+    NQ : numpy.ndarray
+        Normal forces on the quadrotors (N), shape (n,).
+    """
+    n = _check(rQ, vQ, mQ)
+    qground = np.zeros(n, bool) if qground is None else np.asarray(qground, bool)
+    taut = np.asarray(taut, bool)
+    _, q, _, w = cable_directions(rQ, vQ, rL, vL)
+    con = constraint_rows(q, taut, ground, qground)
+    Minv = _inverse_masses(mQ, mL)
+    F = np.concatenate([np.asarray(FQ, float).ravel(), np.asarray(FL, float)])
+    lam = np.zeros(len(con.kind))
+    if con.kind:
+        A = (con.J * Minv) @ con.J.T
+        c = np.array([w[i] if k == "cable" else 0.0 for k, i in con.kind])
+        lam = np.linalg.solve(A, c - con.J @ (Minv * F))
+    a = Minv * (F + con.J.T @ lam)
+    T = np.zeros(n)
+    N = 0.0
+    NQ = np.zeros(n)
+    for (k, i), x in zip(con.kind, lam, strict=True):
+        if k == "cable":
+            T[i] = x
+        elif k == "load":
+            N = float(x)
+        else:
+            NQ[i] = x
+    return a[: 3 * n].reshape(n, 3), a[3 * n :], T, N, NQ
+
+
+def _least_energy_impulse(
+    v: np.ndarray, Minv: np.ndarray, J: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Λ >= 0 minimising ½|M^½ v⁺|², v⁺ = v + M⁻¹ Jᵀ Λ, and v⁺ (NNLS, Lawson-Hanson)."""
+    from scipy.optimize import nnls
+
+    if J.shape[0] == 0:
+        return np.zeros(0), v.copy()
+    root = np.sqrt(Minv)  # M^-½ (zero for a held coordinate)
+    C = (J * root).T  # M^-½ Jᵀ
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = -np.where(Minv > 0.0, v / root, 0.0)  # -M^½ v on the free coordinates
+    lam, _ = nnls(C, b, maxiter=50 * max(1, J.shape[0]))
+    return lam, v + Minv * (J.T @ lam)
+
+
+def team_impulse(
+    vQ: np.ndarray,
+    vL: np.ndarray,
+    q: np.ndarray,
+    at_length: np.ndarray,
+    mQ: np.ndarray,
+    mL: float,
+    ground: bool = False,
+    qground: np.ndarray | None = None,
+    resting_speed: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
+    """The simultaneous inelastic impulse of the cables at their length and the surface.
+
+    Parameters
+    ----------
+    vQ : numpy.ndarray
+        Quadrotor velocities before (m/s), shape (n, 3).
+    vL : numpy.ndarray
+        Load velocity before (m/s), shape (3,).
+    q : numpy.ndarray
+        Cable directions (load to quadrotor), shape (n, 3).
+    at_length : numpy.ndarray
+        Which cables are at their length (taut, or reaching it now), shape (n,), bool.
+    mQ : numpy.ndarray
+        Quadrotor masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    ground : bool, optional
+        The load rests on the surface. Default: False.
+    qground : numpy.ndarray or None, optional
+        Which quadrotors rest on the surface, shape (n,). Default: None (none).
+    resting_speed : float, optional
+        A resting body the impulse would lift slower than this (m/s) stays on the
+        surface (``integration.resting_speed``). Default: 0.
+
+    Returns
+    -------
+    vQ_after : numpy.ndarray
+        Quadrotor velocities after (m/s), shape (n, 3).
+    vL_after : numpy.ndarray
+        Load velocity after (m/s), shape (3,).
+    J : numpy.ndarray
+        Each cable's impulse (N s), shape (n,), >= 0.
+    info : dict
+        ``"held"``: the bodies the surface held (``"load"``, ``"gear i"``);
+        ``"surface_impulse"``: the impulse the surface gave (N s, the load's, then each
+        quadrotor's), before any hold.
+    """
+    n = _check(vQ, vQ, mQ)
+    qground = np.zeros(n, bool) if qground is None else np.asarray(qground, bool)
+    at_length = np.asarray(at_length, bool)
+    v = np.concatenate([np.asarray(vQ, float).ravel(), np.asarray(vL, float)])
+    Minv = _inverse_masses(mQ, mL)
+    con = constraint_rows(np.asarray(q, float), at_length, ground, qground)
+    lam, vp = _least_energy_impulse(v, Minv, con.J)
+    surface = {
+        f"{k} {i}" if k == "gear" else k: float(x)
+        for (k, i), x in zip(con.kind, lam, strict=True)
+        if k != "cable"
+    }
+    # bodies lifted too gently stay: hold their vertical velocity, drop their surface row
+    held = []
+    hold = Minv.copy()
+    if ground and 0.0 < vp[3 * n + 2] < resting_speed:
+        held.append("load")
+        hold[3 * n + 2] = 0.0
+    for i in range(n):
+        if qground[i] and 0.0 < vp[3 * i + 2] < resting_speed:
+            held.append(f"gear {i}")
+            hold[3 * i + 2] = 0.0
+    if held:
+        keep = [
+            r for r, (k, i) in enumerate(con.kind)
+            if not (k == "load" and "load" in held) and not (k == "gear" and f"gear {i}" in held)
+        ]  # fmt: skip
+        J = con.J[keep]
+        kind = [con.kind[r] for r in keep]
+        lam, vp = _least_energy_impulse(v, hold, J)
+    else:
+        kind = con.kind
+    Jc = np.zeros(n)
+    for (k, i), x in zip(kind, lam, strict=True):
+        if k == "cable":
+            Jc[i] = x
+    return vp[: 3 * n].reshape(n, 3), vp[3 * n :], Jc, {"held": held, "surface_impulse": surface}
