@@ -7,20 +7,9 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from slungload._checks import install_hint
-from slungload.study.uncertainties import (  # noqa: F401  (the study's names for them)
-    FEEDS,
-    INPUT_KEYS,
-    INPUT_UNITS,
-    UNCERTAINTIES,
-    run_missions,
-    sample_inputs,
-)
-
-if TYPE_CHECKING:
-    pass
 from slungload.study.runs import (
     Study,
     run_chunk,

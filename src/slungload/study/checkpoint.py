@@ -11,22 +11,11 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from slungload._checks import is_int
-from slungload.study.uncertainties import (  # noqa: F401  (the study's names for them)
-    FEEDS,
-    INPUT_KEYS,
-    INPUT_UNITS,
-    UNCERTAINTIES,
-    run_missions,
-    sample_inputs,
-)
-
-if TYPE_CHECKING:
-    pass
 from slungload.study.backends import (
     connect,
     dask_backend,

@@ -12,11 +12,9 @@ import numpy as np
 
 from slungload._checks import is_int
 from slungload.config import Mission, MissionError, mission_to_toml
-from slungload.study.uncertainties import (  # noqa: F401  (the study's names for them)
+from slungload.study.uncertainties import (
     FEEDS,
     INPUT_KEYS,
-    INPUT_UNITS,
-    UNCERTAINTIES,
     run_missions,
     sample_inputs,
 )

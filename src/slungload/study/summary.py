@@ -6,25 +6,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from slungload.study.uncertainties import (  # noqa: F401  (the study's names for them)
-    FEEDS,
-    INPUT_KEYS,
-    INPUT_UNITS,
-    UNCERTAINTIES,
-    run_missions,
-    sample_inputs,
-)
-
-if TYPE_CHECKING:
-    pass
 from slungload.study.runs import (
     COLUMNS,
     ERROR_LABELS,
     Study,
+)
+from slungload.study.uncertainties import (
+    INPUT_KEYS,
+    INPUT_UNITS,
 )
 
 
