@@ -107,3 +107,15 @@ def test_plant_settings_are_checked_against_the_named_plants_own_model() -> None
         mission_from_dict({"plant": {"settings": {"nope": {}}}})
     with pytest.raises(MissionError, match=r"plant\.settings\.os4: the os4 plant takes no"):
         mission_from_dict({"plant": {"settings": {"os4": {"x": 1.0}}}})
+
+
+def test_a_plants_settings_survive_the_mission_file() -> None:
+    import tomllib
+
+    from slungload.config import mission_to_toml
+
+    m = mission_from_dict({"plant": {"settings": {"first-order-motors": {"time_constant": 0.03}}}})
+    back = mission_from_dict(tomllib.loads(mission_to_toml(m)))
+    assert back == m
+    assert pl.plant_spec("first-order-motors").settings_of(back).time_constant == 0.03
+    assert plant_parameters(back, "first-order-motors")[ly.P_PLANT] == 0.03
