@@ -63,11 +63,32 @@ WIND_FAULT = default_mission().with_updates(
         "motor_fault.time": 6.5,
     }
 )
+#: the two plug-in examples (docs/architecture.md): a registered plant with actuator
+#: states, and a registered compiled controller (four RK4 steps per period for the
+#: plant's motors, as for OS4's)
+FIRST_ORDER_MOTORS = default_mission("first-order-motors").with_updates(
+    {
+        "pull.duration": 3.0,
+        "transport.duration": 3.0,
+        "transport.target": [0.3, -0.2, 1.4],
+        "plant.settings": {"first-order-motors": {"time_constant": 0.03}},
+        "integration.substeps": 4,
+        # the set's command grid is OS4's motor byte: a command on a rounding boundary
+        # rounds one way or the other on a 1e-12 difference of state, and the two
+        # flights part by 5e-5 m (measured); these motors take continuous commands
+        "gains.motor.command_step": 0.0,
+    }
+)
+HANGING_LOAD = SHORT.with_updates({"controller.name": "hanging-load"})
 CASES = {
     "design": (SHORT, "design"),
     "design-wind-fault": (WIND_FAULT, "design"),
     "os4-noisy": (NOISY_OS4, "os4"),
+    "plugin-plant-first-order-motors": (FIRST_ORDER_MOTORS, "first-order-motors"),
+    "plugin-controller-hanging-load": (HANGING_LOAD, "design"),
 }
+#: the plug-in examples' cases are long flights (DOP853 among them): the slow part
+SLOW_CASES = {"plugin-plant-first-order-motors", "plugin-controller-hanging-load"}
 
 
 # --- family 1: the compiled controller -----------------------------------------------
@@ -101,7 +122,12 @@ COMPILED: dict[str, Callable[[Any, str], Any]] = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(CASES))
+@pytest.fixture(
+    scope="module",
+    params=[
+        pytest.param(k, marks=pytest.mark.slow) if k in SLOW_CASES else k for k in sorted(CASES)
+    ],
+)
 def case(request):
     m, model = CASES[request.param]
     r = _kernel(m, model)
