@@ -184,3 +184,26 @@ def test_the_simultaneous_impulse_is_inelastic_momentum_conserving_and_leaves_no
         assert vLa[2] >= -1e-12
     else:
         np.testing.assert_allclose(p1, p0, atol=1e-9 * scale)
+
+
+@settings(max_examples=100, deadline=None)
+@given(jerks())
+def test_the_projection_restores_the_constraints_and_keeps_the_momentum(c):
+    vQ, vL, q, taut, mQ, mL, ground = c
+    rng = np.random.default_rng(int(vQ.size))
+    L = rng.uniform(0.5, 1.5, len(mQ))
+    rL = np.array([0.1, -0.2, 1e-7 if ground else 0.5])
+    rQ = rL + (L * (1.0 + rng.uniform(-1e-6, 1e-6, len(mQ))))[:, None] * q  # a small drift
+    rQ2, vQ2, rL2, vL2 = tc.project_constraints(rQ, vQ, rL, vL, mQ, mL, L, taut, ground, 0.0)
+    d, qq, ddot, _ = tc.cable_directions(rQ2, vQ2, rL2, vL2)
+    np.testing.assert_allclose(d[taut], L[taut], atol=1e-11)
+    np.testing.assert_allclose(ddot[taut], 0.0, atol=1e-9 * (1 + np.abs(vQ).max()))
+    if ground:
+        assert abs(rL2[2]) < 1e-12 and abs(vL2[2]) < 1e-12
+    p0 = (mQ[:, None] * vQ).sum(0) + mL * vL
+    p1 = (mQ[:, None] * vQ2).sum(0) + mL * vL2
+    k = 2 if ground else 3  # the surface acts vertically
+    np.testing.assert_allclose(p1[:k], p0[:k], atol=1e-9 * (1 + np.abs(p0).max()))
+    e0 = 0.5 * (mQ * (vQ**2).sum(1)).sum() + 0.5 * mL * vL @ vL
+    e1 = 0.5 * (mQ * (vQ2**2).sum(1)).sum() + 0.5 * mL * vL2 @ vL2
+    assert e1 <= e0 * (1 + 1e-12) + 1e-12

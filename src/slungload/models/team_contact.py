@@ -326,3 +326,70 @@ def team_impulse(
         if k == "cable":
             Jc[i] = x
     return vp[: 3 * n].reshape(n, 3), vp[3 * n :], Jc, {"held": held, "surface_impulse": surface}
+
+
+def project_constraints(
+    rQ: np.ndarray,
+    vQ: np.ndarray,
+    rL: np.ndarray,
+    vL: np.ndarray,
+    mQ: np.ndarray,
+    mL: float,
+    L: np.ndarray,
+    taut: np.ndarray,
+    ground: bool = False,
+    z_surface: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Put a team's state back on its constraints (the team's :func:`contact.project_taut`).
+
+    The integrator keeps the taut cables' lengths and the resting load's height only to
+    its error; the smallest mass-weighted move (``Δr = M⁻¹ Jᵀ A⁻¹ g``, one Gauss-Newton
+    step of the length constraints, and ``Δv = -M⁻¹ Jᵀ A⁻¹ J v``) puts them back. The
+    rows of the cables sum to zero over the bodies, so the centre of mass and the
+    momentum do not move (with the surface: their horizontal parts); the velocity's
+    projection only removes energy.
+
+    Parameters
+    ----------
+    rQ, vQ : numpy.ndarray
+        Vehicle positions (m) and velocities (m/s), shape (n, 3).
+    rL, vL : numpy.ndarray
+        Load position (m) and velocity (m/s), shape (3,).
+    mQ : numpy.ndarray
+        Vehicle masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    L : numpy.ndarray
+        Cable lengths (m), shape (n,).
+    taut : numpy.ndarray
+        Which cables are taut, shape (n,), bool.
+    ground : bool, optional
+        The load rests on the surface. Default: False.
+    z_surface : float, optional
+        The surface's height (m). Default: 0.
+
+    Returns
+    -------
+    rQ, vQ, rL, vL : numpy.ndarray
+        The projected state (new arrays).
+    """
+    n = _check(rQ, vQ, mQ)
+    d, q, _, _ = cable_directions(rQ, vQ, rL, vL)
+    con = constraint_rows(q, np.asarray(taut, bool), ground, np.zeros(n, bool))
+    r = np.concatenate([np.asarray(rQ, float).ravel(), np.asarray(rL, float)])
+    v = np.concatenate([np.asarray(vQ, float).ravel(), np.asarray(vL, float)])
+    if con.kind:
+        Minv = _inverse_masses(mQ, mL)
+        A = (con.J * Minv) @ con.J.T
+        # J Δr is the change of each g_k (cable: L_i - d_i; surface: z_L - z_s): set it
+        # to -g_k
+        gap = np.array([d[i] - L[i] if k == "cable" else z_surface - rL[2] for k, i in con.kind])
+        r = r + Minv * (con.J.T @ np.linalg.solve(A, gap))
+        # the velocities against the rows at the projected positions
+        _, q, _, _ = cable_directions(
+            r[: 3 * n].reshape(n, 3), v[: 3 * n].reshape(n, 3), r[3 * n :], v[3 * n :]
+        )
+        con = constraint_rows(q, np.asarray(taut, bool), ground, np.zeros(n, bool))
+        A = (con.J * Minv) @ con.J.T
+        v = v - Minv * (con.J.T @ np.linalg.solve(A, con.J @ v))
+    return r[: 3 * n].reshape(n, 3), v[: 3 * n].reshape(n, 3), r[3 * n :], v[3 * n :]

@@ -1,0 +1,271 @@
+"""The team's hybrid flight, integrated by DOP853 with exact events (issue 20, docs/team.md).
+
+The reference for a team of ``n`` point-mass vehicles (their force given, as in the
+paper's slow model, Sec. 4.4) and one point-mass load on ``n`` cables, over the surface:
+
+- each cable is slack or taut on its own: taut → slack when its tension reaches zero,
+  slack → taut when it reaches its length (then the simultaneous inelastic impulse of
+  :func:`slungload.models.team_contact.team_impulse`, with every cable at its length);
+- the load rests on the surface until its normal force reaches zero, and lands
+  inelastically (the same impulse, with the surface);
+- between events, :func:`slungload.models.team_contact.team_accelerations`.
+
+``scipy.integrate.solve_ivp`` finds each event (the guards are small event functions,
+one per cable and one for the surface), and each period ends with the state put back on
+its constraints (:func:`slungload.models.team_contact.project_constraints`, as the
+single vehicle's ``integration.project_constraint``); the flight stops after ``max_events`` events
+within ``chatter_window`` seconds (a Zeno train), and at ``t_end``. The vehicles' forces
+come from a callable, held over each of its periods ``dt``, so a controller fits in.
+The attitude and the rotors of a vehicle (design model, OS4) come with the compiled
+topology; this module is its physics reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from slungload.models.team_contact import (
+    cable_directions,
+    project_constraints,
+    team_accelerations,
+    team_impulse,
+)
+
+
+@dataclass(frozen=True)
+class Team:
+    """The bodies and cables of a team.
+
+    Attributes
+    ----------
+    mQ : numpy.ndarray
+        Vehicle masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    L : numpy.ndarray
+        Cable lengths (m), shape (n,).
+    z_surface : float
+        Height of the surface (m).
+    g : float
+        Gravity (m/s²).
+    resting_speed : float
+        A body a jerk would lift slower than this (m/s) stays on the surface.
+    """
+
+    mQ: np.ndarray
+    mL: float
+    L: np.ndarray
+    z_surface: float = 0.0
+    g: float = 9.81
+    resting_speed: float = 0.05
+
+    @property
+    def n(self) -> int:
+        return int(np.shape(self.mQ)[0])
+
+
+@dataclass
+class TeamFlight:
+    """A team's flight: the state at each stop and the events.
+
+    Attributes
+    ----------
+    t : list of float
+        Times (s) of the rows.
+    y : list of numpy.ndarray
+        States ``(r_Q1..n, v_Q1..n, r_L, v_L)`` (6 n + 6) at those times; an event gives
+        two rows, before and after.
+    events : list of tuple
+        ``(t, kind, index)``: ``"taut"``, ``"slack"`` (cable ``index``), ``"liftoff"``,
+        ``"landing"`` (index -1).
+    status : str
+        ``"ok"``, or ``"chattering"`` when events came faster than the window allows.
+    """
+
+    t: list[float] = field(default_factory=list)
+    y: list[np.ndarray] = field(default_factory=list)
+    events: list[tuple[float, str, int]] = field(default_factory=list)
+    status: str = "ok"
+
+
+def _split(y: np.ndarray, n: int):
+    rQ = y[: 3 * n].reshape(n, 3)
+    vQ = y[3 * n : 6 * n].reshape(n, 3)
+    return rQ, vQ, y[6 * n : 6 * n + 3], y[6 * n + 3 :]
+
+
+def fly_team_reference(
+    team: Team,
+    y0: np.ndarray,
+    taut0: np.ndarray,
+    ground0: bool,
+    forces: Callable[[float, np.ndarray], np.ndarray],
+    t_end: float,
+    dt: float = 1e-3,
+    rtol: float = 1e-11,
+    atol: float = 1e-12,
+    max_events: int = 20,
+    chatter_window: float = 0.1,
+) -> TeamFlight:
+    """Fly a team from ``y0`` to ``t_end`` with exact events.
+
+    Parameters
+    ----------
+    team : Team
+        Bodies and cables.
+    y0 : numpy.ndarray
+        Initial state ``(r_Q1..n, v_Q1..n, r_L, v_L)`` (m, m/s), shape (6 n + 6,).
+    taut0 : numpy.ndarray
+        Which cables start taut, shape (n,), bool.
+    ground0 : bool
+        The load starts on the surface.
+    forces : callable
+        ``forces(t, y) -> F``: each vehicle's force but gravity and its cable (N), shape
+        (n, 3), sampled at the start of each period ``dt`` and held over it (its thrust
+        vector; the load feels only gravity, its cables and the surface).
+    t_end : float
+        When to stop (s).
+    dt : float, optional
+        The period over which ``forces`` is held (s). Default: 1e-3.
+    rtol, atol : float, optional
+        DOP853's tolerances. Default: 1e-11, 1e-12.
+    max_events : int, optional
+        More events than this within ``chatter_window`` stop the flight as chattering.
+        Default: 20.
+    chatter_window : float, optional
+        Default: 0.1 s.
+
+    Returns
+    -------
+    TeamFlight
+        Its rows and events.
+    """
+    from scipy.integrate import solve_ivp
+
+    n = team.n
+    mQ, mL, L = np.asarray(team.mQ, float), float(team.mL), np.asarray(team.L, float)
+    g = team.g
+    y = np.array(y0, dtype=float)
+    taut = np.array(taut0, dtype=bool)
+    ground = bool(ground0)
+    out = TeamFlight(t=[0.0], y=[y.copy()])
+    t = 0.0
+    recent: list[float] = []
+
+    def rhs(_t, yy, F):
+        rQ, vQ, rL, vL = _split(yy, n)
+        FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+        FL = np.array([0.0, 0.0, -mL * g])
+        aQ, aL, _, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL])
+
+    def guards(F):
+        """One event function per cable (its tension, or its length) and the surface."""
+        fns = []
+
+        def make(i):  # (solve_ivp passes the rhs's args to the events too)
+            def cable(_t, yy, *_args):
+                rQ, vQ, rL, vL = _split(yy, n)
+                if taut[i]:  # the tension falls to zero
+                    FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+                    FL = np.array([0.0, 0.0, -mL * g])
+                    _, _, T, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+                    return T[i]
+                return L[i] - np.linalg.norm(rQ[i] - rL)  # the cable reaches its length
+
+            cable.terminal = True
+            cable.direction = -1.0
+            return cable
+
+        for i in range(n):
+            fns.append(make(i))
+
+        def surface(_t, yy, *_args):
+            rQ, vQ, rL, vL = _split(yy, n)
+            if ground:  # the normal force falls to zero
+                FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+                FL = np.array([0.0, 0.0, -mL * g])
+                _, _, _, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+                return N
+            return rL[2] - team.z_surface  # the load reaches the surface
+
+        surface.terminal = True
+        surface.direction = -1.0
+        fns.append(surface)
+        return fns
+
+    while t < t_end - 1e-12:
+        t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
+        F = np.array(forces(t, y), dtype=float).reshape(n, 3)
+        # a new period's forces may already pull a cable's tension or the load's normal
+        # force below zero (no crossing for the guards to find): release the most
+        # negative, and again, until every active constraint pushes or pulls as it can
+        while taut.any() or ground:
+            rQ, vQ, rL, vL = _split(y, n)
+            FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+            FL = np.array([0.0, 0.0, -mL * g])
+            _, _, T, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+            worst = min([(T[i], i) for i in range(n) if taut[i]] + ([(N, -1)] if ground else []))
+            if worst[0] >= 0.0:
+                break
+            if worst[1] < 0:
+                ground = False
+                out.events.append((t, "liftoff", -1))
+            else:
+                taut[worst[1]] = False
+                out.events.append((t, "slack", worst[1]))
+        sol = solve_ivp(
+            rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
+            rtol=rtol, atol=atol,
+        )  # fmt: skip
+        t = float(sol.t[-1])
+        y = sol.y[:, -1].copy()
+        if taut.any() or ground:  # back on the constraints (the integrator's drift)
+            rQ, vQ, rL, vL = project_constraints(
+                *_split(y, n), mQ, mL, L, taut, ground, team.z_surface
+            )
+            y = np.concatenate([rQ.ravel(), vQ.ravel(), rL, vL])
+        out.t.append(t)
+        out.y.append(y.copy())
+        if sol.status != 1:
+            continue
+        k = next(j for j, te in enumerate(sol.t_events) if len(te))
+        rQ, vQ, rL, vL = _split(y, n)
+        if k < n and taut[k]:
+            taut[k] = False
+            out.events.append((t, "slack", k))
+        elif k == n and ground:
+            ground = False
+            out.events.append((t, "liftoff", -1))
+        else:
+            if k < n:
+                out.events.append((t, "taut", k))
+                taut[k] = True
+            else:
+                out.events.append((t, "landing", -1))
+                rL[2] = team.z_surface
+                ground = True
+            d, q, _, _ = cable_directions(rQ, vQ, rL, vL)
+            at = taut | (d >= L - 1e-9)
+            vQn, vLn, J, info = team_impulse(
+                vQ, vL, q, at, mQ, mL, ground, resting_speed=team.resting_speed
+            )
+            # a cable at its length stays taut if it took an impulse or does not
+            # separate; one the jerk leaves shortening goes slack at once
+            ddot = ((vQn - vLn) * q).sum(axis=1)
+            scale = 1.0 + np.abs(vQ).max() + np.abs(vL).max()
+            taut = at & ((J > 0.0) | (ddot >= -1e-9 * scale))
+            y = np.concatenate([rQ.ravel(), vQn.ravel(), rL, vLn])
+            if ground and "load" not in info["held"] and vLn[2] > 0.0:
+                ground = False  # the jerk threw the load up
+                out.events.append((t, "liftoff", -1))
+            out.t.append(t)
+            out.y.append(y.copy())
+        recent = [s for s in recent if s > t - chatter_window] + [t]
+        if len(recent) > max_events:
+            out.status = "chattering"
+            break
+    return out

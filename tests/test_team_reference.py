@@ -1,0 +1,113 @@
+"""The team's hybrid reference (simulation/team_reference.py): exact events, the
+simultaneous jerk, conservation between and across events, constraint drift."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slungload.simulation.team_reference import Team, fly_team_reference
+
+
+def _state(rQ, vQ, rL, vL):
+    return np.concatenate([np.ravel(rQ), np.ravel(vQ), rL, vL])
+
+
+def _energy_momentum(team, y):
+    n = team.n
+    vQ = y[3 * n : 6 * n].reshape(n, 3)
+    vL = y[6 * n + 3 :]
+    e = 0.5 * (team.mQ * (vQ**2).sum(1)).sum() + 0.5 * team.mL * vL @ vL
+    p = (team.mQ[:, None] * vQ).sum(0) + team.mL * vL
+    return e, p
+
+
+def test_in_free_space_momentum_is_kept_energy_only_falls_at_jerks_and_cables_keep_length():
+    """No gravity, no thrust: three vehicles fly apart from a load at rest, their cables
+    jerk taut one by one, then the team spins and drifts as one body."""
+    team = Team(mQ=np.array([0.6, 0.8, 1.0]), mL=0.4, L=np.array([1.0, 1.2, 0.9]), g=0.0,
+                z_surface=-100.0)  # fmt: skip
+    rL = np.zeros(3)
+    dirs = np.array([[1.0, 0.0, 0.2], [-0.5, 0.8, 0.1], [-0.4, -0.9, -0.3]])
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    rQ = 0.5 * dirs
+    vQ = np.array([[1.0, 0.3, 0.0], [-0.2, 1.1, 0.4], [0.1, -0.8, -0.5]])
+    y0 = _state(rQ, vQ, rL, np.zeros(3))
+    f = fly_team_reference(team, y0, np.zeros(3, bool), False, lambda t, y: np.zeros((3, 3)),
+                           t_end=3.0, dt=0.05)  # fmt: skip
+    assert f.status == "ok"
+    assert sorted(i for _, k, i in f.events if k == "taut") == [0, 1, 2]
+    e0, p0 = _energy_momentum(team, y0)
+    energies = []
+    for y in f.y:
+        e, p = _energy_momentum(team, y)
+        np.testing.assert_allclose(p, p0, atol=1e-9)  # nothing outside acts
+        energies.append(e)
+    assert max(np.diff(energies)) < 1e-9  # falls only, at the jerks
+    assert energies[-1] < e0 - 1e-3  # and it did fall
+    # from the last jerk until a cable's tension falls to zero (the spinning team's
+    # cable 0 does, at 2.07 s) the three keep their lengths and the energy stays
+    t_taut = max(t for t, k, _ in f.events if k == "taut")
+    t_slack = min([t for t, k, _ in f.events if k == "slack"] + [np.inf])
+    rows = [i for i, t in enumerate(f.t) if t_taut + 1e-9 < t < t_slack - 1e-9]
+    assert len(rows) > 10
+    for i in rows:
+        y = f.y[i]
+        d = np.linalg.norm(y[:9].reshape(3, 3) - y[18:21], axis=1)
+        np.testing.assert_allclose(d, team.L, atol=1e-12)  # (projected each period)
+    assert abs(energies[rows[-1]] - energies[rows[0]]) < 1e-9
+
+
+def _formation(n=3, angle=0.5, L=1.0):
+    az = np.arange(n) * 2 * np.pi / n
+    return np.stack(
+        [np.sin(angle) * np.cos(az), np.sin(angle) * np.sin(az), np.full(n, np.cos(angle))], 1
+    )
+
+
+def test_three_cables_jerk_taut_at_once_and_lift_the_load_once():
+    """A symmetric team climbs above a resting load: its three cables reach their length
+    at the same instant (one simultaneous impulse) and the load leaves the surface once,
+    when the tensions outweigh it."""
+    n, mL = 3, 0.3
+    team = Team(mQ=np.full(n, 0.65), mL=mL, L=np.ones(n))
+    q = _formation(n)
+    rL = np.zeros(3)
+    rQ = 0.9 * q  # slack
+    y0 = _state(rQ, np.zeros((n, 3)), rL, np.zeros(3))
+    lift = (team.mQ[0] + mL / n) * team.g * 1.05  # each carries its share, a little more
+
+    def forces(t, y):
+        return np.tile([0.0, 0.0, lift], (n, 1)) + 0.0 * q
+
+    f = fly_team_reference(team, y0, np.zeros(n, bool), True, forces, t_end=1.5, dt=0.01)
+    kinds = [k for _, k, _ in f.events]
+    assert f.status == "ok"
+    assert kinds.count("taut") == 1  # one event: all three at the same instant
+    assert kinds.count("liftoff") == 1 and "landing" not in kinds and "slack" not in kinds
+    y = f.y[-1]
+    assert y[6 * n + 2] > 0.05  # the load is up
+    d = np.linalg.norm(y[: 3 * n].reshape(n, 3) - y[6 * n : 6 * n + 3], axis=1)
+    np.testing.assert_allclose(d, team.L, atol=1e-8)  # all three taut to the end
+
+
+def test_a_vehicle_diving_at_the_load_lets_its_cable_go_slack_and_the_others_carry_it():
+    n, mL, angle = 3, 0.3, 0.5
+    team = Team(mQ=np.full(n, 0.65), mL=mL, L=np.ones(n), z_surface=-10.0)
+    q = _formation(n, angle)
+    share = mL * team.g / (n * np.cos(angle))
+    y0 = _state(q, np.zeros((n, 3)), np.zeros(3), np.zeros(3))
+
+    def forces(t, y):
+        F = team.mQ[:, None] * team.g * np.array([0.0, 0.0, 1.0]) + share * q
+        if t >= 0.2:
+            F[0] -= 20.0 * q[0]  # vehicle 0 dives at the load
+        return F
+
+    f = fly_team_reference(team, y0, np.ones(n, bool), False, forces, t_end=0.4, dt=0.01)
+    slack = [(t, i) for t, k, i in f.events if k == "slack"]
+    assert slack and slack[0][1] == 0 and slack[0][0] == pytest.approx(0.2, abs=1e-6)
+    y = f.y[-1]
+    d = np.linalg.norm(y[: 3 * n].reshape(n, 3) - y[6 * n : 6 * n + 3], axis=1)
+    assert d[0] < team.L[0] - 1e-3  # slack
+    np.testing.assert_allclose(d[1:], team.L[1:], atol=1e-8)  # the other two hold it
