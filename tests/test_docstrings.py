@@ -109,6 +109,7 @@ API = (
     "slungload.controllers.registry:consent_error",
     "slungload.controllers.registry:make_controller",
     "slungload.controllers.registry:registered_controllers",
+    "slungload.controllers.team:formation_directions",
     "slungload.disturbances.wind:dryden_gusts",
     "slungload.disturbances.wind:dryden_parameters",
     "slungload.disturbances.wind:wind_series",

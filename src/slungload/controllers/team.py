@@ -1,0 +1,183 @@
+"""A team's mission and a controller for point-mass vehicles (issue 20, docs/team.md).
+
+The mission: each vehicle flies a 7th-order (minimum-snap, eqs. 11-13) pull path from its
+start to its formation point above the load, ``r_L0 + L_i q_i^d``, a little beyond its
+cable's length so that the cable goes taut just before the path ends; then the load
+follows the 11th-order transport path (eqs. 14-16) to its target, the formation kept
+around it. The formation directions ``q_i^d`` (from the load to vehicle ``i``) are spread
+evenly in azimuth at ``formation_angle`` from the vertical.
+
+The controller, for vehicles whose force is commanded (the slow model's team):
+
+- pull: each vehicle's own position law, ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``;
+- transport: the load's desired cable force ``F^d = m_L (r̈_L^d + g e_3) - k_L e_L -
+  k_Lv ė_L`` is shared among the cables, ``F^d = Σ T_i^d q_i^d`` (least norm, tensions
+  held at ``T_min`` or more), and each vehicle keeps its formation point around the
+  actual load, ``r_Qi^d = r_L + L_i q_i^d``, with its share as feedforward:
+  ``F_i = m_Qi (r̈_L^d + g e_3) - k_q (r_Qi - r_Qi^d) - k_v (v_Qi - v_L) + T_i^d q_i^d``.
+
+With the vehicles on their formation points the cables are along ``q_i^d`` and their
+tensions are the commanded shares, so the load's error obeys ``m_L ë_L = -k_L e_L - k_Lv
+ė_L`` (the load law of Lee, Sreenath and Kumar, CDC 2013, with their tension
+distribution reduced to fixed directions; their direction control on S² and the
+vehicles' attitude come with the design-model and OS4 vehicles).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slungload.trajectories import MinDerivativePath
+
+
+def formation_directions(n: int, angle: float, heading: float = 0.0) -> np.ndarray:
+    """Unit vectors from the load to each vehicle, evenly spread around the vertical.
+
+    Parameters
+    ----------
+    n : int
+        Vehicles, 1 to 6 (one vehicle: straight above the load).
+    angle : float
+        Angle from the vertical (rad), in [0, pi/2).
+    heading : float, optional
+        Azimuth of vehicle 0 (rad). Default: 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, 3).
+
+    Raises
+    ------
+    ValueError
+        If ``n`` or ``angle`` is out of range.
+    """
+    if not (isinstance(n, int) and 1 <= n <= 6):
+        raise ValueError(f"n: must be a whole number from 1 to 6 (got {n!r})")
+    if not 0.0 <= angle < np.pi / 2:
+        raise ValueError(f"formation_angle: must be in [0, pi/2) rad (got {angle!r})")
+    if n == 1:
+        angle = 0.0
+    az = heading + np.arange(n) * 2.0 * np.pi / n
+    s = np.sin(angle)
+    return np.stack([s * np.cos(az), s * np.sin(az), np.full(n, np.cos(angle))], axis=1)
+
+
+@dataclass(frozen=True)
+class TeamMission:
+    """Where the team starts, where the load goes, and when.
+
+    Attributes
+    ----------
+    quad_start : numpy.ndarray
+        Vehicle start positions (m), shape (n, 3).
+    load_start : numpy.ndarray
+        Load start (m), on the surface, shape (3,).
+    target : numpy.ndarray
+        The load's target (m), shape (3,).
+    L : numpy.ndarray
+        Cable lengths (m), shape (n,).
+    formation_angle : float
+        Cables' angle from the vertical in the formation (rad).
+    t_pull : float
+        Duration of the pull paths (s).
+    t_transport : float
+        Duration of the transport path (s).
+    overshoot : float
+        The pull paths end this far beyond each cable's length (m), so it goes taut.
+    """
+
+    quad_start: np.ndarray
+    load_start: np.ndarray
+    target: np.ndarray
+    L: np.ndarray
+    formation_angle: float = 0.5
+    t_pull: float = 6.0
+    t_transport: float = 20.0
+    overshoot: float = 0.005
+
+
+class TeamController:
+    """The controller of the module doc, as ``forces(t, y)`` for
+    :func:`slungload.simulation.team_reference.fly_team_reference`.
+
+    Parameters
+    ----------
+    mission : TeamMission
+        The mission.
+    mQ : numpy.ndarray
+        Vehicle masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    g : float, optional
+        Gravity (m/s²). Default: 9.81.
+    w_vehicle, w_load : float, optional
+        Natural frequencies (rad/s) of the vehicles' and the load's error dynamics
+        (damping 1 for the vehicles, 0.9 for the load). Default: 6 and 1.5.
+    t_min : float, optional
+        Smallest tension a cable is asked for (N). Default: 0.05.
+    """
+
+    def __init__(
+        self,
+        mission: TeamMission,
+        mQ: np.ndarray,
+        mL: float,
+        g: float = 9.81,
+        w_vehicle: float = 6.0,
+        w_load: float = 1.5,
+        t_min: float = 0.05,
+    ) -> None:
+        self.m = mission
+        self.mQ = np.asarray(mQ, float)
+        self.mL = float(mL)
+        self.g = g
+        n = self.mQ.size
+        self.n = n
+        self.q = formation_directions(n, mission.formation_angle)
+        self.kq, self.kv = self.mQ * w_vehicle**2, self.mQ * 2.0 * w_vehicle
+        self.kL, self.kLv = mL * w_load**2, mL * 2.0 * 0.9 * w_load
+        self.t_min = t_min
+        ends = mission.load_start + (mission.L + mission.overshoot)[:, None] * self.q
+        self.pull = [
+            MinDerivativePath(mission.quad_start[i], ends[i], 4, mission.t_pull) for i in range(n)
+        ]
+        self.transport = MinDerivativePath(
+            mission.load_start, mission.target, 6, mission.t_transport
+        )
+        self.Q = self.q.T  # (3, n): F^d = Q T^d
+
+    def tensions(self, F: np.ndarray) -> np.ndarray:
+        """The cables' shares ``T^d`` (N) of the load's desired cable force ``F`` (N):
+        least norm with ``Σ T_i q_i^d = F``, then held at ``t_min`` or more."""
+        T, *_ = np.linalg.lstsq(self.Q, F, rcond=None)
+        return np.maximum(T, self.t_min)
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        n = self.n
+        rQ = y[: 3 * n].reshape(n, 3)
+        vQ = y[3 * n : 6 * n].reshape(n, 3)
+        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 :]
+        e3 = np.array([0.0, 0.0, 1.0])
+        if t < self.m.t_pull:
+            F = np.empty((n, 3))
+            for i in range(n):
+                p = self.pull[i](t, 2)
+                F[i] = (
+                    self.mQ[i] * (p[2] + self.g * e3)
+                    - self.kq[i] * (rQ[i] - p[0])
+                    - self.kv[i] * (vQ[i] - p[1])
+                )
+            return F
+        p = self.transport(t - self.m.t_pull, 2)
+        Fd = self.mL * (p[2] + self.g * e3) - self.kL * (rL - p[0]) - self.kLv * (vL - p[1])
+        T = self.tensions(Fd)
+        ref = rL + self.m.L[:, None] * self.q
+        return (
+            self.mQ[:, None] * (p[2] + self.g * e3)
+            - self.kq[:, None] * (rQ - ref)
+            - self.kv[:, None] * (vQ - vL)
+            + T[:, None] * self.q
+        )

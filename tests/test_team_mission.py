@@ -1,0 +1,66 @@
+"""A team's mission on point-mass vehicles (controllers/team.py with the hybrid
+reference, docs/team.md): the formation, the tension shares, and issue 20's
+three-vehicle pick-up and transport."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slungload.controllers.team import TeamController, TeamMission, formation_directions
+from slungload.simulation.team_reference import Team, fly_team_reference
+
+
+@pytest.mark.parametrize("n", range(1, 7))
+def test_the_formation_is_spread_evenly_at_its_angle(n) -> None:
+    q = formation_directions(n, 0.4)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, rtol=1e-15)
+    want = 0.0 if n == 1 else 0.4
+    np.testing.assert_allclose(np.arccos(q[:, 2]), want, atol=1e-12)
+    np.testing.assert_allclose(q[:, :2].sum(axis=0), 0.0, atol=1e-12)  # no net sideways pull
+    with pytest.raises(ValueError, match="formation_angle"):
+        formation_directions(n, 1.6)
+    with pytest.raises(ValueError, match="n: must be"):
+        formation_directions(7, 0.4)
+
+
+def test_the_shares_make_the_desired_force_and_hanging_they_are_equal() -> None:
+    n = 3
+    m = TeamMission(np.zeros((n, 3)), np.zeros(3), np.ones(3), np.ones(n), formation_angle=0.5)
+    c = TeamController(m, np.full(n, 0.65), 0.3)
+    F = np.array([0.4, -0.3, 3.5])
+    T = c.tensions(F)
+    np.testing.assert_allclose(c.q.T @ T, F, atol=1e-12)
+    T0 = c.tensions(np.array([0.0, 0.0, 0.3 * 9.81]))
+    np.testing.assert_allclose(T0, 0.3 * 9.81 / (3 * np.cos(0.5)), rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_three_vehicles_pick_the_load_up_and_carry_it_to_the_target_on_time() -> None:
+    """Issue 20's mission on point-mass vehicles: 0.3 kg from [0, 0, 0] to [2, -2, 3] in
+    20 s. Measured: the three cables go taut in one simultaneous jerk at 4.95 s, the load
+    lifts off once (6.2 s), no cable goes slack after, the vehicles keep 0.83 m apart,
+    the transport error stays under 0.71 mm and the final error is 0.034 mm."""
+    n = 3
+    az = np.arange(n) * 2 * np.pi / n
+    start = np.stack([0.5 * np.cos(az), 0.5 * np.sin(az), np.full(n, 0.6)], 1)
+    target = np.array([2.0, -2.0, 3.0])
+    mis = TeamMission(start, np.zeros(3), target, np.ones(n), t_pull=6.0, t_transport=20.0)
+    team = Team(mQ=np.full(n, 0.65), mL=0.3, L=np.ones(n))
+    ctrl = TeamController(mis, team.mQ, team.mL)
+    y0 = np.concatenate([start.ravel(), np.zeros(9), np.zeros(3), np.zeros(3)])
+    f = fly_team_reference(team, y0, np.zeros(n, bool), True, ctrl, t_end=28.0, dt=0.01)
+    assert f.status == "ok"
+    kinds = [k for _, k, _ in f.events]
+    assert kinds == ["taut", "liftoff"]  # one simultaneous jerk, one lift-off, nothing after
+    T, Y = np.array(f.t), np.array(f.y)
+    rQ, rL = Y[:, : 3 * n].reshape(-1, n, 3), Y[:, 6 * n : 6 * n + 3]
+    after = T >= f.events[1][0]
+    d = np.linalg.norm(rQ[after] - rL[after][:, None, :], axis=2)
+    np.testing.assert_allclose(d, 1.0, atol=1e-9)  # taut from the lift-off to the end
+    gaps = [np.linalg.norm(rQ[:, i] - rQ[:, j], axis=1).min() for i in range(n) for j in range(i)]
+    assert min(gaps) > 0.5
+    assert np.linalg.norm(rL[-1] - target) < 0.01  # issue 20's bound on the design model
+    tr = T >= mis.t_pull
+    ref = np.array([ctrl.transport(t - mis.t_pull)[0] for t in T[tr]])
+    assert np.linalg.norm(rL[tr] - ref, axis=1).max() < 0.01
