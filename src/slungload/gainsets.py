@@ -139,4 +139,4 @@ def with_gains(m: Mission, g: Gains) -> Mission:
     if m.controller.name in ("paper", "motor-aware"):  # the gain set's own controller
         d["controller"] = {"name": "motor-aware" if motor_aware_settings(g) else "paper"}
     # one line naming the field (a motor-aware set given to another controller, ...)
-    return mission_from_dict(d, source="gains")
+    return mission_from_dict(d, source="the gain set")
