@@ -161,6 +161,7 @@ API = (
     "slungload.simulation.stepper:held_input_error",
     "slungload.simulation.stepper:observation",
     "slungload.simulation.team_reference:fly_team_reference",
+    "slungload.simulation.team_reference:start_error",
     "slungload.study.backends:connect",
     "slungload.study.backends:dask_backend",
     "slungload.study.backends:local_backend",

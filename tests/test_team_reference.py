@@ -111,3 +111,38 @@ def test_a_vehicle_diving_at_the_load_lets_its_cable_go_slack_and_the_others_car
     d = np.linalg.norm(y[: 3 * n].reshape(n, 3) - y[6 * n : 6 * n + 3], axis=1)
     assert d[0] < team.L[0] - 1e-3  # slack
     np.testing.assert_allclose(d[1:], team.L[1:], atol=1e-8)  # the other two hold it
+
+
+def test_bad_input_is_refused_naming_the_field_before_any_work():
+    with pytest.raises(ValueError, match="mQ: every mass must be finite and > 0"):
+        Team(mQ=np.array([0.6, -1.0]), mL=0.3, L=np.ones(2))
+    with pytest.raises(ValueError, match="L: one cable length per vehicle"):
+        Team(mQ=np.array([0.6, 0.6]), mL=0.3, L=np.ones(3))
+    with pytest.raises(ValueError, match="mL: must be finite"):
+        Team(mQ=np.array([0.6]), mL=0.0, L=np.ones(1))
+    team = Team(mQ=np.full(2, 0.6), mL=0.3, L=np.ones(2))
+    y0 = _state(
+        np.array([[0.5, 0, 0.5], [-0.5, 0, 0.5]]), np.zeros((2, 3)), np.zeros(3), np.zeros(3)
+    )
+    hold = lambda t, y: np.zeros((2, 3))  # noqa: E731
+    for kw, needle in (
+        (dict(y0=y0[:-1]), "y0: must be 18 finite values"),
+        (dict(taut0=np.array([True, False])), r"taut0\[0\]: a taut cable's vehicle must be"),
+        (dict(y0=y0 * np.r_[np.full(6, 3.0), np.ones(12)]), "beyond its slack cable"),
+        (dict(ground0=False, y0=y0 - np.r_[np.zeros(14), 0.01, np.zeros(3)]), "under the surface"),
+        (dict(t_end=np.inf), "t_end, dt: must be finite"),
+        (dict(t_end=1e5, dt=1e-3), "at most 2,000,000 periods"),
+    ):
+        args = dict(team=team, y0=y0, taut0=np.zeros(2, bool), ground0=True, forces=hold, t_end=1.0)
+        args.update(kw)
+        with pytest.raises(ValueError, match=needle):
+            fly_team_reference(**args)
+
+
+def test_a_flight_whose_forces_blow_up_stops_diverged_with_a_report():
+    team = Team(mQ=np.full(1, 0.6), mL=0.3, L=np.ones(1), z_surface=-10.0)
+    y0 = _state(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros(3), np.zeros(3))
+    f = fly_team_reference(team, y0, np.ones(1, bool), False,
+                           lambda t, y: np.array([[0.0, 0.0, np.nan if t > 0.05 else 10.0]]),
+                           t_end=1.0, dt=0.01)  # fmt: skip
+    assert f.status == "diverged" and "t = 0.06" in f.message and "r_L" in f.message

@@ -62,9 +62,79 @@ class Team:
     g: float = 9.81
     resting_speed: float = 0.05
 
+    def __post_init__(self) -> None:
+        mQ = np.asarray(self.mQ, dtype=float)
+        L = np.asarray(self.L, dtype=float)
+        if mQ.ndim != 1 or not 1 <= mQ.size <= 6:
+            raise ValueError(f"mQ: must list 1 to 6 vehicle masses (got shape {mQ.shape})")
+        if not (np.isfinite(mQ).all() and (mQ > 0).all()):
+            raise ValueError(f"mQ: every mass must be finite and > 0 kg (got {mQ.tolist()})")
+        if L.shape != mQ.shape or not (np.isfinite(L).all() and (L > 0).all()):
+            raise ValueError(
+                f"L: one cable length per vehicle, each finite and > 0 m (got {L.tolist()})"
+            )
+        if not (np.isfinite(self.mL) and self.mL > 0):
+            raise ValueError(f"mL: must be finite and > 0 kg (got {self.mL!r})")
+        for name in ("z_surface", "g", "resting_speed"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or (name != "z_surface" and v < 0):
+                rng = "" if name == "z_surface" else " and >= 0"
+                raise ValueError(f"{name}: must be finite{rng} (got {v!r})")
+        object.__setattr__(self, "mQ", mQ)
+        object.__setattr__(self, "L", L)
+
     @property
     def n(self) -> int:
         return int(np.shape(self.mQ)[0])
+
+
+#: the most periods a flight may take (a work bound: about an hour of one core)
+MAX_PERIODS = 2_000_000
+
+
+def start_error(team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool) -> str | None:
+    """Why a team's start is refused, else None.
+
+    Parameters
+    ----------
+    team : Team
+        Bodies and cables.
+    y0 : numpy.ndarray
+        The start ``(r_Q1..n, v_Q1..n, r_L, v_L)``.
+    taut0 : numpy.ndarray
+        Which cables start taut.
+    ground0 : bool
+        The load starts on the surface.
+
+    Returns
+    -------
+    str or None
+        One line naming the field; None if the start is consistent.
+    """
+    n = team.n
+    y0 = np.asarray(y0, dtype=float)
+    if y0.shape != (6 * n + 6,) or not np.isfinite(y0).all():
+        return f"y0: must be {6 * n + 6} finite values (r_Q, v_Q of {n} vehicles, r_L, v_L)"
+    if np.shape(taut0) != (n,):
+        return f"taut0: must have one flag per cable ({n}, got shape {np.shape(taut0)})"
+    rQ, vQ, rL, vL = _split(y0, n)
+    d = np.linalg.norm(rQ - rL, axis=1)
+    for i in range(n):
+        if taut0[i] and abs(d[i] - team.L[i]) > 1e-9:
+            return (
+                f"taut0[{i}]: a taut cable's vehicle must be L = {team.L[i]:g} m from the load"
+                f" (got {d[i]:.9g} m)"
+            )
+        if not taut0[i] and d[i] >= team.L[i]:
+            return (
+                f"y0: vehicle {i} is {d[i]:.6g} m from the load, beyond its slack cable's"
+                f" {team.L[i]:g} m"
+            )
+    if ground0 and (abs(rL[2] - team.z_surface) > 1e-12 or vL[2] != 0.0):
+        return "ground0: a resting load must be at the surface's height with no vertical speed"
+    if not ground0 and rL[2] < team.z_surface:
+        return f"y0: the load is under the surface (z = {rL[2]:g} < {team.z_surface:g} m)"
+    return None
 
 
 @dataclass
@@ -82,13 +152,17 @@ class TeamFlight:
         ``(t, kind, index)``: ``"taut"``, ``"slack"`` (cable ``index``), ``"liftoff"``,
         ``"landing"`` (index -1).
     status : str
-        ``"ok"``, or ``"chattering"`` when events came faster than the window allows.
+        ``"ok"``, ``"chattering"`` when events came faster than the window allows, or
+        ``"diverged"`` (the integrator failed or the state is no longer finite).
+    message : str
+        What stopped a flight that is not ok: the time, the mode and the load's position.
     """
 
     t: list[float] = field(default_factory=list)
     y: list[np.ndarray] = field(default_factory=list)
     events: list[tuple[float, str, int]] = field(default_factory=list)
     status: str = "ok"
+    message: str = ""
 
 
 def _split(y: np.ndarray, n: int):
@@ -145,6 +219,14 @@ def fly_team_reference(
     """
     from scipy.integrate import solve_ivp
 
+    if msg := start_error(team, y0, taut0, ground0):
+        raise ValueError(msg)
+    if not (np.isfinite(t_end) and t_end > 0 and np.isfinite(dt) and dt > 0):
+        raise ValueError(f"t_end, dt: must be finite and > 0 s (got {t_end!r}, {dt!r})")
+    if t_end / dt > MAX_PERIODS:
+        raise ValueError(f"t_end / dt: at most {MAX_PERIODS:,} periods (got {t_end / dt:,.0f})")
+    if not (isinstance(max_events, int) and max_events >= 1 and chatter_window > 0):
+        raise ValueError("max_events, chatter_window: must be >= 1 and > 0 s")
     n = team.n
     mQ, mL, L = np.asarray(team.mQ, float), float(team.mL), np.asarray(team.L, float)
     g = team.g
@@ -200,6 +282,13 @@ def fly_team_reference(
     while t < t_end - 1e-12:
         t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
         F = np.array(forces(t, y), dtype=float).reshape(n, 3)
+        if not np.isfinite(F).all():
+            out.status = "diverged"
+            out.message = (
+                f"the vehicles' forces at t = {t:.6f} s are not finite ({F.tolist()}); cables"
+                f" taut {taut.tolist()}, load on the surface {ground}; r_L = {y[6 * n : 6 * n + 3]}"
+            )
+            break
         # a new period's forces may already pull a cable's tension or the load's normal
         # force below zero (no crossing for the guards to find): release the most
         # negative, and again, until every active constraint pushes or pulls as it can
@@ -223,6 +312,13 @@ def fly_team_reference(
         )  # fmt: skip
         t = float(sol.t[-1])
         y = sol.y[:, -1].copy()
+        if sol.status < 0 or not np.isfinite(y).all():
+            out.status = "diverged"
+            out.message = (
+                f"diverged at t = {t:.6f} s ({sol.message}); cables taut {taut.tolist()},"
+                f" load on the surface {ground}; r_L = {y[6 * n : 6 * n + 3]}"
+            )
+            break
         if taut.any() or ground:  # back on the constraints (the integrator's drift)
             rQ, vQ, rL, vL = project_constraints(
                 *_split(y, n), mQ, mL, L, taut, ground, team.z_surface
@@ -267,5 +363,6 @@ def fly_team_reference(
         recent = [s for s in recent if s > t - chatter_window] + [t]
         if len(recent) > max_events:
             out.status = "chattering"
+            out.message = f"{len(recent)} events within {chatter_window:g} s at t = {t:.6f} s"
             break
     return out
