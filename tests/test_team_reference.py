@@ -83,7 +83,8 @@ def test_three_cables_jerk_taut_at_once_and_lift_the_load_once():
     f = fly_team_reference(team, y0, np.zeros(n, bool), True, forces, t_end=1.5, dt=0.01)
     kinds = [k for _, k, _ in f.events]
     assert f.status == "ok"
-    assert kinds.count("taut") == 1  # one event: all three at the same instant
+    taut = [(t, i) for t, k, i in f.events if k == "taut"]
+    assert sorted(i for _, i in taut) == [0, 1, 2] and len({t for t, _ in taut}) == 1  # at once
     assert kinds.count("liftoff") == 1 and "landing" not in kinds and "slack" not in kinds
     y = f.y[-1]
     assert y[6 * n + 2] > 0.05  # the load is up

@@ -171,6 +171,50 @@ def _split(y: np.ndarray, n: int):
     return rQ, vQ, y[6 * n : 6 * n + 3], y[6 * n + 3 :]
 
 
+def _contact_modes(
+    team: Team, y: np.ndarray, F: np.ndarray, taut: np.ndarray, ground: bool
+) -> tuple[np.ndarray, bool]:
+    """The modes at rest that the forces ``F`` keep: the acceleration-level
+    complementarity of the cables at their length and the surface (tensions and normal
+    force >= 0, a passive constraint not violated, one of the two zero), found among the
+    candidates (the active constraints, and the cables at length and the load at the
+    surface that do not separate) by trying the current modes first, then every subset."""
+    from itertools import combinations
+
+    n = team.n
+    mQ, mL, L, g = team.mQ, team.mL, team.L, team.g
+    rQ, vQ, rL, vL = _split(y, n)
+    d, q, ddot, w = cable_directions(rQ, vQ, rL, vL)
+    scale = 1e-9 * (1.0 + np.abs(y).max())
+    cand = [i for i in range(n) if taut[i] or (d[i] >= L[i] - 1e-9 and ddot[i] >= -scale)]
+    surf = ground or (rL[2] <= team.z_surface + 1e-12 and vL[2] <= scale)
+    FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+    FL = np.array([0.0, 0.0, -mL * g])
+
+    def holds(S: tuple[int, ...], on_ground: bool) -> bool:
+        tt = np.zeros(n, bool)
+        tt[list(S)] = True
+        aQ, aL, T, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, tt, on_ground)
+        if any(T[i] < 0.0 for i in S) or (on_ground and N < 0.0):
+            return False
+        for i in cand:
+            if i not in S and q[i] @ (aQ[i] - aL) + w[i] > scale:
+                return False  # it would stretch
+        return on_ground or not surf or aL[2] >= -scale  # nor go through the surface
+
+    current = tuple(i for i in range(n) if taut[i])
+    if holds(current, ground):
+        return taut, ground
+    for k in range(len(cand), -1, -1):
+        for S in combinations(cand, k):
+            for on_ground in (True, False) if surf else (False,):
+                if holds(S, on_ground):
+                    tt = np.zeros(n, bool)
+                    tt[list(S)] = True
+                    return tt, on_ground
+    return taut, ground  # (none holds: cannot happen with A positive definite)
+
+
 def fly_team_reference(
     team: Team,
     y0: np.ndarray,
@@ -279,9 +323,13 @@ def fly_team_reference(
         fns.append(surface)
         return fns
 
+    F = np.zeros((n, 3))
+    t_next = 0.0
     while t < t_end - 1e-12:
-        t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
-        F = np.array(forces(t, y), dtype=float).reshape(n, 3)
+        if t >= t_next - 1e-12:  # a new period: sample the forces and hold them over it
+            # (an event inside a period restarts the integration, not the period)
+            t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
+            F = np.array(forces(t, y), dtype=float).reshape(n, 3)
         if not np.isfinite(F).all():
             out.status = "diverged"
             out.message = (
@@ -289,23 +337,16 @@ def fly_team_reference(
                 f" taut {taut.tolist()}, load on the surface {ground}; r_L = {y[6 * n : 6 * n + 3]}"
             )
             break
-        # a new period's forces may already pull a cable's tension or the load's normal
-        # force below zero (no crossing for the guards to find): release the most
-        # negative, and again, until every active constraint pushes or pulls as it can
-        while taut.any() or ground:
-            rQ, vQ, rL, vL = _split(y, n)
-            FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
-            FL = np.array([0.0, 0.0, -mL * g])
-            _, _, T, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-            worst = min([(T[i], i) for i in range(n) if taut[i]] + ([(N, -1)] if ground else []))
-            if worst[0] >= 0.0:
-                break
-            if worst[1] < 0:
-                ground = False
-                out.events.append((t, "liftoff", -1))
-            else:
-                taut[worst[1]] = False
-                out.events.append((t, "slack", worst[1]))
+        # the forces may already pull an active constraint's force below zero, or a cable
+        # at its length (or the load at the surface) at rest may be pulled to stretch it
+        # (pass it), with no crossing for the guards to find: the modes that hold
+        taut_new, ground_new = _contact_modes(team, y, F, taut, ground)
+        for i in range(n):
+            if taut_new[i] != taut[i]:
+                out.events.append((t, "taut" if taut_new[i] else "slack", i))
+        if ground_new != ground:
+            out.events.append((t, "landing" if ground_new else "liftoff", -1))
+        taut, ground = taut_new, ground_new
         sol = solve_ivp(
             rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
             rtol=rtol, atol=atol,
@@ -337,8 +378,8 @@ def fly_team_reference(
             ground = False
             out.events.append((t, "liftoff", -1))
         else:
+            before = taut.copy()
             if k < n:
-                out.events.append((t, "taut", k))
                 taut[k] = True
             else:
                 out.events.append((t, "landing", -1))
@@ -354,6 +395,10 @@ def fly_team_reference(
             ddot = ((vQn - vLn) * q).sum(axis=1)
             scale = 1.0 + np.abs(vQ).max() + np.abs(vL).max()
             taut = at & ((J > 0.0) | (ddot >= -1e-9 * scale))
+            # one event per cable the jerk makes taut (several reach their length at once)
+            for i in range(n):
+                if taut[i] and not before[i]:
+                    out.events.append((t, "taut", i))
             y = np.concatenate([rQ.ravel(), vQn.ravel(), rL, vLn])
             if ground and "load" not in info["held"] and vLn[2] > 0.0:
                 ground = False  # the jerk threw the load up
