@@ -147,3 +147,20 @@ def test_a_flight_whose_forces_blow_up_stops_diverged_with_a_report():
                            lambda t, y: np.array([[0.0, 0.0, np.nan if t > 0.05 else 10.0]]),
                            t_end=1.0, dt=0.01)  # fmt: skip
     assert f.status == "diverged" and "t = 0.06" in f.message and "r_L" in f.message
+
+
+def test_a_cable_at_its_length_at_rest_goes_taut_when_pulled_without_a_crossing():
+    """Slack mode, the vehicle exactly a cable's length above the resting load, nothing
+    moving: pulled up, the cable must go taut at once (no guard sees a crossing there),
+    and the load lifts when the pull outweighs it."""
+    team = Team(mQ=np.full(1, 0.6), mL=0.3, L=np.ones(1))
+    y0 = _state(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros(3), np.zeros(3))
+    up = (0.6 + 0.3) * team.g * 1.1
+    f = fly_team_reference(team, y0, np.zeros(1, bool), True,
+                           lambda t, y: np.array([[0.0, 0.0, up]]), t_end=0.2, dt=0.01)  # fmt: skip
+    assert f.events[0][:2] == (0.0, "taut")
+    assert [k for _, k, _ in f.events] == ["taut", "liftoff"]
+    y = f.y[-1]
+    assert np.linalg.norm(y[:3] - y[6:9]) == pytest.approx(1.0, abs=1e-12)
+    # the pair rises together at (up - (m_Q + m_L) g) / (m_Q + m_L) once the load is up
+    assert y[8] > 0.0

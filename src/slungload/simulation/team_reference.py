@@ -125,7 +125,7 @@ def start_error(team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool) ->
                 f"taut0[{i}]: a taut cable's vehicle must be L = {team.L[i]:g} m from the load"
                 f" (got {d[i]:.9g} m)"
             )
-        if not taut0[i] and d[i] >= team.L[i]:
+        if not taut0[i] and d[i] > team.L[i] + 1e-9:
             return (
                 f"y0: vehicle {i} is {d[i]:.6g} m from the load, beyond its slack cable's"
                 f" {team.L[i]:g} m"
