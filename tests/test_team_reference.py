@@ -164,3 +164,51 @@ def test_a_cable_at_its_length_at_rest_goes_taut_when_pulled_without_a_crossing(
     assert np.linalg.norm(y[:3] - y[6:9]) == pytest.approx(1.0, abs=1e-12)
     # the pair rises together at (up - (m_Q + m_L) g) / (m_Q + m_L) once the load is up
     assert y[8] > 0.0
+
+
+@pytest.mark.slow
+def test_one_vehicle_reproduces_the_single_vehicle_reference_with_its_inputs():
+    """n = 1 against the single-vehicle topology: the slow model's DOP853 flight
+    (``fly_reference(m, "slow")``), from a taut state in its transport, with the thrust
+    vectors its controller commanded (``U_d q_zd``, held per period) as the vehicle's
+    force. Measured: the same trajectory to 1.2e-14 m over 3 s. (The pick-up itself is
+    not compared: the single vehicle's mission counts a cable within
+    ``integration.taut_tolerance`` of its length at the pull's end as taut, a mission
+    rule, not physics; its jerk is compared in test_team_contact.py.)"""
+    from slungload.config import default_mission
+    from slungload.models import layout as ly
+    from slungload.simulation import kernel as kn
+    from slungload.simulation.reference import fly_reference
+
+    m = default_mission().with_updates(
+        {"quadrotor.position": [-0.5, -0.2, 0.3], "pull.duration": 3.0,
+         "transport.duration": 3.0, "transport.target": [0.3, -0.2, 1.4]}
+    )  # fmt: skip
+    r = fly_reference(m, "slow")
+    lg, t = r.log, r.log[:, kn.L_T]
+    t0 = 3.5  # taut and in the air (the jerk at 3.0 s, the lift-off at 3.001 s)
+    assert r.events[-1].kind == "liftoff" and r.events[-1].t < t0
+
+    def forces(tt, y):
+        u = lg[int(np.searchsorted(t, t0 + tt - 1e-12)), kn.L_U : kn.L_U + ly.NU]
+        return (u[ly.U_UD] * u[ly.U_QZD : ly.U_QZD + 3])[None, :]
+
+    team = Team(mQ=np.array([m.quadrotor.mass]), mL=m.load.mass, L=np.array([m.cable.length]),
+                z_surface=m.surface.height, g=m.environment.gravity,
+                resting_speed=m.integration.resting_speed)  # fmt: skip
+    x0 = lg[int(np.searchsorted(t, t0 - 1e-12)), kn.L_X : kn.L_X + ly.NX]
+    y0 = np.r_[
+        x0[ly.RQ : ly.RQ + 3], x0[ly.VQ : ly.VQ + 3], x0[ly.RL : ly.RL + 3], x0[ly.VL : ly.VL + 3]
+    ]
+    f = fly_team_reference(team, y0, np.ones(1, bool), False, forces, t_end=r.t_final - t0,
+                           dt=m.integration.control_period)  # fmt: skip
+    assert f.status == "ok" and not f.events
+    T, Y = np.array(f.t) + t0, np.array(f.y)
+    worst = 0.0
+    for tt in np.arange(t0, r.t_final, 0.05):
+        i, j = np.searchsorted(T, tt - 1e-9), np.searchsorted(t, tt - 1e-9)
+        assert abs(T[i] - tt) < 1e-9 and abs(t[j] - tt) < 1e-9
+        xs = lg[j, kn.L_X : kn.L_X + ly.NX]
+        a = np.r_[xs[ly.RQ : ly.RQ + 3], xs[ly.RL : ly.RL + 3]]
+        worst = max(worst, np.abs(a - np.r_[Y[i, 0:3], Y[i, 6:9]]).max())
+    assert worst < 1e-9
