@@ -38,10 +38,10 @@ def test_the_shares_make_the_desired_force_and_hanging_they_are_equal() -> None:
 @pytest.mark.slow
 def test_three_vehicles_pick_the_load_up_and_carry_it_to_the_target_on_time() -> None:
     """Issue 20's mission on point-mass vehicles: 0.3 kg from [0, 0, 0] to [2, -2, 3] in
-    20 s. Measured: the three cables go taut in one simultaneous jerk at 4.950 s (slack
-    for 0.12 ms under the pull's held forces, then taut again), the load lifts off once
-    (6.2 s), no cable goes slack after, the vehicles keep 0.83 m apart, the transport
-    error stays under 0.71 mm and the final error is 0.034 mm."""
+    20 s. Measured: after the pull (6 s) the take-up brings the three cables to their
+    length together at 6.983 s (one simultaneous jerk), the load lifts off once (7.04 s),
+    no cable goes slack, the vehicles keep 0.81 m apart, the transport error stays under
+    0.71 mm and the final error is 0.12 mm."""
     n = 3
     az = np.arange(n) * 2 * np.pi / n
     start = np.stack([0.5 * np.cos(az), 0.5 * np.sin(az), np.full(n, 0.6)], 1)
@@ -53,19 +53,11 @@ def test_three_vehicles_pick_the_load_up_and_carry_it_to_the_target_on_time() ->
     f = fly_team_reference(team, y0, np.zeros(n, bool), True, ctrl, t_end=28.0, dt=0.01)
     assert f.status == "ok"
     kinds = [k for _, k, _ in f.events]
-    assert kinds.count("liftoff") == 1 and "landing" not in kinds
-    t_lift = next(t for t, k, _ in f.events if k == "liftoff")
-    before = [(t, k, i) for t, k, i in f.events if t < t_lift]
-    # the three cables reach their length together (one simultaneous jerk); under the
-    # pull's held forces they slacken at once and the next period takes them up again,
-    # all within a millisecond: nothing else happens before the lift-off, nothing after
-    assert [k for _, k, _ in before[:3]] == ["taut"] * 3 and {i for _, _, i in before[:3]} == {
-        0,
-        1,
-        2,
-    }
-    assert max(t for t, _, _ in before) - before[0][0] < 1e-3
-    assert all(t <= t_lift for t, _, _ in f.events)
+    # the take-up brings the three cables to their length together: one simultaneous
+    # jerk, then the load lifts off once; nothing else, before or after
+    assert kinds == ["taut"] * 3 + ["liftoff"]
+    assert len({t for t, k, _ in f.events if k == "taut"}) == 1
+    t_lift = f.events[-1][0]
     T, Y = np.array(f.t), np.array(f.y)
     rQ, rL = Y[:, : 3 * n].reshape(-1, n, 3), Y[:, 6 * n : 6 * n + 3]
     after = T >= t_lift
@@ -74,6 +66,7 @@ def test_three_vehicles_pick_the_load_up_and_carry_it_to_the_target_on_time() ->
     gaps = [np.linalg.norm(rQ[:, i] - rQ[:, j], axis=1).min() for i in range(n) for j in range(i)]
     assert min(gaps) > 0.5
     assert np.linalg.norm(rL[-1] - target) < 0.01  # issue 20's bound on the design model
-    tr = T >= mis.t_pull
-    ref = np.array([ctrl.transport(t - mis.t_pull)[0] for t in T[tr]])
+    assert ctrl.t_switch is not None and mis.t_pull < ctrl.t_switch < t_lift
+    tr = T >= ctrl.t_switch
+    ref = np.array([ctrl.transport(t - ctrl.t_switch)[0] for t in T[tr]])
     assert np.linalg.norm(rL[tr] - ref, axis=1).max() < 0.01

@@ -1,11 +1,13 @@
 """A team's mission and a controller for point-mass vehicles (issue 20, docs/team.md).
 
 The mission: each vehicle flies a 7th-order (minimum-snap, eqs. 11-13) pull path from its
-start to its formation point above the load, ``r_L0 + L_i q_i^d``, a little beyond its
-cable's length so that the cable goes taut just before the path ends; then the load
-follows the 11th-order transport path (eqs. 14-16) to its target, the formation kept
-around it. The formation directions ``q_i^d`` (from the load to vehicle ``i``) are spread
-evenly in azimuth at ``formation_angle`` from the vertical.
+start to a point ``pull_gap`` short of its formation point above the load,
+``r_L0 + L_i q_i^d``; then it climbs along its cable's direction at ``take_up_speed``
+until every cable is taut (the single vehicle's take-up: the jerks are gentle, and the
+load stays resting while the tensions build); from then on the load follows the
+11th-order transport path (eqs. 14-16) to its target, the formation kept around it. The
+formation directions ``q_i^d`` (from the load to vehicle ``i``) are spread evenly in
+azimuth at ``formation_angle`` from the vertical.
 
 The controller, for vehicles whose force is commanded (the slow model's team):
 
@@ -85,8 +87,14 @@ class TeamMission:
         Duration of the pull paths (s).
     t_transport : float
         Duration of the transport path (s).
-    overshoot : float
-        The pull paths end this far beyond each cable's length (m), so it goes taut.
+    pull_gap : float
+        The pull paths end this far short of each cable's length (m).
+    take_up_speed : float
+        Then the vehicles climb along their cables at this speed (m/s) until all are taut.
+    taut_tolerance : float
+        A cable within this of its length at a period's start counts as taut for the
+        switch to the transport (m; the single vehicle's ``integration.taut_tolerance``):
+        the vehicles' held inputs can slacken a cable for a moment after its jerk.
     """
 
     quad_start: np.ndarray
@@ -96,7 +104,9 @@ class TeamMission:
     formation_angle: float = 0.5
     t_pull: float = 6.0
     t_transport: float = 20.0
-    overshoot: float = 0.005
+    pull_gap: float = 0.02
+    take_up_speed: float = 0.02
+    taut_tolerance: float = 1e-3
 
 
 class TeamController:
@@ -140,7 +150,11 @@ class TeamController:
         self.kq, self.kv = self.mQ * w_vehicle**2, self.mQ * 2.0 * w_vehicle
         self.kL, self.kLv = mL * w_load**2, mL * 2.0 * 0.9 * w_load
         self.t_min = t_min
-        ends = mission.load_start + (mission.L + mission.overshoot)[:, None] * self.q
+        ends = mission.load_start + (mission.L - mission.pull_gap)[:, None] * self.q
+        self.ends = ends
+        #: when the transport began (s): the first period after the pull with every
+        #: cable at its length (None before)
+        self.t_switch: float | None = None
         self.pull = [
             MinDerivativePath(mission.quad_start[i], ends[i], 4, mission.t_pull) for i in range(n)
         ]
@@ -159,19 +173,27 @@ class TeamController:
         n = self.n
         rQ = y[: 3 * n].reshape(n, 3)
         vQ = y[3 * n : 6 * n].reshape(n, 3)
-        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 :]
+        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
         e3 = np.array([0.0, 0.0, 1.0])
-        if t < self.m.t_pull:
+        if self.t_switch is None and t >= self.m.t_pull:
+            d = np.linalg.norm(rQ - rL, axis=1)
+            if (d >= self.m.L - self.m.taut_tolerance).all():
+                self.t_switch = t
+        if self.t_switch is None:
             F = np.empty((n, 3))
             for i in range(n):
-                p = self.pull[i](t, 2)
+                if t < self.m.t_pull:
+                    p = self.pull[i](t, 2)
+                else:  # the take-up: along the cable, at take_up_speed
+                    v = self.m.take_up_speed * self.q[i]
+                    p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
                 F[i] = (
                     self.mQ[i] * (p[2] + self.g * e3)
                     - self.kq[i] * (rQ[i] - p[0])
                     - self.kv[i] * (vQ[i] - p[1])
                 )
             return F
-        p = self.transport(t - self.m.t_pull, 2)
+        p = self.transport(t - self.t_switch, 2)
         Fd = self.mL * (p[2] + self.g * e3) - self.kL * (rL - p[0]) - self.kLv * (vL - p[1])
         T = self.tensions(Fd)
         ref = rL + self.m.L[:, None] * self.q
@@ -181,3 +203,55 @@ class TeamController:
             - self.kv[:, None] * (vQ - vL)
             + T[:, None] * self.q
         )
+
+
+class DesignTeamController:
+    """:class:`TeamController`'s thrust vectors flown by design-model quadrotors.
+
+    Each vehicle turns its commanded thrust vector ``F_i`` into a desired attitude (eqs.
+    34-35: ``q_z^d = F_i/|F_i|`` and the yaw), tracks it with the paper's attitude law
+    (eqs. 37-42, no feedforward of ``Ω_d``), takes the thrust ``U_i = F_i · R_i e_3`` and
+    allocates its rotors (eq. 1 inverted), as the paper's pull law does for one vehicle.
+
+    Parameters
+    ----------
+    base : TeamController
+        The team's thrust vectors.
+    P : numpy.ndarray
+        The design model's parameters (layout ``P_*``), shared by the vehicles.
+    gains : tuple of float
+        The attitude law's ``(k_ψR, k_EψR, C_ψR)`` (effective values, 1/s and 1/s²).
+    yaw : float, optional
+        Desired yaw of every vehicle (rad). Default: 0.
+    """
+
+    def __init__(
+        self,
+        base: TeamController,
+        P: np.ndarray,
+        gains: tuple[float, float, float],
+        yaw: float = 0.0,
+    ) -> None:
+        self.base, self.P, self.gains, self.yaw = base, np.asarray(P, float), gains, yaw
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        from slungload.controllers.attitude import attitude_control
+        from slungload.geometry import desired_rotation
+        from slungload.models import layout as ly
+        from slungload.models.design import allocate
+
+        n = self.base.n
+        F = self.base(t, y)
+        a = y[6 * n + 6 :]
+        R = a[: 9 * n].reshape(n, 3, 3)
+        Om = a[9 * n :].reshape(n, 3)
+        J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
+        k, kE, C = self.gains
+        zero = np.zeros(3)
+        w = np.empty((n, 4))
+        for i in range(n):
+            b3 = F[i] / np.linalg.norm(F[i])
+            Rd = desired_rotation(b3, self.yaw)
+            tau, *_ = attitude_control(R[i].copy(), Om[i].copy(), Rd, zero, zero, k, kE, C, J)
+            w[i], _ = allocate(float(F[i] @ R[i][:, 2]), tau, self.P)
+        return w

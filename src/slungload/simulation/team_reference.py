@@ -33,6 +33,7 @@ from slungload.models.team_contact import (
     team_accelerations,
     team_impulse,
 )
+from slungload.models.team_vehicles import DesignQuadrotors, PointMasses
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,9 @@ class Team:
 MAX_PERIODS = 2_000_000
 
 
-def start_error(team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool) -> str | None:
+def start_error(
+    team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool, n_own: int = 0
+) -> str | None:
     """Why a team's start is refused, else None.
 
     Parameters
@@ -100,11 +103,13 @@ def start_error(team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool) ->
     team : Team
         Bodies and cables.
     y0 : numpy.ndarray
-        The start ``(r_Q1..n, v_Q1..n, r_L, v_L)``.
+        The start ``(r_Q1..n, v_Q1..n, r_L, v_L)`` and the vehicles' own states.
     taut0 : numpy.ndarray
         Which cables start taut.
     ground0 : bool
         The load starts on the surface.
+    n_own : int, optional
+        How many states the vehicles have of their own (after the load's). Default: 0.
 
     Returns
     -------
@@ -113,8 +118,11 @@ def start_error(team: Team, y0: np.ndarray, taut0: np.ndarray, ground0: bool) ->
     """
     n = team.n
     y0 = np.asarray(y0, dtype=float)
-    if y0.shape != (6 * n + 6,) or not np.isfinite(y0).all():
-        return f"y0: must be {6 * n + 6} finite values (r_Q, v_Q of {n} vehicles, r_L, v_L)"
+    if y0.shape != (6 * n + 6 + n_own,) or not np.isfinite(y0).all():
+        return (
+            f"y0: must be {6 * n + 6 + n_own} finite values (r_Q, v_Q of {n} vehicles, r_L,"
+            f" v_L{', and the vehicles own ' + str(n_own) if n_own else ''})"
+        )
     if np.shape(taut0) != (n,):
         return f"taut0: must have one flag per cable ({n}, got shape {np.shape(taut0)})"
     rQ, vQ, rL, vL = _split(y0, n)
@@ -168,11 +176,11 @@ class TeamFlight:
 def _split(y: np.ndarray, n: int):
     rQ = y[: 3 * n].reshape(n, 3)
     vQ = y[3 * n : 6 * n].reshape(n, 3)
-    return rQ, vQ, y[6 * n : 6 * n + 3], y[6 * n + 3 :]
+    return rQ, vQ, y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
 
 
 def _contact_modes(
-    team: Team, y: np.ndarray, F: np.ndarray, taut: np.ndarray, ground: bool
+    team: Team, y: np.ndarray, FQ: np.ndarray, taut: np.ndarray, ground: bool
 ) -> tuple[np.ndarray, bool]:
     """The modes at rest that the forces ``F`` keep: the acceleration-level
     complementarity of the cables at their length and the surface (tensions and normal
@@ -185,10 +193,9 @@ def _contact_modes(
     mQ, mL, L, g = team.mQ, team.mL, team.L, team.g
     rQ, vQ, rL, vL = _split(y, n)
     d, q, ddot, w = cable_directions(rQ, vQ, rL, vL)
-    scale = 1e-9 * (1.0 + np.abs(y).max())
+    scale = 1e-9 * (1.0 + np.abs(y[: 6 * n + 6]).max())
     cand = [i for i in range(n) if taut[i] or (d[i] >= L[i] - 1e-9 and ddot[i] >= -scale)]
     surf = ground or (rL[2] <= team.z_surface + 1e-12 and vL[2] <= scale)
-    FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
     FL = np.array([0.0, 0.0, -mL * g])
 
     def holds(S: tuple[int, ...], on_ground: bool) -> bool:
@@ -227,6 +234,7 @@ def fly_team_reference(
     atol: float = 1e-12,
     max_events: int = 20,
     chatter_window: float = 0.1,
+    vehicles: PointMasses | DesignQuadrotors | None = None,
 ) -> TeamFlight:
     """Fly a team from ``y0`` to ``t_end`` with exact events.
 
@@ -255,6 +263,10 @@ def fly_team_reference(
         Default: 20.
     chatter_window : float, optional
         Default: 0.1 s.
+    vehicles : PointMasses or DesignQuadrotors or None, optional
+        What a vehicle's input does (``models.team_vehicles``); then ``forces`` returns
+        that input (thrust vectors (n, 3), or rotor speeds (n, 4)) and ``y0`` carries the
+        vehicles' own states after the load's. Default: None (point masses).
 
     Returns
     -------
@@ -263,7 +275,9 @@ def fly_team_reference(
     """
     from scipy.integrate import solve_ivp
 
-    if msg := start_error(team, y0, taut0, ground0):
+    vehicles = PointMasses() if vehicles is None else vehicles
+    n_own = vehicles.n_states(team.n)
+    if msg := start_error(team, y0, taut0, ground0, n_own):
         raise ValueError(msg)
     if not (np.isfinite(t_end) and t_end > 0 and np.isfinite(dt) and dt > 0):
         raise ValueError(f"t_end, dt: must be finite and > 0 s (got {t_end!r}, {dt!r})")
@@ -283,10 +297,10 @@ def fly_team_reference(
 
     def rhs(_t, yy, F):
         rQ, vQ, rL, vL = _split(yy, n)
-        FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+        FQ = vehicles.forces(yy, F, mQ, g)
         FL = np.array([0.0, 0.0, -mL * g])
         aQ, aL, _, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL])
+        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, vehicles.rates(yy, F)])
 
     def guards(F):
         """One event function per cable (its tension, or its length) and the surface."""
@@ -296,7 +310,7 @@ def fly_team_reference(
             def cable(_t, yy, *_args):
                 rQ, vQ, rL, vL = _split(yy, n)
                 if taut[i]:  # the tension falls to zero
-                    FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+                    FQ = vehicles.forces(yy, F, mQ, g)
                     FL = np.array([0.0, 0.0, -mL * g])
                     _, _, T, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
                     return T[i]
@@ -312,7 +326,7 @@ def fly_team_reference(
         def surface(_t, yy, *_args):
             rQ, vQ, rL, vL = _split(yy, n)
             if ground:  # the normal force falls to zero
-                FQ = F - (mQ * g)[:, None] * np.array([0.0, 0.0, 1.0])
+                FQ = vehicles.forces(yy, F, mQ, g)
                 FL = np.array([0.0, 0.0, -mL * g])
                 _, _, _, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
                 return N
@@ -329,7 +343,7 @@ def fly_team_reference(
         if t >= t_next - 1e-12:  # a new period: sample the forces and hold them over it
             # (an event inside a period restarts the integration, not the period)
             t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
-            F = np.array(forces(t, y), dtype=float).reshape(n, 3)
+            F = np.array(forces(t, y), dtype=float).reshape(n, vehicles.n_inputs)
         if not np.isfinite(F).all():
             out.status = "diverged"
             out.message = (
@@ -340,7 +354,7 @@ def fly_team_reference(
         # the forces may already pull an active constraint's force below zero, or a cable
         # at its length (or the load at the surface) at rest may be pulled to stretch it
         # (pass it), with no crossing for the guards to find: the modes that hold
-        taut_new, ground_new = _contact_modes(team, y, F, taut, ground)
+        taut_new, ground_new = _contact_modes(team, y, vehicles.forces(y, F, mQ, g), taut, ground)
         for i in range(n):
             if taut_new[i] != taut[i]:
                 out.events.append((t, "taut" if taut_new[i] else "slack", i))
@@ -364,7 +378,7 @@ def fly_team_reference(
             rQ, vQ, rL, vL = project_constraints(
                 *_split(y, n), mQ, mL, L, taut, ground, team.z_surface
             )
-            y = np.concatenate([rQ.ravel(), vQ.ravel(), rL, vL])
+            y = np.concatenate([rQ.ravel(), vQ.ravel(), rL, vL, y[6 * n + 6 :]])
         out.t.append(t)
         out.y.append(y.copy())
         if sol.status != 1:
@@ -396,10 +410,11 @@ def fly_team_reference(
             scale = 1.0 + np.abs(vQ).max() + np.abs(vL).max()
             taut = at & ((J > 0.0) | (ddot >= -1e-9 * scale))
             # one event per cable the jerk makes taut (several reach their length at once)
+            # or leaves shortening (a taut one the others' jerk slackens)
             for i in range(n):
-                if taut[i] and not before[i]:
-                    out.events.append((t, "taut", i))
-            y = np.concatenate([rQ.ravel(), vQn.ravel(), rL, vLn])
+                if taut[i] != before[i]:
+                    out.events.append((t, "taut" if taut[i] else "slack", i))
+            y = np.concatenate([rQ.ravel(), vQn.ravel(), rL, vLn, y[6 * n + 6 :]])
             if ground and "load" not in info["held"] and vLn[2] > 0.0:
                 ground = False  # the jerk threw the load up
                 out.events.append((t, "liftoff", -1))
@@ -408,6 +423,8 @@ def fly_team_reference(
         recent = [s for s in recent if s > t - chatter_window] + [t]
         if len(recent) > max_events:
             out.status = "chattering"
-            out.message = f"{len(recent)} events within {chatter_window:g} s at t = {t:.6f} s"
+            out.message = (
+                f"{len(recent)} stops on a guard within {chatter_window:g} s at t = {t:.6f} s"
+            )
             break
     return out
