@@ -194,8 +194,13 @@ def _contact_modes(
     rQ, vQ, rL, vL = _split(y, n)
     d, q, ddot, w = cable_directions(rQ, vQ, rL, vL)
     scale = 1e-9 * (1.0 + np.abs(y[: 6 * n + 6]).max())
-    cand = [i for i in range(n) if taut[i] or (d[i] >= L[i] - 1e-9 and ddot[i] >= -scale)]
-    surf = ground or (rL[2] <= team.z_surface + 1e-12 and vL[2] <= scale)
+    # a cable at its length closing slower than this (m/s) is at rest on its length for
+    # the modes: otherwise a contact that the forces hold closed would re-trigger its
+    # guard at every restart, microseconds apart (Zeno; the projection at the period's
+    # end then zeroes that speed)
+    v_rest = 1e-6
+    cand = [i for i in range(n) if taut[i] or (d[i] >= L[i] - 1e-9 and ddot[i] >= -v_rest)]
+    surf = ground or (rL[2] <= team.z_surface + 1e-12 and vL[2] <= v_rest)
     FL = np.array([0.0, 0.0, -mL * g])
 
     def holds(S: tuple[int, ...], on_ground: bool) -> bool:
@@ -302,6 +307,8 @@ def fly_team_reference(
         aQ, aL, _, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
         return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, vehicles.rates(yy, F)])
 
+    quiet: set[int] = set()  # guards that just stopped without a change: off until the period ends
+
     def guards(F):
         """One event function per cable (its tension, or its length) and the surface."""
         fns = []
@@ -323,6 +330,11 @@ def fly_team_reference(
         for i in range(n):
             fns.append(make(i))
 
+        def off(_t, yy, *_args):
+            return 1.0
+
+        off.terminal = True
+
         def surface(_t, yy, *_args):
             rQ, vQ, rL, vL = _split(yy, n)
             if ground:  # the normal force falls to zero
@@ -335,7 +347,7 @@ def fly_team_reference(
         surface.terminal = True
         surface.direction = -1.0
         fns.append(surface)
-        return fns
+        return [off if j in quiet else fn for j, fn in enumerate(fns)]
 
     F = np.zeros((n, 3))
     t_next = 0.0
@@ -344,6 +356,7 @@ def fly_team_reference(
             # (an event inside a period restarts the integration, not the period)
             t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
             F = np.array(forces(t, y), dtype=float).reshape(n, vehicles.n_inputs)
+            quiet.clear()
         if not np.isfinite(F).all():
             out.status = "diverged"
             out.message = (
@@ -414,6 +427,11 @@ def fly_team_reference(
             for i in range(n):
                 if taut[i] != before[i]:
                     out.events.append((t, "taut" if taut[i] else "slack", i))
+            if k < n and not taut[k]:
+                # its length reached at a standstill and left at once: a grazing contact
+                # whose guard would stop the integration again at once (Zeno); the modes
+                # at the next period's start take it up if the forces pull it taut
+                quiet.add(k)
             y = np.concatenate([rQ.ravel(), vQn.ravel(), rL, vLn, y[6 * n + 6 :]])
             if ground and "load" not in info["held"] and vLn[2] > 0.0:
                 ground = False  # the jerk threw the load up
