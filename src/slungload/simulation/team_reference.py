@@ -300,11 +300,24 @@ def fly_team_reference(
     t = 0.0
     recent: list[float] = []
 
+    FL = np.array([0.0, 0.0, -mL * g])
+    # the constrained solve at the last state asked for: the right-hand side and every
+    # guard read it at the same points; the forces and the modes are fixed within one
+    # solve_ivp call, which clears it
+    last: dict[str, object] = {}
+
+    def constrained(yy, F):
+        key = yy.tobytes()
+        if last.get("key") != key:
+            rQ, vQ, rL, vL = _split(yy, n)
+            FQ = vehicles.forces(yy, F, mQ, g)
+            last["key"] = key
+            last["val"] = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+        return last["val"]
+
     def rhs(_t, yy, F):
-        rQ, vQ, rL, vL = _split(yy, n)
-        FQ = vehicles.forces(yy, F, mQ, g)
-        FL = np.array([0.0, 0.0, -mL * g])
-        aQ, aL, _, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+        _, vQ, _, vL = _split(yy, n)
+        aQ, aL, _, _, _ = constrained(yy, F)
         return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, vehicles.rates(yy, F)])
 
     quiet: set[int] = set()  # guards that just stopped without a change: off until the period ends
@@ -315,12 +328,9 @@ def fly_team_reference(
 
         def make(i):  # (solve_ivp passes the rhs's args to the events too)
             def cable(_t, yy, *_args):
-                rQ, vQ, rL, vL = _split(yy, n)
                 if taut[i]:  # the tension falls to zero
-                    FQ = vehicles.forces(yy, F, mQ, g)
-                    FL = np.array([0.0, 0.0, -mL * g])
-                    _, _, T, _, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-                    return T[i]
+                    return constrained(yy, F)[2][i]
+                rQ, _, rL, _ = _split(yy, n)
                 return L[i] - np.linalg.norm(rQ[i] - rL)  # the cable reaches its length
 
             cable.terminal = True
@@ -336,13 +346,9 @@ def fly_team_reference(
         off.terminal = True
 
         def surface(_t, yy, *_args):
-            rQ, vQ, rL, vL = _split(yy, n)
             if ground:  # the normal force falls to zero
-                FQ = vehicles.forces(yy, F, mQ, g)
-                FL = np.array([0.0, 0.0, -mL * g])
-                _, _, _, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-                return N
-            return rL[2] - team.z_surface  # the load reaches the surface
+                return constrained(yy, F)[3]
+            return yy[6 * n + 2] - team.z_surface  # the load reaches the surface
 
         surface.terminal = True
         surface.direction = -1.0
@@ -374,6 +380,7 @@ def fly_team_reference(
         if ground_new != ground:
             out.events.append((t, "landing" if ground_new else "liftoff", -1))
         taut, ground = taut_new, ground_new
+        last.clear()  # (new forces or modes)
         sol = solve_ivp(
             rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
             rtol=rtol, atol=atol,
