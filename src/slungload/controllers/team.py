@@ -169,6 +169,24 @@ class TeamController:
         T, *_ = np.linalg.lstsq(self.Q, F, rcond=None)
         return np.maximum(T, self.t_min)
 
+    def pull_forces(self, t: float, rQ: np.ndarray, vQ: np.ndarray) -> np.ndarray:
+        """Each vehicle's position law (N, shape (n, 3)) along its pull path, and from
+        ``t_pull`` on along the take-up: ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``."""
+        e3 = np.array([0.0, 0.0, 1.0])
+        F = np.empty((self.n, 3))
+        for i in range(self.n):
+            if t < self.m.t_pull:
+                p = self.pull[i](t, 2)
+            else:  # the take-up: along the cable, at take_up_speed
+                v = self.m.take_up_speed * self.q[i]
+                p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
+            F[i] = (
+                self.mQ[i] * (p[2] + self.g * e3)
+                - self.kq[i] * (rQ[i] - p[0])
+                - self.kv[i] * (vQ[i] - p[1])
+            )
+        return F
+
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         n = self.n
         rQ = y[: 3 * n].reshape(n, 3)
@@ -180,19 +198,7 @@ class TeamController:
             if (d >= self.m.L - self.m.taut_tolerance).all():
                 self.t_switch = t
         if self.t_switch is None:
-            F = np.empty((n, 3))
-            for i in range(n):
-                if t < self.m.t_pull:
-                    p = self.pull[i](t, 2)
-                else:  # the take-up: along the cable, at take_up_speed
-                    v = self.m.take_up_speed * self.q[i]
-                    p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
-                F[i] = (
-                    self.mQ[i] * (p[2] + self.g * e3)
-                    - self.kq[i] * (rQ[i] - p[0])
-                    - self.kv[i] * (vQ[i] - p[1])
-                )
-            return F
+            return self.pull_forces(t, rQ, vQ)
         p = self.transport(t - self.t_switch, 2)
         Fd = self.mL * (p[2] + self.g * e3) - self.kL * (rL - p[0]) - self.kLv * (vL - p[1])
         T = self.tensions(Fd)
@@ -255,3 +261,179 @@ class DesignTeamController:
             tau, *_ = attitude_control(R[i].copy(), Om[i].copy(), Rd, zero, zero, k, kE, C, J)
             w[i], _ = allocate(float(F[i] @ R[i][:, 2]), tau, self.P)
         return w
+
+
+def formation_tensions(mL: float, g: float, q_f: np.ndarray) -> np.ndarray:
+    """Each cable's tension (N) when the load hangs still under the formation ``q_f``.
+
+    For an evenly spread formation ``Σ_i T_0i q_i^f = m_L g e_3`` with equal
+    ``T_0i = m_L g / (n cos θ)`` (one vehicle: ``m_L g``)."""
+    n = q_f.shape[0]
+    return np.full(n, mL * g / (n * q_f[0, 2]))
+
+
+def tension_distribution(A: np.ndarray, T0: np.ndarray, q_f: np.ndarray) -> np.ndarray:
+    """The cables' desired force vectors ``μ_i^d`` (N, shape (n, 3)) for the load's
+    desired cable force ``A`` (N): ``Σ_i μ_i^d = A`` with the least change from the hover
+    formation, ``μ_i^d = T_0i q_i^f + (A - Σ_j T_0j q_j^f)/n``.
+
+    This is Lee, Sreenath and Kumar's distribution (CDC 2013, their eq. for ``μ_d``: the
+    minimum-norm part ``Pᵀ(PPᵀ)⁻¹A`` plus a null-space part), with the null-space part
+    chosen to hold the formation: the minimiser of ``Σ |μ_i - T_0i q_i^f|²`` under
+    ``Σ μ_i = A``. Linear in ``A``, so its derivatives are ``Ȧ/n``, ``Ä/n``."""
+    n = q_f.shape[0]
+    base = T0[:, None] * q_f
+    return base + (np.asarray(A, float) - base.sum(axis=0)) / n
+
+
+class CooperativeController:
+    """Lee, Sreenath and Kumar's controller for a point-mass load on ``n`` cables (CDC
+    2013), as ``forces(t, y)`` for the hybrid reference: each vehicle's thrust vector
+    (N, shape (n, 3)); derivation and notation in docs/team.md.
+
+    Pull and take-up: each vehicle's position law along its own path, as
+    :class:`TeamController`. Transport, with ``q_i`` from the load to vehicle ``i``,
+    ``ω_i = q_i × q̇_i`` and ``l_i = |r_Qi - r_L|``:
+
+    - the load's desired cable force ``A = m_L (r̈_L^d + g e_3) - k_x e_L - k_v ė_L``,
+      shared by :func:`tension_distribution` into ``μ_i^d``, each cable's desired
+      direction ``q_i^d = μ_i^d/|μ_i^d|`` and its tension ``T_i^d = μ_i^d · q_i``;
+    - the load's acceleration those tensions give, ``a = Σ T_j^d q_j / m_L - g e_3``;
+    - each cable's direction on S², ``ε_i = q_i^d × q_i``, ``e_ωi = ω_i + q̂_i² ω_i^d``,
+      ``ω̇_i^c = -k_q ε_i - k_ω e_ωi + ω̇_i^d - (q_i·ω̇_i^d) q_i - (q_i·ω_i^d) q̇_i``;
+    - ``u_i = m_Qi (a + g e_3) + (T_i^d - m_Qi l_i |ω_i|²) q_i + m_Qi l_i ω̇_i^c × q_i``.
+
+    With point-mass vehicles and every cable taut this makes each tension ``T_i^d`` and
+    each cable's angular acceleration ``ω̇_i^c`` exactly (the constrained solve has one
+    solution), so ``V_i = k_q (1 - q_i^d·q_i) + ½|e_ωi|²`` obeys ``V̇_i = -k_ω |e_ωi|²``;
+    with ``q_i = q_i^d`` the load's error obeys ``m_L ë_L = -k_x e_L - k_v ė_L``. The
+    desired directions' ``ω_i^d = q_i^d × q̇_i^d`` and ``ω̇_i^d = q_i^d × q̈_i^d`` are exact:
+    ``A``'s derivatives need the load's acceleration and its rate, which the law fixes
+    (``a`` and its derivative along the constrained motion).
+
+    Parameters
+    ----------
+    mission : TeamMission
+        The mission.
+    mQ : numpy.ndarray
+        Vehicle masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    g : float, optional
+        Gravity (m/s²). Default: 9.81.
+    w_vehicle : float, optional
+        Natural frequency (rad/s) of each vehicle's position error in the pull (damping
+        1). Default: 6.
+    w_load, zeta_load : float, optional
+        The load's error dynamics (rad/s, and damping). Default: 1.5, 0.9.
+    w_cable, zeta_cable : float, optional
+        Each cable direction's error dynamics (``k_q = w²``, ``k_ω = 2 ζ w``). Default: 6, 1.
+    lift_height : float, optional
+        The take-up goes on until the load is this far above its start (m); then the
+        transport begins, its path starting where the load is. Default: 1e-3.
+    """
+
+    def __init__(
+        self,
+        mission: TeamMission,
+        mQ: np.ndarray,
+        mL: float,
+        g: float = 9.81,
+        w_vehicle: float = 6.0,
+        w_load: float = 1.5,
+        zeta_load: float = 0.9,
+        w_cable: float = 6.0,
+        zeta_cable: float = 1.0,
+        lift_height: float = 1e-3,
+    ) -> None:
+        self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
+        self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
+        self.n = self.pull_law.n
+        self.q_f = self.pull_law.q
+        self.T0 = formation_tensions(self.mL, g, self.q_f)
+        self.kx, self.kv = self.mL * w_load**2, self.mL * 2.0 * zeta_load * w_load
+        self.kq, self.kw = w_cable**2, 2.0 * zeta_cable * w_cable
+        self.lift_height = float(lift_height)
+        #: when the transport began (s): the first period of the take-up that finds the
+        #: load ``lift_height`` above its start (None before)
+        self.t_switch: float | None = None
+        self.transport = self.pull_law.transport
+
+    def start_transport(self, t: float, r_L: np.ndarray) -> None:
+        """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
+        ``r_L`` (m, where the load is then) to the target, in the mission's time."""
+        self.t_switch = float(t)
+        self.transport = MinDerivativePath(
+            np.array(r_L, dtype=float), self.m.target, 6, self.m.t_transport
+        )
+
+    def transport_terms(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
+        """Every term of the transport law at ``(t, y)`` (the class doc's names): ``u``,
+        ``mu``, ``T_d``, ``a``, ``q``, ``omega``, ``qdot``, ``q_d``, ``omega_d``,
+        ``omega_d_dot``, ``eps``, ``e_omega``, ``omega_dot_c``, ``e_L``, ``edot_L``."""
+        from slungload.jets import jet_normalize
+
+        n, mL, g = self.n, self.mL, self.g
+        e3 = np.array([0.0, 0.0, 1.0])
+        rQ = y[: 3 * n].reshape(n, 3)
+        vQ = y[3 * n : 6 * n].reshape(n, 3)
+        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
+        p = self.transport(t - self.t_switch, 4)  # r, v, a, jerk, snap of the load's path
+        e, ed = rL - p[0], vL - p[1]
+        dr = rQ - rL
+        l = np.linalg.norm(dr, axis=1)
+        q = dr / l[:, None]
+        dv = (vQ - vL) / l[:, None]
+        qd_ = dv - np.sum(dv * q, axis=1)[:, None] * q  # q̇ = (I - q qᵀ) (v_Q - v_L)/l
+        om = np.cross(q, qd_)
+        A = mL * (p[2] + g * e3) - self.kx * e - self.kv * ed
+        mu = tension_distribution(A, self.T0, self.q_f)
+        Td = np.sum(mu * q, axis=1)
+        a = (Td[:, None] * q).sum(axis=0) / mL - g * e3
+        edd = a - p[2]
+        Adot = mL * p[3] - self.kx * ed - self.kv * edd
+        mudot = np.broadcast_to(Adot / n, (n, 3))
+        Tdot = np.sum(mudot * q, axis=1) + np.sum(mu * qd_, axis=1)
+        adot = (Tdot[:, None] * q + Td[:, None] * qd_).sum(axis=0) / mL
+        Addot = mL * p[4] - self.kx * edd - self.kv * (adot - p[3])
+        qdes = np.empty((n, 3))
+        omd = np.empty((n, 3))
+        omd_dot = np.empty((n, 3))
+        for i in range(n):
+            jet = np.stack([mu[i], mudot[i], 0.5 * Addot / n])  # Taylor coefficients
+            c = jet_normalize(jet)
+            qdes[i] = c[0]
+            omd[i] = np.cross(c[0], c[1])  # ω_d = q_d × q̇_d
+            omd_dot[i] = np.cross(c[0], 2.0 * c[2])  # ω̇_d = q_d × q̈_d
+        eps = np.cross(qdes, q)
+        e_om = om - (omd - np.sum(omd * q, axis=1)[:, None] * q)
+        wdc = (
+            -self.kq * eps
+            - self.kw * e_om
+            + omd_dot
+            - np.sum(q * omd_dot, axis=1)[:, None] * q
+            - np.sum(q * omd, axis=1)[:, None] * qd_
+        )
+        m_ = self.mQ[:, None]
+        u = (
+            m_ * (a + g * e3)
+            + (Td - self.mQ * l * np.sum(om * om, axis=1))[:, None] * q
+            + m_ * l[:, None] * np.cross(wdc, q)
+        )
+        return {
+            "u": u, "mu": mu, "T_d": Td, "a": a, "q": q, "omega": om, "qdot": qd_,
+            "q_d": qdes, "omega_d": omd, "omega_d_dot": omd_dot, "eps": eps,
+            "e_omega": e_om, "omega_dot_c": wdc, "e_L": e, "edot_L": ed,
+        }  # fmt: skip
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        n = self.n
+        rL = y[6 * n : 6 * n + 3]
+        if self.t_switch is None and t >= self.m.t_pull:
+            if rL[2] - self.m.load_start[2] >= self.lift_height:
+                self.start_transport(t, rL)
+        if self.t_switch is None:
+            return self.pull_law.pull_forces(
+                t, y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
+            )
+        return self.transport_terms(t, y)["u"]
