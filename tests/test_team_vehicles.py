@@ -76,3 +76,28 @@ def test_the_design_team_controller_commands_the_thrust_along_its_axis_and_the_a
             Rs[i].copy(), Oms[i].copy(), Rd, np.zeros(3), np.zeros(3), *gains, J
         )
         np.testing.assert_allclose(tau, want, rtol=1e-9, atol=1e-12)
+
+
+def test_a_rotor_fault_takes_its_share_of_thrust_and_drag_torque_from_its_time_on() -> None:
+    """Rotor 2 of vehicle 1 loses 30 %: from the fault's time its thrust and drag torque
+    in eq. 1 are 0.7 of the commanded speed's, the other rotors and vehicles untouched."""
+    from slungload.models.team_vehicles import rotor_fault
+
+    m = default_mission()
+    P = physical_parameters(m)
+    w = np.array([[250.0, 260.0, 255.0, 245.0], [240.0, 250.0, 260.0, 270.0]])
+    f = rotor_fault(lambda t, y: w, vehicle=1, rotor=2, thrust_loss=0.3, time=5.0)
+    np.testing.assert_array_equal(f(4.999, None), w)
+    out = f(5.0, None)
+    np.testing.assert_array_equal(np.delete(out.ravel(), 5), np.delete(w.ravel(), 5))
+    cT, cD = P[ly.P_CT], P[ly.P_CD]
+    assert cT * out[1, 1] ** 2 == pytest.approx(0.7 * cT * w[1, 1] ** 2, rel=1e-14)
+    U, tau = rotor_wrench(out[1], P)
+    U0, tau0 = rotor_wrench(w[1], P)
+    assert U0 - U == pytest.approx(0.3 * cT * w[1, 1] ** 2, rel=1e-12)
+    assert tau0[2] - tau[2] == pytest.approx(0.3 * cD * w[1, 1] ** 2, rel=1e-12)  # rotor 2: +yaw
+    for bad, field in (({"rotor": 5}, "rotor"), ({"thrust_loss": 1.2}, "thrust_loss"),
+                       ({"time": -1.0}, "time"), ({"vehicle": -1}, "vehicle")):  # fmt: skip
+        kw = {"vehicle": 0, "rotor": 1, "thrust_loss": 0.3, "time": 0.0} | bad
+        with pytest.raises(ValueError, match=field):
+            rotor_fault(lambda t, y: w, **kw)

@@ -14,6 +14,7 @@ but its cable (gravity included) and the derivative of its own states. Two model
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,11 +66,24 @@ class DesignQuadrotors:
         a = y[6 * n + 6 :]
         return a[: 9 * n].reshape(n, 3, 3), a[9 * n :].reshape(n, 3)
 
+    def wrenches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each vehicle's thrust (N, shape (n,)) and torque (N m, shape (n, 3)) from its
+        rotor speeds (eq. 1). The input is held over a period, so the last one is kept:
+        the right-hand side and the guards ask for it at every stage."""
+        key = u.tobytes()
+        if getattr(self, "_key", None) != key:
+            w = [rotor_wrench(np.ascontiguousarray(u[i]), self.P) for i in range(u.shape[0])]
+            U = np.array([x[0] for x in w])
+            tau = np.array([x[1] for x in w])
+            object.__setattr__(self, "_key", key)  # (a cache, not a field: frozen)
+            object.__setattr__(self, "_val", (U, tau))
+        return self._val
+
     def forces(self, y: np.ndarray, u: np.ndarray, mQ: np.ndarray, g: float) -> np.ndarray:
         """External forces but the cables (N), shape (n, 3): ``U R e_3 - m_Q g e_3``."""
         n = mQ.size
         R, _ = self._attitude(y, n)
-        U = np.array([rotor_wrench(np.ascontiguousarray(u[i]), self.P)[0] for i in range(n)])
+        U, _ = self.wrenches(u)
         return U[:, None] * R[:, :, 2] - (mQ * g)[:, None] * E3
 
     def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -77,12 +91,79 @@ class DesignQuadrotors:
         n = u.shape[0]
         R, Om = self._attitude(y, n)
         J = self.P[ly.P_JXX : ly.P_JXX + 3]
-        dR = np.empty((n, 3, 3))
-        dOm = np.empty((n, 3))
-        for i in range(n):
-            w = Om[i]
-            hat = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-            dR[i] = R[i] @ hat
-            tau = rotor_wrench(np.ascontiguousarray(u[i]), self.P)[1]
-            dOm[i] = (tau - np.cross(w, J * w)) / J
+        _, tau = self.wrenches(u)
+        # Ω̂ per vehicle, and R Ω̂ as one batched product (np.cross on 3-vectors costs
+        # more than the arithmetic)
+        hat = np.zeros((n, 3, 3))
+        hat[:, 0, 1], hat[:, 0, 2], hat[:, 1, 2] = -Om[:, 2], Om[:, 1], -Om[:, 0]
+        hat[:, 1, 0], hat[:, 2, 0], hat[:, 2, 1] = Om[:, 2], -Om[:, 1], Om[:, 0]
+        dR = R @ hat
+        JO = J * Om
+        gyro = np.stack(
+            [
+                Om[:, 1] * JO[:, 2] - Om[:, 2] * JO[:, 1],
+                Om[:, 2] * JO[:, 0] - Om[:, 0] * JO[:, 2],
+                Om[:, 0] * JO[:, 1] - Om[:, 1] * JO[:, 0],
+            ],
+            axis=1,
+        )
+        dOm = (tau - gyro) / J
         return np.concatenate([dR.ravel(), dOm.ravel()])
+
+
+def rotor_fault(
+    commands: Callable[[float, np.ndarray], np.ndarray],
+    vehicle: int,
+    rotor: int,
+    thrust_loss: float,
+    time: float,
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The rotor speeds that reach the vehicles when one rotor degrades at ``time`` (s).
+
+    Rotor ``rotor`` (1..4, eq. 1's order) of vehicle ``vehicle`` (from 0) loses
+    ``thrust_loss`` (0..1) of its thrust and of its drag torque, as the single vehicle's
+    ``[fault]`` (``models.design``): both go as ``ω²`` in eq. 1, so the loss is the rotor
+    turning at ``ω √(1 - thrust_loss)``. The controller is not told.
+
+    Parameters
+    ----------
+    commands : callable
+        The controller, ``commands(t, y) -> w`` (rad/s, shape (n, 4)).
+    vehicle : int
+        Which vehicle (0-based).
+    rotor : int
+        Which rotor, 1 to 4.
+    thrust_loss : float
+        Fraction lost, in [0, 1].
+    time : float
+        When the fault occurs (s), >= 0.
+
+    Returns
+    -------
+    callable
+        ``(t, y) -> w`` with the degraded rotor's speed scaled from ``time`` on.
+
+    Raises
+    ------
+    ValueError
+        If a field is out of its range.
+    """
+    if not (isinstance(rotor, int) and 1 <= rotor <= 4):
+        raise ValueError(f"rotor: must be 1, 2, 3 or 4 (got {rotor!r})")
+    if not (isinstance(vehicle, int) and vehicle >= 0):
+        raise ValueError(f"vehicle: must be a vehicle's index, from 0 (got {vehicle!r})")
+    if not 0.0 <= thrust_loss <= 1.0:
+        raise ValueError(f"thrust_loss: must be in [0, 1] (got {thrust_loss!r})")
+    if not (np.isfinite(time) and time >= 0.0):
+        raise ValueError(f"time: must be finite and >= 0 s (got {time!r})")
+    scale = float(np.sqrt(1.0 - thrust_loss))
+
+    def degraded(t: float, y: np.ndarray) -> np.ndarray:
+        w = np.array(commands(t, y), dtype=float)
+        if vehicle >= w.shape[0]:
+            raise ValueError(f"vehicle: the team has {w.shape[0]} vehicles (got {vehicle})")
+        if t >= time:
+            w[vehicle, rotor - 1] *= scale
+        return w
+
+    return degraded
