@@ -107,7 +107,7 @@ def _rhs(c: CooperativeController, n: int):
     return f
 
 
-@pytest.mark.parametrize("n", [1, 3, 4])
+@pytest.mark.parametrize("n", [1, 3, pytest.param(4, marks=pytest.mark.slow)])
 def test_each_cables_lyapunov_function_falls_as_the_law_says_along_a_trajectory(n) -> None:
     """``V_i = k_q (1 - q_i^d · q_i) + ½ |e_ωi|²`` (S², docs/team.md) along 2 s of the
     point-mass team flown with the law evaluated continuously, from a disturbed state

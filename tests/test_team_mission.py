@@ -72,67 +72,53 @@ def test_three_vehicles_pick_the_load_up_and_carry_it_to_the_target_on_time() ->
     assert np.linalg.norm(rL[tr] - ref, axis=1).max() < 0.01
 
 
-def _issue20_mission(vehicles: str):
-    """Issue 20's three-vehicle mission flown by the hybrid reference with Lee, Sreenath
-    and Kumar's controller: the flight, the controller and its measures."""
-    from slungload.config import default_mission
-    from slungload.controllers.team import CooperativeController, DesignTeamController
-    from slungload.models.design import physical_parameters
-    from slungload.models.team_vehicles import DesignQuadrotors
+def _issue20_mission(model: str):
+    """Issue 20's three-vehicle mission as ``slungload mission --team 3`` writes it, flown
+    by the hybrid reference with Lee, Sreenath and Kumar's controller: the flight, its
+    set-up and its metrics (``simulation.team_mission``)."""
+    from slungload.config import team_mission
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
 
-    n = 3
-    az = np.arange(n) * 2 * np.pi / n
-    start = np.stack([0.5 * np.cos(az), 0.5 * np.sin(az), np.full(n, 0.6)], 1)
-    target = np.array([2.0, -2.0, 3.0])
-    mis = TeamMission(start, np.zeros(3), target, np.ones(n), t_pull=6.0, t_transport=20.0)
-    m0 = default_mission()
-    team = Team(mQ=np.full(n, m0.quadrotor.mass), mL=0.3, L=np.ones(n))
-    coop = CooperativeController(mis, team.mQ, team.mL)
-    y0 = np.concatenate([start.ravel(), np.zeros(9), np.zeros(3), np.zeros(3)])
-    ctrl, veh, dt = coop, None, 0.01
-    if vehicles == "design":
-        P = physical_parameters(m0)
-        tg = m0.gains.transport_effective()  # the paper's transport attitude gains
-        ctrl = DesignTeamController(coop, P, (tg["k_psi_R"], tg["k_E_psi_R"], tg["C_psi_R"]))
-        veh, dt = DesignQuadrotors(P), 1e-3
-        y0 = np.concatenate([y0, np.tile(np.eye(3).ravel(), n), np.zeros(3 * n)])
-    f = fly_team_reference(team, y0, np.zeros(n, bool), True, ctrl, t_end=32.0, dt=dt, vehicles=veh)
-    T, Y = np.array(f.t), np.array(f.y)
-    rQ, rL = Y[:, : 3 * n].reshape(-1, n, 3), Y[:, 6 * n : 6 * n + 3]
-    lifts = [t for t, k, _ in f.events if k == "liftoff"]
-    ts = coop.t_switch
-    tr = T >= ts
-    ref = np.array([coop.transport(t - ts)[0] for t in T[tr]])
-    end = np.searchsorted(T, ts + mis.t_transport)
-    return {
-        "flight": f, "coop": coop, "T": T, "rQ": rQ, "rL": rL, "lifts": lifts,
-        "after_lift": [(t, k) for t, k, _ in f.events if lifts and t > lifts[0]],
-        "d_after": np.linalg.norm(rQ[T >= lifts[0]] - rL[T >= lifts[0]][:, None, :], axis=2),
-        "gap": min(
-            np.linalg.norm(rQ[:, i] - rQ[:, j], axis=1).min() for i in range(n) for j in range(i)
-        ),
-        "transport_error": np.linalg.norm(rL[tr] - ref, axis=1).max(),
-        "final_error": np.linalg.norm(rL[end] - target),
-    }  # fmt: skip
+    m = team_mission(3, model)
+    if model == "slow":  # point masses: 10 ms periods (the design model's attitude: 1 ms)
+        m = m.model_copy(
+            update={"integration": m.integration.model_copy(update={"control_period": 0.01})}
+        )
+    setup = team_setup(m, model)
+    f = fly_team(setup)
+    ts = team_timeseries(setup, f)
+    return setup, f, ts, team_metrics(setup, f, ts)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("vehicles", ["point-mass", "design"])
-def test_the_cooperative_controller_flies_issue_20s_mission(vehicles) -> None:
+@pytest.mark.parametrize("model", ["slow", "design"])
+def test_the_cooperative_controller_flies_issue_20s_mission(model) -> None:
     """Lee, Sreenath and Kumar's controller (CDC 2013) on issue 20's mission: 0.3 kg from
-    [0, 0, 0] to [2, -2, 3] in 20 s by three vehicles. Measured (docs/team.md): the
-    take-up brings the cables taut at 7.00-7.01 s, the load lifts off once at 9.06 s
-    and stays up, no cable goes slack from then on, the vehicles keep 0.81 m apart,
-    the transport error stays under 2.6 mm (point masses) and 4.4 mm (design model),
-    and the error at the path's end is 0.02 mm. Issue 20's bounds on the design model:
-    final error under 1 cm, vehicles 0.5 m apart, cables taut from lift-off to the end.
-    On point masses 10 ms control periods; on the design model 1 ms (its attitude law
-    is the paper's transport one, hundreds of rad/s)."""
-    r = _issue20_mission(vehicles)
-    assert r["flight"].status == "ok"
-    assert len(r["lifts"]) == 1 and r["after_lift"] == []  # no landing, no slack
-    np.testing.assert_allclose(r["d_after"], 1.0, atol=1e-9)
-    assert r["gap"] > 0.5
-    assert r["final_error"] < 0.01
-    assert r["transport_error"] < 0.01
-    assert r["coop"].t_switch > r["lifts"][0]  # the transport began with the load up
+    [0, 0, 0] to [2, -2, 3] in 20 s by three vehicles, point masses (the slow model) and
+    design-model quadrotors. Issue 20's bounds on the design model: final error under
+    1 cm, vehicles 0.5 m apart, cables taut from the lift-off to the end; measured in
+    docs/team.md."""
+    setup, f, ts, met = _issue20_mission(model)
+    assert met["status"] == "ok", met["message"]
+    assert met["liftoffs"] == 1 and met["landings"] == 0
+    assert met["slack_after_liftoff"] == [0, 0, 0]  # taut from the lift-off to the end
+    up = ts["t"] >= met["t_liftoff_s"]
+    for i in range(3):
+        assert (ts[f"taut_{i}"][up] == 1.0).all()
+        d = np.linalg.norm(
+            np.stack([ts[f"{a}_Q{i}"][up] - ts[f"{a}_L"][up] for a in "xyz"], 1), axis=1
+        )
+        np.testing.assert_allclose(d, 1.0, atol=1e-9)
+    assert met["min_vehicle_distance_m"] > 0.5
+    assert met["transport"]["final_load_error_m"] < 0.01
+    assert met["transport"]["max_load_error_m"] < 0.01
+    assert met["t_first_taut_s"] < met["t_liftoff_s"] < met["t_switch_s"]
+    if model == "design":
+        for v in met["vehicles"]:
+            lo, hi = v["rotor_speed_range_rad_s"]
+            assert 23.9 < lo and hi < 340.6  # no rotor at a limit

@@ -300,11 +300,14 @@ def _coded_strings(name: str, values: np.ndarray) -> list[str]:
 CSV_CHUNK_ROWS = 20_000
 
 
-def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
+def write_timeseries_csv(
+    ts: Mapping[str, Any], path: str | os.PathLike[str], columns: Sequence[str] | None = None
+) -> Path:
     """Write a simulation time series as CSV (atomically) and return the path.
 
-    ``ts`` maps at least every name in :data:`TIMESERIES_COLUMNS` to a 1-D array; all
-    arrays must have the same length.  Extra keys are ignored.
+    ``ts`` maps at least every name in ``columns`` (default: :data:`TIMESERIES_COLUMNS`,
+    one vehicle's) to a 1-D array; all arrays must have the same length.  Extra keys are
+    ignored.
 
     Parameters
     ----------
@@ -312,6 +315,9 @@ def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) ->
         The time series (SI units, as :meth:`FlightResult.timeseries` gives them).
     path : str or os.PathLike
         The destination file.
+    columns : sequence of str or None, optional
+        The columns to write, in order (a team's, ``team_mission.team_timeseries``).
+        Default: None (:data:`TIMESERIES_COLUMNS`).
 
     Returns
     -------
@@ -321,15 +327,16 @@ def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) ->
     Raises
     ------
     KeyError
-        If ``ts`` lacks a column of :data:`TIMESERIES_COLUMNS`.
+        If ``ts`` lacks one of the columns.
     ValueError
         If a column is not 1-D, the columns differ in length, or a coded column holds
         codes the format does not have.
     """
-    missing = [c for c in TIMESERIES_COLUMNS if c not in ts]
+    cols = list(TIMESERIES_COLUMNS if columns is None else columns)
+    missing = [c for c in cols if c not in ts]
     if missing:
         raise KeyError(f"time series lacks columns: {', '.join(missing)}")
-    arrays = {c: np.asarray(ts[c]) for c in TIMESERIES_COLUMNS}
+    arrays = {c: np.asarray(ts[c]) for c in cols}
     for c, a in arrays.items():
         if a.ndim != 1:
             raise ValueError(f"column {c!r} must be 1-D, got shape {a.shape}")
@@ -345,14 +352,14 @@ def write_timeseries_csv(ts: Mapping[str, Any], path: str | os.PathLike[str]) ->
     # streamed a chunk of rows at a time: writing needs no more memory than the flight
     # (the whole text at once took about 8x the file's size)
     with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
-        fh.write(",".join(TIMESERIES_COLUMNS) + "\n")
+        fh.write(",".join(cols) + "\n")
         for lo in range(0, n, CSV_CHUNK_ROWS):
             hi = min(n, lo + CSV_CHUNK_ROWS)
             columns = [
                 _coded_strings(c, arrays[c][lo:hi])
                 if c in _INT_COLUMNS
                 else _float_strings(arrays[c][lo:hi])
-                for c in TIMESERIES_COLUMNS
+                for c in cols
             ]
             fh.write("\n".join(map(",".join, zip(*columns, strict=True))) + "\n")
     return Path(path)

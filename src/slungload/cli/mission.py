@@ -21,12 +21,34 @@ def mission_cmd(
             " default: the one `slungload run` flies on --model",
         ),
     ] = None,
+    team: Annotated[
+        int | None,
+        typer.Option(
+            "--team",
+            min=1,
+            max=6,
+            help="print issue 20's team mission with N quadrotors instead (docs/team.md;"
+            " the design model unless --model slow)",
+        ),
+    ] = None,
 ) -> None:
     """Print the full default mission (the paper's) as TOML, ready to edit, with the
     gains `slungload run --model MODEL` flies, so that the file unedited flies as the
-    plain command does."""
+    plain command does; with --team N, issue 20's mission for N quadrotors."""
     if bad := model_error(model):
         fail(bad)
+    if team is not None:
+        from slungload.config import MissionError, team_mission
+
+        if gains is not None:
+            fail("--gains: a team mission's controller takes its gains from [team]")
+        try:
+            m = team_mission(team, model or "design")
+        except MissionError as e:
+            fail(str(e))
+        sys.stdout.write(f"# issue 20's mission for a team of {team} (docs/team.md)\n")
+        sys.stdout.write(mission_to_toml(m))
+        return
     m = default_mission()
     if model is not None:  # the file then flies on it, as `run --model MODEL` does
         m = m.model_copy(update={"flight": m.flight.model_copy(update={"model": model})})

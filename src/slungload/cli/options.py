@@ -92,10 +92,11 @@ def grant_code(allow_code: bool) -> None:
 
 def resolve_model(model: str | None, m: Mission) -> str:
     """The model a command flies: ``--model`` if given, else the mission's ``[flight]
-    model``, else ``"os4"``."""
+    model``, else ``"os4"`` (``"design"`` for a team, ``[[quadrotors]]``: OS4 vehicles in
+    a team are not built yet)."""
     if model is not None:
         return model
-    return m.flight.model or "os4"
+    return m.flight.model or ("design" if m.quadrotors else "os4")
 
 
 def read_mission(path: Path | None) -> Mission:

@@ -176,7 +176,18 @@ def run(
             f" {version()}; the replay may differ",
             highlight=False,
         )
-    m, gain_set = select_gains(m, mission, gains, model)
+    if m.quadrotors:  # a team (issue 20): its controller's gains are [team]'s
+        from slungload.simulation.team_mission import team_error
+
+        if gains is not None:
+            fail("--gains: a team mission's controller takes its gains from [team]")
+        if animate:
+            fail("--animate: not built for a team mission yet (docs/team.md)")
+        if bad := team_error(m, model):
+            fail(bad)
+        gain_set = ""
+    else:
+        m, gain_set = select_gains(m, mission, gains, model)
     check_out_dir(out_dir, () if no_figures else ("figures",))
     from slungload.analysis.rundir import RunDirectory
 
@@ -190,10 +201,13 @@ def run(
     if msg := run_dir.open():  # locked from here until the process ends
         fail(f"--out: {msg}")
     try:
-        _run_locked(
-            m, model, gain_set, out_dir, run_dir, no_figures=no_figures, quiet=quiet,
-            animate=animate, html=html,
-        )  # fmt: skip
+        if m.quadrotors:
+            _run_team_locked(m, model, run_dir, no_figures=no_figures, quiet=quiet)
+        else:
+            _run_locked(
+                m, model, gain_set, out_dir, run_dir, no_figures=no_figures, quiet=quiet,
+                animate=animate, html=html,
+            )  # fmt: skip
     finally:
         run_dir.close()
 
@@ -299,4 +313,84 @@ def _run_locked(
             markup=False,
             soft_wrap=True,
         )
+        raise typer.Exit(EXIT_RUN_FAILED)
+
+
+def team_summary_table(metrics: dict[str, Any]) -> Table:
+    """The short summary printed after a team's run."""
+    t = Table(
+        title=f"slungload run: {metrics['status']} (a team of {metrics['n']},"
+        f" {metrics['model']} model, Lee-Sreenath-Kumar controller)"
+    )
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    tr = metrics.get("transport") or {}
+    up = metrics.get("after_liftoff") or {}
+    rows = [
+        ("first cable taut at", fmt(metrics["t_first_taut_s"], " s")),
+        ("load lifted off at", fmt(metrics["t_liftoff_s"], " s")),
+        ("transport began at", fmt(metrics["t_switch_s"], " s")),
+        ("jerks / lift-offs / landings",
+         f"{metrics['jerks']} / {metrics['liftoffs']} / {metrics['landings']}"),
+        ("cables going slack after the lift-off", str(sum(metrics["slack_after_liftoff"]))),
+        ("closest two vehicles", fmt(metrics["min_vehicle_distance_m"], " m")),
+        ("largest cable angle after the lift-off",
+         fmt(None if not up else up["max_cable_angle_rad"] * 57.29577951308232, " deg")),
+        ("transport: max load error", fmt(tr.get("max_load_error_m"), " mm", 1e3)),
+        ("transport: final load error", fmt(tr.get("final_load_error_m"), " mm", 1e3)),
+    ]  # fmt: skip
+    for name, value in rows:
+        t.add_row(name, value)
+    return t
+
+
+def _run_team_locked(m: Mission, model: str, run_dir: Any, *, no_figures: bool, quiet: bool):
+    """`run` for a team (issue 20): fly it by the hybrid reference, write the run into the
+    staging directory and swap it in, as for one vehicle."""
+    from slungload._progress import progress_bar
+    from slungload.analysis.io import atomic_write_text, write_json, write_timeseries_csv
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
+
+    setup = team_setup(m, model)
+    total = m.pull.duration + m.transport.duration + m.transport.hold
+    with progress_bar(
+        err, "flying the team", total, quiet=quiet, detail="t = {task.completed:.2f} s"
+    ) as update:
+        if update is not None:
+            inner = setup.commands
+
+            def commands(t: float, y: Any) -> Any:  # (asked once a period)
+                update(t, total=max(total, t))
+                return inner(t, y)
+
+            setup.commands = commands
+        f = fly_team(setup)
+    if (code := signalled()) is not None:
+        raise Terminated(code)
+    ts = team_timeseries(setup, f)
+    metrics = team_metrics(setup, f, ts)
+    d = run_dir.stage(subdirs=() if no_figures else ("figures",))
+    record = m.flight.model_copy(update={"model": model, "slungload_version": version()})
+    atomic_write_text(d / "mission.toml", mission_to_toml(m.model_copy(update={"flight": record})))
+    write_timeseries_csv(ts, d / "timeseries.csv", columns=list(ts))
+    write_json(metrics, d / "metrics.json")
+    if not no_figures:
+        from slungload.analysis.team_figures import write_team_figure
+
+        write_team_figure(ts, metrics, d / "figures" / "team.png")
+    d = run_dir.commit()
+    out.print(team_summary_table(metrics))
+    out.print(
+        f"wrote {d}/ (metrics.json, timeseries.csv, mission.toml"
+        f"{'' if no_figures else ', figures/team.png'})",
+        highlight=False,
+    )
+    if metrics["status"] != "ok":
+        err.print(f"run stopped: {metrics['status']}: {metrics['message']}", highlight=False,
+                  markup=False, soft_wrap=True)  # fmt: skip
         raise typer.Exit(EXIT_RUN_FAILED)

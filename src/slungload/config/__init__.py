@@ -48,6 +48,8 @@ from slungload.config.schema import (
     Quadrotor,
     Sensors,
     Surface,
+    TeamSection,
+    TeamVehicle,
     TransportGains,
     TransportSection,
     Wind,
@@ -55,6 +57,7 @@ from slungload.config.schema import (
     load_start_error,
     motor_aware_settings,
     plausibility_warnings,
+    team_mission,
 )
 from slungload.config.toml import (
     MAX_INPUT_BYTES,
@@ -67,6 +70,7 @@ from slungload.config.toml import (
 )
 
 __all__ = [
+    "team_mission",
     "Cable",
     "Environment",
     "Gains",
@@ -81,6 +85,8 @@ __all__ = [
     "Quadrotor",
     "Sensors",
     "Surface",
+    "TeamSection",
+    "TeamVehicle",
     "TransportGains",
     "TransportSection",
     "Wind",

@@ -1017,6 +1017,98 @@ class MonteCarlo(BaseModel):
 # ------------------------------------------------------------------------- mission
 
 
+class TeamVehicle(BaseModel):
+    """One vehicle of a team (``[[quadrotors]]``, issue 20, docs/team.md): where it starts
+    and its cable; its other parameters are ``[quadrotor]``'s."""
+
+    model_config = _CONFIG
+
+    position: Vec3 = _field((0.5, 0.0, 0.6), "m", "the vehicle's initial position r_Q(0), at rest")
+    cable_length: StrictFloat = _field(1.0, "m", "its cable's length L_i", gt=0.0, le=100.0)
+    mass: StrictFloat | None = Field(
+        None, gt=0.0, description="its mass m_Qi; unset: [quadrotor] mass [kg]"
+    )
+
+
+class TeamSection(BaseModel):
+    """The team's formation and its controller (Lee, Sreenath and Kumar, CDC 2013;
+    ``controllers.team.CooperativeController``, docs/team.md). Read only when
+    ``[[quadrotors]]`` lists the vehicles."""
+
+    model_config = _CONFIG
+
+    formation_angle: StrictFloat = _field(
+        0.5, "rad", "cables' angle from the vertical in the formation, spread evenly",
+        ge=0.0, lt=1.4,
+    )  # fmt: skip
+    pull_gap: StrictFloat = _field(
+        0.002, "m", "the pull paths end this far short of each cable's length", ge=0.0, le=1.0
+    )
+    take_up_speed: StrictFloat = _field(
+        0.001, "m/s", "then the vehicles climb along their cables at this speed (below"
+        " integration.resting_speed the jerks leave the load resting)", gt=0.0, le=1.0,
+    )  # fmt: skip
+    taut_tolerance: StrictFloat = _field(
+        1e-6, "m", "a cable this close to its length counts as taut: with all taut the raise"
+        " begins", gt=0.0, le=0.1,
+    )  # fmt: skip
+    lift_ramp: StrictFloat = _field(
+        1.0, "s", "the raise: each vehicle's pull along its cable rises to its share of the"
+        " load's weight over this time", gt=0.0, le=60.0,
+    )  # fmt: skip
+    lift_margin: StrictFloat = _field(
+        0.05, "no unit", "... to (1 + lift_margin) times that share", ge=0.0, le=1.0
+    )
+    take_up_limit: StrictFloat = _field(
+        20.0, "s", "the longest take-up: a load not lifted by then ends the flight", gt=0.0,
+        le=600.0,
+    )  # fmt: skip
+    lift_height: StrictFloat = _field(
+        1e-3, "m", "the transport begins once the raise has the load this far above its start",
+        gt=0.0, le=0.5,
+    )  # fmt: skip
+    fault_vehicle: StrictInt = _field(
+        0, "no unit", "the vehicle (0-based) whose rotor [motor_fault] degrades", ge=0, le=5
+    )
+    switch_blend: StrictFloat = _field(
+        0.5, "s", "the raise's forces hand over to the transport law's over this time",
+        ge=0.0, le=10.0,
+    )  # fmt: skip
+    vehicle_frequency: StrictFloat = _field(
+        6.0, "rad/s", "each vehicle's position loop in the pull (damping 1)", gt=0.0, le=100.0
+    )
+    load_frequency: StrictFloat = _field(
+        1.5, "rad/s", "the load's position loop in the transport", gt=0.0, le=100.0
+    )
+    load_damping: StrictFloat = _field(0.9, "no unit", "its damping ratio", gt=0.0, le=10.0)
+    cable_frequency: StrictFloat = _field(
+        6.0, "rad/s", "each cable direction's loop on S2", gt=0.0, le=100.0
+    )
+    cable_damping: StrictFloat = _field(1.0, "no unit", "its damping ratio", gt=0.0, le=10.0)
+    integral_gain: StrictFloat = _field(
+        1.0, "1/s^3", "integral action on the load's error, k_i / m_L (0: LSK's law alone)",
+        ge=0.0, le=1000.0,
+    )  # fmt: skip
+    integral_limit: StrictFloat = _field(
+        1.0, "m s", "each component of the load's error integral stops here", gt=0.0
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> TeamSection:
+        w, z = self.load_frequency, self.load_damping
+        if self.integral_gain >= 2.0 * z * w**3:
+            raise _cross_error(
+                "team.integral_gain",
+                f"must be < 2 load_damping load_frequency^3 = {fmt_num(2.0 * z * w**3)} 1/s^3, "
+                f"else the load's error loop is unstable (got {fmt_num(self.integral_gain)})",
+            )
+        return self
+
+
+#: the most vehicles a team may have
+MAX_TEAM = 6
+
+
 class Mission(BaseModel):
     """The whole mission; each section is a TOML table."""
 
@@ -1053,6 +1145,12 @@ class Mission(BaseModel):
     plant: PlantSettings = Field(
         default_factory=PlantSettings, description="settings of plants that take their own"
     )
+    quadrotors: tuple[TeamVehicle, ...] = Field(
+        (), description="a team's vehicles, 1 to 6 (empty: the single vehicle of [quadrotor])"
+    )
+    team: TeamSection = Field(
+        default_factory=TeamSection, description="a team's formation and controller"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> Mission:
@@ -1073,6 +1171,36 @@ class Mission(BaseModel):
                 "quadrotor.position",
                 f"the cable must start slack: distance to load.position must be < cable.length "
                 f"= {fmt_num(self.cable.length)} m (got {dist:.6g} m)",
+            )
+        if len(self.quadrotors) > MAX_TEAM:
+            raise _cross_error(
+                "quadrotors", f"a team has 1 to {MAX_TEAM} vehicles (got {len(self.quadrotors)})"
+            )
+        for i, v in enumerate(self.quadrotors):
+            if v.position[2] < h:
+                raise _cross_error(
+                    f"quadrotors[{i}].position",
+                    f"must not be under the surface (z >= {fmt_num(h)} m), got z = "
+                    f"{fmt_num(v.position[2])}",
+                )
+            d = math.dist(v.position, self.load.position)
+            if d >= v.cable_length:
+                raise _cross_error(
+                    f"quadrotors[{i}].position",
+                    "the cable must start slack: distance to load.position must be < "
+                    f"cable_length = {fmt_num(v.cable_length)} m (got {d:.6g} m)",
+                )
+            for j in range(i):
+                if math.dist(v.position, self.quadrotors[j].position) < 0.1:
+                    raise _cross_error(
+                        f"quadrotors[{i}].position",
+                        f"must be at least 0.1 m from quadrotors[{j}].position",
+                    )
+        if self.quadrotors and self.team.fault_vehicle >= len(self.quadrotors):
+            raise _cross_error(
+                "team.fault_vehicle",
+                f"must name one of the {len(self.quadrotors)} vehicles, 0 to"
+                f" {len(self.quadrotors) - 1} (got {self.team.fault_vehicle})",
             )
         lim = self.integration.divergence_limit
         for name, point, margin in (
@@ -1387,3 +1515,51 @@ def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
 
 
 #: the largest mission or gain file read (bytes): the paper's mission is 7 kB
+
+
+def team_mission(n: int = 3, model: str = "design") -> Mission:
+    """Issue 20's team mission: ``n`` quadrotors lift 0.3 kg off the ground at the origin
+    and carry it to [2, -2, 3] m in 20 s after a 6 s pull, then hold it 5 s
+    (docs/team.md). The vehicles start at rest 0.6 m up, 0.5 m from the load's vertical,
+    spread evenly (one vehicle: 0.6 m above the load); 1 m cables.
+
+    Parameters
+    ----------
+    n : int, optional
+        Vehicles, 1 to 6. Default: 3.
+    model : str, optional
+        ``"design"`` or ``"slow"``. Default: ``"design"``.
+
+    Returns
+    -------
+    Mission
+        The mission, with ``[[quadrotors]]`` and ``[flight] model`` set.
+
+    Raises
+    ------
+    MissionError
+        If ``n`` or ``model`` is out of range.
+    """
+    if not (isinstance(n, int) and 1 <= n <= MAX_TEAM):
+        raise MissionError(f"--team: a team has 1 to {MAX_TEAM} vehicles (got {n!r})")
+    if model not in ("design", "slow"):
+        raise MissionError(f'--model: a team flies on "design" or "slow" (got {model!r})')
+    r = 0.5 if n > 1 else 0.0
+    vehicles = [
+        {
+            "position": [r * math.cos(2 * math.pi * i / n), r * math.sin(2 * math.pi * i / n), 0.6],
+            "cable_length": 1.0,
+        }
+        for i in range(n)
+    ]
+    return mission_from_dict(
+        {
+            "load": {"mass": 0.3, "position": [0.0, 0.0, 0.0]},
+            "pull": {"duration": 6.0},
+            "transport": {"target": [2.0, -2.0, 3.0], "duration": 20.0, "hold": 5.0},
+            "flight": {"model": model},
+            "quadrotors": vehicles,
+            "team": {"formation_angle": 0.5},
+        },
+        source="team mission",
+    )

@@ -127,9 +127,11 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
-def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None = None) -> None:
+def _toml_table(
+    model: BaseModel, name: str, lines: list[str], about: str | None = None, array: bool = False
+) -> None:
     cls = type(model)
-    lines.append(f"[{name}]")
+    lines.append(f"[[{name}]]" if array else f"[{name}]")
     doc = about or cls.__doc__
     if doc:
         lines.insert(len(lines) - 1, f"# {one_line(doc)}")
@@ -142,6 +144,9 @@ def _toml_table(model: BaseModel, name: str, lines: list[str], about: str | None
             subtables.append((f"{name}.{key}", value, info.description))
             continue
         lines.append(f"# {one_line(info.description or key)}")
+        if value is None:  # (TOML has no null: an unset optional key stays out)
+            lines.append(f"# {key} is unset")
+            continue
         lines.append(f"{key} = {_toml_value(value)}")
     for sub_name, sub, sub_about in subtables:
         lines.append("")
@@ -164,9 +169,20 @@ def mission_to_toml(m: Mission) -> str:
     lines = [
         "# slungload mission. Every key is listed; units in brackets.",
     ]
-    for key in Mission.model_fields:
+    for key, info in Mission.model_fields.items():
+        value = getattr(m, key)
+        if isinstance(value, tuple):  # an array of tables ([[quadrotors]])
+            lines.append("")
+            lines.append(f"# {one_line(info.description or key)}")
+            if not value:
+                lines.append(f"# (no [[{key}]] tables)")
+            for i, item in enumerate(value):
+                if i:
+                    lines.append("")
+                _toml_table(item, key, lines, array=True)
+            continue
         lines.append("")
-        _toml_table(getattr(m, key), key, lines)
+        _toml_table(value, key, lines)
     return "\n".join(lines) + "\n"
 
 

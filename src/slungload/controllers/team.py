@@ -169,9 +169,12 @@ class TeamController:
         T, *_ = np.linalg.lstsq(self.Q, F, rcond=None)
         return np.maximum(T, self.t_min)
 
-    def pull_forces(self, t: float, rQ: np.ndarray, vQ: np.ndarray) -> np.ndarray:
+    def pull_forces(
+        self, t: float, rQ: np.ndarray, vQ: np.ndarray, t_hold: float | None = None
+    ) -> np.ndarray:
         """Each vehicle's position law (N, shape (n, 3)) along its pull path, and from
-        ``t_pull`` on along the take-up: ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``."""
+        ``t_pull`` on along the take-up: ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``;
+        from ``t_hold`` (s) on the take-up's point is held still."""
         e3 = np.array([0.0, 0.0, 1.0])
         F = np.empty((self.n, 3))
         for i in range(self.n):
@@ -179,7 +182,10 @@ class TeamController:
                 p = self.pull[i](t, 2)
             else:  # the take-up: along the cable, at take_up_speed
                 v = self.m.take_up_speed * self.q[i]
-                p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
+                if t_hold is not None and t >= t_hold:
+                    p = np.array([self.ends[i] + v * (t_hold - self.m.t_pull), 0 * v, 0 * v])
+                else:
+                    p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
             F[i] = (
                 self.mQ[i] * (p[2] + self.g * e3)
                 - self.kq[i] * (rQ[i] - p[0])
@@ -263,6 +269,13 @@ class DesignTeamController:
         return w
 
 
+def _fade(s: float) -> float:
+    """``1 - σ(s)`` with ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (0 before, 1 after):
+    what is left of a quintic hand-over at ``s``, flat at both ends."""
+    s = min(1.0, max(0.0, s))
+    return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
 def formation_tensions(mL: float, g: float, q_f: np.ndarray) -> np.ndarray:
     """Each cable's tension (N) when the load hangs still under the formation ``q_f``.
 
@@ -329,8 +342,24 @@ class CooperativeController:
     w_cable, zeta_cable : float, optional
         Each cable direction's error dynamics (``k_q = w²``, ``k_ω = 2 ζ w``). Default: 6, 1.
     lift_height : float, optional
-        The take-up goes on until the load is this far above its start (m); then the
+        The raise goes on until the load is this far above its start (m); then the
         transport begins, its path starting where the load is. Default: 1e-3.
+    switch_blend : float, optional
+        At the switch the raise's forces hand over to the transport law's over this
+        time (s), along the same quintic. Default: 0.5.
+    lift_ramp, lift_margin : float, optional
+        The raise: once every cable is within ``taut_tolerance`` of its length, the
+        take-up's point is held and each vehicle adds a pull along its cable that rises
+        to ``(1 + lift_margin) T_0i`` over ``lift_ramp`` s. Default: 1 s, 0.05.
+    taut_tolerance : float, optional
+        A cable this close to its length counts as taut for the raise (m). Default: 1e-6.
+    integral_gain : float, optional
+        Integral action on the load's error, beyond LSK: ``A`` gets ``-k_i ξ``,
+        ``ξ̇ = e_L`` (rectangles over the periods), ``k_i = m_L · integral_gain``
+        (1/s³); with the load's gains the error's loop ``s³ + 2ζw s² + w² s + k_i/m_L``
+        is Hurwitz for ``integral_gain < 2 ζ w³``. Default: 0 (LSK's law).
+    integral_limit : float, optional
+        Each component of ``ξ`` stops at this (m s). Default: 1.
     """
 
     def __init__(
@@ -345,6 +374,12 @@ class CooperativeController:
         w_cable: float = 6.0,
         zeta_cable: float = 1.0,
         lift_height: float = 1e-3,
+        switch_blend: float = 0.5,
+        lift_ramp: float = 1.0,
+        lift_margin: float = 0.05,
+        taut_tolerance: float = 1e-6,
+        integral_gain: float = 0.0,
+        integral_limit: float = 1.0,
     ) -> None:
         self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
         self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
@@ -354,6 +389,20 @@ class CooperativeController:
         self.kx, self.kv = self.mL * w_load**2, self.mL * 2.0 * zeta_load * w_load
         self.kq, self.kw = w_cable**2, 2.0 * zeta_cable * w_cable
         self.lift_height = float(lift_height)
+        self.lift_ramp, self.lift_margin = float(lift_ramp), float(lift_margin)
+        self.blend = float(switch_blend)
+        self.taut_tolerance = float(taut_tolerance)
+        #: when every cable was found at its length and the raise began (s; None before)
+        self.t_raise: float | None = None
+        if not (np.isfinite(integral_gain) and integral_gain >= 0.0):
+            raise ValueError(f"integral_gain: must be finite and >= 0 1/s³ (got {integral_gain!r})")
+        if not (np.isfinite(integral_limit) and integral_limit > 0.0):
+            raise ValueError(f"integral_limit: must be finite and > 0 m s (got {integral_limit!r})")
+        self.ki = self.mL * float(integral_gain)
+        self.xi_limit = float(integral_limit)
+        #: the load's error integral ξ (m s), and the last period's time (s)
+        self.xi = np.zeros(3)
+        self._t_last: float | None = None
         #: when the transport began (s): the first period of the take-up that finds the
         #: load ``lift_height`` above its start (None before)
         self.t_switch: float | None = None
@@ -386,16 +435,16 @@ class CooperativeController:
         dv = (vQ - vL) / l[:, None]
         qd_ = dv - np.sum(dv * q, axis=1)[:, None] * q  # q̇ = (I - q qᵀ) (v_Q - v_L)/l
         om = np.cross(q, qd_)
-        A = mL * (p[2] + g * e3) - self.kx * e - self.kv * ed
+        A = mL * (p[2] + g * e3) - self.kx * e - self.kv * ed - self.ki * self.xi
         mu = tension_distribution(A, self.T0, self.q_f)
         Td = np.sum(mu * q, axis=1)
         a = (Td[:, None] * q).sum(axis=0) / mL - g * e3
         edd = a - p[2]
-        Adot = mL * p[3] - self.kx * ed - self.kv * edd
+        Adot = mL * p[3] - self.kx * ed - self.kv * edd - self.ki * e
         mudot = np.broadcast_to(Adot / n, (n, 3))
         Tdot = np.sum(mudot * q, axis=1) + np.sum(mu * qd_, axis=1)
         adot = (Tdot[:, None] * q + Td[:, None] * qd_).sum(axis=0) / mL
-        Addot = mL * p[4] - self.kx * edd - self.kv * (adot - p[3])
+        Addot = mL * p[4] - self.kx * edd - self.kv * (adot - p[3]) - self.ki * ed
         qdes = np.empty((n, 3))
         omd = np.empty((n, 3))
         omd_dot = np.empty((n, 3))
@@ -426,14 +475,44 @@ class CooperativeController:
             "e_omega": e_om, "omega_dot_c": wdc, "e_L": e, "edot_L": ed,
         }  # fmt: skip
 
+    def raise_fraction(self, t: float) -> float:
+        """The pull each vehicle adds along its cable in the raise at ``t`` (s), as a
+        fraction of its hanging tension ``T_0i``: from 0 at ``t_raise`` to
+        ``1 + lift_margin`` over ``lift_ramp`` (a quintic smoothstep,
+        ``s³ (10 - 15 s + 6 s²)``, the single vehicle's MA4 ramp)."""
+        if self.t_raise is None or t < self.t_raise:
+            return 0.0
+        return (1.0 + self.lift_margin) * (1.0 - _fade((t - self.t_raise) / self.lift_ramp))
+
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         n = self.n
+        rQ = y[: 3 * n].reshape(n, 3)
+        vQ = y[3 * n : 6 * n].reshape(n, 3)
         rL = y[6 * n : 6 * n + 3]
         if self.t_switch is None and t >= self.m.t_pull:
-            if rL[2] - self.m.load_start[2] >= self.lift_height:
+            if self.t_raise is None:
+                d = np.linalg.norm(rQ - rL, axis=1)
+                if (d >= self.m.L - self.taut_tolerance).all():
+                    self.t_raise = t  # every cable at its length: raise
+            elif rL[2] - self.m.load_start[2] >= self.lift_height:
                 self.start_transport(t, rL)
+        if self.t_switch is not None and self.ki > 0.0:  # ξ̇ = e_L, held per period
+            if self._t_last is not None:
+                e = rL - self.transport(self._t_last - self.t_switch)[0]
+                self.xi = np.clip(self.xi + (t - self._t_last) * e, -self.xi_limit, self.xi_limit)
+            self._t_last = t
         if self.t_switch is None:
-            return self.pull_law.pull_forces(
-                t, y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
-            )
-        return self.transport_terms(t, y)["u"]
+            blend = 1.0
+        else:
+            blend = _fade((t - self.t_switch) / self.blend) if self.blend > 0.0 else 0.0
+        if blend > 0.0:  # the pull, the take-up, the raise
+            F = self.pull_law.pull_forces(t, rQ, vQ, self.t_raise)
+            if self.t_raise is not None:  # each vehicle pulls its cable up to the tension
+                q = (rQ - rL) / np.linalg.norm(rQ - rL, axis=1)[:, None]
+                F += (self.raise_fraction(t) * self.T0)[:, None] * q
+            if self.t_switch is None:
+                return F
+        u = self.transport_terms(t, y)["u"]
+        # handed over smoothly: a step of the thrust vectors would step the attitude
+        # commands (measured: every rotor at a limit for 1-6 ms at the switch)
+        return u if blend == 0.0 else blend * F + (1.0 - blend) * u

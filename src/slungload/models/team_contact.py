@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -200,29 +201,126 @@ def team_accelerations(
         Normal forces on the quadrotors (N), shape (n,).
     """
     n = _check(rQ, vQ, mQ)
-    qground = np.zeros(n, bool) if qground is None else np.asarray(qground, bool)
-    taut = np.asarray(taut, bool)
-    _, q, _, w = cable_directions(rQ, vQ, rL, vL)
-    con = constraint_rows(q, taut, ground, qground)
-    Minv = _inverse_masses(mQ, mL)
-    F = np.concatenate([np.asarray(FQ, float).ravel(), np.asarray(FL, float)])
-    lam = np.zeros(len(con.kind))
-    if con.kind:
-        A = (con.J * Minv) @ con.J.T
-        c = np.array([w[i] if k == "cable" else 0.0 for k, i in con.kind])
-        lam = np.linalg.solve(A, c - con.J @ (Minv * F))
-    a = Minv * (F + con.J.T @ lam)
+    qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
+    aQ = np.empty((n, 3))
+    aL = np.empty(3)
     T = np.zeros(n)
-    N = 0.0
     NQ = np.zeros(n)
-    for (k, i), x in zip(con.kind, lam, strict=True):
-        if k == "cable":
-            T[i] = x
-        elif k == "load":
-            N = float(x)
+    N = _constrained_core(
+        np.asarray(FQ, float).reshape(n, 3), np.asarray(FL, float), np.asarray(mQ, float),
+        float(mL), np.asarray(rQ, float), np.asarray(vQ, float), np.asarray(rL, float),
+        np.asarray(vL, float), np.asarray(taut, np.bool_), bool(ground), qground, aQ, aL, T, NQ,
+    )  # fmt: skip
+    return aQ, aL, T, N, NQ
+
+
+@numba.njit(cache=True)
+def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ):
+    """:func:`team_accelerations` compiled: the Delassus matrix written out entry by
+    entry (the rows of :func:`constraint_rows`, in their order), ``A = J M⁻¹ Jᵀ``:
+    cable-cable ``q_i·q_j/m_L + δ_ij/m_Qi``, cable-load ``q_iz/m_L``, cable-gear
+    ``-δ_ij q_iz/m_Qi``, load-load ``1/m_L``, gear-gear ``δ_ij/m_Qi``; the right side
+    ``c - J M⁻¹ F``. Writes ``aQ``, ``aL``, ``T``, ``NQ``; returns ``N``."""
+    n = mQ.shape[0]
+    q = np.empty((n, 3))
+    w = np.empty(n)
+    for i in range(n):
+        d2 = 0.0
+        for k in range(3):
+            q[i, k] = rQ[i, k] - rL[k]
+            d2 += q[i, k] * q[i, k]
+        d = np.sqrt(d2)
+        ee = 0.0
+        dd = 0.0
+        for k in range(3):
+            q[i, k] /= d
+            e = vQ[i, k] - vL[k]
+            ee += e * e
+            dd += e * q[i, k]
+        w[i] = (ee - dd * dd) / d
+    # the active rows: kind 0 cable i, 1 the load on the surface, 2 quadrotor i's gear
+    kind = np.empty(2 * n + 1, np.int64)
+    idx = np.empty(2 * n + 1, np.int64)
+    m = 0
+    for i in range(n):
+        if taut[i]:
+            kind[m] = 0
+            idx[m] = i
+            m += 1
+    if ground:
+        kind[m] = 1
+        idx[m] = -1
+        m += 1
+    for i in range(n):
+        if qground[i]:
+            kind[m] = 2
+            idx[m] = i
+            m += 1
+    lam = np.zeros(m)
+    if m > 0:
+        A = np.zeros((m, m))
+        b = np.empty(m)
+        for r in range(m):
+            kr, ir = kind[r], idx[r]
+            if kr == 0:
+                qf = 0.0
+                ql = 0.0
+                for k in range(3):
+                    qf += q[ir, k] * FQ[ir, k]
+                    ql += q[ir, k] * FL[k]
+                b[r] = w[ir] + qf / mQ[ir] - ql / mL
+            elif kr == 1:
+                b[r] = -FL[2] / mL
+            else:
+                b[r] = -FQ[ir, 2] / mQ[ir]
+            for c in range(m):
+                kc, ic = kind[c], idx[c]
+                v = 0.0
+                if kr == 0 and kc == 0:
+                    v = (q[ir, 0] * q[ic, 0] + q[ir, 1] * q[ic, 1] + q[ir, 2] * q[ic, 2]) / mL
+                    if ir == ic:
+                        v += 1.0 / mQ[ir]
+                elif kr == 0 and kc == 1:
+                    v = q[ir, 2] / mL
+                elif kr == 1 and kc == 0:
+                    v = q[ic, 2] / mL
+                elif kr == 0 and kc == 2:
+                    v = -q[ir, 2] / mQ[ir] if ir == ic else 0.0
+                elif kr == 2 and kc == 0:
+                    v = -q[ic, 2] / mQ[ic] if ir == ic else 0.0
+                elif kr == 1 and kc == 1:
+                    v = 1.0 / mL
+                elif kr == 2 and kc == 2:
+                    v = 1.0 / mQ[ir] if ir == ic else 0.0
+                A[r, c] = v
+        lam = np.linalg.solve(A, b)
+    N = 0.0
+    for k in range(3):
+        aL[k] = FL[k]
+    for i in range(n):
+        T[i] = 0.0
+        NQ[i] = 0.0
+        for k in range(3):
+            aQ[i, k] = FQ[i, k]
+    for r in range(m):
+        kr, ir = kind[r], idx[r]
+        if kr == 0:
+            T[ir] = lam[r]
+            for k in range(3):
+                aQ[ir, k] -= lam[r] * q[ir, k]
+                aL[k] += lam[r] * q[ir, k]
+        elif kr == 1:
+            N = lam[r]
+            aL[2] += lam[r]
         else:
-            NQ[i] = x
-    return a[: 3 * n].reshape(n, 3), a[3 * n :], T, N, NQ
+            NQ[ir] = lam[r]
+            aQ[ir, 2] += lam[r]
+    for i in range(n):
+        for k in range(3):
+            aQ[i, k] /= mQ[i]
+    for k in range(3):
+        aL[k] /= mL
+    return N
 
 
 def _least_energy_impulse(

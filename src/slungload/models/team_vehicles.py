@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from slungload.models import layout as ly
@@ -89,26 +90,31 @@ class DesignQuadrotors:
     def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``Ṙ = R Ω̂`` (eq. 3) and ``J Ω̇ = τ - Ω × J Ω``, stacked as the states."""
         n = u.shape[0]
-        R, Om = self._attitude(y, n)
-        J = self.P[ly.P_JXX : ly.P_JXX + 3]
         _, tau = self.wrenches(u)
-        # Ω̂ per vehicle, and R Ω̂ as one batched product (np.cross on 3-vectors costs
-        # more than the arithmetic)
-        hat = np.zeros((n, 3, 3))
-        hat[:, 0, 1], hat[:, 0, 2], hat[:, 1, 2] = -Om[:, 2], Om[:, 1], -Om[:, 0]
-        hat[:, 1, 0], hat[:, 2, 0], hat[:, 2, 1] = Om[:, 2], -Om[:, 1], Om[:, 0]
-        dR = R @ hat
-        JO = J * Om
-        gyro = np.stack(
-            [
-                Om[:, 1] * JO[:, 2] - Om[:, 2] * JO[:, 1],
-                Om[:, 2] * JO[:, 0] - Om[:, 0] * JO[:, 2],
-                Om[:, 0] * JO[:, 1] - Om[:, 1] * JO[:, 0],
-            ],
-            axis=1,
-        )
-        dOm = (tau - gyro) / J
-        return np.concatenate([dR.ravel(), dOm.ravel()])
+        out = np.empty(12 * n)
+        _attitude_rates(y[6 * n + 6 :], self.P[ly.P_JXX : ly.P_JXX + 3], tau, out)
+        return out
+
+
+@numba.njit(cache=True)
+def _attitude_rates(a, J, tau, out):
+    """:meth:`DesignQuadrotors.rates` compiled: ``a`` holds every ``R`` (row-major) then
+    every ``Ω``; writes ``Ṙ = R Ω̂`` and ``Ω̇ = J⁻¹ (τ - Ω × J Ω)`` in the same layout."""
+    n = tau.shape[0]
+    for i in range(n):
+        r = 9 * i
+        o = 9 * n + 3 * i
+        w0, w1, w2 = a[o], a[o + 1], a[o + 2]
+        for row in range(3):
+            R0, R1, R2 = a[r + 3 * row], a[r + 3 * row + 1], a[r + 3 * row + 2]
+            # (R Ω̂)[row] = [R1 w2 - R2 w1, R2 w0 - R0 w2, R0 w1 - R1 w0]
+            out[r + 3 * row] = R1 * w2 - R2 * w1
+            out[r + 3 * row + 1] = R2 * w0 - R0 * w2
+            out[r + 3 * row + 2] = R0 * w1 - R1 * w0
+        j0, j1, j2 = J[0] * w0, J[1] * w1, J[2] * w2
+        out[o] = (tau[i, 0] - (w1 * j2 - w2 * j1)) / J[0]
+        out[o + 1] = (tau[i, 1] - (w2 * j0 - w0 * j2)) / J[1]
+        out[o + 2] = (tau[i, 2] - (w0 * j1 - w1 * j0)) / J[2]
 
 
 def rotor_fault(

@@ -159,9 +159,16 @@ class TeamFlight:
     events : list of tuple
         ``(t, kind, index)``: ``"taut"``, ``"slack"`` (cable ``index``), ``"liftoff"``,
         ``"landing"`` (index -1).
+    u : list of numpy.ndarray
+        The input held when each row was recorded (thrust vectors (n, 3) or rotor speeds
+        (n, 4)).
+    modes : list of tuple
+        ``(taut, ground)`` after each row: which cables are taut (tuple of bool) and
+        whether the load rests on the surface.
     status : str
-        ``"ok"``, ``"chattering"`` when events came faster than the window allows, or
-        ``"diverged"`` (the integrator failed or the state is no longer finite).
+        ``"ok"``, ``"chattering"`` when events came faster than the window allows,
+        ``"diverged"`` (the integrator failed or the state is no longer finite), or the
+        status a ``stop`` callable gave.
     message : str
         What stopped a flight that is not ok: the time, the mode and the load's position.
     """
@@ -169,6 +176,8 @@ class TeamFlight:
     t: list[float] = field(default_factory=list)
     y: list[np.ndarray] = field(default_factory=list)
     events: list[tuple[float, str, int]] = field(default_factory=list)
+    u: list[np.ndarray] = field(default_factory=list)
+    modes: list[tuple[tuple[bool, ...], bool]] = field(default_factory=list)
     status: str = "ok"
     message: str = ""
 
@@ -240,6 +249,7 @@ def fly_team_reference(
     max_events: int = 20,
     chatter_window: float = 0.1,
     vehicles: PointMasses | DesignQuadrotors | None = None,
+    stop: Callable[[float, np.ndarray], tuple[str, str] | None] | None = None,
 ) -> TeamFlight:
     """Fly a team from ``y0`` to ``t_end`` with exact events.
 
@@ -272,6 +282,10 @@ def fly_team_reference(
         What a vehicle's input does (``models.team_vehicles``); then ``forces`` returns
         that input (thrust vectors (n, 3), or rotor speeds (n, 4)) and ``y0`` carries the
         vehicles' own states after the load's. Default: None (point masses).
+    stop : callable or None, optional
+        ``stop(t, y)``, asked at each period's start after the forces: ``(status,
+        message)`` ends the flight there with that status (``"ok"`` for a mission that is
+        done). Default: None (fly to ``t_end``).
 
     Returns
     -------
@@ -297,6 +311,7 @@ def fly_team_reference(
     taut = np.array(taut0, dtype=bool)
     ground = bool(ground0)
     out = TeamFlight(t=[0.0], y=[y.copy()])
+    first = True  # the first row's input and modes come with the first period
     t = 0.0
     recent: list[float] = []
 
@@ -363,6 +378,13 @@ def fly_team_reference(
             t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
             F = np.array(forces(t, y), dtype=float).reshape(n, vehicles.n_inputs)
             quiet.clear()
+            if first:
+                out.u.append(F.copy())
+                out.modes.append((tuple(bool(x) for x in taut), ground))
+                first = False
+            if stop is not None and (why := stop(t, y)) is not None:
+                out.status, out.message = why
+                break
         if not np.isfinite(F).all():
             out.status = "diverged"
             out.message = (
@@ -401,6 +423,8 @@ def fly_team_reference(
             y = np.concatenate([rQ.ravel(), vQ.ravel(), rL, vL, y[6 * n + 6 :]])
         out.t.append(t)
         out.y.append(y.copy())
+        out.u.append(F.copy())
+        out.modes.append((tuple(bool(x) for x in taut), ground))
         if sol.status != 1:
             continue
         k = next(j for j, te in enumerate(sol.t_events) if len(te))
@@ -445,6 +469,8 @@ def fly_team_reference(
                 out.events.append((t, "liftoff", -1))
             out.t.append(t)
             out.y.append(y.copy())
+            out.u.append(F.copy())
+            out.modes.append((tuple(bool(x) for x in taut), ground))
         recent = [s for s in recent if s > t - chatter_window] + [t]
         if len(recent) > max_events:
             out.status = "chattering"

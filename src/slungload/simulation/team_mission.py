@@ -1,0 +1,381 @@
+"""A team's mission from a mission file (``[[quadrotors]]`` and ``[team]``, issue 20):
+its set-up, its flight by the hybrid reference, its time series and its metrics
+(docs/team.md).
+
+The vehicles share ``[quadrotor]``'s parameters (each may set its own mass), the load is
+``[load]``, the surface ``[surface]``; each vehicle flies a 7th-order pull path of
+``pull.duration`` to its formation point short of its cable's length, the take-up, and the
+load the 11th-order transport path of ``transport.duration`` to ``transport.target``, then
+``transport.hold`` at it. Lee, Sreenath and Kumar's controller
+(:class:`slungload.controllers.team.CooperativeController`) flies them; on the design
+model through each vehicle's attitude law (the paper's transport gains,
+``[gains.transport]``) and rotors, on the slow model as point masses whose thrust
+vector is commanded (Sec. 4.4). ``[motor_fault]`` degrades a rotor of vehicle
+``team.fault_vehicle`` (design model; the controller is not told).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from slungload.config import Mission
+from slungload.controllers.team import (
+    CooperativeController,
+    DesignTeamController,
+    TeamMission,
+    formation_directions,
+)
+from slungload.models.team_contact import team_accelerations
+from slungload.models.team_vehicles import DesignQuadrotors, PointMasses, rotor_fault
+from slungload.simulation.team_reference import Team, TeamFlight, fly_team_reference
+
+#: the plant models a team can fly on
+TEAM_MODELS = ("design", "slow")
+
+
+@dataclass
+class TeamSetup:
+    """Everything a team's flight needs, built from a mission.
+
+    Attributes
+    ----------
+    mission : Mission
+        The mission file's data.
+    model : str
+        ``"design"`` or ``"slow"``.
+    team : Team
+        Bodies and cables.
+    plan : TeamMission
+        Paths and the take-up.
+    controller : CooperativeController
+        The team's law (its phases and its transport path live here).
+    commands : object
+        What the reference asks each period: the controller, or on the design model its
+        attitude and rotor wrapper.
+    vehicles : PointMasses or DesignQuadrotors
+        What an input does to a vehicle.
+    y0 : numpy.ndarray
+        The initial state.
+    """
+
+    mission: Mission
+    model: str
+    team: Team
+    plan: TeamMission
+    controller: CooperativeController
+    commands: Any
+    vehicles: PointMasses | DesignQuadrotors
+    y0: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Vehicles."""
+        return self.team.n
+
+
+def team_error(m: Mission, model: str) -> str | None:
+    """Why a team mission cannot fly on ``model``, else None (one line, naming the field).
+
+    Parameters
+    ----------
+    m : Mission
+        The mission.
+    model : str
+        The plant model asked for.
+
+    Returns
+    -------
+    str or None
+        The reason, or None.
+    """
+    if not m.quadrotors:
+        return "quadrotors: a team mission lists its vehicles as [[quadrotors]] tables"
+    f = m.motor_fault
+    if model == "slow" and f.rotor > 0 and f.thrust_loss > 0.0:
+        return "motor_fault: a team's rotor fault needs rotors: the design model"
+    if model not in TEAM_MODELS:
+        return (
+            f"--model / flight.model: a team flies on the design or the slow model (got"
+            f" {model!r}; OS4 vehicles in a team are not built yet, docs/team.md)"
+        )
+    return None
+
+
+def team_setup(m: Mission, model: str = "design") -> TeamSetup:
+    """Build a team's flight from a mission.
+
+    Parameters
+    ----------
+    m : Mission
+        A mission with ``[[quadrotors]]``.
+    model : str, optional
+        ``"design"`` or ``"slow"``. Default: ``"design"``.
+
+    Returns
+    -------
+    TeamSetup
+        The flight's parts.
+
+    Raises
+    ------
+    ValueError
+        If :func:`team_error` refuses the mission.
+    """
+    if msg := team_error(m, model):
+        raise ValueError(msg)
+    from slungload.models.design import physical_parameters
+
+    vs = m.quadrotors
+    n = len(vs)
+    mQ = np.array([m.quadrotor.mass if v.mass is None else v.mass for v in vs])
+    L = np.array([v.cable_length for v in vs])
+    start = np.array([v.position for v in vs], dtype=float)
+    load0 = np.array(m.load.position, dtype=float)
+    tm = m.team
+    plan = TeamMission(
+        start, load0, np.array(m.transport.target, dtype=float), L,
+        formation_angle=tm.formation_angle, t_pull=m.pull.duration,
+        t_transport=m.transport.duration, pull_gap=tm.pull_gap,
+        take_up_speed=tm.take_up_speed,
+    )  # fmt: skip
+    team = Team(
+        mQ=mQ, mL=m.load.mass, L=L, z_surface=m.surface.height, g=m.environment.gravity,
+        resting_speed=m.integration.resting_speed,
+    )  # fmt: skip
+    ctrl = CooperativeController(
+        plan, mQ, m.load.mass, m.environment.gravity,
+        w_vehicle=tm.vehicle_frequency, w_load=tm.load_frequency,
+        zeta_load=tm.load_damping, w_cable=tm.cable_frequency,
+        zeta_cable=tm.cable_damping, lift_height=tm.lift_height, lift_ramp=tm.lift_ramp,
+        switch_blend=tm.switch_blend,
+        lift_margin=tm.lift_margin, taut_tolerance=tm.taut_tolerance,
+        integral_gain=tm.integral_gain, integral_limit=tm.integral_limit,
+    )  # fmt: skip
+    y0 = np.concatenate([start.ravel(), np.zeros(3 * n), load0, np.zeros(3)])
+    if model == "design":
+        P = physical_parameters(m)
+        g = m.gains.transport_effective()
+        commands: Any = DesignTeamController(
+            ctrl, P, (g["k_psi_R"], g["k_E_psi_R"], g["C_psi_R"]), yaw=m.quadrotor.yaw
+        )
+        f = m.motor_fault
+        if f.rotor > 0 and f.thrust_loss > 0.0:  # [motor_fault] on team.fault_vehicle
+            commands = rotor_fault(commands, tm.fault_vehicle, f.rotor, f.thrust_loss, f.time)
+        vehicles: PointMasses | DesignQuadrotors = DesignQuadrotors(P)
+        y0 = np.concatenate([y0, np.tile(np.eye(3).ravel(), n), np.zeros(3 * n)])
+    else:
+        commands, vehicles = ctrl, PointMasses()
+    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0)
+
+
+def fly_team(setup: TeamSetup) -> TeamFlight:
+    """Fly a team's mission to its end: ``transport.hold`` after the transport path,
+    or ``integration.stop_time``.
+
+    The flight stops as ``"no-liftoff"`` if the take-up has not lifted the load within
+    ``team.take_up_limit``.
+
+    Parameters
+    ----------
+    setup : TeamSetup
+        From :func:`team_setup`.
+
+    Returns
+    -------
+    TeamFlight
+        Rows, inputs, modes and events.
+    """
+    m, c = setup.mission, setup.controller
+    longest = m.pull.duration + m.team.take_up_limit + m.transport.duration + m.transport.hold
+    t_end = min(longest, m.integration.stop_time) if m.integration.stop_time > 0 else longest
+
+    def stop(t: float, _y: np.ndarray) -> tuple[str, str] | None:
+        if c.t_switch is None:
+            if t > m.pull.duration + m.team.take_up_limit:
+                return (
+                    "no-liftoff",
+                    f"the take-up did not lift the load within team.take_up_limit ="
+                    f" {m.team.take_up_limit:g} s (t = {t:.3f} s)",
+                )
+            return None
+        if t >= c.t_switch + m.transport.duration + m.transport.hold - 1e-9:
+            return ("ok", "")
+        return None
+
+    return fly_team_reference(
+        setup.team, setup.y0, np.zeros(setup.n, bool), True, setup.commands, t_end=t_end,
+        dt=m.integration.control_period, max_events=m.integration.chatter_max_events,
+        chatter_window=m.integration.chatter_window, vehicles=setup.vehicles, stop=stop,
+    )  # fmt: skip
+
+
+def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
+    """The flight's columns, per vehicle and for the load (SI units; the names in
+    docs/team.md): ``t``; ``x_Q{i}``.. ``vz_Q{i}``; ``x_L``.. ``vz_L``; the load's path
+    ``x_L_ref``.. (NaN before the transport); each cable's ``taut_{i}`` (0/1) and tension
+    ``T_{i}`` (N, from the constrained solve with the held input); ``on_surface``; on
+    the design model each vehicle's tilt ``tilt_Q{i}`` (rad) and rotor speeds
+    ``w{k}_Q{i}`` (rad/s).
+
+    Parameters
+    ----------
+    setup : TeamSetup
+        The flight's set-up.
+    f : TeamFlight
+        The flight.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One array per column, one value per row.
+    """
+    n = setup.n
+    T = np.array(f.t)
+    Y = np.array(f.y)
+    out: dict[str, np.ndarray] = {"t": T}
+    for i in range(n):
+        for k, a in enumerate("xyz"):
+            out[f"{a}_Q{i}"] = Y[:, 3 * i + k]
+        for k, a in enumerate("xyz"):
+            out[f"v{a}_Q{i}"] = Y[:, 3 * n + 3 * i + k]
+    for k, a in enumerate("xyz"):
+        out[f"{a}_L"] = Y[:, 6 * n + k]
+    for k, a in enumerate("xyz"):
+        out[f"v{a}_L"] = Y[:, 6 * n + 3 + k]
+    c = setup.controller
+    ref = np.full((T.size, 3), np.nan)
+    if c.t_switch is not None:
+        on = T >= c.t_switch
+        ref[on] = c.transport(T[on] - c.t_switch)[:, 0] if on.any() else ref[on]
+    for k, a in enumerate("xyz"):
+        out[f"{a}_L_ref"] = ref[:, k]
+    tens = np.zeros((T.size, n))
+    taut = np.array([md[0] for md in f.modes], dtype=bool).reshape(T.size, n)
+    ground = np.array([md[1] for md in f.modes], dtype=bool)
+    team, veh = setup.team, setup.vehicles
+    FL = np.array([0.0, 0.0, -team.mL * team.g])
+    for r in range(T.size):
+        y, u = Y[r], f.u[r]
+        if taut[r].any():
+            FQ = veh.forces(y, u, team.mQ, team.g)
+            rQ, vQ = y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
+            rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
+            tens[r] = team_accelerations(
+                FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut[r], bool(ground[r])
+            )[2]
+    for i in range(n):
+        out[f"taut_{i}"] = taut[:, i].astype(float)
+        out[f"T_{i}"] = tens[:, i]
+    out["on_surface"] = ground.astype(float)
+    if isinstance(veh, DesignQuadrotors):
+        R = Y[:, 6 * n + 6 : 6 * n + 6 + 9 * n].reshape(T.size, n, 3, 3)
+        U = np.array(f.u)
+        for i in range(n):
+            out[f"tilt_Q{i}"] = np.arccos(np.clip(R[:, i, 2, 2], -1.0, 1.0))
+            for k in range(4):
+                out[f"w{k + 1}_Q{i}"] = U[:, i, k]
+    return out
+
+
+def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> dict[str, Any]:
+    """What a team's flight did (issue 20's list): per vehicle, and for the team.
+
+    Parameters
+    ----------
+    setup : TeamSetup
+        The flight's set-up.
+    f : TeamFlight
+        The flight.
+    ts : dict of str to numpy.ndarray
+        Its :func:`team_timeseries`.
+
+    Returns
+    -------
+    dict
+        ``status``, ``message``, ``model``, ``n``, event times and counts, the load's
+        errors (m), the closest two vehicles (m), the largest cable angle (rad) and the
+        tension range (N) after the lift-off, slack episodes per cable, and per vehicle
+        its pull error (m) and, on the design model, its largest tilt (rad) and rotor
+        speed range (rad/s).
+    """
+    n, c, plan = setup.n, setup.controller, setup.plan
+    T = ts["t"]
+    rQ = np.stack([np.stack([ts[f"{a}_Q{i}"] for a in "xyz"], 1) for i in range(n)], 1)
+    rL = np.stack([ts[f"{a}_L"] for a in "xyz"], 1)
+    kinds = [k for _, k, _ in f.events]
+    lifts = [t for t, k, _ in f.events if k == "liftoff"]
+    t_lift = lifts[0] if lifts else None
+    gaps = [
+        float(np.linalg.norm(rQ[:, i] - rQ[:, j], axis=1).min()) for i in range(n) for j in range(i)
+    ]
+    res: dict[str, Any] = {
+        "status": f.status,
+        "message": f.message,
+        "model": setup.model,
+        "n": n,
+        "t_end_s": float(T[-1]),
+        "t_first_taut_s": next((t for t, k, _ in f.events if k == "taut"), None),
+        "t_liftoff_s": t_lift,
+        "t_switch_s": c.t_switch,
+        "jerks": kinds.count("taut"),
+        "liftoffs": kinds.count("liftoff"),
+        "landings": kinds.count("landing"),
+        "slack_episodes": [
+            sum(1 for _, k, i in f.events if k == "slack" and i == j) for j in range(n)
+        ],
+        "slack_after_liftoff": [
+            sum(1 for t, k, i in f.events if k == "slack" and i == j and t_lift and t > t_lift)
+            for j in range(n)
+        ],
+        "min_vehicle_distance_m": min(gaps) if gaps else None,
+    }
+    if c.t_switch is not None:
+        on = T >= c.t_switch
+        err = np.linalg.norm(rL[on] - np.stack([ts[f"{a}_L_ref"][on] for a in "xyz"], 1), axis=1)
+        end = c.t_switch + plan.t_transport
+        k_end = int(np.searchsorted(T, end - 1e-9))
+        res["transport"] = {
+            "max_load_error_m": float(err.max()),
+            "rms_load_error_m": float(np.sqrt(np.mean(err**2))),
+            "final_load_error_m": (
+                float(np.linalg.norm(rL[k_end] - plan.target)) if k_end < T.size else None
+            ),
+            "load_error_at_end_m": float(np.linalg.norm(rL[-1] - plan.target)),
+        }
+    if t_lift is not None:
+        up = T >= t_lift
+        q = rQ[up] - rL[up][:, None, :]
+        q /= np.linalg.norm(q, axis=2)[..., None]
+        tens = np.stack([ts[f"T_{i}"][up] for i in range(n)], 1)
+        res["after_liftoff"] = {
+            "max_cable_angle_rad": float(np.arccos(np.clip(q[..., 2], -1, 1)).max()),
+            "min_tension_N": float(tens.min()),
+            "max_tension_N": float(tens.max()),
+        }
+    veh = []
+    for i in range(n):
+        pre = T < plan.t_pull
+        ref = c.pull_law.pull[i](T[pre])[:, 0] if pre.any() else np.zeros((0, 3))
+        d: dict[str, Any] = {
+            "max_pull_error_m": float(np.linalg.norm(rQ[pre, i] - ref, axis=1).max())
+            if pre.any()
+            else None,
+        }
+        if f"tilt_Q{i}" in ts:
+            w = np.stack([ts[f"w{k}_Q{i}"] for k in range(1, 5)], 1)
+            d["max_tilt_rad"] = float(ts[f"tilt_Q{i}"].max())
+            d["rotor_speed_range_rad_s"] = [float(w.min()), float(w.max())]
+        veh.append(d)
+    res["vehicles"] = veh
+    return res
+
+
+def formation_points(setup: TeamSetup) -> np.ndarray:
+    """Where each vehicle's pull path ends (m, shape (n, 3)): ``pull_gap`` short of its
+    cable's length along the formation, above the resting load."""
+    p = setup.plan
+    q = formation_directions(setup.n, p.formation_angle)
+    return p.load_start + (p.L - p.pull_gap)[:, None] * q

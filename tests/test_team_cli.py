@@ -1,0 +1,134 @@
+"""A team's mission file (``[[quadrotors]]``, ``[team]``), ``slungload mission --team`` and
+``slungload run`` on a team (issue 20, docs/team.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from slungload.analysis.io import read_timeseries_csv
+from slungload.cli import app
+from slungload.config import MissionError, mission_from_dict, mission_to_toml, team_mission
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+def _short(**team) -> dict:
+    """A short team mission on the slow model (point masses, 10 ms periods): 3 s pull, 5 s
+    transport to [0.5, -0.5, 1.5], 2 s hold."""
+    d = team_mission(3, "slow").model_dump(mode="json")
+    d["pull"]["duration"] = 3.0
+    d["transport"].update(target=[0.5, -0.5, 1.5], duration=5.0, hold=2.0)
+    d["integration"]["control_period"] = 0.01
+    d["team"].update(team)
+    return d
+
+
+def _write(tmp_path, d: dict):
+    m = mission_from_dict(d)
+    f = tmp_path / "team.toml"
+    f.write_text(mission_to_toml(m))
+    return f
+
+
+def test_a_team_mission_file_reads_back_equal_and_names_each_bad_field() -> None:
+    m = team_mission(4)
+    assert len(m.quadrotors) == 4 and m.flight.model == "design"
+    assert mission_from_dict(tomllib.loads(mission_to_toml(m))) == m
+    # the vehicles evenly spread, at rest, the cables slack
+    p = np.array([v.position for v in m.quadrotors])
+    np.testing.assert_allclose(np.linalg.norm(p[:, :2], axis=1), 0.5)
+    d = m.model_dump(mode="json")
+
+    def refused(change, field: str) -> None:
+        bad = json.loads(json.dumps(d))
+        change(bad)
+        with pytest.raises(MissionError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            mission_from_dict(bad)
+
+    refused(lambda b: b["quadrotors"].extend(b["quadrotors"][:3]), "quadrotors")
+    refused(
+        lambda b: b["quadrotors"][2].update(position=[0.5, 0.0, -0.1]), "quadrotors[2].position"
+    )
+    refused(lambda b: b["quadrotors"][1].update(cable_length=0.5), "quadrotors[1].position")
+    refused(
+        lambda b: b["quadrotors"][3].update(position=b["quadrotors"][0]["position"]),
+        "quadrotors[3]",
+    )
+    refused(lambda b: b["quadrotors"][0].update(colour="red"), "quadrotors")
+    refused(lambda b: b["quadrotors"][0].update(mass=-1.0), "quadrotors")
+    refused(lambda b: b["team"].update(integral_gain=7.0), "team.integral_gain")
+    refused(lambda b: b["team"].update(formation_angle=1.5), "team.formation_angle")
+    with pytest.raises(MissionError, match="--team"):
+        team_mission(7)
+
+
+def test_mission_team_prints_the_team_mission_and_run_refuses_what_a_team_cannot_fly(
+    tmp_path,
+) -> None:
+    r = invoke("mission", "--team", "3")
+    assert r.exit_code == 0, r.output
+    text = r.stdout.split("\n", 1)[1]  # (after its one comment line)
+    assert mission_from_dict(tomllib.loads(text)) == team_mission(3)
+    f = tmp_path / "t.toml"
+    f.write_text(text)
+    for args, msg in (
+        (("--model", "os4"), "design or the slow model"),
+        (("--gains", "paper"), "--gains: a team mission"),
+        (("--animate",), "--animate"),
+    ):
+        r = invoke("run", "--mission", str(f), "--out", str(tmp_path / "o"), *args)
+        assert r.exit_code != 0 and msg in r.output, r.output
+        assert not (tmp_path / "o").exists()  # refused before anything is flown or written
+
+
+@pytest.mark.slow
+def test_run_flies_a_team_and_writes_its_run_with_tensions_that_hold_the_load(tmp_path) -> None:
+    """A short point-mass team mission through ``slungload run``: one lift-off, no landing,
+    no cable slack after it, and at the end of the hold (the load at rest) the cables'
+    tensions in the CSV carry the load's weight: ``Σ T_i q_i = m_L g e_3`` to 1e-3 N."""
+    f = _write(tmp_path, _short())
+    out = tmp_path / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(out), "--quiet")
+    assert r.exit_code == 0, r.output
+    met = json.loads((out / "metrics.json").read_text())
+    assert met["status"] == "ok" and met["n"] == 3 and met["model"] == "slow"
+    assert met["liftoffs"] == 1 and met["landings"] == 0
+    assert met["slack_after_liftoff"] == [0, 0, 0]
+    assert met["t_first_taut_s"] < met["t_liftoff_s"] < met["t_switch_s"]
+    assert met["transport"]["final_load_error_m"] < 0.01
+    assert (out / "figures" / "team.png").stat().st_size > 10_000
+    ts = read_timeseries_csv(out / "timeseries.csv")
+    for i in range(3):
+        for c in ("x_Q", "vz_Q", "tilt_Q"):
+            assert (f"{c}{i}" in ts) == (c != "tilt_Q")  # no attitude on point masses
+        assert f"T_{i}" in ts and f"taut_{i}" in ts
+    last = -1
+    rL = np.array([ts[f"{a}_L"][last] for a in "xyz"])
+    F = np.zeros(3)
+    for i in range(3):
+        q = np.array([ts[f"{a}_Q{i}"][last] for a in "xyz"]) - rL
+        F += ts[f"T_{i}"][last] * q / np.linalg.norm(q)
+    np.testing.assert_allclose(F, [0.0, 0.0, 0.3 * 9.81], atol=1e-3)
+    again = mission_from_dict(tomllib.loads((out / "mission.toml").read_text()))
+    assert len(again.quadrotors) == 3 and again.flight.model == "slow"
+
+
+@pytest.mark.slow
+def test_a_load_the_raise_does_not_lift_in_time_ends_the_flight_as_no_liftoff(tmp_path) -> None:
+    """The take-up is bounded: with a raise of 60 s and ``take_up_limit`` 2 s the load is
+    still down when the limit passes, and the run stops there, reported."""
+    f = _write(tmp_path, _short(lift_ramp=60.0, take_up_limit=2.0))
+    out = tmp_path / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(out), "--quiet", "--no-figures")
+    assert r.exit_code != 0
+    met = json.loads((out / "metrics.json").read_text())
+    assert met["status"] == "no-liftoff" and "take_up_limit" in met["message"]
+    assert met["t_liftoff_s"] is None and math.isclose(met["t_end_s"], 5.0, abs_tol=0.02)
