@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,9 @@ def test_every_field_has_a_unit_in_its_description() -> None:
             else:
                 assert info.description.endswith("]"), f"{model.__name__}.{name}"
                 assert model.model_config.get("extra") == "forbid"
+                for item in typing.get_args(ann):  # an array of tables ([[quadrotors]])
+                    if isinstance(item, type) and issubclass(item, pydantic.BaseModel):
+                        walk(item)
         assert model.model_config.get("frozen") is True
 
     walk(Mission)

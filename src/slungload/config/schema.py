@@ -1146,7 +1146,8 @@ class Mission(BaseModel):
         default_factory=PlantSettings, description="settings of plants that take their own"
     )
     quadrotors: tuple[TeamVehicle, ...] = Field(
-        (), description="a team's vehicles, 1 to 6 (empty: the single vehicle of [quadrotor])"
+        (),
+        description="a team's vehicles, 1 to 6; none: the single vehicle [[[quadrotors]] tables]",
     )
     team: TeamSection = Field(
         default_factory=TeamSection, description="a team's formation and controller"

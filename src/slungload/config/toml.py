@@ -171,14 +171,15 @@ def mission_to_toml(m: Mission) -> str:
     ]
     for key, info in Mission.model_fields.items():
         value = getattr(m, key)
-        if isinstance(value, tuple):  # an array of tables ([[quadrotors]])
-            lines.append("")
-            lines.append(f"# {one_line(info.description or key)}")
-            if not value:
-                lines.append(f"# (no [[{key}]] tables)")
-            for i, item in enumerate(value):
-                if i:
-                    lines.append("")
+        if isinstance(value, tuple) and not value:
+            # an empty array of tables ([[quadrotors]]) is a top-level key: it goes
+            # before every table
+            lines[1:1] = [f"# {one_line(info.description or key)}", f"{key} = []"]
+    for key in Mission.model_fields:
+        value = getattr(m, key)
+        if isinstance(value, tuple):  # an array of tables, one [[key]] each
+            for item in value:
+                lines.append("")
                 _toml_table(item, key, lines, array=True)
             continue
         lines.append("")

@@ -183,7 +183,9 @@ class TeamController:
             else:  # the take-up: along the cable, at take_up_speed
                 v = self.m.take_up_speed * self.q[i]
                 if t_hold is not None and t >= t_hold:
-                    p = np.array([self.ends[i] + v * (t_hold - self.m.t_pull), 0 * v, 0 * v])
+                    p = np.array(
+                        [self.ends[i] + v * (t_hold - self.m.t_pull), np.zeros(3), np.zeros(3)]
+                    )
                 else:
                     p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
             F[i] = (
@@ -270,30 +272,60 @@ class DesignTeamController:
 
 
 def _fade(s: float) -> float:
-    """``1 - σ(s)`` with ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (0 before, 1 after):
+    """``1 - σ(s)`` with ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (1 before, 0 after):
     what is left of a quintic hand-over at ``s``, flat at both ends."""
     s = min(1.0, max(0.0, s))
     return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def formation_tensions(mL: float, g: float, q_f: np.ndarray) -> np.ndarray:
-    """Each cable's tension (N) when the load hangs still under the formation ``q_f``.
+    """Each cable's tension when the load hangs still under the formation ``q_f``.
 
     For an evenly spread formation ``Σ_i T_0i q_i^f = m_L g e_3`` with equal
-    ``T_0i = m_L g / (n cos θ)`` (one vehicle: ``m_L g``)."""
+    ``T_0i = m_L g / (n cos θ)`` (one vehicle: ``m_L g``).
+
+    Parameters
+    ----------
+    mL : float
+        Load mass (kg).
+    g : float
+        Gravity (m/s²).
+    q_f : numpy.ndarray
+        The formation's unit directions, shape (n, 3) (:func:`formation_directions`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``T_0`` (N), shape (n,).
+    """
     n = q_f.shape[0]
     return np.full(n, mL * g / (n * q_f[0, 2]))
 
 
 def tension_distribution(A: np.ndarray, T0: np.ndarray, q_f: np.ndarray) -> np.ndarray:
-    """The cables' desired force vectors ``μ_i^d`` (N, shape (n, 3)) for the load's
+    """The cables' desired force vectors ``μ_i^d`` for the load's
     desired cable force ``A`` (N): ``Σ_i μ_i^d = A`` with the least change from the hover
     formation, ``μ_i^d = T_0i q_i^f + (A - Σ_j T_0j q_j^f)/n``.
 
     This is Lee, Sreenath and Kumar's distribution (CDC 2013, their eq. for ``μ_d``: the
     minimum-norm part ``Pᵀ(PPᵀ)⁻¹A`` plus a null-space part), with the null-space part
     chosen to hold the formation: the minimiser of ``Σ |μ_i - T_0i q_i^f|²`` under
-    ``Σ μ_i = A``. Linear in ``A``, so its derivatives are ``Ȧ/n``, ``Ä/n``."""
+    ``Σ μ_i = A``. Linear in ``A``, so its derivatives are ``Ȧ/n``, ``Ä/n``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The load's desired cable force (N), shape (3,).
+    T0 : numpy.ndarray
+        The formation's hanging tensions (N), shape (n,) (:func:`formation_tensions`).
+    q_f : numpy.ndarray
+        The formation's unit directions, shape (n, 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``μ^d`` (N), shape (n, 3).
+    """
     n = q_f.shape[0]
     base = T0[:, None] * q_f
     return base + (np.asarray(A, float) - base.sum(axis=0)) / n

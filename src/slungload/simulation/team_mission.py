@@ -374,8 +374,19 @@ def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> 
 
 
 def formation_points(setup: TeamSetup) -> np.ndarray:
-    """Where each vehicle's pull path ends (m, shape (n, 3)): ``pull_gap`` short of its
-    cable's length along the formation, above the resting load."""
+    """Where each vehicle's pull path ends: ``pull_gap`` short of its cable's length
+    along the formation, above the resting load.
+
+    Parameters
+    ----------
+    setup : TeamSetup
+        The flight's set-up.
+
+    Returns
+    -------
+    numpy.ndarray
+        The points (m), shape (n, 3).
+    """
     p = setup.plan
     q = formation_directions(setup.n, p.formation_angle)
     return p.load_start + (p.L - p.pull_gap)[:, None] * q
