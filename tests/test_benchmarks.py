@@ -94,3 +94,8 @@ def test_compile_cost_prints_the_generated_codes_cost():
         capture_output=True, text=True,
     )  # fmt: skip
     assert r.returncode != 0 and "--sizes: must be whole numbers >= 1" in r.stderr
+
+
+def test_bench_team_runs():
+    out = _run("bench_team.py", "--n", "2", "--horizon", "0.2")
+    assert "slow: 2 vehicles" in out and "design: 2 vehicles" in out and "x real time" in out
