@@ -79,6 +79,10 @@ def test_mission_team_prints_the_team_mission_and_run_refuses_what_a_team_cannot
     assert mission_from_dict(tomllib.loads(text)) == team_mission(3)
     f = tmp_path / "t.toml"
     f.write_text(text)
+    long = tmp_path / "long.toml"  # 2.6 million periods: refused before any work
+    long.write_text(text.replace("control_period = 0.001", "control_period = 1e-05"))
+    r = invoke("run", "--mission", str(long), "--out", str(tmp_path / "o"))
+    assert r.exit_code != 0 and "integration.control_period" in r.output, r.output
     for args, msg in (
         (("--model", "os4"), "design or the slow model"),
         (("--gains", "paper"), "--gains: a team mission"),

@@ -30,7 +30,12 @@ from slungload.controllers.team import (
 )
 from slungload.models.team_contact import team_accelerations
 from slungload.models.team_vehicles import DesignQuadrotors, PointMasses, rotor_fault
-from slungload.simulation.team_reference import Team, TeamFlight, fly_team_reference
+from slungload.simulation.team_reference import (
+    MAX_PERIODS,
+    Team,
+    TeamFlight,
+    fly_team_reference,
+)
 
 #: the plant models a team can fly on
 TEAM_MODELS = ("design", "slow")
@@ -101,7 +106,21 @@ def team_error(m: Mission, model: str) -> str | None:
             f"--model / flight.model: a team flies on the design or the slow model (got"
             f" {model!r}; OS4 vehicles in a team are not built yet, docs/team.md)"
         )
+    periods = _longest_s(m) / m.integration.control_period
+    if periods > MAX_PERIODS:
+        return (
+            f"integration.control_period: a team's flight (pull.duration, team.take_up_limit,"
+            f" transport.duration and transport.hold) may have at most {MAX_PERIODS:,}"
+            f" control periods, about an hour of the reference (got {periods:,.0f})"
+        )
     return None
+
+
+def _longest_s(m: Mission) -> float:
+    """The longest a team's flight lasts (s)."""
+    longest = m.pull.duration + m.team.take_up_limit + m.transport.duration + m.transport.hold
+    stop = m.integration.stop_time
+    return min(longest, stop) if stop > 0 else longest
 
 
 def team_setup(m: Mission, model: str = "design") -> TeamSetup:
@@ -189,8 +208,7 @@ def fly_team(setup: TeamSetup) -> TeamFlight:
         Rows, inputs, modes and events.
     """
     m, c = setup.mission, setup.controller
-    longest = m.pull.duration + m.team.take_up_limit + m.transport.duration + m.transport.hold
-    t_end = min(longest, m.integration.stop_time) if m.integration.stop_time > 0 else longest
+    t_end = _longest_s(m)
 
     def stop(t: float, _y: np.ndarray) -> tuple[str, str] | None:
         if c.t_switch is None:
