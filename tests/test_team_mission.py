@@ -122,3 +122,30 @@ def test_the_cooperative_controller_flies_issue_20s_mission(model) -> None:
         for v in met["vehicles"]:
             lo, hi = v["rotor_speed_range_rad_s"]
             assert 23.9 < lo and hi < 340.6  # no rotor at a limit
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", range(1, 7))
+def test_every_team_size_picks_the_load_up_once_and_delivers_it(n) -> None:
+    """1 to 6 point-mass vehicles on a short mission (3 s pull, 5 s transport to
+    [0.5, -0.5, 1.5], 2 s hold; 10 ms periods): one lift-off, no landing, no cable slack
+    after it, the load within 1 cm of its target at the path's end (measured 5.3-6.8 mm)."""
+    from slungload.config import mission_from_dict, team_mission
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
+
+    d = team_mission(n, "slow").model_dump(mode="json")
+    d["pull"]["duration"] = 3.0
+    d["transport"].update(target=[0.5, -0.5, 1.5], duration=5.0, hold=2.0)
+    d["integration"]["control_period"] = 0.01
+    setup = team_setup(mission_from_dict(d), "slow")
+    f = fly_team(setup)
+    met = team_metrics(setup, f, team_timeseries(setup, f))
+    assert met["status"] == "ok", met["message"]
+    assert met["liftoffs"] == 1 and met["landings"] == 0
+    assert met["slack_after_liftoff"] == [0] * n
+    assert met["transport"]["final_load_error_m"] < 0.01

@@ -1045,8 +1045,9 @@ class TeamSection(BaseModel):
         0.002, "m", "the pull paths end this far short of each cable's length", ge=0.0, le=1.0
     )
     take_up_speed: StrictFloat = _field(
-        0.001, "m/s", "then the vehicles climb along their cables at this speed (below"
-        " integration.resting_speed the jerks leave the load resting)", gt=0.0, le=1.0,
+        0.0005, "m/s", "then the vehicles climb along their cables at this speed; under"
+        " integration.resting_speed x cos(formation_angle) the jerks leave the load"
+        " resting", gt=0.0, le=1.0,
     )  # fmt: skip
     taut_tolerance: StrictFloat = _field(
         1e-6, "m", "a cable this close to its length counts as taut: with all taut the raise"
@@ -1197,6 +1198,16 @@ class Mission(BaseModel):
                         f"quadrotors[{i}].position",
                         f"must be at least 0.1 m from quadrotors[{j}].position",
                     )
+        top = self.integration.resting_speed * math.cos(self.team.formation_angle)
+        if self.quadrotors and self.team.take_up_speed >= top:
+            # the jerk then throws the resting load up at about take_up_speed / cos(angle),
+            # above the resting speed: a train of hops the flight stops as chattering
+            raise _cross_error(
+                "team.take_up_speed",
+                f"must be < integration.resting_speed x cos(team.formation_angle) ="
+                f" {fmt_num(top)} m/s, else the jerks throw the resting load up (got"
+                f" {fmt_num(self.team.take_up_speed)})",
+            )
         if self.quadrotors and self.team.fault_vehicle >= len(self.quadrotors):
             raise _cross_error(
                 "team.fault_vehicle",
