@@ -387,9 +387,10 @@ class CooperativeController:
         A cable this close to its length counts as taut for the raise (m). Default: 1e-6.
     integral_gain : float, optional
         Integral action on the load's error, beyond LSK: ``A`` gets ``-k_i ξ``,
-        ``ξ̇ = e_L`` (rectangles over the periods), ``k_i = m_L · integral_gain``
-        (1/s³); with the load's gains the error's loop ``s³ + 2ζw s² + w² s + k_i/m_L``
-        is Hurwitz for ``integral_gain < 2 ζ w³``. Default: 0 (LSK's law).
+        ``ξ̇ = e_L`` (a rectangle per period, with the error at its start),
+        ``k_i = m_L · integral_gain`` (1/s³); with the load's gains the error's loop
+        ``s³ + 2ζw s² + w² s + k_i/m_L`` is Hurwitz for ``integral_gain < 2 ζ w³``.
+        Default: 0 (LSK's law).
     integral_limit : float, optional
         Each component of ``ξ`` stops at this (m s). Default: 1.
     """
@@ -529,8 +530,8 @@ class CooperativeController:
             elif rL[2] - self.m.load_start[2] >= self.lift_height:
                 self.start_transport(t, rL)
         if self.t_switch is not None and self.ki > 0.0:  # ξ̇ = e_L, held per period
-            if self._t_last is not None:
-                e = rL - self.transport(self._t_last - self.t_switch)[0]
+            if self._t_last is not None:  # (the error now, against the path now)
+                e = rL - self.transport(t - self.t_switch)[0]
                 self.xi = np.clip(self.xi + (t - self._t_last) * e, -self.xi_limit, self.xi_limit)
             self._t_last = t
         if self.t_switch is None:
