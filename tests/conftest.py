@@ -40,13 +40,46 @@ def pytest_runtest_protocol(item, nextitem):
         _CPU["slow" if item.get_closest_marker("slow") else "quick"] += _cpu_s() - t0
 
 
+def pytest_sessionfinish(session, exitstatus):
+    # an xdist worker hands its CPU times to the controller (pytest_testnodedown below)
+    out = getattr(session.config, "workeroutput", None)
+    if out is not None:
+        out["slungload_cpu"] = (_CPU["quick"], _CPU["slow"], _cpu_s())
+
+
+class _WorkersCPU:
+    """Collects the CPU times of xdist's workers (registered only when xdist runs)."""
+
+    def __init__(self) -> None:
+        self.times: list[tuple[float, float, float]] = []
+
+    def pytest_testnodedown(self, node, error):
+        t = getattr(node, "workeroutput", {}).get("slungload_cpu")
+        if t is not None:
+            self.times.append(t)
+
+
+_WORKERS = _WorkersCPU()
+
+
+def pytest_configure(config):
+    if config.pluginmanager.hasplugin("xdist"):
+        config.pluginmanager.register(_WORKERS, "slungload-workers-cpu")
+
+
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
-    q, s = _CPU["quick"], _CPU["slow"]
+    q, s, total = _CPU["quick"], _CPU["slow"], _cpu_s()
+    if _WORKERS.times:  # the workers are this process's children: count each once
+        own = resource.getrusage(resource.RUSAGE_SELF)
+        total = own.ru_utime + own.ru_stime
+    for wq, ws, wt in _WORKERS.times:
+        q, s, total = q + wq, s + ws, total + wt
     if q or s:
+        workers = f", {len(_WORKERS.times)} workers" if _WORKERS.times else ""
         terminalreporter.write_line(
             f"CPU time: {q:.0f} s in the tests a default quick run takes "
-            f"(pytest -m 'not slow'), {s:.0f} s in the slow ones, {_cpu_s():.0f} s in all "
-            "(this process and its subprocesses, compilation included)"
+            f"(pytest -m 'not slow'), {s:.0f} s in the slow ones, {total:.0f} s in all "
+            f"(the test processes and their subprocesses, compilation included{workers})"
         )
 
 

@@ -131,6 +131,8 @@ API = (
     "slungload.models.os4:os4_parameters",
     "slungload.models.plant:plant_spec",
     "slungload.models.team_vehicles:rotor_fault",
+    "slungload.models.team_vehicles:attitudes",
+    "slungload.models.team_vehicles:os4_inputs",
     "slungload.models.team_contact:cable_directions",
     "slungload.models.team_contact:constraint_rows",
     "slungload.models.team_contact:project_constraints",

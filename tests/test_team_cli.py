@@ -85,14 +85,33 @@ def test_mission_team_prints_the_team_mission_and_run_refuses_what_a_team_cannot
     long.write_text(text.replace("control_period = 0.001", "control_period = 1e-05"))
     r = invoke("run", "--mission", str(long), "--out", str(tmp_path / "o"))
     assert r.exit_code != 0 and "integration.control_period" in r.output, r.output
-    for args, msg in (
-        (("--model", "os4"), "design or the slow model"),
-        (("--gains", "paper"), "--gains: a team mission"),
-        (("--animate",), "--animate"),
+    windy = tmp_path / "windy.toml"  # a team flies in still air: wind is refused, not ignored
+    windy.write_text(text.replace("steady = [0.0, 0.0, 0.0]", "steady = [1.0, 0.0, 0.0]"))
+    heavy = tmp_path / "heavy.toml"  # on OS4 the airframe is os4.parameter_set's
+    heavy.write_text(text.replace("cable_length = 1.0", "cable_length = 1.0\nmass = 0.7", 1))
+    for path, args, msg in (
+        (f, ("--model", "os4"), "controller.name"),  # OS4 needs the motor-aware layer
+        (f, ("--model", "fast"), "--model"),
+        (f, ("--gains", "paper"), "--gains: a team mission"),
+        (f, ("--animate",), "--animate"),
+        (windy, (), "wind: a team flies in still air"),
     ):
-        r = invoke("run", "--mission", str(f), "--out", str(tmp_path / "o"), *args)
+        r = invoke("run", "--mission", str(path), "--out", str(tmp_path / "o"), *args)
         assert r.exit_code != 0 and msg in r.output, r.output
         assert not (tmp_path / "o").exists()  # refused before anything is flown or written
+    r = invoke("mission", "--team", "3", "--model", "os4")
+    assert r.exit_code == 0, r.output
+    os4 = mission_from_dict(tomllib.loads(r.stdout.split("\n", 1)[1]))
+    assert os4 == team_mission(3, "os4") and os4.controller.name == "motor-aware"
+    assert os4.flight.model == "os4" and os4.team.vehicle_integral_gain > 0.0
+    f4 = tmp_path / "os4.toml"
+    f4.write_text(r.stdout.split("\n", 1)[1])
+    heavy.write_text(
+        f4.read_text().replace("cable_length = 1.0", "cable_length = 1.0\nmass = 0.7", 1)
+    )
+    r = invoke("run", "--mission", str(heavy), "--out", str(tmp_path / "o"))
+    assert r.exit_code != 0 and "quadrotors[0].mass" in r.output, r.output
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.slow

@@ -383,7 +383,8 @@ def test_cli_tunes_and_writes_a_gain_file(tmp_path, short_mission_file):
     assert r.exit_code == 0, r.output
     g = load_gains(out)
     assert load_mission(out).gains == g
-    assert "objective" in r.stdout and str(out.name) in r.stdout
+    # (the console wraps long paths: the file's name may be split across lines)
+    assert "objective" in r.stdout and str(out.name) in r.stdout.replace("\n", "")
     head = out.read_text()
     assert "seed: 1" in head and "evaluations: 4" in head and "phase: pull" in head
     # the file says how to tune it again, and that command gives the same gains

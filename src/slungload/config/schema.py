@@ -1091,11 +1091,23 @@ class TeamSection(BaseModel):
         ge=0.0, le=1000.0,
     )  # fmt: skip
     integral_limit: StrictFloat = _field(
-        1.0, "m s", "each component of the load's error integral stops here", gt=0.0
-    )
+        1.0, "m s", "each component of the load's (and each vehicle's) error integral stops"
+        " here", gt=0.0,
+    )  # fmt: skip
+    vehicle_integral_gain: StrictFloat = _field(
+        0.0, "1/s^3", "integral action on each vehicle's error before the transport (0: none;"
+        " OS4 needs it for its thrust the controller's model misjudges)", ge=0.0, le=1000.0,
+    )  # fmt: skip
 
     @model_validator(mode="after")
     def _check(self) -> TeamSection:
+        wq = self.vehicle_frequency
+        if self.vehicle_integral_gain >= 2.0 * wq**3:
+            raise _cross_error(
+                "team.vehicle_integral_gain",
+                f"must be < 2 vehicle_frequency^3 = {fmt_num(2.0 * wq**3)} 1/s^3, else each"
+                f" vehicle's error loop is unstable (got {fmt_num(self.vehicle_integral_gain)})",
+            )
         w, z = self.load_frequency, self.load_damping
         if self.integral_gain >= 2.0 * z * w**3:
             raise _cross_error(
@@ -1529,6 +1541,19 @@ def mission_from_dict(d: Mapping[str, Any], source: str = "mission") -> Mission:
 #: the largest mission or gain file read (bytes): the paper's mission is 7 kB
 
 
+#: ``[team]``'s gains for OS4 vehicles (session 17, docs/team.md): the vehicles' loop at
+#: 4 rad/s with integral action (the controller's model misjudges OS4's hover thrust by
+#: about 1 %), the load's at 2 rad/s with its integral; with the design model's defaults
+#: (6 rad/s, no vehicle integral) the pull's error exceeds the 2 mm gap and the cables
+#: jerk taut early
+OS4_TEAM = {
+    "vehicle_frequency": 4.0,
+    "vehicle_integral_gain": 20.0,
+    "load_frequency": 2.0,
+    "integral_gain": 2.0,
+}
+
+
 def team_mission(n: int = 3, model: str = "design") -> Mission:
     """Issue 20's team mission: ``n`` quadrotors lift 0.3 kg off the ground at the origin
     and carry it to [2, -2, 3] m in 20 s after a 6 s pull, then hold it 5 s
@@ -1540,12 +1565,16 @@ def team_mission(n: int = 3, model: str = "design") -> Mission:
     n : int, optional
         Vehicles, 1 to 6. Default: 3.
     model : str, optional
-        ``"design"`` or ``"slow"``. Default: ``"design"``.
+        ``"design"``, ``"slow"`` or ``"os4"``. Default: ``"design"``. On OS4 the
+        vehicles fly the ``os4-motor-aware`` gain set's transport attitude gains and its
+        ``[gains.motor]`` (the lead, the climb loss, the command filter), and ``[team]``
+        the gains measured for OS4 (:data:`OS4_TEAM`, docs/team.md).
 
     Returns
     -------
     Mission
-        The mission, with ``[[quadrotors]]`` and ``[flight] model`` set.
+        The mission, with ``[[quadrotors]]`` and ``[flight] model`` set (on OS4 also
+        ``[flight] gain_set``).
 
     Raises
     ------
@@ -1554,24 +1583,30 @@ def team_mission(n: int = 3, model: str = "design") -> Mission:
     """
     if not (isinstance(n, int) and 1 <= n <= MAX_TEAM):
         raise MissionError(f"--team: a team has 1 to {MAX_TEAM} vehicles (got {n!r})")
-    if model not in ("design", "slow"):
-        raise MissionError(f'--model: a team flies on "design" or "slow" (got {model!r})')
+    if model not in ("design", "slow", "os4"):
+        raise MissionError(f'--model: a team flies on "design", "slow" or "os4" (got {model!r})')
     r = 0.5 if n > 1 else 0.0
-    vehicles = [
+    vehicles: list[dict[str, Any]] = [
         {
             "position": [r * math.cos(2 * math.pi * i / n), r * math.sin(2 * math.pi * i / n), 0.6],
             "cable_length": 1.0,
         }
         for i in range(n)
     ]
-    return mission_from_dict(
+    m = mission_from_dict(
         {
             "load": {"mass": 0.3, "position": [0.0, 0.0, 0.0]},
             "pull": {"duration": 6.0},
             "transport": {"target": [2.0, -2.0, 3.0], "duration": 20.0, "hold": 5.0},
             "flight": {"model": model},
             "quadrotors": vehicles,
-            "team": {"formation_angle": 0.5},
+            "team": {"formation_angle": 0.5, **(OS4_TEAM if model == "os4" else {})},
         },
         source="team mission",
     )
+    if model != "os4":
+        return m
+    from slungload.gainsets import load_gain_set, with_gains
+
+    name = "os4-motor-aware"
+    return with_gains(m, load_gain_set(name)).with_updates({"flight": {"gain_set": name}})

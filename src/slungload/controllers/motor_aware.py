@@ -196,7 +196,7 @@ def filter_ready(x, Gn):
     return n2 > 0.25
 
 
-@njit_noalloc
+@njit_noalloc(python=True)
 def filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, work):
     """The attitude command ``R_c`` (3, 3) and its exact ``Ω_c``, ``Ω̇_c`` (3,) from the
     command filter's state (MA3) driven by the raw direction ``qzd`` (3,); ``work`` holds

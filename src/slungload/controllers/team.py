@@ -169,31 +169,36 @@ class TeamController:
         T, *_ = np.linalg.lstsq(self.Q, F, rcond=None)
         return np.maximum(T, self.t_min)
 
-    def pull_forces(
-        self, t: float, rQ: np.ndarray, vQ: np.ndarray, t_hold: float | None = None
-    ) -> np.ndarray:
-        """Each vehicle's position law (N, shape (n, 3)) along its pull path, and from
-        ``t_pull`` on along the take-up: ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``;
-        from ``t_hold`` (s) on the take-up's point is held still."""
-        e3 = np.array([0.0, 0.0, 1.0])
-        F = np.empty((self.n, 3))
+    def pull_reference(self, t: float, t_hold: float | None = None) -> np.ndarray:
+        """Each vehicle's reference (m, m/s, m/s², shape (n, 3, 3): position, velocity,
+        acceleration) along its pull path, and from ``t_pull`` on along the take-up (along
+        its formation direction at ``take_up_speed``); from ``t_hold`` (s) on the
+        take-up's point is held still."""
+        out = np.zeros((self.n, 3, 3))
         for i in range(self.n):
             if t < self.m.t_pull:
-                p = self.pull[i](t, 2)
+                out[i] = self.pull[i](t, 2)
             else:  # the take-up: along the cable, at take_up_speed
                 v = self.m.take_up_speed * self.q[i]
                 if t_hold is not None and t >= t_hold:
-                    p = np.array(
-                        [self.ends[i] + v * (t_hold - self.m.t_pull), np.zeros(3), np.zeros(3)]
-                    )
+                    out[i, 0] = self.ends[i] + v * (t_hold - self.m.t_pull)
                 else:
-                    p = np.array([self.ends[i] + v * (t - self.m.t_pull), v, np.zeros(3)])
-            F[i] = (
-                self.mQ[i] * (p[2] + self.g * e3)
-                - self.kq[i] * (rQ[i] - p[0])
-                - self.kv[i] * (vQ[i] - p[1])
-            )
-        return F
+                    out[i, 0] = self.ends[i] + v * (t - self.m.t_pull)
+                    out[i, 1] = v
+        return out
+
+    def pull_forces(
+        self, t: float, rQ: np.ndarray, vQ: np.ndarray, t_hold: float | None = None
+    ) -> np.ndarray:
+        """Each vehicle's position law (N, shape (n, 3)) along :meth:`pull_reference`:
+        ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``."""
+        p = self.pull_reference(t, t_hold)
+        e3 = np.array([0.0, 0.0, 1.0])
+        return (
+            self.mQ[:, None] * (p[:, 2] + self.g * e3)
+            - self.kq[:, None] * (rQ - p[:, 0])
+            - self.kv[:, None] * (vQ - p[:, 1])
+        )
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         n = self.n
@@ -249,26 +254,212 @@ class DesignTeamController:
         self.base, self.P, self.gains, self.yaw = base, np.asarray(P, float), gains, yaw
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        from slungload.controllers.attitude import attitude_control
-        from slungload.geometry import desired_rotation
-        from slungload.models import layout as ly
         from slungload.models.design import allocate
+        from slungload.models.team_vehicles import attitudes
 
         n = self.base.n
         F = self.base(t, y)
-        a = y[6 * n + 6 :]
-        R = a[: 9 * n].reshape(n, 3, 3)
-        Om = a[9 * n :].reshape(n, 3)
+        R, Om = attitudes(y, n)
+        w = np.empty((n, 4))
+        for i in range(n):
+            w[i], _ = allocate(float(F[i] @ R[i][:, 2]), self.torque(F[i], R[i], Om[i]), self.P)
+        return w
+
+    def torque(self, F: np.ndarray, R: np.ndarray, Om: np.ndarray) -> np.ndarray:
+        """One vehicle's attitude torque (N m) for its thrust vector ``F`` (N): eqs.
+        34-35 for ``R_d``, eqs. 37-42 with no ``Ω_d`` feedforward.
+
+        Parameters
+        ----------
+        F : numpy.ndarray
+            Thrust vector (N), shape (3,).
+        R : numpy.ndarray
+            Its rotation body to inertial, shape (3, 3).
+        Om : numpy.ndarray
+            Its body angular velocity (rad/s), shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            The torque (N m), shape (3,).
+        """
+        from slungload.controllers.attitude import attitude_control
+        from slungload.geometry import desired_rotation
+        from slungload.models import layout as ly
+
         J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
         k, kE, C = self.gains
         zero = np.zeros(3)
+        Rd = desired_rotation(F / np.linalg.norm(F), self.yaw)
+        return attitude_control(R.copy(), Om.copy(), Rd, zero, zero, k, kE, C, J)[0]
+
+
+class MotorAwareTeamController(DesignTeamController):
+    """:class:`DesignTeamController` for vehicles whose motors lag (OS4): the
+    motor-aware controller's lead (MA1), climb loss (MA2), command filter (MA3) and
+    torque observer (MA5), vehicle by vehicle, by the single vehicle's functions.
+
+    Each vehicle's rotor speeds ``ω_d`` (eq. 1 inverted for the thrust ``U_i`` plus the
+    climb loss ``c q_z·v_Q``, MA2, :func:`slungload.controllers.motor_aware.climb_loss`)
+    are replaced by the lead's commands ``c = sat(ω̂ + K (ω_d - ω̂))`` on the motor
+    command's grid (MA1, :func:`slungload.controllers.motor_aware.lead_commands_into`,
+    the single vehicle's functions). The model ``ω̂`` of each motor, ``τ dω̂/dt = c - ω̂``,
+    is advanced exactly over the time since the last call with the command then held
+    (``ω̂ ← c + (ω̂ - c) e^{-Δt/τ}``): a discrete state of the controller, not one of
+    the plant's. With ``G_CF_W`` > 0 the attitude law tracks the command filter's
+    attitude ``R_c`` with its exact rates (MA3, :meth:`filtered_torque`), the filter
+    driven by the raw direction ``F_i/|F_i|`` and stepped exactly over each period (a
+    matrix exponential; the direction is held). With ``G_TOBS`` > 0 the torque
+    observer's estimate is taken off the torque (MA5,
+    :func:`slungload.controllers.motor_aware.torque_compensation_into`), its state
+    stepped by forward Euler at the rate of
+    :func:`slungload.controllers.motor_aware.state_rates_into`. The gains are the
+    mission's ``[gains.motor]`` (``simulation.packing.gain_vector``; ``[controller] name
+    = "motor-aware"``).
+
+    Parameters
+    ----------
+    base : CooperativeController or TeamController
+        The team's thrust vectors.
+    P : numpy.ndarray
+        The controller's (design) model of a vehicle (layout ``P_*``).
+    gains : tuple of float
+        The attitude law's ``(k_ψR, k_EψR, C_ψR)`` (effective values).
+    Gn : numpy.ndarray
+        The gain vector (layout ``G_*``).
+    w0 : float
+        The rotor speed (rad/s) the motors and their model start at.
+    yaw : float, optional
+        Desired yaw (rad). Default: 0.
+    """
+
+    def __init__(
+        self,
+        base: TeamController,
+        P: np.ndarray,
+        gains: tuple[float, float, float],
+        Gn: np.ndarray,
+        w0: float,
+        yaw: float = 0.0,
+    ) -> None:
+        from slungload.models import layout as ly
+
+        super().__init__(base, P, gains, yaw)
+        self.Gn = np.asarray(Gn, float)
+        self.w_model = np.full((base.n, 4), float(w0))
+        self.held = self.w_model.copy()
+        self.t_last = 0.0
+        self._x = np.zeros(ly.NX)
+        #: the command filter's state (MA3) per vehicle: direction and rate, shape (n, 6)
+        self.filt = np.zeros((base.n, 6))
+        self.filt[:, 2] = 1.0
+        self.raw = self.filt[:, :3].copy()  # the raw direction held since the last call
+        self._step: dict[float, np.ndarray] = {}
+        #: MA5's observer state per vehicle (N m s, body frame) and its last rate
+        self.z_obs = np.zeros((base.n, 3))
+        self.z_rate = np.zeros((base.n, 3))
+        self._J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
+        self._u = np.zeros(ly.NU)
+        self._dx = np.zeros(ly.NX)
+
+    def _filter_step(self, h: float) -> np.ndarray:
+        """The exact step of MA3's filter over ``h`` (s) with its input held: the 3 × 3
+        matrix exponential of ``[[A, B], [0, 0]] h`` per axis (``A = [[0, 1], [-w², -2ζw]]``,
+        ``B = [0, w²]``)."""
+        from scipy.linalg import expm
+
+        from slungload.models import layout as ly
+
+        key = round(h, 12)
+        if key not in self._step:
+            w, z = self.Gn[ly.G_CF_W], self.Gn[ly.G_CF_Z]
+            M = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * z * w, w * w], [0.0, 0.0, 0.0]])
+            self._step[key] = expm(M * h)
+        return self._step[key]
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        from slungload.controllers.motor_aware import (
+            climb_loss,
+            lead_commands_into,
+            state_rates_into,
+            torque_compensation_into,
+        )
+        from slungload.models import layout as ly
+        from slungload.models.design import allocate
+        from slungload.models.team_vehicles import attitudes
+
+        n = self.base.n
+        h = t - self.t_last
+        self.w_model = self.held + (self.w_model - self.held) * np.exp(-h / self.Gn[ly.G_TAU_M])
+        filtered = self.Gn[ly.G_CF_W] > 0.0
+        if filtered and h > 0.0:
+            E = self._filter_step(h)
+            p, v = self.filt[:, :3].copy(), self.filt[:, 3:].copy()
+            self.filt[:, :3] = E[0, 0] * p + E[0, 1] * v + E[0, 2] * self.raw
+            self.filt[:, 3:] = E[1, 0] * p + E[1, 1] * v + E[1, 2] * self.raw
+        self.z_obs += h * self.z_rate
+        F = self.base(t, y)
+        R, Om = attitudes(y, n)
+        x = self._x
         w = np.empty((n, 4))
         for i in range(n):
-            b3 = F[i] / np.linalg.norm(F[i])
-            Rd = desired_rotation(b3, self.yaw)
-            tau, *_ = attitude_control(R[i].copy(), Om[i].copy(), Rd, zero, zero, k, kE, C, J)
-            w[i], _ = allocate(float(F[i] @ R[i][:, 2]), tau, self.P)
+            if filtered:
+                self.raw[i] = F[i] / np.linalg.norm(F[i])
+                x[ly.CF : ly.CF + 6] = self.filt[i]
+                tau = self.filtered_torque(x, self.raw[i], R[i], Om[i])
+            else:
+                tau = self.torque(F[i], R[i], Om[i])
+            x[ly.ROT : ly.ROT + 9] = R[i].ravel()
+            x[ly.VQ : ly.VQ + 3] = y[3 * n + 3 * i : 3 * n + 3 * i + 3]
+            x[ly.OMG : ly.OMG + 3] = Om[i]
+            x[ly.CM : ly.CM + 4] = self.w_model[i]
+            x[ly.XR : ly.XR + 3] = self.z_obs[i]
+            torque_compensation_into(x, Om[i], self._J, self.Gn, tau)  # MA5 (0: unchanged)
+            U = float(F[i] @ R[i][:, 2]) + climb_loss(x, self.Gn)
+            w[i], _ = allocate(U, tau, self.P)
+            lead_commands_into(x, self.P, self.Gn, w[i])
+            # MA5's state rate at this state (its motor model as it is now), taken over
+            # the coming period by forward Euler at the next call
+            self._u[ly.U_W : ly.U_W + 4] = w[i]
+            state_rates_into(x, self._u, self.Gn, self.P, self._dx)
+            self.z_rate[i] = self._dx[ly.XR : ly.XR + 3]
+        self.held, self.t_last = w.copy(), t
         return w
+
+    def filtered_torque(
+        self, x: np.ndarray, b: np.ndarray, R: np.ndarray, Om: np.ndarray
+    ) -> np.ndarray:
+        """One vehicle's attitude torque (N m) tracking the command filter's attitude
+        ``R_c`` with its exact ``Ω_c``, ``Ω̇_c`` (MA3,
+        :func:`slungload.controllers.motor_aware.filtered_attitude_into`; the filter's
+        state in ``x[CF : CF + 6]``, driven by the raw direction ``b``).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            A single vehicle's state (layout ``NX``) holding the filter's state.
+        b : numpy.ndarray
+            The raw thrust direction, shape (3,).
+        R : numpy.ndarray
+            The vehicle's rotation, shape (3, 3).
+        Om : numpy.ndarray
+            Its body angular velocity (rad/s), shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            The torque (N m), shape (3,).
+        """
+        from slungload.controllers.attitude import attitude_control
+        from slungload.controllers.motor_aware import FILTER_ROWS, filtered_attitude_into
+        from slungload.models import layout as ly
+
+        Rc, Omc, Omc_dot = np.empty((3, 3)), np.empty(3), np.empty(3)
+        work = np.empty((FILTER_ROWS, 3))
+        filtered_attitude_into(x, b, self.yaw, self.Gn, Rc, Omc, Omc_dot, work)
+        J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
+        k, kE, C = self.gains
+        return attitude_control(R.copy(), Om.copy(), Rc, Omc, Omc_dot, k, kE, C, J)[0]
 
 
 def _fade(s: float) -> float:
@@ -392,7 +583,14 @@ class CooperativeController:
         ``s³ + 2ζw s² + w² s + k_i/m_L`` is Hurwitz for ``integral_gain < 2 ζ w³``.
         Default: 0 (LSK's law).
     integral_limit : float, optional
-        Each component of ``ξ`` stops at this (m s). Default: 1.
+        Each component of ``ξ`` (and of ``ξ_Q``) stops at this (m s). Default: 1.
+    vehicle_integral_gain : float, optional
+        Integral action on each vehicle's error in the pull, the take-up and the raise,
+        beyond LSK: ``F_i`` gets ``-m_Qi k ξ_Qi``, ``ξ̇_Qi = e_i`` (a rectangle per period),
+        ``k`` in 1/s³; the vehicle's loop ``s³ + 2w s² + w² s + k`` is Hurwitz for
+        ``k < 2 w³`` (``w = w_vehicle``). For vehicles whose thrust the controller's
+        model misjudges (OS4: its blade-element hover thrust and buoyancy against
+        ``c_T ω²``, a height offset of about 9 mm at ``w = 3``). Default: 0.
     """
 
     def __init__(
@@ -413,6 +611,7 @@ class CooperativeController:
         taut_tolerance: float = 1e-6,
         integral_gain: float = 0.0,
         integral_limit: float = 1.0,
+        vehicle_integral_gain: float = 0.0,
     ) -> None:
         self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
         self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
@@ -436,6 +635,16 @@ class CooperativeController:
         #: the load's error integral ξ (m s), and the last period's time (s)
         self.xi = np.zeros(3)
         self._t_last: float | None = None
+        k_max = 2.0 * w_vehicle**3
+        if not (np.isfinite(vehicle_integral_gain) and 0.0 <= vehicle_integral_gain < k_max):
+            raise ValueError(
+                f"vehicle_integral_gain: must be in [0, 2 w_vehicle³ = {k_max:g}) 1/s³"
+                f" (got {vehicle_integral_gain!r})"
+            )
+        self.ki_Q = self.mQ * float(vehicle_integral_gain)
+        #: each vehicle's error integral in the pull, take-up and raise (m s), shape (n, 3)
+        self.xi_Q = np.zeros((self.n, 3))
+        self._t_last_Q: float | None = None
         #: when the transport began (s): the first period of the take-up that finds the
         #: load ``lift_height`` above its start (None before)
         self.t_switch: float | None = None
@@ -508,6 +717,17 @@ class CooperativeController:
             "e_omega": e_om, "omega_dot_c": wdc, "e_L": e, "edot_L": ed,
         }  # fmt: skip
 
+    def _vehicle_integral(self, t: float, rQ: np.ndarray) -> None:
+        """``ξ̇_Qi = e_i``, the vehicle's error against its pull reference now, a
+        rectangle per period; frozen from the switch on (its force fades out with the
+        pull law's, over ``switch_blend``)."""
+        if self.t_switch is None:
+            if self._t_last_Q is not None:
+                e = rQ - self.pull_law.pull_reference(t, self.t_raise)[:, 0]
+                dt = t - self._t_last_Q
+                self.xi_Q = np.clip(self.xi_Q + dt * e, -self.xi_limit, self.xi_limit)
+            self._t_last_Q = t
+
     def raise_fraction(self, t: float) -> float:
         """The pull each vehicle adds along its cable in the raise at ``t`` (s), as a
         fraction of its hanging tension ``T_0i``: from 0 at ``t_raise`` to
@@ -540,6 +760,9 @@ class CooperativeController:
             blend = _fade((t - self.t_switch) / self.blend) if self.blend > 0.0 else 0.0
         if blend > 0.0:  # the pull, the take-up, the raise
             F = self.pull_law.pull_forces(t, rQ, vQ, self.t_raise)
+            if self.ki_Q.any():
+                self._vehicle_integral(t, rQ)
+                F -= self.ki_Q[:, None] * self.xi_Q
             if self.t_raise is not None:  # each vehicle pulls its cable up to the tension
                 q = (rQ - rL) / np.linalg.norm(rQ - rL, axis=1)[:, None]
                 F += (self.raise_fraction(t) * self.T0)[:, None] * q

@@ -9,7 +9,15 @@ but its cable (gravity included) and the derivative of its own states. Two model
 - :class:`DesignQuadrotors`: the input is each vehicle's four rotor speeds (rad/s), eq. 1
   gives its thrust along its body axis and its torque, and its attitude obeys eq. 3 and
   Euler's equation (the design model of one vehicle, :mod:`slungload.models.design`,
-  for each): 12 states per vehicle, ``R`` (row-major) and ``Ω``.
+  for each): 12 states per vehicle, ``R`` (row-major) and ``Ω``;
+- :class:`OS4Quadrotors`: the input is each vehicle's four commanded rotor speeds
+  (rad/s) and the thrust fraction each rotor keeps; every vehicle is the OS4 evaluation
+  model (:mod:`slungload.models.os4`: its motors, blade-element rotors, gyroscopic
+  torques, body drag and buoyancy), evaluated by the same compiled function the single
+  vehicle flies by: 24 states per vehicle, ``R``, ``Ω`` and its 12 motor states.
+
+The vehicles' own states are stacked kind by kind: every ``R``, then every ``Ω``, then
+(OS4) every vehicle's motor states.
 """
 
 from __future__ import annotations
@@ -22,6 +30,13 @@ import numpy as np
 
 from slungload.models import layout as ly
 from slungload.models.design import rotor_wrench
+from slungload.models.os4 import (
+    OS4_WORK,
+    motor_input_into,
+    os4_actuator_trim,
+    os4_plant_forces_into,
+    rotor_speeds_into,
+)
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -64,8 +79,7 @@ class DesignQuadrotors:
         return 12 * n
 
     def _attitude(self, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        a = y[6 * n + 6 :]
-        return a[: 9 * n].reshape(n, 3, 3), a[9 * n :].reshape(n, 3)
+        return attitudes(y, n)
 
     def wrenches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each vehicle's thrust (N, shape (n,)) and torque (N m, shape (n, 3)) from its
@@ -94,6 +108,159 @@ class DesignQuadrotors:
         out = np.empty(12 * n)
         _attitude_rates(y[6 * n + 6 :], self.P[ly.P_JXX : ly.P_JXX + 3], tau, out)
         return out
+
+    def rotor_speeds(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The rotor speeds (rad/s, shape (n, 4)): the held input itself."""
+        return np.asarray(u, float)
+
+
+def attitudes(y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every vehicle's ``R`` (shape (n, 3, 3)) and ``Ω`` (rad/s, shape (n, 3)) from a
+    team's state with rotor vehicles (views into ``y``).
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        The team's state, the vehicles' own states after the load's.
+    n : int
+        Vehicles.
+
+    Returns
+    -------
+    R : numpy.ndarray
+        Rotations body to inertial.
+    Omega : numpy.ndarray
+        Body angular velocities.
+    """
+    a = y[6 * n + 6 :]
+    return a[: 9 * n].reshape(n, 3, 3), a[9 * n : 12 * n].reshape(n, 3)
+
+
+@dataclass(frozen=True)
+class OS4Quadrotors:
+    """Quadrotors of the OS4 evaluation model, each one the single vehicle's plant.
+
+    The input of a vehicle is 8 numbers: its four commanded rotor speeds (rad/s, what
+    the motor modules are sent, quantised to bytes as on the single vehicle) and the
+    fraction of its thrust and drag moment each rotor keeps (1 healthy, the single
+    vehicle's ``health``). Its forces, its attitude's rates and its motors' rates come
+    from :func:`slungload.models.os4.os4_plant_forces_into`, the function the single
+    vehicle's kernel calls, fed the vehicle's own slots; the load's entries of that
+    call are not used (the team's constrained solve carries the load). Still air.
+
+    Attributes
+    ----------
+    P : numpy.ndarray
+        OS4's parameters (``models.os4.os4_parameters``), shared by the vehicles; its
+        mass is each vehicle's.
+    """
+
+    P: np.ndarray
+    n_inputs: int = 8
+
+    def n_states(self, n: int) -> int:
+        """Own states per team of ``n``: ``R`` (9), ``Ω`` (3) and the motors (12) each."""
+        return 24 * n
+
+    def _eval(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # forces and rates come from one call; the reference asks for both at each state
+        key = y.tobytes() + u.tobytes()
+        if getattr(self, "_key", None) != key:
+            n = u.shape[0]
+            F = np.empty((n, 3))
+            rates = np.empty(24 * n)
+            _os4_team(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, F, rates)
+            object.__setattr__(self, "_key", key)  # (a cache, not a field: frozen)
+            object.__setattr__(self, "_val", (F, rates))
+        return self._val
+
+    def forces(self, y: np.ndarray, u: np.ndarray, mQ: np.ndarray, g: float) -> np.ndarray:
+        """External forces but the cables (N), shape (n, 3): the rotors, body drag,
+        buoyancy and weight (``mQ`` and ``g`` are OS4's, in ``P``)."""
+        return self._eval(y, u)[0]
+
+    def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``Ṙ``, ``Ω̇`` (the rotors' and airframe's torques, gyroscopic ones included)
+        and the motors' rates, stacked as the states."""
+        return self._eval(y, u)[1]
+
+    def rotor_speeds(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The rotor speeds the motors turn at (rad/s, shape (n, 4)), from their states
+        (ideal motors: the command as quantised)."""
+        n = u.shape[0]
+        w = np.empty((n, 4))
+        _os4_team_speeds(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, w)
+        return w
+
+    def initial_states(self, n: int, w: float) -> np.ndarray:
+        """Own states of ``n`` level vehicles at rest, their motors settled at ``w``
+        (rad/s).
+
+        Parameters
+        ----------
+        n : int
+            Vehicles.
+        w : float
+            Rotor speed (rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The states, shape (24 n,).
+        """
+        mot = os4_actuator_trim(np.full(4, float(w)), self.P)
+        return np.concatenate([np.tile(np.eye(3).ravel(), n), np.zeros(3 * n), np.tile(mot, n)])
+
+
+@numba.njit(cache=True)
+def _os4_slots(y, i, n, x):
+    """Vehicle ``i``'s position, velocity, ``R``, ``Ω`` and motor states from the
+    team's state ``y`` into the single vehicle's slots of ``x`` (``layout``)."""
+    b = 6 * n + 6
+    for k in range(3):
+        x[ly.RQ + k] = y[3 * i + k]
+        x[ly.VQ + k] = y[3 * n + 3 * i + k]
+        x[ly.OMG + k] = y[b + 9 * n + 3 * i + k]
+    for k in range(9):
+        x[ly.ROT + k] = y[b + 9 * i + k]
+    for k in range(12):
+        x[ly.MOT + k] = y[b + 12 * n + 12 * i + k]
+
+
+@numba.njit(cache=True)
+def _os4_team(y, u, P, F, rates):
+    """:class:`OS4Quadrotors`'s forces ``F`` (n, 3) and own-state rates (24 n) at the
+    team's state ``y`` with inputs ``u`` (n, 8): one OS4 evaluation per vehicle."""
+    n = u.shape[0]
+    x = np.zeros(ly.NX_OS4)
+    dx = np.zeros(ly.NX_OS4)
+    work = np.empty(OS4_WORK)
+    wind = np.zeros(3)
+    for i in range(n):
+        _os4_slots(y, i, n, x)
+        dx[:] = 0.0
+        FQ, _ = os4_plant_forces_into(x, u[i, :4], u[i, :4], P, dx, wind, u[i, 4:], work)
+        F[i, 0], F[i, 1], F[i, 2] = FQ
+        for k in range(9):
+            rates[9 * i + k] = dx[ly.ROT + k]
+        for k in range(3):
+            rates[9 * n + 3 * i + k] = dx[ly.OMG + k]
+        for k in range(12):
+            rates[12 * n + 12 * i + k] = dx[ly.MOT + k]
+
+
+@numba.njit(cache=True)
+def _os4_team_speeds(y, u, P, w):
+    """Each vehicle's rotor speeds (rad/s) into ``w`` (n, 4): the motors' outputs, or
+    the quantised command for ideal motors."""
+    n = u.shape[0]
+    x = np.zeros(ly.NX_OS4)
+    for i in range(n):
+        _os4_slots(y, i, n, x)
+        if P[ly.P_MOTOR] == ly.MOTOR_IDEAL:
+            motor_input_into(u[i, :4], P, w[i])
+        else:
+            rotor_speeds_into(x, P, w[i])
 
 
 @numba.njit(cache=True)
@@ -173,3 +340,50 @@ def rotor_fault(
         return w
 
     return degraded
+
+
+def os4_inputs(
+    commands: Callable[[float, np.ndarray], np.ndarray],
+    fault: tuple[int, int, float, float] | None = None,
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The inputs of :class:`OS4Quadrotors`: the controller's rotor speeds and each
+    rotor's thrust fraction, with one rotor degraded from a time on.
+
+    On OS4 a rotor that loses a fraction of its thrust is the single vehicle's
+    ``health`` (the blade-element thrust and drag moment scaled, the motor unchanged),
+    not a slower rotor as on the design model (:func:`rotor_fault`): the inflow and the
+    motor's dynamics do not scale with ``ω²``.
+
+    Parameters
+    ----------
+    commands : callable
+        The controller, ``commands(t, y) -> w`` (rad/s, shape (n, 4)).
+    fault : tuple or None, optional
+        ``(vehicle, rotor, thrust_loss, time)``: vehicle from 0, rotor 1 to 4, the
+        fraction lost in [0, 1], from ``time`` (s) on. Default: None (healthy).
+
+    Returns
+    -------
+    callable
+        ``(t, y) -> u``, shape (n, 8): the speeds, then the four thrust fractions.
+
+    Raises
+    ------
+    ValueError
+        If a field of ``fault`` is out of its range.
+    """
+    if fault is not None:
+        vehicle, rotor, loss, time = fault
+        rotor_fault(commands, vehicle, rotor, loss, time)  # (checks the fields)
+
+    def inputs(t: float, y: np.ndarray) -> np.ndarray:
+        w = np.asarray(commands(t, y), dtype=float)
+        u = np.ones((w.shape[0], 8))
+        u[:, :4] = w
+        if fault is not None and t >= fault[3]:
+            if fault[0] >= w.shape[0]:
+                raise ValueError(f"vehicle: the team has {w.shape[0]} vehicles (got {fault[0]})")
+            u[fault[0], 3 + fault[1]] = 1.0 - fault[2]
+        return u
+
+    return inputs

@@ -2,16 +2,24 @@
 its set-up, its flight by the hybrid reference, its time series and its metrics
 (docs/team.md).
 
-The vehicles share ``[quadrotor]``'s parameters (each may set its own mass), the load is
-``[load]``, the surface ``[surface]``; each vehicle flies a 7th-order pull path of
-``pull.duration`` to its formation point short of its cable's length, the take-up, and the
-load the 11th-order transport path of ``transport.duration`` to ``transport.target``, then
+The vehicles share ``[quadrotor]``'s parameters (each may set its own mass, but not on
+OS4, whose airframe is ``os4.parameter_set``'s), the load is ``[load]``, the surface
+``[surface]``; each vehicle flies a 7th-order pull path of ``pull.duration`` to its
+formation point short of its cable's length, the take-up, and the load the 11th-order
+transport path of ``transport.duration`` to ``transport.target``, then
 ``transport.hold`` at it. Lee, Sreenath and Kumar's controller
-(:class:`slungload.controllers.team.CooperativeController`) flies them; on the design
-model through each vehicle's attitude law (the paper's transport gains,
-``[gains.transport]``) and rotors, on the slow model as point masses whose thrust
-vector is commanded (Sec. 4.4). ``[motor_fault]`` degrades a rotor of vehicle
-``team.fault_vehicle`` (design model; the controller is not told).
+(:class:`slungload.controllers.team.CooperativeController`) flies them:
+
+- on the design model through each vehicle's attitude law (``[gains.transport]``'s
+  attitude gains) and rotors;
+- on OS4 through the same attitude law and the motor-aware layer of ``[gains.motor]``
+  (:class:`slungload.controllers.team.MotorAwareTeamController`: lead, climb loss,
+  command filter, torque observer), each vehicle the OS4 evaluation model
+  (:class:`slungload.models.team_vehicles.OS4Quadrotors`);
+- on the slow model as point masses whose thrust vector is commanded (Sec. 4.4).
+
+``[motor_fault]`` degrades a rotor of vehicle ``team.fault_vehicle`` (design and OS4;
+the controller is not told). A team flies in still air.
 """
 
 from __future__ import annotations
@@ -25,11 +33,19 @@ from slungload.config import Mission
 from slungload.controllers.team import (
     CooperativeController,
     DesignTeamController,
+    MotorAwareTeamController,
     TeamMission,
     formation_directions,
 )
+from slungload.models import layout as ly
 from slungload.models.team_contact import team_accelerations
-from slungload.models.team_vehicles import DesignQuadrotors, PointMasses, rotor_fault
+from slungload.models.team_vehicles import (
+    DesignQuadrotors,
+    OS4Quadrotors,
+    PointMasses,
+    os4_inputs,
+    rotor_fault,
+)
 from slungload.simulation.team_reference import (
     MAX_PERIODS,
     Team,
@@ -38,7 +54,7 @@ from slungload.simulation.team_reference import (
 )
 
 #: the plant models a team can fly on
-TEAM_MODELS = ("design", "slow")
+TEAM_MODELS = ("design", "slow", "os4")
 
 
 @dataclass
@@ -50,7 +66,7 @@ class TeamSetup:
     mission : Mission
         The mission file's data.
     model : str
-        ``"design"`` or ``"slow"``.
+        ``"design"``, ``"slow"`` or ``"os4"``.
     team : Team
         Bodies and cables.
     plan : TeamMission
@@ -58,9 +74,9 @@ class TeamSetup:
     controller : CooperativeController
         The team's law (its phases and its transport path live here).
     commands : object
-        What the reference asks each period: the controller, or on the design model its
-        attitude and rotor wrapper.
-    vehicles : PointMasses or DesignQuadrotors
+        What the reference asks each period: the controller, or on rotor vehicles its
+        attitude and rotor wrapper (on OS4 with the thrust fractions, ``os4_inputs``).
+    vehicles : PointMasses or DesignQuadrotors or OS4Quadrotors
         What an input does to a vehicle.
     y0 : numpy.ndarray
         The initial state.
@@ -72,7 +88,7 @@ class TeamSetup:
     plan: TeamMission
     controller: CooperativeController
     commands: Any
-    vehicles: PointMasses | DesignQuadrotors
+    vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors
     y0: np.ndarray
 
     @property
@@ -103,9 +119,26 @@ def team_error(m: Mission, model: str) -> str | None:
         return "motor_fault: a team's rotor fault needs rotors: the design model"
     if model not in TEAM_MODELS:
         return (
-            f"--model / flight.model: a team flies on the design or the slow model (got"
-            f" {model!r}; OS4 vehicles in a team are not built yet, docs/team.md)"
+            f"--model / flight.model: a team flies on the design, the slow or the OS4 model"
+            f" (got {model!r})"
         )
+    w = m.wind
+    if any(c != 0.0 for c in w.steady) or w.gust_wind_speed > 0.0:
+        return "wind: a team flies in still air (wind on a team is not built yet, docs/team.md)"
+    if model == "os4":
+        if m.controller.name != "motor-aware":
+            return (
+                f"controller.name: a team on OS4 flies each vehicle by the motor-aware layer"
+                f" ([gains.motor]: lead, climb loss, command filter, torque observer): set"
+                f' "motor-aware" (`slungload mission --team N --model os4` writes it; got'
+                f" {m.controller.name!r})"
+            )
+        for i, v in enumerate(m.quadrotors):
+            if v.mass is not None:
+                return (
+                    f"quadrotors[{i}].mass: on OS4 every vehicle is os4.parameter_set's"
+                    f" airframe ({m.os4.parameter_set!r}); leave the mass out"
+                )
     periods = _longest_s(m) / m.integration.control_period
     if periods > MAX_PERIODS:
         return (
@@ -131,7 +164,7 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
     m : Mission
         A mission with ``[[quadrotors]]``.
     model : str, optional
-        ``"design"`` or ``"slow"``. Default: ``"design"``.
+        ``"design"``, ``"slow"`` or ``"os4"``. Default: ``"design"``.
 
     Returns
     -------
@@ -160,9 +193,16 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         t_transport=m.transport.duration, pull_gap=tm.pull_gap,
         take_up_speed=tm.take_up_speed,
     )  # fmt: skip
+    P = physical_parameters(m)  # the design model: the controller's model of a vehicle
+    mQ_plant = mQ
+    if model == "os4":
+        from slungload.models.os4 import os4_parameters
+
+        P_os4 = os4_parameters(m)
+        mQ_plant = np.full(n, P_os4[ly.P_MQ])  # the airframe's, [quadrotor] the model's
     team = Team(
-        mQ=mQ, mL=m.load.mass, L=L, z_surface=m.surface.height, g=m.environment.gravity,
-        resting_speed=m.integration.resting_speed,
+        mQ=mQ_plant, mL=m.load.mass, L=L, z_surface=m.surface.height,
+        g=m.environment.gravity, resting_speed=m.integration.resting_speed,
     )  # fmt: skip
     ctrl = CooperativeController(
         plan, mQ, m.load.mass, m.environment.gravity,
@@ -172,21 +212,33 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         switch_blend=tm.switch_blend,
         lift_margin=tm.lift_margin, taut_tolerance=tm.taut_tolerance,
         integral_gain=tm.integral_gain, integral_limit=tm.integral_limit,
+        vehicle_integral_gain=tm.vehicle_integral_gain,
     )  # fmt: skip
     y0 = np.concatenate([start.ravel(), np.zeros(3 * n), load0, np.zeros(3)])
-    if model == "design":
-        P = physical_parameters(m)
-        g = m.gains.transport_effective()
-        commands: Any = DesignTeamController(
-            ctrl, P, (g["k_psi_R"], g["k_E_psi_R"], g["C_psi_R"]), yaw=m.quadrotor.yaw
-        )
-        f = m.motor_fault
-        if f.rotor > 0 and f.thrust_loss > 0.0:  # [motor_fault] on team.fault_vehicle
-            commands = rotor_fault(commands, tm.fault_vehicle, f.rotor, f.thrust_loss, f.time)
-        vehicles: PointMasses | DesignQuadrotors = DesignQuadrotors(P)
-        y0 = np.concatenate([y0, np.tile(np.eye(3).ravel(), n), np.zeros(3 * n)])
-    else:
+    f = m.motor_fault
+    fault = (tm.fault_vehicle, f.rotor, f.thrust_loss, f.time)
+    faulty = f.rotor > 0 and f.thrust_loss > 0.0  # [motor_fault] on team.fault_vehicle
+    vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors
+    commands: Any
+    g = m.gains.transport_effective()
+    gains = (g["k_psi_R"], g["k_E_psi_R"], g["C_psi_R"])
+    if model == "slow":
         commands, vehicles = ctrl, PointMasses()
+    elif model == "design":
+        commands = DesignTeamController(ctrl, P, gains, yaw=m.quadrotor.yaw)
+        if faulty:
+            commands = rotor_fault(commands, *fault)
+        vehicles = DesignQuadrotors(P)
+        y0 = np.concatenate([y0, np.tile(np.eye(3).ravel(), n), np.zeros(3 * n)])
+    else:  # OS4: the motor-aware lead and climb loss of [gains.motor] on each vehicle
+        from slungload.models.os4 import os4_hover_speed
+        from slungload.simulation.packing import gain_vector
+
+        w0 = os4_hover_speed(P_os4)
+        lead = MotorAwareTeamController(ctrl, P, gains, gain_vector(m), w0, m.quadrotor.yaw)
+        commands = os4_inputs(lead, fault if faulty else None)
+        vehicles = OS4Quadrotors(P_os4)
+        y0 = np.concatenate([y0, vehicles.initial_states(n, w0)])
     return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0)
 
 
@@ -235,8 +287,9 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
     docs/team.md): ``t``; ``x_Q{i}``.. ``vz_Q{i}``; ``x_L``.. ``vz_L``; the load's path
     ``x_L_ref``.. (NaN before the transport); each cable's ``taut_{i}`` (0/1) and tension
     ``T_{i}`` (N, from the constrained solve with the held input); ``on_surface``; on
-    the design model each vehicle's tilt ``tilt_Q{i}`` (rad) and rotor speeds
-    ``w{k}_Q{i}`` (rad/s).
+    the design model and OS4 each vehicle's tilt ``tilt_Q{i}`` (rad) and rotor speeds
+    ``w{k}_Q{i}`` (rad/s: the held command on the design model, what the motors turn
+    at on OS4).
 
     Parameters
     ----------
@@ -288,13 +341,13 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
         out[f"taut_{i}"] = taut[:, i].astype(float)
         out[f"T_{i}"] = tens[:, i]
     out["on_surface"] = ground.astype(float)
-    if isinstance(veh, DesignQuadrotors):
+    if isinstance(veh, DesignQuadrotors | OS4Quadrotors):
         R = Y[:, 6 * n + 6 : 6 * n + 6 + 9 * n].reshape(T.size, n, 3, 3)
-        U = np.array(f.u)
+        W = np.array([veh.rotor_speeds(Y[r], f.u[r]) for r in range(T.size)])
         for i in range(n):
             out[f"tilt_Q{i}"] = np.arccos(np.clip(R[:, i, 2, 2], -1.0, 1.0))
             for k in range(4):
-                out[f"w{k + 1}_Q{i}"] = U[:, i, k]
+                out[f"w{k + 1}_Q{i}"] = W[:, i, k]
     return out
 
 
@@ -316,7 +369,7 @@ def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> 
         ``status``, ``message``, ``model``, ``n``, event times and counts, the load's
         errors (m), the closest two vehicles (m), the largest cable angle (rad) and the
         tension range (N) after the lift-off, slack episodes per cable, and per vehicle
-        its pull error (m) and, on the design model, its largest tilt (rad) and rotor
+        its pull error (m) and, on rotor vehicles, its largest tilt (rad) and rotor
         speed range (rad/s).
     """
     n, c, plan = setup.n, setup.controller, setup.plan

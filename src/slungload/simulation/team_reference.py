@@ -33,7 +33,7 @@ from slungload.models.team_contact import (
     team_accelerations,
     team_impulse,
 )
-from slungload.models.team_vehicles import DesignQuadrotors, PointMasses
+from slungload.models.team_vehicles import DesignQuadrotors, OS4Quadrotors, PointMasses
 
 
 @dataclass(frozen=True)
@@ -160,15 +160,16 @@ class TeamFlight:
         ``(t, kind, index)``: ``"taut"``, ``"slack"`` (cable ``index``), ``"liftoff"``,
         ``"landing"`` (index -1).
     u : list of numpy.ndarray
-        The input held when each row was recorded (thrust vectors (n, 3) or rotor speeds
-        (n, 4)).
+        The input held when each row was recorded (thrust vectors (n, 3), rotor speeds
+        (n, 4), or OS4's commands and thrust fractions (n, 8)).
     modes : list of tuple
         ``(taut, ground)`` after each row: which cables are taut (tuple of bool) and
         whether the load rests on the surface.
     status : str
         ``"ok"``, ``"chattering"`` when events came faster than the window allows,
-        ``"diverged"`` (the integrator failed or the state is no longer finite), or the
-        status a ``stop`` callable gave.
+        ``"diverged"`` (the integrator failed, or the state or the vehicles' forces are
+        no longer finite), ``"crashed"`` (a vehicle below the surface), or the status a
+        ``stop`` callable gave.
     message : str
         What stopped a flight that is not ok: the time, the mode and the load's position.
     """
@@ -236,6 +237,14 @@ def _contact_modes(
     return taut, ground  # (none holds: cannot happen with A positive definite)
 
 
+class _NotFinite(Exception):
+    """A right-hand side met a state or forces that are not finite."""
+
+    def __init__(self, y: np.ndarray, forces: np.ndarray) -> None:
+        super().__init__("not finite")
+        self.y, self.forces = y, forces
+
+
 def fly_team_reference(
     team: Team,
     y0: np.ndarray,
@@ -248,7 +257,7 @@ def fly_team_reference(
     atol: float = 1e-12,
     max_events: int = 20,
     chatter_window: float = 0.1,
-    vehicles: PointMasses | DesignQuadrotors | None = None,
+    vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors | None = None,
     stop: Callable[[float, np.ndarray], tuple[str, str] | None] | None = None,
 ) -> TeamFlight:
     """Fly a team from ``y0`` to ``t_end`` with exact events.
@@ -278,10 +287,11 @@ def fly_team_reference(
         Default: 20.
     chatter_window : float, optional
         Default: 0.1 s.
-    vehicles : PointMasses or DesignQuadrotors or None, optional
+    vehicles : PointMasses or DesignQuadrotors or OS4Quadrotors or None, optional
         What a vehicle's input does (``models.team_vehicles``); then ``forces`` returns
-        that input (thrust vectors (n, 3), or rotor speeds (n, 4)) and ``y0`` carries the
-        vehicles' own states after the load's. Default: None (point masses).
+        that input (thrust vectors (n, 3), rotor speeds (n, 4), or OS4's commands and
+        thrust fractions (n, 8)) and ``y0`` carries the vehicles' own states after the
+        load's. Default: None (point masses).
     stop : callable or None, optional
         ``stop(t, y)``, asked at each period's start after the forces: ``(status,
         message)`` ends the flight there with that status (``"ok"`` for a mission that is
@@ -326,6 +336,8 @@ def fly_team_reference(
         if last.get("key") != key:
             rQ, vQ, rL, vL = _split(yy, n)
             FQ = vehicles.forces(yy, F, mQ, g)
+            if not (np.isfinite(FQ).all() and np.isfinite(yy).all()):
+                raise _NotFinite(yy, FQ)
             last["key"] = key
             last["val"] = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
         return last["val"]
@@ -403,10 +415,20 @@ def fly_team_reference(
             out.events.append((t, "landing" if ground_new else "liftoff", -1))
         taut, ground = taut_new, ground_new
         last.clear()  # (new forces or modes)
-        sol = solve_ivp(
-            rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
-            rtol=rtol, atol=atol,
-        )  # fmt: skip
+        try:
+            sol = solve_ivp(
+                rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
+                rtol=rtol, atol=atol,
+            )  # fmt: skip
+        except _NotFinite as bad:  # (within the period from t: the integrator's trial state)
+            out.status = "diverged"
+            out.message = (
+                f"the state or the vehicles' forces are not finite within the period from"
+                f" t = {t:.6f} s; cables taut {taut.tolist()}, load on the surface {ground};"
+                f" at its start r_L = {y[6 * n : 6 * n + 3]}, r_Q = {y[: 3 * n].tolist()},"
+                f" forces there {bad.forces.tolist()}"
+            )
+            break
         t = float(sol.t[-1])
         y = sol.y[:, -1].copy()
         if sol.status < 0 or not np.isfinite(y).all():
@@ -425,6 +447,15 @@ def fly_team_reference(
         out.y.append(y.copy())
         out.u.append(F.copy())
         out.modes.append((tuple(bool(x) for x in taut), ground))
+        low = np.flatnonzero(y[2 : 3 * n : 3] < team.z_surface)
+        if low.size:
+            out.status = "crashed"
+            out.message = (
+                f"vehicle {int(low[0])} went below the surface (z = {team.z_surface:g} m) at"
+                f" t = {t:.6f} s: r_Q = {y[3 * low[0] : 3 * low[0] + 3]}; cables taut"
+                f" {taut.tolist()}"
+            )
+            break
         if sol.status != 1:
             continue
         k = next(j for j, te in enumerate(sol.t_events) if len(te))
