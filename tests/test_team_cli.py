@@ -65,6 +65,8 @@ def test_a_team_mission_file_reads_back_equal_and_names_each_bad_field() -> None
     refused(lambda b: b["quadrotors"][0].update(colour="red"), "quadrotors")
     refused(lambda b: b["quadrotors"][0].update(mass=-1.0), "quadrotors")
     refused(lambda b: b["team"].update(integral_gain=7.0), "team.integral_gain")
+    # 2 vehicle_frequency³ = 432 1/s³ at the default 6 rad/s: beyond it the loop is unstable
+    refused(lambda b: b["team"].update(vehicle_integral_gain=500.0), "team.vehicle_integral_gain")
     refused(lambda b: b["team"].update(formation_angle=1.5), "team.formation_angle")
     # a take-up whose jerks would throw the resting load up (over the resting speed)
     refused(lambda b: b["team"].update(take_up_speed=0.001), "team.take_up_speed")

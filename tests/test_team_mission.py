@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from slungload.controllers.team import TeamController, TeamMission, formation_directions
+from slungload.models import layout as ly
 from slungload.simulation.team_reference import Team, fly_team_reference
 
 
@@ -122,6 +123,120 @@ def test_the_cooperative_controller_flies_issue_20s_mission(model) -> None:
         for v in met["vehicles"]:
             lo, hi = v["rotor_speed_range_rad_s"]
             assert 23.9 < lo and hi < 340.6  # no rotor at a limit
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", [False, True])
+def test_os4_vehicles_fly_issue_20s_mission(fault) -> None:
+    """Issue 20's mission on OS4 vehicles, as ``slungload mission --team 3 --model os4``
+    writes it (the motor-aware layer on each vehicle; docs/team.md). Issue 20's bounds on
+    OS4: final load error under 5 cm, vehicles 0.5 m apart, cables taut from the lift-off
+    to the end; and one lift-off, no rotor at a limit. With vehicle 0 losing 30 % of
+    rotor 1's thrust at mid-transport (21.1 s, the controller not told) the team still
+    delivers: measured 2.8 mm at the path's end (1.2 mm without the fault)."""
+    from slungload.config import team_mission
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
+
+    m = team_mission(3, "os4")
+    if fault:
+        m = m.with_updates({"motor_fault": {"rotor": 1, "thrust_loss": 0.3, "time": 21.1}})
+    setup = team_setup(m, "os4")
+    f = fly_team(setup)
+    ts = team_timeseries(setup, f)
+    met = team_metrics(setup, f, ts)
+    assert met["status"] == "ok", met["message"]
+    assert met["liftoffs"] == 1 and met["landings"] == 0
+    assert met["slack_after_liftoff"] == [0, 0, 0]
+    up = ts["t"] >= met["t_liftoff_s"]
+    for i in range(3):
+        assert (ts[f"taut_{i}"][up] == 1.0).all()
+    assert met["min_vehicle_distance_m"] > 0.5
+    assert met["transport"]["final_load_error_m"] < 0.05  # issue 20's bound on OS4
+    assert met["transport"]["final_load_error_m"] < 0.01  # (and the design model's)
+    P = setup.vehicles.P
+    for v in met["vehicles"]:
+        lo, hi = v["rotor_speed_range_rad_s"]
+        assert P[ly.P_WMIN] < lo and hi < P[ly.P_WMAX]  # no rotor at a limit
+    # the faulty rotor's thrust fraction reached the plant from the fault on, only there
+    U = np.array(f.u)
+    on = np.array(f.t) >= 21.1 + 1e-3
+    want = 0.7 if fault else 1.0
+    np.testing.assert_array_equal(U[on, 0, 4], want)
+    np.testing.assert_array_equal(U[:, 1:, 4:], 1.0)
+
+
+def test_the_os4_layers_torque_observer_finds_the_torque_a_weak_rotor_leaves_out() -> None:
+    """MA5 on a team's OS4 vehicle: one vehicle in its pull (the path climbs 0.4 m in
+    6 s), rotor 1 (on +y) keeping 80 % of its thrust from the start. After 5 s the
+    observer's estimate ``ℓ (J Ω - z)`` is the torque the OS4 rotors give beyond the
+    controller's model of them (the plant's wrench, ``os4_forces``, less eq. 1 at the
+    model's speeds ω̂), to 5 % of its size; it rolls the vehicle to -x (the weak rotor
+    sits on +y) and the vehicle flies level to 0.5°. (The loss is not 20 % of eq. 1's
+    torque: a weaker rotor draws less inflow, the blade-element model's physics.)"""
+    from slungload.config import team_mission
+    from slungload.models.design import rotor_wrench
+    from slungload.models.os4 import os4_forces
+    from slungload.simulation.team_mission import fly_team, team_setup
+
+    m = team_mission(1, "os4").with_updates(
+        {"motor_fault": {"rotor": 1, "thrust_loss": 0.2, "time": 0.0},
+         "integration": {"stop_time": 5.0}}
+    )  # fmt: skip
+    setup = team_setup(m, "os4")
+    f = fly_team(setup)
+    assert f.status == "ok", f.message
+    lay, P = setup.layer, setup.vehicles.P
+    y, u = f.y[-1], f.u[-1]
+    R, Om, mot = y[12:21].reshape(3, 3), y[21:24], y[24:36]
+    J = P[ly.P_JXX : ly.P_JXX + 3]
+    d_hat = lay.Gn[ly.G_TOBS] * (J * Om - lay.z_obs[0])
+    x = np.zeros(ly.NX_OS4)
+    x[ly.RQ : ly.RQ + 3], x[ly.VQ : ly.VQ + 3] = y[0:3], y[3:6]
+    x[ly.ROT : ly.ROT + 9], x[ly.OMG : ly.OMG + 3], x[ly.MOT :] = R.ravel(), Om, mot
+    _, _, tau = os4_forces(x, u[0, :4].copy(), P, np.zeros(ly.NX_OS4), np.zeros(3), u[0, 4:].copy())
+    d = tau - rotor_wrench(lay.w_model[0].copy(), lay.P)[1]
+    assert lay.Gn[ly.G_TOBS] > 0.0 and d_hat[0] < -0.02
+    np.testing.assert_allclose(d_hat, d, atol=0.05 * np.linalg.norm(d))
+    assert np.degrees(np.arccos(R[2, 2])) < 0.5
+
+
+def test_a_vehicle_integral_removes_a_steady_force_from_the_pull() -> None:
+    """Point-mass vehicles in the pull (6 s), vehicle 0 pushed down by a steady 0.1 N the
+    controller does not know. Without integral action its error at the pull's end is the
+    PD law's static one, ``F/(m_Q w²)`` (9.6 mm), to 0.5 % (the forces are held over
+    10 ms periods; measured 0.13 %); with ``vehicle_integral_gain = 20`` 1/s³ (poles
+    -5.8, -1.1 ± 1.5j at w = 4) it is under 2 % of that."""
+    from slungload.config import team_mission
+    from slungload.simulation.team_mission import fly_team, team_setup
+
+    bias = np.array([0.0, 0.0, -0.1])
+    errors = []
+    for k in (0.0, 20.0):
+        m = team_mission(3, "slow").with_updates(
+            {"team": {"vehicle_frequency": 4.0, "vehicle_integral_gain": k},
+             "integration": {"control_period": 0.01, "stop_time": 5.99}}
+        )  # fmt: skip
+        setup = team_setup(m, "slow")
+        ctrl = setup.controller
+
+        def pushed(t, y, ctrl=ctrl):
+            F = ctrl(t, y)
+            F[0] += bias
+            return F
+
+        setup.commands = pushed
+        f = fly_team(setup)
+        assert f.status == "ok" and not f.events  # the cables stay slack
+        t, y = f.t[-1], f.y[-1]
+        errors.append(y[:3] - ctrl.pull_law.pull_reference(t)[0, 0])
+    static = bias / (0.65 * 4.0**2)
+    np.testing.assert_allclose(errors[0], static, rtol=5e-3, atol=1e-5)
+    assert np.linalg.norm(errors[1]) < 0.02 * np.linalg.norm(static)
 
 
 @pytest.mark.slow

@@ -149,6 +149,41 @@ def test_a_flight_whose_forces_blow_up_stops_diverged_with_a_report():
     assert f.status == "diverged" and "t = 0.06" in f.message and "r_L" in f.message
 
 
+def test_a_vehicle_that_falls_to_the_ground_stops_the_flight_as_crashed():
+    """Two vehicles 0.6 m up with no thrust fall freely (their cables slack, the load
+    resting): the flight stops as crashed at the first period that finds one below the
+    surface, ``sqrt(2 h / g)`` = 0.350 s after the start, naming it."""
+    team = Team(mQ=np.full(2, 0.6), mL=0.3, L=np.ones(2))
+    rQ = np.array([[0.5, 0.0, 0.6], [-0.5, 0.0, 0.7]])
+    y0 = _state(rQ, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
+    f = fly_team_reference(team, y0, np.zeros(2, bool), True, lambda t, y: np.zeros((2, 3)),
+                           t_end=2.0, dt=0.01)  # fmt: skip
+    assert f.status == "crashed" and "vehicle 0" in f.message and "t = 0.350000 s" in f.message
+    assert f.t[-1] == pytest.approx(np.ceil(np.sqrt(2 * 0.6 / 9.81) / 0.01) * 0.01)
+    assert f.y[-1][2] < 0.0 < f.y[-2][2] and f.y[-1][5] > 0.0  # vehicle 1 is still up
+
+
+def test_forces_that_blow_up_within_a_period_stop_the_flight_diverged_with_a_report():
+    """A vehicle model whose force is no longer finite below 0.5 m: the flight stops at
+    the period in which the integrator meets it, as diverged, with the time, the modes
+    and the state, instead of raising from the linear algebra."""
+    from slungload.models.team_vehicles import PointMasses
+
+    class Broken(PointMasses):
+        def forces(self, y, u, mQ, g):
+            F = super().forces(y, u, mQ, g)
+            return F * np.nan if y[2] < 0.5 else F
+
+    team = Team(mQ=np.full(1, 0.6), mL=0.3, L=np.ones(1))
+    y0 = _state(np.array([[0.0, 0.0, 0.6]]), np.zeros((1, 3)), np.zeros(3), np.zeros(3))
+    f = fly_team_reference(team, y0, np.zeros(1, bool), True, lambda t, y: np.zeros((1, 3)),
+                           t_end=2.0, dt=0.01, vehicles=Broken())  # fmt: skip
+    t_cross = np.sqrt(2 * 0.1 / 9.81)  # 0.143 s
+    assert f.status == "diverged" and "not finite" in f.message, f.message
+    assert f.t[-1] < t_cross < f.t[-1] + 0.01
+    assert f"t = {f.t[-1]:.6f} s" in f.message and "r_Q" in f.message
+
+
 def test_a_cable_at_its_length_at_rest_goes_taut_when_pulled_without_a_crossing():
     """Slack mode, the vehicle exactly a cable's length above the resting load, nothing
     moving: pulled up, the cable must go taut at once (no guard sees a crossing there),

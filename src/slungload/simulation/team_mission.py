@@ -80,6 +80,10 @@ class TeamSetup:
         What an input does to a vehicle.
     y0 : numpy.ndarray
         The initial state.
+    layer : DesignTeamController or None
+        On rotor vehicles, the layer that turns the team's thrust vectors into rotor
+        commands (on OS4 a :class:`MotorAwareTeamController`, with its motor models,
+        command filters and torque observers); None on point masses.
     """
 
     mission: Mission
@@ -90,6 +94,7 @@ class TeamSetup:
     commands: Any
     vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors
     y0: np.ndarray
+    layer: DesignTeamController | None = None
 
     @property
     def n(self) -> int:
@@ -222,10 +227,11 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
     commands: Any
     g = m.gains.transport_effective()
     gains = (g["k_psi_R"], g["k_E_psi_R"], g["C_psi_R"])
+    layer: DesignTeamController | None = None
     if model == "slow":
         commands, vehicles = ctrl, PointMasses()
     elif model == "design":
-        commands = DesignTeamController(ctrl, P, gains, yaw=m.quadrotor.yaw)
+        commands = layer = DesignTeamController(ctrl, P, gains, yaw=m.quadrotor.yaw)
         if faulty:
             commands = rotor_fault(commands, *fault)
         vehicles = DesignQuadrotors(P)
@@ -235,11 +241,11 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         from slungload.simulation.packing import gain_vector
 
         w0 = os4_hover_speed(P_os4)
-        lead = MotorAwareTeamController(ctrl, P, gains, gain_vector(m), w0, m.quadrotor.yaw)
-        commands = os4_inputs(lead, fault if faulty else None)
+        layer = MotorAwareTeamController(ctrl, P, gains, gain_vector(m), w0, m.quadrotor.yaw)
+        commands = os4_inputs(layer, fault if faulty else None)
         vehicles = OS4Quadrotors(P_os4)
         y0 = np.concatenate([y0, vehicles.initial_states(n, w0)])
-    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0)
+    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer)
 
 
 def fly_team(setup: TeamSetup) -> TeamFlight:
