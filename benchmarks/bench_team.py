@@ -1,8 +1,8 @@
 """Benchmark: how long a team's mission takes to fly (prints figures, asserts nothing).
 
-    python benchmarks/bench_team.py [--n 3] [--models slow design] [--horizon S]
+    python benchmarks/bench_team.py [--n 3] [--models slow design os4] [--horizon S]
 
-Flies issue 20's mission (``slungload mission --team N``) by the hybrid DOP853
+Flies issue 20's mission (``slungload mission --team N [--model os4]``) by the hybrid DOP853
 reference, warm (one short flight first, so that imports and compiled code are loaded),
 and prints for each model the wall time, the simulated time over the wall time, and the
 wall time per control period. ``--horizon`` stops each flight at that time (s), for a
@@ -20,7 +20,9 @@ import time
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=3, help="vehicles (1-6)")
-    ap.add_argument("--models", nargs="+", default=["slow", "design"], choices=["slow", "design"])
+    ap.add_argument(
+        "--models", nargs="+", default=["slow", "design"], choices=["slow", "design", "os4"]
+    )
     ap.add_argument("--horizon", type=float, default=0.0, help="stop at this time (s); 0: all")
     a = ap.parse_args()
 

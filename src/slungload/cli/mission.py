@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from slungload.cli.options import ModelOption, fail, model_error, resolve_model, select_gains
+from slungload.cli.options import (
+    TEAM_GAINS,
+    ModelOption,
+    fail,
+    model_error,
+    resolve_model,
+    select_gains,
+)
 from slungload.config import default_mission, mission_to_toml
 
 
@@ -28,7 +35,8 @@ def mission_cmd(
             min=1,
             max=6,
             help="print issue 20's team mission with N quadrotors instead (docs/team.md;"
-            " the design model unless --model slow)",
+            " the design model unless --model slow or os4; on os4 with the os4-motor-aware"
+            " set's attitude and motor gains)",
         ),
     ] = None,
 ) -> None:
@@ -41,7 +49,7 @@ def mission_cmd(
         from slungload.config import MissionError, team_mission
 
         if gains is not None:
-            fail("--gains: a team mission's controller takes its gains from [team]")
+            fail(TEAM_GAINS)
         try:
             m = team_mission(team, model or "design")
         except MissionError as e:

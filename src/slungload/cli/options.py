@@ -56,6 +56,11 @@ def fail(message: str) -> None:
 
 #: the plant models of ``--model``: those the compiled core knows
 MODELS = tuple(MODEL_IDS)
+#: why `run` and `mission` refuse --gains for a team
+TEAM_GAINS = (
+    "--gains: a team mission takes its gains from its file: [team], and on rotor vehicles"
+    " [gains.transport]'s attitude gains (on OS4 also [gains.motor])"
+)
 
 ModelOption = Annotated[
     str | None,
@@ -92,8 +97,9 @@ def grant_code(allow_code: bool) -> None:
 
 def resolve_model(model: str | None, m: Mission) -> str:
     """The model a command flies: ``--model`` if given, else the mission's ``[flight]
-    model``, else ``"os4"`` (``"design"`` for a team, ``[[quadrotors]]``: OS4 vehicles in
-    a team are not built yet)."""
+    model``, else ``"os4"`` (``"design"`` for a team, ``[[quadrotors]]``, whose file
+    does not name its model: the design model flies the team's defaults, OS4 needs the
+    motor-aware layer that ``slungload mission --team N --model os4`` writes)."""
     if model is not None:
         return model
     return m.flight.model or ("design" if m.quadrotors else "os4")

@@ -12,6 +12,7 @@ from rich.table import Table
 from slungload.analysis.metrics import short_status
 from slungload.cli.options import (
     EXIT_RUN_FAILED,
+    TEAM_GAINS,
     AllowCodeOption,
     ModelOption,
     Terminated,
@@ -180,7 +181,7 @@ def run(
         from slungload.simulation.team_mission import team_error
 
         if gains is not None:
-            fail("--gains: a team mission's controller takes its gains from [team]")
+            fail(TEAM_GAINS)
         if animate:
             fail("--animate: not built for a team mission yet (docs/team.md)")
         if bad := team_error(m, model):
