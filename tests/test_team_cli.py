@@ -95,7 +95,6 @@ def test_mission_team_prints_the_team_mission_and_run_refuses_what_a_team_cannot
         (f, ("--model", "os4"), "controller.name"),  # OS4 needs the motor-aware layer
         (f, ("--model", "fast"), "--model"),
         (f, ("--gains", "paper"), "--gains: a team mission"),
-        (f, ("--animate",), "--animate"),
         (windy, (), "wind: a team flies in still air"),
     ):
         r = invoke("run", "--mission", str(path), "--out", str(tmp_path / "o"), *args)
@@ -159,3 +158,46 @@ def test_a_load_the_raise_does_not_lift_in_time_ends_the_flight_as_no_liftoff(tm
     met = json.loads((out / "metrics.json").read_text())
     assert met["status"] == "no-liftoff" and "take_up_limit" in met["message"]
     assert met["t_liftoff_s"] is None and math.isclose(met["t_end_s"], 5.0, abs_tol=0.02)
+
+
+def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
+    """``slungload run --animate`` on a design-model team (0.3 s of its pull): the video
+    is written (the HTML view is not built for a team, and says so), the run reads back as
+    a team of three whose attitudes are rotations, and each frame draws every vehicle at
+    its CSV position with its cable, slack here; ``slungload animate`` then writes a GIF."""
+    pytest.importorskip("imageio_ffmpeg")
+    from slungload.analysis.animation import load_run
+    from slungload.analysis.animation.render import _Scene
+
+    d = team_mission(3).model_dump(mode="json")
+    d["integration"]["stop_time"] = 0.3
+    f = _write(tmp_path, d)
+    out = tmp_path / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(out), "--no-figures", "--quiet",
+               "--animate")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "HTML view is not built for a team" in r.output
+    assert (out / "flight.mp4").stat().st_size > 1000 and not (out / "flight.html").exists()
+    run = load_run(out)
+    assert run.team is not None and run.team.n == 3 and run.has_attitude
+    R = run.team.attitude
+    np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape),
+                               atol=1e-9)  # fmt: skip
+    np.testing.assert_array_equal(run.team.cable_lengths, 1.0)
+    ts = read_timeseries_csv(out / "timeseries.csv")
+    scene = _Scene(run, (160, 120), np.arange(run.t.size), 1.0, 0.04)
+    k = run.t.size - 1
+    vs = scene.vehicles(k)
+    assert len(vs) == 3
+    for i, (r_q, _, length, taut) in enumerate(vs):
+        np.testing.assert_allclose(r_q, [ts[f"{a}_Q{i}"][k] for a in "xyz"])
+        assert length == 1.0 and not taut
+    scene.frame(k, float(run.t[k]))
+    slack = np.array(scene.slack.get_data_3d()).T
+    assert np.isnan(slack[:, 0]).sum() == 3  # three cables, each ended by a break
+    scene.close()
+    gif = tmp_path / "team.gif"
+    r = invoke("animate", str(out), "--out", str(gif), "--fps", "10", "--size", "128x96",
+               "--no-html", "--quiet")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert gif.stat().st_size > 1000

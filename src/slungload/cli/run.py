@@ -182,8 +182,6 @@ def run(
 
         if gains is not None:
             fail(TEAM_GAINS)
-        if animate:
-            fail("--animate: not built for a team mission yet (docs/team.md)")
         if bad := team_error(m, model):
             fail(bad)
         gain_set = ""
@@ -203,7 +201,10 @@ def run(
         fail(f"--out: {msg}")
     try:
         if m.quadrotors:
-            _run_team_locked(m, model, run_dir, no_figures=no_figures, quiet=quiet)
+            _run_team_locked(
+                m, model, out_dir, run_dir, no_figures=no_figures, quiet=quiet,
+                animate=animate, html=html,
+            )  # fmt: skip
         else:
             _run_locked(
                 m, model, gain_set, out_dir, run_dir, no_figures=no_figures, quiet=quiet,
@@ -227,15 +228,7 @@ def _run_locked(
 ) -> None:
     """`run` once its output directory is locked: fly, write the run into the staging
     directory, swap it in (analysis.rundir), animate, report."""
-    animation_plan = None
-    if animate:  # check the animation's needs (ffmpeg, plotly) before flying
-        from slungload.analysis.animation import AnimationInputError, plan_animation
-
-        try:
-            animation_plan = plan_animation(out_dir, html=html, check_run_dir=False)
-        except AnimationInputError as e:
-            fail(str(e))
-
+    animation_plan = _animation_plan(out_dir, html) if animate else None
     # Imported here so that `slungload mission` and input errors stay instant.
     from slungload._progress import progress_bar
     from slungload.analysis.figures import write_figures
@@ -300,13 +293,7 @@ def _run_locked(
         highlight=False,
     )
     if animation_plan is not None:
-        from slungload.analysis.animation import AnimationInputError, run_with_progress
-
-        try:
-            run_with_progress(animation_plan, quiet)
-        except AnimationInputError as e:  # e.g. a run that stopped before its first row
-            err.print(f"animate: {e}", highlight=False, markup=False, soft_wrap=True)
-            raise typer.Exit(EXIT_RUN_FAILED) from None
+        _animate(animation_plan, quiet)
     if not result.ok:
         err.print(
             f"run stopped: {result.failure_report()}",
@@ -315,6 +302,27 @@ def _run_locked(
             soft_wrap=True,
         )
         raise typer.Exit(EXIT_RUN_FAILED)
+
+
+def _animation_plan(out_dir: Path, html: bool) -> Any:
+    """`run --animate`'s plan, checked before flying (ffmpeg, plotly, the options)."""
+    from slungload.analysis.animation import AnimationInputError, plan_animation
+
+    try:
+        return plan_animation(out_dir, html=html, check_run_dir=False)
+    except AnimationInputError as e:
+        fail(str(e))
+
+
+def _animate(plan: Any, quiet: bool) -> None:
+    """Animate the run just written (`run --animate`)."""
+    from slungload.analysis.animation import AnimationInputError, run_with_progress
+
+    try:
+        run_with_progress(plan, quiet)
+    except AnimationInputError as e:  # e.g. a run that stopped before its first row
+        err.print(f"animate: {e}", highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_RUN_FAILED) from None
 
 
 def team_summary_table(metrics: dict[str, Any]) -> Table:
@@ -345,9 +353,24 @@ def team_summary_table(metrics: dict[str, Any]) -> Table:
     return t
 
 
-def _run_team_locked(m: Mission, model: str, run_dir: Any, *, no_figures: bool, quiet: bool):
+def _run_team_locked(
+    m: Mission,
+    model: str,
+    out_dir: Path,
+    run_dir: Any,
+    *,
+    no_figures: bool,
+    quiet: bool,
+    animate: bool,
+    html: bool,
+) -> None:
     """`run` for a team (issue 20): fly it by the hybrid reference, write the run into the
-    staging directory and swap it in, as for one vehicle."""
+    staging directory and swap it in, animate, as for one vehicle (the HTML view is not
+    built for a team: the video only)."""
+    animation_plan = _animation_plan(out_dir, False) if animate else None
+    if animate and html:
+        err.print("note: the HTML view is not built for a team's run yet: only the video",
+                  highlight=False)  # fmt: skip
     from slungload._progress import progress_bar
     from slungload.analysis.io import atomic_write_text, write_json, write_timeseries_csv
     from slungload.simulation.team_mission import (
@@ -391,6 +414,8 @@ def _run_team_locked(m: Mission, model: str, run_dir: Any, *, no_figures: bool, 
         f"{'' if no_figures else ', figures/team.png'})",
         highlight=False,
     )
+    if animation_plan is not None:
+        _animate(animation_plan, quiet)
     if metrics["status"] != "ok":
         err.print(f"run stopped: {metrics['status']}: {metrics['message']}", highlight=False,
                   markup=False, soft_wrap=True)  # fmt: skip

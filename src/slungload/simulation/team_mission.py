@@ -293,9 +293,9 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
     docs/team.md): ``t``; ``x_Q{i}``.. ``vz_Q{i}``; ``x_L``.. ``vz_L``; the load's path
     ``x_L_ref``.. (NaN before the transport); each cable's ``taut_{i}`` (0/1) and tension
     ``T_{i}`` (N, from the constrained solve with the held input); ``on_surface``; on
-    the design model and OS4 each vehicle's tilt ``tilt_Q{i}`` (rad) and rotor speeds
+    the design model and OS4 each vehicle's tilt ``tilt_Q{i}`` (rad), rotor speeds
     ``w{k}_Q{i}`` (rad/s: the held command on the design model, what the motors turn
-    at on OS4).
+    at on OS4) and attitude ``R{jk}_Q{i}`` (body to world, row-major).
 
     Parameters
     ----------
@@ -354,6 +354,9 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
             out[f"tilt_Q{i}"] = np.arccos(np.clip(R[:, i, 2, 2], -1.0, 1.0))
             for k in range(4):
                 out[f"w{k + 1}_Q{i}"] = W[:, i, k]
+            for j in range(3):
+                for k in range(3):
+                    out[f"R{j}{k}_Q{i}"] = R[:, i, j, k]
     return out
 
 

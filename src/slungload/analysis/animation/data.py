@@ -19,6 +19,21 @@ class AnimationInputError(ValueError):
 
 
 @dataclass
+class TeamRun:
+    """A team's run (issue 20) read for drawing: ``n`` vehicles, each with its own
+    position (m, shape (rows, n, 3)), attitude (body -> world, (rows, n, 3, 3); level
+    where the CSV has none), cable length (m, (n,)) and cable mode (taut, (rows, n)),
+    and when the transport began (s, None if it did not)."""
+
+    n: int
+    positions: np.ndarray
+    attitude: np.ndarray
+    cable_lengths: np.ndarray
+    taut: np.ndarray
+    t_switch: float | None = None
+
+
+@dataclass
 class RunData:
     """A run directory read for drawing.
 
@@ -37,13 +52,17 @@ class RunData:
     model: str | None = None
     status: str | None = None
     notes: list[str] = field(default_factory=list)
+    team: TeamRun | None = None
 
     @property
     def t(self) -> np.ndarray:
         return self.ts["t"]
 
     def positions(self, body: str) -> np.ndarray:
-        """(n, 3) positions (m) of ``body``: ``Q``, ``L``, ``Qd`` or ``Ld`` (NaN: none)."""
+        """(n, 3) positions (m) of ``body``: ``Q``, ``L``, ``Qd`` or ``Ld`` (NaN: none);
+        for a team ``Q`` is every vehicle's, stacked."""
+        if self.team is not None and body == "Q":
+            return self.team.positions.reshape(-1, 3)
         return np.column_stack([self.ts[f"{a}_{body}"] for a in "xyz"])
 
 
@@ -108,6 +127,8 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
         ts = read_timeseries_csv(csv)
     except (ValueError, OSError, UnicodeDecodeError) as e:
         raise AnimationInputError(f"RUN_DIR: {csv}: {e}") from None
+    if "x_Q0" in ts and "x_Q" not in ts:
+        return _load_team_run(run_dir, csv, ts)
     missing = [c for c in _REQUIRED if c not in ts]
     if missing:
         raise AnimationInputError(f"RUN_DIR: {csv} lacks the columns {', '.join(missing)}")
@@ -176,4 +197,89 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
         model=model,
         status=status,
         notes=notes,
+    )
+
+
+def _load_team_run(run_dir: Path, csv: Path, ts: dict[str, np.ndarray]) -> RunData:
+    """:func:`load_run` for a team's run (``x_Q0``.. columns, ``taut_{i}``, ``R{ij}_Q{i}``;
+    simulation.team_mission.team_timeseries); its ``mission.toml`` gives each cable's
+    length."""
+    from slungload.config import MissionError, load_mission
+
+    n_v = 0
+    while f"x_Q{n_v}" in ts:
+        n_v += 1
+    need = ["t", "x_L", "y_L", "z_L", "on_surface"]
+    need += [f"{a}_Q{i}" for i in range(n_v) for a in "xyz"] + [f"taut_{i}" for i in range(n_v)]
+    missing = [c for c in need if c not in ts]
+    if missing:
+        raise AnimationInputError(f"RUN_DIR: {csv} lacks the columns {', '.join(missing)}")
+    notes: list[str] = []
+    pos = np.stack([np.stack([ts[f"{a}_Q{i}"] for a in "xyz"], 1) for i in range(n_v)], 1)
+    finite = np.isfinite(ts["t"]) & np.isfinite(pos).all(axis=(1, 2))
+    finite &= np.isfinite(np.stack([ts[f"{a}_L"] for a in "xyz"], 1)).all(axis=1)
+    if not finite.all():
+        ts = {k: v[finite] for k, v in ts.items()}
+        pos = pos[finite]
+        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
+    rows = ts["t"].size
+    if rows == 0:
+        raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
+    if rows > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
+        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
+    att = np.broadcast_to(np.eye(3), (rows, n_v, 3, 3)).copy()
+    names = [[f"R{j}{k}_Q{i}" for j in range(3) for k in range(3)] for i in range(n_v)]
+    has_attitude = all(c in ts for cols in names for c in cols)
+    if has_attitude:
+        r = np.stack([np.stack([ts[c] for c in cols], 1) for cols in names], 1)
+        r = r.reshape(rows, n_v, 3, 3)
+        ok = np.isfinite(r).all(axis=(2, 3))
+        att[ok] = r[ok]
+    else:
+        notes.append("timeseries.csv has no attitude columns R00_Q0..: the bodies are drawn level")
+    mission_file = run_dir / "mission.toml"
+    mission = None
+    if mission_file.is_file():
+        try:
+            mission = load_mission(mission_file)
+        except MissionError as e:
+            notes.append(f"mission.toml not readable ({e})")
+    if mission is None or len(mission.quadrotors) != n_v:
+        raise AnimationInputError(
+            f"RUN_DIR: {run_dir} is a team's run whose mission.toml (with its {n_v}"
+            " [[quadrotors]] tables) is missing or does not match its timeseries.csv"
+        )
+    model = status = t_switch = None
+    metrics_file = run_dir / "metrics.json"
+    if metrics_file.is_file():
+        try:
+            metrics = json.loads(metrics_file.read_text(encoding="utf-8"))
+            model, status = metrics.get("model"), metrics.get("status")
+            t_switch = metrics.get("t_switch_s")
+        except (ValueError, OSError, AttributeError):
+            pass
+    ts.setdefault("load_on_ground", ts["on_surface"])
+    for a in "xyz":  # the load's path (NaN before the transport); no vehicle's is drawn
+        ts[f"{a}_Ld"] = ts.get(f"{a}_L_ref", np.full(rows, np.nan))
+        ts[f"{a}_Qd"] = np.full(rows, np.nan)
+    team = TeamRun(
+        n=n_v,
+        positions=pos,
+        attitude=att,
+        cable_lengths=np.array([v.cable_length for v in mission.quadrotors], float),
+        taut=np.stack([ts[f"taut_{i}"] for i in range(n_v)], 1) == 1.0,
+        t_switch=None if t_switch is None else float(t_switch),
+    )
+    return RunData(
+        run_dir=run_dir,
+        ts=ts,
+        attitude=att[:, 0],
+        has_attitude=has_attitude,
+        cable_length=float(team.cable_lengths.max()),
+        surface_height=float(mission.surface.height),
+        arm_length=float(mission.quadrotor.arm_length),
+        model=model,
+        status=status,
+        notes=notes,
+        team=team,
     )

@@ -154,8 +154,9 @@ class _Scene:
             self.load,
         ]
 
+        who = "quadrotor" if run.team is None else f"quadrotors ({run.team.n})"
         handles = [
-            Line2D([], [], color=COLORS["body"], linewidth=2.5, label="quadrotor"),
+            Line2D([], [], color=COLORS["body"], linewidth=2.5, label=who),
             Line2D([], [], color=COLORS["load"], marker="o", linestyle="none", label="load"),
             Line2D([], [], color=COLORS["taut"], label="cable taut"),
             Line2D([], [], color=COLORS["slack"], linestyle=(0, (3, 2)), label="cable slack"),
@@ -204,31 +205,62 @@ class _Scene:
     def _clock(self, t: float) -> str:
         return f"t = {t:6.{self._digits}f} s"
 
+    def vehicles(self, i: int) -> list[tuple[np.ndarray, np.ndarray, float, bool]]:
+        """Each vehicle at row ``i``: its position (m), attitude, cable length (m) and
+        whether its cable is taut (one vehicle, or a team's)."""
+        run = self.run
+        if run.team is None:
+            ts = run.ts
+            r_q = np.array([ts["x_Q"][i], ts["y_Q"][i], ts["z_Q"][i]])
+            return [(r_q, run.attitude[i], run.cable_length, bool(ts["mode"][i] == 1))]
+        tm = run.team
+        return [
+            (tm.positions[i, j], tm.attitude[i, j], float(tm.cable_lengths[j]), bool(tm.taut[i, j]))
+            for j in range(tm.n)
+        ]
+
+    def _status(self, i: int) -> str:
+        run, ts = self.run, self.run.ts
+        ground = "  load on surface" if ts["load_on_ground"][i] == 1 else ""
+        if run.team is None:
+            phase = _PHASES.get(int(ts["phase"][i]), "?")
+            mode = _MODES.get(int(ts["mode"][i]), "?")
+            return f"phase: {phase:<9}  cable: {mode}{ground}"
+        ts_ = run.team.t_switch
+        phase = "transport" if ts_ is not None and ts["t"][i] >= ts_ else "pick-up"
+        return f"phase: {phase:<9}  cables taut: {int(run.team.taut[i].sum())}/{run.team.n}{ground}"
+
     def frame(self, k: int, t_frame: float) -> np.ndarray:
         """Draw frame ``k`` (mission time ``t_frame``, s); return the RGBA pixels."""
         run, i = self.run, int(self.rows[k])
         ts = run.ts
-        r_q = np.array([ts["x_Q"][i], ts["y_Q"][i], ts["z_Q"][i]])
         r_l = np.array([ts["x_L"][i], ts["y_L"][i], ts["z_L"][i]])
-        taut = bool(ts["mode"][i] == 1)
         for key, artist in self.trav.items():
             p = self.refs[key][: k + 1]
             artist.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
-        body = body_points(r_q, run.attitude[i], run.arm_length)
+        nan = np.full((1, 3), np.nan)
+        parts: dict[str, list[np.ndarray]] = {"arms": [], "rotors": [], "stick": []}
+        cables: dict[bool, list[np.ndarray]] = {True: [], False: []}
+        vs = self.vehicles(i)
+        for r_q, rot, length, taut in vs:  # NaN rows break the lines
+            body = body_points(r_q, rot, run.arm_length)
+            for name in parts:
+                parts[name] += [body[name], nan]
+            cables[taut] += [cable_curve(r_q, r_l, length, taut, run.surface_height), nan]
         for artist, name in ((self.arms, "arms"), (self.rotors, "rotors"), (self.stick, "stick")):
-            p = body[name]
+            p = np.vstack(parts[name])
             artist.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
-        cable = cable_curve(r_q, r_l, run.cable_length, taut, run.surface_height)
-        on, off = (self.taut, self.slack) if taut else (self.slack, self.taut)
-        on.set_data_3d(cable[:, 0], cable[:, 1], cable[:, 2])
-        off.set_data_3d([], [], [])
+        for artist, taut in ((self.taut, True), (self.slack, False)):
+            if cables[taut]:
+                p = np.vstack(cables[taut])
+                artist.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
+            else:
+                artist.set_data_3d([], [], [])
         self.load.set_data_3d([r_l[0]], [r_l[1]], [r_l[2]])
         h = run.surface_height
-        self.shadow.set_data_3d([r_q[0], r_l[0]], [r_q[1], r_l[1]], [h, h])
-        phase = _PHASES.get(int(ts["phase"][i]), "?")
-        mode = _MODES.get(int(ts["mode"][i]), "?")
-        ground = "  load on surface" if ts["load_on_ground"][i] == 1 else ""
-        status = f"phase: {phase:<9}  cable: {mode}{ground}"
+        below = np.array([v[0] for v in vs] + [r_l])
+        self.shadow.set_data_3d(below[:, 0], below[:, 1], np.full(len(below), h))
+        status = self._status(i)
         if status != self._status_text:
             self.canvas.restore_region(self.background)
             self.status.set_text(status)
@@ -377,7 +409,9 @@ def animate_run(
         f" {plan.fps} fps, {info['bytes'] / 1e6:.1f} MB, in {info['seconds']:.1f} s)"
     )
     info["html"] = None
-    if plan.html:
+    if plan.html and run.team is not None:
+        say("note: the HTML view is not built for a team's run yet: only the video is written")
+    elif plan.html:
         from slungload.analysis.view3d import write_flight_html
 
         info["html"] = write_flight_html(run, plan.html_out)
