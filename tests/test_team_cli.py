@@ -201,3 +201,40 @@ def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
                "--no-html", "--quiet")  # fmt: skip
     assert r.exit_code == 0, r.output
     assert gif.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ("montecarlo", "--n", "2", "--out", "OUT"),
+        ("margins",),
+        ("tune", "--max-evals", "2", "--out", "OUT.toml"),
+        ("reproduce", "--out", "OUT"),
+    ],  # fmt: skip
+    ids=["montecarlo", "margins", "tune", "reproduce"],
+)
+def test_commands_that_fly_one_vehicle_refuse_a_team_mission(tmp_path, command) -> None:
+    """A team's file given to a command that flies one vehicle is refused in one line
+    naming [[quadrotors]], before anything is flown or written (it used to fly the single
+    vehicle of the file's [quadrotor], silently)."""
+    f = _write(tmp_path, _short())
+    args = [a.replace("OUT", str(tmp_path / "out")) for a in command]
+    r = invoke(*args, "--mission", str(f))
+    assert r.exit_code == 2 and "quadrotors: a team mission" in r.output, r.output
+    assert len(r.output.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["team.toml"]
+
+
+def test_the_python_flights_and_the_environment_refuse_a_team_mission() -> None:
+    from slungload import fly
+    from slungload.simulation.batch import fly_batch
+
+    m = team_mission(3)
+    for call in (lambda: fly(m), lambda: fly_batch([m])):
+        with pytest.raises(MissionError, match="quadrotors: a team mission"):
+            call()
+    pytest.importorskip("gymnasium")
+    from slungload.envs.pickup import PickUpTransportEnv
+
+    with pytest.raises(MissionError, match="quadrotors: a team mission"):
+        PickUpTransportEnv(mission=m)

@@ -193,10 +193,13 @@ def exit_on_sigterm() -> None:
         signal.signal(signal.SIGINT, _raise_interrupt)
 
 
-def load_checked(mission_file: Path | None, model: str | None = None) -> tuple[Mission, str]:
+def load_checked(
+    mission_file: Path | None, model: str | None = None, team: bool = False
+) -> tuple[Mission, str]:
     """The mission to fly, its controller resolved (a ``[controller] name`` that cannot be
     imported or built is refused here, before anything is flown or written), and the
-    model to fly it on (:func:`resolve_model`)."""
+    model to fly it on (:func:`resolve_model`). A team's mission is refused unless
+    ``team`` (the command flies teams and checks them itself: `run`)."""
     from slungload.config import MissionError
     from slungload.controllers.registry import make_controller
 
@@ -212,8 +215,8 @@ def load_checked(mission_file: Path | None, model: str | None = None) -> tuple[M
     from slungload.simulation.mission import flight_error
 
     model = resolve_model(model, m)
-    if msg := flight_error(m, model, start=False):  # (the start: read_mission)
-        fail(f"--mission: {mission_file}: {msg}")
+    if not (team and m.quadrotors) and (msg := flight_error(m, model, start=False)):
+        fail(f"--mission: {mission_file}: {msg}")  # (the start: read_mission)
     from slungload.config import plausibility_warnings
 
     for w in plausibility_warnings(m):

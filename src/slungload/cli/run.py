@@ -170,7 +170,7 @@ def run(
         mission = replay / "mission.toml"
         if not mission.is_file():
             fail(f"--replay: {replay}: no mission.toml (not the directory of a run)")
-    m, model = load_checked(mission, model)
+    m, model = load_checked(mission, model, team=True)
     if replay is not None and m.flight.slungload_version not in ("", version()):
         err.print(
             f"note: {replay} was flown by slungload {m.flight.slungload_version}, this is"

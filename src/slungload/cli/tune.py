@@ -183,6 +183,10 @@ def tune_command(
     except MissionError as e:
         fail(str(e))
     model = resolve_model(model, m)
+    from slungload.simulation.mission import flight_error
+
+    if m.quadrotors and (msg := flight_error(m, model, start=False)):
+        fail(f"--mission: {mission}: {msg}")  # (tuning a team is not built)
     if (min_phase_margin or min_delay_margin or min_damping) and not plant_spec(model).attitude:
         ok = ", ".join(p.name for p in PLANTS if p.attitude)
         fail(f"--model: margin constraints need a model with an attitude: {ok} (got {model!r})")

@@ -209,6 +209,11 @@ class PickUpTransportEnv(gym.Env[np.ndarray, np.ndarray]):
             raise TypeError(f"mission: must be a slungload Mission (got {type(mission)})")
         # the agent's action is held over each period, and the episode starts from the
         # mission's own start (perturbed): both checked here, not at the first reset
+        if self.mission.quadrotors:
+            raise MissionError(
+                "mission: quadrotors: a team mission ([[quadrotors]]) has no environment yet"
+                " (this environment flies one vehicle; docs/team.md)"
+            )
         for msg in (held_input_error(self.mission), load_start_error(self.mission)):
             if msg:
                 raise MissionError(f"mission: {msg}")

@@ -754,8 +754,10 @@ def flight_error(
 ) -> str | None:
     """Why ``m`` cannot be flown on ``model`` as its own ``[controller]`` flies it, else None.
 
-    It checks the plant's start (``start``: :func:`slungload.config.load_start_error`), and
-    for a controller of the interface, what a held input needs
+    It refuses a team's mission (``[[quadrotors]]``: :mod:`slungload.simulation.team_mission`
+    flies it), checks the plant's start (``start``:
+    :func:`slungload.config.load_start_error`), and for a controller of the interface,
+    what a held input needs
     (:func:`slungload.simulation.stepper.held_input_error`). The one pre-flight check of
     :func:`fly`, ``fly_batch``, Monte Carlo studies and the commands.
 
@@ -775,6 +777,13 @@ def flight_error(
     str or None
         The reason, or None if the mission can be flown.
     """
+    if m.quadrotors or (plant is not None and plant.quadrotors):
+        return (
+            "quadrotors: a team mission ([[quadrotors]]) flies with `slungload run`"
+            " (simulation.team_mission.fly_team); this flies one vehicle (Monte Carlo,"
+            " tuning, margins, the reproduction and the environment on a team are not built"
+            " yet, docs/team.md)"
+        )
     if start and (msg := load_start_error(plant or m)):
         return msg
     if m.controller.name not in COMPILED_CONTROLLERS:
