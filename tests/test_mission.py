@@ -99,6 +99,8 @@ def test_eq51_holds_for_strong_inner_gains_and_not_for_table2():
     assert strong.held
     # the margin is monotone in the inner-loop gains
     assert eq51_margin(0.5, 10, 6, 100, 10, 1000, 9.9) > eq51_margin(0.5, 10, 6, 1, 1, 1, 9.9)
+    # a gain near the float range is an answer, not an OverflowError (k_d² would overflow)
+    assert not eq51_load(10, 1e308, 0.75, 1.0, 3.6, 9.9).held
 
 
 def test_pull_path_is_solved_once_per_start_end_and_duration_and_shared_read_only():

@@ -99,7 +99,10 @@ def montecarlo_command(
             fail(f"--backend dask: dask.distributed is not installed ({install_hint('dask')})")
     elif scheduler:
         fail("--scheduler: only used with --backend dask")
-    m, model = load_checked(mission, model)
+    m, model = load_checked(mission, model, team=True)
+    if m.quadrotors:
+        _team_study(m, model, gains, n, seed, jobs, out_dir, backend, quiet)
+        return
     m, gain_set = select_gains(m, mission, gains, model)
     check_out_dir(out_dir)
     if backend == "local":  # each worker thread holds one flight at a time
@@ -187,6 +190,64 @@ def montecarlo_command(
 
     finally:
         lock.release()
+
+
+def _team_study(
+    m: Any,
+    model: str,
+    gains: str | None,
+    n: int,
+    seed: int,
+    jobs: int | None,
+    out_dir: Path,
+    backend: str,
+    quiet: bool,
+) -> None:
+    """`montecarlo` on a team's mission (:mod:`slungload.study.team`): fly the runs in
+    worker processes, write runs.csv and summary.json (each atomically), report."""
+    from slungload.cli.options import TEAM_GAINS
+    from slungload.simulation.team_mission import team_error
+
+    if gains is not None:
+        fail(TEAM_GAINS)
+    if backend != "local":
+        fail("--backend: a team's study runs on this machine only (local)")
+    if bad := team_error(m, model):
+        fail(f"--mission: {bad}")
+    check_out_dir(out_dir)
+    import csv
+    import io
+    import os
+
+    from slungload._progress import progress_bar
+    from slungload.analysis.io import atomic_write_text, write_json
+    from slungload.analysis.rundir import DirectoryLock
+    from slungload.study.team import TEAM_RUN_COLUMNS, team_study
+
+    out_dir.mkdir(parents=True, exist_ok=True)  # (checked writable above)
+    lock = DirectoryLock(out_dir)
+    if msg := lock.acquire():
+        fail(f"--out: {msg}")
+    try:
+        workers = min(jobs or os.cpu_count() or 1, n)
+        with progress_bar(err, "team study", n, quiet=quiet, count=True) as update:
+            rows, summary = team_study(m, model, n, seed, jobs=workers, progress=update)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=TEAM_RUN_COLUMNS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+        atomic_write_text(out_dir / "runs.csv", buf.getvalue())
+        write_json(summary, out_dir / "summary.json")
+    finally:
+        lock.release()
+    lo, hi = summary["wilson_95"]
+    out.print(
+        f"{summary['successes']}/{n} runs succeeded ({100 * summary['success_rate']:.1f} %,"
+        f" 95 % CI {100 * lo:.1f}..{100 * hi:.1f} %; a team of {summary['vehicles']},"
+        f" {model} model, seed {seed}); wrote {out_dir}/ (runs.csv, summary.json)",
+        highlight=False,
+        soft_wrap=True,
+    )
 
 
 def write_outputs(

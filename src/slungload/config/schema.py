@@ -1094,6 +1094,10 @@ class TeamSection(BaseModel):
         1.0, "m s", "each component of the load's (and each vehicle's) error integral stops"
         " here", gt=0.0,
     )  # fmt: skip
+    weigh_load: StrictBool = _field(
+        False, "no unit", "the raise weighs the load: the transport flies the mass the vehicles"
+        " pulled when it left the surface (false: [load] mass, LSK's law)",
+    )  # fmt: skip
     vehicle_integral_gain: StrictFloat = _field(
         0.0, "1/s^3", "integral action on each vehicle's error before the transport (0: none;"
         " OS4 needs it for its thrust the controller's model misjudges)", ge=0.0, le=1000.0,

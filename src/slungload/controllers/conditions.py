@@ -153,7 +153,8 @@ def eq51_load(
         ``rhs = lhs - best margin``, and a note with the best ``C_rL``, its interval and
         ``α`` (m/s^2).
     """
-    c_max = min(np.sqrt(kp), kd, 4 * kp * kd / (kd**2 + kp))
+    # 4 k_p k_d / (k_d² + k_p), written so that k_d near the float range cannot overflow
+    c_max = min(np.sqrt(kp), kd, 4 * kp / (kd + kp / kd))
     grid = np.linspace(0.0, c_max, 2002)[1:-1]
     with np.errstate(over="ignore", invalid="ignore"):  # gains near the float range
         margins = [eq51_margin(c, kp, kd, k_psi_L, C_psi_L, k_E_psi_L, alpha) for c in grid]

@@ -150,18 +150,30 @@ class TeamController:
         self.kq, self.kv = self.mQ * w_vehicle**2, self.mQ * 2.0 * w_vehicle
         self.kL, self.kLv = mL * w_load**2, mL * 2.0 * 0.9 * w_load
         self.t_min = t_min
-        ends = mission.load_start + (mission.L - mission.pull_gap)[:, None] * self.q
-        self.ends = ends
+        self.replan(mission.load_start)
         #: when the transport began (s): the first period after the pull with every
         #: cable at its length (None before)
         self.t_switch: float | None = None
-        self.pull = [
-            MinDerivativePath(mission.quad_start[i], ends[i], 4, mission.t_pull) for i in range(n)
-        ]
         self.transport = MinDerivativePath(
             mission.load_start, mission.target, 6, mission.t_transport
         )
         self.Q = self.q.T  # (3, n): F^d = Q T^d
+
+    def replan(self, load_start: np.ndarray) -> None:
+        """The pull paths (7th order, eqs. 11-13, from each vehicle's start) to the
+        formation points ``pull_gap`` short of each cable's length above ``load_start``
+        (m): the load's position as planned, or as measured at the start.
+
+        Parameters
+        ----------
+        load_start : numpy.ndarray
+            Where the load rests (m), shape (3,).
+        """
+        ms = self.m
+        self.ends = np.asarray(load_start, float) + (ms.L - ms.pull_gap)[:, None] * self.q
+        self.pull = [
+            MinDerivativePath(ms.quad_start[i], self.ends[i], 4, ms.t_pull) for i in range(self.n)
+        ]
 
     def tensions(self, F: np.ndarray) -> np.ndarray:
         """The cables' shares ``T^d`` (N) of the load's desired cable force ``F`` (N):
@@ -462,6 +474,10 @@ class MotorAwareTeamController(DesignTeamController):
         return attitude_control(R.copy(), Om.copy(), Rc, Omc, Omc_dot, k, kE, C, J)[0]
 
 
+#: the load counts as off the surface once this far above where it rested (m)
+LIFT_DETECT = 1e-6
+
+
 def _fade(s: float) -> float:
     """``1 - σ(s)`` with ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (1 before, 0 after):
     what is left of a quintic hand-over at ``s``, flat at both ends."""
@@ -612,6 +628,7 @@ class CooperativeController:
         integral_gain: float = 0.0,
         integral_limit: float = 1.0,
         vehicle_integral_gain: float = 0.0,
+        weigh_load: bool = False,
     ) -> None:
         self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
         self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
@@ -626,6 +643,13 @@ class CooperativeController:
         self.taut_tolerance = float(taut_tolerance)
         #: when every cable was found at its length and the raise began (s; None before)
         self.t_raise: float | None = None
+        #: where the load was at the first call (m): the pull paths go above it
+        self.load_seen: np.ndarray | None = None
+        #: the raise's fraction of ``T_0`` when the load was first seen off the surface
+        #: (None before), and whether the transport takes its mass from it
+        self.f_lift: float | None = None
+        self.weigh = bool(weigh_load)
+        self._raise_held: np.ndarray | None = None
         if not (np.isfinite(integral_gain) and integral_gain >= 0.0):
             raise ValueError(f"integral_gain: must be finite and >= 0 1/s³ (got {integral_gain!r})")
         if not (np.isfinite(integral_limit) and integral_limit > 0.0):
@@ -653,10 +677,30 @@ class CooperativeController:
     def start_transport(self, t: float, r_L: np.ndarray) -> None:
         """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
         ``r_L`` (m, where the load is then) to the target, in the mission's time."""
+        self._raise_held = self.raise_pull(t)
         self.t_switch = float(t)
         self.transport = MinDerivativePath(
             np.array(r_L, dtype=float), self.m.target, 6, self.m.t_transport
         )
+        if self.weigh and self.f_lift is not None:  # the raise weighed the load
+            self.set_load_mass(self.f_lift * self.mL)
+
+    def set_load_mass(self, mL: float) -> None:
+        """Fly the transport for a load of ``mL`` (kg): its hanging tensions ``T_0i``, and
+        the load loop's gains ``k_x``, ``k_v``, ``k_i``, which go with its mass (the same
+        frequencies).
+
+        Parameters
+        ----------
+        mL : float
+            The load's mass (kg), > 0.
+        """
+        if not (np.isfinite(mL) and mL > 0.0):
+            raise ValueError(f"mL: must be finite and > 0 kg (got {mL!r})")
+        r = mL / self.mL
+        self.mL = float(mL)
+        self.T0 = formation_tensions(self.mL, self.g, self.q_f)
+        self.kx, self.kv, self.ki = self.kx * r, self.kv * r, self.ki * r
 
     def transport_terms(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
         """Every term of the transport law at ``(t, y)`` (the class doc's names): ``u``,
@@ -728,27 +772,47 @@ class CooperativeController:
                 self.xi_Q = np.clip(self.xi_Q + dt * e, -self.xi_limit, self.xi_limit)
             self._t_last_Q = t
 
+    def raise_pull(self, t: float) -> np.ndarray:
+        """Each vehicle's pull along its cable in the raise (N, shape (n,)): the
+        fraction :meth:`raise_fraction` of ``T_0i``, held from the switch on (while it
+        fades out over ``switch_blend``)."""
+        if self.t_switch is None or self._raise_held is None:
+            return self.raise_fraction(t) * self.T0
+        return self._raise_held
+
     def raise_fraction(self, t: float) -> float:
         """The pull each vehicle adds along its cable in the raise at ``t`` (s), as a
         fraction of its hanging tension ``T_0i``: from 0 at ``t_raise`` to
         ``1 + lift_margin`` over ``lift_ramp`` (a quintic smoothstep,
-        ``s³ (10 - 15 s + 6 s²)``, the single vehicle's MA4 ramp)."""
+        ``s³ (10 - 15 s + 6 s²)``, the single vehicle's MA4 ramp); then, while the load
+        still rests, on by ``lift_margin`` per ``lift_ramp``, so that a load heavier than
+        the controller believes lifts all the same (``team.take_up_limit`` bounds it)."""
         if self.t_raise is None or t < self.t_raise:
             return 0.0
-        return (1.0 + self.lift_margin) * (1.0 - _fade((t - self.t_raise) / self.lift_ramp))
+        s = (t - self.t_raise) / self.lift_ramp
+        if s > 1.0:
+            return 1.0 + self.lift_margin * s
+        return (1.0 + self.lift_margin) * (1.0 - _fade(s))
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         n = self.n
         rQ = y[: 3 * n].reshape(n, 3)
         vQ = y[3 * n : 6 * n].reshape(n, 3)
         rL = y[6 * n : 6 * n + 3]
+        if self.load_seen is None:  # the pull goes to the load where it is
+            self.load_seen = rL.copy()
+            self.pull_law.replan(rL)
         if self.t_switch is None and t >= self.m.t_pull:
             if self.t_raise is None:
                 d = np.linalg.norm(rQ - rL, axis=1)
                 if (d >= self.m.L - self.taut_tolerance).all():
                     self.t_raise = t  # every cable at its length: raise
-            elif rL[2] - self.m.load_start[2] >= self.lift_height:
-                self.start_transport(t, rL)
+            else:
+                up = rL[2] - self.load_seen[2]
+                if self.f_lift is None and up > LIFT_DETECT:  # it left: its weight, pulled
+                    self.f_lift = self.raise_fraction(t)
+                if up >= self.lift_height:
+                    self.start_transport(t, rL)
         if self.t_switch is not None and self.ki > 0.0:  # ξ̇ = e_L, held per period
             if self._t_last is not None:  # (the error now, against the path now)
                 e = rL - self.transport(t - self.t_switch)[0]
@@ -765,7 +829,7 @@ class CooperativeController:
                 F -= self.ki_Q[:, None] * self.xi_Q
             if self.t_raise is not None:  # each vehicle pulls its cable up to the tension
                 q = (rQ - rL) / np.linalg.norm(rQ - rL, axis=1)[:, None]
-                F += (self.raise_fraction(t) * self.T0)[:, None] * q
+                F += self.raise_pull(t)[:, None] * q
             if self.t_switch is None:
                 return F
         u = self.transport_terms(t, y)["u"]

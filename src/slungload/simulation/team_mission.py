@@ -161,15 +161,19 @@ def _longest_s(m: Mission) -> float:
     return min(longest, stop) if stop > 0 else longest
 
 
-def team_setup(m: Mission, model: str = "design") -> TeamSetup:
+def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) -> TeamSetup:
     """Build a team's flight from a mission.
 
     Parameters
     ----------
     m : Mission
-        A mission with ``[[quadrotors]]``.
+        A mission with ``[[quadrotors]]``: the controller's (its paths, gains and model).
     model : str, optional
         ``"design"``, ``"slow"`` or ``"os4"``. Default: ``"design"``.
+    plant : Mission or None, optional
+        The mission whose plant flies (Monte Carlo draws): the vehicles' start positions,
+        masses and cable lengths, the load's mass and start, the surface, the OS4
+        settings and ``[motor_fault]``; the same vehicles as ``m``. Default: None (``m``).
 
     Returns
     -------
@@ -179,10 +183,18 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
     Raises
     ------
     ValueError
-        If :func:`team_error` refuses the mission.
+        If :func:`team_error` refuses the mission (or the plant's), or the plant has
+        other vehicles.
     """
-    if msg := team_error(m, model):
-        raise ValueError(msg)
+    p = m if plant is None else plant
+    for mm in (m, p):
+        if msg := team_error(mm, model):
+            raise ValueError(msg)
+    if len(p.quadrotors) != len(m.quadrotors):
+        raise ValueError(
+            f"plant: quadrotors: the plant's team has {len(p.quadrotors)} vehicles, the"
+            f" controller's {len(m.quadrotors)}"
+        )
     from slungload.models.design import physical_parameters
 
     vs = m.quadrotors
@@ -199,15 +211,17 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         take_up_speed=tm.take_up_speed,
     )  # fmt: skip
     P = physical_parameters(m)  # the design model: the controller's model of a vehicle
-    mQ_plant = mQ
+    P_plant = physical_parameters(p)
+    mQ_plant = np.array([p.quadrotor.mass if v.mass is None else v.mass for v in p.quadrotors])
     if model == "os4":
         from slungload.models.os4 import os4_parameters
 
-        P_os4 = os4_parameters(m)
+        P_os4 = os4_parameters(p)
         mQ_plant = np.full(n, P_os4[ly.P_MQ])  # the airframe's, [quadrotor] the model's
     team = Team(
-        mQ=mQ_plant, mL=m.load.mass, L=L, z_surface=m.surface.height,
-        g=m.environment.gravity, resting_speed=m.integration.resting_speed,
+        mQ=mQ_plant, mL=p.load.mass, L=np.array([v.cable_length for v in p.quadrotors]),
+        z_surface=p.surface.height, g=p.environment.gravity,
+        resting_speed=p.integration.resting_speed,
     )  # fmt: skip
     ctrl = CooperativeController(
         plan, mQ, m.load.mass, m.environment.gravity,
@@ -217,11 +231,12 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         switch_blend=tm.switch_blend,
         lift_margin=tm.lift_margin, taut_tolerance=tm.taut_tolerance,
         integral_gain=tm.integral_gain, integral_limit=tm.integral_limit,
-        vehicle_integral_gain=tm.vehicle_integral_gain,
+        vehicle_integral_gain=tm.vehicle_integral_gain, weigh_load=tm.weigh_load,
     )  # fmt: skip
-    y0 = np.concatenate([start.ravel(), np.zeros(3 * n), load0, np.zeros(3)])
-    f = m.motor_fault
-    fault = (tm.fault_vehicle, f.rotor, f.thrust_loss, f.time)
+    start_p = np.array([v.position for v in p.quadrotors], dtype=float)
+    y0 = np.concatenate([start_p.ravel(), np.zeros(3 * n), p.load.position, np.zeros(3)])
+    f = p.motor_fault
+    fault = (p.team.fault_vehicle, f.rotor, f.thrust_loss, f.time)
     faulty = f.rotor > 0 and f.thrust_loss > 0.0  # [motor_fault] on team.fault_vehicle
     vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors
     commands: Any
@@ -234,7 +249,7 @@ def team_setup(m: Mission, model: str = "design") -> TeamSetup:
         commands = layer = DesignTeamController(ctrl, P, gains, yaw=m.quadrotor.yaw)
         if faulty:
             commands = rotor_fault(commands, *fault)
-        vehicles = DesignQuadrotors(P)
+        vehicles = DesignQuadrotors(P_plant)
         y0 = np.concatenate([y0, np.tile(np.eye(3).ravel(), n), np.zeros(3 * n)])
     else:  # OS4: the motor-aware lead and climb loss of [gains.motor] on each vehicle
         from slungload.models.os4 import os4_hover_speed

@@ -1,0 +1,282 @@
+"""Monte Carlo on a team's mission (issue 20, docs/team.md): ``slungload montecarlo`` with
+a ``[[quadrotors]]`` file.
+
+Run ``i`` of a study with seed ``s`` draws from ``numpy.random.default_rng([s, i])``,
+always in this order and always every draw (so a distribution made fixed leaves the
+others' draws as they were), from the mission's ``[montecarlo]`` distributions:
+
+1. ``load_mass_factor``: the plant's load mass over the nominal;
+2. ``load_position_error``, twice: the load's start, x then y (m);
+3. ``motor_time_factor``: OS4's motor time constants over the nominal (OS4 only);
+4. the rotor fault: a uniform ``u`` (a fault when ``u < fault_probability``), the
+   vehicle (uniform over the team), the rotor (1 to 4), ``fault_thrust_loss`` and
+   ``fault_time`` (on rotor vehicles only: point masses have no rotor to lose).
+
+The controller keeps the nominal mission as its model; the plant takes the draws
+(:func:`slungload.simulation.team_mission.team_setup`'s ``plant``). Not drawn for a team:
+the wind and gusts (a team flies in still air), the sensors (a team's controller reads
+the state), the [S1] inflow, and the cable lengths: the pick-up's raise begins when
+every cable is within ``team.taut_tolerance`` (1 µm) of the length the controller
+believes, so a cable 2 % off (``cable_length_factor``'s default range) is never found
+taut (docs/team.md). A run succeeds when it ends ``ok`` with the load within
+``success_final_error`` of its target at the path's end, as for one vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from slungload.config import Mission
+
+#: the columns of a team study's ``runs.csv`` (SI units), in order
+TEAM_RUN_COLUMNS = (
+    "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
+    "fault", "fault_vehicle", "fault_rotor", "fault_thrust_loss", "fault_time_s",
+    "status", "success", "final_load_error_m", "max_load_error_m", "min_vehicle_distance_m",
+    "slack_after_liftoff", "liftoffs", "landings", "wall_s",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TeamDraw:
+    """What run ``run`` of a team study draws (the module doc's order)."""
+
+    run: int
+    seed: int
+    load_mass_factor: float
+    load_dx_m: float
+    load_dy_m: float
+    motor_time_factor: float
+    fault: bool
+    fault_vehicle: int
+    fault_rotor: int
+    fault_thrust_loss: float
+    fault_time_s: float
+
+
+def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
+    """Run ``run``'s draws for a study of seed ``seed`` (module doc).
+
+    Parameters
+    ----------
+    m : Mission
+        The team's mission, with its ``[montecarlo]`` distributions.
+    seed : int
+        The study's seed, >= 0.
+    run : int
+        The run's index, >= 0.
+
+    Returns
+    -------
+    TeamDraw
+        The draws.
+    """
+    mc = m.montecarlo
+    rng = np.random.default_rng([seed, run])
+    mass = mc.load_mass_factor.sample(rng)
+    dx = mc.load_position_error.sample(rng)
+    dy = mc.load_position_error.sample(rng)
+    motor = mc.motor_time_factor.sample(rng)
+    u = float(rng.random())
+    vehicle = int(rng.integers(0, len(m.quadrotors)))
+    rotor = int(rng.integers(1, 5))
+    loss = mc.fault_thrust_loss.sample(rng)
+    when = mc.fault_time.sample(rng)
+    return TeamDraw(
+        run, seed, mass, dx, dy, motor, u < mc.fault_probability, vehicle, rotor, loss, when
+    )
+
+
+def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
+    """The plant's mission of draw ``d``: ``m`` with the draws applied.
+
+    Parameters
+    ----------
+    m : Mission
+        The nominal team mission.
+    d : TeamDraw
+        The run's draws.
+    model : str
+        The plant model (the motor time factor applies on OS4 only).
+
+    Returns
+    -------
+    Mission
+        The plant's mission (validated).
+    """
+    x, y, z = m.load.position
+    upd: dict[str, Any] = {
+        "load": {"mass": m.load.mass * d.load_mass_factor, "position": [x + d.load_dx_m,
+                                                                        y + d.load_dy_m, z]},
+        "motor_fault": {"rotor": 0, "thrust_loss": 0.0},
+    }  # fmt: skip
+    if model == "os4":
+        upd["os4"] = {"motor_time_scale": m.os4.motor_time_scale * d.motor_time_factor}
+    if d.fault and model != "slow":  # (point masses have no rotors)
+        upd["motor_fault"] = {
+            "rotor": d.fault_rotor, "thrust_loss": d.fault_thrust_loss, "time": d.fault_time_s
+        }  # fmt: skip
+        upd["team"] = {"fault_vehicle": d.fault_vehicle}
+    return m.with_updates(upd)
+
+
+def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
+    """Fly run ``run`` of a team study: its draws, its flight and its row.
+
+    Parameters
+    ----------
+    m : Mission
+        The nominal team mission.
+    model : str
+        ``"design"``, ``"slow"`` or ``"os4"``.
+    seed : int
+        The study's seed.
+    run : int
+        The run's index.
+
+    Returns
+    -------
+    dict
+        The row, keyed by :data:`TEAM_RUN_COLUMNS`.
+    """
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
+
+    d = team_draw(m, seed, run)
+    if model == "slow":  # point masses have no rotor to lose (the draws stay in place)
+        d = replace(d, fault=False)
+    t0 = time.perf_counter()
+    setup = team_setup(m, model, plant=team_plant(m, d, model))
+    f = fly_team(setup)
+    met = team_metrics(setup, f, team_timeseries(setup, f))
+    tr = met.get("transport", {})
+    final = tr.get("final_load_error_m")
+    ok = met["status"] == "ok" and final is not None
+    row: dict[str, Any] = {
+        "run": run, "seed": seed, "load_mass_kg": m.load.mass * d.load_mass_factor,
+        "load_dx_m": d.load_dx_m, "load_dy_m": d.load_dy_m,
+        "motor_time_factor": d.motor_time_factor if model == "os4" else 1.0,
+        "fault": int(d.fault), "fault_vehicle": d.fault_vehicle if d.fault else -1,
+        "fault_rotor": d.fault_rotor if d.fault else 0,
+        "fault_thrust_loss": d.fault_thrust_loss if d.fault else 0.0,
+        "fault_time_s": d.fault_time_s if d.fault else math.nan,
+        "status": met["status"],
+        "success": int(ok and final < m.montecarlo.success_final_error),
+        "final_load_error_m": math.nan if final is None else final,
+        "max_load_error_m": tr.get("max_load_error_m", math.nan),
+        "min_vehicle_distance_m": met["min_vehicle_distance_m"] or math.nan,
+        "slack_after_liftoff": int(sum(met["slack_after_liftoff"])),
+        "liftoffs": met["liftoffs"], "landings": met["landings"],
+        "wall_s": time.perf_counter() - t0,
+    }  # fmt: skip
+    return row
+
+
+def _fly_one(args: tuple[Mission, str, int, int]) -> dict[str, Any]:
+    return fly_team_run(*args)
+
+
+def team_study(
+    m: Mission, model: str, n: int, seed: int, jobs: int = 1, progress: Any = None
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Fly ``n`` runs of a team study and summarise them.
+
+    Parameters
+    ----------
+    m : Mission
+        The nominal team mission (its ``[montecarlo]`` distributions).
+    model : str
+        ``"design"``, ``"slow"`` or ``"os4"``.
+    n : int
+        Runs, >= 1.
+    seed : int
+        The study's seed, >= 0: run ``i`` draws from ``default_rng([seed, i])``.
+    jobs : int, optional
+        Worker processes (1: in this process). Default: 1.
+    progress : callable or None, optional
+        Called as ``progress(done, n)`` after each run. Default: None.
+
+    Returns
+    -------
+    rows : list of dict
+        One row per run, in run order (:data:`TEAM_RUN_COLUMNS`).
+    summary : dict
+        ``n``, ``successes``, ``success_rate`` with its Wilson 95 % interval, the status
+        counts, the final load error's percentiles (m) over the runs that ended ok, the
+        seed, the model and the rule.
+    """
+    if not (isinstance(n, int) and n >= 1):
+        raise ValueError(f"n: must be an int >= 1 (got {n!r})")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs: must be an int >= 1 (got {jobs!r})")
+    from slungload.simulation.team_mission import team_error
+
+    if msg := team_error(m, model):
+        raise ValueError(msg)
+    args = [(m, model, seed, i) for i in range(n)]
+    rows: list[dict[str, Any]] = []
+    if jobs == 1:
+        for a in args:
+            rows.append(_fly_one(a))
+            if progress is not None:
+                progress(len(rows), n)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for row in pool.map(_fly_one, args):
+                rows.append(row)
+                if progress is not None:
+                    progress(len(rows), n)
+    return rows, team_summary(rows, m, model, seed)
+
+
+def team_summary(rows: list[dict[str, Any]], m: Mission, model: str, seed: int) -> dict[str, Any]:
+    """A team study's summary (:func:`team_study`'s second result).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The runs' rows.
+    m : Mission
+        The nominal mission.
+    model : str
+        The plant model.
+    seed : int
+        The study's seed.
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
+    from slungload.study.summary import wilson_interval
+
+    k, n = sum(r["success"] for r in rows), len(rows)
+    lo, hi = wilson_interval(k, n)
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    fin = np.array([r["final_load_error_m"] for r in rows if r["status"] == "ok"], float)
+    fin = fin[np.isfinite(fin)]
+    pct = {f"p{q}": float(np.percentile(fin, q)) for q in (50, 95, 100)} if fin.size else {}
+    faults = [r for r in rows if r["fault"]]
+    return {
+        "kind": "team", "n": n, "vehicles": len(m.quadrotors), "model": model, "seed": seed,
+        "successes": k, "success_rate": k / n, "wilson_95": [lo, hi], "statuses": statuses,
+        "final_load_error_m": pct,
+        "faulted_runs": len(faults), "faulted_successes": sum(r["success"] for r in faults),
+        "success_rule": (
+            f"status ok and the load within {m.montecarlo.success_final_error:g} m of its"
+            " target at the path's end"
+        ),
+    }  # fmt: skip

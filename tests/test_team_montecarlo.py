@@ -1,0 +1,133 @@
+"""Monte Carlo on a team's mission (study/team.py, ``slungload montecarlo`` with a
+``[[quadrotors]]`` file; docs/team.md): its draws, its rows and summary, the command, and
+the raise that weighs the load."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from slungload.cli import app
+from slungload.config import mission_from_dict, mission_to_toml, team_mission
+from slungload.study.team import TEAM_RUN_COLUMNS, TeamDraw, team_draw, team_plant, team_study
+
+
+def _short(**team):
+    """The short point-mass team mission (3 s pull, 5 s transport, 2 s hold, 10 ms)."""
+    d = team_mission(3, "slow").model_dump(mode="json")
+    d["pull"]["duration"] = 3.0
+    d["transport"].update(target=[0.5, -0.5, 1.5], duration=5.0, hold=2.0)
+    d["integration"]["control_period"] = 0.01
+    d["team"].update(team)
+    return mission_from_dict(d)
+
+
+def test_a_runs_draws_come_from_its_own_stream_in_the_documented_order() -> None:
+    m = team_mission(3, "os4").with_updates({"montecarlo": {"fault_probability": 0.5}})
+    d = team_draw(m, 7, 4)
+    rng = np.random.default_rng([7, 4])
+    mc = m.montecarlo
+    want = [mc.load_mass_factor.sample(rng), mc.load_position_error.sample(rng),
+            mc.load_position_error.sample(rng), mc.motor_time_factor.sample(rng)]  # fmt: skip
+    u, veh, rot = float(rng.random()), int(rng.integers(0, 3)), int(rng.integers(1, 5))
+    loss, when = mc.fault_thrust_loss.sample(rng), mc.fault_time.sample(rng)
+    assert (d.load_mass_factor, d.load_dx_m, d.load_dy_m, d.motor_time_factor) == tuple(want)
+    assert (d.fault, d.fault_vehicle, d.fault_rotor) == (u < 0.5, veh, rot)
+    assert (d.fault_thrust_loss, d.fault_time_s) == (loss, when)
+    assert team_draw(m, 7, 4) == d and team_draw(m, 7, 5) != d
+    # a fixed distribution leaves the others' draws where they were
+    fixed = m.with_updates({"montecarlo": {"load_mass_factor": {"kind": "fixed", "value": 1.0}}})
+    assert team_draw(fixed, 7, 4).load_dx_m == d.load_dx_m
+    # the plant takes the draws, the controller's mission stays nominal
+    f = TeamDraw(0, 7, 1.1, 0.01, -0.02, 1.5, True, 2, 3, 0.25, 12.0)
+    p = team_plant(m, f, "os4")
+    assert p.load.mass == pytest.approx(1.1 * m.load.mass)
+    assert p.load.position == pytest.approx((0.01, -0.02, 0.0))
+    assert p.os4.motor_time_scale == pytest.approx(1.5)
+    assert (p.motor_fault.rotor, p.motor_fault.thrust_loss, p.motor_fault.time) == (3, 0.25, 12.0)
+    assert p.team.fault_vehicle == 2
+    assert team_plant(m, f, "slow").motor_fault.rotor == 0  # (point masses: no rotors)
+
+
+@pytest.mark.slow
+def test_a_team_study_is_repeatable_and_its_summary_counts_its_rows() -> None:
+    """Three runs in two worker processes; run 1 flown again alone gives its row again
+    (its draws come from [seed, 1] wherever it is flown)."""
+    from slungload.study.team import fly_team_run
+
+    m = _short(weigh_load=True)
+    rows, s = team_study(m, "slow", 3, seed=2, jobs=2)
+    again = fly_team_run(m, "slow", 2, 1)
+    assert {k: v for k, v in rows[1].items() if k != "wall_s"} == pytest.approx(
+        {k: v for k, v in again.items() if k != "wall_s"}, nan_ok=True
+    )
+    assert [r["run"] for r in rows] == [0, 1, 2] and set(rows[0]) == set(TEAM_RUN_COLUMNS)
+    for r in rows:
+        d = team_draw(m, 2, r["run"])
+        assert r["load_mass_kg"] == pytest.approx(d.load_mass_factor * m.load.mass)
+        ok = r["status"] == "ok" and r["final_load_error_m"] < m.montecarlo.success_final_error
+        assert r["success"] == int(ok)
+    k = sum(r["success"] for r in rows)
+    assert s["successes"] == k and s["n"] == 3 and s["success_rate"] == k / 3
+    from scipy.stats import binomtest
+
+    ci = binomtest(k, 3).proportion_ci(0.95, method="wilson")
+    assert s["wilson_95"] == pytest.approx([ci.low, ci.high])
+    assert sum(s["statuses"].values()) == 3
+
+
+def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> None:
+    """A load 20 % heavier than the controller believes (point masses, the short mission):
+    with ``weigh_load`` the raise's pull when it left the surface sets the transport's
+    mass (measured 1.2025 of the nominal), and the load lifts once and arrives within
+    1 cm; without it the transport law under-pulls and the load hops on the surface
+    until the flight stops as chattering (measured: 49 lift-offs)."""
+    from slungload.simulation.team_mission import (
+        fly_team,
+        team_metrics,
+        team_setup,
+        team_timeseries,
+    )
+
+    heavy = TeamDraw(0, 0, 1.2, 0.0, 0.0, 1.0, False, 0, 1, 0.0, 0.0)
+    out = {}
+    for weigh in (True, False):
+        m = _short(weigh_load=weigh)
+        setup = team_setup(m, "slow", plant=team_plant(m, heavy, "slow"))
+        f = fly_team(setup)
+        out[weigh] = (setup, team_metrics(setup, f, team_timeseries(setup, f)))
+    setup, met = out[True]
+    assert met["status"] == "ok" and met["liftoffs"] == 1 and met["landings"] == 0
+    assert met["transport"]["final_load_error_m"] < 0.01
+    assert setup.controller.mL == pytest.approx(1.2 * 0.3, rel=0.02)
+    assert out[False][1]["status"] == "chattering"
+    assert out[False][0].controller.mL == 0.3
+
+
+def test_montecarlo_on_a_team_file_writes_its_rows_and_summary(tmp_path) -> None:
+    f = tmp_path / "team.toml"
+    f.write_text(mission_to_toml(_short(weigh_load=True)))
+    out = tmp_path / "mc"
+    r = CliRunner().invoke(app, ["montecarlo", "--mission", str(f), "--n", "2", "--seed", "3",
+                                 "--jobs", "2", "--out", str(out), "--quiet"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "a team of 3" in r.output
+    s = json.loads((out / "summary.json").read_text())
+    with open(out / "runs.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert s["kind"] == "team" and s["n"] == 2 and s["seed"] == 3 and len(rows) == 2
+    assert tuple(rows[0]) == TEAM_RUN_COLUMNS
+    assert s["successes"] == sum(int(x["success"]) for x in rows)
+    assert all(math.isfinite(float(x["load_mass_kg"])) for x in rows)
+    for args, msg in ((("--gains", "paper"), "--gains"), (("--backend", "dask", "--scheduler",
+                      "tcp://127.0.0.1:1"), "--backend")):  # fmt: skip
+        bad = tmp_path / "bad"
+        r = CliRunner().invoke(app, ["montecarlo", "--mission", str(f), "--n", "2", "--out",
+                                     str(bad), *args])  # fmt: skip
+        assert r.exit_code == 2 and msg in r.output, r.output
+        assert not bad.exists()
