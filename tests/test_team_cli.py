@@ -160,6 +160,7 @@ def test_a_load_the_raise_does_not_lift_in_time_ends_the_flight_as_no_liftoff(tm
     assert met["t_liftoff_s"] is None and math.isclose(met["t_end_s"], 5.0, abs_tol=0.02)
 
 
+@pytest.mark.slow
 def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
     """``slungload run --animate`` on a design-model team (0.3 s of its pull): the video
     is written (the HTML view is not built for a team, and says so), the run reads back as
@@ -206,17 +207,17 @@ def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ("montecarlo", "--n", "2", "--out", "OUT"),
         ("margins",),
         ("tune", "--max-evals", "2", "--out", "OUT.toml"),
         ("reproduce", "--out", "OUT"),
     ],  # fmt: skip
-    ids=["montecarlo", "margins", "tune", "reproduce"],
+    ids=["margins", "tune", "reproduce"],
 )
 def test_commands_that_fly_one_vehicle_refuse_a_team_mission(tmp_path, command) -> None:
     """A team's file given to a command that flies one vehicle is refused in one line
     naming [[quadrotors]], before anything is flown or written (it used to fly the single
-    vehicle of the file's [quadrotor], silently)."""
+    vehicle of the file's [quadrotor], silently; `montecarlo` flies a team's study,
+    tests/test_team_montecarlo.py)."""
     f = _write(tmp_path, _short())
     args = [a.replace("OUT", str(tmp_path / "out")) for a in command]
     r = invoke(*args, "--mission", str(f))

@@ -170,6 +170,7 @@ def test_os4_vehicles_fly_issue_20s_mission(fault) -> None:
     np.testing.assert_array_equal(U[:, 1:, 4:], 1.0)
 
 
+@pytest.mark.slow
 def test_the_os4_layers_torque_observer_finds_the_torque_a_weak_rotor_leaves_out() -> None:
     """MA5 on a team's OS4 vehicle: one vehicle in its pull (the path climbs 0.4 m in
     6 s), rotor 1 (on +y) keeping 80 % of its thrust from the start. After 5 s the

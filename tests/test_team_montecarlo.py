@@ -81,6 +81,7 @@ def test_a_team_study_is_repeatable_and_its_summary_counts_its_rows() -> None:
     assert sum(s["statuses"].values()) == 3
 
 
+@pytest.mark.slow
 def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> None:
     """A load 20 % heavier than the controller believes (point masses, the short mission):
     with ``weigh_load`` the raise's pull when it left the surface sets the transport's
@@ -109,6 +110,7 @@ def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> 
     assert out[False][0].controller.mL == 0.3
 
 
+@pytest.mark.slow
 def test_montecarlo_on_a_team_file_writes_its_rows_and_summary(tmp_path) -> None:
     f = tmp_path / "team.toml"
     f.write_text(mission_to_toml(_short(weigh_load=True)))
