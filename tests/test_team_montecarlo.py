@@ -133,3 +133,16 @@ def test_montecarlo_on_a_team_file_writes_its_rows_and_summary(tmp_path) -> None
                                      str(bad), *args])  # fmt: skip
         assert r.exit_code == 2 and msg in r.output, r.output
         assert not bad.exists()
+
+
+def test_a_draw_the_plant_cannot_start_from_is_a_row_not_a_crash() -> None:
+    """A load drawn 5 m off its spot puts a vehicle's cable past its length at the start:
+    the run's row says ``invalid sample`` with the reason, and the study goes on."""
+    from slungload.study.team import fly_team_run
+
+    far = {"kind": "fixed", "value": 5.0}
+    m = _short().with_updates({"montecarlo": {"load_position_error": far}})
+    row = fly_team_run(m, "slow", 0, 0)
+    assert row["status"] == "invalid sample" and row["success"] == 0
+    assert "taut" in row["message"] or "length" in row["message"], row["message"]
+    assert math.isnan(row["final_load_error_m"])

@@ -38,7 +38,7 @@ TEAM_RUN_COLUMNS = (
     "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
     "fault", "fault_vehicle", "fault_rotor", "fault_thrust_loss", "fault_time_s",
     "status", "success", "final_load_error_m", "max_load_error_m", "min_vehicle_distance_m",
-    "slack_after_liftoff", "liftoffs", "landings", "wall_s",
+    "slack_after_liftoff", "liftoffs", "landings", "wall_s", "message",
 )  # fmt: skip
 
 
@@ -155,9 +155,22 @@ def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
     if model == "slow":  # point masses have no rotor to lose (the draws stay in place)
         d = replace(d, fault=False)
     t0 = time.perf_counter()
-    setup = team_setup(m, model, plant=team_plant(m, d, model))
-    f = fly_team(setup)
-    met = team_metrics(setup, f, team_timeseries(setup, f))
+    from slungload.simulation.team_reference import start_error
+
+    try:  # a draw the plant cannot start from (a refused mission) is a row, not a crash
+        setup = team_setup(m, model, plant=team_plant(m, d, model))
+        n = setup.n
+        own = setup.y0.size - 6 * n - 6
+        if msg := start_error(setup.team, setup.y0, np.zeros(n, bool), True, own):
+            raise ValueError(msg)
+    except ValueError as e:
+        met: dict[str, Any] = {
+            "status": "invalid sample", "message": str(e), "min_vehicle_distance_m": None,
+            "slack_after_liftoff": [], "liftoffs": 0, "landings": 0,
+        }  # fmt: skip
+    else:
+        f = fly_team(setup)
+        met = team_metrics(setup, f, team_timeseries(setup, f))
     tr = met.get("transport", {})
     final = tr.get("final_load_error_m")
     ok = met["status"] == "ok" and final is not None
@@ -176,7 +189,7 @@ def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
         "min_vehicle_distance_m": met["min_vehicle_distance_m"] or math.nan,
         "slack_after_liftoff": int(sum(met["slack_after_liftoff"])),
         "liftoffs": met["liftoffs"], "landings": met["landings"],
-        "wall_s": time.perf_counter() - t0,
+        "wall_s": time.perf_counter() - t0, "message": met.get("message", ""),
     }  # fmt: skip
     return row
 
