@@ -140,18 +140,8 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
     ts.setdefault("load_on_ground", np.zeros(n, dtype=np.int64))
 
     notes: list[str] = []
-    # The CSV is time-ordered, except that a diverging run may end on rows whose time or
-    # positions are not finite: the animation stops at the last finite state.
-    pos = np.stack([ts[c] for c in ("x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L")], axis=1)
-    finite = np.isfinite(ts["t"]) & np.all(np.isfinite(pos), axis=1)
-    if not np.all(finite):
-        ts = {k: v[finite] for k, v in ts.items()}
-        n = ts["t"].size
-        if n == 0:
-            raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
-        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
-    if n > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
-        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
+    ts = _finite_rows(ts, ("x_Q", "y_Q", "z_Q", "x_L", "y_L", "z_L"), csv, notes)
+    n = ts["t"].size
 
     has_attitude = all(c in ts for c in ATTITUDE_COLUMNS)
     attitude = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
@@ -178,14 +168,7 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
     if mission is None:
         mission = default_mission()
 
-    model = status = None
-    metrics_file = run_dir / "metrics.json"
-    if metrics_file.is_file():
-        try:
-            metrics = json.loads(metrics_file.read_text(encoding="utf-8"))
-            model, status = metrics.get("model"), metrics.get("status")
-        except (ValueError, OSError, AttributeError):
-            pass
+    metrics = _read_metrics(run_dir)
     return RunData(
         run_dir=run_dir,
         ts=ts,
@@ -194,10 +177,40 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
         cable_length=float(mission.cable.length),
         surface_height=float(mission.surface.height),
         arm_length=float(mission.quadrotor.arm_length),
-        model=model,
-        status=status,
+        model=metrics.get("model"),
+        status=metrics.get("status"),
         notes=notes,
     )
+
+
+def _finite_rows(
+    ts: dict[str, np.ndarray], columns: tuple[str, ...], csv: Path, notes: list[str]
+) -> dict[str, np.ndarray]:
+    """The rows of ``ts`` whose time and ``columns`` are finite (a diverging run may end
+    on rows that are not: the animation stops at the last finite state, with a note),
+    time-ordered, or an error naming ``csv``."""
+    finite = np.isfinite(ts["t"]) & np.all(np.isfinite(np.stack([ts[c] for c in columns], 1)), 1)
+    if not np.all(finite):
+        ts = {k: v[finite] for k, v in ts.items()}
+        if ts["t"].size == 0:
+            raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
+        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
+    if ts["t"].size > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
+        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
+    return ts
+
+
+def _read_metrics(run_dir: Path) -> dict:
+    """The run's ``metrics.json``, or an empty dict if it is missing or unreadable."""
+    metrics_file = run_dir / "metrics.json"
+    if metrics_file.is_file():
+        try:
+            metrics = json.loads(metrics_file.read_text(encoding="utf-8"))
+            if isinstance(metrics, dict):
+                return metrics
+        except (ValueError, OSError):
+            pass
+    return {}
 
 
 def _load_team_run(run_dir: Path, csv: Path, ts: dict[str, np.ndarray]) -> RunData:
@@ -209,24 +222,17 @@ def _load_team_run(run_dir: Path, csv: Path, ts: dict[str, np.ndarray]) -> RunDa
     n_v = 0
     while f"x_Q{n_v}" in ts:
         n_v += 1
-    need = ["t", "x_L", "y_L", "z_L", "on_surface"]
-    need += [f"{a}_Q{i}" for i in range(n_v) for a in "xyz"] + [f"taut_{i}" for i in range(n_v)]
+    bodies = ("x_L", "y_L", "z_L", *(f"{a}_Q{i}" for i in range(n_v) for a in "xyz"))
+    need = ["t", "on_surface", *bodies, *(f"taut_{i}" for i in range(n_v))]
     missing = [c for c in need if c not in ts]
     if missing:
         raise AnimationInputError(f"RUN_DIR: {csv} lacks the columns {', '.join(missing)}")
+    if ts["t"].size == 0:
+        raise AnimationInputError(f"RUN_DIR: {csv} has no rows")
     notes: list[str] = []
-    pos = np.stack([np.stack([ts[f"{a}_Q{i}"] for a in "xyz"], 1) for i in range(n_v)], 1)
-    finite = np.isfinite(ts["t"]) & np.isfinite(pos).all(axis=(1, 2))
-    finite &= np.isfinite(np.stack([ts[f"{a}_L"] for a in "xyz"], 1)).all(axis=1)
-    if not finite.all():
-        ts = {k: v[finite] for k, v in ts.items()}
-        pos = pos[finite]
-        notes.append(f"rows with a non-finite time or state left out: {int(np.sum(~finite))}")
+    ts = _finite_rows(ts, bodies, csv, notes)
     rows = ts["t"].size
-    if rows == 0:
-        raise AnimationInputError(f"RUN_DIR: {csv} has no row with a finite time and state")
-    if rows > 1 and not np.all(np.diff(ts["t"]) >= 0.0):
-        raise AnimationInputError(f"RUN_DIR: {csv}: its times go backwards (t must not decrease)")
+    pos = np.stack([np.stack([ts[f"{a}_Q{i}"] for a in "xyz"], 1) for i in range(n_v)], 1)
     att = np.broadcast_to(np.eye(3), (rows, n_v, 3, 3)).copy()
     names = [[f"R{j}{k}_Q{i}" for j in range(3) for k in range(3)] for i in range(n_v)]
     has_attitude = all(c in ts for cols in names for c in cols)
@@ -249,15 +255,8 @@ def _load_team_run(run_dir: Path, csv: Path, ts: dict[str, np.ndarray]) -> RunDa
             f"RUN_DIR: {run_dir} is a team's run whose mission.toml (with its {n_v}"
             " [[quadrotors]] tables) is missing or does not match its timeseries.csv"
         )
-    model = status = t_switch = None
-    metrics_file = run_dir / "metrics.json"
-    if metrics_file.is_file():
-        try:
-            metrics = json.loads(metrics_file.read_text(encoding="utf-8"))
-            model, status = metrics.get("model"), metrics.get("status")
-            t_switch = metrics.get("t_switch_s")
-        except (ValueError, OSError, AttributeError):
-            pass
+    metrics = _read_metrics(run_dir)
+    t_switch = metrics.get("t_switch_s")
     ts.setdefault("load_on_ground", ts["on_surface"])
     for a in "xyz":  # the load's path (NaN before the transport); no vehicle's is drawn
         ts[f"{a}_Ld"] = ts.get(f"{a}_L_ref", np.full(rows, np.nan))
@@ -278,8 +277,8 @@ def _load_team_run(run_dir: Path, csv: Path, ts: dict[str, np.ndarray]) -> RunDa
         cable_length=float(team.cable_lengths.max()),
         surface_height=float(mission.surface.height),
         arm_length=float(mission.quadrotor.arm_length),
-        model=model,
-        status=status,
+        model=metrics.get("model"),
+        status=metrics.get("status"),
         notes=notes,
         team=team,
     )
