@@ -295,15 +295,21 @@ class DesignTeamController:
         numpy.ndarray
             The torque (N m), shape (3,).
         """
-        from slungload.controllers.attitude import attitude_control
         from slungload.geometry import desired_rotation
+
+        zero = np.zeros(3)
+        return self._track(R, Om, desired_rotation(F / np.linalg.norm(F), self.yaw), zero, zero)
+
+    def _track(self, R, Om, Rd, Omd, Omd_dot) -> np.ndarray:
+        """The paper's attitude law (eqs. 37-42) toward ``R_d`` with feedforward ``Ω_d``,
+        ``Ω̇_d`` (rad/s, rad/s²), this layer's gains and the model's inertia; the torque
+        (N m)."""
+        from slungload.controllers.attitude import attitude_control
         from slungload.models import layout as ly
 
         J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
         k, kE, C = self.gains
-        zero = np.zeros(3)
-        Rd = desired_rotation(F / np.linalg.norm(F), self.yaw)
-        return attitude_control(R.copy(), Om.copy(), Rd, zero, zero, k, kE, C, J)[0]
+        return attitude_control(R.copy(), Om.copy(), Rd, Omd, Omd_dot, k, kE, C, J)[0]
 
 
 class MotorAwareTeamController(DesignTeamController):
@@ -462,16 +468,12 @@ class MotorAwareTeamController(DesignTeamController):
         numpy.ndarray
             The torque (N m), shape (3,).
         """
-        from slungload.controllers.attitude import attitude_control
         from slungload.controllers.motor_aware import FILTER_ROWS, filtered_attitude_into
-        from slungload.models import layout as ly
 
         Rc, Omc, Omc_dot = np.empty((3, 3)), np.empty(3), np.empty(3)
         work = np.empty((FILTER_ROWS, 3))
         filtered_attitude_into(x, b, self.yaw, self.Gn, Rc, Omc, Omc_dot, work)
-        J = self.P[ly.P_JXX : ly.P_JXX + 3].copy()
-        k, kE, C = self.gains
-        return attitude_control(R.copy(), Om.copy(), Rc, Omc, Omc_dot, k, kE, C, J)[0]
+        return self._track(R, Om, Rc, Omc, Omc_dot)
 
 
 #: the load counts as off the surface once this far above where it rested (m)

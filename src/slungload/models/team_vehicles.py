@@ -32,10 +32,9 @@ from slungload.models import layout as ly
 from slungload.models.design import rotor_wrench
 from slungload.models.os4 import (
     OS4_WORK,
-    motor_input_into,
     os4_actuator_trim,
     os4_plant_forces_into,
-    rotor_speeds_into,
+    os4_rotors_into,
 )
 
 E3 = np.array([0.0, 0.0, 1.0])
@@ -255,12 +254,10 @@ def _os4_team_speeds(y, u, P, w):
     the quantised command for ideal motors."""
     n = u.shape[0]
     x = np.zeros(ly.NX_OS4)
+    wind = np.zeros(3)
     for i in range(n):
         _os4_slots(y, i, n, x)
-        if P[ly.P_MOTOR] == ly.MOTOR_IDEAL:
-            motor_input_into(u[i, :4], P, w[i])
-        else:
-            rotor_speeds_into(x, P, w[i])
+        os4_rotors_into(x, u[i, :4], u[i, :4], P, wind, u[i, 4:], w[i])
 
 
 @numba.njit(cache=True)
@@ -282,6 +279,18 @@ def _attitude_rates(a, J, tau, out):
         out[o] = (tau[i, 0] - (w1 * j2 - w2 * j1)) / J[0]
         out[o + 1] = (tau[i, 1] - (w2 * j0 - w0 * j2)) / J[1]
         out[o + 2] = (tau[i, 2] - (w0 * j1 - w1 * j0)) / J[2]
+
+
+def _check_fault(vehicle: int, rotor: int, thrust_loss: float, time: float) -> None:
+    """Refuse a rotor fault's field out of its range (ValueError naming it)."""
+    if not (isinstance(rotor, int) and 1 <= rotor <= 4):
+        raise ValueError(f"rotor: must be 1, 2, 3 or 4 (got {rotor!r})")
+    if not (isinstance(vehicle, int) and vehicle >= 0):
+        raise ValueError(f"vehicle: must be a vehicle's index, from 0 (got {vehicle!r})")
+    if not 0.0 <= thrust_loss <= 1.0:
+        raise ValueError(f"thrust_loss: must be in [0, 1] (got {thrust_loss!r})")
+    if not (np.isfinite(time) and time >= 0.0):
+        raise ValueError(f"time: must be finite and >= 0 s (got {time!r})")
 
 
 def rotor_fault(
@@ -321,14 +330,7 @@ def rotor_fault(
     ValueError
         If a field is out of its range.
     """
-    if not (isinstance(rotor, int) and 1 <= rotor <= 4):
-        raise ValueError(f"rotor: must be 1, 2, 3 or 4 (got {rotor!r})")
-    if not (isinstance(vehicle, int) and vehicle >= 0):
-        raise ValueError(f"vehicle: must be a vehicle's index, from 0 (got {vehicle!r})")
-    if not 0.0 <= thrust_loss <= 1.0:
-        raise ValueError(f"thrust_loss: must be in [0, 1] (got {thrust_loss!r})")
-    if not (np.isfinite(time) and time >= 0.0):
-        raise ValueError(f"time: must be finite and >= 0 s (got {time!r})")
+    _check_fault(vehicle, rotor, thrust_loss, time)
     scale = float(np.sqrt(1.0 - thrust_loss))
 
     def degraded(t: float, y: np.ndarray) -> np.ndarray:
@@ -373,8 +375,7 @@ def os4_inputs(
         If a field of ``fault`` is out of its range.
     """
     if fault is not None:
-        vehicle, rotor, loss, time = fault
-        rotor_fault(commands, vehicle, rotor, loss, time)  # (checks the fields)
+        _check_fault(*fault)
 
     def inputs(t: float, y: np.ndarray) -> np.ndarray:
         w = np.asarray(commands(t, y), dtype=float)

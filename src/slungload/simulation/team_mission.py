@@ -35,7 +35,6 @@ from slungload.controllers.team import (
     DesignTeamController,
     MotorAwareTeamController,
     TeamMission,
-    formation_directions,
 )
 from slungload.models import layout as ly
 from slungload.models.team_contact import team_accelerations
@@ -470,7 +469,8 @@ def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> 
 
 def formation_points(setup: TeamSetup) -> np.ndarray:
     """Where each vehicle's pull path ends: ``pull_gap`` short of its cable's length
-    along the formation, above the resting load.
+    along the formation, above the resting load (as planned; once flown, above where the
+    controller found it, ``TeamController.replan``).
 
     Parameters
     ----------
@@ -482,6 +482,4 @@ def formation_points(setup: TeamSetup) -> np.ndarray:
     numpy.ndarray
         The points (m), shape (n, 3).
     """
-    p = setup.plan
-    q = formation_directions(setup.n, p.formation_angle)
-    return p.load_start + (p.L - p.pull_gap)[:, None] * q
+    return setup.controller.pull_law.ends.copy()
