@@ -29,7 +29,10 @@ def missions() -> dict[str, tuple[Any, str]]:
     from slungload.gainsets import load_gain_set, with_gains
 
     paper = default_mission()
-    os4 = default_mission("os4")  # os4-motor-aware, the motor-aware controller
+    # os4-motor-aware, the motor-aware controller (the default on OS4 until session 18)
+    os4 = with_gains(paper, load_gain_set("os4-motor-aware")).with_updates(
+        {"flight": {"model": "os4", "gain_set": "os4-motor-aware"}}
+    )
     return {
         "design-paper": (paper, "design"),
         "os4-paper": (paper.with_updates({"transport.duration": 10.0}), "os4"),

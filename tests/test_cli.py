@@ -159,10 +159,10 @@ def test_the_printed_mission_flies_as_the_plain_run(tmp_path):
 
     r = invoke("mission")
     assert r.exit_code == 0, r.output
-    assert r.stdout.startswith("# [gains]: os4-motor-aware, what `slungload run --model os4`")
+    assert r.stdout.startswith("# [gains]: os4-state-feedback, what `slungload run --model os4`")
     f = tmp_path / "my.toml"
     f.write_text(r.stdout, encoding="utf-8")
-    assert load_mission(f).gains == load_gain_set("os4-motor-aware")
+    assert load_mission(f).gains == load_gain_set("os4-state-feedback")
     # the set is the motor-aware controller's, and the file names it
     assert load_mission(f).controller.name == "motor-aware"
     # everything else is the default mission
@@ -722,7 +722,7 @@ def test_a_run_directory_replays_itself_bit_for_bit(tmp_path, model):
                "--quiet")  # fmt: skip
     assert r.exit_code in (0, 1), r.output
     rec = load_mission(first / "mission.toml").flight
-    expected_set = "paper" if model == "design" else "os4-motor-aware"
+    expected_set = "paper" if model == "design" else "os4-state-feedback"
     assert (rec.model, rec.gain_set) == (model, expected_set)
     for args in (["--mission", str(first / "mission.toml")], ["--replay", str(first)]):
         again = tmp_path / f"again{len(args[0])}"

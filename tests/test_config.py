@@ -179,19 +179,26 @@ def test_toml_round_trip_of_default(tmp_path: Path) -> None:
 
 
 def test_toml_lists_every_key_with_a_comment() -> None:
-    text = mission_to_toml(default_mission())
+    m = default_mission()
+    text = mission_to_toml(m)
     data = tomllib.loads(text)
 
-    def keys(model: type[pydantic.BaseModel], node: dict, prefix: str) -> None:
-        # every key but those only read from older files (integration.crash_depth)
-        written = {k for k, i in model.model_fields.items() if not i.exclude}
+    def keys(model: pydantic.BaseModel, node: dict, prefix: str) -> None:
+        # every key but those only read from older files (integration.crash_depth) and
+        # the unset optional ones (TOML has no null), which are named in a comment
+        fields = type(model).model_fields
+        unset = {k for k, i in fields.items() if getattr(model, k) is None and not i.exclude}
+        written = {k for k, i in fields.items() if not i.exclude} - unset
         assert set(node) == written, prefix
-        for name, info in model.model_fields.items():
+        for k in unset:
+            assert f"# {k} is unset" in text, f"{prefix}{k}"
+        for name, info in fields.items():
             ann = info.annotation
             if isinstance(ann, type) and issubclass(ann, pydantic.BaseModel):
-                keys(ann, node[name], f"{prefix}{name}.")
+                keys(getattr(model, name), node[name], f"{prefix}{name}.")
 
-    keys(Mission, data, "")
+    assert m.gains.motor.state_feedback is None  # (an unset optional key is covered)
+    keys(m, data, "")
     lines = text.splitlines()
     for i, line in enumerate(lines):
         if "=" in line and not line.startswith("#"):

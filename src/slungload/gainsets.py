@@ -38,11 +38,15 @@ BUILTIN: dict[str, str | None] = {
     # mission): most runs survive the uncertainties; docs/robustness.md
     "os4-robust": "os4-robust.toml",
     # the motor-aware controller (docs/motor-aware.md) with gains chosen with margins as
-    # constraints, on the physical rotor inflow: what `slungload run` flies on OS4
+    # constraints, on the physical rotor inflow (the default on OS4 until session 18)
     "os4-motor-aware": "os4-motor-aware.toml",
     # the same with the torque observer (MA5) at 5 rad/s (the default's 2): holds a rotor
     # losing 40 %, gives up motors x2 (the file's header, docs/robustness.md)
     "os4-motor-aware-observer": "os4-motor-aware-observer.toml",
+    # os4-motor-aware with the taut transport flown by an LQR state feedback designed with
+    # the motors in it (MA7): what `slungload run` flies on OS4 (docs/state-feedback.md,
+    # studies/taut_lqr.py)
+    "os4-state-feedback": "os4-state-feedback.toml",
 }
 
 #: names kept for files written before: old name -> (built-in set, why it went)

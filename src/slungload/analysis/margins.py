@@ -105,6 +105,7 @@ __all__ = [
     "loop_margins",
     "closed_loop_poles",
     "analyse",
+    "analyse_gain",
     "mission_margins",
     "margins_error",
 ]
@@ -956,11 +957,38 @@ def analyse(lin: Linearisation) -> dict[str, Any]:
         (:func:`closed_loop_poles`), ``stable`` (every closed-loop ``|z| < 1``), the
         Jacobians' relative error estimates and the trim's state summary.
     """
-    Phi, Gam, Cout = lin.discrete()
+    return analyse_gain(lin, lin.K)
+
+
+def analyse_gain(
+    lin: Linearisation, K: np.ndarray, channels: Sequence[int] | None = None
+) -> dict[str, Any]:
+    """:func:`analyse` of ``lin``'s plant closed by another controller gain ``K``.
+
+    Parameters
+    ----------
+    lin : Linearisation
+        The linearised plant (``A``, ``B``, chart, control period and delay).
+    K : numpy.ndarray
+        The controller ``v = v* + K ξ`` on ``lin``'s chart, shape ``lin.K.shape``
+        (e.g. a state feedback, :mod:`slungload.analysis.state_feedback`).
+    channels : sequence of int, optional
+        The channels of :data:`CHANNELS` to break the loop at (a search may skip pitch,
+        which equals roll by symmetry). Default: all.
+
+    Returns
+    -------
+    dict of str to Any
+        As :func:`analyse`; its ``jacobian_relative_error`` of ``K`` is ``lin``'s.
+    """
+    K = np.asarray(K, dtype=float)
+    if K.shape != lin.K.shape:
+        raise ValueError(f"K: must have shape {lin.K.shape} (got {K.shape})")
+    Phi, Gam, Cout = sampled_loop(lin.A, lin.B, K, lin.dt, lin.delay)
     loops = []
-    for i, name in enumerate(CHANNELS):
+    for i in range(len(CHANNELS)) if channels is None else channels:
         Lm = loop_margins(broken_loop(Phi, Gam, Cout, i, lin.dt))
-        loops.append({"channel": name, **Lm.as_dict()})
+        loops.append({"channel": CHANNELS[i], **Lm.as_dict()})
     Acl = Phi + Gam @ Cout
     poles = closed_loop_poles(Acl, lin.dt, lin.groups())
     zs = np.linalg.eigvals(Acl)

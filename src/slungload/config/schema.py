@@ -94,6 +94,9 @@ EXTRA_BYTES_PER_PERIOD = 200
 BASE_MEMORY_MB = 300.0
 #: seeds go to numpy's generators: below 2**63
 MAX_SEED = 2**63 - 1
+#: columns of ``[gains.motor] state_feedback`` (controllers.state_feedback.N_COORDS;
+#: tested equal)
+STATE_FEEDBACK_COORDS = 23
 
 
 def _cross_error(field: str, message: str) -> PydanticCustomError:
@@ -420,6 +423,14 @@ class MotorGains(BaseModel):
         gt=0.0,
         le=1000.0,
     )
+    state_feedback: tuple[tuple[StrictFloat, ...], ...] | None = _field(
+        None,
+        "N or N m per unit of each coordinate",
+        "MA7: with the cable taut in the transport, fly the wrench v_ref - K e (thrust and"
+        " torques) instead of eqs. 17-42; K as 4 rows (U, tau_x, tau_y, tau_z) of 23 gains"
+        " on the coordinates of controllers.state_feedback.COORDS (docs/taut-margins.md;"
+        " studies/taut_lqr.py designs it); unset = off (the cascade)",
+    )
     take_up_gap: StrictFloat = _field(
         0.0,
         "m",
@@ -458,6 +469,25 @@ class MotorGains(BaseModel):
         ge=0.0,
         le=100.0,
     )
+
+    @field_validator("state_feedback")
+    @classmethod
+    def _check_state_feedback(
+        cls, K: tuple[tuple[float, ...], ...] | None
+    ) -> tuple[tuple[float, ...], ...] | None:
+        if K is None:
+            return K
+        if len(K) != 4 or any(len(row) != STATE_FEEDBACK_COORDS for row in K):
+            shape = f"{len(K)} rows of {sorted({len(r) for r in K})} numbers"
+            raise ValueError(
+                f"must be 4 rows (U, tau_x, tau_y, tau_z) of {STATE_FEEDBACK_COORDS} numbers"
+                f" (got {shape})"
+            )
+        for i, row in enumerate(K):
+            for j, k in enumerate(row):
+                if not (math.isfinite(k) and abs(k) <= 1e6):
+                    raise ValueError(f"row {i}, column {j}: must be finite, |K| <= 1e6 (got {k})")
+        return K
 
     @model_validator(mode="after")
     def _check(self) -> MotorGains:
@@ -1490,7 +1520,8 @@ def default_mission(model: str | None = None) -> Mission:
         A registered plant (``"os4"``, ``"design"``, ``"slow"``, ...). With a model,
         the mission as ``slungload run --model MODEL`` flies it: the gains of the set
         the command line takes for that model (``gainsets.DEFAULT_FOR_MODEL``:
-        ``os4-motor-aware`` and its controller on OS4, the paper's elsewhere) and
+        ``os4-state-feedback`` and the motor-aware controller on OS4, the paper's
+        elsewhere) and
         ``[flight] model`` set, so that ``fly(default_mission("os4"))`` flies what the
         command does. Default: None, the paper's mission as published.
 

@@ -42,6 +42,11 @@ from slungload.models.contact import cable_geometry_t
 
 #: rows of 3 of scratch that :func:`reference_attitude_feedforward_into` needs
 FEEDFORWARD_ROWS = 22 + max(3 * DESIRED_ROTATION_ROWS, 6, 5)
+#: rows of that scratch which hold, after the call, the flat reference's cable direction
+#: ``q`` and its Taylor coefficients (row ``FF_Q + k``: ``q^(k)/k!``, k = 0..4), its thrust
+#: vector ``(m_Q + m_L) h + m_Q L q̈`` (N, ``FF_F``) and the columns ``b1, b2, b3`` of its
+#: attitude ``R_d`` (``FF_B1``, ``FF_B2``, ``FF_B3``: the value rows of each column's jet)
+FF_Q, FF_F, FF_B3, FF_B1, FF_B2 = 5, 10, 13, 16, 19
 #: rows of 3 of scratch that :func:`load_thrust_command_into` needs
 LOAD_ROWS = 33
 
@@ -68,11 +73,11 @@ def reference_attitude_feedforward_into(refL, yaw, mQ, mL, L, g, Omd, Omd_dot, w
     ``work`` holds ``FEEDFORWARD_ROWS`` rows of 3."""
     K = 4
     hj = work[0 : K + 1]
-    qj = work[5:10]
-    fj = work[10:13]
-    b3 = work[13:16]
-    b1 = work[16:19]  # columns of the R_d jet: [b1, b2, b3]
-    b2 = work[19:22]
+    qj = work[FF_Q : FF_Q + K + 1]
+    fj = work[FF_F : FF_F + 3]
+    b3 = work[FF_B3 : FF_B3 + 3]
+    b1 = work[FF_B1 : FF_B1 + 3]  # columns of the R_d jet: [b1, b2, b3]
+    b2 = work[FF_B2 : FF_B2 + 3]
     jwork = work[22:]
     fact = 1.0
     for k in range(K + 1):

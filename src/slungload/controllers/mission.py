@@ -40,7 +40,8 @@ from slungload.controllers.motor_aware import (
     torque_compensation_into,
 )
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
-from slungload.geometry import desired_rotation_into
+from slungload.controllers.state_feedback import STATE_FEEDBACK_ROWS, state_feedback_into
+from slungload.geometry import desired_rotation_into, psi_R
 from slungload.models.design import allocate_into
 from slungload.models.layout import (
     D_EL,
@@ -72,6 +73,7 @@ from slungload.models.layout import (
     G_KR_1,
     G_KR_2,
     G_MOTOR_AWARE,
+    G_SF,
     G_XI_MAX,
     G_XIQ_MAX,
     M_TAKEUP_V,
@@ -96,7 +98,9 @@ from slungload.models.layout import (
 from slungload.trajectories import evaluate_into, evaluate_position_t
 
 #: rows of 3 of scratch that :func:`control_into` needs (its own 18 and its callees')
-CONTROL_ROWS = 18 + max(POSITION_ROWS, LOAD_ROWS, FEEDFORWARD_ROWS, ATTITUDE_ROWS, FILTER_ROWS)
+CONTROL_ROWS = 18 + max(
+    POSITION_ROWS, LOAD_ROWS, FEEDFORWARD_ROWS, ATTITUDE_ROWS, FILTER_ROWS, STATE_FEEDBACK_ROWS
+)
 
 
 @njit(cache=True)
@@ -185,6 +189,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     for i in range(diag.shape[0]):
         diag[i] = np.nan
     filtered = False
+    feedback = False  # MA7 gave the torque (no attitude law)
 
     if flags[F_PHASE] == 0 or flags[F_TAUT] == 0:
         refQ = ref[:5]  # position and 4 derivatives (the row count is passed, not a
@@ -251,6 +256,9 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             desired_rotation_into(qzd, yaw, Rd)
             reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
         U = Ud
+        if Gn[G_SF] != 0.0:  # MA7: the state feedback's wrench instead (module doc there)
+            U = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rd, u[U_W : U_W + 4], sub)
+            feedback = True
         if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
             U = lift_ramp_thrust(U, t - t_switch, mQ, g, Gn)  # while the load rests
         kR = Gn[G_KR_2]
@@ -268,16 +276,22 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     u[U_UD] = U
     for i in range(3):
         u[U_QZD + i] = qzd[i] if filtered else Rd[i, 2]
-    psiR, VR, VRdot, ER = attitude_control_into(R, Om, Rd, Omd, Omd_dot, kR, kER, CR, J, tau, sub)
+    if feedback:
+        diag[D_PSIR] = psi_R(R, Rd)  # against the reference attitude
+    else:
+        psiR, VR, VRdot, ER = attitude_control_into(
+            R, Om, Rd, Omd, Omd_dot, kR, kER, CR, J, tau, sub
+        )
+        diag[D_PSIR] = psiR
+        diag[D_VR] = VR
+        diag[D_VRDOT] = VRdot
+        diag[D_ER] = ER
     torque_compensation_into(x, Om, J, Gn, tau)  # MA5 (motor-aware; off: unchanged)
-    diag[D_PSIR] = psiR
-    diag[D_VR] = VR
-    diag[D_VRDOT] = VRdot
-    diag[D_ER] = ER
     for i in range(3):
         u[U_TAU + i] = tau[i]
     if Gn[G_MOTOR_AWARE] != 0.0:
-        U = climb_compensated_thrust(U, x, Gn)
+        if not feedback:  # (MA7's gain has the climb's velocity feedback in it)
+            U = climb_compensated_thrust(U, x, Gn)
         U = force_compensated_thrust(U, x, flags, Gn, Pc, t - t_switch)  # MA6 (off: same)
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:

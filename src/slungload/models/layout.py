@@ -138,7 +138,9 @@ G_TOBS = 27  # bandwidth of the torque disturbance observer (rad/s); 0: off
 G_TOBS_MAX = 28  # bound on each component of the torque it subtracts (N m)
 G_FOBS = 29  # bandwidth of the vertical force observer (rad/s); 0: off
 G_FOBS_MAX = 30  # bound on the vertical force it compensates (N)
-NG = 31
+G_SF = 31  # 1: the taut transport flies the state feedback (MA7) instead of eqs. 17-42
+G_SF_K = 32  # its gain K, 4 rows of 23 (controllers/state_feedback.py COORDS), row-major
+NG = G_SF_K + 4 * 23
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

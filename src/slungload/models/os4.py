@@ -754,6 +754,6 @@ OS4 = Plant(
     hover_speed=os4_hover_speed,
     actuator_trim=os4_actuator_trim,
     linear_coordinates=os4_linear_coordinates,
-    default_gains="os4-motor-aware",
+    default_gains="os4-state-feedback",
     n_work=OS4_WORK,
 )

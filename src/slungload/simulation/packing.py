@@ -126,6 +126,9 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_CLIMB_LOSS] = m.gains.motor.climb_thrust_loss
         G[ly.G_CF_W] = m.gains.motor.command_filter_frequency
         G[ly.G_CF_Z] = m.gains.motor.command_filter_damping
+        if m.gains.motor.state_feedback is not None:  # MA7 (controllers/state_feedback.py)
+            G[ly.G_SF] = 1.0
+            G[ly.G_SF_K : ly.NG] = np.asarray(m.gains.motor.state_feedback).ravel()
     return G
 
 

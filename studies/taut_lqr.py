@@ -1,0 +1,281 @@
+"""A taut-phase state feedback designed with the motors in it (issue 16): the linear study
+behind docs/taut-margins.md, "Another structure: one state feedback".
+
+    python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
+    python studies/taut_lqr.py report --scales JSON [--out docs/taut-lqr-shipped.json]
+
+``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
+the shipped ``os4-motor-aware`` set with that gain as ``[gains.motor] state_feedback``
+(MA7), the command filter and the torque observer off, the vertical force observer at
+``--force-observer``; ``report`` writes every case's margins of that gain.
+
+The gain is LQR on the taut hover of the ``first-order-motors`` plant whose motors have
+the lead's time constant (slungload.analysis.state_feedback: the motors folded into the
+lead's motor model, so the gain feeds back only what the controller has). It is then
+carried to the linearised OS4 plant, both inflows, motor time constants x0.5, x1, x2, at
+the taut hover and the transport path's peak speed, and read with the same margin tools
+as the shipped controller (slungload.analysis.margins.analyse_gain). The command filter
+and the observers are off in every case: the state feedback has no use for them.
+
+The weights are Bryson's (``1/scale²``; ``START``, and the load's own position and
+velocity through ``LOAD_KEYS``). They were chosen by hand, flight by flight and
+linearisation by linearisation (docs/taut-margins.md has the steps); a Nelder-Mead
+search over their logarithms on the margins alone moved nowhere in 65 evaluations (it
+was dropped). ``report`` is the linear part only; the flights and the Monte Carlo of
+the written set come from ``slungload`` itself (the commands in docs/taut-margins.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from slungload import default_mission
+from slungload.analysis.margins import analyse_gain, linearise
+from slungload.analysis.state_feedback import (
+    gain_on_chart,
+    load_outputs,
+    lqr_gain,
+    motor_model_reduction,
+)
+from slungload.config import Mission
+from slungload.config.schema import mission_from_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: the state and input scales searched (chart-name prefixes; m, m/s, rad, 1/s, rad/s, m s;
+#: N, N m), with the hand-picked start
+START: dict[str, float] = {
+    "x_Q": 0.15, "y_Q": 0.15, "z_Q": 0.05, "vx_Q": 0.3, "vy_Q": 0.3, "vz_Q": 0.3,
+    "eta": 0.05, "nu": 0.5, "delta_x": 0.1, "delta_y": 0.1, "delta_z": 0.1,
+    "Omega_x": 1.0, "Omega_y": 1.0, "Omega_z": 1.0, "XI": 0.3, "lead": 30.0,
+    "U": 0.5, "tau_xy": 0.01, "tau_z": 0.01,
+}  # fmt: skip
+#: OS4 cases: (inflow, motor time scale); the nominal ones weigh 3x
+CASES: tuple[tuple[str, float], ...] = (
+    ("momentum", 1.0), ("s1", 1.0), ("momentum", 0.5), ("momentum", 2.0), ("s1", 0.5),
+    ("s1", 2.0),
+)  # fmt: skip
+TRIMS = ("taut-hover", "transport-peak")
+TARGET = {"pm": 45.0, "dm": 0.020, "zeta": 0.4}
+
+
+def base_dict(motor: dict[str, float] | None = None) -> dict[str, Any]:
+    """The default mission with the shipped motor-aware set, filter and observers off;
+    ``motor`` overrides ``[gains.motor]`` fields (the lead)."""
+    d = default_mission("os4").model_dump(mode="json")
+    mot = d["gains"]["motor"]
+    mot.update(motor or {})
+    mot["command_filter_frequency"] = 0.0
+    mot["torque_observer"] = 0.0
+    mot["force_observer"] = 0.0
+    return d
+
+
+#: the plants a gain may be designed on: the design model with first-order motors, or
+#: OS4 (its rotor aerodynamics and drag) with first-order motors; both with the lead's
+#: own time constant, so that the motors are the lead's model (state_feedback module doc)
+DESIGN_PLANTS = ("first-order-motors", "os4-first-order")
+
+
+def design_mission(
+    motor: dict[str, float] | None = None, plant: str = "first-order-motors"
+) -> Mission:
+    """The design plant's mission (:data:`DESIGN_PLANTS`)."""
+    d = base_dict(motor)
+    tc = d["gains"]["motor"]["time_constant"]
+    if plant == "first-order-motors":
+        d["plant"]["settings"] = {"first-order-motors": {"time_constant": tc}}
+    else:
+        d["os4"]["motor"] = "first-order"
+        d["os4"]["motor_time_constant"] = tc
+    return mission_from_dict(d)
+
+
+def design_linearisation(
+    motor: dict[str, float] | None = None, plant: str = "first-order-motors"
+) -> Any:
+    model = "first-order-motors" if plant == "first-order-motors" else "os4"
+    return linearise(design_mission(motor, plant), model, "taut-hover")
+
+
+def os4_mission(inflow: str, scale: float, motor: dict[str, float] | None = None) -> Mission:
+    d = base_dict(motor)
+    d["os4"]["inflow"] = inflow
+    d["os4"]["motor_time_scale"] = scale
+    return mission_from_dict(d)
+
+
+#: scales on the load's position and velocity (m, m/s), weighted through their rows on
+#: the chart (state_feedback.load_outputs); absent = not weighted
+LOAD_KEYS = ("rL_xy", "rL_z", "vL_xy", "vL_z")
+
+
+def scales_of(p: dict[str, float]) -> tuple[dict[str, float], list[float]]:
+    st = {k: v for k, v in p.items() if k not in ("U", "tau_xy", "tau_z", *LOAD_KEYS)}
+    return st, [p["U"], p["tau_xy"], p["tau_xy"], p["tau_z"]]
+
+
+def design_gain(lin: Any, p: dict[str, float]) -> Any:
+    """The LQR gain of scales ``p`` on the design linearisation ``lin``."""
+    st, inp = scales_of(p)
+    extra = None
+    if any(k in p for k in LOAD_KEYS):
+        _, _, names = motor_model_reduction(lin)
+        Cr, Cv = load_outputs(lin, names)
+        keys = ("rL_xy", "rL_xy", "rL_z", "vL_xy", "vL_xy", "vL_z")
+        w = np.array([1.0 / p[k] ** 2 if k in p else 0.0 for k in keys])
+        C = np.vstack([Cr, Cv])
+        extra = C.T @ np.diag(w) @ C
+    return lqr_gain(lin, st, inp, extra)
+
+
+def summary(a: dict[str, Any]) -> dict[str, Any]:
+    """Min phase margin (deg), min delay margin (s), min damping under 5 Hz, the slowest
+    non-integral load pole (Hz), stability, of one :func:`analyse_gain` result."""
+    pms = [lp["phase_margin_deg"] for lp in a["loops"] if lp["phase_margin_deg"] is not None]
+    dms = [lp["delay_margin_s"] for lp in a["loops"] if lp["delay_margin_s"] is not None]
+    poles = [p for p in a["poles"] if p["natural_frequency_hz"] < 5.0]
+    load = [p["natural_frequency_hz"] for p in poles if p["mode"] in ("position", "load")]
+    least = min(poles, key=lambda p: p["damping_ratio"]) if poles else None
+    return {
+        "stable": a["stable"],
+        "pm_deg": min(pms) if pms else None,
+        "dm_s": float(min(dms)) if dms else None,
+        "zeta": least["damping_ratio"] if least else None,
+        "least_damped": (
+            f"{least['natural_frequency_hz']:.2f} Hz {least['mode']}" if least else None
+        ),
+        "load_pole_hz": float(min(load)) if load else None,
+        "loops": {lp["channel"]: lp for lp in a["loops"]},
+    }
+
+
+class Study:
+    def __init__(
+        self,
+        verbose: bool = True,
+        motor: dict[str, float] | None = None,
+        cases: tuple[tuple[str, float], ...] = CASES,
+        trims: tuple[str, ...] = TRIMS,
+        plant: str = "first-order-motors",
+    ) -> None:
+        t0 = time.perf_counter()
+        self.design = design_linearisation(motor, plant)
+        self.cases: dict[str, Any] = {}
+        for inflow, sc in cases:
+            m = os4_mission(inflow, sc, motor)
+            for trim in trims:
+                self.cases[f"{inflow}/x{sc:g}/{trim}"] = linearise(m, "os4", trim)
+        if verbose:
+            print(f"linearised {1 + len(self.cases)} loops in {time.perf_counter() - t0:.0f} s")
+
+    def evaluate(
+        self, p: dict[str, float], channels: tuple[int, ...] | None = None
+    ) -> dict[str, Any]:
+        """Every case's :func:`summary` with the gain of scales ``p`` (``channels``: the
+        loops broken; the search skips pitch, which equals roll by symmetry)."""
+        fb = design_gain(self.design, p)
+        dK = gain_on_chart(fb, self.design.chart.names)
+        out = {"design": summary(analyse_gain(self.design, dK, channels))}
+        for key, lin in self.cases.items():
+            out[key] = summary(analyse_gain(lin, gain_on_chart(fb, lin.chart.names), channels))
+        return {"scales": p, "gain": fb.K.tolist(), "names": list(fb.names), "cases": out}
+
+
+def write_atomic(obj: Any, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=1, default=float)
+    os.replace(tmp, path)
+
+
+def table(r: dict[str, Any]) -> str:
+    head = "| case | stable | min PM (deg) | min DM (ms) | min ζ (< 5 Hz) | least damped |"
+    rows = [head + " load pole (Hz) |", "|---|---|---|---|---|---|---|"]
+    for k, s in r["cases"].items():
+        pm = f"{s['pm_deg']:.1f}" if s["pm_deg"] is not None else "-"
+        dm = f"{1e3 * s['dm_s']:.0f}" if s["dm_s"] is not None else "-"
+        z = f"{s['zeta']:.2f}" if s["zeta"] is not None else "-"
+        lp = f"{s['load_pole_hz']:.3f}" if s["load_pole_hz"] else "-"
+        ok = "yes" if s["stable"] else "no"
+        rows.append(f"| {k} | {ok} | {pm} | {dm} | {z} | {s['least_damped']} | {lp} |")
+    return "\n".join(rows)
+
+
+def scales_arg(text: str) -> dict[str, float]:
+    p = dict(START)
+    p.update({k: float(v) for k, v in json.loads(text).items()})
+    return p
+
+
+def gainset(a: argparse.Namespace) -> None:
+    from slungload.config.toml import gains_to_toml
+    from slungload.gainsets import load_gain_set
+
+    p = scales_arg(a.scales)
+    fb = design_gain(design_linearisation(), p)
+    g = load_gain_set("os4-motor-aware")
+    motor = g.motor.model_copy(
+        update={
+            "command_filter_frequency": 0.0,
+            "torque_observer": 0.0,
+            "force_observer": a.force_observer,
+            "state_feedback": tuple(tuple(float(k) for k in row) for row in fb.K),
+        }
+    )
+    g = g.model_copy(update={"motor": motor})
+    header = (
+        f"{a.name}: os4-motor-aware with the taut transport flown by the state feedback"
+        " MA7\n(controllers/state_feedback.py, docs/taut-margins.md): K is LQR on the taut"
+        " hover of\nthe first-order-motors plant with the lead's time constant"
+        " (analysis/state_feedback.py),\nBryson scales (m, m/s, rad, 1/s, rad/s, m s; N,"
+        f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py gainset --scales"
+        f" '{a.scales}' --force-observer {a.force_observer:g}\nThe command filter (MA3) and"
+        " the torque observer (MA5) are off: the gain has no use for\nthe first, and the"
+        " second cost the slow-motor flights (docs/taut-margins.md)."
+    )
+    text = gains_to_toml(g, header)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=a.out.parent, prefix=a.out.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, a.out)
+    print(f"wrote {a.out}")
+
+
+def report(a: argparse.Namespace) -> None:
+    p = scales_arg(a.scales)
+    st = Study()
+    r = st.evaluate(p)
+    print(table(r))
+    write_atomic({"command": "python " + " ".join(sys.argv), "targets": TARGET, **r}, a.out)
+    print(f"wrote {a.out}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s2 = sub.add_parser("gainset")
+    s2.add_argument("--scales", default="{}", help="JSON: updates of START")
+    s2.add_argument("--force-observer", type=float, default=5.0)
+    s2.add_argument("--name", default="os4-state-feedback")
+    s2.add_argument("--out", type=Path, required=True)
+    s3 = sub.add_parser("report")
+    s3.add_argument("--scales", default="{}", help="JSON: updates of START")
+    s3.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-lqr-shipped.json")
+    a = ap.parse_args()
+    {"gainset": gainset, "report": report}[a.cmd](a)
+
+
+if __name__ == "__main__":
+    main()
