@@ -69,9 +69,12 @@ TARGET = {"pm": 45.0, "dm": 0.020, "zeta": 0.4}
 
 
 def base_dict(motor: dict[str, float] | None = None) -> dict[str, Any]:
-    """The default mission with the shipped motor-aware set, filter and observers off;
+    """The default mission with the cascade's set (os4-motor-aware), filter and observers off;
     ``motor`` overrides ``[gains.motor]`` fields (the lead)."""
-    d = default_mission("os4").model_dump(mode="json")
+    from slungload.gainsets import load_gain_set, with_gains
+
+    m = with_gains(default_mission("os4"), load_gain_set("os4-motor-aware"))
+    d = m.model_dump(mode="json")
     mot = d["gains"]["motor"]
     mot.update(motor or {})
     mot["command_filter_frequency"] = 0.0

@@ -625,9 +625,12 @@ def test_the_force_observer_finds_a_heavier_loads_weight():
     10 s hold at 3 rad/s), and the compensated thrust leaves a smaller load error than
     the same gains without it."""
     from slungload.controllers.motor_aware import force_estimate, force_observer_active
+    from slungload.gainsets import load_gain_set, with_gains
     from slungload.simulation.packing import physical_parameters
 
-    m = default_mission("os4").with_updates(
+    # the cascade's transport (os4-motor-aware; the default's state feedback carries no
+    # separate load law to compare with)
+    m = with_gains(default_mission(), load_gain_set("os4-motor-aware")).with_updates(
         {"gains.motor.force_observer": 3.0, "transport.hold": 10.0}
     )
     plant = m.with_updates({"load.mass": 1.2 * m.load.mass})

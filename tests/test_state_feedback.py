@@ -51,7 +51,10 @@ INPUTS = (0.5, 0.01, 0.01, 0.01)
 
 
 def _mission_dict(time_constant: float | None = None) -> dict:
-    d = default_mission("os4").model_dump(mode="json")
+    """os4-motor-aware (the cascade) with the filter and the observers off, on first-order
+    motors of the lead's time constant (or ``time_constant``, s)."""
+    m = with_gains(default_mission(), load_gain_set("os4-motor-aware"))
+    d = m.model_dump(mode="json")
     mot = d["gains"]["motor"]
     mot["command_filter_frequency"] = 0.0
     mot["torque_observer"] = 0.0

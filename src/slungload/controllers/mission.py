@@ -290,8 +290,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     for i in range(3):
         u[U_TAU + i] = tau[i]
     if Gn[G_MOTOR_AWARE] != 0.0:
-        if not feedback:  # (MA7's gain has the climb's velocity feedback in it)
-            U = climb_compensated_thrust(U, x, Gn)
+        U = climb_compensated_thrust(U, x, Gn)
         U = force_compensated_thrust(U, x, flags, Gn, Pc, t - t_switch)  # MA6 (off: same)
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:

@@ -92,6 +92,8 @@ from slungload.models.layout import (
     G_LEAD_YAW,
     G_LIFT_RAMP,
     G_MOTOR_AWARE,
+    G_SF,
+    G_SF_K,
     G_TAU_M,
     G_TOBS,
     G_TOBS_MAX,
@@ -290,6 +292,10 @@ FOBS_IDLE = 200.0
 FOBS_GATE_S = 1.0
 #: ... and its compensation is blended in over this time (s), a quintic smoothstep
 FOBS_BLEND_S = 0.5
+#: over this time (s) before the gate the observer's rate hands over from the idle one to
+#: ``ℓ`` (a quintic smoothstep), so that its equation has no jump inside a control period:
+#: a jump there costs RK4 its order (the kernel and DOP853 then parted by 4e-6 N s)
+FOBS_SETTLE_S = 0.1
 
 
 @njit_noalloc(python=True)
@@ -316,8 +322,14 @@ def vertical_momentum(x, Pc):
 @njit_noalloc(python=True)
 def force_observer_gain(flags, Gn, tau):
     """The rate (1/s) at which MA6's state follows the momentum: its bandwidth ``ℓ``
-    while it acts, :data:`FOBS_IDLE` before."""
-    return Gn[G_FOBS] if force_observer_active(flags, Gn, tau) else FOBS_IDLE
+    while it acts, :data:`FOBS_IDLE` before, and between the two over the last
+    :data:`FOBS_SETTLE_S` before the gate while the load hangs (continuous in ``tau``)."""
+    if force_observer_active(flags, Gn, tau):
+        return Gn[G_FOBS]
+    s = (tau - (FOBS_GATE_S - FOBS_SETTLE_S)) / FOBS_SETTLE_S
+    if s > 0.0 and force_observer_active(flags, Gn, FOBS_GATE_S):
+        return FOBS_IDLE + (Gn[G_FOBS] - FOBS_IDLE) * smoothstep5(s)
+    return FOBS_IDLE
 
 
 @njit_noalloc(python=True)
@@ -384,6 +396,17 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
 
 
 @njit_noalloc(python=True)
+def vertical_integral_gain(Gn, Pc):
+    """The vertical force (N) the transport asks for per m s of the load's vertical
+    integral ``ξ_z``, with the opposite sign: ``(m_Q + m_L) k_iL`` for eq. 19, and the
+    thrust row's gain on ``ξ_z`` for the state feedback MA7 (``U = U_ref - K e``;
+    controllers/state_feedback.py, coordinate 18). 0 without integral action."""
+    if Gn[G_SF] != 0.0:
+        return Gn[G_SF_K + 18]
+    return (Pc[P_MQ] + Pc[P_ML]) * Gn[G_KI_L]
+
+
+@njit_noalloc(python=True)
 def integral_handoff_rate(x, flags, Gn, Pc, tau):
     """The rate (m) added to the load's vertical integral ``ξ_z`` while MA6's
     compensation is blended in, ``tau`` (s) into the transport: ``-σ'(τ) sat(f̂) /
@@ -392,14 +415,14 @@ def integral_handoff_rate(x, flags, Gn, Pc, tau):
     force both ask for, ``-(m_Q + m_L) k_iL ξ_z - σ sat(f̂)``, changes only by the
     integral's own rate and the estimate's ``σ d sat(f̂)/dt`` (docs/motor-aware.md, MA6).
     0 outside the blend, and without integral action."""
-    ki = Gn[G_KI_L]
-    if ki <= 0.0 or not force_observer_active(flags, Gn, tau):
+    kz = vertical_integral_gain(Gn, Pc)
+    if Gn[G_KI_L] <= 0.0 or kz <= 0.0 or not force_observer_active(flags, Gn, tau):
         return 0.0
     _, dsigma = force_blend(tau)
     if dsigma == 0.0:
         return 0.0
     f = bounded_force_estimate(x, flags, Gn, Pc, tau)
-    return -dsigma * f / ((Pc[P_MQ] + Pc[P_ML]) * ki)
+    return -dsigma * f / kz
 
 
 @njit_noalloc(python=True)
@@ -412,9 +435,12 @@ def carry_integral(x, Gn, Pc):
         return
     ki_L = Gn[G_KI_L]
     f = 0.0
+    fz = 0.0
     if ki_L > 0.0:
         f = Pc[P_MQ] * Gn[G_KI_Q] / ((Pc[P_MQ] + Pc[P_ML]) * ki_L)
+        kz = vertical_integral_gain(Gn, Pc)  # (MA7's own vertical gain, else the same)
+        fz = Pc[P_MQ] * Gn[G_KI_Q] / kz if kz > 0.0 else 0.0
     lim = Gn[G_XI_MAX]
     for i in range(3):
-        v = f * x[XI + i]
+        v = (fz if i == 2 else f) * x[XI + i]
         x[XI + i] = min(max(v, -lim), lim)

@@ -24,9 +24,10 @@ and six derivatives): ``q_ref = h/|h|`` with ``h = r̈_L^d + g e3``, ``r_Q^ref =
 q_ref``, thrust vector ``f = (m_Q + m_L) h + m_Q L q̈_ref``, ``U_ref = |f|``, ``R_ref`` the
 attitude with third column ``f/|f|`` and the mission's yaw (eqs. 34-35), its ``Ω_ref``,
 ``Ω̇_ref``, and ``τ_ref = J Ω̇_ref + Ω_ref × J Ω_ref`` (Euler's equation). On the design
-model this state and wrench follow the path exactly (tests/test_state_feedback.py). MA2's
-climb loss is fed forward along the reference velocity only (``U_ref + c b3_ref ·
-v_Q^ref``); the state's own climb is feedback, which ``K`` already holds.
+model this state and wrench follow the path exactly (tests/test_state_feedback.py). The
+controller's other additions act on this wrench as on the cascade's: MA2's climb loss
+(``U + c q_z·v_Q``, which MA6's model of the thrust assumes), MA4's lift ramp while the
+load rests, and the observers MA5 and MA6 when they are on.
 
 At a hover the law's Jacobian is ``-K`` in the chart (tested), so ``slungload margins``
 reads the loop the LQR designed.
@@ -49,7 +50,6 @@ from slungload.controllers.load import (
 from slungload.models.design import allocate_into
 from slungload.models.layout import (
     CM,
-    G_CLIMB_LOSS,
     G_SF_K,
     OMG,
     P_G,
@@ -180,21 +180,14 @@ def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
     for i in range(4):
         j = 19 + i
         ev[j // 3, j % 3] = x[CM + i] - wref[i]
-    # MA2 at the reference, fed forward only: the rotors' climb loss along the reference
-    # velocity (the state's own climb is left to K, whose design it is part of)
-    U_ff = U_ref + Gn[G_CLIMB_LOSS] * (
-        Rref[0, 2] * (ref[1, 0] + L * qd_ref[0])
-        + Rref[1, 2] * (ref[1, 1] + L * qd_ref[1])
-        + Rref[2, 2] * (ref[1, 2] + L * qd_ref[2])
-    )
     # v = v_ref - K e
-    U = U_ff
+    U = U_ref
     for r in range(4):
         acc = 0.0
         for j in range(N_COORDS):
             acc += Gn[G_SF_K + N_COORDS * r + j] * ev[j // 3, j % 3]
         if r == 0:
-            U = U_ff - acc
+            U = U_ref - acc
         else:
             tau[r - 1] = tau_ref[r - 1] - acc
     return U
