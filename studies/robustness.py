@@ -26,10 +26,12 @@ from slungload.study.montecarlo import Study, run_study, summarise
 
 #: part A's sets, on the default OS4 model (the physical rotor inflow): the paper's, the
 #: best set tuned on [S1]'s inflow before, and the motor-aware controller's
-GAIN_SETS = ("paper", "os4-robust", "os4-motor-aware", "os4-motor-aware-observer")
+GAIN_SETS = (
+    "paper", "os4-robust", "os4-motor-aware", "os4-motor-aware-observer", "os4-state-feedback"
+)  # fmt: skip
 #: the sets swept in part B (os4-robust was tuned on runs of study seed 0: keep the
 #: study's seed different)
-SWEEP_GAINS = ("os4-motor-aware", "os4-motor-aware-observer")
+SWEEP_GAINS = ("os4-motor-aware", "os4-motor-aware-observer", "os4-state-feedback")
 MODEL = "os4"
 
 #: Everything fixed at its nominal value: no error, no wind, no noise, no delay.

@@ -157,14 +157,15 @@ def test_every_integrator_and_driver_flies_the_kernels_flight(case, impl: str) -
 
 def test_the_default_step_on_os4_is_accurate_to_a_tenth_of_a_mm() -> None:
     """With one RK4 step per control period (the default), OS4's flight stays within
-    1e-4 m of DOP853's over the short mission (5e-5 m measured), with the same events."""
+    1e-4 m of DOP853's over the short mission, with the same events (measured 1e-8 m
+    since MA6's gate is smooth, docs/state-feedback.md; 5e-5 m before, with the cascade)."""
     m = NOISY_OS4.with_updates({"integration.substeps": 1})
     fast, ref = _kernel(m, "os4"), _reference(m, "os4")
     assert [e.kind for e in fast.events] == [e.kind for e in ref.events]
     assert fast.log.shape == ref.log.shape
     pos = np.r_[4 + ly.RQ : 4 + ly.RQ + 3, 4 + ly.RL : 4 + ly.RL + 3]
     err = np.abs(fast.log[:, pos] - ref.log[:, pos]).max()
-    assert 1e-7 < err < 1e-4  # (not round-off: the step's own error)
+    assert 1e-10 < err < 1e-4  # (not round-off: the step's own error)
 
 
 def test_a_monte_carlo_studys_rows_are_the_kernels_flights(tmp_path) -> None:

@@ -21,7 +21,7 @@ def test_every_builtin_set_loads_and_paper_is_tables_1_and_2():
         load_gain_set(name)
     g = load_gain_set("paper")
     assert g.pull.k_p == 40 and g.transport.k_psi_R == 28.1 and g.table_values == "K"
-    assert DEFAULT_FOR_MODEL["os4"] == "os4-motor-aware"
+    assert DEFAULT_FOR_MODEL["os4"] == "os4-state-feedback"
     with pytest.raises(MissionError, match="gain set .nope.: neither a built-in set"):
         load_gain_set("nope")
 

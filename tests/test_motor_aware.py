@@ -582,12 +582,17 @@ def test_the_force_observer_converges_at_its_bandwidth_along_a_trajectory():
     assert np.ptp(sol.y[0]) > 0.1  # it did climb and sink (m/s)
 
 
-def test_the_load_integral_hands_the_vertical_force_over_to_the_observer():
+@pytest.mark.parametrize("gain_set", ["os4-motor-aware", "os4-state-feedback"])
+def test_the_load_integral_hands_the_vertical_force_over_to_the_observer(gain_set):
     """MA6's hand-off: from the gate, with the observer already at ``f̂ = f``, the load's
-    vertical integral moves by exactly ``-f / ((m_Q + m_L) k_iL)`` while the estimate is
-    blended in, so the vertical force the two ask for together, ``-(m_Q + m_L) k_iL ξ_z -
-    σ f̂``, is the same after the blend as before it (the integral's own rate left out)."""
+    vertical integral moves by exactly ``-f / k_z`` while the estimate is blended in, so
+    the vertical force the two ask for together, ``-k_z ξ_z - σ f̂``, is the same after the
+    blend as before it (the integral's own rate left out). ``k_z`` is the transport's
+    vertical integral gain: ``(m_Q + m_L) k_iL`` for eq. 19, the state feedback's thrust
+    row on ``ξ_z`` for MA7 (read here from the gain set's file)."""
     from scipy.integrate import solve_ivp
+
+    from slungload.gainsets import load_gain_set, with_gains
 
     from slungload.controllers.motor_aware import (
         FOBS_BLEND_S,
@@ -597,7 +602,8 @@ def test_the_load_integral_hands_the_vertical_force_over_to_the_observer():
     )
 
     ell, f_ext, xi0 = 5.0, 0.42, -0.05
-    m = default_mission("os4").with_updates({"gains.motor.force_observer": ell})
+    m = with_gains(default_mission(), load_gain_set(gain_set))
+    m = m.with_updates({"gains.motor.force_observer": ell})
     state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, tau0=FOBS_GATE_S, handoff=True)
     w0 = [230.0, 240.0, 225.0, 235.0]
     x0 = state(np.concatenate([[0.0], w0, [0.0, xi0]]))
@@ -606,7 +612,11 @@ def test_the_load_integral_hands_the_vertical_force_over_to_the_observer():
     T = FOBS_BLEND_S + 0.3
     sol = solve_ivp(rhs, (0.0, T), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     assert sol.success
-    mp_ki = (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]
+    if m.gains.motor.state_feedback is None:
+        mp_ki = (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]
+    else:
+        mp_ki = m.gains.motor.state_feedback[0][18]  # K's thrust row on ξ_z (COORDS)
+        assert abs(mp_ki - (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]) > 0.5  # a different one
     for t in (0.0, 0.2, FOBS_BLEND_S, T):
         x = state(sol.sol(t))
         tau = FOBS_GATE_S + t
