@@ -592,14 +592,13 @@ def test_the_load_integral_hands_the_vertical_force_over_to_the_observer(gain_se
     row on ``ξ_z`` for MA7 (read here from the gain set's file)."""
     from scipy.integrate import solve_ivp
 
-    from slungload.gainsets import load_gain_set, with_gains
-
     from slungload.controllers.motor_aware import (
         FOBS_BLEND_S,
         FOBS_GATE_S,
         force_compensated_thrust,
         force_estimate,
     )
+    from slungload.gainsets import load_gain_set, with_gains
 
     ell, f_ext, xi0 = 5.0, 0.42, -0.05
     m = with_gains(default_mission(), load_gain_set(gain_set))
