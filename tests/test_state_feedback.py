@@ -209,8 +209,9 @@ def test_the_reference_is_the_inverse_dynamics_of_the_path_on_the_design_model()
     work = np.zeros((STATE_FEEDBACK_ROWS, 3))
     state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work)
     x[ly.CM : ly.CM + 4] = wref  # the lead's model at its reference speeds
-    U = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work)
+    U, psi_L = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work)
     e = work[0:8].ravel()[:N_COORDS]
+    assert abs(psi_L) < 1e-12  # (the cable along q_ref)
     assert np.abs(Rref - R).max() < 1e-7
     assert np.abs(e).max() < 1e-6, dict(zip(COORDS, e, strict=True))
     # the wrench on the taut design model: thrust along R e3, gravity, no drag
@@ -264,3 +265,21 @@ def test_the_state_feedback_set_flies_the_papers_mission_on_os4_within_issue_16s
     assert a["stable"]
     assert min(lp["phase_margin_deg"] for lp in a["loops"]) >= 45.0
     assert min(lp["delay_margin_s"] for lp in a["loops"]) >= 0.020
+
+
+def test_the_papers_transport_conditions_are_not_claimed_for_the_state_feedback():
+    """Eqs. 28, 41 (transport) and 51 are conditions on the cascade's transport laws, which
+    MA7 does not fly: the metrics leave them out (the pull's eq. 41 stays), and the log's
+    ψ_L is the cable's direction error against the reference, finite once taut."""
+    m = default_mission("os4").with_updates(
+        {"pull.duration": 3.0, "transport.duration": 3.0, "transport.target": [0.3, -0.2, 1.4]}
+    )
+    assert m.gains.motor.state_feedback is not None
+    r = fly(m)
+    cond = r.metrics()["conditions"]
+    assert "eq41_pull" in cond
+    assert not {"eq28", "eq41_transport", "eq51"} & set(cond)
+    ts = r.timeseries()
+    taut = (ts["phase"] == 1) & (ts["mode"] == 1)
+    assert taut.any() and np.all(np.isfinite(ts["psi_L"][taut]))
+    assert np.nanmax(ts["psi_L"][taut]) < 0.05

@@ -425,7 +425,11 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
             gains_p["C_psi_R"], ts["E_psi_R"][i0], ts["psi_R"][i0], "pull"
         ).as_dict()
     taut_tr = tr & (ts["mode"] == 1) & np.isfinite(ts["psi_L"])
-    if want_conditions and taut_tr.any():
+    # the state feedback MA7 flies the taut transport instead of eqs. 17-42: their
+    # transport conditions are not about it (the pull's still are)
+    cascade_transport = not (flown_by == "motor-aware" and m.gains.motor.state_feedback)
+    want_transport = want_conditions and cascade_transport
+    if want_transport and taut_tr.any():
         i1 = int(np.argmax(taut_tr))
         conditions["eq28"] = eq28_cable_direction(
             gains_t["C_psi_L"], ts["E_psi_L"][i1], ts["psi_L"][i1]
@@ -433,7 +437,7 @@ def compute_metrics(result: FlightResult, conditions: bool = True) -> dict[str, 
         conditions["eq41_transport"] = eq41_attitude(
             gains_t["C_psi_R"], ts["E_psi_R"][i1], ts["psi_R"][i1], "transport"
         ).as_dict()
-    if want_conditions:
+    if want_transport:
         conditions["eq51"] = eq51_load(
             gains_t["k_p"],
             gains_t["k_d"],

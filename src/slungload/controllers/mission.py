@@ -228,37 +228,43 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             for i in range(3):  # held while the load rests (motor_aware module doc)
                 xi_rate[i] = 0.0
         xi_rate[2] += integral_handoff_rate(x, flags, Gn, Pc, t - t_switch)  # MA6 (off: 0)
-        Ud, psiL, VL_, VLdot, EL = load_thrust_command_into(
-            rQ,
-            vQ,
-            rL,
-            vL,
-            ref,
-            mQ,
-            mL,
-            L,
-            g,
-            Gn[G_KP_L],
-            Gn[G_KD_L],
-            Gn[G_KL],
-            Gn[G_KEL],
-            Gn[G_CL],
-            Gn[G_KI_L],
-            xi,
-            xi_rate,
-            qzd,
-            sub,
-        )
-        if filter_ready(x, Gn):  # motor-aware: the filtered command (motor_aware MA3)
-            filtered = True
-            filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, sub)
-        else:
-            desired_rotation_into(qzd, yaw, Rd)
-            reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
-        U = Ud
-        if Gn[G_SF] != 0.0:  # MA7: the state feedback's wrench instead (module doc there)
-            U = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rd, u[U_W : U_W + 4], sub)
+        if Gn[G_SF] != 0.0:  # MA7: the state feedback's wrench (controllers/state_feedback.py)
+            U, psiL = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rd, u[U_W : U_W + 4], sub)
             feedback = True
+            diag[D_PSIL] = psiL
+        else:
+            Ud, psiL, VL_, VLdot, EL = load_thrust_command_into(
+                rQ,
+                vQ,
+                rL,
+                vL,
+                ref,
+                mQ,
+                mL,
+                L,
+                g,
+                Gn[G_KP_L],
+                Gn[G_KD_L],
+                Gn[G_KL],
+                Gn[G_KEL],
+                Gn[G_CL],
+                Gn[G_KI_L],
+                xi,
+                xi_rate,
+                qzd,
+                sub,
+            )
+            if filter_ready(x, Gn):  # motor-aware: the filtered command (motor_aware MA3)
+                filtered = True
+                filtered_attitude_into(x, qzd, yaw, Gn, Rd, Omd, Omd_dot, sub)
+            else:
+                desired_rotation_into(qzd, yaw, Rd)
+                reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Omd, Omd_dot, sub)
+            U = Ud
+            diag[D_PSIL] = psiL
+            diag[D_VL] = VL_
+            diag[D_VLDOT] = VLdot
+            diag[D_EL] = EL
         if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
             U = lift_ramp_thrust(U, t - t_switch, mQ, g, Gn)  # while the load rests
         kR = Gn[G_KR_2]
@@ -266,10 +272,6 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         CR = Gn[G_CR_2]
         for i in range(3):
             diag[D_RLD + i] = ref[0, i]
-        diag[D_PSIL] = psiL
-        diag[D_VL] = VL_
-        diag[D_VLDOT] = VLdot
-        diag[D_EL] = EL
 
     # both laws end in a thrust U along the third column of R_d (the raw command, before
     # the motor-aware controller's filter: what drives the filter)

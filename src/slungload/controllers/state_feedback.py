@@ -98,7 +98,9 @@ def tangent_basis_into(q, B):
 @njit_noalloc(python=True)
 def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
     """MA7 (module doc) at state ``x`` with the load's reference ``ref`` (7, 3: ``r_L^d``
-    and six derivatives, m/s^k): returns the thrust ``U`` (N) and writes the torque into
+    and six derivatives, m/s^k): returns the thrust ``U`` (N) and the cable direction's
+    error against the reference, ``ψ_L = 1 - q·q_ref`` (eq. 22's function, for the log);
+    writes the torque into
     ``tau`` (3,, N m), the reference attitude into ``Rref`` (3, 3) and the reference rotor
     speeds ``ω̂_ref`` into ``wref`` (4,, rad/s). ``work`` holds
     :data:`STATE_FEEDBACK_ROWS` rows of 3; its first 8 rows hold ``e`` (row-major, the
@@ -190,4 +192,4 @@ def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
             U = U_ref - acc
         else:
             tau[r - 1] = tau_ref[r - 1] - acc
-    return U
+    return U, 1.0 - (q0 * q_ref[0] + q1 * q_ref[1] + q2 * q_ref[2])
