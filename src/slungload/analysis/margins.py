@@ -187,11 +187,13 @@ def _expm_so3(a: np.ndarray) -> np.ndarray:
 
 
 def _tangent_basis(q: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (3, 2) of the plane orthogonal to the unit vector ``q``."""
-    a = np.array([1.0, 0.0, 0.0]) if abs(q[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    b1 = a - (a @ q) * q
-    b1 /= np.linalg.norm(b1)
-    return np.column_stack([b1, np.cross(q, b1)])
+    """An orthonormal basis (3, 2) of the plane orthogonal to the unit vector ``q``: the
+    one the state feedback MA7 computes its cable coordinates in (the same function)."""
+    from slungload.controllers.state_feedback import tangent_basis_into
+
+    B = np.empty((3, 2))
+    tangent_basis_into(np.ascontiguousarray(q, dtype=float), B)
+    return B
 
 
 def _slot_name(s: int) -> str:
