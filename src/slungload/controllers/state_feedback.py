@@ -98,13 +98,14 @@ def tangent_basis_into(q, B):
 @njit_noalloc(python=True)
 def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
     """MA7 (module doc) at state ``x`` with the load's reference ``ref`` (7, 3: ``r_L^d``
-    and six derivatives, m/s^k): returns the thrust ``U`` (N) and the cable direction's
-    error against the reference, ``ψ_L = 1 - q·q_ref`` (eq. 22's function, for the log);
-    writes the torque into
-    ``tau`` (3,, N m), the reference attitude into ``Rref`` (3, 3) and the reference rotor
-    speeds ``ω̂_ref`` into ``wref`` (4,, rad/s). ``work`` holds
-    :data:`STATE_FEEDBACK_ROWS` rows of 3; its first 8 rows hold ``e`` (row-major, the
-    order of :data:`COORDS`) on return."""
+    and six derivatives, m/s^k).
+
+    Returns the thrust ``U`` (N) and the cable direction's error against the reference,
+    ``ψ_L = 1 - q·q_ref`` (eq. 22's function, for the log). Writes the torque into ``tau``
+    (3,, N m), the reference attitude into ``Rref`` (3, 3) and the reference rotor speeds
+    ``ω̂_ref`` into ``wref`` (4,, rad/s). ``work`` holds :data:`STATE_FEEDBACK_ROWS` rows
+    of 3; its first 8 rows hold ``e`` (row-major, the order of :data:`COORDS`) on return.
+    """
     mQ = Pc[P_MQ]
     mL = Pc[P_ML]
     L = Pc[P_LEN]
