@@ -472,10 +472,11 @@ def test_tune_starts_from_the_mission_files_gains_unless_told_otherwise(tmp_path
     out = str(tmp_path / "g.toml")
     _invoke("--mission", str(with_gains_file), "--out", out, "--quiet")
     _invoke("--mission", str(with_gains_file), "--start", "paper", "--out", out, "--quiet")
-    _invoke("--mission", str(without), "--out", out, "--quiet")
+    # (the default on OS4 flies its taut transport by MA7's gain: only its pull is tuned)
+    _invoke("--mission", str(without), "--phase", "pull", "--out", out, "--quiet")
     _invoke("--mission", str(without), "--model", "design", "--out", out, "--quiet")
     paper = load_gain_set("paper").pull.k_p
-    best = load_gain_set("os4-motor-aware").pull.k_p  # what run flies on OS4
+    best = load_gain_set("os4-state-feedback").pull.k_p  # what run flies on OS4
     assert len({30.0, paper, best}) == 3
     assert [g.pull.k_p for g in seen] == [30.0, paper, best, paper]
 
@@ -518,3 +519,22 @@ def test_margin_constraints_enter_the_objective_as_their_shortfall():
     assert "--min-phase-margin 80" in cmd and "--min-damping 0.9" in cmd
     with pytest.raises(ValueError, match="margins.min_damping: must be a number >= 0"):
         MarginConstraints(min_damping=-1.0)
+
+
+def test_the_transport_of_a_state_feedback_set_is_not_tuned(tmp_path, short_mission):
+    """os4-state-feedback flies its taut transport by [gains.motor] state_feedback (MA7),
+    not by the [gains.transport] table the search moves: tuning that phase would spend
+    its budget on gains nobody flies. The command refuses before any flight, naming the
+    option and the ways out; the library raises."""
+    from slungload.tuning import tune
+
+    out = tmp_path / "g.toml"
+    for phase in ("transport", "both"):
+        r = _invoke("--model", "os4", "--phase", phase, "--out", str(out), "--quiet")
+        assert r.exit_code == 2, r.output
+        assert "--phase" in r.output and "state_feedback" in r.output
+        assert "--start os4-motor-aware" in r.output
+    assert not out.exists()
+    g = load_gain_set("os4-state-feedback")
+    with pytest.raises(ValueError, match="phase: these gains fly the taut transport"):
+        tune(short_mission, "os4", "both", g, max_evals=1)

@@ -197,6 +197,13 @@ def tune_command(
     else:  # else, as run too, the best set known for the model
         g = _load_start(start or DEFAULT_FOR_MODEL.get(model, "paper"))
     check_out_file(out)
+    if phase != "pull" and g.motor.state_feedback is not None:
+        fail(
+            "--phase: the gains to tune fly the taut transport by [gains.motor] state_feedback"
+            " (MA7, docs/state-feedback.md), not by the [gains.transport] table tune"
+            " searches: use --phase pull, or --start os4-motor-aware, or design the gain"
+            " with studies/taut_lqr.py"
+        )
 
     n_stages = 2 if phase == "both" else 1
     total = n_stages * max_evals

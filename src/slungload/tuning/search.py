@@ -15,6 +15,7 @@ from slungload._checks import is_int
 from slungload.config import Gains, Mission
 from slungload.tuning.objective import (
     PHASES,
+    STATE_FEEDBACK_TRANSPORT,
     PULL_KEYS,
     TRANSPORT_KEYS,
     MarginConstraints,
@@ -299,8 +300,10 @@ def tune(
     TypeError
         If an argument has the wrong type (the counts and seeds must be ints).
     ValueError
-        If ``phase`` is unknown, ``max_evals < 1``, ``robust``, ``robust_seed`` or
-        ``seed`` is negative, or ``nominal_bounds`` is given without ``robust``.
+        If ``phase`` is unknown, or names the transport of gains whose taut transport
+        the state feedback MA7 flies (``[gains.motor] state_feedback``: the table this
+        searches is not flown), ``max_evals < 1``, ``robust``, ``robust_seed`` or ``seed``
+        is negative, or ``nominal_bounds`` is given without ``robust``.
     """
     from slungload.simulation.mission import fly, require_mission
 
@@ -323,6 +326,8 @@ def tune(
             raise TypeError(f"{name}: must be an int (got {value!r})")
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
+    if phase != "pull" and (start or mission.gains).motor.state_feedback is not None:
+        raise ValueError(STATE_FEEDBACK_TRANSPORT)
     if max_evals < 1:
         raise ValueError(f"max_evals: must be > 0 (got {max_evals!r})")
     if robust < 0:
