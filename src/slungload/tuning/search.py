@@ -15,8 +15,8 @@ from slungload._checks import is_int
 from slungload.config import Gains, Mission
 from slungload.tuning.objective import (
     PHASES,
-    STATE_FEEDBACK_TRANSPORT,
     PULL_KEYS,
+    STATE_FEEDBACK_TRANSPORT,
     TRANSPORT_KEYS,
     MarginConstraints,
     margin_cost,
