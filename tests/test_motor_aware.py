@@ -614,7 +614,9 @@ def test_the_load_integral_hands_the_vertical_force_over_to_the_observer(gain_se
     if m.gains.motor.state_feedback is None:
         mp_ki = (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]
     else:
-        mp_ki = m.gains.motor.state_feedback[0][18]  # K's thrust row on ξ_z (COORDS)
+        from slungload.controllers.state_feedback import COORDS
+
+        mp_ki = m.gains.motor.state_feedback[0][COORDS.index("XI_z")]  # K's thrust row on ξ_z
         assert abs(mp_ki - (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L]) > 0.5  # a different one
     for t in (0.0, 0.2, FOBS_BLEND_S, T):
         x = state(sol.sol(t))

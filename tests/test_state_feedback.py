@@ -30,6 +30,7 @@ from slungload.analysis.state_feedback import (
 )
 from slungload.config import MissionError, mission_from_dict
 from slungload.config.schema import STATE_FEEDBACK_COORDS
+from slungload.controllers import state_feedback as sf
 from slungload.controllers.state_feedback import (
     COORDS,
     N_COORDS,
@@ -73,6 +74,11 @@ def design():
 
 def test_the_coordinates_are_the_charts_and_the_schemas():
     assert N_COORDS == STATE_FEEDBACK_COORDS == len(COORDS)
+    starts = {
+        "x_Q": sf.E_RQ, "vx_Q": sf.E_VQ, "eta_1": sf.E_ETA, "nu_1": sf.E_NU,
+        "delta_x": sf.E_DELTA, "Omega_x": sf.E_OMEGA, "XI_x": sf.E_XI, "lead_0": sf.E_LEAD,
+    }  # fmt: skip
+    assert {n: COORDS.index(n) for n in starts} == starts
 
 
 def test_lqr_on_its_design_plant_has_kalmans_margins(design):
@@ -207,9 +213,9 @@ def test_the_reference_is_the_inverse_dynamics_of_the_path_on_the_design_model()
     Rref = np.zeros((3, 3))
     wref = np.zeros(4)
     work = np.zeros((STATE_FEEDBACK_ROWS, 3))
-    state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work)
+    state_feedback_into(x, R, ref, yaw, Pc, Gn, tau, Rref, wref, work)
     x[ly.CM : ly.CM + 4] = wref  # the lead's model at its reference speeds
-    U, psi_L = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work)
+    U, psi_L = state_feedback_into(x, R, ref, yaw, Pc, Gn, tau, Rref, wref, work)
     e = work[0:8].ravel()[:N_COORDS]
     assert abs(psi_L) < 1e-12  # (the cable along q_ref)
     assert np.abs(Rref - R).max() < 1e-7

@@ -219,20 +219,21 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             diag[D_RQD + i] = refQ[0, i]
     else:
         evaluate_into(ctrans, Ttrans, t - t_switch, ref.shape[0] - 1, ref)
-        xi = (x[XI], x[XI + 1], x[XI + 2])
-        xi_rate[0], xi_rate[1], xi_rate[2] = integral_rate_t(
-            rL[0], rL[1], rL[2], (ref[0, 0], ref[0, 1], ref[0, 2]), xi[0], xi[1], xi[2],
-            Gn[G_XI_MAX],
-        )  # fmt: skip
-        if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
-            for i in range(3):  # held while the load rests (motor_aware module doc)
-                xi_rate[i] = 0.0
-        xi_rate[2] += integral_handoff_rate(x, flags, Gn, Pc, t - t_switch)  # MA6 (off: 0)
         if Gn[G_SF] != 0.0:  # MA7: the state feedback's wrench (controllers/state_feedback.py)
-            U, psiL = state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rd, u[U_W : U_W + 4], sub)
+            U, psiL = state_feedback_into(x, R, ref, yaw, Pc, Gn, tau, Rd, u[U_W : U_W + 4], sub)
             feedback = True
             diag[D_PSIL] = psiL
         else:
+            # the integral's rate, for eq. 19's feedforward (the kernel integrates it itself)
+            xi = (x[XI], x[XI + 1], x[XI + 2])
+            xi_rate[0], xi_rate[1], xi_rate[2] = integral_rate_t(
+                rL[0], rL[1], rL[2], (ref[0, 0], ref[0, 1], ref[0, 2]), xi[0], xi[1], xi[2],
+                Gn[G_XI_MAX],
+            )  # fmt: skip
+            if Gn[G_MOTOR_AWARE] != 0.0 and flags[F_GROUND] != 0:
+                for i in range(3):  # held while the load rests (motor_aware module doc)
+                    xi_rate[i] = 0.0
+            xi_rate[2] += integral_handoff_rate(x, flags, Gn, Pc, t - t_switch)  # MA6 (off: 0)
             Ud, psiL, VL_, VLdot, EL = load_thrust_command_into(
                 rQ,
                 vQ,

@@ -71,6 +71,7 @@ from __future__ import annotations
 import numpy as np
 
 from slungload._jit import njit_noalloc
+from slungload.controllers.state_feedback import E_XI
 from slungload.jets import ATTITUDE_JET_ROWS, attitude_from_thrust_jet_into
 from slungload.models.design import rotor_wrench_t
 from slungload.models.layout import (
@@ -400,9 +401,9 @@ def vertical_integral_gain(Gn, Pc):
     """The vertical force (N) the transport asks for per m s of the load's vertical
     integral ``ξ_z``, with the opposite sign: ``(m_Q + m_L) k_iL`` for eq. 19, and the
     thrust row's gain on ``ξ_z`` for the state feedback MA7 (``U = U_ref - K e``;
-    controllers/state_feedback.py, coordinate 18). 0 without integral action."""
+    controllers/state_feedback.py, coordinate ``XI_z``). 0 without integral action."""
     if Gn[G_SF] != 0.0:
-        return Gn[G_SF_K + 18]
+        return Gn[G_SF_K + E_XI + 2]
     return (Pc[P_MQ] + Pc[P_ML]) * Gn[G_KI_L]
 
 

@@ -47,6 +47,8 @@ from slungload.controllers.load import (
     FF_Q,
     reference_attitude_feedforward_into,
 )
+from slungload.geometry import skew_vee_tmul_into
+from slungload.models.contact import cable_geometry_t
 from slungload.models.design import allocate_into
 from slungload.models.layout import (
     CM,
@@ -58,7 +60,6 @@ from slungload.models.layout import (
     P_ML,
     P_MQ,
     RL,
-    ROT,
     RQ,
     VL,
     VQ,
@@ -73,8 +74,10 @@ COORDS: tuple[str, ...] = (
 )  # fmt: skip
 #: number of coordinates (columns of ``K``)
 N_COORDS = len(COORDS)
+#: where each block of :data:`COORDS` starts (tested against the names)
+E_RQ, E_VQ, E_ETA, E_NU, E_DELTA, E_OMEGA, E_XI, E_LEAD = 0, 3, 6, 8, 10, 13, 16, 19
 #: rows of 3 of scratch that :func:`state_feedback_into` needs
-STATE_FEEDBACK_ROWS = 14 + FEEDFORWARD_ROWS
+STATE_FEEDBACK_ROWS = 15 + FEEDFORWARD_ROWS
 
 
 @njit_noalloc(python=True)
@@ -95,10 +98,16 @@ def tangent_basis_into(q, B):
     B[2, 1] = q[0] * B[1, 0] - q[1] * B[0, 0]
 
 
+@njit_noalloc(forceinline=True)
+def _put(ev, j, value):
+    """Coordinate ``j`` of ``e``, held in rows of 3: ``ev[j // 3, j % 3] = value``."""
+    ev[j // 3, j % 3] = value
+
+
 @njit_noalloc(python=True)
-def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
-    """MA7 (module doc) at state ``x`` with the load's reference ``ref`` (7, 3: ``r_L^d``
-    and six derivatives, m/s^k).
+def state_feedback_into(x, R, ref, yaw, Pc, Gn, tau, Rref, wref, work):
+    """MA7 (module doc) at state ``x`` (its attitude also as the 3x3 ``R``) with the load's
+    reference ``ref`` (7, 3: ``r_L^d`` and six derivatives, m/s^k).
 
     Returns the thrust ``U`` (N) and the cable direction's error against the reference,
     ``ψ_L = 1 - q·q_ref`` (eq. 22's function, for the log). Writes the torque into ``tau``
@@ -115,7 +124,8 @@ def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
     Omd_ref = work[9]
     tau_ref = work[10]
     Bt = work[11:14]  # the basis in the first two columns
-    sub = work[14:]
+    delta = work[14]
+    sub = work[15:]
     reference_attitude_feedforward_into(ref, yaw, mQ, mL, L, g, Om_ref, Omd_ref, sub)
     f = sub[FF_F]
     U_ref = np.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
@@ -132,57 +142,37 @@ def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
     allocate_into(U_ref, tau_ref, Pc, wref)
     # positions and velocities against r_Q^ref = r_L^d + L q_ref
     for i in range(3):
-        ev[0, i] = x[RQ + i] - (ref[0, i] + L * q_ref[i])
-        ev[1, i] = x[VQ + i] - (ref[1, i] + L * qd_ref[i])
+        _put(ev, E_RQ + i, x[RQ + i] - (ref[0, i] + L * q_ref[i]))
+        _put(ev, E_VQ + i, x[VQ + i] - (ref[1, i] + L * qd_ref[i]))
     # the cable direction and its rate (the chart's: q̇ = Π_q (v_Q - v_L)/|r_Q - r_L|)
-    d0 = x[RQ] - x[RL]
-    d1 = x[RQ + 1] - x[RL + 1]
-    d2 = x[RQ + 2] - x[RL + 2]
-    dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    q0, q1, q2 = d0 / dist, d1 / dist, d2 / dist
-    w0 = x[VQ] - x[VL]
-    w1 = x[VQ + 1] - x[VL + 1]
-    w2 = x[VQ + 2] - x[VL + 2]
-    wq = w0 * q0 + w1 * q1 + w2 * q2
-    qd0, qd1, qd2 = (w0 - wq * q0) / dist, (w1 - wq * q1) / dist, (w2 - wq * q2) / dist
+    _, q, _, qd = cable_geometry_t(
+        (x[RQ], x[RQ + 1], x[RQ + 2]), (x[VQ], x[VQ + 1], x[VQ + 2]),
+        (x[RL], x[RL + 1], x[RL + 2]), (x[VL], x[VL + 1], x[VL + 2]),
+    )  # fmt: skip
     tangent_basis_into(q_ref, Bt)
-    for k in range(2):  # η_k at coordinate 6 + k, ν_k at 8 + k
-        j = 6 + k
-        ev[j // 3, j % 3] = (
-            Bt[0, k] * (q0 - q_ref[0]) + Bt[1, k] * (q1 - q_ref[1]) + Bt[2, k] * (q2 - q_ref[2])
-        )
-        j = 8 + k
-        ev[j // 3, j % 3] = (
-            Bt[0, k] * (qd0 - qd_ref[0])
-            + Bt[1, k] * (qd1 - qd_ref[1])
-            + Bt[2, k] * (qd2 - qd_ref[2])
-        )
-    # attitude: δ = vee(½(M - Mᵀ)), M = R_refᵀ R (M_ij = Σ_k Rref_ki R_kj)
-    m01 = m02 = m10 = m12 = m20 = m21 = 0.0
-    for k in range(3):
-        m01 += Rref[k, 0] * x[ROT + 3 * k + 1]
-        m02 += Rref[k, 0] * x[ROT + 3 * k + 2]
-        m10 += Rref[k, 1] * x[ROT + 3 * k + 0]
-        m12 += Rref[k, 1] * x[ROT + 3 * k + 2]
-        m20 += Rref[k, 2] * x[ROT + 3 * k + 0]
-        m21 += Rref[k, 2] * x[ROT + 3 * k + 1]
-    ev[3, 1] = 0.5 * (m21 - m12)
-    ev[3, 2] = 0.5 * (m02 - m20)
-    ev[4, 0] = 0.5 * (m10 - m01)
+    for k in range(2):
+        _put(
+            ev, E_ETA + k,
+            Bt[0, k] * (q[0] - q_ref[0]) + Bt[1, k] * (q[1] - q_ref[1])
+            + Bt[2, k] * (q[2] - q_ref[2]),
+        )  # fmt: skip
+        _put(
+            ev, E_NU + k,
+            Bt[0, k] * (qd[0] - qd_ref[0]) + Bt[1, k] * (qd[1] - qd_ref[1])
+            + Bt[2, k] * (qd[2] - qd_ref[2]),
+        )  # fmt: skip
+    # attitude: δ = vee(½(M - Mᵀ)), M = R_refᵀ R (the attitude law's e_R, eq. 36)
+    skew_vee_tmul_into(Rref, R, delta)
     # Ω - Rᵀ R_ref Ω_ref: (Rᵀ w)_i = Σ_k R_ki w_k with w = R_ref Ω_ref
     w_0 = Rref[0, 0] * Om_ref[0] + Rref[0, 1] * Om_ref[1] + Rref[0, 2] * Om_ref[2]
     w_1 = Rref[1, 0] * Om_ref[0] + Rref[1, 1] * Om_ref[1] + Rref[1, 2] * Om_ref[2]
     w_2 = Rref[2, 0] * Om_ref[0] + Rref[2, 1] * Om_ref[1] + Rref[2, 2] * Om_ref[2]
     for i in range(3):
-        s = x[ROT + i] * w_0 + x[ROT + 3 + i] * w_1 + x[ROT + 6 + i] * w_2
-        j = 13 + i
-        ev[j // 3, j % 3] = x[OMG + i] - s
-    for i in range(3):
-        j = 16 + i
-        ev[j // 3, j % 3] = x[XI + i]
+        _put(ev, E_DELTA + i, delta[i])
+        _put(ev, E_OMEGA + i, x[OMG + i] - (R[0, i] * w_0 + R[1, i] * w_1 + R[2, i] * w_2))
+        _put(ev, E_XI + i, x[XI + i])
     for i in range(4):
-        j = 19 + i
-        ev[j // 3, j % 3] = x[CM + i] - wref[i]
+        _put(ev, E_LEAD + i, x[CM + i] - wref[i])
     # v = v_ref - K e
     U = U_ref
     for r in range(4):
@@ -193,4 +183,4 @@ def state_feedback_into(x, ref, yaw, Pc, Gn, tau, Rref, wref, work):
             U = U_ref - acc
         else:
             tau[r - 1] = tau_ref[r - 1] - acc
-    return U, 1.0 - (q0 * q_ref[0] + q1 * q_ref[1] + q2 * q_ref[2])
+    return U, 1.0 - (q[0] * q_ref[0] + q[1] * q_ref[1] + q[2] * q_ref[2])
