@@ -16,6 +16,7 @@ from slungload.models.plant import PLANTS, plant_spec
 from slungload.tuning import (
     PHASES,
     PULL_KEYS,
+    STATE_FEEDBACK_TRANSPORT,
     TRANSPORT_KEYS,
     MarginConstraints,
     TuneResult,
@@ -199,10 +200,9 @@ def tune_command(
     check_out_file(out)
     if phase != "pull" and g.motor.state_feedback is not None:
         fail(
-            "--phase: the gains to tune fly the taut transport by [gains.motor] state_feedback"
-            " (MA7, docs/state-feedback.md), not by the [gains.transport] table tune"
-            " searches: use --phase pull, or --start os4-motor-aware, or design the gain"
-            " with studies/taut_lqr.py"
+            STATE_FEEDBACK_TRANSPORT.format(
+                phase="--phase", pull="--phase pull", start="--start os4-motor-aware"
+            )
         )
 
     n_stages = 2 if phase == "both" else 1

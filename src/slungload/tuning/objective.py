@@ -18,11 +18,12 @@ from slungload.config import Gains, Mission, PullGains, TransportGains
 PHASES = ("pull", "transport", "both")
 #: why the transport of a gain set with the state feedback MA7 is not tuned here: its
 #: taut transport flies ``[gains.motor] state_feedback``, not the table tune searches
+#: (``{phase}``, ``{pull}``, ``{start}``: the library's or the command line's spelling)
 STATE_FEEDBACK_TRANSPORT = (
-    "phase: these gains fly the taut transport by [gains.motor] state_feedback (MA7,"
+    "{phase}: these gains fly the taut transport by [gains.motor] state_feedback (MA7,"
     " docs/state-feedback.md), not by the [gains.transport] table tune searches: tune the"
-    " pull (phase pull), start from a set without it (os4-motor-aware), or design its gain"
-    " with studies/taut_lqr.py"
+    " pull ({pull}), start from a set without it ({start}), or design its gain with"
+    " studies/taut_lqr.py"
 )
 
 #: tuned gains of each phase (Tables 1 and 2); any other field (e.g. the transport

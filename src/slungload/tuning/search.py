@@ -327,7 +327,11 @@ def tune(
     if phase not in PHASES:
         raise ValueError(f"phase: must be one of {', '.join(PHASES)} (got {phase!r})")
     if phase != "pull" and (start or mission.gains).motor.state_feedback is not None:
-        raise ValueError(STATE_FEEDBACK_TRANSPORT)
+        raise ValueError(
+            STATE_FEEDBACK_TRANSPORT.format(
+                phase="phase", pull='phase="pull"', start='start=load_gain_set("os4-motor-aware")'
+            )
+        )
     if max_evals < 1:
         raise ValueError(f"max_evals: must be > 0 (got {max_evals!r})")
     if robust < 0:
