@@ -1,8 +1,8 @@
-"""A taut-phase state feedback designed with the motors in it (issue 16): the linear study
-behind docs/taut-margins.md, "Another structure: one state feedback".
+"""A taut-phase state feedback designed with the motors in it (issue 16, MA7): the gain
+set and the linear study behind docs/state-feedback.md.
 
     python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
-    python studies/taut_lqr.py report --scales JSON [--out docs/taut-lqr-shipped.json]
+    python studies/taut_lqr.py report --scales JSON [--design-plant P] [--out FILE.json]
 
 ``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
 the shipped ``os4-motor-aware`` set with that gain as ``[gains.motor] state_feedback``
@@ -19,19 +19,19 @@ and the observers are off in every case: the state feedback has no use for them.
 
 The weights are Bryson's (``1/scale²``; ``START``, and the load's own position and
 velocity through ``LOAD_KEYS``). They were chosen by hand, flight by flight and
-linearisation by linearisation (docs/taut-margins.md has the steps); a Nelder-Mead
+linearisation by linearisation (docs/state-feedback.md has the steps); a Nelder-Mead
 search over their logarithms on the margins alone moved nowhere in 65 evaluations (it
 was dropped). ``report`` is the linear part only; the flights and the Monte Carlo of
-the written set come from ``slungload`` itself (the commands in docs/taut-margins.md).
+the written set come from ``slungload`` itself (the commands in docs/state-feedback.md).
+``report --design-plant os4-first-order`` designs on OS4's own rotors instead (the
+variant docs/state-feedback.md tried and did not keep).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from slungload import default_mission
+from slungload.analysis.io import atomic_write_text, write_json
 from slungload.analysis.margins import analyse_gain, linearise
 from slungload.analysis.state_feedback import (
     gain_on_chart,
@@ -59,7 +60,7 @@ START: dict[str, float] = {
     "Omega_x": 1.0, "Omega_y": 1.0, "Omega_z": 1.0, "XI": 0.3, "lead": 30.0,
     "U": 0.5, "tau_xy": 0.01, "tau_z": 0.01,
 }  # fmt: skip
-#: OS4 cases: (inflow, motor time scale); the nominal ones weigh 3x
+#: OS4 cases: (inflow, motor time scale)
 CASES: tuple[tuple[str, float], ...] = (
     ("momentum", 1.0), ("s1", 1.0), ("momentum", 0.5), ("momentum", 2.0), ("s1", 0.5),
     ("s1", 2.0),
@@ -68,15 +69,13 @@ TRIMS = ("taut-hover", "transport-peak")
 TARGET = {"pm": 45.0, "dm": 0.020, "zeta": 0.4}
 
 
-def base_dict(motor: dict[str, float] | None = None) -> dict[str, Any]:
-    """The default mission with the cascade's set (os4-motor-aware), filter and observers off;
-    ``motor`` overrides ``[gains.motor]`` fields (the lead)."""
+def base_dict() -> dict[str, Any]:
+    """The default mission with the cascade's set (os4-motor-aware), filter and observers off."""
     from slungload.gainsets import load_gain_set, with_gains
 
     m = with_gains(default_mission("os4"), load_gain_set("os4-motor-aware"))
     d = m.model_dump(mode="json")
     mot = d["gains"]["motor"]
-    mot.update(motor or {})
     mot["command_filter_frequency"] = 0.0
     mot["torque_observer"] = 0.0
     mot["force_observer"] = 0.0
@@ -89,11 +88,9 @@ def base_dict(motor: dict[str, float] | None = None) -> dict[str, Any]:
 DESIGN_PLANTS = ("first-order-motors", "os4-first-order")
 
 
-def design_mission(
-    motor: dict[str, float] | None = None, plant: str = "first-order-motors"
-) -> Mission:
+def design_mission(plant: str = "first-order-motors") -> Mission:
     """The design plant's mission (:data:`DESIGN_PLANTS`)."""
-    d = base_dict(motor)
+    d = base_dict()
     tc = d["gains"]["motor"]["time_constant"]
     if plant == "first-order-motors":
         d["plant"]["settings"] = {"first-order-motors": {"time_constant": tc}}
@@ -103,15 +100,13 @@ def design_mission(
     return mission_from_dict(d)
 
 
-def design_linearisation(
-    motor: dict[str, float] | None = None, plant: str = "first-order-motors"
-) -> Any:
+def design_linearisation(plant: str = "first-order-motors") -> Any:
     model = "first-order-motors" if plant == "first-order-motors" else "os4"
-    return linearise(design_mission(motor, plant), model, "taut-hover")
+    return linearise(design_mission(plant), model, "taut-hover")
 
 
-def os4_mission(inflow: str, scale: float, motor: dict[str, float] | None = None) -> Mission:
-    d = base_dict(motor)
+def os4_mission(inflow: str, scale: float) -> Mission:
+    d = base_dict()
     d["os4"]["inflow"] = inflow
     d["os4"]["motor_time_scale"] = scale
     return mission_from_dict(d)
@@ -163,43 +158,27 @@ def summary(a: dict[str, Any]) -> dict[str, Any]:
 
 
 class Study:
-    def __init__(
-        self,
-        verbose: bool = True,
-        motor: dict[str, float] | None = None,
-        cases: tuple[tuple[str, float], ...] = CASES,
-        trims: tuple[str, ...] = TRIMS,
-        plant: str = "first-order-motors",
-    ) -> None:
+    """The design linearisation and OS4's at every case of :data:`CASES` and :data:`TRIMS`."""
+
+    def __init__(self, plant: str = "first-order-motors") -> None:
         t0 = time.perf_counter()
-        self.design = design_linearisation(motor, plant)
+        self.design = design_linearisation(plant)
         self.cases: dict[str, Any] = {}
-        for inflow, sc in cases:
-            m = os4_mission(inflow, sc, motor)
-            for trim in trims:
+        for inflow, sc in CASES:
+            m = os4_mission(inflow, sc)
+            for trim in TRIMS:
                 self.cases[f"{inflow}/x{sc:g}/{trim}"] = linearise(m, "os4", trim)
-        if verbose:
-            print(f"linearised {1 + len(self.cases)} loops in {time.perf_counter() - t0:.0f} s")
+        print(f"linearised {1 + len(self.cases)} loops in {time.perf_counter() - t0:.0f} s")
 
-    def evaluate(
-        self, p: dict[str, float], channels: tuple[int, ...] | None = None
-    ) -> dict[str, Any]:
-        """Every case's :func:`summary` with the gain of scales ``p`` (``channels``: the
-        loops broken; the search skips pitch, which equals roll by symmetry)."""
+    def evaluate(self, p: dict[str, float]) -> dict[str, Any]:
+        """Every case's :func:`summary` with the gain of scales ``p``."""
         fb = design_gain(self.design, p)
-        dK = gain_on_chart(fb, self.design.chart.names)
-        out = {"design": summary(analyse_gain(self.design, dK, channels))}
+        out = {
+            "design": summary(analyse_gain(self.design, gain_on_chart(fb, self.design.chart.names)))
+        }
         for key, lin in self.cases.items():
-            out[key] = summary(analyse_gain(lin, gain_on_chart(fb, lin.chart.names), channels))
+            out[key] = summary(analyse_gain(lin, gain_on_chart(fb, lin.chart.names)))
         return {"scales": p, "gain": fb.K.tolist(), "names": list(fb.names), "cases": out}
-
-
-def write_atomic(obj: Any, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=1, default=float)
-    os.replace(tmp, path)
 
 
 def table(r: dict[str, Any]) -> str:
@@ -239,29 +218,23 @@ def gainset(a: argparse.Namespace) -> None:
     g = g.model_copy(update={"motor": motor})
     header = (
         f"{a.name}: os4-motor-aware with the taut transport flown by the state feedback"
-        " MA7\n(controllers/state_feedback.py, docs/taut-margins.md): K is LQR on the taut"
+        " MA7\n(controllers/state_feedback.py, docs/state-feedback.md): K is LQR on the taut"
         " hover of\nthe first-order-motors plant with the lead's time constant"
         " (analysis/state_feedback.py),\nBryson scales (m, m/s, rad, 1/s, rad/s, m s; N,"
         f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py gainset --scales"
         f" '{a.scales}' --force-observer {a.force_observer:g}\nThe command filter (MA3) and"
         " the torque observer (MA5) are off: the gain has no use for\nthe first, and the"
-        " second cost the slow-motor flights (docs/taut-margins.md)."
+        " second cost the slow-motor flights (docs/state-feedback.md)."
     )
-    text = gains_to_toml(g, header)
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=a.out.parent, prefix=a.out.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, a.out)
+    atomic_write_text(a.out, gains_to_toml(g, header))
     print(f"wrote {a.out}")
 
 
 def report(a: argparse.Namespace) -> None:
     p = scales_arg(a.scales)
-    st = Study()
-    r = st.evaluate(p)
+    r = Study(a.design_plant).evaluate(p)
     print(table(r))
-    write_atomic({"command": "python " + " ".join(sys.argv), "targets": TARGET, **r}, a.out)
+    write_json({"command": "python " + " ".join(sys.argv), "targets": TARGET, **r}, a.out)
     print(f"wrote {a.out}")
 
 
@@ -275,6 +248,7 @@ def main() -> None:
     s2.add_argument("--out", type=Path, required=True)
     s3 = sub.add_parser("report")
     s3.add_argument("--scales", default="{}", help="JSON: updates of START")
+    s3.add_argument("--design-plant", choices=DESIGN_PLANTS, default=DESIGN_PLANTS[0])
     s3.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-lqr-shipped.json")
     a = ap.parse_args()
     {"gainset": gainset, "report": report}[a.cmd](a)

@@ -962,9 +962,7 @@ def analyse(lin: Linearisation) -> dict[str, Any]:
     return analyse_gain(lin, lin.K)
 
 
-def analyse_gain(
-    lin: Linearisation, K: np.ndarray, channels: Sequence[int] | None = None
-) -> dict[str, Any]:
+def analyse_gain(lin: Linearisation, K: np.ndarray) -> dict[str, Any]:
     """:func:`analyse` of ``lin``'s plant closed by another controller gain ``K``.
 
     Parameters
@@ -974,9 +972,6 @@ def analyse_gain(
     K : numpy.ndarray
         The controller ``v = v* + K ξ`` on ``lin``'s chart, shape ``lin.K.shape``
         (e.g. a state feedback, :mod:`slungload.analysis.state_feedback`).
-    channels : sequence of int, optional
-        The channels of :data:`CHANNELS` to break the loop at (a search may skip pitch,
-        which equals roll by symmetry). Default: all.
 
     Returns
     -------
@@ -988,9 +983,9 @@ def analyse_gain(
         raise ValueError(f"K: must have shape {lin.K.shape} (got {K.shape})")
     Phi, Gam, Cout = sampled_loop(lin.A, lin.B, K, lin.dt, lin.delay)
     loops = []
-    for i in range(len(CHANNELS)) if channels is None else channels:
+    for i, name in enumerate(CHANNELS):
         Lm = loop_margins(broken_loop(Phi, Gam, Cout, i, lin.dt))
-        loops.append({"channel": CHANNELS[i], **Lm.as_dict()})
+        loops.append({"channel": name, **Lm.as_dict()})
     Acl = Phi + Gam @ Cout
     poles = closed_loop_poles(Acl, lin.dt, lin.groups())
     zs = np.linalg.eigvals(Acl)

@@ -25,7 +25,7 @@ the 1 ms hold costs a fraction of a degree): tested in tests/test_state_feedback
 On OS4 itself the motors are [S1]'s identified third-order transfer function, not the
 lead's first-order model, and :func:`gain_on_chart` carries the gain to a linearisation
 of OS4 (the motor states there get no feedback), where its margins are measured, not
-guaranteed (studies/taut_lqr.py, docs/taut-margins.md).
+guaranteed (studies/taut_lqr.py, docs/state-feedback.md).
 """
 
 from __future__ import annotations

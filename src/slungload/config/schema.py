@@ -428,7 +428,7 @@ class MotorGains(BaseModel):
         "N or N m per unit of each coordinate",
         "MA7: with the cable taut in the transport, fly the wrench v_ref - K e (thrust and"
         " torques) instead of eqs. 17-42; K as 4 rows (U, tau_x, tau_y, tau_z) of 23 gains"
-        " on the coordinates of controllers.state_feedback.COORDS (docs/taut-margins.md;"
+        " on the coordinates of controllers.state_feedback.COORDS (docs/state-feedback.md;"
         " studies/taut_lqr.py designs it); unset = off (the cascade)",
     )
     take_up_gap: StrictFloat = _field(

@@ -1,4 +1,4 @@
-"""The motor-aware controller's taut-phase state feedback (MA7; docs/taut-margins.md).
+"""The motor-aware controller's taut-phase state feedback (MA7; docs/state-feedback.md).
 
 With ``[gains.motor] state_feedback`` set, the transport with the cable taut flies
 
