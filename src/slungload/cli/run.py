@@ -365,12 +365,9 @@ def _run_team_locked(
     html: bool,
 ) -> None:
     """`run` for a team (issue 20): fly it by the hybrid reference, write the run into the
-    staging directory and swap it in, animate, as for one vehicle (the HTML view is not
-    built for a team: the video only)."""
-    animation_plan = _animation_plan(out_dir, False) if animate else None
-    if animate and html:
-        err.print("note: the HTML view is not built for a team's run yet: only the video",
-                  highlight=False)  # fmt: skip
+    staging directory and swap it in, animate (the video and the HTML view), as for one
+    vehicle."""
+    animation_plan = _animation_plan(out_dir, html) if animate else None
     from slungload._progress import progress_bar
     from slungload.analysis.io import atomic_write_text, write_json, write_timeseries_csv
     from slungload.simulation.team_mission import (

@@ -65,6 +65,55 @@ class RunData:
             return self.team.positions.reshape(-1, 3)
         return np.column_stack([self.ts[f"{a}_{body}"] for a in "xyz"])
 
+    @property
+    def n_vehicles(self) -> int:
+        """How many vehicles are drawn: 1, or a team's ``n``."""
+        return 1 if self.team is None else self.team.n
+
+    def vehicles(self, i: int) -> list[tuple[np.ndarray, np.ndarray, float, bool]]:
+        """Each vehicle at row ``i``, as the video and the HTML view draw it.
+
+        Parameters
+        ----------
+        i : int
+            The row of the time series.
+
+        Returns
+        -------
+        list of tuple of (numpy.ndarray, numpy.ndarray, float, bool)
+            One entry per vehicle (one, or a team's ``n`` in order): its position (m,
+            (3,)), attitude (body -> world, (3, 3)), cable length (m) and whether its
+            cable is taut.
+        """
+        if self.team is None:
+            ts = self.ts
+            r_q = np.array([ts["x_Q"][i], ts["y_Q"][i], ts["z_Q"][i]])
+            return [(r_q, self.attitude[i], self.cable_length, bool(ts["mode"][i] == 1))]
+        tm = self.team
+        return [
+            (tm.positions[i, j], tm.attitude[i, j], float(tm.cable_lengths[j]), bool(tm.taut[i, j]))
+            for j in range(tm.n)
+        ]
+
+    def phase(self, i: int) -> str:
+        """The mission phase at row ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The row of the time series.
+
+        Returns
+        -------
+        str
+            One vehicle: ``pull`` or ``transport`` (``?`` for an unknown code); a team:
+            ``pick-up`` until the transport began (``t_switch``), then ``transport``.
+        """
+        if self.team is None:
+            return {0: "pull", 1: "transport"}.get(int(self.ts["phase"][i]), "?")
+        t_switch = self.team.t_switch
+        return "transport" if t_switch is not None and self.ts["t"][i] >= t_switch else "pick-up"
+
 
 def run_timeseries_path(run_dir: Path) -> Path:
     """The time series of a run directory, or an error naming what is missing.

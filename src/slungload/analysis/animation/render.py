@@ -29,7 +29,6 @@ from slungload.analysis.animation.plan import (
 DPI = 100
 
 
-_PHASES = {0: "pull", 1: "transport"}
 _MODES = {0: "slack", 1: "taut"}
 
 
@@ -205,29 +204,13 @@ class _Scene:
     def _clock(self, t: float) -> str:
         return f"t = {t:6.{self._digits}f} s"
 
-    def vehicles(self, i: int) -> list[tuple[np.ndarray, np.ndarray, float, bool]]:
-        """Each vehicle at row ``i``: its position (m), attitude, cable length (m) and
-        whether its cable is taut (one vehicle, or a team's)."""
-        run = self.run
-        if run.team is None:
-            ts = run.ts
-            r_q = np.array([ts["x_Q"][i], ts["y_Q"][i], ts["z_Q"][i]])
-            return [(r_q, run.attitude[i], run.cable_length, bool(ts["mode"][i] == 1))]
-        tm = run.team
-        return [
-            (tm.positions[i, j], tm.attitude[i, j], float(tm.cable_lengths[j]), bool(tm.taut[i, j]))
-            for j in range(tm.n)
-        ]
-
     def _status(self, i: int) -> str:
         run, ts = self.run, self.run.ts
         ground = "  load on surface" if ts["load_on_ground"][i] == 1 else ""
+        phase = run.phase(i)
         if run.team is None:
-            phase = _PHASES.get(int(ts["phase"][i]), "?")
             mode = _MODES.get(int(ts["mode"][i]), "?")
             return f"phase: {phase:<9}  cable: {mode}{ground}"
-        ts_ = run.team.t_switch
-        phase = "transport" if ts_ is not None and ts["t"][i] >= ts_ else "pick-up"
         return f"phase: {phase:<9}  cables taut: {int(run.team.taut[i].sum())}/{run.team.n}{ground}"
 
     def frame(self, k: int, t_frame: float) -> np.ndarray:
@@ -241,7 +224,7 @@ class _Scene:
         nan = np.full((1, 3), np.nan)
         parts: dict[str, list[np.ndarray]] = {"arms": [], "rotors": [], "stick": []}
         cables: dict[bool, list[np.ndarray]] = {True: [], False: []}
-        vs = self.vehicles(i)
+        vs = run.vehicles(i)
         for r_q, rot, length, taut in vs:  # NaN rows break the lines
             body = body_points(r_q, rot, run.arm_length)
             for name in parts:
@@ -409,9 +392,7 @@ def animate_run(
         f" {plan.fps} fps, {info['bytes'] / 1e6:.1f} MB, in {info['seconds']:.1f} s)"
     )
     info["html"] = None
-    if plan.html and run.team is not None:
-        say("note: the HTML view is not built for a team's run yet: only the video is written")
-    elif plan.html:
+    if plan.html:
         from slungload.analysis.view3d import write_flight_html
 
         info["html"] = write_flight_html(run, plan.html_out)
