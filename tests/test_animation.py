@@ -308,6 +308,206 @@ def test_html_holds_the_paths_and_works_offline(run_dir):
     assert len(html) > 1_000_000
 
 
+def html_parts(html: str) -> tuple[dict, list[dict], list[dict]]:
+    """The embedded JSON data block, the figure's traces and its animation frames."""
+    m = re.search(
+        rf'<script type="application/json" id="{DATA_ELEMENT_ID}">(.*?)</script>', html, re.S
+    )
+    assert m is not None
+    dec = json.JSONDecoder()
+    call = re.compile(r'Plotly\.newPlot\(\s*"[^"]+",\s*').search(html)
+    assert call is not None
+    traces, end = dec.raw_decode(html, call.end())
+    add = re.compile(r"""Plotly\.addFrames\(\s*['"][^'"]+['"],\s*""").search(html, end)
+    assert add is not None
+    frames, _ = dec.raw_decode(html, add.end())
+    return json.loads(m.group(1)), traces, frames
+
+
+def test_single_vehicle_html_moves_one_cable_one_body_and_the_load(run_dir):
+    """One vehicle's view as before the team's (the traces' names and count, the JSON
+    keys): each frame moves three traces, the cable styled as the CSV's mode says."""
+    from slungload.analysis.view3d import write_flight_html
+
+    run = animation.load_run(run_dir)
+    html = write_flight_html(run, run_dir / "flight.html").read_text(encoding="utf-8")
+    data, traces, frames = html_parts(html)
+    assert sorted(data) == ["load", "load_reference", "quadrotor", "quadrotor_reference", "t"]
+    assert [t["name"] for t in traces] == [
+        "surface",
+        "load path",
+        "quadrotor path",
+        "quadrotor reference (pull)",
+        "load reference (transport)",
+        "cable",
+        "quadrotor",
+        "load",
+    ]
+    assert 2 <= len(frames) <= 150
+    q = run.positions("Q")
+    modes = set()
+    for f in frames:
+        assert f["traces"] == [5, 6, 7] and len(f["data"]) == 3
+        cable = f["data"][0]
+        # the frame shows a CSV row: the cable ends at its quadrotor, styled by its mode
+        end = np.array([cable[a][-1] for a in "xyz"])
+        rows = np.flatnonzero(np.all(np.abs(q - end) < 1e-12, axis=1))
+        assert rows.size and run.t[rows[0]] <= float(f["name"]) + 0.005  # (name: 2 decimals)
+        taut = cable["line"]["dash"] == "solid"
+        assert {bool(run.ts["mode"][i] == 1) for i in rows} == {taut}
+        assert ("cable taut" in f["layout"]["title"]["text"]) == taut
+        modes.add(taut)
+    assert modes == {True, False}  # the run has both, slack at the start
+
+
+# ------------------------------------------------------------------------ a team's HTML view
+
+TEAM_ROWS = 4001  # over the view's 3000 path samples: the paths are decimated
+
+
+def _rot(axis: int, a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    r = np.zeros((a.size, 3, 3))
+    i, j = [(1, 2), (0, 2), (0, 1)][axis]
+    r[:, axis, axis] = 1.0
+    r[:, i, i], r[:, j, j], r[:, i, j], r[:, j, i] = c, c, -s, s
+    return r
+
+
+def team_taut(t: np.ndarray) -> np.ndarray:
+    """The synthetic run's cable modes (rows, 3): cable 0 taut from 1 s, cable 1 from
+    1.5 s, cable 2 taut from 1.2 s to 2.5 s and slack again after."""
+    return np.column_stack([t >= 1.0, t >= 1.5, (t >= 1.2) & (t < 2.5)])
+
+
+@pytest.fixture
+def team_dir(tmp_path) -> Path:
+    """A team's run directory (the design-model team of three, ``team_mission(3)``) whose
+    CSV is written here: the vehicles circle and climb, each turning and tilting on its
+    own, the load rests then rises, the cables go taut and slack on their own
+    (:func:`team_taut`); one event pair (two rows at 1.2 s) as the simulator writes it."""
+    from slungload.analysis.io import write_json, write_timeseries_csv
+    from slungload.config import team_mission
+
+    d = tmp_path / "team"
+    d.mkdir()
+    m = team_mission(3)
+    (d / "mission.toml").write_text(mission_to_toml(m), encoding="utf-8")
+    t = np.linspace(0.0, 4.0, TEAM_ROWS - 2)
+    t = np.sort(np.concatenate([t[t != 1.2], [1.2, 1.2]]))
+    ts: dict[str, np.ndarray] = {"t": t}
+    for i in range(3):
+        a = 2.0 * np.pi * i / 3.0 + 0.3 * t
+        for k, v in enumerate((0.5 * np.cos(a), 0.5 * np.sin(a), 0.2 + 0.3 * t)):
+            ts[f"{'xyz'[k]}_Q{i}"] = v
+        r = _rot(2, a + i) @ _rot(0, 0.2 * np.sin(2.0 * t + i)) @ _rot(1, 0.1 * (i + 1) * t)
+        for j in range(3):
+            for k in range(3):
+                ts[f"R{j}{k}_Q{i}"] = r[:, j, k]
+    lift = np.maximum(t - 2.0, 0.0)
+    ts.update(x_L=0.05 * t, y_L=-0.05 * t, z_L=0.1 * lift)
+    ts.update(x_L_ref=np.where(t >= 2.0, 0.05 * t, np.nan), y_L_ref=np.where(t >= 2.0, -0.05 * t,
+              np.nan), z_L_ref=np.where(t >= 2.0, 0.1 * lift, np.nan))  # fmt: skip
+    taut = team_taut(t)
+    taut[t == 1.2] = [[True, False, False], [True, False, True]]  # the pair: before, after
+    for i in range(3):
+        ts[f"taut_{i}"] = taut[:, i].astype(float)
+        ts[f"T_{i}"] = taut[:, i] * 1.0
+    ts["on_surface"] = (t < 2.0).astype(float)
+    write_timeseries_csv(ts, d / "timeseries.csv", columns=list(ts))
+    write_json({"status": "ok", "model": "design", "n": 3, "t_switch_s": 2.0}, d / "metrics.json")
+    return d
+
+
+def test_team_html_draws_every_vehicle_and_cable_as_the_csv_says(team_dir):
+    """``slungload animate`` on a team's run writes flight.html: per vehicle a path, a
+    body and a cable (grouped in the legend); at every frame each cable runs from the
+    load to its vehicle as the CSV has them at the frame's row (the last at or before
+    the frame's time), solid when the CSV says taut and dashed when slack, each body
+    centred on its vehicle with its arms along the CSV's attitude; the paths are the
+    CSV's, decimated with the first and last samples; the file stays a few MB."""
+    r = invoke("animate", team_dir, "--format", "gif", "--fps", "1", "--size", "64x64", "--quiet")
+    assert r.exit_code == 0, r.output
+    assert "not built" not in r.output
+    html = (team_dir / "flight.html").read_text(encoding="utf-8")
+    assert len(html) < 15_000_000
+    data, traces, frames = html_parts(html)
+    ts = read_timeseries_csv(team_dir / "timeseries.csv")
+    t, n = ts["t"], 3
+    arm = default_mission().quadrotor.arm_length  # team_mission(3) keeps the airframe
+    q = np.stack([np.column_stack([ts[f"{a}_Q{i}"] for a in "xyz"]) for i in range(n)], 1)
+    rot = np.stack(
+        [np.column_stack([ts[f"R{j}{k}_Q{i}"] for j in range(3) for k in range(3)])
+         for i in range(n)], 1,
+    ).reshape(t.size, n, 3, 3)  # fmt: skip
+    load = np.column_stack([ts[f"{a}_L"] for a in "xyz"])
+
+    names = [tr["name"] for tr in traces]
+    for i in range(n):
+        for name in (f"quadrotor {i} path", f"quadrotor {i}", f"cable {i}"):
+            assert names.count(name) == 1
+            assert traces[names.index(name)]["legendgroup"] == f"quadrotor {i}"
+    assert "quadrotor" not in names and "cable" not in names and names.count("load") == 1
+    assert f"quadrotor {n}" not in names
+
+    # the paths: decimated to 3000 samples, ends kept, each vehicle's own
+    assert len(data["t"]) == 3000 < t.size and data["t"][0] == t[0] and data["t"][-1] == t[-1]
+    assert len(data["quadrotors"]) == n and "quadrotor" not in data
+    idx = np.searchsorted(t, data["t"])
+    for i in range(n):
+        got = np.array([data["quadrotors"][i][a] for a in "xyz"], float).T
+        np.testing.assert_array_equal(got, q[idx, i])
+        assert traces[names.index(f"quadrotor {i} path")]["x"] == data["quadrotors"][i]["x"]
+
+    # the frames: every cable and body where the CSV has them
+    assert len(frames) == len(data["frame_t"]) == 150
+    moving = [names.index(f"cable {i}") for i in range(n)]
+    moving += [names.index(f"quadrotor {i}") for i in range(n)] + [names.index("load")]
+    seen = set()
+    for f, tf in zip(frames, data["frame_t"], strict=True):
+        assert f["traces"] == moving
+        row = int(np.flatnonzero(t <= tf)[-1])
+        taut = [bool(ts[f"taut_{i}"][row]) for i in range(n)]
+        seen.add(tuple(taut))
+        for i in range(n):
+            c = np.array([f["data"][i][a] for a in "xyz"], float).T
+            np.testing.assert_allclose(c[0], load[row], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(c[-1], q[row, i], rtol=0, atol=1e-12)
+            style = f["data"][i]["line"]
+            assert style["dash"] == ("solid" if taut[i] else "dash")
+            assert (len(c) == 2) == taut[i]  # taut: straight; slack: a sagging curve
+            body = np.array([f["data"][n + i][a] for a in "xyz"], float).T
+            # arms: rotor 1 (+y body) - rotor 3, a break, rotor 2 (-x body) - rotor 4
+            np.testing.assert_allclose(body[0], q[row, i] + arm * rot[row, i][:, 1], atol=1e-12)
+            np.testing.assert_allclose(body[3], q[row, i] - arm * rot[row, i][:, 0], atol=1e-12)
+            np.testing.assert_allclose(0.5 * (body[0] + body[1]), q[row, i], atol=1e-12)
+        slack = [str(i) for i in range(n) if not taut[i]]
+        title = f["layout"]["title"]["text"]
+        assert f"cables taut {sum(taut)}/{n}" in title
+        assert (f"(slack: {', '.join(slack)})" in title) == bool(slack)
+        assert ("transport" in title) == (ts["t"][row] >= 2.0)
+        np.testing.assert_allclose([f["data"][-1][a][0] for a in "xyz"], load[row], atol=1e-12)
+    # the frames saw each cable taut and slack, and cable 2 slack between taut neighbours
+    assert (True, True, False) in seen and (False, False, False) in seen
+    assert (True, True, True) in seen
+
+
+def test_team_html_refuses_a_csv_without_a_cable_mode(team_dir):
+    """A team's CSV without ``taut_1``: one line naming it, exit 2, nothing written."""
+    csv = team_dir / "timeseries.csv"
+    ts = read_timeseries_csv(csv)
+    del ts["taut_1"]
+    from slungload.analysis.io import write_timeseries_csv
+
+    write_timeseries_csv(ts, csv, columns=list(ts))
+    before = listing(team_dir)
+    r = invoke("animate", team_dir, "--format", "gif", "--fps", "1", "--size", "64x64", "--quiet")
+    assert r.exit_code == 2
+    err = lines(r.stderr)
+    assert len(err) == 1 and "taut_1" in err[0] and "taut_0" not in err[0], r.stderr
+    assert listing(team_dir) == before
+
+
 # ------------------------------------------------------------------------ bad input
 
 BAD_OPTIONS = {

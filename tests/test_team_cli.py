@@ -163,10 +163,13 @@ def test_a_load_the_raise_does_not_lift_in_time_ends_the_flight_as_no_liftoff(tm
 @pytest.mark.slow
 def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
     """``slungload run --animate`` on a design-model team (0.3 s of its pull): the video
-    is written (the HTML view is not built for a team, and says so), the run reads back as
-    a team of three whose attitudes are rotations, and each frame draws every vehicle at
-    its CSV position with its cable, slack here; ``slungload animate`` then writes a GIF."""
+    and the HTML view are written, the run reads back as a team of three whose attitudes
+    are rotations, and each video frame and each HTML frame draws every vehicle at its
+    CSV position with its cable, slack here; ``slungload animate`` then writes a GIF."""
     pytest.importorskip("imageio_ffmpeg")
+    pytest.importorskip("plotly")
+    from test_animation import html_parts
+
     from slungload.analysis.animation import load_run
     from slungload.analysis.animation.render import _Scene
 
@@ -177,8 +180,8 @@ def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
     r = invoke("run", "--mission", str(f), "--out", str(out), "--no-figures", "--quiet",
                "--animate")  # fmt: skip
     assert r.exit_code == 0, r.output
-    assert "HTML view is not built for a team" in r.output
-    assert (out / "flight.mp4").stat().st_size > 1000 and not (out / "flight.html").exists()
+    assert "not built" not in r.output
+    assert (out / "flight.mp4").stat().st_size > 1000
     run = load_run(out)
     assert run.team is not None and run.team.n == 3 and run.has_attitude
     R = run.team.attitude
@@ -186,17 +189,30 @@ def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
                                atol=1e-9)  # fmt: skip
     np.testing.assert_array_equal(run.team.cable_lengths, 1.0)
     ts = read_timeseries_csv(out / "timeseries.csv")
-    scene = _Scene(run, (160, 120), np.arange(run.t.size), 1.0, 0.04)
     k = run.t.size - 1
-    vs = scene.vehicles(k)
+    vs = run.vehicles(k)
     assert len(vs) == 3
     for i, (r_q, _, length, taut) in enumerate(vs):
         np.testing.assert_allclose(r_q, [ts[f"{a}_Q{i}"][k] for a in "xyz"])
         assert length == 1.0 and not taut
+    scene = _Scene(run, (160, 120), np.arange(run.t.size), 1.0, 0.04)
     scene.frame(k, float(run.t[k]))
     slack = np.array(scene.slack.get_data_3d()).T
     assert np.isnan(slack[:, 0]).sum() == 3  # three cables, each ended by a break
     scene.close()
+    data, traces, frames = html_parts((out / "flight.html").read_text(encoding="utf-8"))
+    names = [t["name"] for t in traces]
+    assert all(names.count(f"{w} {i}") == 1 for w in ("quadrotor", "cable") for i in range(3))
+    last = frames[-1]
+    assert data["frame_t"][-1] == ts["t"][-1]
+    q_l = [ts[f"{a}_L"][-1] for a in "xyz"]
+    q_l[2] = max(q_l[2], run.surface_height)  # (a slack cable lies on the surface)
+    for i in range(3):  # the last frame: the last row, every cable slack (dashed, sagging)
+        c = last["data"][i]
+        assert c["line"]["dash"] == "dash" and ts[f"taut_{i}"][-1] == 0.0 and len(c["x"]) > 2
+        end = [ts[f"{a}_Q{i}"][-1] for a in "xyz"]
+        np.testing.assert_allclose([c[a][-1] for a in "xyz"], end, atol=1e-12)
+        np.testing.assert_allclose([c[a][0] for a in "xyz"], q_l, atol=1e-12)
     gif = tmp_path / "team.gif"
     r = invoke("animate", str(out), "--out", str(gif), "--fps", "10", "--size", "128x96",
                "--no-html", "--quiet")  # fmt: skip
