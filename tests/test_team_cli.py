@@ -220,6 +220,39 @@ def test_run_animate_draws_every_vehicle_and_cable_of_a_team(tmp_path) -> None:
     assert gif.stat().st_size > 1000
 
 
+@pytest.mark.slow
+def test_the_html_view_of_a_flown_team_shows_each_cable_slack_then_taut_as_its_csv(
+    tmp_path,
+) -> None:
+    """The short point-mass team flown, then ``slungload animate``: in every frame of
+    flight.html each cable is dashed where the CSV's ``taut_i`` at the frame's row (the
+    last at or before its time) is 0 and solid where it is 1, and ends at its vehicle;
+    the frames see the cables slack before the pick-up and taut after it."""
+    pytest.importorskip("plotly")
+    from test_animation import html_parts
+
+    f = _write(tmp_path, _short())
+    out = tmp_path / "run"
+    r = invoke("run", "--mission", str(f), "--out", str(out), "--quiet", "--no-figures")
+    assert r.exit_code == 0, r.output
+    r = invoke("animate", str(out), "--format", "gif", "--fps", "1", "--size", "64x64",
+               "--quiet")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "drawn level" in r.output  # point masses: no attitude in the CSV
+    data, _, frames = html_parts((out / "flight.html").read_text(encoding="utf-8"))
+    ts = read_timeseries_csv(out / "timeseries.csv")
+    seen = set()
+    for fr, tf in zip(frames, data["frame_t"], strict=True):
+        row = int(np.flatnonzero(ts["t"] <= tf)[-1])
+        for i in range(3):
+            taut = ts[f"taut_{i}"][row] == 1.0
+            seen.add(taut)
+            assert fr["data"][i]["line"]["dash"] == ("solid" if taut else "dash")
+            end = [fr["data"][i][a][-1] for a in "xyz"]
+            np.testing.assert_allclose(end, [ts[f"{a}_Q{i}"][row] for a in "xyz"], atol=1e-12)
+    assert seen == {True, False}
+
+
 @pytest.mark.parametrize(
     "command",
     [

@@ -15,6 +15,10 @@ shows, in world coordinates (m, z up):
   the transport phase, the whole planned path faint and the part travelled so far solid;
 - a time stamp (s, mission time) with the phase and the cable mode in the title.
 
+A team's run (issue 20: ``x_Q{i}``.., ``taut_{i}``, ``R{jk}_Q{i}`` columns) is drawn
+the same way, every vehicle with its attitude and every cable taut or slack
+(:meth:`RunData.vehicles` gives a row's vehicles to the video and the HTML view alike).
+
 Frames are rendered with matplotlib's 3D axes on the Agg canvas: the static scene
 (surface, planned paths, axes) is drawn once, and each frame restores that background
 and draws only the moving artists (blitting), which is several times faster than a full
