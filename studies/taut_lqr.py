@@ -3,6 +3,8 @@ set and the linear study behind docs/state-feedback.md.
 
     python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
     python studies/taut_lqr.py report --scales JSON [--design-plant P] [--out FILE.json]
+    python studies/taut_lqr.py robust --scales JSON [--force-observer 5] --out FILE.toml
+    python studies/taut_lqr.py report --gains FILE.toml [--out FILE.json]
 
 ``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
 the shipped ``os4-motor-aware`` set with that gain as ``[gains.motor] state_feedback``
@@ -25,6 +27,16 @@ was dropped). ``report`` is the linear part only; the flights and the Monte Carl
 the written set come from ``slungload`` itself (the commands in docs/state-feedback.md).
 ``report --design-plant os4-first-order`` designs on OS4's own rotors instead (the
 variant docs/state-feedback.md tried and did not keep).
+
+``robust`` starts from that LQR gain and refines it on OS4's loops of several plants at
+once (slungload.analysis.robust_feedback): the nominal plant's taut hover and transport
+peak must meet issue 16's targets (phase 45°, delay 20 ms, damping 0.4) with a wind-step
+figure no worse than the LQR gain's (``HARD``), and the least requirement over [S1]'s
+inflow and motor time constants x0.5 and x2 (``SOFT``) is maximised; the load's position
+loop (positions, velocities, integral, cable angle) may change by ``OUTER_BOUNDS``, the
+swing rate, attitude and lead entries by ``INNER_BOUNDS``. It writes the set as
+``gainset`` does and ``FILE.json`` beside it (every requirement). ``report --gains``
+reports a written set's gain instead of designing one.
 """
 
 from __future__ import annotations
@@ -40,7 +52,8 @@ import numpy as np
 
 from slungload import default_mission
 from slungload.analysis.io import atomic_write_text, write_json
-from slungload.analysis.margins import analyse_gain, linearise
+from slungload.analysis.margins import analyse_gain, linearise, wind_input
+from slungload.analysis.robust_feedback import LoopCase, refine_gain
 from slungload.analysis.state_feedback import (
     gain_on_chart,
     load_outputs,
@@ -67,6 +80,20 @@ CASES: tuple[tuple[str, float], ...] = (
 )  # fmt: skip
 TRIMS = ("taut-hover", "transport-peak")
 TARGET = {"pm": 45.0, "dm": 0.020, "zeta": 0.4}
+#: ``robust``: the cases that must meet the targets (inflow, motor scale, trim), with a
+#: wind input; and those whose least requirement is maximised
+HARD: tuple[tuple[str, float, str], ...] = (
+    ("momentum", 1.0, "taut-hover"), ("momentum", 1.0, "transport-peak"),
+)  # fmt: skip
+SOFT: tuple[tuple[str, float, str], ...] = (
+    ("s1", 1.0, "taut-hover"), ("momentum", 0.5, "taut-hover"), ("momentum", 2.0, "taut-hover"),
+    ("s1", 0.5, "taut-hover"),
+)  # fmt: skip
+#: ``robust``: the range of θ (K = K₀ (1 + θ)) for the load's position loop's columns
+#: (the coordinates starting with OUTER) and for the others
+OUTER = ("x_Q", "y_Q", "z_Q", "vx_Q", "vy_Q", "vz_Q", "XI", "eta")
+OUTER_BOUNDS = (-0.3, 1.5)
+INNER_BOUNDS = (-0.9, 3.0)
 
 
 def base_dict() -> dict[str, Any]:
@@ -170,9 +197,19 @@ class Study:
                 self.cases[f"{inflow}/x{sc:g}/{trim}"] = linearise(m, "os4", trim)
         print(f"linearised {1 + len(self.cases)} loops in {time.perf_counter() - t0:.0f} s")
 
-    def evaluate(self, p: dict[str, float]) -> dict[str, Any]:
-        """Every case's :func:`summary` with the gain of scales ``p``."""
+    def evaluate(self, p: dict[str, float], gains: Path | None = None) -> dict[str, Any]:
+        """Every case's :func:`summary` with the gain of scales ``p`` (or, with ``gains``,
+        the ``[gains.motor] state_feedback`` of that set, on the coordinates of ``p``'s)."""
         fb = design_gain(self.design, p)
+        if gains is not None:
+            from dataclasses import replace
+
+            from slungload.gainsets import load_gain_set
+
+            sf = load_gain_set(str(gains)).motor.state_feedback
+            if sf is None:
+                raise SystemExit(f"--gains: {gains} has no [gains.motor] state_feedback")
+            fb = replace(fb, K=np.array(sf, dtype=float))
         out = {
             "design": summary(analyse_gain(self.design, gain_on_chart(fb, self.design.chart.names)))
         }
@@ -200,28 +237,28 @@ def scales_arg(text: str) -> dict[str, float]:
     return p
 
 
-def gainset(a: argparse.Namespace) -> None:
+def write_set(a: argparse.Namespace, K: np.ndarray, how: str) -> None:
+    """Write the set of gain ``K`` (``gainset``'s header, ``how`` the design's lines)."""
     from slungload.config.toml import gains_to_toml
     from slungload.gainsets import load_gain_set
 
     p = scales_arg(a.scales)
-    fb = design_gain(design_linearisation(), p)
     g = load_gain_set("os4-motor-aware")
     motor = g.motor.model_copy(
         update={
             "command_filter_frequency": 0.0,
             "torque_observer": 0.0,
             "force_observer": a.force_observer,
-            "state_feedback": tuple(tuple(float(k) for k in row) for row in fb.K),
+            "state_feedback": tuple(tuple(float(k) for k in row) for row in K),
         }
     )
     g = g.model_copy(update={"motor": motor})
     header = (
         f"{a.name}: os4-motor-aware with the taut transport flown by the state feedback"
-        " MA7\n(controllers/state_feedback.py, docs/state-feedback.md): K is LQR on the taut"
-        " hover of\nthe first-order-motors plant with the lead's time constant"
+        f" MA7\n(controllers/state_feedback.py, docs/state-feedback.md): {how}"
+        " LQR on the taut hover of\nthe first-order-motors plant with the lead's time constant"
         " (analysis/state_feedback.py),\nBryson scales (m, m/s, rad, 1/s, rad/s, m s; N,"
-        f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py gainset --scales"
+        f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py {a.cmd} --scales"
         f" '{a.scales}' --force-observer {a.force_observer:g}\nThe command filter (MA3) and"
         " the torque observer (MA5) are off: the gain has no use for\nthe first, and the"
         " second cost the slow-motor flights (docs/state-feedback.md)."
@@ -230,9 +267,57 @@ def gainset(a: argparse.Namespace) -> None:
     print(f"wrote {a.out}")
 
 
+def gainset(a: argparse.Namespace) -> None:
+    fb = design_gain(design_linearisation(), scales_arg(a.scales))
+    write_set(a, fb.K, "K is")
+
+
+def robust(a: argparse.Namespace) -> None:
+    t0 = time.perf_counter()
+    design = design_linearisation()
+    fb = design_gain(design, scales_arg(a.scales))
+
+    def case(inflow: str, sc: float, trim: str, wind: bool) -> LoopCase:
+        m = os4_mission(inflow, sc)
+        lin = linearise(m, "os4", trim)
+        return LoopCase(
+            f"{inflow}/x{sc:g}/{trim}", lin, fb.names, wind_input(m, "os4", lin) if wind else None
+        )
+
+    hard = [case(*c, wind=True) for c in HARD]
+    soft = [case(*c, wind=False) for c in SOFT]
+    print(f"linearised {len(hard) + len(soft)} loops in {time.perf_counter() - t0:.0f} s")
+    outer = [any(n.startswith(o) for o in OUTER) for n in fb.names]
+
+    def bounds(row: int, col: int) -> tuple[float, float]:
+        return OUTER_BOUNDS if outer[col] else INNER_BOUNDS
+
+    def show(i: int, t: float, least: str) -> None:
+        print(f"  iteration {i}: t = {t:.4f} ({least})", flush=True)
+
+    r = refine_gain(fb.K, hard, soft, bounds, max_iter=a.max_iter, callback=show)
+    print(f"{r.message}: t = {r.t:.4f} after {r.iterations} iterations,"
+          f" {time.perf_counter() - t0:.0f} s")  # fmt: skip
+    write_set(
+        a, r.K, "K is refined on OS4's loops of several plants\n(analysis/robust_feedback.py) from"
+    )
+    write_json(
+        {
+            "command": "python " + " ".join(sys.argv), "targets": TARGET,
+            "hard": [c.key for c in hard], "soft": [c.key for c in soft],
+            "bounds": {"outer": OUTER_BOUNDS, "inner": INNER_BOUNDS, "outer_columns": OUTER},
+            "t": r.t, "iterations": r.iterations, "message": r.message,
+            "requirements": r.requirements, "theta": r.theta.tolist(), "gain": r.K.tolist(),
+            "start_gain": fb.K.tolist(), "names": list(fb.names),
+        },
+        a.out.with_suffix(".json"),
+    )  # fmt: skip
+    print(f"wrote {a.out.with_suffix('.json')}")
+
+
 def report(a: argparse.Namespace) -> None:
     p = scales_arg(a.scales)
-    r = Study(a.design_plant).evaluate(p)
+    r = Study(a.design_plant).evaluate(p, a.gains)
     print(table(r))
     write_json({"command": "python " + " ".join(sys.argv), "targets": TARGET, **r}, a.out)
     print(f"wrote {a.out}")
@@ -246,12 +331,19 @@ def main() -> None:
     s2.add_argument("--force-observer", type=float, default=5.0)
     s2.add_argument("--name", default="os4-state-feedback")
     s2.add_argument("--out", type=Path, required=True)
+    s4 = sub.add_parser("robust")
+    s4.add_argument("--scales", default="{}", help="JSON: updates of START (the LQR start)")
+    s4.add_argument("--force-observer", type=float, default=5.0)
+    s4.add_argument("--name", default="os4-state-feedback")
+    s4.add_argument("--max-iter", type=int, default=60)
+    s4.add_argument("--out", type=Path, required=True)
     s3 = sub.add_parser("report")
     s3.add_argument("--scales", default="{}", help="JSON: updates of START")
     s3.add_argument("--design-plant", choices=DESIGN_PLANTS, default=DESIGN_PLANTS[0])
+    s3.add_argument("--gains", type=Path, default=None, help="a set's gain instead of scales'")
     s3.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-lqr-shipped.json")
     a = ap.parse_args()
-    {"gainset": gainset, "report": report}[a.cmd](a)
+    {"gainset": gainset, "robust": robust, "report": report}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,8 @@ API = (
     "slungload.analysis.state_feedback:lqr_gain",
     "slungload.analysis.state_feedback:load_outputs",
     "slungload.analysis.state_feedback:gain_on_chart",
+    "slungload.analysis.robust_feedback:refine_gain",
+    "slungload.analysis.margins:wind_input",
     "slungload.analysis.margins:broken_loop",
     "slungload.analysis.margins:closed_loop_poles",
     "slungload.analysis.margins:jacobian",

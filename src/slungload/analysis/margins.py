@@ -100,6 +100,7 @@ __all__ = [
     "LoopMargins",
     "jacobian",
     "linearise",
+    "wind_input",
     "sampled_loop",
     "broken_loop",
     "loop_margins",
@@ -929,6 +930,47 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
         A=A, B=B, K=K, v_star=v_star, dt=lp.dt, delay=lp.delay, err_A=eA, err_B=eB, err_K=eK,
         trim_residual=residual, info=info,
     )  # fmt: skip
+
+
+def wind_input(m: Mission, model: str, lin: Linearisation, speed_m_s: float = 2.0) -> np.ndarray:
+    """The plant's response to a steady horizontal wind at ``lin``'s trim, on its chart.
+
+    The secant ``(f(W + s e_a) - f(W)) / s`` of the chart's derivative (the plant's vector
+    field, :meth:`Chart.pushforward`) at the trim's state and wrench, for a wind of speed
+    ``s`` along ``e_x`` and ``e_y`` added to the mission's own: the input of a wind switched
+    on (the plant's aerodynamics are not linear in the wind: [S1]'s rotor forces and the
+    load's drag). The state and the wrench are held, so the controller's reaction is the
+    loop's, not this input's.
+
+    Parameters
+    ----------
+    m : Mission
+        The mission ``lin`` was made from.
+    model : str
+        Its plant model.
+    lin : Linearisation
+        The loop (:func:`linearise`).
+    speed_m_s : float, optional
+        The wind's speed ``s`` (m/s), > 0. Default: 2.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (chart size, 2): the chart's derivative per m/s of wind along x, then y.
+    """
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
+        raise ValueError(f"speed_m_s: must be > 0 m/s (got {speed_m_s})")
+    lp = _Loop(m, model, lin.trim)
+    x, ch = lin.chart.x, lin.chart
+    W0 = np.array(lp.W, dtype=float)
+    f0 = ch.pushforward(x, lp.deriv(lin.t, x, lin.v_star))
+    cols = []
+    for a in range(2):
+        lp.W = W0.copy()
+        lp.W[:, a] += speed_m_s
+        cols.append((ch.pushforward(x, lp.deriv(lin.t, x, lin.v_star)) - f0) / speed_m_s)
+    lp.W = W0
+    return np.array(cols).T
 
 
 def _rotor_speeds(lp: _Loop, x: np.ndarray, v: np.ndarray) -> list[float]:
