@@ -35,7 +35,8 @@ figure no worse than the LQR gain's (``HARD``), and the least requirement over [
 inflow and motor time constants x0.5 and x2 (``SOFT``) is maximised; the load's position
 loop (positions, velocities, integral, cable angle) may change by ``OUTER_BOUNDS``, the
 swing rate, attitude and lead entries by ``INNER_BOUNDS``. It writes the set as
-``gainset`` does and ``FILE.json`` beside it (every requirement). ``report --gains``
+``gainset`` does, and every requirement at the result to ``--report``
+(docs/taut-lqr-robust.json). ``report --gains``
 reports a written set's gain instead of designing one.
 """
 
@@ -310,9 +311,9 @@ def robust(a: argparse.Namespace) -> None:
             "requirements": r.requirements, "theta": r.theta.tolist(), "gain": r.K.tolist(),
             "start_gain": fb.K.tolist(), "names": list(fb.names),
         },
-        a.out.with_suffix(".json"),
+        a.report,
     )  # fmt: skip
-    print(f"wrote {a.out.with_suffix('.json')}")
+    print(f"wrote {a.report}")
 
 
 def report(a: argparse.Namespace) -> None:
@@ -337,6 +338,7 @@ def main() -> None:
     s4.add_argument("--name", default="os4-state-feedback")
     s4.add_argument("--max-iter", type=int, default=60)
     s4.add_argument("--out", type=Path, required=True)
+    s4.add_argument("--report", type=Path, default=ROOT / "docs" / "taut-lqr-robust.json")
     s3 = sub.add_parser("report")
     s3.add_argument("--scales", default="{}", help="JSON: updates of START")
     s3.add_argument("--design-plant", choices=DESIGN_PLANTS, default=DESIGN_PLANTS[0])
