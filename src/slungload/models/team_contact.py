@@ -162,8 +162,22 @@ def team_accelerations(
     taut: np.ndarray,
     ground: bool = False,
     qground: np.ndarray | None = None,
+    DL: np.ndarray | None = None,
+    mu: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
     """Accelerations of the team with its active constraints held (``A λ = c - J M⁻¹ F``).
+
+    The wind's drag on the load ``DL`` acts as on one vehicle
+    (:func:`slungload.models.contact.constrained_accelerations`): in the air all of it;
+    on a resting load its vertical part, while Coulomb friction holds its horizontal part
+    ``D_h`` up to ``mu N``. Beyond, the load is pushed by ``D_h - mu N u``
+    (``u = D_h/|D_h|``), and as that changes the tensions, ``N`` is solved with it: ``N``
+    is affine in the load's force, ``N = N_D - mu N s``, so ``N = N_D / (1 + mu s)``, with
+    ``N_D`` the normal force under the whole drag and ``s`` the normal force that a unit
+    horizontal force ``u`` alone gives (the constrained solve's linear part: no other
+    force, no velocity). For one cable this is the single vehicle's ``N_D / (1 + k)``,
+    ``k = mu q_z (u·q_h) / (m_L den)``. The cables slide the load freely (the friction
+    holds the drag only, as for one vehicle: docs/model-choices.md).
 
     Parameters
     ----------
@@ -185,6 +199,12 @@ def team_accelerations(
         The load rests on the surface. Default: False.
     qground : numpy.ndarray or None, optional
         Which quadrotors rest on the surface, shape (n,). Default: None (none).
+    DL : numpy.ndarray or None, optional
+        The wind's drag on the load (N), shape (3,), not in ``FL``
+        (``disturbances.wind.drag_force``). Default: None (none).
+    mu : float, optional
+        Coulomb friction coefficient of the resting load against ``DL``'s horizontal
+        part (``surface.friction``). Default: 0.
 
     Returns
     -------
@@ -201,6 +221,8 @@ def team_accelerations(
         Normal forces on the quadrotors (N), shape (n,).
     """
     n = _check(rQ, vQ, mQ)
+    if DL is not None and np.any(np.asarray(DL, float) != 0.0):
+        return _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu)
     qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
     aQ = np.empty((n, 3))
     aL = np.empty(3)
@@ -212,6 +234,30 @@ def team_accelerations(
         np.asarray(vL, float), np.asarray(taut, np.bool_), bool(ground), qground, aQ, aL, T, NQ,
     )  # fmt: skip
     return aQ, aL, T, N, NQ
+
+
+def _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu):
+    """:func:`team_accelerations` with the load's drag ``DL`` (N) and the resting load's
+    friction ``mu`` (its doc)."""
+    DL = np.asarray(DL, float)
+    FL = np.asarray(FL, float)
+    if not ground:  # in the air the whole drag acts
+        return team_accelerations(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, False, qground)
+    held = team_accelerations(
+        FQ, FL + np.array([0.0, 0.0, DL[2]]), mQ, mL, rQ, vQ, rL, vL, taut, True, qground
+    )  # friction holds the horizontal drag, unless it cannot (below)
+    dh = float(np.hypot(DL[0], DL[1]))
+    if not (dh > mu * held[3] and dh > 0.0):
+        return held
+    u = np.array([DL[0] / dh, DL[1] / dh, 0.0])
+    N_D = team_accelerations(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)[3]
+    n = np.shape(rQ)[0]
+    z = np.zeros((n, 3))
+    # the normal force that u alone gives: the solve's part linear in the load's force
+    s = team_accelerations(z, u, mQ, mL, rQ, z, rL, np.zeros(3), taut, True, qground)[3]
+    N = N_D / (1.0 + mu * s)
+    f = mu * max(N, 0.0)
+    return team_accelerations(FQ, FL + DL - f * u, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)
 
 
 @numba.njit(cache=True)

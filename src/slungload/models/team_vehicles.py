@@ -1,8 +1,9 @@
 """The vehicles of a team (issue 20): what each one's input does to it.
 
 A team's state is ``(r_Q1..n, v_Q1..n, r_L, v_L)`` followed by the vehicles' own states;
-a vehicle model gives, from the state and its held input, each vehicle's external force
-but its cable (gravity included) and the derivative of its own states. Two models:
+a vehicle model gives, from the state and its held input (and the wind), each
+vehicle's external force but its cable (gravity included) and the derivative of its
+own states. Three models:
 
 - :class:`PointMasses`: the input is each vehicle's thrust vector (N), the slow model's
   (Sec. 4.4) for a team; no states of their own;
@@ -18,6 +19,15 @@ but its cable (gravity included) and the derivative of its own states. Two model
 
 The vehicles' own states are stacked kind by kind: every ``R``, then every ``Ω``, then
 (OS4) every vehicle's motor states.
+
+**Wind** (``forces(..., wind=v_w)``, the wind velocity in m/s, world frame, the same at
+every vehicle: the single vehicle's wind is a time series, not a field over space). It
+enters as on one vehicle, by the single vehicle's own functions: on point masses and the
+design model the airframe's quadratic drag ``-½ ρ C_dA |v_Q - v_w| (v_Q - v_w)``
+(``[quadrotor] drag_area``, :func:`slungload.models.design.airframe_drag_t`, none if
+0); on OS4 the air-relative velocity ``v_Q - v_w`` into the rotors' inflow and the body
+drag, through :func:`~slungload.models.os4.os4_plant_forces_into`. Without ``wind`` a
+vehicle flies in still air, as before.
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ import numba
 import numpy as np
 
 from slungload.models import layout as ly
-from slungload.models.design import rotor_wrench
+from slungload.models.design import airframe_drag_t, rotor_wrench
 from slungload.models.os4 import (
     OS4_WORK,
     os4_actuator_trim,
@@ -42,19 +52,42 @@ E3 = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class PointMasses:
-    """Vehicles whose input is their thrust vector (N), shape (n, 3)."""
+    """Vehicles whose input is their thrust vector (N), shape (n, 3).
+
+    Attributes
+    ----------
+    n_inputs : int
+        Inputs per vehicle (3).
+    P : numpy.ndarray or None
+        The design model's parameters (``models.design.physical_parameters``) for the
+        airframe's drag in wind (``P_RHO``, ``P_CDA_Q``), as the single vehicle's slow
+        model; None: no drag.
+    """
 
     n_inputs: int = 3
+    P: np.ndarray | None = None
 
     def n_states(self, n: int) -> int:
         """Own states per team of ``n``: none."""
         return 0
 
-    def forces(self, y: np.ndarray, u: np.ndarray, mQ: np.ndarray, g: float) -> np.ndarray:
-        """External forces but the cables (N), shape (n, 3): thrust and gravity."""
-        return u - (mQ * g)[:, None] * E3
+    def forces(
+        self,
+        y: np.ndarray,
+        u: np.ndarray,
+        mQ: np.ndarray,
+        g: float,
+        wind: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """External forces but the cables (N), shape (n, 3): thrust and gravity, and in
+        ``wind`` (m/s) the airframe's drag (module doc)."""
+        F = u - (mQ * g)[:, None] * E3
+        if wind is not None and self.P is not None:
+            F = np.ascontiguousarray(F, float)
+            _airframe_drag(np.ascontiguousarray(y), mQ.size, F, np.asarray(wind, float), self.P)
+        return F
 
-    def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def rates(self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
         """Derivatives of the own states: none."""
         return np.zeros(0)
 
@@ -93,15 +126,27 @@ class DesignQuadrotors:
             object.__setattr__(self, "_val", (U, tau))
         return self._val
 
-    def forces(self, y: np.ndarray, u: np.ndarray, mQ: np.ndarray, g: float) -> np.ndarray:
-        """External forces but the cables (N), shape (n, 3): ``U R e_3 - m_Q g e_3``."""
+    def forces(
+        self,
+        y: np.ndarray,
+        u: np.ndarray,
+        mQ: np.ndarray,
+        g: float,
+        wind: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """External forces but the cables (N), shape (n, 3): ``U R e_3 - m_Q g e_3``,
+        and in ``wind`` (m/s) the airframe's drag (module doc)."""
         n = mQ.size
         R, _ = self._attitude(y, n)
         U, _ = self.wrenches(u)
-        return U[:, None] * R[:, :, 2] - (mQ * g)[:, None] * E3
+        F = U[:, None] * R[:, :, 2] - (mQ * g)[:, None] * E3
+        if wind is not None:
+            _airframe_drag(np.ascontiguousarray(y), n, F, np.asarray(wind, float), self.P)
+        return F
 
-    def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``Ṙ = R Ω̂`` (eq. 3) and ``J Ω̇ = τ - Ω × J Ω``, stacked as the states."""
+    def rates(self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
+        """``Ṙ = R Ω̂`` (eq. 3) and ``J Ω̇ = τ - Ω × J Ω``, stacked as the states (the
+        airframe's drag acts at the centre of mass: the wind does not enter)."""
         n = u.shape[0]
         _, tau = self.wrenches(u)
         out = np.empty(12 * n)
@@ -144,8 +189,9 @@ class OS4Quadrotors:
     fraction of its thrust and drag moment each rotor keeps (1 healthy, the single
     vehicle's ``health``). Its forces, its attitude's rates and its motors' rates come
     from :func:`slungload.models.os4.os4_plant_forces_into`, the function the single
-    vehicle's kernel calls, fed the vehicle's own slots; the load's entries of that
-    call are not used (the team's constrained solve carries the load). Still air.
+    vehicle's kernel calls, fed the vehicle's own slots and the wind (still air
+    without one); the load's entries of that call are not used (the team's constrained
+    solve carries the load).
 
     Attributes
     ----------
@@ -161,34 +207,49 @@ class OS4Quadrotors:
         """Own states per team of ``n``: ``R`` (9), ``Ω`` (3) and the motors (12) each."""
         return 24 * n
 
-    def _eval(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _eval(
+        self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
         # forces and rates come from one call; the reference asks for both at each state
-        key = y.tobytes() + u.tobytes()
+        w = _STILL if wind is None else np.ascontiguousarray(wind, float)
+        key = y.tobytes() + u.tobytes() + w.tobytes()
         if getattr(self, "_key", None) != key:
             n = u.shape[0]
             F = np.empty((n, 3))
             rates = np.empty(24 * n)
-            _os4_team(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, F, rates)
+            _os4_team(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, F, rates, w)
             object.__setattr__(self, "_key", key)  # (a cache, not a field: frozen)
             object.__setattr__(self, "_val", (F, rates))
         return self._val
 
-    def forces(self, y: np.ndarray, u: np.ndarray, mQ: np.ndarray, g: float) -> np.ndarray:
+    def forces(
+        self,
+        y: np.ndarray,
+        u: np.ndarray,
+        mQ: np.ndarray,
+        g: float,
+        wind: np.ndarray | None = None,
+    ) -> np.ndarray:
         """External forces but the cables (N), shape (n, 3): the rotors, body drag,
-        buoyancy and weight (``mQ`` and ``g`` are OS4's, in ``P``)."""
-        return self._eval(y, u)[0]
+        buoyancy and weight (``mQ`` and ``g`` are OS4's, in ``P``), in the wind
+        ``wind`` (m/s; None: still air)."""
+        return self._eval(y, u, wind)[0]
 
-    def rates(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def rates(self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
         """``Ṙ``, ``Ω̇`` (the rotors' and airframe's torques, gyroscopic ones included)
-        and the motors' rates, stacked as the states."""
-        return self._eval(y, u)[1]
+        and the motors' rates, stacked as the states, in the wind ``wind`` (m/s; None:
+        still air)."""
+        return self._eval(y, u, wind)[1]
 
-    def rotor_speeds(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def rotor_speeds(
+        self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None
+    ) -> np.ndarray:
         """The rotor speeds the motors turn at (rad/s, shape (n, 4)), from their states
-        (ideal motors: the command as quantised)."""
+        (ideal motors: the command as quantised, in the wind ``wind``, m/s)."""
         n = u.shape[0]
         w = np.empty((n, 4))
-        _os4_team_speeds(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, w)
+        v = _STILL if wind is None else np.ascontiguousarray(wind, float)
+        _os4_team_speeds(np.ascontiguousarray(y), np.ascontiguousarray(u, float), self.P, w, v)
         return w
 
     def initial_states(self, n: int, w: float) -> np.ndarray:
@@ -226,15 +287,31 @@ def _os4_slots(y, i, n, x):
         x[ly.MOT + k] = y[b + 12 * n + 12 * i + k]
 
 
+#: still air (m/s)
+_STILL = np.zeros(3)
+
+
 @numba.njit(cache=True)
-def _os4_team(y, u, P, F, rates):
+def _airframe_drag(y, n, F, wind, P):
+    """Add each vehicle's airframe drag in ``wind`` (m/s) to its force ``F[i]`` (N): the
+    single vehicle's :func:`slungload.models.design.airframe_drag_t` at vehicle ``i``'s
+    velocity (drag area ``P_CDA_Q``; nothing if 0)."""
+    x = np.zeros(ly.NX)
+    for i in range(n):
+        for k in range(3):
+            x[ly.VQ + k] = y[3 * n + 3 * i + k]
+        F[i, 0], F[i, 1], F[i, 2] = airframe_drag_t(x, (F[i, 0], F[i, 1], F[i, 2]), wind, P)
+
+
+@numba.njit(cache=True)
+def _os4_team(y, u, P, F, rates, wind):
     """:class:`OS4Quadrotors`'s forces ``F`` (n, 3) and own-state rates (24 n) at the
-    team's state ``y`` with inputs ``u`` (n, 8): one OS4 evaluation per vehicle."""
+    team's state ``y`` with inputs ``u`` (n, 8) in the wind ``wind`` (m/s): one OS4
+    evaluation per vehicle."""
     n = u.shape[0]
     x = np.zeros(ly.NX_OS4)
     dx = np.zeros(ly.NX_OS4)
     work = np.empty(OS4_WORK)
-    wind = np.zeros(3)
     for i in range(n):
         _os4_slots(y, i, n, x)
         dx[:] = 0.0
@@ -249,12 +326,12 @@ def _os4_team(y, u, P, F, rates):
 
 
 @numba.njit(cache=True)
-def _os4_team_speeds(y, u, P, w):
+def _os4_team_speeds(y, u, P, w, wind):
     """Each vehicle's rotor speeds (rad/s) into ``w`` (n, 4): the motors' outputs, or
-    the quantised command for ideal motors."""
+    the quantised command for ideal motors (``wind``, m/s, enters only the thrust the
+    call returns, unused here)."""
     n = u.shape[0]
     x = np.zeros(ly.NX_OS4)
-    wind = np.zeros(3)
     for i in range(n):
         _os4_slots(y, i, n, x)
         os4_rotors_into(x, u[i, :4], u[i, :4], P, wind, u[i, 4:], w[i])

@@ -19,7 +19,14 @@ transport path of ``transport.duration`` to ``transport.target``, then
 - on the slow model as point masses whose thrust vector is commanded (Sec. 4.4).
 
 ``[motor_fault]`` degrades a rotor of vehicle ``team.fault_vehicle`` (design and OS4;
-the controller is not told). A team flies in still air.
+the controller is not told).
+
+``[wind]`` (steady plus Dryden gusts) blows on every body as on one vehicle
+(:func:`team_wind`): the single vehicle's series (``simulation.packing.wind_array``,
+seeded by ``wind.seed``), a function of time that every body feels the same, into the
+vehicles' airframe drag (``[quadrotor] drag_area``, point masses and the design model)
+or OS4's air-relative rotors and body drag, the load's drag (``[load] drag_area``) and
+the resting load's friction (``[surface] friction``). The controller is not told.
 """
 
 from __future__ import annotations
@@ -49,7 +56,9 @@ from slungload.simulation.team_reference import (
     MAX_PERIODS,
     Team,
     TeamFlight,
+    TeamWind,
     fly_team_reference,
+    team_forces,
 )
 
 #: the plant models a team can fly on
@@ -83,6 +92,8 @@ class TeamSetup:
         On rotor vehicles, the layer that turns the team's thrust vectors into rotor
         commands (on OS4 a :class:`MotorAwareTeamController`, with its motor models,
         command filters and torque observers); None on point masses.
+    wind : TeamWind or None
+        The plant's wind, the load's drag and friction (:func:`team_wind`).
     """
 
     mission: Mission
@@ -94,6 +105,7 @@ class TeamSetup:
     vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors
     y0: np.ndarray
     layer: DesignTeamController | None = None
+    wind: TeamWind | None = None
 
     @property
     def n(self) -> int:
@@ -126,9 +138,6 @@ def team_error(m: Mission, model: str) -> str | None:
             f"--model / flight.model: a team flies on the design, the slow or the OS4 model"
             f" (got {model!r})"
         )
-    w = m.wind
-    if any(c != 0.0 for c in w.steady) or w.gust_wind_speed > 0.0:
-        return "wind: a team flies in still air (wind on a team is not built yet, docs/team.md)"
     if model == "os4":
         if m.controller.name != "motor-aware":
             return (
@@ -160,6 +169,31 @@ def _longest_s(m: Mission) -> float:
     return min(longest, stop) if stop > 0 else longest
 
 
+def team_wind(m: Mission) -> TeamWind:
+    """The air a team's plant flies in: the single vehicle's wind series
+    (``simulation.packing.wind_array``: ``[wind] steady`` plus Dryden gusts of
+    ``gust_wind_speed``, seeded by ``wind.seed``, sampled every ``wind.sample_period``;
+    one row if steady), the air density, the load's drag area and the surface's
+    friction.
+
+    Parameters
+    ----------
+    m : Mission
+        The plant's mission.
+
+    Returns
+    -------
+    TeamWind
+        Its wind.
+    """
+    from slungload.simulation.packing import wind_array
+
+    return TeamWind(
+        wind_array(m), m.wind.sample_period, rho=m.environment.air_density,
+        load_drag_area=m.load.drag_area, friction=m.surface.friction,
+    )  # fmt: skip
+
+
 def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) -> TeamSetup:
     """Build a team's flight from a mission.
 
@@ -171,8 +205,9 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
         ``"design"``, ``"slow"`` or ``"os4"``. Default: ``"design"``.
     plant : Mission or None, optional
         The mission whose plant flies (Monte Carlo draws): the vehicles' start positions,
-        masses and cable lengths, the load's mass and start, the surface, the OS4
-        settings and ``[motor_fault]``; the same vehicles as ``m``. Default: None (``m``).
+        masses and cable lengths, the load's mass, start and drag area, the surface, the
+        wind, the OS4 settings and ``[motor_fault]``; the same vehicles as ``m``.
+        Default: None (``m``).
 
     Returns
     -------
@@ -243,7 +278,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
     gains = (g["k_psi_R"], g["k_E_psi_R"], g["C_psi_R"])
     layer: DesignTeamController | None = None
     if model == "slow":
-        commands, vehicles = ctrl, PointMasses()
+        commands, vehicles = ctrl, PointMasses(P=P_plant)
     elif model == "design":
         commands = layer = DesignTeamController(ctrl, P, gains, yaw=m.quadrotor.yaw)
         if faulty:
@@ -259,7 +294,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
         commands = os4_inputs(layer, fault if faulty else None)
         vehicles = OS4Quadrotors(P_os4)
         y0 = np.concatenate([y0, vehicles.initial_states(n, w0)])
-    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer)
+    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer, team_wind(p))
 
 
 def fly_team(setup: TeamSetup) -> TeamFlight:
@@ -299,6 +334,7 @@ def fly_team(setup: TeamSetup) -> TeamFlight:
         setup.team, setup.y0, np.zeros(setup.n, bool), True, setup.commands, t_end=t_end,
         dt=m.integration.control_period, max_events=m.integration.chatter_max_events,
         chatter_window=m.integration.chatter_window, vehicles=setup.vehicles, stop=stop,
+        wind=setup.wind,
     )  # fmt: skip
 
 
@@ -306,7 +342,8 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
     """The flight's columns, per vehicle and for the load (SI units; the names in
     docs/team.md): ``t``; ``x_Q{i}``.. ``vz_Q{i}``; ``x_L``.. ``vz_L``; the load's path
     ``x_L_ref``.. (NaN before the transport); each cable's ``taut_{i}`` (0/1) and tension
-    ``T_{i}`` (N, from the constrained solve with the held input); ``on_surface``; on
+    ``T_{i}`` (N, from the constrained solve with the held input, in the wind);
+    ``on_surface``; on
     the design model and OS4 each vehicle's tilt ``tilt_Q{i}`` (rad), rotor speeds
     ``w{k}_Q{i}`` (rad/s: the held command on the design model, what the motors turn
     at on OS4) and attitude ``R{jk}_Q{i}`` (body to world, row-major).
@@ -346,17 +383,22 @@ def team_timeseries(setup: TeamSetup, f: TeamFlight) -> dict[str, np.ndarray]:
     tens = np.zeros((T.size, n))
     taut = np.array([md[0] for md in f.modes], dtype=bool).reshape(T.size, n)
     ground = np.array([md[1] for md in f.modes], dtype=bool)
-    team, veh = setup.team, setup.vehicles
+    team, veh, air = setup.team, setup.vehicles, setup.wind
     FL = np.array([0.0, 0.0, -team.mL * team.g])
     for r in range(T.size):
         y, u = Y[r], f.u[r]
         if taut[r].any():
-            FQ = veh.forces(y, u, team.mQ, team.g)
             rQ, vQ = y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
             rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
+            if air is None:
+                FQ, DL, mu = veh.forces(y, u, team.mQ, team.g), None, 0.0
+            else:
+                FQ, DL, _ = team_forces(team, veh, y, u, T[r], air)
+                mu = air.friction
             tens[r] = team_accelerations(
-                FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut[r], bool(ground[r])
-            )[2]
+                FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut[r], bool(ground[r]),
+                DL=DL, mu=mu,
+            )[2]  # fmt: skip
     for i in range(n):
         out[f"taut_{i}"] = taut[:, i].astype(float)
         out[f"T_{i}"] = tens[:, i]

@@ -18,6 +18,18 @@ within ``chatter_window`` seconds (a Zeno train), and at ``t_end``. The vehicles
 come from a callable, held over each of its periods ``dt``, so a controller fits in.
 The attitude and the rotors of a vehicle (design model, OS4) come with the compiled
 topology; this module is its physics reference.
+
+**Wind** (:class:`TeamWind`, optional): the single vehicle's wind series
+(``simulation.packing.wind_array``: steady plus Dryden gusts, a time series the
+single vehicle samples at the time, not at a place), read by the kernel's interpolation
+(``disturbances.wind.wind_at``) at each stage's time and felt the same by every body:
+by the vehicles through their model (``models.team_vehicles``: airframe drag, OS4's
+air-relative rotors and body drag), by the load through its quadratic drag
+(``disturbances.wind.drag_force``, ``load.drag_area``, applied whenever that is > 0, as
+the single vehicle's ``models.plant.rhs_into`` does, so also to a load moving through
+still air) and, at rest, the surface's friction against it
+(:func:`~slungload.models.team_contact.team_accelerations`). Without one the team
+flies in still air, with no drag on the load, exactly as before.
 """
 
 from __future__ import annotations
@@ -27,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from slungload.disturbances.wind import drag_force, wind_at
 from slungload.models.team_contact import (
     cable_directions,
     project_constraints,
@@ -87,6 +100,126 @@ class Team:
     @property
     def n(self) -> int:
         return int(np.shape(self.mQ)[0])
+
+
+@dataclass(frozen=True)
+class TeamWind:
+    """The air a team flies in: the wind and what it pushes on the load.
+
+    Attributes
+    ----------
+    series : numpy.ndarray
+        The wind velocity (m/s, world frame, z up), shape (k, 3), sampled every ``dt``
+        from t = 0 (one row: a steady wind), as ``simulation.packing.wind_array``.
+    dt : float
+        Its sample period (s), ``wind.sample_period``.
+    rho : float, optional
+        Air density (kg/m³). Default: 1.293.
+    load_drag_area : float, optional
+        The load's C_d A (m²), ``load.drag_area``; 0: no drag on the load. Default: 0.
+    friction : float, optional
+        Coulomb coefficient of the resting load against the drag's horizontal part,
+        ``surface.friction``. Default: 0.
+    """
+
+    series: np.ndarray
+    dt: float
+    rho: float = 1.293
+    load_drag_area: float = 0.0
+    friction: float = 0.0
+
+    def __post_init__(self) -> None:
+        w = np.ascontiguousarray(self.series, dtype=float)
+        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 1 or not np.isfinite(w).all():
+            raise ValueError(f"series: must be (k, 3) finite wind velocities (got {w.shape})")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt: must be finite and > 0 s (got {self.dt!r})")
+        for name in ("rho", "load_drag_area", "friction"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: must be finite and >= 0 (got {v!r})")
+        object.__setattr__(self, "series", w)
+
+    def at(self, t: float) -> np.ndarray:
+        """The wind (m/s, shape (3,)) at time ``t`` (s): the series interpolated as the
+        single vehicle's kernel reads it (``disturbances.wind.wind_at``).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The wind velocity (m/s).
+        """
+        return wind_at(float(t), self.series, float(self.dt))
+
+    def load_drag(self, vL: np.ndarray, v_wind: np.ndarray) -> np.ndarray | None:
+        """The wind's drag on the load (N, shape (3,)), ``-½ ρ C_dA |v_L - v_w| (v_L -
+        v_w)`` (``disturbances.wind.drag_force``); None when its drag area is 0.
+
+        Parameters
+        ----------
+        vL : numpy.ndarray
+            The load's velocity (m/s).
+        v_wind : numpy.ndarray
+            The wind (m/s).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The drag (N), or None.
+        """
+        if self.load_drag_area <= 0.0:
+            return None
+        return drag_force(
+            np.ascontiguousarray(vL, float), np.ascontiguousarray(v_wind, float),
+            float(self.rho), float(self.load_drag_area),
+        )  # fmt: skip
+
+
+def team_forces(
+    team: Team,
+    vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors,
+    y: np.ndarray,
+    u: np.ndarray,
+    t: float,
+    wind: TeamWind,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """The external forces on a team in the wind at time ``t``, cables and surface aside:
+    what the flight's right-hand side gives its constrained solve
+    (:func:`~slungload.models.team_contact.team_accelerations`, with ``FL = -m_L g e_3``).
+
+    Parameters
+    ----------
+    team : Team
+        Bodies and cables.
+    vehicles : PointMasses or DesignQuadrotors or OS4Quadrotors
+        What an input does to a vehicle.
+    y : numpy.ndarray
+        The team's state.
+    u : numpy.ndarray
+        The vehicles' held input.
+    t : float
+        Time (s).
+    wind : TeamWind
+        The air.
+
+    Returns
+    -------
+    FQ : numpy.ndarray
+        The vehicles' forces (N), shape (n, 3), gravity and the wind's drag included.
+    DL : numpy.ndarray or None
+        The wind's drag on the load (N), shape (3,); None if its drag area is 0.
+    v_wind : numpy.ndarray
+        The wind at ``t`` (m/s), shape (3,).
+    """
+    n = team.n
+    vw = wind.at(t)
+    FQ = vehicles.forces(y, u, team.mQ, team.g, vw)
+    return FQ, wind.load_drag(y[6 * n + 3 : 6 * n + 6], vw), vw
 
 
 #: the most periods a flight may take (a work bound: about an hour of one core)
@@ -190,7 +323,13 @@ def _split(y: np.ndarray, n: int):
 
 
 def _contact_modes(
-    team: Team, y: np.ndarray, FQ: np.ndarray, taut: np.ndarray, ground: bool
+    team: Team,
+    y: np.ndarray,
+    FQ: np.ndarray,
+    taut: np.ndarray,
+    ground: bool,
+    DL: np.ndarray | None = None,
+    mu: float = 0.0,
 ) -> tuple[np.ndarray, bool]:
     """The modes at rest that the forces ``F`` keep: the acceleration-level
     complementarity of the cables at their length and the surface (tensions and normal
@@ -216,7 +355,9 @@ def _contact_modes(
     def holds(S: tuple[int, ...], on_ground: bool) -> bool:
         tt = np.zeros(n, bool)
         tt[list(S)] = True
-        aQ, aL, T, N, _ = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, tt, on_ground)
+        aQ, aL, T, N, _ = team_accelerations(
+            FQ, FL, mQ, mL, rQ, vQ, rL, vL, tt, on_ground, DL=DL, mu=mu
+        )
         if any(T[i] < 0.0 for i in S) or (on_ground and N < 0.0):
             return False
         for i in cand:
@@ -259,6 +400,7 @@ def fly_team_reference(
     chatter_window: float = 0.1,
     vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors | None = None,
     stop: Callable[[float, np.ndarray], tuple[str, str] | None] | None = None,
+    wind: TeamWind | None = None,
 ) -> TeamFlight:
     """Fly a team from ``y0`` to ``t_end`` with exact events.
 
@@ -296,6 +438,9 @@ def fly_team_reference(
         ``stop(t, y)``, asked at each period's start after the forces: ``(status,
         message)`` ends the flight there with that status (``"ok"`` for a mission that is
         done). Default: None (fly to ``t_end``).
+    wind : TeamWind or None, optional
+        The wind on every body, read at each stage's time, and the load's drag and
+        friction (module doc). Default: None (still air, no drag on the load).
 
     Returns
     -------
@@ -331,21 +476,35 @@ def fly_team_reference(
     # solve_ivp call, which clears it
     last: dict[str, object] = {}
 
-    def constrained(yy, F):
-        key = yy.tobytes()
+    def constrained(yy, F, tt):
+        if wind is None:
+            key = yy.tobytes()
+            if last.get("key") != key:
+                rQ, vQ, rL, vL = _split(yy, n)
+                FQ = vehicles.forces(yy, F, mQ, g)
+                if not (np.isfinite(FQ).all() and np.isfinite(yy).all()):
+                    raise _NotFinite(yy, FQ)
+                last["key"] = key
+                last["val"] = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+            return last["val"]
+        key = yy.tobytes() + np.float64(tt).tobytes()  # (the wind changes with time)
         if last.get("key") != key:
             rQ, vQ, rL, vL = _split(yy, n)
-            FQ = vehicles.forces(yy, F, mQ, g)
+            FQ, DL, vw = team_forces(team, vehicles, yy, F, tt, wind)
             if not (np.isfinite(FQ).all() and np.isfinite(yy).all()):
                 raise _NotFinite(yy, FQ)
             last["key"] = key
-            last["val"] = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
+            last["wind"] = vw
+            last["val"] = team_accelerations(
+                FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, DL=DL, mu=wind.friction
+            )
         return last["val"]
 
     def rhs(_t, yy, F):
         _, vQ, _, vL = _split(yy, n)
-        aQ, aL, _, _, _ = constrained(yy, F)
-        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, vehicles.rates(yy, F)])
+        aQ, aL, _, _, _ = constrained(yy, F, _t)
+        own = vehicles.rates(yy, F) if wind is None else vehicles.rates(yy, F, last["wind"])
+        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, own])
 
     quiet: set[int] = set()  # guards that just stopped without a change: off until the period ends
 
@@ -356,7 +515,7 @@ def fly_team_reference(
         def make(i):  # (solve_ivp passes the rhs's args to the events too)
             def cable(_t, yy, *_args):
                 if taut[i]:  # the tension falls to zero
-                    return constrained(yy, F)[2][i]
+                    return constrained(yy, F, _t)[2][i]
                 rQ, _, rL, _ = _split(yy, n)
                 return L[i] - np.linalg.norm(rQ[i] - rL)  # the cable reaches its length
 
@@ -374,7 +533,7 @@ def fly_team_reference(
 
         def surface(_t, yy, *_args):
             if ground:  # the normal force falls to zero
-                return constrained(yy, F)[3]
+                return constrained(yy, F, _t)[3]
             return yy[6 * n + 2] - team.z_surface  # the load reaches the surface
 
         surface.terminal = True
@@ -407,7 +566,13 @@ def fly_team_reference(
         # the forces may already pull an active constraint's force below zero, or a cable
         # at its length (or the load at the surface) at rest may be pulled to stretch it
         # (pass it), with no crossing for the guards to find: the modes that hold
-        taut_new, ground_new = _contact_modes(team, y, vehicles.forces(y, F, mQ, g), taut, ground)
+        if wind is None:
+            taut_new, ground_new = _contact_modes(
+                team, y, vehicles.forces(y, F, mQ, g), taut, ground
+            )
+        else:
+            FQ, DL, _ = team_forces(team, vehicles, y, F, t, wind)
+            taut_new, ground_new = _contact_modes(team, y, FQ, taut, ground, DL, wind.friction)
         for i in range(n):
             if taut_new[i] != taut[i]:
                 out.events.append((t, "taut" if taut_new[i] else "slack", i))
