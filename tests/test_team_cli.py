@@ -87,15 +87,12 @@ def test_mission_team_prints_the_team_mission_and_run_refuses_what_a_team_cannot
     long.write_text(text.replace("control_period = 0.001", "control_period = 1e-05"))
     r = invoke("run", "--mission", str(long), "--out", str(tmp_path / "o"))
     assert r.exit_code != 0 and "integration.control_period" in r.output, r.output
-    windy = tmp_path / "windy.toml"  # a team flies in still air: wind is refused, not ignored
-    windy.write_text(text.replace("steady = [0.0, 0.0, 0.0]", "steady = [1.0, 0.0, 0.0]"))
     heavy = tmp_path / "heavy.toml"  # on OS4 the airframe is os4.parameter_set's
     heavy.write_text(text.replace("cable_length = 1.0", "cable_length = 1.0\nmass = 0.7", 1))
     for path, args, msg in (
         (f, ("--model", "os4"), "controller.name"),  # OS4 needs the motor-aware layer
         (f, ("--model", "fast"), "--model"),
         (f, ("--gains", "paper"), "--gains: a team mission"),
-        (windy, (), "wind: a team flies in still air"),
     ):
         r = invoke("run", "--mission", str(path), "--out", str(tmp_path / "o"), *args)
         assert r.exit_code != 0 and msg in r.output, r.output

@@ -254,13 +254,16 @@ def test_a_steady_wind_on_a_resting_load_held_by_friction_does_not_move_it() -> 
         assert (aL[0] == 0.0) == (v == 3.0)
 
 
-@pytest.mark.slow
 def test_a_point_mass_team_delivers_its_load_in_a_steady_wind() -> None:
     """Issue 20's mission on point masses (10 ms) in a steady 2 m/s wind along +x, the
     airframes' drag area 0.05 m² and the load's 0.005 m² (the Monte Carlo's fixed
-    values, ``[montecarlo] airframe_drag_area``, ``load_drag_area``): it lifts the load
-    once and ends within issue 20's 1 cm of the target at the path's end (measured
-    docs/team.md, "Wind on a team"), the vehicles kept 0.5 m apart."""
+    values, ``[montecarlo] airframe_drag_area``, ``load_drag_area``), with the vehicles'
+    pull integral of the OS4 file (``[team] vehicle_integral_gain = 20`` 1/s³,
+    ``OS4_TEAM``): it lifts the load once, keeps the cables taut after, and ends within
+    issue 20's 1 cm of the target at the path's end (measured 3.5 mm; docs/team.md,
+    "Wind on a team"), the vehicles kept 0.5 m apart. Without the integral the drag's
+    0.13 N leaves each vehicle 5.6 mm off its pull path, the cables jerk taut in the
+    pull and the flight chatters (docs/team.md)."""
     from slungload.simulation.team_mission import (
         fly_team,
         team_metrics,
@@ -275,6 +278,7 @@ def test_a_point_mass_team_delivers_its_load_in_a_steady_wind() -> None:
             "wind": m.wind.model_copy(update={"steady": (2.0, 0.0, 0.0)}),
             "quadrotor": m.quadrotor.model_copy(update={"drag_area": 0.05}),
             "load": m.load.model_copy(update={"drag_area": 0.005}),
+            "team": m.team.model_copy(update={"vehicle_integral_gain": 20.0}),
         }
     )
     setup = team_setup(m, "slow")
@@ -285,3 +289,25 @@ def test_a_point_mass_team_delivers_its_load_in_a_steady_wind() -> None:
     assert met["slack_after_liftoff"] == [0, 0, 0]
     assert met["min_vehicle_distance_m"] > 0.5
     assert met["transport"]["final_load_error_m"] < 0.01
+
+
+def test_a_team_in_gusts_flies_again_as_it_flew_and_another_seed_flies_otherwise() -> None:
+    """Dryden gusts (W20 = 1 m/s) on point masses with airframe drag (12 s: the pull, the
+    take-up and the lift-off, 10 ms): the same ``wind.seed`` gives the same flight bit
+    for bit, another seed another one."""
+    from slungload.simulation.team_mission import fly_team, team_setup
+
+    def fly(seed: int):
+        m = _short("slow", 12.0, steady=(1.0, 0.0, 0.0), gust_wind_speed=1.0, seed=seed)
+        m = m.model_copy(update={
+            "quadrotor": m.quadrotor.model_copy(update={"drag_area": 0.05}),
+            "team": m.team.model_copy(update={"vehicle_integral_gain": 20.0}),
+        })  # fmt: skip
+        f = fly_team(team_setup(m, "slow"))
+        assert f.status == "ok", f.message
+        return np.array(f.y), f.events
+
+    (a, ea), (b, eb), (c, _) = fly(5), fly(5), fly(6)
+    assert np.array_equal(a, b) and ea == eb
+    assert "liftoff" in [k for _, k, _ in ea]
+    assert a.shape != c.shape or np.abs(a - c).max() > 1e-6
