@@ -135,13 +135,13 @@ def test_carry_integral_asks_the_transport_for_the_same_force():
     x = np.zeros(ly.NX)
     x[ly.XI : ly.XI + 3] = [0.01, -0.02, 0.03]
     force = Pc[ly.P_MQ] * G[ly.G_KI_Q] * x[ly.XI : ly.XI + 3]
-    carry_integral(x, G, Pc)
+    carry_integral(x, G, Pc, 0.0)
     np.testing.assert_allclose(
         (Pc[ly.P_MQ] + Pc[ly.P_ML]) * G[ly.G_KI_L] * x[ly.XI : ly.XI + 3], force, rtol=1e-14
     )
     G0 = gain_vector(default_mission())  # the paper's: nothing changes
     y = x.copy()
-    carry_integral(y, G0, Pc)
+    carry_integral(y, G0, Pc, 0.0)
     np.testing.assert_array_equal(y, x)
 
 
@@ -662,3 +662,108 @@ def test_the_force_observer_finds_a_heavier_loads_weight():
     e_on = r.metrics()["transport"]["max_load_error_m"]
     e_off = off.metrics()["transport"]["max_load_error_m"]
     assert e_on < e_off
+
+
+def _quad_observer_ode(m, f_ext, tau0, handoff=False):
+    """The quadrotor alone in the pull (cable slack, the load resting), climbing and
+    sinking tilted, its rotors following the controller's motor model and losing MA2's
+    climb loss: ``ṗ = (U(ω̂) - c q_z·v_Q) R_33 - m_Q g + f`` with ``p = m_Q ż_Q``, MA6's
+    state (in the pull) and, with ``handoff``, the quadrotor's vertical integral driven by
+    the hand-off alone; ``tau0`` s into the pull at t = 0."""
+    from slungload.controllers.motor_aware import force_observer_rate, integral_handoff_rate
+    from slungload.models.design import rotor_wrench
+
+    G, Pc = gain_vector(m), physical_parameters(m)
+    mQ, g = Pc[ly.P_MQ], Pc[ly.P_G]
+    c = G[ly.G_CLIMB_LOSS]
+    flags = np.array([0, 0, 1, 0, 0])  # the pull, slack, the load resting, airborne
+    th = 0.15
+    R = np.array([[np.cos(th), 0.0, np.sin(th)], [0.0, 1.0, 0.0], [-np.sin(th), 0.0, np.cos(th)]])
+
+    def state(y):
+        x = np.zeros(ly.NX)
+        x[ly.ROT : ly.ROT + 9] = R.ravel()
+        x[ly.VQ : ly.VQ + 3] = (-0.2, 0.1, y[0])
+        x[ly.CM : ly.CM + 4] = y[1:5]
+        x[ly.XF] = y[5]
+        x[ly.XI + 2] = y[6]
+        return x
+
+    def rhs(t, y):
+        x = state(y)
+        dx = _rates_under_varying_commands(x, t, G, Pc, 225.0, 35.0)
+        vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
+        U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
+        pdot = U * R[2, 2] - mQ * g + f_ext
+        tau = tau0 + t
+        dxi = integral_handoff_rate(x, flags, G, Pc, tau) if handoff else 0.0
+        return np.concatenate(
+            [[pdot / mQ], dx[ly.CM : ly.CM + 4], [force_observer_rate(x, flags, G, Pc, tau), dxi]]
+        )
+
+    return state, rhs, G, Pc, flags
+
+
+def test_the_pull_force_observer_converges_at_its_bandwidth_along_a_trajectory():
+    """MA6 in the pull, along a trajectory of the quadrotor alone (its climb loss beyond
+    MA2's as a constant ``f``): the estimate is exactly ``f (1 - e^{-ℓ t})``, at the pull's
+    own bandwidth (the transport's observer is off); before the gate, on the ground or
+    with a taut cable it estimates nothing."""
+    from scipy.integrate import solve_ivp
+
+    from slungload.controllers.motor_aware import FOBS_PULL_GATE_S, force_estimate
+
+    ell, f_ext = 8.0, -0.61
+    m = default_mission("os4").with_updates(
+        {"gains.motor.force_observer": 0.0, "gains.motor.force_observer_pull": ell}
+    )
+    state, rhs, G, Pc, flags = _quad_observer_ode(m, f_ext, tau0=FOBS_PULL_GATE_S + 1.0)
+    y0 = np.array([0.0, 220.0, 230.0, 215.0, 228.0, 0.0, 0.0])
+    sol = solve_ivp(rhs, (0.0, 1.5), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success
+    for t in (0.1, 0.5, 1.5):
+        x = state(sol.sol(t))
+        est = force_estimate(x, flags, G, Pc, FOBS_PULL_GATE_S + 1.0 + t)
+        assert est == pytest.approx(f_ext * (1.0 - np.exp(-ell * t)), rel=1e-8), t
+    assert np.ptp(sol.y[0]) > 0.05
+    x = state(sol.sol(1.5))
+    assert force_estimate(x, flags, G, Pc, 0.5 * FOBS_PULL_GATE_S) == 0.0
+    for other in ([0, 0, 1, 0, 1], [0, 1, 1, 0, 0]):  # on its landing gear; taut
+        assert force_estimate(x, np.array(other), G, Pc, 2.0) == 0.0
+
+
+def test_the_pull_observer_hands_over_from_the_integral_and_into_the_transport():
+    """In the pull, from the gate with the estimate already ``f``, the quadrotor's
+    vertical integral moves by exactly ``-f / (m_Q k_iQ)`` while the estimate is blended
+    in, the two together asking for the same vertical force; at the switch
+    (:func:`carry_integral`) the transport's vertical integral asks for that same force:
+    ``k_z ξ_z = m_Q k_iQ ξ_Qz + σ f̂``."""
+    from scipy.integrate import solve_ivp
+
+    from slungload.controllers.motor_aware import (
+        FOBS_BLEND_S,
+        FOBS_PULL_GATE_S,
+        force_compensated_thrust,
+        vertical_integral_gain,
+    )
+
+    ell, f_ext, xi0 = 6.0, 0.33, 0.02
+    m = default_mission("os4").with_updates({"gains.motor.force_observer_pull": ell})
+    state, rhs, G, Pc, flags = _quad_observer_ode(m, f_ext, FOBS_PULL_GATE_S, handoff=True)
+    mq_ki = Pc[ly.P_MQ] * G[ly.G_KI_Q]
+    assert mq_ki > 0.0
+    w0 = [230.0, 240.0, 225.0, 235.0]
+    y0 = np.concatenate([[0.0], w0, [-f_ext / ell, xi0]])  # z = p - f / ℓ: f̂ = f
+    T = FOBS_BLEND_S + 0.3
+    sol = solve_ivp(rhs, (0.0, T), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success
+    for t in (0.0, 0.2, FOBS_BLEND_S, T):
+        x = state(sol.sol(t))
+        comp = 1.0 - force_compensated_thrust(1.0, x, flags, G, Pc, FOBS_PULL_GATE_S + t)
+        total = -mq_ki * x[ly.XI + 2] - comp * x[ly.ROT + 8]
+        assert total == pytest.approx(-mq_ki * xi0, rel=1e-8), t
+    x = state(sol.sol(T))
+    assert x[ly.XI + 2] - xi0 == pytest.approx(-f_ext / mq_ki, rel=1e-8)
+    before = -mq_ki * x[ly.XI + 2] - f_ext  # what the pull asks for at its end (σ = 1)
+    carry_integral(x, G, Pc, FOBS_PULL_GATE_S + T)
+    assert -vertical_integral_gain(G, Pc) * x[ly.XI + 2] == pytest.approx(before, rel=1e-8)

@@ -836,9 +836,13 @@ def _reference_state(lp: _Loop, trim: str) -> tuple[np.ndarray, float, str]:
             tm = rotor_wrench(w, lp.Pc)[1] - np.cross(Om, J * Om)
             x[ly.XR : ly.XR + 3] = J * Om + tm / lp.Gn[ly.G_TOBS]
         if lp.Gn[ly.G_FOBS] > 0.0:  # the force observer at rest (dz/dt = 0, MA6)
-            from slungload.controllers.motor_aware import force_observer_gain, force_observer_rate
+            from slungload.controllers.motor_aware import (
+                force_observer_gain,
+                force_observer_rate,
+                phase_time,
+            )
 
-            tau = t - lp.t_switch
+            tau = phase_time(t, lp.t_switch, lp.flags)
             x[ly.XF] = 0.0  # then the rate is k p + the rest, zero at z = rate / k
             k = force_observer_gain(lp.flags, lp.Gn, tau)
             x[ly.XF] = force_observer_rate(x, lp.flags, lp.Gn, lp.Pc, tau) / k

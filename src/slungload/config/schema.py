@@ -423,6 +423,16 @@ class MotorGains(BaseModel):
         gt=0.0,
         le=1000.0,
     )
+    force_observer_pull: StrictFloat = _field(
+        0.0,
+        "rad/s",
+        "bandwidth of the same observer in the pull (MA6 in the pull), on the quadrotor's"
+        " vertical momentum while it flies with the cable slack, from 1 s into the pull (the"
+        " rotors' climb loss beyond the feedforward's, a vertical gust); its estimate at the"
+        " switch is carried into the transport's vertical integral; 0 = off",
+        ge=0.0,
+        le=100.0,
+    )
     state_feedback: tuple[tuple[StrictFloat, ...], ...] | None = _field(
         None,
         "N or N m per unit of each coordinate",

@@ -37,6 +37,7 @@ from slungload.controllers.motor_aware import (
     integral_handoff_rate,
     lead_commands_into,
     lift_ramp_thrust,
+    phase_time,
     torque_compensation_into,
 )
 from slungload.controllers.position import POSITION_ROWS, thrust_direction_command_into
@@ -208,6 +209,8 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             rQ[0], rQ[1], rQ[2], (refQ[0, 0], refQ[0, 1], refQ[0, 2]), xi[0], xi[1], xi[2],
             Gn[G_XIQ_MAX],
         )  # fmt: skip
+        if flags[F_PHASE] == 0:  # MA6 in the pull hands over from the integral (off: 0)
+            xi_rate[2] += integral_handoff_rate(x, flags, Gn, Pc, t)
         U = thrust_direction_command_into(
             rQ, vQ, R, Om, refQ, yaw, mQ, g, Gn[G_KP_Q], Gn[G_KD_Q], ki,
             xi, (xi_rate[0], xi_rate[1], xi_rate[2]), Rd, Omd, Omd_dot, sub,
@@ -294,7 +297,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         u[U_TAU + i] = tau[i]
     if Gn[G_MOTOR_AWARE] != 0.0:
         U = climb_compensated_thrust(U, x, Gn)
-        U = force_compensated_thrust(U, x, flags, Gn, Pc, t - t_switch)  # MA6 (off: same)
+        U = force_compensated_thrust(U, x, flags, Gn, Pc, phase_time(t, t_switch, flags))  # MA6
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:
         sat = lead_commands_into(x, Pc, Gn, u[U_W : U_W + 4]) or sat

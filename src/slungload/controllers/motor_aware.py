@@ -64,6 +64,18 @@ wind need (docs/motor-aware.md; ``[controller] name = "motor-aware"``).
    hangs, from :data:`FOBS_GATE_S` into the transport (:func:`force_estimate`,
    :func:`force_compensated_thrust`). While it is blended in, the load's vertical
    integral hands over the force it carried (:func:`integral_handoff_rate`).
+   **In the pull** (``force_observer_pull`` > 0, off unless set): the same observer on the
+   quadrotor's vertical momentum while it flies with the cable slack (the load rests, so
+   ``p = m_Q ż_Q``, ``W = m_Q g``), acting from :data:`FOBS_PULL_GATE_S` into the pull at
+   its own bandwidth, blended in and handed over from the quadrotor's vertical integral
+   as in the transport; at the switch its estimate joins what the transport's vertical
+   integral is carried over with (:func:`carry_integral`), so the vertical force asked for
+   does not jump. It takes up the rotors' loss in the pull's climb beyond MA2's
+   feedforward ([S1]'s inflow loses about 3.4 N per m/s, MA2 feeds 0.89 forward).
+
+The functions of MA6 take ``tau``, the time into the current phase (s): into the pull
+while it flies (the pull starts at ``t = 0``), into the transport after the switch
+(:func:`phase_time`).
 """
 
 from __future__ import annotations
@@ -79,6 +91,7 @@ from slungload.models.layout import (
     CM,
     F_GROUND,
     F_PHASE,
+    F_QGROUND,
     F_TAUT,
     G_CF_W,
     G_CF_Z,
@@ -87,6 +100,7 @@ from slungload.models.layout import (
     G_CMD_STEP,
     G_FOBS,
     G_FOBS_MAX,
+    G_FOBS_PULL,
     G_KI_L,
     G_KI_Q,
     G_LEAD,
@@ -297,6 +311,30 @@ FOBS_BLEND_S = 0.5
 #: ``ℓ`` (a quintic smoothstep), so that its equation has no jump inside a control period:
 #: a jump there costs RK4 its order (the kernel and DOP853 then parted by 4e-6 N s)
 FOBS_SETTLE_S = 0.1
+#: MA6 in the pull acts from this long into the pull (s): the quadrotor has left its
+#: landing gear (at the start) and its climb has begun
+FOBS_PULL_GATE_S = 1.0
+
+
+@njit_noalloc(python=True)
+def phase_time(t, t_switch, flags):
+    """The time into the current phase (s): ``t`` in the pull (it starts at 0), ``t -
+    t_switch`` in the transport: the ``tau`` of MA6's functions."""
+    return t if flags[F_PHASE] == 0 else t - t_switch
+
+
+@njit_noalloc(python=True)
+def force_observer_pull_active(flags, Gn, tau):
+    """MA6 in the pull acts while the quadrotor flies with the cable slack, ``tau`` (s)
+    into the pull from :data:`FOBS_PULL_GATE_S` on."""
+    return (
+        Gn[G_MOTOR_AWARE] != 0.0
+        and Gn[G_FOBS_PULL] > 0.0
+        and flags[F_PHASE] == 0
+        and flags[F_TAUT] == 0
+        and flags[F_QGROUND] == 0
+        and tau >= FOBS_PULL_GATE_S
+    )
 
 
 @njit_noalloc(python=True)
@@ -323,13 +361,19 @@ def vertical_momentum(x, Pc):
 @njit_noalloc(python=True)
 def force_observer_gain(flags, Gn, tau):
     """The rate (1/s) at which MA6's state follows the momentum: its bandwidth ``ℓ``
-    while it acts, :data:`FOBS_IDLE` before, and between the two over the last
-    :data:`FOBS_SETTLE_S` before the gate while the load hangs (continuous in ``tau``)."""
+    while it acts (in the pull: ``force_observer_pull``), :data:`FOBS_IDLE` before, and
+    between the two over the last :data:`FOBS_SETTLE_S` before either gate (continuous in
+    ``tau``, the time into the phase)."""
     if force_observer_active(flags, Gn, tau):
         return Gn[G_FOBS]
+    if force_observer_pull_active(flags, Gn, tau):
+        return Gn[G_FOBS_PULL]
     s = (tau - (FOBS_GATE_S - FOBS_SETTLE_S)) / FOBS_SETTLE_S
     if s > 0.0 and force_observer_active(flags, Gn, FOBS_GATE_S):
         return FOBS_IDLE + (Gn[G_FOBS] - FOBS_IDLE) * smoothstep5(s)
+    s = (tau - (FOBS_PULL_GATE_S - FOBS_SETTLE_S)) / FOBS_SETTLE_S
+    if s > 0.0 and force_observer_pull_active(flags, Gn, FOBS_PULL_GATE_S):
+        return FOBS_IDLE + (Gn[G_FOBS_PULL] - FOBS_IDLE) * smoothstep5(s)
     return FOBS_IDLE
 
 
@@ -341,9 +385,11 @@ def force_estimate(x, flags, Gn, Pc, tau):
     With ``ṗ = U R_33 - (m_Q + m_L) g + f`` (the tension is internal to the pair) and
     ``ż`` of :func:`force_observer_rate`, ``d/dt (f̂ - f) = -ℓ (f̂ - f)`` for a constant
     ``f``, as for MA5's torque (docs/motor-aware.md)."""
-    if not force_observer_active(flags, Gn, tau):
-        return 0.0
-    return Gn[G_FOBS] * (vertical_momentum(x, Pc) - x[XF])
+    if force_observer_active(flags, Gn, tau):
+        return Gn[G_FOBS] * (vertical_momentum(x, Pc) - x[XF])
+    if force_observer_pull_active(flags, Gn, tau):  # (the load rests: p = m_Q ż_Q)
+        return Gn[G_FOBS_PULL] * (vertical_momentum(x, Pc) - x[XF])
+    return 0.0
 
 
 @njit_noalloc(python=True)
@@ -353,7 +399,7 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
     taut cable, the quadrotor's alone with a slack one), ``k = ℓ`` while the observer
     acts (then ``k (p - z)`` is :func:`force_estimate`), :data:`FOBS_IDLE` before; 0 when
     it is off."""
-    if Gn[G_MOTOR_AWARE] == 0.0 or Gn[G_FOBS] <= 0.0:
+    if Gn[G_MOTOR_AWARE] == 0.0 or (Gn[G_FOBS] <= 0.0 and Gn[G_FOBS_PULL] <= 0.0):
         return 0.0
     # the thrust the rotors are expected to give: eq. 1 at the model's speeds less MA2's
     # climb loss, which the allocation already adds (else the observer would add it twice)
@@ -375,10 +421,11 @@ def bounded_force_estimate(x, flags, Gn, Pc, tau):
 
 
 @njit_noalloc(python=True)
-def force_blend(tau):
-    """MA6's share ``σ`` of its estimate and ``dσ/dτ`` (1/s), ``tau`` (s) into the
-    transport from the gate on: the quintic smoothstep over :data:`FOBS_BLEND_S`, then 1."""
-    s = (tau - FOBS_GATE_S) / FOBS_BLEND_S
+def force_blend(tau, gate=FOBS_GATE_S):
+    """MA6's share ``σ`` of its estimate and ``dσ/dτ`` (1/s), ``tau`` (s) into the phase
+    from its gate on (the transport's by default, :data:`FOBS_PULL_GATE_S` in the pull):
+    the quintic smoothstep over :data:`FOBS_BLEND_S`, then 1."""
+    s = (tau - gate) / FOBS_BLEND_S
     if s >= 1.0:
         return 1.0, 0.0
     return smoothstep5(s), 30.0 * s * s * (1.0 - s) * (1.0 - s) / FOBS_BLEND_S
@@ -392,7 +439,7 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
     f = bounded_force_estimate(x, flags, Gn, Pc, tau)
     if f == 0.0:
         return U
-    sigma, _ = force_blend(tau)
+    sigma, _ = force_blend(tau, FOBS_GATE_S if flags[F_PHASE] == 1 else FOBS_PULL_GATE_S)
     return U - sigma * f / max(x[ROT + 8], 0.5)
 
 
@@ -411,15 +458,24 @@ def vertical_integral_gain(Gn, Pc):
 def integral_handoff_rate(x, flags, Gn, Pc, tau):
     """The rate (m) added to the load's vertical integral ``ξ_z`` while MA6's
     compensation is blended in, ``tau`` (s) into the transport: ``-σ'(τ) sat(f̂) /
-    ((m_Q + m_L) k_iL)``. By the gate the integral already carries the steady vertical
-    force that the observer then estimates too; this hands it over, so that the vertical
-    force both ask for, ``-(m_Q + m_L) k_iL ξ_z - σ sat(f̂)``, changes only by the
-    integral's own rate and the estimate's ``σ d sat(f̂)/dt`` (docs/motor-aware.md, MA6).
-    0 outside the blend, and without integral action."""
-    kz = vertical_integral_gain(Gn, Pc)
-    if Gn[G_KI_L] <= 0.0 or kz <= 0.0 or not force_observer_active(flags, Gn, tau):
+    ((m_Q + m_L) k_iL)`` (under MA7 its own vertical gain); in the pull, with MA6 in the
+    pull, to the quadrotor's ``ξ_Qz``: ``-σ'(τ) sat(f̂) / (m_Q k_iQ)``. By the gate the
+    integral already carries the steady vertical force that the observer then estimates
+    too; this hands it over, so that the vertical force both ask for, ``-(m_Q + m_L) k_iL
+    ξ_z - σ sat(f̂)``, changes only by the integral's own rate and the estimate's ``σ d
+    sat(f̂)/dt`` (docs/motor-aware.md, MA6). 0 outside the blend, and without integral
+    action."""
+    if force_observer_pull_active(flags, Gn, tau):  # the pull: the quadrotor's integral
+        kz = Pc[P_MQ] * Gn[G_KI_Q]
+        gate = FOBS_PULL_GATE_S
+    elif Gn[G_KI_L] > 0.0 and force_observer_active(flags, Gn, tau):
+        kz = vertical_integral_gain(Gn, Pc)
+        gate = FOBS_GATE_S
+    else:
         return 0.0
-    _, dsigma = force_blend(tau)
+    if kz <= 0.0:
+        return 0.0
+    _, dsigma = force_blend(tau, gate)
     if dsigma == 0.0:
         return 0.0
     f = bounded_force_estimate(x, flags, Gn, Pc, tau)
@@ -427,21 +483,31 @@ def integral_handoff_rate(x, flags, Gn, Pc, tau):
 
 
 @njit_noalloc(python=True)
-def carry_integral(x, Gn, Pc):
-    """At the switch to the transport: the quadrotor's integral ``ξ_Q`` (m s) becomes the
-    load's ``ξ_L`` that asks for the same force, ``(m_Q + m_L) k_iL ξ_L = m_Q k_iQ ξ_Q``
-    (eqs. 19 and 33 with integral action), clipped to the transport's bound; zero if the
-    transport has no integral action. Nothing changes under the paper's controller."""
+def carry_integral(x, Gn, Pc, t_switch):
+    """At the switch to the transport (``t_switch``, s into the pull): the quadrotor's
+    integral ``ξ_Q`` (m s) becomes the load's ``ξ_L`` that asks for the same force,
+    ``(m_Q + m_L) k_iL ξ_L = m_Q k_iQ ξ_Q`` (eqs. 19 and 33 with integral action), clipped
+    to the transport's bound; zero if the transport has no integral action. With MA6 in
+    the pull, its compensation ``σ sat(f̂)`` (the pull's estimate ``ℓ_p (p - z)``, the
+    momentum unchanged by the jerk's internal impulse) joins the vertical force carried:
+    ``k_z ξ_z = m_Q k_iQ ξ_Qz + σ sat(f̂)``. Nothing changes under the paper's controller."""
     if Gn[G_MOTOR_AWARE] == 0.0:
         return
     ki_L = Gn[G_KI_L]
     f = 0.0
     fz = 0.0
+    kz = 0.0
     if ki_L > 0.0:
         f = Pc[P_MQ] * Gn[G_KI_Q] / ((Pc[P_MQ] + Pc[P_ML]) * ki_L)
         kz = vertical_integral_gain(Gn, Pc)  # (MA7's own vertical gain, else the same)
         fz = Pc[P_MQ] * Gn[G_KI_Q] / kz if kz > 0.0 else 0.0
+    pulled = 0.0
+    if kz > 0.0 and Gn[G_FOBS_PULL] > 0.0 and t_switch >= FOBS_PULL_GATE_S:
+        lim_f = Gn[G_FOBS_MAX]
+        est = Gn[G_FOBS_PULL] * (vertical_momentum(x, Pc) - x[XF])
+        sigma, _ = force_blend(t_switch, FOBS_PULL_GATE_S)
+        pulled = sigma * min(max(est, -lim_f), lim_f) / kz
     lim = Gn[G_XI_MAX]
     for i in range(3):
-        v = (fz if i == 2 else f) * x[XI + i]
+        v = (fz if i == 2 else f) * x[XI + i] + (pulled if i == 2 else 0.0)
         x[XI + i] = min(max(v, -lim), lim)

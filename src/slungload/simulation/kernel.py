@@ -39,6 +39,7 @@ from slungload.controllers.motor_aware import (
     carry_integral,
     force_observer_rate,
     integral_handoff_rate,
+    phase_time,
     state_rates_into,
 )
 from slungload.disturbances.wind import wind_at_t
@@ -337,7 +338,8 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         dx[XI + i] = 0.0
     aware = Gn[G_MOTOR_AWARE] != 0.0
     state_rates_into(x, u, Gn, ctx[C_PC], dx)
-    dx[XF] = force_observer_rate(x, flags, Gn, ctx[C_PC], t - ctx[C_TSWITCH])  # MA6 (off: 0)
+    tau = phase_time(t, ctx[C_TSWITCH], flags)
+    dx[XF] = force_observer_rate(x, flags, Gn, ctx[C_PC], tau)  # MA6 (off: 0)
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[C_CPULL], ctx[C_TPULL], ctx[C_M], t)
         r0, r1, r2 = integral_rate_t(
@@ -345,7 +347,7 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
         )
         dx[XI] = r0
         dx[XI + 1] = r1
-        dx[XI + 2] = r2
+        dx[XI + 2] = r2 + integral_handoff_rate(x, flags, Gn, ctx[C_PC], tau)  # MA6, pull
     elif (
         Gn[G_KI_L] > 0.0
         and flags[F_PHASE] == 1
@@ -909,7 +911,7 @@ def resolve_step(kind, t, x, flags, u, stat, log, events, wk, T_pull_end, projec
         run[RUN_TSWITCH] = min(run[RUN_TSWITCH], t)
         row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)
         run[RUN_TEND] = begin_transport_ws(t, run[RUN_TSWITCH], x, flags, stat[A_M], rec, wk)
-        carry_integral(x, stat[A_GN], stat[A_PC])
+        carry_integral(x, stat[A_GN], stat[A_PC], t)
         ctx = run_context(stat, wk)
         nev = record_event(events, nev, rec)
         row, _, _, _ = log_state_ws(log, row, t, x, flags, u, ctx, dxg, wk)

@@ -120,6 +120,7 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_TOBS_MAX] = m.gains.motor.torque_observer_limit
         G[ly.G_FOBS] = m.gains.motor.force_observer
         G[ly.G_FOBS_MAX] = m.gains.motor.force_observer_limit
+        G[ly.G_FOBS_PULL] = m.gains.motor.force_observer_pull
         G[ly.G_TAU_M] = m.gains.motor.time_constant
         G[ly.G_KI_Q] = pg["k_i"]
         G[ly.G_XIQ_MAX] = pg["integral_limit"]
@@ -128,7 +129,7 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_CF_Z] = m.gains.motor.command_filter_damping
         if m.gains.motor.state_feedback is not None:  # MA7 (controllers/state_feedback.py)
             G[ly.G_SF] = 1.0
-            G[ly.G_SF_K : ly.NG] = np.asarray(m.gains.motor.state_feedback).ravel()
+            G[ly.G_SF_K : ly.G_SF_K + 4 * 23] = np.asarray(m.gains.motor.state_feedback).ravel()
     return G
 
 
