@@ -54,6 +54,78 @@ def test_a_runs_draws_come_from_its_own_stream_in_the_documented_order() -> None
     assert team_plant(m, f, "slow").motor_fault.rotor == 0  # (point masses: no rotors)
 
 
+def test_the_cables_and_each_vehicles_draws_come_after_the_others() -> None:
+    """Draws 5-7 (session 18): each cable's length factor, each vehicle's mass factor,
+    each vehicle's start error (x, y), drawn by hand after draws 1-4 of the same stream;
+    draws 1-4 are what they were; a fixed one leaves the others in place; the plant
+    takes them (not the vehicles' masses on OS4) and the controller keeps the nominal."""
+    from slungload.simulation.team_mission import team_setup
+
+    m = team_mission(3, "slow")
+    mc = m.montecarlo
+    d = team_draw(m, 7, 4)
+    rng = np.random.default_rng([7, 4])
+    old = [mc.load_mass_factor.sample(rng), mc.load_position_error.sample(rng),
+           mc.load_position_error.sample(rng), mc.motor_time_factor.sample(rng),
+           float(rng.random()), int(rng.integers(0, 3)), int(rng.integers(1, 5)),
+           mc.fault_thrust_loss.sample(rng), mc.fault_time.sample(rng)]  # fmt: skip
+    cables = tuple(mc.cable_length_factor.sample(rng) for _ in range(3))
+    masses = tuple(mc.vehicle_mass_factor.sample(rng) for _ in range(3))
+    starts = [(mc.vehicle_position_error.sample(rng), mc.vehicle_position_error.sample(rng))
+              for _ in range(3)]  # fmt: skip
+    assert (d.load_mass_factor, d.load_dx_m, d.load_dy_m, d.motor_time_factor) == tuple(old[:4])
+    assert (d.fault_vehicle, d.fault_rotor, d.fault_thrust_loss, d.fault_time_s) == tuple(old[5:])
+    assert d.cable_length_factor == cables and d.vehicle_mass_factor == masses
+    assert d.vehicle_dx_m == tuple(x for x, _ in starts)
+    assert d.vehicle_dy_m == tuple(y for _, y in starts)
+    assert all(0.98 <= f <= 1.02 for f in cables) and all(0.95 <= f <= 1.05 for f in masses)
+    one = {"kind": "fixed", "value": 1.0}
+    fixed = team_draw(m.with_updates({"montecarlo": {"cable_length_factor": one}}), 7, 4)
+    assert fixed.cable_length_factor == (1.0, 1.0, 1.0)
+    assert (fixed.vehicle_mass_factor, fixed.vehicle_dx_m) == (masses, d.vehicle_dx_m)
+    p = team_plant(m, d, "slow")
+    for i, v in enumerate(p.quadrotors):
+        nominal = m.quadrotors[i]
+        assert v.cable_length == pytest.approx(nominal.cable_length * cables[i])
+        assert v.mass == pytest.approx(m.quadrotor.mass * masses[i])
+        want = np.add(nominal.position, [*starts[i], 0.0])
+        np.testing.assert_allclose(v.position, want, rtol=0, atol=1e-15)
+    setup = team_setup(m, "slow", plant=p)
+    np.testing.assert_allclose(setup.team.L, cables)
+    np.testing.assert_allclose(setup.team.mQ, 0.65 * np.array(masses))
+    np.testing.assert_allclose(setup.plan.L, 1.0)  # the controller's, nominal
+    np.testing.assert_allclose(setup.controller.mQ, 0.65)
+    os4 = team_mission(3, "os4")
+    po = team_plant(os4, team_draw(os4, 7, 4), "os4")
+    assert all(v.mass is None for v in po.quadrotors)  # OS4: the airframe's mass
+    assert po.quadrotors[0].cable_length != 1.0
+    from slungload.config import MissionError
+
+    with pytest.raises(MissionError, match=r"montecarlo\.vehicle_mass_factor\.low.*> 0"):
+        m.with_updates({"montecarlo": {"vehicle_mass_factor": {"kind": "uniform", "low": 0.0,
+                                                               "high": 1.0}}})  # fmt: skip
+
+
+def test_a_rows_vehicle_columns_are_the_plants_draws_in_si_units() -> None:
+    """The row (here a draw the plant cannot start from, flown in no time) records each
+    cable's length (m), each vehicle's mass (kg) and start error (m), NaN for the vehicles
+    a team of three does not have."""
+    from slungload.study.team import fly_team_run
+
+    far = {"kind": "fixed", "value": 5.0}
+    m = _short().with_updates({"montecarlo": {"load_position_error": far}})
+    row = fly_team_run(m, "slow", 3, 2)
+    d = team_draw(m, 3, 2)
+    assert tuple(row) == TEAM_RUN_COLUMNS
+    for i in range(3):
+        assert row[f"cable_length_{i}_m"] == pytest.approx(1.0 * d.cable_length_factor[i])
+        assert row[f"vehicle_mass_{i}_kg"] == pytest.approx(0.65 * d.vehicle_mass_factor[i])
+        assert (row[f"vehicle_dx_{i}_m"], row[f"vehicle_dy_{i}_m"]) == (
+            d.vehicle_dx_m[i], d.vehicle_dy_m[i])  # fmt: skip
+    for i in range(3, 6):
+        assert math.isnan(row[f"cable_length_{i}_m"]) and math.isnan(row[f"vehicle_mass_{i}_kg"])
+
+
 @pytest.mark.slow
 def test_a_team_study_is_repeatable_and_its_summary_counts_its_rows() -> None:
     """Three runs in two worker processes; run 1 flown again alone gives its row again

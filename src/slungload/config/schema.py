@@ -1042,6 +1042,33 @@ class MonteCarlo(BaseModel):
         ge=0.0,
         le=1.0,
     )
+    vehicle_mass_factor: Distribution = _dist(
+        "a team vehicle's plant mass / nominal, drawn for each vehicle on its own (design and"
+        " slow models; OS4's airframe is os4.parameter_set's, not drawn); > 0 over its"
+        " range [no unit]",
+        "uniform",
+        low=0.95,
+        high=1.05,
+    )
+    vehicle_position_error: Distribution = _dist(
+        "a team vehicle's initial position error, each horizontal axis, each vehicle on its"
+        " own [m]",
+        "normal",
+        mean=0.0,
+        std=0.02,
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> MonteCarlo:
+        d = self.vehicle_mass_factor
+        lowest = {"fixed": d.value, "normal": d.mean}.get(d.kind, d.low)
+        if lowest <= 0.0:
+            where = {"fixed": "value", "normal": "mean"}.get(d.kind, "low")
+            raise _cross_error(
+                f"vehicle_mass_factor.{where}",
+                f"a mass factor must be > 0 over its range (got {fmt_num(lowest)})",
+            )
+        return self
 
 
 # ------------------------------------------------------------------------- mission

@@ -159,7 +159,7 @@ class TeamController:
         )
         self.Q = self.q.T  # (3, n): F^d = Q T^d
 
-    def replan(self, load_start: np.ndarray) -> None:
+    def replan(self, load_start: np.ndarray, quad_start: np.ndarray | None = None) -> None:
         """The pull paths (7th order, eqs. 11-13, from each vehicle's start) to the
         formation points ``pull_gap`` short of each cable's length above ``load_start``
         (m): the load's position as planned, or as measured at the start.
@@ -168,12 +168,14 @@ class TeamController:
         ----------
         load_start : numpy.ndarray
             Where the load rests (m), shape (3,).
+        quad_start : numpy.ndarray or None, optional
+            Where the vehicles start (m), shape (n, 3): as measured at the start. Default:
+            None (the mission's ``quad_start``).
         """
         ms = self.m
+        start = ms.quad_start if quad_start is None else np.asarray(quad_start, float)
         self.ends = np.asarray(load_start, float) + (ms.L - ms.pull_gap)[:, None] * self.q
-        self.pull = [
-            MinDerivativePath(ms.quad_start[i], self.ends[i], 4, ms.t_pull) for i in range(self.n)
-        ]
+        self.pull = [MinDerivativePath(start[i], self.ends[i], 4, ms.t_pull) for i in range(self.n)]
 
     def tensions(self, F: np.ndarray) -> np.ndarray:
         """The cables' shares ``T^d`` (N) of the load's desired cable force ``F`` (N):
@@ -199,12 +201,65 @@ class TeamController:
                     out[i, 1] = v
         return out
 
-    def pull_forces(
-        self, t: float, rQ: np.ndarray, vQ: np.ndarray, t_hold: float | None = None
+    def clocked_reference(
+        self,
+        clock: np.ndarray,
+        moving: np.ndarray,
+        shift: np.ndarray | None = None,
+        shift_rate: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Each vehicle's position law (N, shape (n, 3)) along :meth:`pull_reference`:
+        """:meth:`pull_reference` with each vehicle on its own clock: vehicle ``i`` at
+        its pull path's or take-up's point of time ``clock[i]`` (s), held still (no
+        velocity or acceleration of its own) where ``moving[i]`` is false. A vehicle whose
+        clock stops while its cable is taut and goes on when it slackens holds its point,
+        and then goes on from it. The take-up's points (not the pull paths') move by
+        ``shift`` (m) at ``shift_rate`` (m/s): how far the load has slid from where it was
+        planned, so that the take-up climbs along each cable from the load where it is.
+
+        Parameters
+        ----------
+        clock : numpy.ndarray
+            Each vehicle's time along its pull and take-up (s), shape (n,).
+        moving : numpy.ndarray
+            Whether each vehicle's point moves, shape (n,), bool.
+        shift, shift_rate : numpy.ndarray or None, optional
+            The take-up's shift (m) and its rate (m/s), shape (3,). Default: None (none).
+
+        Returns
+        -------
+        numpy.ndarray
+            Position, velocity, acceleration (m, m/s, m/s²), shape (n, 3, 3).
+        """
+        out = np.zeros((self.n, 3, 3))
+        for i in range(self.n):
+            tau = float(clock[i])
+            if tau < self.m.t_pull:
+                if moving[i]:
+                    out[i] = self.pull[i](tau, 2)
+                else:
+                    out[i, 0] = self.pull[i](tau)[0]
+            else:
+                v = self.m.take_up_speed * self.q[i]
+                out[i, 0] = self.ends[i] + v * (tau - self.m.t_pull)
+                if moving[i]:
+                    out[i, 1] = v
+                if shift is not None:
+                    out[i, 0] += shift
+                    out[i, 1] += shift_rate
+        return out
+
+    def pull_forces(
+        self,
+        t: float,
+        rQ: np.ndarray,
+        vQ: np.ndarray,
+        t_hold: float | None = None,
+        ref: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Each vehicle's position law (N, shape (n, 3)) along :meth:`pull_reference`
+        (or along ``ref``, shape (n, 3, 3), when given):
         ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``."""
-        p = self.pull_reference(t, t_hold)
+        p = self.pull_reference(t, t_hold) if ref is None else ref
         e3 = np.array([0.0, 0.0, 1.0])
         return (
             self.mQ[:, None] * (p[:, 2] + self.g * e3)
@@ -589,11 +644,16 @@ class CooperativeController:
         At the switch the raise's forces hand over to the transport law's over this
         time (s), along the same quintic. Default: 0.5.
     lift_ramp, lift_margin : float, optional
-        The raise: once every cable is within ``taut_tolerance`` of its length, the
-        take-up's point is held and each vehicle adds a pull along its cable that rises
-        to ``(1 + lift_margin) T_0i`` over ``lift_ramp`` s. Default: 1 s, 0.05.
+        The raise: once every cable has been found taut (below), the take-up's points
+        are held and each vehicle adds a pull along its cable that rises to
+        ``(1 + lift_margin) T_0i`` over ``lift_ramp`` s. Default: 1 s, 0.05.
     taut_tolerance : float, optional
-        A cable this close to its length counts as taut for the raise (m). Default: 1e-6.
+        Without load cells (no :meth:`sense` call), a cable this close to the length the
+        controller believes counts as taut for the raise (m), all of them at one
+        period's start after the pull. Default: 1e-6. With load cells (session 18), a
+        cable is found taut at the first period's start whose reading is above zero, and
+        its vehicle's point is held from then (within the pull too); the raise begins
+        after the pull once every cable has been found taut, whatever its length.
     integral_gain : float, optional
         Integral action on the load's error, beyond LSK: ``A`` gets ``-k_i ξ``,
         ``ξ̇ = e_L`` (a rectangle per period, with the error at its start),
@@ -643,8 +703,19 @@ class CooperativeController:
         self.lift_ramp, self.lift_margin = float(lift_ramp), float(lift_margin)
         self.blend = float(switch_blend)
         self.taut_tolerance = float(taut_tolerance)
-        #: when every cable was found at its length and the raise began (s; None before)
+        #: when every cable was found taut and the raise began (s; None before)
         self.t_raise: float | None = None
+        #: each cable's latest load-cell reading (N, shape (n,); None: no load cells)
+        self.tension_reading: np.ndarray | None = None
+        #: when each cable's load cell first read a tension (s, shape (n,); NaN before)
+        self.t_taut = np.full(self.n, np.nan)
+        #: with load cells, each vehicle's own time along its pull and take-up (s): it
+        #: stops while the vehicle's cable reads a tension, and from the raise on
+        self.clock = np.zeros(self.n)
+        #: whether each vehicle's point moves over the period that begins (load cells)
+        self.moving = np.ones(self.n, bool)
+        self._t_clock: float | None = None
+        self._load_now: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         #: where the load was at the first call (m): the pull paths go above it
         self.load_seen: np.ndarray | None = None
         #: the raise's fraction of ``T_0`` when the load was first seen off the surface
@@ -675,6 +746,37 @@ class CooperativeController:
         #: load ``lift_height`` above its start (None before)
         self.t_switch: float | None = None
         self.transport = self.pull_law.transport
+
+    def sense(self, tensions: np.ndarray) -> None:
+        """Take each cable's load-cell reading (N, shape (n,)) for the coming call: a
+        cable is found taut at the first call after a reading above zero.
+
+        Parameters
+        ----------
+        tensions : numpy.ndarray
+            The readings (N), shape (n,): 0 for a slack cable.
+        """
+        T = np.asarray(tensions, float)
+        if T.shape != (self.n,):
+            raise ValueError(f"tensions: must be one reading per cable ({self.n}, got {T.shape})")
+        self.tension_reading = T
+
+    def vehicle_reference(
+        self, t: float, rL: np.ndarray | None = None, vL: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Each vehicle's reference before the transport (m, m/s, m/s², shape (n, 3, 3)):
+        with load cells on its own clock (:meth:`TeamController.clocked_reference`, every
+        clock stopped from the raise on), the take-up and the raise moved with the load's
+        horizontal slide on the surface since it was first seen (``rL``, ``vL``: m, m/s;
+        None: none); without, along the pull and the take-up, held from the raise on."""
+        if self.tension_reading is None:
+            return self.pull_law.pull_reference(t, self.t_raise)
+        if rL is None or self.load_seen is None:
+            return self.pull_law.clocked_reference(self.clock, self.moving)
+        shift = np.asarray(rL, float) - self.load_seen
+        rate = np.zeros(3) if vL is None else np.array(vL, float)
+        shift[2] = rate[2] = 0.0  # (horizontal: the lift itself is the raise's)
+        return self.pull_law.clocked_reference(self.clock, self.moving, shift, rate)
 
     def start_transport(self, t: float, r_L: np.ndarray) -> None:
         """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
@@ -769,7 +871,7 @@ class CooperativeController:
         pull law's, over ``switch_blend``)."""
         if self.t_switch is None:
             if self._t_last_Q is not None:
-                e = rQ - self.pull_law.pull_reference(t, self.t_raise)[:, 0]
+                e = rQ - self.vehicle_reference(t, *self._load_now)[:, 0]
                 dt = t - self._t_last_Q
                 self.xi_Q = np.clip(self.xi_Q + dt * e, -self.xi_limit, self.xi_limit)
             self._t_last_Q = t
@@ -800,15 +902,30 @@ class CooperativeController:
         n = self.n
         rQ = y[: 3 * n].reshape(n, 3)
         vQ = y[3 * n : 6 * n].reshape(n, 3)
-        rL = y[6 * n : 6 * n + 3]
-        if self.load_seen is None:  # the pull goes to the load where it is
+        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
+        self._load_now = (rL, vL)
+        if self.load_seen is None:  # the pull goes from the vehicles to the load where they are
             self.load_seen = rL.copy()
-            self.pull_law.replan(rL)
+            self.pull_law.replan(rL, rQ)
+        cells = self.tension_reading
+        if cells is not None:  # each vehicle's clock: on over the period that ended if it moved
+            if self._t_clock is not None:
+                self.clock += (t - self._t_clock) * self.moving
+            self._t_clock = t
+            if self.t_raise is None:
+                found = cells > 0.0  # a taut cable: its vehicle's point held while it is
+                self.t_taut[np.isnan(self.t_taut) & found] = t
+                self.moving = ~found
         if self.t_switch is None and t >= self.m.t_pull:
             if self.t_raise is None:
-                d = np.linalg.norm(rQ - rL, axis=1)
-                if (d >= self.m.L - self.taut_tolerance).all():
-                    self.t_raise = t  # every cable at its length: raise
+                if cells is None:  # every cable within taut_tolerance of its believed length
+                    d = np.linalg.norm(rQ - rL, axis=1)
+                    taut = bool((d >= self.m.L - self.taut_tolerance).all())
+                else:  # every cable's load cell reads a tension, now
+                    taut = bool((cells > 0.0).all())
+                if taut:
+                    self.t_raise = t  # raise
+                    self.moving[:] = False
             else:
                 up = rL[2] - self.load_seen[2]
                 if self.f_lift is None and up > LIFT_DETECT:  # it left: its weight, pulled
@@ -825,7 +942,7 @@ class CooperativeController:
         else:
             blend = _fade((t - self.t_switch) / self.blend) if self.blend > 0.0 else 0.0
         if blend > 0.0:  # the pull, the take-up, the raise
-            F = self.pull_law.pull_forces(t, rQ, vQ, self.t_raise)
+            F = self.pull_law.pull_forces(t, rQ, vQ, ref=self.vehicle_reference(t, rL, vL))
             if self.ki_Q.any():
                 self._vehicle_integral(t, rQ)
                 F -= self.ki_Q[:, None] * self.xi_Q

@@ -20,6 +20,11 @@ transport path of ``transport.duration`` to ``transport.target``, then
 
 ``[motor_fault]`` degrades a rotor of vehicle ``team.fault_vehicle`` (design and OS4;
 the controller is not told). A team flies in still air.
+
+Each cable carries a load cell (:class:`LoadCells`, session 18): at each period's start
+the controller reads every cable's tension, the plant's, and finds a cable taut by its
+reading rather than by the length it believes the cable has, so the plant's cables may
+be longer or shorter than the controller's mission says (Monte Carlo draws).
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from slungload.simulation.team_reference import (
     MAX_PERIODS,
     Team,
     TeamFlight,
+    _contact_modes,
     fly_team_reference,
 )
 
@@ -99,6 +105,77 @@ class TeamSetup:
     def n(self) -> int:
         """Vehicles."""
         return self.team.n
+
+
+class LoadCells:
+    """A load cell on each cable: ``commands`` as the reference asks it each period, with
+    the controller told each cable's tension first (:meth:`CooperativeController.sense`).
+
+    The reading at a period's start is the tension the plant's cable carries just before
+    it (the state there and the input held over the period that ends), from the team's
+    constrained solve in the modes those forces keep (the reference's own rule,
+    ``team_reference._contact_modes``): 0 for a slack cable. What it stands for is a load
+    cell between each cable and its vehicle, read once a period; the controller does not
+    learn the cable's length from it. Read until the raise begins (the controller uses
+    it no longer; it costs a constrained solve a period).
+
+    Parameters
+    ----------
+    commands : callable
+        What the reference asks: ``commands(t, y)``, the vehicles' inputs.
+    controller : CooperativeController
+        The law told the readings.
+    team : Team
+        The plant's bodies and cables.
+    vehicles : PointMasses or DesignQuadrotors or OS4Quadrotors
+        What an input does to a vehicle.
+    """
+
+    def __init__(self, commands: Any, controller: CooperativeController, team: Team,
+                 vehicles: Any) -> None:  # fmt: skip
+        self.commands, self.controller, self.team, self.vehicles = (
+            commands, controller, team, vehicles
+        )  # fmt: skip
+        self.held: np.ndarray | None = None  # the input held over the period that ends
+
+    def read(self, y: np.ndarray, u: np.ndarray | None) -> np.ndarray:
+        """Each cable's tension (N, shape (n,)) at state ``y`` with input ``u`` held
+        (None: before the first period, every cable reads 0).
+
+        Parameters
+        ----------
+        y : numpy.ndarray
+            The plant's state.
+        u : numpy.ndarray or None
+            The input held (the vehicles' format).
+
+        Returns
+        -------
+        numpy.ndarray
+            The tensions (N), 0 for a slack cable.
+        """
+        team, n = self.team, self.team.n
+        if u is None:
+            return np.zeros(n)
+        rQ, vQ = y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
+        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
+        FQ = self.vehicles.forces(y, u, team.mQ, team.g)
+        at = np.linalg.norm(rQ - rL, axis=1) >= team.L - 1e-9  # (a taut cable's, projected)
+        ground = bool(rL[2] <= team.z_surface + 1e-12 and vL[2] <= 1e-6)
+        taut, ground = _contact_modes(team, y, FQ, at, ground)
+        if not taut.any():
+            return np.zeros(n)
+        FL = np.array([0.0, 0.0, -team.mL * team.g])
+        T = team_accelerations(FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut, ground)[2]
+        return np.where(taut, np.maximum(T, 0.0), 0.0)
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        c = self.controller
+        if c.t_raise is None:
+            c.sense(self.read(y, self.held))
+        u = np.array(self.commands(t, y), dtype=float)
+        self.held = u.reshape(self.team.n, self.vehicles.n_inputs)
+        return u
 
 
 def team_error(m: Mission, model: str) -> str | None:
@@ -259,6 +336,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
         commands = os4_inputs(layer, fault if faulty else None)
         vehicles = OS4Quadrotors(P_os4)
         y0 = np.concatenate([y0, vehicles.initial_states(n, w0)])
+    commands = LoadCells(commands, ctrl, team, vehicles)
     return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer)
 
 

@@ -10,16 +10,24 @@ others' draws as they were), from the mission's ``[montecarlo]`` distributions:
 3. ``motor_time_factor``: OS4's motor time constants over the nominal (OS4 only);
 4. the rotor fault: a uniform ``u`` (a fault when ``u < fault_probability``), the
    vehicle (uniform over the team), the rotor (1 to 4), ``fault_thrust_loss`` and
-   ``fault_time`` (on rotor vehicles only: point masses have no rotor to lose).
+   ``fault_time`` (on rotor vehicles only: point masses have no rotor to lose);
+5. ``cable_length_factor``, once per cable, vehicle 0 first: the plant's cable length
+   over the nominal (session 18);
+6. ``vehicle_mass_factor``, once per vehicle: the plant vehicle's mass over the nominal
+   (applied on the design and slow models; drawn but not applied on OS4, whose airframe
+   is ``os4.parameter_set``'s and may not take a mass of its own);
+7. ``vehicle_position_error``, twice per vehicle (x then y), vehicle by vehicle: each
+   vehicle's start (m).
 
-The controller keeps the nominal mission as its model; the plant takes the draws
-(:func:`slungload.simulation.team_mission.team_setup`'s ``plant``). Not drawn for a team:
-the wind and gusts (a team flies in still air), the sensors (a team's controller reads
-the state), the [S1] inflow, and the cable lengths: the pick-up's raise begins when
-every cable is within ``team.taut_tolerance`` (1 µm) of the length the controller
-believes, so a cable 2 % off (``cable_length_factor``'s default range) is never found
-taut (docs/team.md). A run succeeds when it ends ``ok`` with the load within
-``success_final_error`` of its target at the path's end, as for one vehicle.
+Draws 5-7 come after the others, so a study's draws 1-4 are what they were before
+session 18. The controller keeps the nominal mission as its model; the plant takes the
+draws (:func:`slungload.simulation.team_mission.team_setup`'s ``plant``). The cable
+lengths can be drawn because the raise begins when each cable's load cell has read a
+tension (the plant's, :class:`slungload.simulation.team_mission.LoadCells`), not when
+the cable is at the length the controller believes (docs/team.md). Not drawn for a
+team: the wind and gusts (a team flies in still air), the sensors (a team's controller
+reads the state), the [S1] inflow. A run succeeds when it ends ``ok`` with the load
+within ``success_final_error`` of its target at the path's end, as for one vehicle.
 """
 
 from __future__ import annotations
@@ -32,13 +40,24 @@ from typing import Any
 import numpy as np
 
 from slungload.config import Mission
+from slungload.config.schema import MAX_TEAM
+
+#: each vehicle's draws in a row (SI units), vehicle ``i`` of 0 .. MAX_TEAM - 1 (NaN for
+#: the vehicles a team does not have)
+VEHICLE_COLUMNS = tuple(
+    f"{name}_{i}_{unit}"
+    for name, unit in (
+        ("cable_length", "m"), ("vehicle_mass", "kg"), ("vehicle_dx", "m"), ("vehicle_dy", "m")
+    )
+    for i in range(MAX_TEAM)
+)  # fmt: skip
 
 #: the columns of a team study's ``runs.csv`` (SI units), in order
 TEAM_RUN_COLUMNS = (
     "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
     "fault", "fault_vehicle", "fault_rotor", "fault_thrust_loss", "fault_time_s",
-    "status", "success", "final_load_error_m", "max_load_error_m", "min_vehicle_distance_m",
-    "slack_after_liftoff", "liftoffs", "landings", "wall_s", "message",
+    *VEHICLE_COLUMNS, "status", "success", "final_load_error_m", "max_load_error_m",
+    "min_vehicle_distance_m", "slack_after_liftoff", "liftoffs", "landings", "wall_s", "message",
 )  # fmt: skip
 
 
@@ -57,6 +76,13 @@ class TeamDraw:
     fault_rotor: int
     fault_thrust_loss: float
     fault_time_s: float
+    #: each cable's plant length over the nominal (empty: the nominal lengths)
+    cable_length_factor: tuple[float, ...] = ()
+    #: each vehicle's plant mass over the nominal (empty: the nominal masses)
+    vehicle_mass_factor: tuple[float, ...] = ()
+    #: each vehicle's start error, x and y (m; empty: the nominal starts)
+    vehicle_dx_m: tuple[float, ...] = ()
+    vehicle_dy_m: tuple[float, ...] = ()
 
 
 def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
@@ -87,9 +113,15 @@ def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
     rotor = int(rng.integers(1, 5))
     loss = mc.fault_thrust_loss.sample(rng)
     when = mc.fault_time.sample(rng)
+    n = len(m.quadrotors)
+    cables = tuple(mc.cable_length_factor.sample(rng) for _ in range(n))
+    masses = tuple(mc.vehicle_mass_factor.sample(rng) for _ in range(n))
+    starts = [(mc.vehicle_position_error.sample(rng), mc.vehicle_position_error.sample(rng))
+              for _ in range(n)]  # fmt: skip
     return TeamDraw(
-        run, seed, mass, dx, dy, motor, u < mc.fault_probability, vehicle, rotor, loss, when
-    )
+        run, seed, mass, dx, dy, motor, u < mc.fault_probability, vehicle, rotor, loss, when,
+        cables, masses, tuple(x for x, _ in starts), tuple(y for _, y in starts),
+    )  # fmt: skip
 
 
 def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
@@ -102,7 +134,8 @@ def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
     d : TeamDraw
         The run's draws.
     model : str
-        The plant model (the motor time factor applies on OS4 only).
+        The plant model (the motor time factor applies on OS4 only, the vehicles' mass
+        factors on the design and slow models only).
 
     Returns
     -------
@@ -115,6 +148,8 @@ def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
                                                                         y + d.load_dy_m, z]},
         "motor_fault": {"rotor": 0, "thrust_loss": 0.0},
     }  # fmt: skip
+    if d.cable_length_factor or d.vehicle_mass_factor or d.vehicle_dx_m:
+        upd["quadrotors"] = [_plant_vehicle(m, d, i, model) for i in range(len(m.quadrotors))]
     if model == "os4":
         upd["os4"] = {"motor_time_scale": m.os4.motor_time_scale * d.motor_time_factor}
     if d.fault and model != "slow":  # (point masses have no rotors)
@@ -123,6 +158,40 @@ def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
         }  # fmt: skip
         upd["team"] = {"fault_vehicle": d.fault_vehicle}
     return m.with_updates(upd)
+
+
+def _plant_vehicle(m: Mission, d: TeamDraw, i: int, model: str) -> dict[str, Any]:
+    """Vehicle ``i``'s ``[[quadrotors]]`` table in the plant of draw ``d``."""
+    v = m.quadrotors[i]
+    out: dict[str, Any] = {"position": list(v.position), "cable_length": v.cable_length,
+                           "mass": v.mass}  # fmt: skip
+    if d.cable_length_factor:
+        out["cable_length"] = v.cable_length * d.cable_length_factor[i]
+    if d.vehicle_mass_factor and model != "os4":  # (OS4: the airframe's mass)
+        out["mass"] = (m.quadrotor.mass if v.mass is None else v.mass) * d.vehicle_mass_factor[i]
+    if d.vehicle_dx_m:
+        out["position"][0] += d.vehicle_dx_m[i]
+        out["position"][1] += d.vehicle_dy_m[i]
+    return out
+
+
+def _vehicle_row(m: Mission, d: TeamDraw, model: str) -> dict[str, float]:
+    """A row's per-vehicle columns (:data:`VEHICLE_COLUMNS`): the plant's cable lengths
+    (m), vehicle masses (kg; on OS4 the airframe's) and start errors (m)."""
+    row = dict.fromkeys(VEHICLE_COLUMNS, math.nan)
+    if model == "os4":
+        from slungload.models import layout as ly
+        from slungload.models.os4 import os4_parameters
+
+        airframe = float(os4_parameters(m)[ly.P_MQ])
+    for i in range(len(m.quadrotors)):
+        v = _plant_vehicle(m, d, i, model)
+        row[f"cable_length_{i}_m"] = v["cable_length"]
+        mass = m.quadrotor.mass if v["mass"] is None else v["mass"]
+        row[f"vehicle_mass_{i}_kg"] = airframe if model == "os4" else mass
+        row[f"vehicle_dx_{i}_m"] = d.vehicle_dx_m[i] if d.vehicle_dx_m else 0.0
+        row[f"vehicle_dy_{i}_m"] = d.vehicle_dy_m[i] if d.vehicle_dy_m else 0.0
+    return row
 
 
 def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
@@ -182,6 +251,7 @@ def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
         "fault_rotor": d.fault_rotor if d.fault else 0,
         "fault_thrust_loss": d.fault_thrust_loss if d.fault else 0.0,
         "fault_time_s": d.fault_time_s if d.fault else math.nan,
+        **_vehicle_row(m, d, model),
         "status": met["status"],
         "success": int(ok and final < m.montecarlo.success_final_error),
         "final_load_error_m": math.nan if final is None else final,
