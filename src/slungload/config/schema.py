@@ -1159,6 +1159,10 @@ class TeamSection(BaseModel):
         0.0, "1/s^3", "integral action on each vehicle's error before the transport (0: none;"
         " OS4 needs it for its thrust the controller's model misjudges)", ge=0.0, le=1000.0,
     )  # fmt: skip
+    vehicle_trim: StrictBool = _field(
+        False, "no unit", "the transport keeps each vehicle's integral force as it was at the"
+        " switch (its weight error learned before it; false: it fades out with the pull law)",
+    )  # fmt: skip
 
     @model_validator(mode="after")
     def _check(self) -> TeamSection:

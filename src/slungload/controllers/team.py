@@ -669,6 +669,14 @@ class CooperativeController:
         ``k < 2 w³`` (``w = w_vehicle``). For vehicles whose thrust the controller's
         model misjudges (OS4: its blade-element hover thrust and buoyancy against
         ``c_T ω²``, a height offset of about 9 mm at ``w = 3``). Default: 0.
+    weigh_load : bool, optional
+        The transport flies the load mass the raise pulled when the load left the
+        surface. Default: False.
+    vehicle_trim : bool, optional
+        The transport keeps each vehicle's integral force ``-m_Qi k ξ_Qi`` as it was at
+        the switch (the vehicle's weight error, or thrust error, that the pull learned),
+        instead of letting it fade out with the pull law's forces (session 18: vehicles
+        whose mass differs from the controller's). Default: False.
     """
 
     def __init__(
@@ -691,6 +699,7 @@ class CooperativeController:
         integral_limit: float = 1.0,
         vehicle_integral_gain: float = 0.0,
         weigh_load: bool = False,
+        vehicle_trim: bool = False,
     ) -> None:
         self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
         self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
@@ -739,6 +748,8 @@ class CooperativeController:
                 f" (got {vehicle_integral_gain!r})"
             )
         self.ki_Q = self.mQ * float(vehicle_integral_gain)
+        #: the transport keeps each vehicle's integral force as it was at the switch
+        self.vehicle_trim = bool(vehicle_trim)
         #: each vehicle's error integral in the pull, take-up and raise (m s), shape (n, 3)
         self.xi_Q = np.zeros((self.n, 3))
         self._t_last_Q: float | None = None
@@ -952,6 +963,8 @@ class CooperativeController:
             if self.t_switch is None:
                 return F
         u = self.transport_terms(t, y)["u"]
+        if self.vehicle_trim and self.ki_Q.any():  # the weight error the pull learned
+            u = u - self.ki_Q[:, None] * self.xi_Q
         # handed over smoothly: a step of the thrust vectors would step the attitude
         # commands (measured: every rotor at a limit for 1-6 ms at the switch)
         return u if blend == 0.0 else blend * F + (1.0 - blend) * u

@@ -308,6 +308,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
         lift_margin=tm.lift_margin, taut_tolerance=tm.taut_tolerance,
         integral_gain=tm.integral_gain, integral_limit=tm.integral_limit,
         vehicle_integral_gain=tm.vehicle_integral_gain, weigh_load=tm.weigh_load,
+        vehicle_trim=tm.vehicle_trim,
     )  # fmt: skip
     start_p = np.array([v.position for v in p.quadrotors], dtype=float)
     y0 = np.concatenate([start_p.ravel(), np.zeros(3 * n), p.load.position, np.zeros(3)])
