@@ -384,6 +384,7 @@ def fly_team_reference(
 
     F = np.zeros((n, 3))
     t_next = 0.0
+    jerked: tuple[float, set[int]] = (-1.0, set())  # the cables the last jerk made taut, when
     while t < t_end - 1e-12:
         if t >= t_next - 1e-12:  # a new period: sample the forces and hold them over it
             # (an event inside a period restarts the integration, not the period)
@@ -411,6 +412,10 @@ def fly_team_reference(
         for i in range(n):
             if taut_new[i] != taut[i]:
                 out.events.append((t, "taut" if taut_new[i] else "slack", i))
+                if not taut_new[i] and jerked[0] == t and i in jerked[1]:
+                    # jerked taut and left at once by the forces (its tension zero but for
+                    # rounding: the held forces ask none of it): a grazing contact, as below
+                    quiet.add(i)
         if ground_new != ground:
             out.events.append((t, "landing" if ground_new else "liftoff", -1))
         taut, ground = taut_new, ground_new
@@ -489,6 +494,7 @@ def fly_team_reference(
             for i in range(n):
                 if taut[i] != before[i]:
                     out.events.append((t, "taut" if taut[i] else "slack", i))
+            jerked = (t, {i for i in range(n) if taut[i] and not before[i]})
             if k < n and not taut[k]:
                 # its length reached at a standstill and left at once: a grazing contact
                 # whose guard would stop the integration again at once (Zeno); the modes
