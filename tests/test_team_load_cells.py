@@ -133,3 +133,29 @@ def test_a_cable_2_percent_off_is_found_taut_and_lifts_the_load_once(factors) ->
     assert met["transport"]["final_load_error_m"] < 0.01
     np.testing.assert_allclose(setup.plan.L, 1.0)  # the controller kept the nominal lengths
     np.testing.assert_allclose(setup.team.L, factors)
+
+
+def test_a_cable_caught_with_no_net_force_is_a_grazing_contact_not_a_zeno_train() -> None:
+    """Three vehicles climbing along their cables at 0.5 mm/s with forces that exactly
+    carry their weight (a steady take-up: no net force) catch their cables together on a
+    resting load. The jerk stops them; the held forces ask no tension (zero but for
+    rounding), so the cables leave at once: the reference rests their guards until the
+    period ends (before session 18 they flipped taut/slack at one instant until the
+    flight stopped as chattering, 83 events). No cable stretches and the load stays down."""
+    from slungload.simulation.team_reference import Team, fly_team_reference
+
+    n = 3
+    team = Team(mQ=np.full(n, 0.65), mL=0.3, L=np.ones(n), resting_speed=0.001)
+    q = formation_directions(n, 0.5)
+    for delta in (1e-7, 1e-6):
+        y0 = np.concatenate([((1.0 - delta) * q).ravel(), (5e-4 * q).ravel(), np.zeros(6)])
+        F = np.tile([0.0, 0.0, 0.65 * 9.81], (n, 1))
+        f = fly_team_reference(
+            team, y0, np.zeros(n, bool), True, lambda t, y, F=F: F, t_end=0.03, dt=0.01
+        )
+        assert f.status == "ok" and 3 <= len(f.events) < 20, (f.status, len(f.events))
+        assert [k for _, k, _ in f.events[:3]] == ["taut"] * 3
+        assert not any(k in ("liftoff", "landing") for _, k, _ in f.events)
+        Y = np.array(f.y)
+        d = np.linalg.norm(Y[:, : 3 * n].reshape(-1, n, 3) - Y[:, None, 18:21], axis=2)
+        assert d.max() <= 1.0 + 1e-9
