@@ -218,3 +218,25 @@ def test_a_draw_the_plant_cannot_start_from_is_a_row_not_a_crash() -> None:
     assert row["status"] == "invalid sample" and row["success"] == 0
     assert "taut" in row["message"] or "length" in row["message"], row["message"]
     assert math.isnan(row["final_load_error_m"])
+
+
+@pytest.mark.slow
+def test_a_run_with_drawn_cables_masses_and_starts_flies_again_alone_to_its_row() -> None:
+    """The short mission with room for the drawn cables (pull_gap 30 mm, take_up_limit
+    150 s) and the vehicles' weight errors (vehicle_integral_gain 20, vehicle_trim): two
+    runs in two worker processes, run 1 flown again alone gives its row again, every draw
+    in it; each run's cables and masses are the drawn ones."""
+    from slungload.study.team import fly_team_run
+
+    m = _short(weigh_load=True, pull_gap=0.03, take_up_limit=150.0,
+               vehicle_integral_gain=20.0, vehicle_trim=True)  # fmt: skip
+    rows, _ = team_study(m, "slow", 2, seed=5, jobs=2)
+    again = fly_team_run(m, "slow", 5, 1)
+    assert {k: v for k, v in rows[1].items() if k != "wall_s"} == pytest.approx(
+        {k: v for k, v in again.items() if k != "wall_s"}, nan_ok=True
+    )
+    for r in rows:
+        d = team_draw(m, 5, r["run"])
+        got = [r[f"cable_length_{i}_m"] for i in range(3)]
+        assert got == pytest.approx(d.cable_length_factor) and len(set(got)) == 3
+        assert r["vehicle_mass_0_kg"] == pytest.approx(0.65 * d.vehicle_mass_factor[0])
