@@ -1107,8 +1107,10 @@ class TeamSection(BaseModel):
         " resting", gt=0.0, le=1.0,
     )  # fmt: skip
     taut_tolerance: StrictFloat = _field(
-        1e-6, "m", "a cable this close to its length counts as taut: with all taut the raise"
-        " begins", gt=0.0, le=0.1,
+        1e-6, "m", "only for a controller flown without load cells: a cable this close to"
+        " the length it believes counts as taut, and with all taut the raise begins (a team"
+        " mission's flight finds each cable taut by its load cell, docs/team.md)", gt=0.0,
+        le=0.1,
     )  # fmt: skip
     lift_ramp: StrictFloat = _field(
         1.0, "s", "the raise: each vehicle's pull along its cable rises to its share of the"
