@@ -651,9 +651,10 @@ class CooperativeController:
         Without load cells (no :meth:`sense` call), a cable this close to the length the
         controller believes counts as taut for the raise (m), all of them at one
         period's start after the pull. Default: 1e-6. With load cells (session 18), a
-        cable is found taut at the first period's start whose reading is above zero, and
-        its vehicle's point is held from then (within the pull too); the raise begins
-        after the pull once every cable has been found taut, whatever its length.
+        vehicle's pull or take-up point is held while its cable's reading is above zero
+        at a period's start (within the pull too), and goes on when it falls back to
+        zero; the raise begins after the pull at the first period's start at which every
+        cable reads a tension, whatever its length.
     integral_gain : float, optional
         Integral action on the load's error, beyond LSK: ``A`` gets ``-k_i ξ``,
         ``ξ̇ = e_L`` (a rectangle per period, with the error at its start),
