@@ -133,7 +133,8 @@ def test_os4_vehicles_fly_issue_20s_mission(fault) -> None:
     OS4: final load error under 5 cm, vehicles 0.5 m apart, cables taut from the lift-off
     to the end; and one lift-off, no rotor at a limit. With vehicle 0 losing 30 % of
     rotor 1's thrust at mid-transport (21.1 s, the controller not told) the team still
-    delivers: measured 2.7 mm at the path's end (1.3 mm without the fault)."""
+    delivers: measured 2.6 mm at the path's end (1.3 mm without the fault; session 18,
+    the raise found by the load cells; 2.7 and 1.3 mm before)."""
     from slungload.config import team_mission
     from slungload.simulation.team_mission import (
         fly_team,
