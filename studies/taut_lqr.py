@@ -3,7 +3,8 @@ set and the linear study behind docs/state-feedback.md.
 
     python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
     python studies/taut_lqr.py report --scales JSON [--design-plant P] [--out FILE.json]
-    python studies/taut_lqr.py robust --scales JSON [--force-observer 5] --out FILE.toml
+    python studies/taut_lqr.py robust --scales JSON [--force-observer 5]
+        [--force-observer-pull 10] --out FILE.toml
     python studies/taut_lqr.py report --gains FILE.toml [--out FILE.json]
 
 ``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
@@ -250,6 +251,7 @@ def write_set(a: argparse.Namespace, K: np.ndarray, how: str) -> None:
             "command_filter_frequency": 0.0,
             "torque_observer": 0.0,
             "force_observer": a.force_observer,
+            "force_observer_pull": a.force_observer_pull,
             "state_feedback": tuple(tuple(float(k) for k in row) for row in K),
         }
     )
@@ -260,7 +262,8 @@ def write_set(a: argparse.Namespace, K: np.ndarray, how: str) -> None:
         " LQR on the taut hover of\nthe first-order-motors plant with the lead's time constant"
         " (analysis/state_feedback.py),\nBryson scales (m, m/s, rad, 1/s, rad/s, m s; N,"
         f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py {a.cmd} --scales"
-        f" '{a.scales}' --force-observer {a.force_observer:g}\nThe command filter (MA3) and"
+        f" '{a.scales}' --force-observer {a.force_observer:g} --force-observer-pull"
+        f" {a.force_observer_pull:g}\nThe command filter (MA3) and"
         " the torque observer (MA5) are off: the gain has no use for\nthe first, and the"
         " second cost the slow-motor flights (docs/state-feedback.md)."
     )
@@ -330,11 +333,13 @@ def main() -> None:
     s2 = sub.add_parser("gainset")
     s2.add_argument("--scales", default="{}", help="JSON: updates of START")
     s2.add_argument("--force-observer", type=float, default=5.0)
+    s2.add_argument("--force-observer-pull", type=float, default=0.0)
     s2.add_argument("--name", default="os4-state-feedback")
     s2.add_argument("--out", type=Path, required=True)
     s4 = sub.add_parser("robust")
     s4.add_argument("--scales", default="{}", help="JSON: updates of START (the LQR start)")
     s4.add_argument("--force-observer", type=float, default=5.0)
+    s4.add_argument("--force-observer-pull", type=float, default=10.0)
     s4.add_argument("--name", default="os4-state-feedback")
     s4.add_argument("--max-iter", type=int, default=60)
     s4.add_argument("--out", type=Path, required=True)

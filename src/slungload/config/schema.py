@@ -1052,6 +1052,33 @@ class MonteCarlo(BaseModel):
         ge=0.0,
         le=1.0,
     )
+    vehicle_mass_factor: Distribution = _dist(
+        "a team vehicle's plant mass / nominal, drawn for each vehicle on its own (design and"
+        " slow models; OS4's airframe is os4.parameter_set's, not drawn); > 0 over its"
+        " range [no unit]",
+        "uniform",
+        low=0.95,
+        high=1.05,
+    )
+    vehicle_position_error: Distribution = _dist(
+        "a team vehicle's initial position error, each horizontal axis, each vehicle on its"
+        " own [m]",
+        "normal",
+        mean=0.0,
+        std=0.02,
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> MonteCarlo:
+        d = self.vehicle_mass_factor
+        lowest = {"fixed": d.value, "normal": d.mean}.get(d.kind, d.low)
+        if lowest <= 0.0:
+            where = {"fixed": "value", "normal": "mean"}.get(d.kind, "low")
+            raise _cross_error(
+                f"vehicle_mass_factor.{where}",
+                f"a mass factor must be > 0 over its range (got {fmt_num(lowest)})",
+            )
+        return self
 
 
 # ------------------------------------------------------------------------- mission
@@ -1090,8 +1117,10 @@ class TeamSection(BaseModel):
         " resting", gt=0.0, le=1.0,
     )  # fmt: skip
     taut_tolerance: StrictFloat = _field(
-        1e-6, "m", "a cable this close to its length counts as taut: with all taut the raise"
-        " begins", gt=0.0, le=0.1,
+        1e-6, "m", "only for a controller flown without load cells: a cable this close to"
+        " the length it believes counts as taut, and with all taut the raise begins (a team"
+        " mission's flight finds each cable taut by its load cell, docs/team.md)", gt=0.0,
+        le=0.1,
     )  # fmt: skip
     lift_ramp: StrictFloat = _field(
         1.0, "s", "the raise: each vehicle's pull along its cable rises to its share of the"
@@ -1141,6 +1170,10 @@ class TeamSection(BaseModel):
     vehicle_integral_gain: StrictFloat = _field(
         0.0, "1/s^3", "integral action on each vehicle's error before the transport (0: none;"
         " OS4 needs it for its thrust the controller's model misjudges)", ge=0.0, le=1000.0,
+    )  # fmt: skip
+    vehicle_trim: StrictBool = _field(
+        False, "no unit", "the transport keeps each vehicle's integral force as it was at the"
+        " switch (its weight error learned before it; false: it fades out with the pull law)",
     )  # fmt: skip
 
     @model_validator(mode="after")
