@@ -248,17 +248,21 @@ def test_a_gain_of_the_wrong_shape_is_refused_with_its_field():
 
 
 @pytest.mark.slow
-def test_the_state_feedback_set_flies_the_papers_mission_on_os4_within_issue_16s_bounds():
-    """os4-state-feedback on OS4 (momentum inflow): pull <= 10 mm, transport <= 30 mm,
-    final <= 5 mm, one jerk, one lift-off, no landing, no rotor at a limit, still once it
+@pytest.mark.parametrize("inflow", ["momentum", "s1"])
+def test_the_state_feedback_set_flies_the_papers_mission_on_os4_within_issue_16s_bounds(inflow):
+    """os4-state-feedback on OS4, both inflows: pull <= 10 mm, transport <= 30 mm, final
+    <= 5 mm, one jerk, one lift-off, no landing, no rotor at a limit, still once it
     hovers; and its taut hover's loop has phase >= 45° and delay >= 20 ms on every channel
-    (the shipped os4-motor-aware: 30°)."""
+    (the shipped os4-motor-aware: 30°). On [S1]'s inflow the pull needs MA6 in the pull
+    (docs/motor-aware.md)."""
     m = with_gains(default_mission(), load_gain_set("os4-state-feedback"))
+    m = m.with_updates({"os4.inflow": inflow})
     assert m.gains.motor.state_feedback is not None
     r = fly(m.with_updates({"transport.hold": 10.0}), model="os4")
     assert r.ok
     mt = fly(m, model="os4").metrics(conditions=False)
     assert mt["pull"]["max_quad_error_m"] < 0.010
+    assert mt["pull"]["longest_time_at_rotor_limit_s"] == 0.0
     assert mt["transport"]["max_load_error_m"] < 0.030
     assert mt["transport"]["final_load_error_m"] < 0.005
     assert mt["transport"]["longest_time_at_rotor_limit_s"] == 0.0

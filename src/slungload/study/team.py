@@ -26,8 +26,9 @@ lengths can be drawn because the raise begins when each cable's load cell has re
 tension (the plant's, :class:`slungload.simulation.team_mission.LoadCells`), not when
 the cable is at the length the controller believes (docs/team.md). Not drawn for a
 team: the wind and gusts (a team flies its file's ``[wind]``, the same in every run),
-the sensors (a team's controller reads the state), the [S1] inflow. A run succeeds when it ends ``ok`` with the load
-within ``success_final_error`` of its target at the path's end, as for one vehicle.
+the sensors (a team's controller reads the state), the [S1] inflow. A run succeeds when
+it ends ``ok`` with the load within ``success_final_error`` of its target at the path's
+end, as for one vehicle.
 """
 
 from __future__ import annotations
