@@ -26,10 +26,13 @@ from slungload.gainsets import load_gain_set, with_gains
 from slungload.models import layout as ly
 
 
-def _mission(force_observer: float = 0.0):
-    """OS4 with the shipped os4-state-feedback set (its force observer off: the chart then
-    has only the states the gain feeds back, and the motors')."""
+def _mission(force_observer: float | None = 0.0):
+    """OS4 with the shipped os4-state-feedback set (its force observer off by default: the
+    chart then has only the states the gain feeds back, and the motors'; None: as the set
+    flies)."""
     m = with_gains(default_mission("os4"), load_gain_set("os4-state-feedback"))
+    if force_observer is None:
+        return m
     return m.with_updates({"gains.motor.force_observer": force_observer})
 
 
@@ -50,15 +53,25 @@ def case():
 
 def test_the_charts_gain_is_the_compiled_controllers(case):
     """The gain on the chart (``v = v* + K_c ξ``) is the Jacobian of the compiled law
-    (``lin.K``, central differences through the kernel's controller), but for the
-    coupling of the trim's own yaw error ``ψ`` (OS4's rotors leave a yaw torque the law
-    balances, about -0.07°): the law's attitude error ``vee(½(M - Mᵀ))`` about x and y
-    mixes by ``ψ/2``, so the two differ by at most ``|ψ| max|K|``."""
+    (``lin.K``, central differences through the kernel's controller) but for two terms the
+    law adds around it: MA2's climb loss in the thrust, ``c R e_3·v_Q`` (``∂U/∂ż_Q = c`` at
+    the hover), and the coupling of the trim's own yaw error ``ψ`` (OS4's rotors leave a
+    yaw torque the law balances, about -0.07°): the law's attitude error ``vee(½(M -
+    Mᵀ))`` about x and y mixes by ``ψ/2``, so the rest differs by at most ``|ψ| max|K|``.
+    With ``flown`` the case keeps those terms and is ``lin.K`` itself."""
     c, K = case
     R = c.lin.chart.x[ly.ROT : ly.ROT + 9].reshape(3, 3)
     psi = abs(math.atan2(R[1, 0], R[0, 0]) - m_yaw(c))
     assert 0.0 < psi < 0.01
-    assert np.abs(c.chart_gain(K) - c.lin.K).max() < psi * np.abs(K).max()
+    D = c.lin.K - c.chart_gain(K)
+    names = list(c.lin.chart.names)
+    climb = _mission().gains.motor.climb_thrust_loss
+    assert climb > 0.5
+    assert D[0, names.index("vz_Q")] == pytest.approx(climb * R[2, 2], rel=1e-6)
+    D[0, names.index("vz_Q")] = 0.0
+    assert np.abs(D).max() < psi * np.abs(K).max()
+    flown = LoopCase("flown", c.lin, COORDS, flown=K)
+    assert np.abs(flown.chart_gain(K) - c.lin.K).max() < 1e-12
 
 
 def test_margins_and_damping_are_python_controls(case):
@@ -162,10 +175,12 @@ def test_a_delayed_loop_is_refused():
 @pytest.mark.slow
 @pytest.mark.parametrize("trim", ["taut-hover", "transport-peak"])
 def test_the_shipped_set_meets_issue_16s_targets_at_the_nominal_plant(trim):
-    """The refinement's hard cases, read by python-control with the set as it flies (its
-    force observer on): phase ≥ 45°, delay ≥ 20 ms on every channel, every pole under
-    5 Hz damped ≥ 0.4."""
-    a = mg.analyse(mg.linearise(_mission(force_observer=5.0), "os4", trim))
+    """The refinement's hard cases, read by python-control with the set as it flies (MA2,
+    and MA6 in the pull and the transport, around the gain): phase ≥ 45°, delay ≥ 20 ms
+    on every channel, every pole under 5 Hz damped ≥ 0.4."""
+    m = _mission(force_observer=None)
+    assert m.gains.motor.force_observer > 0.0 and m.gains.motor.force_observer_pull > 0.0
+    a = mg.analyse(mg.linearise(m, "os4", trim))
     assert a["stable"]
     assert min(lp["phase_margin_deg"] for lp in a["loops"]) >= TARGETS["pm_deg"]
     assert min(lp["delay_margin_s"] for lp in a["loops"]) >= TARGETS["dm_s"]

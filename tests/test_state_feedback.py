@@ -143,14 +143,20 @@ def test_the_compiled_law_linearises_to_minus_K(design):
     """The margins' Jacobian of the law that flies (central differences through the
     compiled controller) equals the designed ``-K`` in the chart: the law's coordinates
     (positions, cable direction and rate on S², δ on SO(3), rates, integral, lead model)
-    are the chart's."""
+    are the chart's. The thrust allocated also carries MA2's climb loss ``c R e_3·v_Q``
+    (``∂U/∂ż_Q = c`` at the level hover), which the margins read with it."""
     lin, fb = design
     d = _mission_dict()
     d["gains"]["motor"]["state_feedback"] = fb.K.tolist()
-    flown = mg.linearise(mission_from_dict(d), "first-order-motors", "taut-hover")
+    m = mission_from_dict(d)
+    flown = mg.linearise(m, "first-order-motors", "taut-hover")
     assert flown.chart.names == lin.chart.names
     K = gain_on_chart(fb, flown.chart.names)
-    assert np.abs(flown.K - K).max() < 1e-8 * np.abs(K).max()
+    D = flown.K - K
+    iz = flown.chart.names.index("vz_Q")
+    assert D[0, iz] == pytest.approx(m.gains.motor.climb_thrust_loss, rel=1e-8)
+    D[0, iz] = 0.0
+    assert np.abs(D).max() < 1e-8 * np.abs(K).max()
 
 
 def _path(t: float) -> np.ndarray:

@@ -117,6 +117,11 @@ class LoopCase:
         figure).
     n_freq : int, optional
         Frequency grid points from 0.05 rad/s to the Nyquist frequency. Default: 700.
+    flown : numpy.ndarray, optional
+        The reduced gain ``lin`` was linearised flying: what the controller feeds back
+        besides it (``lin.K`` less that gain on the chart: MA2's climb loss, MA6's force
+        observer, their states) is then kept in the loop, fixed, whatever gain is
+        analysed. Default: none (the gain alone).
 
     Raises
     ------
@@ -131,6 +136,7 @@ class LoopCase:
         names: Sequence[str],
         wind: np.ndarray | None = None,
         n_freq: int = 700,
+        flown: np.ndarray | None = None,
     ) -> None:
         if lin.delay != 0:
             raise ValueError(f"lin: a loop without sensor delay is needed (got {lin.delay})")
@@ -151,6 +157,9 @@ class LoopCase:
         self.w = np.geomspace(0.05, math.pi / self.dt * (1 - 1e-6), n_freq)
         self.z = np.exp(1j * self.w * self.dt)
         self.Cr = load_outputs(lin, chart)[0] if lin.chart.taut else None
+        self.Kfix = np.zeros((nv, m))
+        if flown is not None:
+            self.Kfix = lin.K - self.chart_gain(np.asarray(flown, dtype=float))
 
     # the gain: reduced (``v = v* - K ξ_r``, state_feedback's convention) and on the chart
     def chart_gain(self, K: np.ndarray) -> np.ndarray:
@@ -166,8 +175,8 @@ class LoopCase:
         numpy.ndarray
             ``K_c``, shape (nv, chart size).
         """
-        Kc = np.zeros((self.nv, self.m))
-        Kc[:, self.idx] = -K
+        Kc = self.Kfix.copy()
+        Kc[:, self.idx] -= K
         return Kc
 
     def _reduced(self, G: np.ndarray) -> np.ndarray:
