@@ -424,16 +424,19 @@ def test_a_study_whose_threads_would_exceed_the_memory_budget_is_refused(tmp_pat
 
 def test_every_distribution_of_montecarlo_feeds_one_entry_of_the_table():
     """Each sampled distribution of ``[montecarlo]`` feeds columns of exactly one
-    uncertainty of the table, and every column the table fills is a row column: a
-    distribution added to the schema without its entry (or the reverse) fails here."""
+    uncertainty of the table (but a team's own, drawn per vehicle by study.team), and
+    every column the table fills is a row column: a distribution added to the schema
+    without its entry (or the reverse) fails here."""
     from slungload.config import Distribution, MonteCarlo
     from slungload.study.montecarlo import COLUMNS
+    from slungload.study.team import TEAM_DISTRIBUTIONS
     from slungload.study.uncertainties import INPUT_KEYS, UNCERTAINTIES
 
     fed = [f.name for u in UNCERTAINTIES for f in u.feeds]
     assert len(fed) == len(set(fed))
     dists = {k for k, f in MonteCarlo.model_fields.items() if f.annotation is Distribution}
-    assert set(fed) == dists
+    assert not set(fed) & set(TEAM_DISTRIBUTIONS)  # (a team's own: drawn per vehicle)
+    assert set(fed) | set(TEAM_DISTRIBUTIONS) == dists
     cols = [c for u in UNCERTAINTIES for c, _ in u.columns]
     assert len(cols) == len(set(cols)) and tuple(cols) == INPUT_KEYS
     assert set(INPUT_KEYS) <= set(COLUMNS)

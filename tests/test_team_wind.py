@@ -254,6 +254,7 @@ def test_a_steady_wind_on_a_resting_load_held_by_friction_does_not_move_it() -> 
         assert (aL[0] == 0.0) == (v == 3.0)
 
 
+@pytest.mark.slow
 def test_a_point_mass_team_delivers_its_load_in_a_steady_wind() -> None:
     """Issue 20's mission on point masses (10 ms) in a steady 2 m/s wind along +x, the
     airframes' drag area 0.05 m² and the load's 0.005 m² (the Monte Carlo's fixed
@@ -291,6 +292,7 @@ def test_a_point_mass_team_delivers_its_load_in_a_steady_wind() -> None:
     assert met["transport"]["final_load_error_m"] < 0.01
 
 
+@pytest.mark.slow
 def test_a_team_in_gusts_flies_again_as_it_flew_and_another_seed_flies_otherwise() -> None:
     """Dryden gusts (W20 = 1 m/s) on point masses with airframe drag (12 s: the pull, the
     take-up and the lift-off, 10 ms): the same ``wind.seed`` gives the same flight bit

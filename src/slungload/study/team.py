@@ -53,6 +53,10 @@ VEHICLE_COLUMNS = tuple(
     for i in range(MAX_TEAM)
 )  # fmt: skip
 
+#: the ``[montecarlo]`` distributions only a team's study draws (per vehicle); the others
+#: are the single vehicle's table's (study.uncertainties) too
+TEAM_DISTRIBUTIONS = ("vehicle_mass_factor", "vehicle_position_error")
+
 #: the columns of a team study's ``runs.csv`` (SI units), in order
 TEAM_RUN_COLUMNS = (
     "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
