@@ -513,13 +513,15 @@ def test_the_torque_observer_finds_a_weak_rotors_torque():
     assert ts["psi_R"][-1] < 1e-5  # under 0.3 deg of tilt
 
 
-def _pair_observer_ode(m, f_ext, tau0, handoff=False):
+def _pair_observer_ode(m, f_ext, tau0, handoff=False, pull=False):
     """Quadrotor and load climbing and sinking together, tilted, their rotors following
     the controller's motor model and losing MA2's climb loss ``c q_z·v_Q``: ``ṗ =
     (U(ω̂) - c q_z·v_Q) R_33 - (m_Q+m_L) g + f``, with MA6's state (and, with
     ``handoff``, the load's vertical integral driven by the hand-off alone); ``tau0`` s
-    into the transport at t = 0. Returns the state map, the right-hand side and the
-    parameters."""
+    into the transport at t = 0. With ``pull``: the quadrotor alone in the pull (cable
+    slack, the load resting, ``p = m_Q ż_Q``, weight ``m_Q g``; the integral the
+    quadrotor's), ``tau0`` s into the pull. Returns the state map, the right-hand side
+    and the parameters."""
     from slungload.controllers.motor_aware import (
         force_observer_rate,
         integral_handoff_rate,
@@ -529,15 +531,23 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False):
     G, Pc = gain_vector(m), physical_parameters(m)
     mQ, mL, g = Pc[ly.P_MQ], Pc[ly.P_ML], Pc[ly.P_G]
     c = G[ly.G_CLIMB_LOSS]
-    flags = np.array([1, 1, 0, 0, 0])  # transport, taut, load off the surface
-    th = 0.2  # a fixed tilt about x (rad)
-    R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(th), -np.sin(th)], [0.0, np.sin(th), np.cos(th)]])
+    if pull:  # the pull, slack, the load resting, airborne; a tilt about y
+        flags, mass, th = np.array([0, 0, 1, 0, 0]), mQ, 0.15
+        ct, st = np.cos(th), np.sin(th)
+        R = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
+        vQ, base, amp = (-0.2, 0.1), 225.0, 35.0
+    else:  # transport, taut, load off the surface; a fixed tilt about x (rad)
+        flags, mass, th = np.array([1, 1, 0, 0, 0]), mQ + mL, 0.2
+        ct, st = np.cos(th), np.sin(th)
+        R = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+        vQ, base, amp = (0.3, -0.1), 235.0, 40.0
 
     def state(y):
         x = np.zeros(ly.NX)
         x[ly.ROT : ly.ROT + 9] = R.ravel()
-        x[ly.VQ : ly.VQ + 3] = (0.3, -0.1, y[0])
-        x[ly.VL + 2] = y[0]
+        x[ly.VQ : ly.VQ + 3] = (*vQ, y[0])
+        if not pull:
+            x[ly.VL + 2] = y[0]
         x[ly.CM : ly.CM + 4] = y[1:5]
         x[ly.XF] = y[5]
         x[ly.XI + 2] = y[6]
@@ -545,14 +555,14 @@ def _pair_observer_ode(m, f_ext, tau0, handoff=False):
 
     def rhs(t, y):
         x = state(y)
-        dx = _rates_under_varying_commands(x, t, G, Pc, 235.0, 40.0)
+        dx = _rates_under_varying_commands(x, t, G, Pc, base, amp)
         vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
         U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
-        pdot = U * R[2, 2] - (mQ + mL) * g + f_ext
+        pdot = U * R[2, 2] - mass * g + f_ext
         tau = tau0 + t
         dxi = integral_handoff_rate(x, flags, G, Pc, tau) if handoff else 0.0
         return np.concatenate(
-            [[pdot / (mQ + mL)], dx[ly.CM : ly.CM + 4],
+            [[pdot / mass], dx[ly.CM : ly.CM + 4],
              [force_observer_rate(x, flags, G, Pc, tau), dxi]]
         )  # fmt: skip
 
@@ -664,46 +674,6 @@ def test_the_force_observer_finds_a_heavier_loads_weight():
     assert e_on < e_off
 
 
-def _quad_observer_ode(m, f_ext, tau0, handoff=False):
-    """The quadrotor alone in the pull (cable slack, the load resting), climbing and
-    sinking tilted, its rotors following the controller's motor model and losing MA2's
-    climb loss: ``ṗ = (U(ω̂) - c q_z·v_Q) R_33 - m_Q g + f`` with ``p = m_Q ż_Q``, MA6's
-    state (in the pull) and, with ``handoff``, the quadrotor's vertical integral driven by
-    the hand-off alone; ``tau0`` s into the pull at t = 0."""
-    from slungload.controllers.motor_aware import force_observer_rate, integral_handoff_rate
-    from slungload.models.design import rotor_wrench
-
-    G, Pc = gain_vector(m), physical_parameters(m)
-    mQ, g = Pc[ly.P_MQ], Pc[ly.P_G]
-    c = G[ly.G_CLIMB_LOSS]
-    flags = np.array([0, 0, 1, 0, 0])  # the pull, slack, the load resting, airborne
-    th = 0.15
-    R = np.array([[np.cos(th), 0.0, np.sin(th)], [0.0, 1.0, 0.0], [-np.sin(th), 0.0, np.cos(th)]])
-
-    def state(y):
-        x = np.zeros(ly.NX)
-        x[ly.ROT : ly.ROT + 9] = R.ravel()
-        x[ly.VQ : ly.VQ + 3] = (-0.2, 0.1, y[0])
-        x[ly.CM : ly.CM + 4] = y[1:5]
-        x[ly.XF] = y[5]
-        x[ly.XI + 2] = y[6]
-        return x
-
-    def rhs(t, y):
-        x = state(y)
-        dx = _rates_under_varying_commands(x, t, G, Pc, 225.0, 35.0)
-        vz = R[:, 2] @ x[ly.VQ : ly.VQ + 3]
-        U = rotor_wrench(x[ly.CM : ly.CM + 4], Pc)[0] - c * vz
-        pdot = U * R[2, 2] - mQ * g + f_ext
-        tau = tau0 + t
-        dxi = integral_handoff_rate(x, flags, G, Pc, tau) if handoff else 0.0
-        return np.concatenate(
-            [[pdot / mQ], dx[ly.CM : ly.CM + 4], [force_observer_rate(x, flags, G, Pc, tau), dxi]]
-        )
-
-    return state, rhs, G, Pc, flags
-
-
 def test_the_pull_force_observer_converges_at_its_bandwidth_along_a_trajectory():
     """MA6 in the pull, along a trajectory of the quadrotor alone (its climb loss beyond
     MA2's as a constant ``f``): the estimate is exactly ``f (1 - e^{-ℓ t})``, at the pull's
@@ -717,7 +687,7 @@ def test_the_pull_force_observer_converges_at_its_bandwidth_along_a_trajectory()
     m = default_mission("os4").with_updates(
         {"gains.motor.force_observer": 0.0, "gains.motor.force_observer_pull": ell}
     )
-    state, rhs, G, Pc, flags = _quad_observer_ode(m, f_ext, tau0=FOBS_PULL_GATE_S + 1.0)
+    state, rhs, G, Pc, flags = _pair_observer_ode(m, f_ext, FOBS_PULL_GATE_S + 1.0, pull=True)
     y0 = np.array([0.0, 220.0, 230.0, 215.0, 228.0, 0.0, 0.0])
     sol = solve_ivp(rhs, (0.0, 1.5), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     assert sol.success
@@ -749,7 +719,9 @@ def test_the_pull_observer_hands_over_from_the_integral_and_into_the_transport()
 
     ell, f_ext, xi0 = 6.0, 0.33, 0.02
     m = default_mission("os4").with_updates({"gains.motor.force_observer_pull": ell})
-    state, rhs, G, Pc, flags = _quad_observer_ode(m, f_ext, FOBS_PULL_GATE_S, handoff=True)
+    state, rhs, G, Pc, flags = _pair_observer_ode(
+        m, f_ext, FOBS_PULL_GATE_S, handoff=True, pull=True
+    )
     mq_ki = Pc[ly.P_MQ] * G[ly.G_KI_Q]
     assert mq_ki > 0.0
     w0 = [230.0, 240.0, 225.0, 235.0]
