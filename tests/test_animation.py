@@ -419,6 +419,7 @@ def team_dir(tmp_path) -> Path:
     return d
 
 
+@pytest.mark.slow
 def test_team_html_draws_every_vehicle_and_cable_as_the_csv_says(team_dir):
     """``slungload animate`` on a team's run writes flight.html: per vehicle a path, a
     body and a cable (grouped in the legend); at every frame each cable runs from the

@@ -20,11 +20,13 @@ def _run(script: str, *args: str) -> str:
     return r.stdout
 
 
+@pytest.mark.slow
 def test_bench_batch_runs():
     out = _run("bench_batch.py", "--n", "2", "--jobs", "1", "--model", "design")
     assert "design: 2 missions, 1 thread(s)" in out and "control periods/s" in out
 
 
+@pytest.mark.slow
 def test_bench_gym_runs():
     pytest.importorskip("gymnasium")
     out = _run(
@@ -96,6 +98,7 @@ def test_compile_cost_prints_the_generated_codes_cost():
     assert r.returncode != 0 and "--sizes: must be whole numbers >= 1" in r.stderr
 
 
+@pytest.mark.slow
 def test_bench_team_runs():
     out = _run("bench_team.py", "--n", "2", "--horizon", "0.2")
     assert "slow: 2 vehicles" in out and "design: 2 vehicles" in out and "x real time" in out

@@ -671,6 +671,7 @@ def test_run_metrics_are_those_of_its_csv(ts, metrics):
     assert 0.0 <= metrics["impact"]["speed_along_cable_m_s"] < 1e-3
 
 
+@pytest.mark.slow
 def test_a_reader_that_closes_the_pipe_early_is_not_a_failure(tmp_path):
     """`slungload run | head`: the pipe closes before the summary is printed; the run
     still writes everything and exits 0 (click's default exited 1, the code of a
@@ -707,6 +708,7 @@ def test_version_and_short_help():
     assert slungload.__version__ == version("slungload")  # the package's, one number
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["design", "os4"])
 def test_a_run_directory_replays_itself_bit_for_bit(tmp_path, model):
     """`run --mission DIR/mission.toml` and `run --replay DIR`, with no --model and no

@@ -155,6 +155,7 @@ def test_every_integrator_and_driver_flies_the_kernels_flight(case, impl: str) -
         assert got.mission == m
 
 
+@pytest.mark.slow
 def test_the_default_step_on_os4_is_accurate_to_a_tenth_of_a_mm() -> None:
     """With one RK4 step per control period (the default), OS4's flight stays within
     1e-4 m of DOP853's over the short mission, with the same events (measured 1e-8 m

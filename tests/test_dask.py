@@ -33,6 +33,7 @@ def test_addresses_of_another_kind_are_refused_before_connecting(address):
     assert time.monotonic() - t0 < 1.0  # nothing was tried
 
 
+@pytest.mark.slow
 def test_a_port_that_is_not_a_dask_scheduler_is_refused_within_the_timeout():
     """A server that accepts connections and never speaks Dask's protocol: the
     handshake would hang; the study gives up after the timeout."""

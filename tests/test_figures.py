@@ -211,6 +211,7 @@ def test_pull_only_writes_pull_figures(tmp_path: Path) -> None:
     assert plt.get_fignums() == []
 
 
+@pytest.mark.slow
 def test_an_earlier_runs_figures_that_this_run_lacks_are_removed(tmp_path: Path) -> None:
     out = tmp_path / "figures"
     write_figures(make_mission(), out)

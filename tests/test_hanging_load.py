@@ -90,6 +90,7 @@ def test_a_gain_set_keeps_it_and_a_motor_aware_set_is_refused_naming_the_field()
         with_gains(m, load_gain_set("os4-motor-aware"))
 
 
+@pytest.mark.slow
 def test_its_taut_loop_leaves_the_pendulum_undamped_where_the_s2_law_damps_it() -> None:
     """Linearised at a taut hover (analysis.margins) on the design model, its slowest
     pair is the load's pendulum, at about sqrt(g / L), barely damped; the paper's loop

@@ -206,6 +206,7 @@ def test_cli_refuses_unwritable_json(tmp_path):
     assert r.exit_code == 2 and "--json" in r.output
 
 
+@pytest.mark.slow
 def test_os4_linear_growth_rate_matches_a_nonlinear_flight():
     """os4-tuned-integral's taut hover on [S1]'s inflow (the default before issue 16) is
     predicted unstable; a flight from the trim with a 1e-3 rad/s roll-rate kick grows at

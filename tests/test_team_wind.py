@@ -204,6 +204,7 @@ def _short(model: str, stop: float, **wind):
     return m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("model", "stop"), [("slow", 12.0), ("os4", 0.5)])
 def test_still_air_through_the_wind_path_leaves_the_flight_bit_identical(model, stop) -> None:
     """A team's flight in still air with no drag areas, flown through the wind's code path
