@@ -74,6 +74,7 @@ def design():
 
 def test_the_coordinates_are_the_charts_and_the_schemas():
     assert N_COORDS == STATE_FEEDBACK_COORDS == len(COORDS)
+    assert ly.N_SF_K == 4 * N_COORDS  # the gain vector's slots for K
     starts = {
         "x_Q": sf.E_RQ, "vx_Q": sf.E_VQ, "eta_1": sf.E_ETA, "nu_1": sf.E_NU,
         "delta_x": sf.E_DELTA, "Omega_x": sf.E_OMEGA, "XI_x": sf.E_XI, "lead_0": sf.E_LEAD,

@@ -694,18 +694,12 @@ class _Loop:
         )  # fmt: skip
         U = u[ly.U_UD]
         if self.Gn[ly.G_MOTOR_AWARE] != 0.0:
-            # the thrust allocated, as controllers.mission.control_into allocates it: the
-            # laws' U with MA2's climb loss added and MA6's estimate taken off (the torques
-            # in u already carry MA5's compensation)
-            from slungload.controllers.motor_aware import (
-                climb_compensated_thrust,
-                force_compensated_thrust,
-                phase_time,
-            )
+            # the thrust allocated (MA2 and MA6), as control_into allocates it; the torques
+            # in u already carry MA5's compensation
+            from slungload.controllers.motor_aware import allocated_thrust, phase_time
 
-            U = climb_compensated_thrust.py_func(U, x, self.Gn)
             tau = phase_time(t, self.t_switch, self.flags)
-            U = force_compensated_thrust(U, x, self.flags, self.Gn, self.Pc, tau)
+            U = allocated_thrust(U, x, self.flags, self.Gn, self.Pc, tau)
         v = [U, *u[ly.U_TAU : ly.U_TAU + 3]]
         if self.filtered:  # the command filter's input is an output of the controller too
             v += list(u[ly.U_QZD : ly.U_QZD + 3])

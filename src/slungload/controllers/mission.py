@@ -30,10 +30,9 @@ from slungload.controllers.load import (
 )
 from slungload.controllers.motor_aware import (
     FILTER_ROWS,
-    climb_compensated_thrust,
+    allocated_thrust,
     filter_ready,
     filtered_attitude_into,
-    force_compensated_thrust,
     integral_handoff_rate,
     lead_commands_into,
     lift_ramp_thrust,
@@ -295,9 +294,8 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     torque_compensation_into(x, Om, J, Gn, tau)  # MA5 (motor-aware; off: unchanged)
     for i in range(3):
         u[U_TAU + i] = tau[i]
-    if Gn[G_MOTOR_AWARE] != 0.0:
-        U = climb_compensated_thrust(U, x, Gn)
-        U = force_compensated_thrust(U, x, flags, Gn, Pc, phase_time(t, t_switch, flags))  # MA6
+    if Gn[G_MOTOR_AWARE] != 0.0:  # MA2 and MA6
+        U = allocated_thrust(U, x, flags, Gn, Pc, phase_time(t, t_switch, flags))
     sat = allocate_into(U, tau, Pc, u[U_W : U_W + 4])
     if Gn[G_MOTOR_AWARE] != 0.0:
         sat = lead_commands_into(x, Pc, Gn, u[U_W : U_W + 4]) or sat

@@ -413,11 +413,16 @@ def force_observer_rate(x, flags, Gn, Pc, tau):
 
 
 @njit_noalloc(python=True)
-def bounded_force_estimate(x, flags, Gn, Pc, tau):
-    """``sat(f̂)``: :func:`force_estimate` bounded by ``G_FOBS_MAX`` (N), what MA6
-    compensates."""
+def bounded_force(f, Gn):
+    """``sat(f)``: a force estimate (N) bounded by ``G_FOBS_MAX``, what MA6 compensates."""
     lim = Gn[G_FOBS_MAX]
-    return min(max(force_estimate(x, flags, Gn, Pc, tau), -lim), lim)
+    return min(max(f, -lim), lim)
+
+
+@njit_noalloc(python=True)
+def bounded_force_estimate(x, flags, Gn, Pc, tau):
+    """``sat(f̂)``: :func:`force_estimate` bounded (:func:`bounded_force`)."""
+    return bounded_force(force_estimate(x, flags, Gn, Pc, tau), Gn)
 
 
 @njit_noalloc(python=True)
@@ -441,6 +446,16 @@ def force_compensated_thrust(U, x, flags, Gn, Pc, tau):
         return U
     sigma, _ = force_blend(tau, FOBS_GATE_S if flags[F_PHASE] == 1 else FOBS_PULL_GATE_S)
     return U - sigma * f / max(x[ROT + 8], 0.5)
+
+
+@njit_noalloc(python=True)
+def allocated_thrust(U, x, flags, Gn, Pc, tau):
+    """The thrust (N) the motor-aware controller allocates for the laws' ``U``, ``tau``
+    (s) into the phase: MA2's climb loss added (:func:`climb_compensated_thrust`), then
+    MA6's estimate taken off (:func:`force_compensated_thrust`). What
+    ``controllers.mission.control_into`` allocates, and what ``slungload margins`` breaks
+    the loop at."""
+    return force_compensated_thrust(climb_compensated_thrust(U, x, Gn), x, flags, Gn, Pc, tau)
 
 
 @njit_noalloc(python=True)
@@ -503,10 +518,10 @@ def carry_integral(x, Gn, Pc, t_switch):
         fz = Pc[P_MQ] * Gn[G_KI_Q] / kz if kz > 0.0 else 0.0
     pulled = 0.0
     if kz > 0.0 and Gn[G_FOBS_PULL] > 0.0 and t_switch >= FOBS_PULL_GATE_S:
-        lim_f = Gn[G_FOBS_MAX]
+        # (the pull's estimate, read here without the pull's flags: the jerk made it taut)
         est = Gn[G_FOBS_PULL] * (vertical_momentum(x, Pc) - x[XF])
         sigma, _ = force_blend(t_switch, FOBS_PULL_GATE_S)
-        pulled = sigma * min(max(est, -lim_f), lim_f) / kz
+        pulled = sigma * bounded_force(est, Gn) / kz
     lim = Gn[G_XI_MAX]
     for i in range(3):
         v = (fz if i == 2 else f) * x[XI + i] + (pulled if i == 2 else 0.0)

@@ -140,7 +140,8 @@ G_FOBS = 29  # bandwidth of the vertical force observer (rad/s); 0: off
 G_FOBS_MAX = 30  # bound on the vertical force it compensates (N)
 G_SF = 31  # 1: the taut transport flies the state feedback (MA7) instead of eqs. 17-42
 G_SF_K = 32  # its gain K, 4 rows of 23 (controllers/state_feedback.py COORDS), row-major
-G_FOBS_PULL = G_SF_K + 4 * 23  # bandwidth of the vertical force observer in the pull (rad/s)
+N_SF_K = 4 * 23  # ... its length
+G_FOBS_PULL = G_SF_K + N_SF_K  # bandwidth of the vertical force observer in the pull (rad/s)
 NG = G_FOBS_PULL + 1
 
 # --- mission ---------------------------------------------------------------

@@ -129,7 +129,7 @@ def gain_vector(m: Mission) -> np.ndarray:
         G[ly.G_CF_Z] = m.gains.motor.command_filter_damping
         if m.gains.motor.state_feedback is not None:  # MA7 (controllers/state_feedback.py)
             G[ly.G_SF] = 1.0
-            G[ly.G_SF_K : ly.G_SF_K + 4 * 23] = np.asarray(m.gains.motor.state_feedback).ravel()
+            G[ly.G_SF_K : ly.G_SF_K + ly.N_SF_K] = np.asarray(m.gains.motor.state_feedback).ravel()
     return G
 
 
