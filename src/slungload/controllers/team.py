@@ -187,19 +187,10 @@ class TeamController:
         """Each vehicle's reference (m, m/s, m/s², shape (n, 3, 3): position, velocity,
         acceleration) along its pull path, and from ``t_pull`` on along the take-up (along
         its formation direction at ``take_up_speed``); from ``t_hold`` (s) on the
-        take-up's point is held still."""
-        out = np.zeros((self.n, 3, 3))
-        for i in range(self.n):
-            if t < self.m.t_pull:
-                out[i] = self.pull[i](t, 2)
-            else:  # the take-up: along the cable, at take_up_speed
-                v = self.m.take_up_speed * self.q[i]
-                if t_hold is not None and t >= t_hold:
-                    out[i, 0] = self.ends[i] + v * (t_hold - self.m.t_pull)
-                else:
-                    out[i, 0] = self.ends[i] + v * (t - self.m.t_pull)
-                    out[i, 1] = v
-        return out
+        take-up's point is held still (:meth:`clocked_reference` with one clock for all)."""
+        held = t >= self.m.t_pull and t_hold is not None and t >= t_hold
+        clock = np.full(self.n, t_hold if held else t)
+        return self.clocked_reference(clock, np.full(self.n, not held))
 
     def clocked_reference(
         self,
