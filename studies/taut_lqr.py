@@ -4,7 +4,7 @@ set and the linear study behind docs/state-feedback.md.
     python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
     python studies/taut_lqr.py report --scales JSON [--design-plant P] [--out FILE.json]
     python studies/taut_lqr.py robust --scales JSON [--force-observer 5]
-        [--force-observer-pull 10] --out FILE.toml
+        [--force-observer-pull 10] [--soft CASES] [--no-wind-step] --out FILE.toml
     python studies/taut_lqr.py report --gains FILE.toml [--out FILE.json]
 
 ``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
@@ -37,7 +37,10 @@ inflow and motor time constants x0.5 and x2 (``SOFT``) is maximised; the load's 
 loop (positions, velocities, integral, cable angle) may change by ``OUTER_BOUNDS``, the
 swing rate, attitude and lead entries by ``INNER_BOUNDS``. It writes the set as
 ``gainset`` does, and every requirement at the result to ``--report``
-(docs/taut-lqr-robust.json). ``report --gains``
+(docs/taut-lqr-robust.json). ``--soft momentum/x2/taut-hover`` (and ``--no-wind-step``,
+the hard cases without their wind-step figure) asks how far one case can be pushed with
+the nominal cases' targets held: docs/state-feedback.md's bound at motors x2.
+``report --gains``
 reports a written set's gain instead of designing one.
 """
 
@@ -233,6 +236,20 @@ def table(r: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
+def case_arg(text: str) -> tuple[str, float, str]:
+    """``inflow/xSCALE/trim`` (as the report's keys) -> ``(inflow, scale, trim)``."""
+    try:
+        inflow, sc, trim = text.strip().split("/")
+        scale = float(sc.removeprefix("x"))
+    except ValueError:
+        raise SystemExit(f"--soft: {text!r} is not inflow/xSCALE/trim") from None
+    if inflow not in ("momentum", "s1") or trim not in TRIMS or not 0.25 <= scale <= 4.0:
+        raise SystemExit(
+            f"--soft: {text!r}: inflow momentum or s1, scale 0.25-4, trim one of {TRIMS}"
+        )
+    return inflow, scale, trim
+
+
 def scales_arg(text: str) -> dict[str, float]:
     p = dict(START)
     p.update({k: float(v) for k, v in json.loads(text).items()})
@@ -277,6 +294,7 @@ def gainset(a: argparse.Namespace) -> None:
 
 
 def robust(a: argparse.Namespace) -> None:
+    soft_cases = SOFT if a.soft is None else tuple(case_arg(c) for c in a.soft.split(","))
     t0 = time.perf_counter()
     design = design_linearisation()
     fb = design_gain(design, scales_arg(a.scales))
@@ -288,8 +306,8 @@ def robust(a: argparse.Namespace) -> None:
             f"{inflow}/x{sc:g}/{trim}", lin, fb.names, wind_input(m, "os4", lin) if wind else None
         )
 
-    hard = [case(*c, wind=True) for c in HARD]
-    soft = [case(*c, wind=False) for c in SOFT]
+    hard = [case(*c, wind=not a.no_wind_step) for c in HARD]
+    soft = [case(*c, wind=False) for c in soft_cases]
     print(f"linearised {len(hard) + len(soft)} loops in {time.perf_counter() - t0:.0f} s")
     outer = [any(n.startswith(o) for o in OUTER) for n in fb.names]
 
@@ -309,6 +327,7 @@ def robust(a: argparse.Namespace) -> None:
         {
             "command": "python " + " ".join(sys.argv), "targets": TARGET,
             "hard": [c.key for c in hard], "soft": [c.key for c in soft],
+            "wind_step": not a.no_wind_step,
             "bounds": {"outer": OUTER_BOUNDS, "inner": INNER_BOUNDS, "outer_columns": OUTER},
             "t": r.t, "iterations": r.iterations, "message": r.message,
             "requirements": r.requirements, "theta": r.theta.tolist(), "gain": r.K.tolist(),
@@ -342,6 +361,12 @@ def main() -> None:
     s4.add_argument("--force-observer-pull", type=float, default=10.0)
     s4.add_argument("--name", default="os4-state-feedback")
     s4.add_argument("--max-iter", type=int, default=60)
+    s4.add_argument(
+        "--soft", default=None, help="comma-separated inflow/xSCALE/trim cases instead of SOFT"
+    )
+    s4.add_argument(
+        "--no-wind-step", action="store_true", help="the hard cases without the wind-step figure"
+    )
     s4.add_argument("--out", type=Path, required=True)
     s4.add_argument("--report", type=Path, default=ROOT / "docs" / "taut-lqr-robust.json")
     s3 = sub.add_parser("report")
