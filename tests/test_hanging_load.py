@@ -3,7 +3,8 @@
 Checked against what it claims: its pull is the paper's pull law, bit for bit; at a
 taut hover with the load hanging still its thrust carries both bodies exactly; and on
 the design model it carries the load to the target, less closely than the paper's
-cable-direction law."""
+cable-direction law. Its own gain (``[controller] options``, controllers/spec.py
+``OwnGain``), ``load_share``, is checked against the static deflection it must leave."""
 
 from __future__ import annotations
 
@@ -109,3 +110,62 @@ def test_its_taut_loop_leaves_the_pendulum_undamped_where_the_s2_law_damps_it() 
     assert swing[0]["damping_ratio"] < 0.15
     paper = analyse(linearise(m, "design", "taut-hover"))["poles"]
     assert min(p["damping_ratio"] for p in paper[:6]) > 0.9
+
+
+def _share_flight(options: dict[str, float]):
+    m = default_mission().with_updates({"controller.name": NAME, "controller.options": options})
+    return m, fly(m, model="design")
+
+
+@pytest.mark.parametrize("share", [0.0, 0.5])
+def test_its_own_gain_load_share_leaves_the_static_deflection_of_the_position_law(share) -> None:
+    """With the thrust counting ``m_Q + s m_L`` and no integral, the hold ends with the
+    load hanging ``δ = (1 - s) m_L g / ((m_Q + s m_L) k_p)`` below its target (module doc
+    of controllers/hanging_load.py), to 1e-6 relative (measured 1e-9)."""
+    m, r = _share_flight({"load_share": share})
+    assert r.ok
+    a = pack(m)
+    P, G = a["Pc"], a["Gn"]
+    assert G[ly.G_OWN] == share  # packed in the controller's own slot
+    mQ, mL, g, kp = P[ly.P_MQ], P[ly.P_ML], P[ly.P_G], G[ly.G_KP_Q]
+    delta = (1.0 - share) * mL * g / ((mQ + share * mL) * kp)
+    x = r.log[-1, kn.L_X : kn.L_X + ly.NX]
+    assert x[ly.RL + 2] - m.transport.target[2] == pytest.approx(-delta, rel=1e-6)
+    # horizontally on target: the sag is vertical (what is left is the swing, 7 µm)
+    np.testing.assert_allclose(x[ly.RL : ly.RL + 2], m.transport.target[:2], atol=1e-4)
+
+
+def test_its_own_gain_at_its_default_flies_bit_for_bit_as_without_it(flights) -> None:
+    _, hanging = flights
+    m, r = _share_flight({"load_share": 1.0})
+    assert pack(m)["Gn"][ly.G_OWN] == 1.0
+    np.testing.assert_array_equal(r.log, hanging.log)
+
+
+def test_own_gains_are_checked_naming_the_field_and_the_range() -> None:
+    from slungload.config import MissionError
+
+    base = default_mission()
+    with pytest.raises(MissionError, match=r"controller\.options\.load_share: must be in \[0, 2\]"):
+        base.with_updates({"controller.name": NAME, "controller.options": {"load_share": 2.5}})
+    with pytest.raises(MissionError, match=r"controller\.options\.k_s: not a gain of hanging-load"
+                       r" \(accepted: load_share\)"):  # fmt: skip
+        base.with_updates({"controller.name": NAME, "controller.options": {"k_s": 0.1}})
+    with pytest.raises(MissionError, match=r"controller\.options: the paper controller takes its"):
+        base.with_updates({"controller.options": {"load_share": 0.5}})
+    # every other controller's own slots stay zero
+    assert not pack(base)["Gn"][ly.G_OWN :].any()
+
+
+def test_an_own_gain_record_refuses_a_default_outside_its_range_and_too_many_gains() -> None:
+    from slungload.controllers.spec import CompiledController, OwnGain
+
+    with pytest.raises(ValueError, match="default outside"):
+        OwnGain("g", "s", "a gain", 3.0, 0.0, 1.0)
+    many = tuple(OwnGain(f"g{i}", "s", "a gain", 0.0, 0.0, 1.0) for i in range(ly.N_OWN + 1))
+    with pytest.raises(ValueError, match=f"at most {ly.N_OWN}"):
+        CompiledController("c", "a controller", gains=many)
+    c = CompiledController("c", "a controller", gains=many[:2])
+    assert (c.slot("g0"), c.slot("g1")) == (ly.G_OWN, ly.G_OWN + 1)
+    with pytest.raises(KeyError):
+        c.slot("g9")

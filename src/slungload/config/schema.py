@@ -27,7 +27,7 @@ from slungload.config.errors import (
     format_validation_error,
     one_line,
 )
-from slungload.controllers.compiled import COMPILED_NAMES
+from slungload.controllers.compiled import COMPILED_NAMES, controller_spec
 
 # --------------------------------------------------------------------------- types
 
@@ -900,7 +900,10 @@ class ControllerChoice(BaseModel):
         max_length=300,
     )
     options: dict[str, float] = _field(
-        {}, "as the option", "keyword arguments of the controller (e.g. the baseline's gains)"
+        {},
+        "as the option",
+        "keyword arguments of the controller (e.g. the baseline's gains), or a compiled"
+        " controller's own gains (hanging-load: load_share)",
     )
 
     @model_validator(mode="after")
@@ -918,13 +921,14 @@ class ControllerChoice(BaseModel):
                     f'must be {names}, a registered controller or "module:Class"'
                     f" (got {fmt_value(self.name)})",
                 )
-        if self.name in COMPILED_CONTROLLERS and self.options:
-            raise _cross_error(
-                "options", f"the {self.name} controller takes its gains from [gains], not options"
-            )
         for key, value in self.options.items():
             if not math.isfinite(value):
                 raise _cross_error(f"options.{key}", f"must be finite (got {value})")
+        if self.name in COMPILED_CONTROLLERS:
+            # a compiled controller's own gains (controllers/spec.py OwnGain), or none
+            if bad := controller_spec(self.name).options_error(self.options):
+                key, msg = bad
+                raise _cross_error(f"options.{key}" if key else "options", msg)
         return self
 
 

@@ -13,6 +13,18 @@ gains of eqs. 37-42); ``[gains.transport]`` is not read. ``[controller] name =
 "hanging-load"`` flies it. This module and its line in
 :data:`slungload.controllers.compiled.CONTROLLERS` (with its branch in the dispatcher
 there) are the whole controller (docs/architecture.md).
+
+One gain of its own (``[controller] options``, :class:`~slungload.controllers.spec.OwnGain`):
+``load_share = s`` (no unit, default 1), the share of the load's mass the thrust counts once
+the cable is taut, ``m = m_Q + s m_L`` in eq. 32's ``f``. ``s = 0`` is the quadrotor's
+own controller treating the load as a disturbance, the baseline of a controller that does
+not know its load. Without integral action the quadrotor then hangs below its reference
+by the static deflection of the position law (eq. 33), where ``(m_Q + s m_L)(k_p δ + g) =
+(m_Q + m_L) g``:
+
+    ``δ = (1 - s) m_L g / ((m_Q + s m_L) k_p)``  (m),
+
+which tests/test_hanging_load.py checks on a flight.
 """
 
 from __future__ import annotations
@@ -23,7 +35,7 @@ from slungload._jit import njit_noalloc
 from slungload.controllers.attitude import attitude_control_into
 from slungload.controllers.mission import pull_reference_into
 from slungload.controllers.position import thrust_direction_command_into
-from slungload.controllers.spec import CompiledController
+from slungload.controllers.spec import CompiledController, OwnGain
 from slungload.models import layout as ly
 from slungload.models.design import allocate_into
 from slungload.trajectories import evaluate_into
@@ -33,7 +45,17 @@ HANGING_LOAD = CompiledController(
     "the quadrotor flies the load's path lifted by the cable length, counting the load's"
     " weight once taut (a baseline without the S² law)",
     paper_conditions=False,
-)
+    gains=(
+        OwnGain(
+            "load_share", "no unit",
+            "the share of the load's mass the thrust counts once the cable is taut"
+            " (1: all of it; 0: the load is a disturbance to the quadrotor's own law)",
+            1.0, 0.0, 2.0,
+        ),
+    ),
+)  # fmt: skip
+#: its slot in the gain vector
+G_SHARE = HANGING_LOAD.slot("load_share")
 
 
 @njit_noalloc
@@ -69,7 +91,7 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
             diag[ly.D_RLD + i] = refQ[0, i]
         refQ[0, 2] += L  # the cable's length above the load's reference
         if flags[ly.F_TAUT] != 0:
-            mass = mQ + Pc[ly.P_ML]  # the load hangs from it
+            mass = mQ + Gn[G_SHARE] * Pc[ly.P_ML]  # the load hangs from it
     zero = (0.0, 0.0, 0.0)
     U = thrust_direction_command_into(
         rQ, vQ, R, Om, refQ, M[ly.M_YAW], mass, g, Gn[ly.G_KP_Q], Gn[ly.G_KD_Q], 0.0,

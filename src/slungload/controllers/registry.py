@@ -119,10 +119,11 @@ def make_controller(m: Mission, allow_code: bool | None = None) -> Any | None:
     """
     c = m.controller
     if c.name in COMPILED_CONTROLLERS:
-        if c.options:
-            raise MissionError(
-                f"controller.options: the {c.name} controller takes its gains from [gains]"
-            )
+        from slungload.controllers.compiled import controller_spec
+
+        if bad := controller_spec(c.name).options_error(c.options):  # (the schema checks too)
+            key, msg = bad
+            raise MissionError(f"controller.options{'.' + key if key else ''}: {msg}")
         return None
     if c.name == "sreenath-lee-kumar":
         from slungload.controllers.sreenath import SLKGains, SreenathLeeKumar

@@ -142,7 +142,11 @@ G_SF = 31  # 1: the taut transport flies the state feedback (MA7) instead of eqs
 G_SF_K = 32  # its gain K, 4 rows of 23 (controllers/state_feedback.py COORDS), row-major
 N_SF_K = 4 * 23  # ... its length
 G_FOBS_PULL = G_SF_K + N_SF_K  # bandwidth of the vertical force observer in the pull (rad/s)
-NG = G_FOBS_PULL + 1
+# --- a plug-in compiled controller's own gains (controllers/spec.py OwnGain), in the
+# order its record declares them, from [controller] options; 0 for every other controller
+G_OWN = G_FOBS_PULL + 1
+N_OWN = 16  # at most this many
+NG = G_OWN + N_OWN
 
 # --- mission ---------------------------------------------------------------
 M_RQ0 = 0  # quadrotor start (m), 3

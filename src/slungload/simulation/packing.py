@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from slungload.config import Mission
-from slungload.controllers.compiled import CONTROLLER_IDS
+from slungload.controllers.compiled import CONTROLLER_IDS, controller_spec
 from slungload.models import layout as ly
 from slungload.models.design import physical_parameters
 from slungload.models.os4 import os4_parameters
@@ -130,6 +130,9 @@ def gain_vector(m: Mission) -> np.ndarray:
         if m.gains.motor.state_feedback is not None:  # MA7 (controllers/state_feedback.py)
             G[ly.G_SF] = 1.0
             G[ly.G_SF_K : ly.G_SF_K + ly.N_SF_K] = np.asarray(m.gains.motor.state_feedback).ravel()
+    if m.controller.name in CONTROLLER_IDS:  # its own gains, from [controller] options
+        own = controller_spec(m.controller.name).own_gains(m.controller.options)
+        G[ly.G_OWN : ly.G_OWN + len(own)] = own
     return G
 
 
