@@ -15,12 +15,10 @@ from slungload.models import layout as ly
 from slungload.simulation.mission import pack
 
 
-def _branch_targets() -> dict[int, str]:
-    """``{id: name of the function called}`` of the dispatcher's if-chain."""
+def _branch_targets(dispatcher: str = "compiled_control_into") -> dict[int, str]:
+    """``{id: name of the function called}`` of a dispatcher's if-chain."""
     tree = ast.parse(inspect.getsource(cc))
-    fn = next(
-        n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "compiled_control_into"
-    )
+    fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == dispatcher)
     out = {}
     for node in fn.body:
         if not isinstance(node, ast.If):
@@ -41,6 +39,13 @@ def test_every_registered_controller_has_a_dispatch_branch_and_no_more() -> None
     assert (
         got[cc.CONTROLLER_IDS["paper"]] == got[cc.CONTROLLER_IDS["motor-aware"]] == "control_into"
     )
+
+
+def test_every_controller_with_states_of_its_own_has_a_state_rates_branch_and_no_other() -> None:
+    got = _branch_targets("compiled_state_rates_into")
+    want = [i for i, c in enumerate(cc.CONTROLLERS) if c.states]
+    assert sorted(got) == want and want  # hanging-load has its integral
+    assert all(name == "own_state_rates_into" for name in got.values())
 
 
 def test_the_layout_ids_and_the_configuration_follow_the_registry() -> None:

@@ -79,7 +79,11 @@ FIRST_ORDER_MOTORS = default_mission("first-order-motors").with_updates(
         "gains.motor.command_step": 0.0,
     }
 )
-HANGING_LOAD = SHORT.with_updates({"controller.name": "hanging-load"})
+# with its own gains and states on (the integral, and half of the load's mass counted):
+# every backend integrates the plug-in's states
+HANGING_LOAD = SHORT.with_updates(
+    {"controller.name": "hanging-load", "controller.options": {"load_share": 0.5, "k_i": 20.0}}
+)
 CASES = {
     "design": (SHORT, "design"),
     "design-wind-fault": (WIND_FAULT, "design"),

@@ -3,8 +3,9 @@
 Checked against what it claims: its pull is the paper's pull law, bit for bit; at a
 taut hover with the load hanging still its thrust carries both bodies exactly; and on
 the design model it carries the load to the target, less closely than the paper's
-cable-direction law. Its own gain (``[controller] options``, controllers/spec.py
-``OwnGain``), ``load_share``, is checked against the static deflection it must leave."""
+cable-direction law. Its own gains (``[controller] options``, controllers/spec.py
+``OwnGain``) and states are checked against the static deflection they must leave, and
+remove."""
 
 from __future__ import annotations
 
@@ -32,9 +33,12 @@ def test_its_pull_is_the_papers_pull_law_bit_for_bit(flights) -> None:
     assert paper.t_switch == hanging.t_switch
     n = int(np.searchsorted(paper.log[:, kn.L_T], paper.t_switch))
     assert n > 7000  # the pull: 8 s at 1 kHz
+    # the bodies and the integral; from XC on the slots hold its own states (zero, as
+    # its integral is off) where the paper's flight keeps the motor-aware model's idle ones
     np.testing.assert_array_equal(
-        hanging.log[:n, kn.L_X : kn.L_X + ly.NX], paper.log[:n, kn.L_X : kn.L_X + ly.NX]
+        hanging.log[:n, kn.L_X : kn.L_X + ly.XC], paper.log[:n, kn.L_X : kn.L_X + ly.XC]
     )
+    assert not hanging.log[:, kn.L_X + ly.XC : kn.L_X + ly.NX].any()
 
 
 def test_at_a_taut_hover_its_thrust_carries_both_bodies() -> None:
@@ -149,7 +153,7 @@ def test_own_gains_are_checked_naming_the_field_and_the_range() -> None:
     with pytest.raises(MissionError, match=r"controller\.options\.load_share: must be in \[0, 2\]"):
         base.with_updates({"controller.name": NAME, "controller.options": {"load_share": 2.5}})
     with pytest.raises(MissionError, match=r"controller\.options\.k_s: not a gain of hanging-load"
-                       r" \(accepted: load_share\)"):  # fmt: skip
+                       r" \(accepted: load_share, k_i, integral_limit\)"):  # fmt: skip
         base.with_updates({"controller.name": NAME, "controller.options": {"k_s": 0.1}})
     with pytest.raises(MissionError, match=r"controller\.options: the paper controller takes its"):
         base.with_updates({"controller.options": {"load_share": 0.5}})
@@ -169,3 +173,75 @@ def test_an_own_gain_record_refuses_a_default_outside_its_range_and_too_many_gai
     assert (c.slot("g0"), c.slot("g1")) == (ly.G_OWN, ly.G_OWN + 1)
     with pytest.raises(KeyError):
         c.slot("g9")
+
+
+def test_its_own_states_integrate_the_quadrotors_error_only_while_the_load_hangs() -> None:
+    """The kernel's derivative of the plug-in's states (``XC ..``): ``r_Q - r_Q^d`` with
+    the load hanging in the transport, zero in the pull and with the load resting."""
+    from slungload.controllers import hanging_load as hl
+    from slungload.trajectories import evaluate_position_t
+
+    m = default_mission().with_updates(
+        {"controller.name": NAME, "controller.options": {"k_i": 20.0}}
+    )
+    from slungload.trajectories import min_derivative_coefficients
+
+    a = pack(m)
+    assert not a["x0"][ly.XC : ly.XC + ly.N_XC].any()  # its states start at zero
+    T = m.transport.duration
+    z = np.zeros((5, 3))
+    ctrans = np.array(
+        min_derivative_coefficients(
+            np.array(m.load.position), np.array(m.transport.target), 6, T, z, z
+        ),
+        dtype=float,
+    )
+    t_switch = float(a["Tpull"])
+    ctx = (
+        t_switch, a["cpull"], float(a["Tpull"]), ctrans, T, a["P"], a["Pc"], a["Gn"], a["M"],
+        a["S"], a["W"],
+    )  # fmt: skip
+    x = a["x0"].copy()
+    x[ly.RQ : ly.RQ + 3] += [0.01, -0.02, 0.03]
+    flags = a["flags0"].copy()
+    u, dx, diag = np.zeros(ly.NU), np.zeros(x.shape[0]), np.zeros(ly.ND)
+    rates = {}
+    for name, phase, taut, ground in [
+        ("hanging", 1, 1, 0), ("pull", 0, 0, 1), ("resting", 1, 1, 1),
+    ]:  # fmt: skip
+        flags[ly.F_PHASE], flags[ly.F_TAUT], flags[ly.F_GROUND] = phase, taut, ground
+        kn.deriv(t_switch + 1.5, x, flags, u, ctx, dx, diag)
+        rates[name] = dx[hl.X_XI : hl.X_XI + 3].copy()
+    ref = np.array(evaluate_position_t.py_func(ctrans, T, 1.5))
+    ref[2] += m.cable.length
+    np.testing.assert_allclose(rates["hanging"], x[ly.RQ : ly.RQ + 3] - ref, rtol=0, atol=1e-15)
+    assert not rates["pull"].any() and not rates["resting"].any()
+
+
+def test_its_own_integral_removes_the_deflection_and_holds_the_loads_weight() -> None:
+    """``load_share = 0`` with ``k_i``: the hold ends with the load on its target within
+    1 % of the deflection without the integral, and the integral at the value that holds
+    the load's weight, ``k_i ξ_z = -(m_L g / m_Q + k_p e_z)`` (1 % relative; measured
+    0.15 % and 0.007 %)."""
+    m, r = _share_flight({"load_share": 0.0, "k_i": 20.0})
+    assert r.ok
+    a = pack(m)
+    P, G = a["Pc"], a["Gn"]
+    mQ, mL, g, kp = P[ly.P_MQ], P[ly.P_ML], P[ly.P_G], G[ly.G_KP_Q]
+    delta = mL * g / (mQ * kp)  # the deflection at load_share = 0
+    x = r.log[-1, kn.L_X : kn.L_X + ly.NX]
+    ez = x[ly.RL + 2] - m.transport.target[2]
+    assert abs(ez) < 0.01 * delta
+    from slungload.controllers import hanging_load as hl
+
+    xi_z = x[hl.X_XI + 2]
+    assert 20.0 * xi_z == pytest.approx(-(mL * g / mQ + kp * ez), rel=0.01)
+
+
+def test_margins_refuse_its_states_when_they_are_on_naming_the_gain_that_turns_them_off() -> None:
+    from slungload.analysis.margins import margins_error
+
+    m = default_mission().with_updates({"controller.name": NAME})
+    assert margins_error(m, "design") is None  # k_i = 0: no states, analysed as before
+    on = m.with_updates({"controller.options": {"k_i": 5.0}})
+    assert "controller.options.k_i = 0" in margins_error(on, "design")

@@ -633,6 +633,15 @@ def margins_error(m: Mission, model: str) -> str | None:
             "--mission: controller.name: margins linearises the compiled controllers only"
             f" (got {m.controller.name!r})"
         )
+    from slungload.controllers.compiled import controller_spec
+
+    spec = controller_spec(m.controller.name)
+    if spec.states_on(m.controller.options):
+        gate = f" (off with controller.options.{spec.states_gain} = 0)" if spec.states_gain else ""
+        return (
+            f"--mission: controller.name: {m.controller.name} has states of its own, which"
+            f" margins does not linearise yet{gate}"
+        )
     if m.integration.continuous_control:
         return (
             "--mission: integration.continuous_control: margins analyses the sampled loop"

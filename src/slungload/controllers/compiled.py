@@ -11,7 +11,8 @@ its direction and the torque) and the diagnostics ``diag`` (``D_*``; NaN where i
 none) from the measured state, using the controller's model ``Pc``, the gains ``Gn``
 and ``CONTROL_ROWS`` rows of scratch ``work``, and one :class:`CompiledController`
 record. Registering one is a line of :data:`CONTROLLERS` (its id, ``S_CTRL``, is its
-position) and a branch in :func:`compiled_control_into`; numba compiles only calls it
+position) and a branch in :func:`compiled_control_into` (and, for a controller with
+states of its own, in :func:`compiled_state_rates_into`); numba compiles only calls it
 can see, so the branch is written out, and a test checks it against the registry. The
 mission's ``[controller] name``, the kernel, batches, studies, the reference integrator
 and the margins read the names and ids from here.
@@ -107,6 +108,20 @@ def compiled_control_into(
     for i in range(diag.shape[0]):
         diag[i] = np.nan
     return False
+
+
+@njit_noalloc(forceinline=True)
+def compiled_state_rates_into(
+    kind, t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, dx
+):
+    """The rates of compiled controller ``kind``'s own states (its record's ``states``)
+    into ``dx[XC : XC + len(states)]``; nothing for a controller without states (the
+    motor-aware controller's rates are ``motor_aware.state_rates_into``'s). Called by
+    the kernel's derivative after those, with the input ``u`` held over the period."""
+    if kind == 3:
+        hanging_load.own_state_rates_into(
+            t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, dx
+        )
 
 
 @njit(cache=True)

@@ -14,17 +14,26 @@ gains of eqs. 37-42); ``[gains.transport]`` is not read. ``[controller] name =
 :data:`slungload.controllers.compiled.CONTROLLERS` (with its branch in the dispatcher
 there) are the whole controller (docs/architecture.md).
 
-One gain of its own (``[controller] options``, :class:`~slungload.controllers.spec.OwnGain`):
-``load_share = s`` (no unit, default 1), the share of the load's mass the thrust counts once
-the cable is taut, ``m = m_Q + s m_L`` in eq. 32's ``f``. ``s = 0`` is the quadrotor's
-own controller treating the load as a disturbance, the baseline of a controller that does
-not know its load. Without integral action the quadrotor then hangs below its reference
-by the static deflection of the position law (eq. 33), where ``(m_Q + s m_L)(k_p δ + g) =
-(m_Q + m_L) g``:
+Gains of its own (``[controller] options``, :class:`~slungload.controllers.spec.OwnGain`)
+and states of its own (its record's ``states``), as a plug-in controller declares them:
 
-    ``δ = (1 - s) m_L g / ((m_Q + s m_L) k_p)``  (m),
+- ``load_share = s`` (no unit, default 1), the share of the load's mass the thrust counts
+  once the cable is taut, ``m = m_Q + s m_L`` in eq. 32's ``f``. ``s = 0`` is the
+  quadrotor's own controller treating the load as a disturbance, the baseline of a
+  controller that does not know its load. Without integral action the quadrotor then
+  hangs below its reference by the static deflection of the position law (eq. 33), where
+  ``(m_Q + s m_L)(k_p δ + g) = (m_Q + m_L) g``:
 
-which tests/test_hanging_load.py checks on a flight.
+      ``δ = (1 - s) m_L g / ((m_Q + s m_L) k_p)``  (m).
+
+- ``k_i`` (1/s³, default 0 = off) and ``integral_limit`` (m s): integral action on the
+  quadrotor's position error while the load hangs (transport, cable taut, load off the
+  surface), ``ξ̇ = r_Q - r_Q^d`` in the states ``xi_x, xi_y, xi_z`` (m s), each held at
+  ``±integral_limit``, fed into eq. 32's ``f`` as ``-k_i ξ`` (the paper's position law
+  with the pull integral's form, controllers/position.py). At rest it removes the
+  deflection: ``k_i ξ = -k_p δ`` and the quadrotor sits on its reference.
+
+tests/test_hanging_load.py checks both on flights.
 """
 
 from __future__ import annotations
@@ -33,12 +42,13 @@ import numpy as np
 
 from slungload._jit import njit_noalloc
 from slungload.controllers.attitude import attitude_control_into
+from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import pull_reference_into
 from slungload.controllers.position import thrust_direction_command_into
 from slungload.controllers.spec import CompiledController, OwnGain
 from slungload.models import layout as ly
 from slungload.models.design import allocate_into
-from slungload.trajectories import evaluate_into
+from slungload.trajectories import evaluate_into, evaluate_position_t
 
 HANGING_LOAD = CompiledController(
     "hanging-load",
@@ -52,10 +62,32 @@ HANGING_LOAD = CompiledController(
             " (1: all of it; 0: the load is a disturbance to the quadrotor's own law)",
             1.0, 0.0, 2.0,
         ),
+        OwnGain(
+            "k_i", "1/s^3",
+            "integral gain on the quadrotor's position error while the load hangs (0 = off)",
+            0.0, 0.0, 500.0,
+        ),
+        OwnGain(
+            "integral_limit", "m s", "bound on each component of that integral", 0.5, 0.0, 10.0,
+        ),
     ),
+    states=("xi_x (m s)", "xi_y (m s)", "xi_z (m s)"),
+    states_gain="k_i",
 )  # fmt: skip
-#: its slot in the gain vector
+#: its slots in the gain vector and in the state vector
 G_SHARE = HANGING_LOAD.slot("load_share")
+G_KI = HANGING_LOAD.slot("k_i")
+G_XI_LIM = HANGING_LOAD.slot("integral_limit")
+X_XI = HANGING_LOAD.state_slot("xi_x (m s)")
+
+
+@njit_noalloc(forceinline=True)
+def _integrating(flags, Gn):
+    """Whether its integral runs: gain on, transport, cable taut, load off the surface."""
+    return (
+        Gn[G_KI] > 0.0 and flags[ly.F_PHASE] == 1 and flags[ly.F_TAUT] != 0
+        and flags[ly.F_GROUND] == 0
+    )  # fmt: skip
 
 
 @njit_noalloc
@@ -93,9 +125,17 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
         if flags[ly.F_TAUT] != 0:
             mass = mQ + Gn[G_SHARE] * Pc[ly.P_ML]  # the load hangs from it
     zero = (0.0, 0.0, 0.0)
+    ki = 0.0
+    xi = zero
+    xi_rate = zero
+    if flags[ly.F_PHASE] == 1 and Gn[G_KI] > 0.0:
+        ki = Gn[G_KI]
+        xi = (x[X_XI], x[X_XI + 1], x[X_XI + 2])
+        if _integrating(flags, Gn):
+            xi_rate = _xi_rate(x, refQ[0, 0], refQ[0, 1], refQ[0, 2], Gn[G_XI_LIM])
     U = thrust_direction_command_into(
-        rQ, vQ, R, Om, refQ, M[ly.M_YAW], mass, g, Gn[ly.G_KP_Q], Gn[ly.G_KD_Q], 0.0,
-        zero, zero, Rd, Omd, Omd_dot, sub,
+        rQ, vQ, R, Om, refQ, M[ly.M_YAW], mass, g, Gn[ly.G_KP_Q], Gn[ly.G_KD_Q], ki,
+        xi, xi_rate, Rd, Omd, Omd_dot, sub,
     )  # fmt: skip
     for i in range(3):
         diag[ly.D_RQD + i] = refQ[0, i]
@@ -112,3 +152,26 @@ def control_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M,
     for i in range(3):
         u[ly.U_TAU + i] = tau[i]
     return allocate_into(U, tau, Pc, u[ly.U_W : ly.U_W + 4])
+
+
+@njit_noalloc(forceinline=True)
+def _xi_rate(x, d0, d1, d2, lim):
+    """``ξ̇ = r_Q - r_Q^d`` (m) at the reference ``(d0, d1, d2)``, each component held
+    at zero where ``ξ`` sits at ``±lim`` and would leave it."""
+    return integral_rate_t(
+        x[ly.RQ], x[ly.RQ + 1], x[ly.RQ + 2], (d0, d1, d2), x[X_XI], x[X_XI + 1], x[X_XI + 2], lim
+    )
+
+
+@njit_noalloc
+def own_state_rates_into(t, x, flags, t_switch, cpull, Tpull, ctrans, Ttrans, Pc, Gn, M, u, dx):
+    """Its own states' rates into ``dx[XC : XC + 3]``: the integral ``ξ̇ = r_Q - r_Q^d``
+    (m) while it runs (:func:`_integrating`; held at ``±integral_limit``), else zero;
+    ``r_Q^d = r_L^d + L e_3`` (eq. 16's path lifted by the cable), the control law's."""
+    for i in range(3):
+        dx[X_XI + i] = 0.0
+    if _integrating(flags, Gn):
+        d0, d1, d2 = evaluate_position_t(ctrans, Ttrans, t - t_switch)
+        r = _xi_rate(x, d0, d1, d2 + Pc[ly.P_LEN], Gn[G_XI_LIM])
+        for i in range(3):
+            dx[X_XI + i] = r[i]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from slungload.models.layout import G_OWN, N_OWN
+from slungload.models.layout import G_OWN, N_OWN, N_XC, XC
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,15 @@ class CompiledController:
     gains : tuple of OwnGain
         The gains it reads beyond ``[gains]``, from ``[controller] options`` (at most
         ``N_OWN``); empty: it takes no options.
+    states : tuple of str
+        The names (with units) of its own states, which the kernel integrates in the
+        slots ``XC ..`` (at most ``N_XC``; layout) from the rates its
+        ``own_state_rates_into`` gives (dispatched in ``controllers/compiled.py``); they start
+        at zero. Empty: it has none (and the slots keep the motor-aware controller's).
+    states_gain : str or None
+        The own gain whose value 0 switches its states off (then nothing reads them and
+        their rates are zero, so the loop analysis may leave them out); None: they are
+        always on.
     """
 
     name: str
@@ -87,8 +96,14 @@ class CompiledController:
     paper_conditions: bool = True
     selectable: bool = True
     gains: tuple[OwnGain, ...] = ()
+    states: tuple[str, ...] = ()
+    states_gain: str | None = None
 
     def __post_init__(self) -> None:
+        if self.states_gain is not None and self.states_gain not in [g.name for g in self.gains]:
+            raise ValueError(f"{self.name}: states_gain {self.states_gain!r} is not an own gain")
+        if len(self.states) > N_XC:
+            raise ValueError(f"{self.name}: at most {N_XC} own states (got {len(self.states)})")
         if len(self.gains) > N_OWN:
             raise ValueError(f"{self.name}: at most {N_OWN} own gains (got {len(self.gains)})")
         names = [g.name for g in self.gains]
@@ -112,6 +127,42 @@ class CompiledController:
             if g.name == name:
                 return G_OWN + i
         raise KeyError(f"{self.name} has no own gain {name!r}")
+
+    def state_slot(self, name: str) -> int:
+        """The state vector's slot of own state ``name`` (``XC`` + its position).
+
+        Parameters
+        ----------
+        name : str
+            The own state's name, as in ``states``.
+
+        Returns
+        -------
+        int
+            Its slot in ``x``.
+        """
+        if name not in self.states:
+            raise KeyError(f"{self.name} has no own state {name!r}")
+        return XC + self.states.index(name)
+
+    def states_on(self, options: dict[str, float]) -> bool:
+        """Whether its own states are on with the mission's ``options``.
+
+        Parameters
+        ----------
+        options : dict of str to float
+            The mission's ``[controller] options``.
+
+        Returns
+        -------
+        bool
+            False if it has no states, or its ``states_gain`` is 0.
+        """
+        if not self.states:
+            return False
+        if self.states_gain is None:
+            return True
+        return self.own_gains(options)[[g.name for g in self.gains].index(self.states_gain)] != 0.0
 
     def options_error(self, options: dict[str, float]) -> tuple[str, str] | None:
         """The first of ``options`` this controller refuses, as ``(key, reason)``, or None.

@@ -26,6 +26,9 @@ XF         1      the motor-aware controller's vertical force observer: its inte
                   state (N s)
 MOT        12     OS4 only: motor states
 =========  =====  ==================================================
+
+A plug-in compiled controller with states of its own (its record's ``states``) keeps them
+in ``XC .. XC + N_XC``, the motor-aware controller's slots ``CM .. XF``.
 """
 
 from __future__ import annotations
@@ -43,6 +46,10 @@ CF = 31  # motor-aware controller: command filter, thrust direction (3) and its 
 XR = 37  # motor-aware controller: torque observer's state z (N m s), body frame, 3
 XF = 40  # motor-aware controller: vertical force observer's state (N s), 1
 NX = 41
+# a plug-in compiled controller's own states (controllers/spec.py: its record's states),
+# in the slots of the motor-aware controller's (CM .. XF), which no other controller uses
+XC = CM
+N_XC = NX - CM  # 14
 MOT = 41  # OS4 only: 3 motor states per rotor (12), see models/os4.py
 NX_OS4 = 53
 

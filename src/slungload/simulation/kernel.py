@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from slungload._jit import njit_noalloc
-from slungload.controllers.compiled import compiled_control_into
+from slungload.controllers.compiled import compiled_control_into, compiled_state_rates_into
 from slungload.controllers.load import integral_rate_t
 from slungload.controllers.mission import CONTROL_ROWS, pull_position_t
 from slungload.controllers.motor_aware import (
@@ -340,6 +340,11 @@ def deriv_ws(t, x, flags, u, ctx, dx, diag, wk):
     state_rates_into(x, u, Gn, ctx[C_PC], dx)
     tau = phase_time(t, ctx[C_TSWITCH], flags)
     dx[XF] = force_observer_rate(x, flags, Gn, ctx[C_PC], tau)  # MA6 (off: 0)
+    # a plug-in compiled controller's own states (in the slots the above leave at zero)
+    compiled_state_rates_into(
+        int(ctx[C_S][S_CTRL]), t, x, flags, ctx[C_TSWITCH], ctx[C_CPULL], ctx[C_TPULL],
+        ctx[C_CTRANS], ctx[C_TTRANS], ctx[C_PC], Gn, ctx[C_M], u, dx,
+    )  # fmt: skip
     if aware and Gn[G_KI_Q] > 0.0 and flags[F_PHASE] == 0 and flags[F_QGROUND] == 0:
         ref = pull_position_t(ctx[C_CPULL], ctx[C_TPULL], ctx[C_M], t)
         r0, r1, r2 = integral_rate_t(

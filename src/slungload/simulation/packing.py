@@ -256,6 +256,8 @@ def initial_state(
     q = m.quadrotor
     x[ly.CM : ly.CM + 4] = np.sqrt(q.mass * m.environment.gravity / (4.0 * q.thrust_coefficient))
     x[ly.CF : ly.CF + 3] = R[:, 2]  # its command filter at the thrust axis, at rest
+    if m.controller.name in CONTROLLER_IDS and controller_spec(m.controller.name).states:
+        x[ly.XC : ly.XC + ly.N_XC] = 0.0  # a plug-in's own states there instead, from zero
     if spec.n_actuator:
         # the actuators start at rest at the plant's own hover speed
         if P is None:
