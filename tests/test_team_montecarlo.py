@@ -106,6 +106,47 @@ def test_the_cables_and_each_vehicles_draws_come_after_the_others() -> None:
                                                                "high": 1.0}}})  # fmt: skip
 
 
+def test_the_wind_is_drawn_last_as_for_one_vehicle_and_blows_on_the_plant() -> None:
+    """Draw 8 (session 20): the single vehicle's wind draw (study.uncertainties.WIND) from
+    the same stream after draws 1-7, which are what they were; the plant flies in it (its
+    steady wind, gusts and seed, team_wind of the setup), the row records it, and the
+    file's [wind] is what a draw without wind leaves."""
+    from slungload.simulation.team_mission import team_setup
+    from slungload.study.team import _wind_row
+    from slungload.study.uncertainties import WIND
+
+    m = team_mission(3, "slow")
+    mc = m.montecarlo
+    d = team_draw(m, 7, 4)
+    rng = np.random.default_rng([7, 4])
+    for _ in range(4 + 1):  # draws 1-3 (one number each: Distribution.sample) and u
+        rng.random()
+    rng.integers(0, 3)  # the fault's vehicle and rotor
+    rng.integers(1, 5)
+    for _ in range(2 + 3 * 4):  # its loss and time; the cables, masses, starts x and y
+        mc.fault_time.sample(rng)
+    assert d.wind == WIND.draw(m, rng)
+    speed, direction, gusts, seed = d.wind
+    assert 0.0 <= speed <= 2.0 and 0.0 <= gusts <= 3.0  # the default distributions
+    p = team_plant(m, d, "slow")
+    np.testing.assert_allclose(
+        p.wind.steady, [speed * np.cos(direction), speed * np.sin(direction), 0.0], atol=1e-15
+    )
+    assert (p.wind.gust_wind_speed, p.wind.seed) == (gusts, seed)
+    from slungload.simulation.packing import wind_array
+
+    w = team_setup(m, "slow", plant=p).wind  # what the plant flies in
+    np.testing.assert_array_equal(w.series, wind_array(p))
+    assert np.abs(w.series.mean(axis=0) - p.wind.steady).max() < 0.5 * gusts + 1e-12
+    assert not np.any(team_setup(m, "slow").wind.series)  # the file's: still air
+    row = _wind_row(m, d)
+    assert (row["wind_speed_m_s"], row["wind_seed"]) == (speed, seed)
+    from dataclasses import replace
+
+    file_row = _wind_row(m, replace(d, wind=()))
+    assert (file_row["wind_speed_m_s"], file_row["gust_wind_speed_m_s"]) == (0.0, 0.0)
+
+
 def test_a_rows_vehicle_columns_are_the_plants_draws_in_si_units() -> None:
     """The row (here a draw the plant cannot start from, flown in no time) records each
     cable's length (m), each vehicle's mass (kg) and start error (m), NaN for the vehicles

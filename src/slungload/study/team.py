@@ -17,16 +17,22 @@ others' draws as they were), from the mission's ``[montecarlo]`` distributions:
    (applied on the design and slow models; drawn but not applied on OS4, whose airframe
    is ``os4.parameter_set``'s and may not take a mass of its own);
 7. ``vehicle_position_error``, twice per vehicle (x then y), vehicle by vehicle: each
-   vehicle's start (m).
+   vehicle's start (m);
+8. the wind, as for one vehicle (``study.uncertainties.WIND``): ``wind_speed`` (the
+   steady wind, m/s), its direction (uniform over the horizon, rad), ``gust_wind_speed``
+   (Dryden's W20, m/s) and the gusts' seed; they replace the file's ``[wind]`` steady
+   wind, gusts and seed (session 20).
 
 Draws 5-7 come after the others, so a study's draws 1-4 are what they were before
-session 18. The controller keeps the nominal mission as its model; the plant takes the
+session 18, and draw 8 after those, so draws 1-7 are what they were before session 20.
+The controller keeps the nominal mission as its model; the plant takes the
 draws (:func:`slungload.simulation.team_mission.team_setup`'s ``plant``). The cable
 lengths can be drawn because the raise begins when each cable's load cell has read a
 tension (the plant's, :class:`slungload.simulation.team_mission.LoadCells`), not when
 the cable is at the length the controller believes (docs/team.md). Not drawn for a
-team: the wind and gusts (a team flies its file's ``[wind]``, the same in every run),
-the sensors (a team's controller reads the state), the [S1] inflow. A run succeeds when
+team: the sensors (a team's controller reads the state), the [S1] inflow, the drag
+areas. For still air in every run, fix ``wind_speed`` and ``gust_wind_speed`` at 0
+(the direction is still drawn, and does nothing at no speed). A run succeeds when
 it ends ``ok`` with the load within ``success_final_error`` of its target at the path's
 end, as for one vehicle.
 """
@@ -42,6 +48,10 @@ import numpy as np
 
 from slungload.config import Mission
 from slungload.config.schema import MAX_TEAM
+from slungload.study.uncertainties import WIND
+
+#: the wind draw's names, as the single vehicle's row columns
+WIND_NAMES = tuple(name for name, _ in WIND.columns)
 
 #: each vehicle's draws in a row (SI units), vehicle ``i`` of 0 .. MAX_TEAM - 1 (NaN for
 #: the vehicles a team does not have)
@@ -61,6 +71,7 @@ TEAM_DISTRIBUTIONS = ("vehicle_mass_factor", "vehicle_position_error")
 TEAM_RUN_COLUMNS = (
     "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
     "fault", "fault_vehicle", "fault_rotor", "fault_thrust_loss", "fault_time_s",
+    "wind_speed_m_s", "wind_direction_rad", "gust_wind_speed_m_s", "wind_seed",
     *VEHICLE_COLUMNS, "status", "success", "final_load_error_m", "max_load_error_m",
     "min_vehicle_distance_m", "slack_after_liftoff", "liftoffs", "landings", "wall_s", "message",
 )  # fmt: skip
@@ -88,6 +99,9 @@ class TeamDraw:
     #: each vehicle's start error, x and y (m; empty: the nominal starts)
     vehicle_dx_m: tuple[float, ...] = ()
     vehicle_dy_m: tuple[float, ...] = ()
+    #: the wind: steady speed (m/s), its direction (rad), W20 (m/s), the gusts' seed
+    #: (empty: the file's [wind])
+    wind: tuple[float, float, float, int] | tuple[()] = ()
 
 
 def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
@@ -123,9 +137,11 @@ def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
     masses = tuple(mc.vehicle_mass_factor.sample(rng) for _ in range(n))
     starts = [(mc.vehicle_position_error.sample(rng), mc.vehicle_position_error.sample(rng))
               for _ in range(n)]  # fmt: skip
+    speed, direction, gusts, wind_seed = WIND.draw(m, rng)
     return TeamDraw(
         run, seed, mass, dx, dy, motor, u < mc.fault_probability, vehicle, rotor, loss, when,
         cables, masses, tuple(x for x, _ in starts), tuple(y for _, y in starts),
+        (float(speed), float(direction), float(gusts), int(wind_seed)),
     )  # fmt: skip
 
 
@@ -157,6 +173,8 @@ def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
         upd["quadrotors"] = [_plant_vehicle(m, d, i, model) for i in range(len(m.quadrotors))]
     if model == "os4":
         upd["os4"] = {"motor_time_scale": m.os4.motor_time_scale * d.motor_time_factor}
+    if d.wind:
+        upd.update(WIND.updates(m, dict(zip(WIND_NAMES, d.wind, strict=True))))
     if d.fault and model != "slow":  # (point masses have no rotors)
         upd["motor_fault"] = {
             "rotor": d.fault_rotor, "thrust_loss": d.fault_thrust_loss, "time": d.fault_time_s
@@ -178,6 +196,20 @@ def _plant_vehicle(m: Mission, d: TeamDraw, i: int, model: str) -> dict[str, Any
         out["position"][0] += d.vehicle_dx_m[i]
         out["position"][1] += d.vehicle_dy_m[i]
     return out
+
+
+def _wind_row(m: Mission, d: TeamDraw) -> dict[str, float]:
+    """A row's wind columns: the draw's, else the file's steady wind and gusts."""
+    if d.wind:
+        speed, direction, gusts, seed = d.wind
+    else:
+        w = m.wind.steady
+        speed, direction = math.hypot(w[0], w[1]), math.atan2(w[1], w[0])
+        gusts, seed = m.wind.gust_wind_speed, m.wind.seed
+    return {
+        "wind_speed_m_s": speed, "wind_direction_rad": direction, "gust_wind_speed_m_s": gusts,
+        "wind_seed": seed,
+    }  # fmt: skip
 
 
 def _vehicle_row(m: Mission, d: TeamDraw, model: str) -> dict[str, float]:
@@ -256,6 +288,7 @@ def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
         "fault_rotor": d.fault_rotor if d.fault else 0,
         "fault_thrust_loss": d.fault_thrust_loss if d.fault else 0.0,
         "fault_time_s": d.fault_time_s if d.fault else math.nan,
+        **_wind_row(m, d),
         **_vehicle_row(m, d, model),
         "status": met["status"],
         "success": int(ok and final < m.montecarlo.success_final_error),

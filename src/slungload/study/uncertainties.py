@@ -99,6 +99,33 @@ def _wind(m: Mission, v: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+#: the wind (the team's Monte Carlo draws it too, study.team)
+WIND = Uncertainty(  # steady (its direction uniform over the horizon), gusts, their seed
+    columns=(
+        ("wind_speed", "m/s"),
+        ("wind_direction", "rad"),
+        ("gust_wind_speed", "m/s"),
+        ("wind_seed", ""),
+    ),
+    draw=lambda m, rng: (
+        m.montecarlo.wind_speed.sample(rng),
+        2.0 * math.pi * float(rng.random()),
+        m.montecarlo.gust_wind_speed.sample(rng),
+        int(rng.integers(0, 2**31 - 1)),
+    ),
+    updates=_wind,
+    feeds=(
+        Feed("wind_speed", ("wind_speed",), lambda m, v: v, lambda m: 0.0),
+        Feed(
+            "gust_wind_speed",
+            ("gust_wind_speed",),
+            lambda m, v: v,
+            lambda m: m.wind.gust_wind_speed,
+        ),
+    ),  # fmt: skip
+)
+
+
 #: The table, in draw order (and in the order of a row's columns).
 UNCERTAINTIES: tuple[Uncertainty, ...] = (
     Uncertainty(
@@ -137,30 +164,7 @@ UNCERTAINTIES: tuple[Uncertainty, ...] = (
         },
         feeds=(Feed("load_position_error", ("load_dx", "load_dy"), lambda m, v: v, lambda m: 0.0),),
     ),
-    Uncertainty(  # steady (its direction uniform over the horizon), gusts, their seed
-        columns=(
-            ("wind_speed", "m/s"),
-            ("wind_direction", "rad"),
-            ("gust_wind_speed", "m/s"),
-            ("wind_seed", ""),
-        ),
-        draw=lambda m, rng: (
-            m.montecarlo.wind_speed.sample(rng),
-            2.0 * math.pi * float(rng.random()),
-            m.montecarlo.gust_wind_speed.sample(rng),
-            int(rng.integers(0, 2**31 - 1)),
-        ),
-        updates=_wind,
-        feeds=(
-            Feed("wind_speed", ("wind_speed",), lambda m, v: v, lambda m: 0.0),
-            Feed(
-                "gust_wind_speed",
-                ("gust_wind_speed",),
-                lambda m, v: v,
-                lambda m: m.wind.gust_wind_speed,
-            ),
-        ),  # fmt: skip
-    ),
+    WIND,
     _same("load_drag_area", "load_drag_area", "m^2", "load.drag_area"),
     _same("airframe_drag_area", "airframe_drag_area", "m^2", "quadrotor.drag_area"),
     _same("sensor_delay", "sensor_delay", "s", "sensors.delay"),
