@@ -107,10 +107,11 @@ def test_the_cables_and_each_vehicles_draws_come_after_the_others() -> None:
 
 
 def test_the_wind_is_drawn_last_as_for_one_vehicle_and_blows_on_the_plant() -> None:
-    """Draw 8 (session 20): the single vehicle's wind draw (study.uncertainties.WIND) from
-    the same stream after draws 1-7, which are what they were; the plant flies in it (its
-    steady wind, gusts and seed, team_wind of the setup), the row records it, and the
-    file's [wind] is what a draw without wind leaves."""
+    """Draws 8-9 (session 20): the single vehicle's wind draw (study.uncertainties.WIND)
+    and drag areas from the same stream after draws 1-7, which are what they were; the
+    plant flies in them (its steady wind, gusts and seed, team_wind of the setup, and the
+    drag the wind pushes on), the row records them, and the file's [wind] is what a draw
+    without wind leaves."""
     from slungload.simulation.team_mission import team_setup
     from slungload.study.team import _wind_row
     from slungload.study.uncertainties import WIND
@@ -126,6 +127,9 @@ def test_the_wind_is_drawn_last_as_for_one_vehicle_and_blows_on_the_plant() -> N
     for _ in range(2 + 3 * 4):  # its loss and time; the cables, masses, starts x and y
         mc.fault_time.sample(rng)
     assert d.wind == WIND.draw(m, rng)
+    assert (d.load_drag_area, d.airframe_drag_area) == (
+        mc.load_drag_area.sample(rng), mc.airframe_drag_area.sample(rng))  # fmt: skip
+    assert (d.load_drag_area, d.airframe_drag_area) == (0.005, 0.05)  # the defaults, fixed
     speed, direction, gusts, seed = d.wind
     assert 0.0 <= speed <= 2.0 and 0.0 <= gusts <= 3.0  # the default distributions
     p = team_plant(m, d, "slow")
@@ -139,6 +143,8 @@ def test_the_wind_is_drawn_last_as_for_one_vehicle_and_blows_on_the_plant() -> N
     np.testing.assert_array_equal(w.series, wind_array(p))
     assert np.abs(w.series.mean(axis=0) - p.wind.steady).max() < 0.5 * gusts + 1e-12
     assert not np.any(team_setup(m, "slow").wind.series)  # the file's: still air
+    assert (p.load.drag_area, p.quadrotor.drag_area) == (0.005, 0.05)  # what the wind pushes
+    assert w.load_drag_area == 0.005
     row = _wind_row(m, d)
     assert (row["wind_speed_m_s"], row["wind_seed"]) == (speed, seed)
     from dataclasses import replace

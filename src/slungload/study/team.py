@@ -21,20 +21,22 @@ others' draws as they were), from the mission's ``[montecarlo]`` distributions:
 8. the wind, as for one vehicle (``study.uncertainties.WIND``): ``wind_speed`` (the
    steady wind, m/s), its direction (uniform over the horizon, rad), ``gust_wind_speed``
    (Dryden's W20, m/s) and the gusts' seed; they replace the file's ``[wind]`` steady
-   wind, gusts and seed (session 20).
+   wind, gusts and seed (session 20);
+9. ``load_drag_area`` and ``airframe_drag_area`` (m², as for one vehicle): the plant's
+   ``[load] drag_area`` and every vehicle's ``[quadrotor] drag_area`` (point masses and
+   the design model; OS4 has its own drag), through which the wind pushes (session 20).
 
 Draws 5-7 come after the others, so a study's draws 1-4 are what they were before
-session 18, and draw 8 after those, so draws 1-7 are what they were before session 20.
+session 18, and draws 8-9 after those, so draws 1-7 are what they were before session 20.
 The controller keeps the nominal mission as its model; the plant takes the
 draws (:func:`slungload.simulation.team_mission.team_setup`'s ``plant``). The cable
 lengths can be drawn because the raise begins when each cable's load cell has read a
 tension (the plant's, :class:`slungload.simulation.team_mission.LoadCells`), not when
 the cable is at the length the controller believes (docs/team.md). Not drawn for a
-team: the sensors (a team's controller reads the state), the [S1] inflow, the drag
-areas. For still air in every run, fix ``wind_speed`` and ``gust_wind_speed`` at 0
-(the direction is still drawn, and does nothing at no speed). A run succeeds when
-it ends ``ok`` with the load within ``success_final_error`` of its target at the path's
-end, as for one vehicle.
+team: the sensors (a team's controller reads the state), the [S1] inflow. For still
+air in every run, fix ``wind_speed`` and ``gust_wind_speed`` at 0 (the direction is
+still drawn, and does nothing at no speed). A run succeeds when it ends ``ok`` with the
+load within ``success_final_error`` of its target at the path's end, as for one vehicle.
 """
 
 from __future__ import annotations
@@ -72,7 +74,8 @@ TEAM_RUN_COLUMNS = (
     "run", "seed", "load_mass_kg", "load_dx_m", "load_dy_m", "motor_time_factor",
     "fault", "fault_vehicle", "fault_rotor", "fault_thrust_loss", "fault_time_s",
     "wind_speed_m_s", "wind_direction_rad", "gust_wind_speed_m_s", "wind_seed",
-    *VEHICLE_COLUMNS, "status", "success", "final_load_error_m", "max_load_error_m",
+    "load_drag_area_m2", "airframe_drag_area_m2", *VEHICLE_COLUMNS, "status", "success",
+    "final_load_error_m", "max_load_error_m",
     "min_vehicle_distance_m", "slack_after_liftoff", "liftoffs", "landings", "wall_s", "message",
 )  # fmt: skip
 
@@ -102,6 +105,9 @@ class TeamDraw:
     #: the wind: steady speed (m/s), its direction (rad), W20 (m/s), the gusts' seed
     #: (empty: the file's [wind])
     wind: tuple[float, float, float, int] | tuple[()] = ()
+    #: the load's and the airframes' drag areas C_d A (m²; NaN: the file's)
+    load_drag_area: float = math.nan
+    airframe_drag_area: float = math.nan
 
 
 def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
@@ -138,10 +144,13 @@ def team_draw(m: Mission, seed: int, run: int) -> TeamDraw:
     starts = [(mc.vehicle_position_error.sample(rng), mc.vehicle_position_error.sample(rng))
               for _ in range(n)]  # fmt: skip
     speed, direction, gusts, wind_seed = WIND.draw(m, rng)
+    load_drag = mc.load_drag_area.sample(rng)
+    airframe_drag = mc.airframe_drag_area.sample(rng)
     return TeamDraw(
         run, seed, mass, dx, dy, motor, u < mc.fault_probability, vehicle, rotor, loss, when,
         cables, masses, tuple(x for x, _ in starts), tuple(y for _, y in starts),
-        (float(speed), float(direction), float(gusts), int(wind_seed)),
+        (float(speed), float(direction), float(gusts), int(wind_seed)), load_drag,
+        airframe_drag,
     )  # fmt: skip
 
 
@@ -175,6 +184,10 @@ def team_plant(m: Mission, d: TeamDraw, model: str) -> Mission:
         upd["os4"] = {"motor_time_scale": m.os4.motor_time_scale * d.motor_time_factor}
     if d.wind:
         upd.update(WIND.updates(m, dict(zip(WIND_NAMES, d.wind, strict=True))))
+    if not math.isnan(d.load_drag_area):
+        upd["load"]["drag_area"] = d.load_drag_area
+    if not math.isnan(d.airframe_drag_area):  # (OS4's vehicles have their own drag)
+        upd["quadrotor"] = {"drag_area": d.airframe_drag_area}
     if d.fault and model != "slow":  # (point masses have no rotors)
         upd["motor_fault"] = {
             "rotor": d.fault_rotor, "thrust_loss": d.fault_thrust_loss, "time": d.fault_time_s
@@ -199,16 +212,19 @@ def _plant_vehicle(m: Mission, d: TeamDraw, i: int, model: str) -> dict[str, Any
 
 
 def _wind_row(m: Mission, d: TeamDraw) -> dict[str, float]:
-    """A row's wind columns: the draw's, else the file's steady wind and gusts."""
+    """A row's wind and drag columns: the draw's, else the file's."""
     if d.wind:
         speed, direction, gusts, seed = d.wind
     else:
         w = m.wind.steady
         speed, direction = math.hypot(w[0], w[1]), math.atan2(w[1], w[0])
         gusts, seed = m.wind.gust_wind_speed, m.wind.seed
+    ld, ad = d.load_drag_area, d.airframe_drag_area
     return {
         "wind_speed_m_s": speed, "wind_direction_rad": direction, "gust_wind_speed_m_s": gusts,
         "wind_seed": seed,
+        "load_drag_area_m2": m.load.drag_area if math.isnan(ld) else ld,
+        "airframe_drag_area_m2": m.quadrotor.drag_area if math.isnan(ad) else ad,
     }  # fmt: skip
 
 
