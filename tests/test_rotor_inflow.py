@@ -16,6 +16,7 @@ from slungload.models.os4 import (
     ROTOR_SPIN,
     ROTOR_XY,
     blade_element_coefficients,
+    bracketed_inflow_t,
     hover_thrust_factor,
     induced_flow_t,
     os4_wrench,
@@ -234,3 +235,34 @@ def test_inflow_solve_is_bracketed_for_any_finite_flow():
         assert np.isfinite(U) and it < 60
         g = 2 * rhoA * (U - vz) * np.sqrt(V2 + U * U) - (T0 - kU * U)
         assert abs(g) < 1e-10 * max(1.0, T0)
+
+
+def test_the_unbracketed_newton_finds_the_bracketed_solves_root_where_it_is_unique():
+    """R7 (docs/rotor-inflow.md): with ``T(v_z) > 0`` and ``k_U > 2ρA max(-v_z, 0)`` the
+    root is unique, and Newton's steps from the quadratic's root (no edgewise flow) find
+    the bracketed solve's, to round-off: over OS4's rotor at 0.3-1.5 times its hover speed,
+    axial flow -3 to 5 m/s and edgewise 0 to 5 m/s. Outside R7 it is the bracketed solve."""
+    from slungload import default_mission
+    from slungload.models.os4 import os4_hover_speed, os4_parameters
+
+    P = os4_parameters(default_mission("os4"))
+    w_h = os4_hover_speed(P)
+    R = P[ly.P_RROT]
+    rhoA = P[ly.P_RHO] * np.pi * R * R
+    K = rhoA * P[ly.P_SIGMA]
+    a = P[ly.P_LIFTSLOPE]
+    c1 = 4.0 * P[ly.P_THETA0] - 3.0 * P[ly.P_THETATW]
+    c2 = 2.0 * P[ly.P_THETA0] - P[ly.P_THETATW]
+    fast = 0
+    for f in (0.3, 0.7, 1.0, 1.5):
+        wr = f * w_h * R
+        for vz in (-3.0, -1.0, -0.2, 0.0, 0.5, 2.0, 5.0):
+            for V in (0.0, 0.3, 1.0, 2.5, 5.0):
+                T0 = K * a / 24.0 * (c1 * wr * wr + 3.0 * c2 * V * V)
+                kU = K * a / 4.0 * wr
+                U, it = induced_flow_t(T0, kU, V * V, vz, rhoA)
+                Ub, _ = bracketed_inflow_t(T0, kU, V * V, vz, rhoA)
+                assert abs(U - Ub) <= 4e-15 * (1.0 + abs(Ub)), (f, vz, V)
+                unique = T0 - kU * vz > 0.0 and kU > 2.0 * rhoA * max(-vz, 0.0)
+                fast += unique and it <= 12
+    assert fast > 100  # most of the grid takes the fast path

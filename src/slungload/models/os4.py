@@ -322,20 +322,49 @@ INFLOW_MAX_ITER = 60
 #: the inflow solve stops when a step changes ``U`` by at most this (m/s) relative to
 #: ``1 + |U|``
 INFLOW_TOL = 1e-13
+#: most Newton steps of the unbracketed first try (:func:`induced_flow_t`) before the
+#: bracketed solve takes over
+INFLOW_FAST_ITER = 12
 
 
 @njit_noalloc(python=True)
 def induced_flow_t(T0, kU, V2, vz, rhoA):
     """Axial flow ``U = v_z + v_i`` (m/s, down through the disc) solving Glauert's
     momentum equation ``2ρA (U - v_z) √(V² + U²) = T(U)`` with the blade-element
-    thrust ``T(U) = T0 - kU U`` (N) linear in ``U`` (docs/rotor-inflow.md, eq. R5).
+    thrust ``T(U) = T0 - kU U`` (N) linear in ``U`` (docs/rotor-inflow.md, eqs. R5-R7).
 
     ``V2``: squared edgewise air speed of the hub (m²/s²); ``vz``: its axial speed (m/s,
-    positive climbing); ``rhoA = ρA`` (kg/m). The root is bracketed first (R6), then
-    found by Newton steps that fall back to bisection when they leave the bracket, at
-    most :data:`INFLOW_MAX_ITER` of them; returns ``(U, iterations)``, with ``U`` NaN
-    (which the kernel's divergence check reports) if the solve did not converge.
+    positive climbing); ``rhoA = ρA`` (kg/m). Where the root is unique (R7: a thrusting
+    rotor, ``T(v_z) > 0``, with ``kU > 2ρA max(-v_z, 0)``), plain Newton steps from the
+    root without edgewise flow (the quadratic ``2ρA U² + (kU - 2ρA v_z) U - T0 = 0``)
+    find it, at most :data:`INFLOW_FAST_ITER` of them; otherwise, or if they do not
+    settle, the bracketed solve (:func:`bracketed_inflow_t`). Both stop when a step moves
+    ``U`` by at most :data:`INFLOW_TOL` ``(1 + |U|)``. Returns ``(U, iterations)``, with
+    ``U`` NaN (which the kernel's divergence check reports) if the solve did not
+    converge.
     """
+    Tz = T0 - kU * vz  # thrust with no induced velocity
+    a = 2.0 * rhoA
+    if Tz > 0.0 and kU > a * max(-vz, 0.0):
+        b = kU - a * vz
+        U = (-b + np.sqrt(b * b + 4.0 * a * T0)) / (2.0 * a)  # (T0 > kU vz >= 0 here)
+        for it in range(INFLOW_FAST_ITER):
+            r = np.sqrt(V2 + U * U)
+            g = a * (U - vz) * r - (T0 - kU * U)
+            dg = a * (r + (U - vz) * (U / r if r > 0.0 else 0.0)) + kU
+            Un = U - g / dg
+            if abs(Un - U) <= INFLOW_TOL * (1.0 + abs(Un)):
+                return Un, it + 1
+            U = Un
+    return bracketed_inflow_t(T0, kU, V2, vz, rhoA)
+
+
+@njit_noalloc(python=True)
+def bracketed_inflow_t(T0, kU, V2, vz, rhoA):
+    """The root of :func:`induced_flow_t`'s equation, bracketed first (R6), then found
+    by Newton steps that fall back to bisection when they leave the bracket, at most
+    :data:`INFLOW_MAX_ITER` of them; returns ``(U, iterations)`` (m/s), ``U`` NaN if the
+    solve did not converge."""
     Tz = T0 - kU * vz  # thrust with no induced velocity
     if Tz == 0.0:
         return vz, 0
