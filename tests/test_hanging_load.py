@@ -238,10 +238,22 @@ def test_its_own_integral_removes_the_deflection_and_holds_the_loads_weight() ->
     assert 20.0 * xi_z == pytest.approx(-(mL * g / mQ + kp * ez), rel=0.01)
 
 
-def test_margins_refuse_its_states_when_they_are_on_naming_the_gain_that_turns_them_off() -> None:
-    from slungload.analysis.margins import margins_error
+@pytest.mark.slow
+def test_margins_linearise_its_states_at_the_trim_that_holds_the_loads_weight() -> None:
+    """With its integral on, the loop analysis adds its three states to the chart
+    (``own_xi_*``) and the trim's Newton solve finds the integral that holds the share of
+    the load's weight the thrust does not count: ``ξ_z = -(1 - s) m_L g / ((m_Q + s m_L)
+    k_i)`` (to 1e-9 relative), with three more closed-loop poles than without, stable."""
+    from slungload.analysis.margins import analyse, linearise
 
-    m = default_mission().with_updates({"controller.name": NAME})
-    assert margins_error(m, "design") is None  # k_i = 0: no states, analysed as before
-    on = m.with_updates({"controller.options": {"k_i": 5.0}})
-    assert "controller.options.k_i = 0" in margins_error(on, "design")
+    base = default_mission().with_updates({"controller.name": NAME})
+    on = base.with_updates({"controller.options": {"load_share": 0.5, "k_i": 20.0}})
+    lin = linearise(on, "design", "taut-hover")
+    assert lin.chart.names[-3:] == ["own_xi_x", "own_xi_y", "own_xi_z"]
+    P = pack(on)["Pc"]
+    mQ, mL, g = P[ly.P_MQ], P[ly.P_ML], P[ly.P_G]
+    want = -(1.0 - 0.5) * mL * g / ((mQ + 0.5 * mL) * 20.0)
+    assert lin.chart.x[ly.XC + 2] == pytest.approx(want, rel=1e-9)
+    a, off = analyse(lin), analyse(linearise(base, "design", "taut-hover"))
+    assert a["stable"] and len(a["poles"]) == len(off["poles"]) + 3
+    assert "own_xi_x" not in linearise(base, "design", "taut-hover").chart.names  # k_i = 0

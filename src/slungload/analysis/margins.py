@@ -81,7 +81,7 @@ natural frequency and damping ratio, and labelled by their participation factors
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -217,7 +217,9 @@ class Chart:
     Coordinates, in order: ``r_Q`` (3, m), ``v_Q`` (3, m/s); taut only: ``η`` (2) and
     ``ν`` (2), the cable direction and its rate on S² (dimensionless, 1/s); ``δ`` (3,
     rad), ``R = R* exp(hat(δ))``; ``Ω`` (3, rad/s); taut with integral action only:
-    ``XI`` (3, m s); the active motor states (OS4). :meth:`state` maps ``ξ`` to a full
+    ``XI`` (3, m s); the active motor states (OS4) and other plain slots (the
+    motor-aware controller's states, a plug-in controller's own: ``slot_names``, group
+    ``own``). :meth:`state` maps ``ξ`` to a full
     state on the constraint, :meth:`coords` back (its derivative at ``x*`` is a left
     inverse of that of :meth:`state`); ``group`` labels each coordinate.
     """
@@ -230,6 +232,7 @@ class Chart:
         integral: bool,
         motor_slots: Sequence[int] = (),
         motor_steps: Sequence[float] = (),
+        slot_names: Mapping[int, str] | None = None,
     ) -> None:
         self.x = np.array(x_star, dtype=float)
         self.taut = bool(taut)
@@ -256,9 +259,12 @@ class Chart:
             names += ["XI_x", "XI_y", "XI_z"]
             groups += ["integral"] * 3
             steps += [1e-2] * 3
-        # the motor-aware controller's motor model (CM) is a state of its lead
-        names += [_slot_name(s) for s in self.motor_slots]
-        groups += [_slot_name(s).split("_")[0] for s in self.motor_slots]
+        # the motor-aware controller's motor model (CM) is a state of its lead; a plug-in
+        # controller's own states are named by its record (slot_names)
+        own = dict(slot_names or {})
+        slot_name = [own.get(s) or _slot_name(s) for s in self.motor_slots]
+        names += slot_name
+        groups += [n.split("_")[0] for n in slot_name]
         steps += list(motor_steps)
         self.names = names
         self.group = groups
@@ -633,15 +639,6 @@ def margins_error(m: Mission, model: str) -> str | None:
             "--mission: controller.name: margins linearises the compiled controllers only"
             f" (got {m.controller.name!r})"
         )
-    from slungload.controllers.compiled import controller_spec
-
-    spec = controller_spec(m.controller.name)
-    if spec.states_on(m.controller.options):
-        gate = f" (off with controller.options.{spec.states_gain} = 0)" if spec.states_gain else ""
-        return (
-            f"--mission: controller.name: {m.controller.name} has states of its own, which"
-            f" margins does not linearise yet{gate}"
-        )
     if m.integration.continuous_control:
         return (
             "--mission: integration.continuous_control: margins analyses the sampled loop"
@@ -899,10 +896,18 @@ def linearise(m: Mission, model: str, trim: str, newton_tol: float = 1e-10) -> L
     aware = lp.Gn[ly.G_MOTOR_AWARE] != 0.0
     integral = lp.Gn[ly.G_KI_L] > 0.0 if taut else aware and lp.Gn[ly.G_KI_Q] > 0.0
     slots, mot_steps = _motor_slots(lp.P, model, lp.Gn)
+    # a plug-in controller's own states, while they are on (the trim's Newton finds theirs)
+    from slungload.controllers.compiled import controller_spec
+
+    spec = controller_spec(m.controller.name)
+    own: dict[int, str] = {}
+    if spec.states_on(m.controller.options):
+        own = {ly.XC + i: "own_" + n.split(" ")[0] for i, n in enumerate(spec.states)}
+        slots, mot_steps = [*slots, *own], [*mot_steps, *[1e-3] * len(own)]
     L = float(lp.Pc[ly.P_LEN])
 
     def make_chart(xs: np.ndarray) -> Chart:
-        return Chart(xs, taut, L, integral, slots, mot_steps)
+        return Chart(xs, taut, L, integral, slots, mot_steps, own)
 
     chart = make_chart(x)
     frozen = trim == "transport-peak"
