@@ -68,6 +68,10 @@ from slungload.analysis.state_feedback import (
 from slungload.config import Mission
 from slungload.config.schema import mission_from_dict
 
+# ``robust``: the range of θ (K = K₀ (1 + θ)) for the load's position loop's columns (the
+# coordinates starting with OUTER) and for the others, as `slungload tune` refines a gain
+from slungload.tuning.state_feedback import INNER_BOUNDS, OUTER, OUTER_BOUNDS
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: the state and input scales searched (chart-name prefixes; m, m/s, rad, 1/s, rad/s, m s;
@@ -94,11 +98,6 @@ SOFT: tuple[tuple[str, float, str], ...] = (
     ("s1", 1.0, "taut-hover"), ("momentum", 0.5, "taut-hover"), ("momentum", 2.0, "taut-hover"),
     ("s1", 0.5, "taut-hover"),
 )  # fmt: skip
-#: ``robust``: the range of θ (K = K₀ (1 + θ)) for the load's position loop's columns
-#: (the coordinates starting with OUTER) and for the others
-OUTER = ("x_Q", "y_Q", "z_Q", "vx_Q", "vy_Q", "vz_Q", "XI", "eta")
-OUTER_BOUNDS = (-0.3, 1.5)
-INNER_BOUNDS = (-0.9, 3.0)
 
 
 def base_dict() -> dict[str, Any]:

@@ -221,6 +221,9 @@ API = (
     "slungload.tuning.objective:paper_bounds",
     "slungload.tuning.objective:robust_objective",
     "slungload.tuning.search:tune",
+    "slungload.tuning.state_feedback:loop_mission",
+    "slungload.tuning.state_feedback:refine_state_feedback",
+    "slungload.tuning.state_feedback:state_feedback_cases",
 )
 
 

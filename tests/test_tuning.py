@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import tomllib
 
+import numpy as np
 import pytest
 import typer
 from typer.testing import CliRunner
@@ -521,20 +522,67 @@ def test_margin_constraints_enter_the_objective_as_their_shortfall():
         MarginConstraints(min_damping=-1.0)
 
 
-def test_the_transport_of_a_state_feedback_set_is_not_tuned(tmp_path, short_mission):
+def test_the_transport_table_of_a_state_feedback_set_is_not_searched(tmp_path, short_mission):
     """os4-state-feedback flies its taut transport by [gains.motor] state_feedback (MA7),
-    not by the [gains.transport] table the search moves: tuning that phase would spend
-    its budget on gains nobody flies. The command refuses before any flight, naming the
-    option and the ways out; the library raises."""
+    not by the [gains.transport] table the search moves: tuning that table would spend
+    its budget on gains nobody flies. ``--phase both`` is refused before any flight,
+    naming the ways out (``--phase transport`` refines the gain itself); the library's
+    table search raises. The refinement refuses what it cannot do, naming the option."""
     from slungload.tuning import tune
 
     out = tmp_path / "g.toml"
-    for phase in ("transport", "both"):
-        r = _invoke("--model", "os4", "--phase", phase, "--out", str(out), "--quiet")
-        assert r.exit_code == 2, r.output
-        assert "--phase" in r.output and "state_feedback" in r.output
-        assert "--start os4-motor-aware" in r.output
+    r = _invoke("--model", "os4", "--phase", "both", "--out", str(out), "--quiet")
+    assert r.exit_code == 2, r.output
+    assert "--phase transport" in r.output and "state_feedback" in r.output
+    assert "--start os4-motor-aware" in r.output
+    for args, field in (
+        (("--model", "design"), "--model"),
+        (("--model", "os4", "--robust", "2"), "--robust"),
+        (("--model", "os4", "--max-evals", "501"), "--max-evals"),
+    ):
+        r = _invoke(*args, "--start", "os4-state-feedback", "--phase", "transport", "--out",
+                    str(out), "--quiet")  # fmt: skip
+        assert r.exit_code == 2 and field in r.output, r.output
     assert not out.exists()
     g = load_gain_set("os4-state-feedback")
     with pytest.raises(ValueError, match="phase: these gains fly the taut transport"):
         tune(short_mission, "os4", "both", g, max_evals=1)
+
+
+@pytest.mark.slow
+def test_tune_refines_a_state_feedback_gain_on_the_missions_loops(tmp_path) -> None:
+    """``--phase transport`` on a set flying MA7 refines ``K`` (tuning.state_feedback): the
+    set written keeps ``K``'s zeros and moves each entry within its bounds, its
+    requirements are those the margins' own tools measure on the written gain, and both
+    gains are flown and reported."""
+    from slungload.analysis.robust_feedback import LoopCase
+    from slungload.controllers.state_feedback import COORDS
+    from slungload.tuning.state_feedback import (
+        INNER_BOUNDS,
+        OUTER_BOUNDS,
+        loop_mission,
+        refine_state_feedback,
+    )
+
+    out = tmp_path / "sf.toml"
+    r = _invoke("--model", "os4", "--phase", "transport", "--max-evals", "2", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "flown with the start gain: ok" in r.output and "flown with the refined gain" in r.output
+    K0 = np.array(load_gain_set("os4-state-feedback").motor.state_feedback)
+    K = np.array(load_gain_set(str(out)).motor.state_feedback)
+    assert K.shape == K0.shape and not np.array_equal(K, K0)
+    assert np.all(K[K0 == 0.0] == 0.0)
+    theta = K[K0 != 0.0] / K0[K0 != 0.0] - 1.0
+    assert theta.min() >= INNER_BOUNDS[0] - 1e-9 and theta.max() <= INNER_BOUNDS[1] + 1e-9
+    assert OUTER_BOUNDS[0] >= INNER_BOUNDS[0]
+    # the library's result, and its requirement measured again on the written gain
+    m = default_mission("os4")
+    res = refine_state_feedback(m, load_gain_set("os4-state-feedback"), max_iter=2)
+    np.testing.assert_allclose(res.K, K, rtol=1e-12)
+    from slungload.analysis.margins import linearise
+
+    lin = linearise(loop_mission(m, res.gains, "momentum", 1.0), "os4", "taut-hover")
+    labels, v, _ = LoopCase("momentum/x1/taut-hover", lin, COORDS).requirements(K)
+    got = dict(zip(labels, v, strict=True))
+    key = "momentum/x1/taut-hover pm thrust"
+    assert got[key] == pytest.approx(res.result[key], rel=1e-9)

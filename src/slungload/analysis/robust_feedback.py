@@ -313,7 +313,11 @@ class LoopCase:
         return r, self._reduced(self.Bd.T @ G) * self.dt / (2.0 * r)
 
     def requirements(
-        self, K: np.ndarray, wind_base: Sequence[float] | None = None, beta: float = 60.0
+        self,
+        K: np.ndarray,
+        wind_base: Sequence[float] | None = None,
+        beta: float = 60.0,
+        targets: dict[str, float] | None = None,
     ) -> tuple[list[str], np.ndarray, np.ndarray]:
         """The case's requirements ``r_j`` (module doc) and their gradients.
 
@@ -325,6 +329,9 @@ class LoopCase:
             The wind-step figures (x, y) not to exceed; none: no wind requirement.
         beta : float, optional
             The soft minimum's sharpness over the poles' damping. Default: 60.
+        targets : dict, optional
+            ``pm_deg``, ``dm_s``, ``zeta``, ``zeta_fast`` (a requirement is its measured
+            value over its target). Default: :data:`TARGETS`, issue 16's.
 
         Returns
         -------
@@ -336,6 +343,7 @@ class LoopCase:
         gradients : numpy.ndarray
             ``∂r_j/∂K``, shape (len(values), *K.shape).
         """
+        tg = TARGETS if targets is None else targets
         labels: list[str] = []
         vals: list[float] = []
         grads: list[np.ndarray] = []
@@ -346,12 +354,12 @@ class LoopCase:
             a = min(cr, key=lambda c: c.pm_deg)
             d = min(cr, key=lambda c: c.dm_s)
             labels += [f"{self.key} pm {name}", f"{self.key} dm {name}"]
-            vals += [a.pm_deg / TARGETS["pm_deg"], d.dm_s / TARGETS["dm_s"]]
-            grads += [a.d_pm / TARGETS["pm_deg"], d.d_dm / TARGETS["dm_s"]]
+            vals += [a.pm_deg / tg["pm_deg"], d.dm_s / tg["dm_s"]]
+            grads += [a.d_pm / tg["pm_deg"], d.d_dm / tg["dm_s"]]
         poles = self.poles(K)
         for tag, sel, target in (
-            ("zeta", [p for p in poles if p[0] < DOMINANT_HZ], TARGETS["zeta"]),
-            ("zeta fast", [p for p in poles if p[0] >= DOMINANT_HZ], TARGETS["zeta_fast"]),
+            ("zeta", [p for p in poles if p[0] < DOMINANT_HZ], tg["zeta"]),
+            ("zeta fast", [p for p in poles if p[0] >= DOMINANT_HZ], tg["zeta_fast"]),
         ):
             if sel:
                 z, g = _soft_min(np.array([p[1] for p in sel]), np.array([p[2] for p in sel]), beta)
@@ -397,6 +405,7 @@ def refine_gain(
     max_iter: int = 60,
     cap: float = 1.6,
     callback: Callable[[int, float, str], Any] | None = None,
+    targets: dict[str, float] | None = None,
 ) -> Refinement:
     """Refine ``K0`` over the ``hard`` and ``soft`` cases (module doc) by SLSQP.
 
@@ -419,6 +428,9 @@ def refine_gain(
         the search). Default: 1.6.
     callback : callable, optional
         Called each iteration with ``(iteration, t, least requirement's label)``.
+    targets : dict, optional
+        The requirements' targets (:meth:`LoopCase.requirements`). Default:
+        :data:`TARGETS`.
 
     Returns
     -------
@@ -441,7 +453,7 @@ def refine_gain(
             K = K0 * (1.0 + x[:-1].reshape(K0.shape))
             labels, vals, grads, is_hard = [], [], [], []
             for c, h in cases:
-                lab, v, g = c.requirements(K, base.get(c.key) if h else None)
+                lab, v, g = c.requirements(K, base.get(c.key) if h else None, targets=targets)
                 labels += lab
                 vals.append(v)
                 grads.append(g.reshape(len(v), -1) * K0.ravel())  # ∂/∂θ

@@ -88,7 +88,10 @@ def tune_command(
     phase: Annotated[
         str,
         typer.Option(
-            "--phase", help="gains to tune: pull, transport or both (pull, then transport)"
+            "--phase",
+            help="gains to tune: pull, transport or both (pull, then transport); for a set"
+            " with [gains.motor] state_feedback, transport refines its gain K on the"
+            " mission's OS4 loops, the margins as constraints",
         ),
     ] = "both",
     start: Annotated[
@@ -102,7 +105,9 @@ def tune_command(
     max_evals: Annotated[
         int,
         typer.Option(
-            "--max-evals", help="evaluations per tuned phase (each a flight, or --robust flights)"
+            "--max-evals",
+            help="evaluations per tuned phase (each a flight, or --robust flights); for a"
+            " state feedback's --phase transport, SLSQP iterations",
         ),
     ] = 200,
     seed: Annotated[int, typer.Option("--seed", help="seed of the search")] = 0,
@@ -199,11 +204,15 @@ def tune_command(
         g = _load_start(start or DEFAULT_FOR_MODEL.get(model, "paper"))
     check_out_file(out)
     if phase != "pull" and g.motor.state_feedback is not None:
+        if phase == "transport":  # MA7: refine K itself, margins as constraints
+            _refine_state_feedback(m, model, g, max_evals, robust, margins, out, mission, quiet)
+            return
         fail(
             STATE_FEEDBACK_TRANSPORT.format(
-                phase="--phase", pull="--phase pull", start="--start os4-motor-aware"
+                phase="--phase", pull="--phase pull", start="--start os4-motor-aware",
+                refine="--phase transport",
             )
-        )
+        )  # fmt: skip
 
     n_stages = 2 if phase == "both" else 1
     total = n_stages * max_evals
@@ -245,3 +254,109 @@ def tune_command(
             markup=False,
             soft_wrap=True,
         )
+
+
+#: most SLSQP iterations of a state feedback's refinement (--max-evals)
+MAX_REFINE_ITER = 500
+
+
+def _refine_state_feedback(
+    m: Any, model: str, g: Gains, max_iter: int, robust: int, margins: Any, out: Path,
+    mission: Path | None, quiet: bool,
+) -> None:  # fmt: skip
+    """``tune --phase transport`` for a set flying MA7: refine its ``K`` on the mission's
+    loops (tuning.state_feedback) and write the set."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from slungload.analysis.io import atomic_write_text
+    from slungload.analysis.robust_feedback import TARGETS
+    from slungload.config.toml import gains_to_toml
+    from slungload.tuning.state_feedback import refine_state_feedback
+
+    if model != "os4":
+        fail(f"--model: the state feedback is refined on OS4's loops: os4 (got {model!r})")
+    if robust:
+        fail("--robust: the state feedback's refinement works on linearised loops; drop it")
+    if not 1 <= max_iter <= MAX_REFINE_ITER:
+        fail(f"--max-evals: the refinement's SLSQP iterations, 1 .. {MAX_REFINE_ITER}"
+             f" (got {max_iter})")  # fmt: skip
+    if m.sensors.delay != 0.0:
+        fail(
+            "--mission: sensors.delay: the refinement needs a loop without sensor delay"
+            f" (got {m.sensors.delay} s)"
+        )
+    targets = dict(TARGETS)
+    for key, v in (("pm_deg", margins.min_phase_margin_deg), ("dm_s", margins.min_delay_margin_s),
+                   ("zeta", margins.min_damping)):  # fmt: skip
+        if v > 0.0:
+            targets[key] = v
+
+    def show(i: int, t: float, least: str) -> None:
+        if not quiet:
+            err.print(f"  iteration {i}: t = {t:.4f} ({least})", highlight=False, markup=False)
+
+    r = refine_state_feedback(m, g, max_iter=max_iter, targets=targets, callback=show)
+    source = str(mission) if mission is not None else "the paper's (default)"
+    header = (
+        f"tuned by: slungload tune --phase transport on {source}: [gains.motor] state_feedback"
+        f" refined on OS4's loops\n(tuning/state_feedback.py): hard {', '.join(r.hard)};"
+        f" soft {', '.join(r.soft)};\ntargets {targets}; SLSQP {r.iterations} iterations"
+        f" ({r.message}), least soft requirement t = {r.t:.4f}"
+    )
+    atomic_write_text(out, gains_to_toml(r.gains, header))
+    t = Table(title="least requirement per case (measured over target; >= 1 meets it)")
+    for col in ("case", "phase margin", "delay margin", "damping < 5 Hz", "wind step"):
+        t.add_column(col)
+
+    def least(reqs: dict[str, float], case: str, kind: str) -> float | None:
+        v = [
+            x for k, x in reqs.items() if k.startswith(case + " ") and f" {kind}" in k[len(case) :]
+        ]
+        return min(v) if v else None
+
+    short = []
+    for case in (*r.hard, *r.soft):
+        cells = []
+        for kind in ("pm", "dm", "zeta", "wind"):
+            a, b = least(r.start, case, kind), least(r.result, case, kind)
+            cells.append(("" if a is None else f"{a:.3f} -> ") + ("-" if b is None else f"{b:.3f}"))
+            if case in r.hard and b is not None and b < 1.0:
+                short.append(f"{case} {kind} {b:.3f}")
+        t.add_row(case + (" (hard)" if case in r.hard else ""), *cells)
+    o = Console()
+    o.print(t)
+    o.print(f"wrote {out} ({r.iterations} iterations, {r.wall_time_s:.1f} s; the least soft"
+            f" requirement {r.t:.3f})", highlight=False, markup=False)  # fmt: skip
+    # the flights: a refinement on margins alone may trade the path's tracking for them
+    from slungload import fly
+    from slungload.gainsets import with_gains
+
+    errors = {}
+    for label, gains in (("start", g), ("refined", r.gains)):
+        met = fly(with_gains(m, gains), model="os4").metrics()
+        tr = met.get("transport", {})
+        e, f = tr.get("max_load_error_m"), tr.get("final_load_error_m")
+        errors[label] = e if met["status"] == "ok" and e is not None else math.inf
+        o.print(
+            f"flown with the {label} gain: {met['status']}, transport max "
+            + ("-" if e is None else f"{1e3 * e:.2f} mm")
+            + ", at the path's end "
+            + ("-" if f is None else f"{1e3 * f:.3f} mm"),
+            highlight=False,
+            markup=False,
+        )
+    if errors["refined"] > errors["start"]:
+        err.print(
+            "warning: the refined gain tracks the path worse than the start's (the refinement"
+            " has margins, damping and the wind step as requirements, not the tracking:"
+            " docs/state-feedback.md); check it in wind and in a Monte Carlo study before"
+            " keeping it",
+            highlight=False, markup=False, soft_wrap=True,
+        )  # fmt: skip
+    if short:
+        err.print(
+            f"warning: hard requirements short of their targets: {'; '.join(short)} (SLSQP:"
+            f" {r.message}; give more --max-evals, or lower the targets)",
+            highlight=False, markup=False, soft_wrap=True,
+        )  # fmt: skip

@@ -42,6 +42,12 @@ numbers), so the search stays deterministic; a failed run costs the penalty abov
 so the mean falls as runs stop failing. Check the result on runs the search did not
 see (another study seed, ``slungload montecarlo``).
 
+The taut transport of a set with ``[gains.motor] state_feedback`` (MA7) is flown by its
+gain ``K``, not by the ``[gains.transport]`` table: :func:`tune` refuses to search that
+table, and :func:`refine_state_feedback` (``slungload tune --phase transport``) refines
+``K`` itself on the mission's linearised OS4 loops, the margins and the damping as
+constraints (:mod:`slungload.tuning.state_feedback`).
+
 Margins as constraints (``margins=MarginConstraints(...)``, ``--min-phase-margin``,
 ``--min-delay-margin``, ``--min-damping``): each evaluation also linearises the loop at
 the stage's trim (the pull: ``slack-hover``; the transport: ``taut-hover``,
@@ -91,6 +97,10 @@ from slungload.tuning.search import (
     TuneResult,
     tune,
 )
+from slungload.tuning.state_feedback import (
+    StateFeedbackTuning,
+    refine_state_feedback,
+)
 
 __all__ = [
     "BOUND_FACTOR",
@@ -110,6 +120,7 @@ __all__ = [
     "SIGNIFICANT_DIGITS",
     "STATE_FEEDBACK_TRANSPORT",
     "StageResult",
+    "StateFeedbackTuning",
     "TRANSPORT_KEYS",
     "TuneResult",
     "bound_excess",
@@ -120,6 +131,7 @@ __all__ = [
     "millimetres",
     "objective",
     "paper_bounds",
+    "refine_state_feedback",
     "repeat_command",
     "robust_objective",
     "tune",

@@ -21,9 +21,9 @@ PHASES = ("pull", "transport", "both")
 #: (``{phase}``, ``{pull}``, ``{start}``: the library's or the command line's spelling)
 STATE_FEEDBACK_TRANSPORT = (
     "{phase}: these gains fly the taut transport by [gains.motor] state_feedback (MA7,"
-    " docs/state-feedback.md), not by the [gains.transport] table tune searches: tune the"
-    " pull ({pull}), start from a set without it ({start}), or design its gain with"
-    " studies/taut_lqr.py"
+    " docs/state-feedback.md), not by the [gains.transport] table the search moves: tune"
+    " the pull ({pull}), refine the state feedback's gain on the mission ({refine}), or"
+    " start from a set without it ({start})"
 )
 
 #: tuned gains of each phase (Tables 1 and 2); any other field (e.g. the transport

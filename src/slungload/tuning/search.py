@@ -329,7 +329,10 @@ def tune(
     if phase != "pull" and (start or mission.gains).motor.state_feedback is not None:
         raise ValueError(
             STATE_FEEDBACK_TRANSPORT.format(
-                phase="phase", pull='phase="pull"', start='start=load_gain_set("os4-motor-aware")'
+                phase="phase",
+                pull='phase="pull"',
+                start='start=load_gain_set("os4-motor-aware")',
+                refine="tuning.refine_state_feedback",
             )
         )
     if max_evals < 1:
