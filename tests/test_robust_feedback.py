@@ -148,6 +148,20 @@ def test_the_wind_step_figure_is_the_step_responses_energy(case):
         assert abs(np.sum(g * E) - fd) < 1e-6 * abs(fd)
 
 
+def test_the_wind_step_of_an_unstable_loop_is_infinite_not_an_error(case):
+    """A search may step to a gain that destabilises the loop, where the step response's
+    energy diverges (and the Lyapunov equation's solution means nothing): the figure is
+    inf with a zero gradient, and the requirement it gives is 0."""
+    c, K = case
+    bad = -20.0 * K  # the feedback's sign turned: unstable
+    assert np.abs(np.linalg.eigvals(c.closed_loop(bad))).max() > 1.0
+    r, g = c.wind_step(bad, 0)
+    assert r == math.inf and not g.any()
+    base = c.wind_step(K, 0)[0]
+    labels, v, _ = c.requirements(bad, [base, base])
+    assert v[labels.index(f"{c.key} wind x")] == 0.0
+
+
 def test_the_wind_reaches_only_the_dynamics(case):
     """A wind at a held state changes the forces and moments, not the kinematics: the rows
     of positions, cable angle, attitude, the load's integral and the motors' models are

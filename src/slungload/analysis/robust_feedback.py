@@ -290,7 +290,9 @@ class LoopCase:
         Returns
         -------
         figure : float
-            ``sqrt(dt x_ssᵀ P x_ss)``.
+            ``sqrt(dt x_ssᵀ P x_ss)``; ``inf`` (with a zero gradient) if ``K`` leaves the
+            sampled loop unstable, where the sum diverges (a search may step there: its
+            damping requirements then pull it back).
         gradient : numpy.ndarray
             Its gradient with respect to ``K``.
 
@@ -302,6 +304,8 @@ class LoopCase:
         if self.Bw is None or self.Cr is None:
             raise ValueError("wind_step: the case needs a wind input and a taut linearisation")
         Phi = self.closed_loop(K)
+        if np.abs(np.linalg.eigvals(Phi)).max() >= 1.0:
+            return math.inf, np.zeros_like(K, dtype=float)
         IA = np.eye(self.m) - Phi
         xss = np.linalg.solve(IA, self.Bw[:, axis])
         C = self.Cr[axis]
