@@ -179,6 +179,24 @@ def test_the_wind_reaches_only_the_dynamics(case):
         mg.wind_input(_mission(), "os4", c.lin, speed_m_s=0.0)
 
 
+def test_the_refinement_keeps_its_best_point_never_one_worse_than_the_start(case):
+    """refine_gain returns the best point SLSQP visited (the start counts): here the case
+    hard (its damping target raised out of reach, so no point meets it) and no soft case,
+    a few iterations; the kept point's least requirement (the hard ones up to 1) is at
+    least the start's, and its requirements are those measured at its gain."""
+    from slungload.analysis.robust_feedback import refine_gain
+
+    c, K = case
+    tg = dict(TARGETS, zeta=0.9)
+    start = min(1.0, float(c.requirements(K, targets=tg)[1].min()))
+    r = refine_gain(K, [c], [], lambda i, j: (-0.5, 0.5), max_iter=4, targets=tg)
+    assert 0 <= r.kept <= 4
+    got = min(1.0, min(r.requirements.values()))
+    assert got >= start - 1e-12
+    labels, v, _ = c.requirements(r.K, [c.wind_step(K, a)[0] for a in (0, 1)], targets=tg)
+    assert dict(zip(labels, v, strict=True)) == pytest.approx(r.requirements, rel=1e-9)
+
+
 def test_a_delayed_loop_is_refused():
     m = _mission().with_updates({"sensors.delay": 0.002})
     lin = mg.linearise(m, "os4", "taut-hover")

@@ -399,6 +399,9 @@ class Refinement:
     iterations: int
     message: str
     requirements: dict[str, float] = field(default_factory=dict)
+    #: the iteration whose point is kept (0: the start): the best seen, one that meets
+    #: every hard requirement first, then the least requirement (the hard ones up to 1)
+    kept: int = 0
 
 
 def refine_gain(
@@ -439,8 +442,11 @@ def refine_gain(
     Returns
     -------
     Refinement
-        The gain, ``θ``, the soft cases' least requirement ``t``, SLSQP's iteration
-        count and message, and every requirement's value at the result.
+        The best point SLSQP visited (one meeting every hard requirement first, then the
+        least requirement of all, the hard ones counted up to 1; the start counts): its
+        gain, ``θ``, the
+        soft cases' least requirement ``t``, every requirement's value there and the
+        iteration it came from; SLSQP's iteration count and message.
     """
     from scipy.optimize import minimize
 
@@ -480,8 +486,27 @@ def refine_gain(
     bnds = [bounds(k // cols, k % cols) for k in range(n)] + [(None, None)]
     count = [0]
 
+    def score(x: np.ndarray) -> tuple[bool, float]:
+        """``(feasible, least)``: whether every hard requirement is met, then the least
+        requirement of all, the hard ones counted up to 1 (their target; above it they
+        are met) and the soft ones as they are."""
+        _, v, _, h = evaluate(x)
+        hard_min = float(v[h].min()) if h.any() else 1.0
+        soft_min = float(v[~h].min()) if (~h).any() else 1.0
+        return hard_min >= 1.0 - 1e-9, min(min(hard_min, 1.0), soft_min)
+
+    # the best point seen, not SLSQP's last: from an infeasible start it may step into a
+    # gain that destabilises the loop and stop there ("positive directional derivative")
+    best = [x0.copy(), score(x0), 0]
+
+    def keep(x: np.ndarray, it: int) -> None:
+        sc = score(x)
+        if np.isfinite(sc[1]) and sc > best[1]:
+            best[0], best[1], best[2] = x.copy(), sc, it
+
     def step(x: np.ndarray) -> None:
         count[0] += 1
+        keep(x, count[0])
         if callback is not None:
             labels, v, _, h = evaluate(x)
             j = int(np.argmin(np.where(h, np.inf, v))) if (~h).any() else int(np.argmin(v))
@@ -497,13 +522,16 @@ def refine_gain(
         callback=step,
         options={"maxiter": max_iter, "ftol": 1e-6},
     )
-    labels, v, _, _ = evaluate(res.x)
-    theta = res.x[:-1].reshape(K0.shape)
+    keep(res.x, count[0])
+    x = best[0]
+    labels, v, _, h = evaluate(x)
+    theta = x[:-1].reshape(K0.shape)
     return Refinement(
         K=K0 * (1.0 + theta),
         theta=theta,
-        t=float(res.x[-1]),
+        t=float(v[~h].min()) if (~h).any() else math.nan,
         iterations=int(res.nit),
         message=str(res.message),
         requirements=dict(zip(labels, map(float, v), strict=True)),
+        kept=best[2],
     )

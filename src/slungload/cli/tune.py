@@ -302,7 +302,8 @@ def _refine_state_feedback(
         f"tuned by: slungload tune --phase transport on {source}: [gains.motor] state_feedback"
         f" refined on OS4's loops\n(tuning/state_feedback.py): hard {', '.join(r.hard)};"
         f" soft {', '.join(r.soft)};\ntargets {targets}; SLSQP {r.iterations} iterations"
-        f" ({r.message}), least soft requirement t = {r.t:.4f}"
+        f" ({r.message}; the best point, iteration {r.kept}), least soft requirement"
+        f" t = {r.t:.4f}"
     )
     atomic_write_text(out, gains_to_toml(r.gains, header))
     t = Table(title="least requirement per case (measured over target; >= 1 meets it)")
@@ -326,8 +327,9 @@ def _refine_state_feedback(
         t.add_row(case + (" (hard)" if case in r.hard else ""), *cells)
     o = Console()
     o.print(t)
-    o.print(f"wrote {out} ({r.iterations} iterations, {r.wall_time_s:.1f} s; the least soft"
-            f" requirement {r.t:.3f})", highlight=False, markup=False)  # fmt: skip
+    o.print(f"wrote {out} ({r.iterations} iterations, the best point from iteration {r.kept},"
+            f" {r.wall_time_s:.1f} s; the least soft requirement {r.t:.3f})", highlight=False,
+            markup=False)  # fmt: skip
     # the flights: a refinement on margins alone may trade the path's tracking for them
     from slungload import fly
     from slungload.gainsets import with_gains
@@ -346,7 +348,7 @@ def _refine_state_feedback(
             highlight=False,
             markup=False,
         )
-    if errors["refined"] > errors["start"]:
+    if errors["refined"] > 1.02 * errors["start"]:  # (2 %: not a rounding's worth)
         err.print(
             "warning: the refined gain tracks the path worse than the start's (the refinement"
             " has margins, damping and the wind step as requirements, not the tracking:"

@@ -66,6 +66,8 @@ class StateFeedbackTuning:
         The soft cases' least requirement at ``K``.
     iterations : int
         SLSQP's iterations.
+    kept : int
+        The iteration ``K`` comes from (the best point seen; 0: the start).
     message : str
         SLSQP's message.
     targets : dict of str to float
@@ -83,6 +85,7 @@ class StateFeedbackTuning:
     result: dict[str, float] = field(default_factory=dict)
     t: float = float("nan")
     iterations: int = 0
+    kept: int = 0
     message: str = ""
     targets: dict[str, float] = field(default_factory=dict)
     wall_time_s: float = 0.0
@@ -215,6 +218,7 @@ def refine_state_feedback(
     out = g.model_copy(update={"motor": g.motor.model_copy(update={"state_feedback": sf})})
     return StateFeedbackTuning(
         gains=out, K0=K0, K=r.K, hard=[c.key for c in hard], soft=[c.key for c in soft],
-        start=start, result=r.requirements, t=r.t, iterations=r.iterations, message=r.message,
+        start=start, result=r.requirements, t=r.t, iterations=r.iterations, kept=r.kept,
+        message=r.message,
         targets=tg, wall_time_s=time.perf_counter() - t0,
     )  # fmt: skip
