@@ -328,7 +328,7 @@ def robust(a: argparse.Namespace) -> None:
             "hard": [c.key for c in hard], "soft": [c.key for c in soft],
             "wind_step": not a.no_wind_step,
             "bounds": {"outer": OUTER_BOUNDS, "inner": INNER_BOUNDS, "outer_columns": OUTER},
-            "t": r.t, "iterations": r.iterations, "message": r.message,
+            "t": r.t, "iterations": r.iterations, "kept": r.kept, "message": r.message,
             "requirements": r.requirements, "theta": r.theta.tolist(), "gain": r.K.tolist(),
             "start_gain": fb.K.tolist(), "names": list(fb.names),
         },
