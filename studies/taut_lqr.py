@@ -4,7 +4,8 @@ set and the linear study behind docs/state-feedback.md.
     python studies/taut_lqr.py gainset --scales JSON [--force-observer 5] --out FILE.toml
     python studies/taut_lqr.py report --scales JSON [--design-plant P] [--out FILE.json]
     python studies/taut_lqr.py robust --scales JSON [--force-observer 5]
-        [--force-observer-pull 10] [--soft CASES] [--no-wind-step] --out FILE.toml
+        [--force-observer-pull 10] [--soft CASES] [--no-wind-step]
+        [--motor-time-scale S] --out FILE.toml
     python studies/taut_lqr.py report --gains FILE.toml [--out FILE.json]
 
 ``gainset`` designs the gain of the scales ``JSON`` (``START`` updated by it) and writes
@@ -100,8 +101,16 @@ SOFT: tuple[tuple[str, float, str], ...] = (
 )  # fmt: skip
 
 
+#: ``--motor-time-scale``: the identified motors' time constants over OS4's, for a gain
+#: designed on slower or faster motors that the controller knows (its lead's
+#: ``time_constant`` and the plant's ``os4.motor_time_scale`` both scaled; the cases'
+#: ``xSCALE`` are then relative to them)
+MOTORS = 1.0
+
+
 def base_dict() -> dict[str, Any]:
-    """The default mission with the cascade's set (os4-motor-aware), filter and observers off."""
+    """The default mission with the cascade's set (os4-motor-aware), filter and observers
+    off, the motors :data:`MOTORS` times OS4's."""
     from slungload.gainsets import load_gain_set, with_gains
 
     m = with_gains(default_mission("os4"), load_gain_set("os4-motor-aware"))
@@ -110,6 +119,8 @@ def base_dict() -> dict[str, Any]:
     mot["command_filter_frequency"] = 0.0
     mot["torque_observer"] = 0.0
     mot["force_observer"] = 0.0
+    mot["time_constant"] *= MOTORS
+    d["os4"]["motor_time_scale"] = MOTORS
     return d
 
 
@@ -139,7 +150,7 @@ def design_linearisation(plant: str = "first-order-motors") -> Any:
 def os4_mission(inflow: str, scale: float) -> Mission:
     d = base_dict()
     d["os4"]["inflow"] = inflow
-    d["os4"]["motor_time_scale"] = scale
+    d["os4"]["motor_time_scale"] = MOTORS * scale
     return mission_from_dict(d)
 
 
@@ -279,7 +290,9 @@ def write_set(a: argparse.Namespace, K: np.ndarray, how: str) -> None:
         " (analysis/state_feedback.py),\nBryson scales (m, m/s, rad, 1/s, rad/s, m s; N,"
         f" N m):\n{json.dumps(p)}\nwritten by: python studies/taut_lqr.py {a.cmd} --scales"
         f" '{a.scales}' --force-observer {a.force_observer:g} --force-observer-pull"
-        f" {a.force_observer_pull:g}\nThe command filter (MA3) and"
+        f" {a.force_observer_pull:g}"
+        + (f" --motor-time-scale {MOTORS:g}" if MOTORS != 1.0 else "")
+        + "\nThe command filter (MA3) and"
         " the torque observer (MA5) are off: the gain has no use for\nthe first, and the"
         " second cost the slow-motor flights (docs/state-feedback.md)."
     )
@@ -366,6 +379,10 @@ def main() -> None:
     s4.add_argument(
         "--no-wind-step", action="store_true", help="the hard cases without the wind-step figure"
     )
+    s4.add_argument(
+        "--motor-time-scale", type=float, default=1.0,
+        help="the identified motors' time constants over OS4's (the controller knows them)",
+    )  # fmt: skip
     s4.add_argument("--out", type=Path, required=True)
     s4.add_argument("--report", type=Path, default=ROOT / "docs" / "taut-lqr-robust.json")
     s3 = sub.add_parser("report")
@@ -374,6 +391,10 @@ def main() -> None:
     s3.add_argument("--gains", type=Path, default=None, help="a set's gain instead of scales'")
     s3.add_argument("--out", type=Path, default=ROOT / "docs" / "taut-lqr-shipped.json")
     a = ap.parse_args()
+    global MOTORS
+    MOTORS = getattr(a, "motor_time_scale", 1.0)
+    if not 0.25 <= MOTORS <= 4.0:
+        raise SystemExit(f"--motor-time-scale: 0.25-4 (got {MOTORS})")
     {"gainset": gainset, "robust": robust, "report": report}[a.cmd](a)
 
 
