@@ -903,7 +903,7 @@ class ControllerChoice(BaseModel):
         {},
         "as the option",
         "keyword arguments of the controller (e.g. the baseline's gains), or a compiled"
-        " controller's own gains (hanging-load: load_share)",
+        " controller's own gains (hanging-load: load_share, k_i, integral_limit)",
     )
 
     @model_validator(mode="after")
