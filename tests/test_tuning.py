@@ -543,6 +543,14 @@ def test_the_transport_table_of_a_state_feedback_set_is_not_searched(tmp_path, s
         r = _invoke(*args, "--start", "os4-state-feedback", "--phase", "transport", "--out",
                     str(out), "--quiet")  # fmt: skip
         assert r.exit_code == 2 and field in r.output, r.output
+    from slungload.config import mission_to_toml
+
+    delayed = tmp_path / "delayed.toml"
+    delayed.write_text(
+        mission_to_toml(default_mission("os4").with_updates({"sensors.delay": 0.002}))
+    )
+    r = _invoke("--mission", str(delayed), "--phase", "transport", "--out", str(out), "--quiet")
+    assert r.exit_code == 2 and "sensors.delay" in r.output, r.output
     assert not out.exists()
     g = load_gain_set("os4-state-feedback")
     with pytest.raises(ValueError, match="phase: these gains fly the taut transport"):
