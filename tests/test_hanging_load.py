@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from slungload import fly
 from slungload.config import default_mission
@@ -257,3 +259,35 @@ def test_margins_linearise_its_states_at_the_trim_that_holds_the_loads_weight() 
     a, off = analyse(lin), analyse(linearise(base, "design", "taut-hover"))
     assert a["stable"] and len(a["poles"]) == len(off["poles"]) + 3
     assert "own_xi_x" not in linearise(base, "design", "taut-hover").chart.names  # k_i = 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    options=st.dictionaries(
+        st.sampled_from(["load_share", "k_i", "integral_limit", "k_s", "gain"]),
+        st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True),
+            st.floats(min_value=-1.0, max_value=600.0),
+        ),
+        max_size=4,
+    )
+)
+def test_any_options_are_accepted_within_their_ranges_or_refused_naming_the_field(options):
+    """Whatever ``[controller] options`` a mission file gives hanging-load: either every
+    key is its own gain with a value in its range, and the packed slots hold the values
+    (the defaults for the others), or the mission is refused with a MissionError naming
+    ``controller.options``; nothing else."""
+    from slungload.config import MissionError
+    from slungload.controllers import hanging_load as hl
+
+    gains = {g.name: g for g in hl.HANGING_LOAD.gains}
+    ok = all(k in gains and gains[k].low <= v <= gains[k].high for k, v in options.items())
+    try:
+        m = default_mission().with_updates({"controller.name": NAME, "controller.options": options})
+    except MissionError as e:
+        assert not ok and "controller.options" in str(e)
+        return
+    assert ok
+    Gn = pack(m)["Gn"]
+    for g in gains.values():
+        assert Gn[hl.HANGING_LOAD.slot(g.name)] == options.get(g.name, g.default)
