@@ -402,6 +402,8 @@ class Refinement:
     #: the iteration whose point is kept (0: the start): the best seen, one that meets
     #: every hard requirement first, then the least requirement (the hard ones up to 1)
     kept: int = 0
+    #: every requirement's value at ``K0``
+    start: dict[str, float] = field(default_factory=dict)
 
 
 def refine_gain(
@@ -445,8 +447,8 @@ def refine_gain(
         The best point SLSQP visited (one meeting every hard requirement first, then the
         least requirement of all, the hard ones counted up to 1; the start counts): its
         gain, ``θ``, the
-        soft cases' least requirement ``t``, every requirement's value there and the
-        iteration it came from; SLSQP's iteration count and message.
+        soft cases' least requirement ``t``, every requirement's value there and at
+        ``K0``, and the iteration it came from; SLSQP's iteration count and message.
     """
     from scipy.optimize import minimize
 
@@ -480,7 +482,7 @@ def refine_gain(
         return np.hstack([g * (v < cap)[:, None], -(~h)[:, None].astype(float)])
 
     x0 = np.zeros(n + 1)
-    _, v0, _, h0 = evaluate(x0)
+    labels0, v0, _, h0 = evaluate(x0)
     x0[-1] = float(v0[~h0].min()) if (~h0).any() else 0.0
     rows, cols = K0.shape
     bnds = [bounds(k // cols, k % cols) for k in range(n)] + [(None, None)]
@@ -534,4 +536,5 @@ def refine_gain(
         message=str(res.message),
         requirements=dict(zip(labels, map(float, v), strict=True)),
         kept=best[2],
+        start=dict(zip(labels0, map(float, v0), strict=True)),
     )

@@ -118,12 +118,7 @@ def make_controller(m: Mission, allow_code: bool | None = None) -> Any | None:
         missing.
     """
     c = m.controller
-    if c.name in COMPILED_CONTROLLERS:
-        from slungload.controllers.compiled import controller_spec
-
-        if bad := controller_spec(c.name).options_error(c.options):  # (the schema checks too)
-            key, msg = bad
-            raise MissionError(f"controller.options{'.' + key if key else ''}: {msg}")
+    if c.name in COMPILED_CONTROLLERS:  # (its options, its own gains: the schema checked them)
         return None
     if c.name == "sreenath-lee-kumar":
         from slungload.controllers.sreenath import SLKGains, SreenathLeeKumar

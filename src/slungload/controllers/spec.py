@@ -162,7 +162,7 @@ class CompiledController:
             return False
         if self.states_gain is None:
             return True
-        return self.own_gains(options)[[g.name for g in self.gains].index(self.states_gain)] != 0.0
+        return self.own_gains(options)[self.slot(self.states_gain) - G_OWN] != 0.0
 
     def options_error(self, options: dict[str, float]) -> tuple[str, str] | None:
         """The first of ``options`` this controller refuses, as ``(key, reason)``, or None.

@@ -208,17 +208,12 @@ def refine_state_feedback(
     def bounds(row: int, col: int) -> tuple[float, float]:
         return OUTER_BOUNDS if outer[col] else INNER_BOUNDS
 
-    start: dict[str, float] = {}
-    for c in (*hard, *soft):  # (a hard case's wind figure at the start: its own bound, 1)
-        base = [c.wind_step(K0, a)[0] for a in (0, 1)] if c.Bw is not None else None
-        labels, v, _ = c.requirements(K0, base, targets=tg)
-        start.update(zip(labels, map(float, v), strict=True))
     r = refine_gain(K0, hard, soft, bounds, max_iter=max_iter, callback=callback, targets=tg)
     sf = tuple(tuple(float(k) for k in row) for row in r.K)
     out = g.model_copy(update={"motor": g.motor.model_copy(update={"state_feedback": sf})})
     return StateFeedbackTuning(
         gains=out, K0=K0, K=r.K, hard=[c.key for c in hard], soft=[c.key for c in soft],
-        start=start, result=r.requirements, t=r.t, iterations=r.iterations, kept=r.kept,
+        start=r.start, result=r.requirements, t=r.t, iterations=r.iterations, kept=r.kept,
         message=r.message,
         targets=tg, wall_time_s=time.perf_counter() - t0,
     )  # fmt: skip
