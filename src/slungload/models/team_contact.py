@@ -238,26 +238,63 @@ def team_accelerations(
 
 def _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu):
     """:func:`team_accelerations` with the load's drag ``DL`` (N) and the resting load's
-    friction ``mu`` (its doc)."""
-    DL = np.asarray(DL, float)
-    FL = np.asarray(FL, float)
-    if not ground:  # in the air the whole drag acts
-        return team_accelerations(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, False, qground)
-    held = team_accelerations(
-        FQ, FL + np.array([0.0, 0.0, DL[2]]), mQ, mL, rQ, vQ, rL, vL, taut, True, qground
-    )  # friction holds the horizontal drag, unless it cannot (below)
-    dh = float(np.hypot(DL[0], DL[1]))
-    if not (dh > mu * held[3] and dh > 0.0):
-        return held
-    u = np.array([DL[0] / dh, DL[1] / dh, 0.0])
-    N_D = team_accelerations(FQ, FL + DL, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)[3]
+    friction ``mu`` (its doc), by the compiled :func:`drag_core`."""
     n = np.shape(rQ)[0]
+    qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
+    aQ = np.empty((n, 3))
+    aL = np.empty(3)
+    T = np.zeros(n)
+    NQ = np.zeros(n)
+    N = drag_core(
+        np.asarray(FQ, float).reshape(n, 3), np.asarray(FL, float), np.asarray(mQ, float),
+        float(mL), np.asarray(rQ, float), np.asarray(vQ, float), np.asarray(rL, float),
+        np.asarray(vL, float), np.asarray(taut, np.bool_), bool(ground), qground,
+        np.asarray(DL, float), float(mu), aQ, aL, T, NQ,
+    )  # fmt: skip
+    return aQ, aL, T, N, NQ
+
+
+@numba.njit(cache=True)
+def drag_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, aL, T, NQ):
+    """:func:`team_accelerations` with the load's drag ``DL`` (N) and friction ``mu``,
+    compiled (the fast integrator's and the reference's one solve): in the air the whole
+    drag; at rest its vertical part while friction holds the horizontal one up to
+    ``mu N``, else ``N = N_D/(1 + mu s)`` (:func:`team_accelerations`' doc). Writes
+    ``aQ``, ``aL``, ``T``, ``NQ``; returns ``N``."""
+    F2 = np.empty(3)
+    if DL[0] == 0.0 and DL[1] == 0.0 and DL[2] == 0.0:
+        return _constrained_core(
+            FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ
+        )
+    if not ground:  # in the air the whole drag acts
+        for k in range(3):
+            F2[k] = FL[k] + DL[k]
+        return _constrained_core(
+            FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, False, qground, aQ, aL, T, NQ
+        )
+    F2[0], F2[1], F2[2] = FL[0], FL[1], FL[2] + DL[2]
+    # friction holds the horizontal drag, unless it cannot (below)
+    N_h = _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ)
+    dh = np.hypot(DL[0], DL[1])
+    if not (dh > mu * N_h and dh > 0.0):
+        return N_h
+    n = mQ.shape[0]
+    u = np.array([DL[0] / dh, DL[1] / dh, 0.0])
+    sQ = np.empty((n, 3))
+    sL = np.empty(3)
+    sT = np.empty(n)
+    sN = np.empty(n)
+    for k in range(3):
+        F2[k] = FL[k] + DL[k]
+    N_D = _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, sQ, sL, sT, sN)
     z = np.zeros((n, 3))
     # the normal force that u alone gives: the solve's part linear in the load's force
-    s = team_accelerations(z, u, mQ, mL, rQ, z, rL, np.zeros(3), taut, True, qground)[3]
+    s = _constrained_core(z, u, mQ, mL, rQ, z, rL, np.zeros(3), taut, True, qground, sQ, sL, sT, sN)
     N = N_D / (1.0 + mu * s)
     f = mu * max(N, 0.0)
-    return team_accelerations(FQ, FL + DL - f * u, mQ, mL, rQ, vQ, rL, vL, taut, True, qground)
+    for k in range(3):
+        F2[k] = FL[k] + DL[k] - f * u[k]
+    return _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ)
 
 
 @numba.njit(cache=True)
@@ -518,22 +555,75 @@ def project_constraints(
         The projected state (new arrays).
     """
     n = _check(rQ, vQ, mQ)
-    d, q, _, _ = cable_directions(rQ, vQ, rL, vL)
-    con = constraint_rows(q, np.asarray(taut, bool), ground, np.zeros(n, bool))
     r = np.concatenate([np.asarray(rQ, float).ravel(), np.asarray(rL, float)])
     v = np.concatenate([np.asarray(vQ, float).ravel(), np.asarray(vL, float)])
-    if con.kind:
-        Minv = _inverse_masses(mQ, mL)
-        A = (con.J * Minv) @ con.J.T
-        # J Δr is the change of each g_k (cable: L_i - d_i; surface: z_L - z_s): set it
-        # to -g_k
-        gap = np.array([d[i] - L[i] if k == "cable" else z_surface - rL[2] for k, i in con.kind])
-        r = r + Minv * (con.J.T @ np.linalg.solve(A, gap))
-        # the velocities against the rows at the projected positions
-        _, q, _, _ = cable_directions(
-            r[: 3 * n].reshape(n, 3), v[: 3 * n].reshape(n, 3), r[3 * n :], v[3 * n :]
-        )
-        con = constraint_rows(q, np.asarray(taut, bool), ground, np.zeros(n, bool))
-        A = (con.J * Minv) @ con.J.T
-        v = v - Minv * (con.J.T @ np.linalg.solve(A, con.J @ v))
+    project_core(
+        r, v, np.asarray(mQ, float), float(mL), np.asarray(L, float),
+        np.asarray(taut, np.bool_), bool(ground), float(z_surface),
+    )  # fmt: skip
     return r[: 3 * n].reshape(n, 3), v[: 3 * n].reshape(n, 3), r[3 * n :], v[3 * n :]
+
+
+@numba.njit(cache=True)
+def _rows_into(r, taut, ground, n, J, d):
+    """The active rows of :func:`constraint_rows` (the taut cables, then the resting
+    load; no gear) at the positions ``r = (r_Q1..n, r_L)`` into ``J``; each cable's
+    length into ``d``. Returns the number of rows."""
+    m = 0
+    for i in range(n):
+        dd = 0.0
+        for k in range(3):
+            e = r[3 * i + k] - r[3 * n + k]
+            dd += e * e
+        d[i] = np.sqrt(dd)
+        if taut[i]:
+            for c in range(3 * (n + 1)):
+                J[m, c] = 0.0
+            for k in range(3):
+                qk = (r[3 * i + k] - r[3 * n + k]) / d[i]
+                J[m, 3 * i + k] = -qk
+                J[m, 3 * n + k] = qk
+            m += 1
+    if ground:
+        for c in range(3 * (n + 1)):
+            J[m, c] = 0.0
+        J[m, 3 * n + 2] = 1.0
+        m += 1
+    return m
+
+
+@numba.njit(cache=True)
+def project_core(r, v, mQ, mL, L, taut, ground, z_surface):
+    """:func:`project_constraints` compiled, in place on ``r = (r_Q1..n, r_L)`` (m) and
+    ``v`` (m/s): ``Δr = M⁻¹ Jᵀ A⁻¹ g``, then ``Δv = -M⁻¹ Jᵀ A⁻¹ J v`` at the projected
+    positions."""
+    n = mQ.shape[0]
+    N = 3 * (n + 1)
+    Minv = np.empty(N)
+    for i in range(n):
+        for k in range(3):
+            Minv[3 * i + k] = 1.0 / mQ[i]
+    for k in range(3):
+        Minv[3 * n + k] = 1.0 / mL
+    J = np.empty((n + 1, N))
+    d = np.empty(n)
+    m = _rows_into(r, taut, ground, n, J, d)
+    if m == 0:
+        return
+    gap = np.empty(m)
+    row = 0
+    for i in range(n):
+        if taut[i]:
+            gap[row] = d[i] - L[i]
+            row += 1
+    if ground:
+        gap[row] = z_surface - r[3 * n + 2]
+    Jm = J[:m]
+    A = (Jm * Minv) @ Jm.T
+    lam = np.linalg.solve(A, gap)
+    r += Minv * (Jm.T @ lam)
+    m = _rows_into(r, taut, ground, n, J, d)
+    Jm = J[:m]
+    A = (Jm * Minv) @ Jm.T
+    lam = np.linalg.solve(A, Jm @ v)
+    v -= Minv * (Jm.T @ lam)

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 
 from slungload.models import layout as ly
-from slungload.models.design import airframe_drag_t, rotor_wrench
+from slungload.models.design import airframe_drag_t, rotor_wrench, rotor_wrench_t
 from slungload.models.os4 import (
     OS4_WORK,
     os4_actuator_trim,
@@ -81,11 +81,7 @@ class PointMasses:
     ) -> np.ndarray:
         """External forces but the cables (N), shape (n, 3): thrust and gravity, and in
         ``wind`` (m/s) the airframe's drag (module doc)."""
-        F = u - (mQ * g)[:, None] * E3
-        if wind is not None and self.P is not None:
-            F = np.ascontiguousarray(F, float)
-            _airframe_drag(np.ascontiguousarray(y), mQ.size, F, np.asarray(wind, float), self.P)
-        return F
+        return _forces(VEH_POINT, self.P, y, u, mQ, g, wind)
 
     def rates(self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
         """Derivatives of the own states: none."""
@@ -136,21 +132,18 @@ class DesignQuadrotors:
     ) -> np.ndarray:
         """External forces but the cables (N), shape (n, 3): ``U R e_3 - m_Q g e_3``,
         and in ``wind`` (m/s) the airframe's drag (module doc)."""
-        n = mQ.size
-        R, _ = self._attitude(y, n)
-        U, _ = self.wrenches(u)
-        F = U[:, None] * R[:, :, 2] - (mQ * g)[:, None] * E3
-        if wind is not None:
-            _airframe_drag(np.ascontiguousarray(y), n, F, np.asarray(wind, float), self.P)
-        return F
+        return _forces(VEH_DESIGN, self.P, y, u, mQ, g, wind)
 
     def rates(self, y: np.ndarray, u: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
         """``Ṙ = R Ω̂`` (eq. 3) and ``J Ω̇ = τ - Ω × J Ω``, stacked as the states (the
         airframe's drag acts at the centre of mass: the wind does not enter)."""
         n = u.shape[0]
-        _, tau = self.wrenches(u)
+        F = np.empty((n, 3))
         out = np.empty(12 * n)
-        _attitude_rates(y[6 * n + 6 :], self.P[ly.P_JXX : ly.P_JXX + 3], tau, out)
+        vehicle_forces(
+            VEH_DESIGN, np.ascontiguousarray(y, float), np.ascontiguousarray(u, float),
+            np.full(n, 1.0), 0.0, _STILL, False, self.P, F, out,
+        )  # fmt: skip
         return out
 
     def rotor_speeds(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -289,6 +282,58 @@ def _os4_slots(y, i, n, x):
 
 #: still air (m/s)
 _STILL = np.zeros(3)
+
+#: the vehicle models of :func:`vehicle_forces`
+VEH_POINT, VEH_DESIGN, VEH_OS4 = 0, 1, 2
+#: a parameter vector with no airframe drag (point masses given no ``P``)
+_NO_DRAG = np.zeros(ly.NP)
+
+
+def _forces(kind: int, P: np.ndarray | None, y, u, mQ, g, wind) -> np.ndarray:
+    """:func:`vehicle_forces`' forces for the classes' ``forces`` (drag in ``wind``)."""
+    n = np.shape(mQ)[0]
+    F = np.empty((n, 3))
+    own = np.empty(12 * n if kind == VEH_DESIGN else 0)
+    vehicle_forces(
+        kind, np.ascontiguousarray(y, float), np.ascontiguousarray(u, float).reshape(n, -1),
+        np.asarray(mQ, float), float(g), _STILL if wind is None else np.asarray(wind, float),
+        wind is not None, _NO_DRAG if P is None else P, F, own,
+    )  # fmt: skip
+    return F
+
+
+@numba.njit(cache=True)
+def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own):
+    """Every vehicle's force but its cable (N) into ``F`` (n, 3), and its own states'
+    rates into ``own``: the one evaluation of the vehicles that the fast integrator, the
+    reference and the classes above share.
+
+    ``kind`` :data:`VEH_POINT` (input: the thrust vector, N; ``own`` empty),
+    :data:`VEH_DESIGN` (input: the rotor speeds, rad/s; eq. 1, ``U R e_3 - m_Q g e_3``,
+    ``Ṙ = R Ω̂`` and Euler's equation into ``own``, 12 n) or :data:`VEH_OS4` (input:
+    commands and thrust fractions; :func:`_os4_team`, ``own`` 24 n; ``mQ`` and ``g`` are
+    OS4's in ``P``). ``drag``: the airframe's drag in the wind ``wind`` (m/s) on point
+    masses and the design model (``P_CDA_Q``; none if 0); OS4 always feels ``wind``."""
+    n = u.shape[0]
+    if kind == VEH_OS4:
+        _os4_team(y, u, P, F, own, wind)
+        return
+    if kind == VEH_POINT:
+        for i in range(n):
+            F[i, 0], F[i, 1], F[i, 2] = u[i, 0], u[i, 1], u[i, 2] - mQ[i] * g
+    else:
+        b = 6 * n + 6
+        tau = np.empty((n, 3))
+        for i in range(n):
+            U, t3 = rotor_wrench_t(u[i], P)
+            tau[i, 0], tau[i, 1], tau[i, 2] = t3
+            r = b + 9 * i  # R row-major: its third column is R[0, 2], R[1, 2], R[2, 2]
+            F[i, 0] = U * y[r + 2]
+            F[i, 1] = U * y[r + 5]
+            F[i, 2] = U * y[r + 8] - mQ[i] * g
+        _attitude_rates(y[b:], P[ly.P_JXX : ly.P_JXX + 3], tau, own)
+    if drag:
+        _airframe_drag(y, n, F, wind, P)
 
 
 @numba.njit(cache=True)

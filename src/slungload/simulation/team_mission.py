@@ -385,7 +385,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
     return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer, wind)
 
 
-def fly_team(setup: TeamSetup) -> TeamFlight:
+def fly_team(setup: TeamSetup, method: str = "dop853") -> TeamFlight:
     """Fly a team's mission to its end: ``transport.hold`` after the transport path,
     or ``integration.stop_time``.
 
@@ -396,6 +396,12 @@ def fly_team(setup: TeamSetup) -> TeamFlight:
     ----------
     setup : TeamSetup
         From :func:`team_setup`.
+    method : {"dop853", "rk4"}, optional
+        The integrator between stops
+        (:func:`~slungload.simulation.team_reference.fly_team_reference`): the DOP853
+        reference or the compiled RK4 (``integration.substeps`` steps a control period,
+        events located to ``integration.event_time_tolerance``).
+        Default: "dop853".
 
     Returns
     -------
@@ -422,7 +428,8 @@ def fly_team(setup: TeamSetup) -> TeamFlight:
         setup.team, setup.y0, np.zeros(setup.n, bool), True, setup.commands, t_end=t_end,
         dt=m.integration.control_period, max_events=m.integration.chatter_max_events,
         chatter_window=m.integration.chatter_window, vehicles=setup.vehicles, stop=stop,
-        wind=setup.wind,
+        wind=setup.wind, method=method, substeps=m.integration.substeps,
+        event_tol=m.integration.event_time_tolerance,
     )  # fmt: skip
 
 

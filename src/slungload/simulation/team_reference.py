@@ -46,7 +46,22 @@ from slungload.models.team_contact import (
     team_accelerations,
     team_impulse,
 )
-from slungload.models.team_vehicles import DesignQuadrotors, OS4Quadrotors, PointMasses
+from slungload.models.team_vehicles import (
+    _NO_DRAG,
+    VEH_DESIGN,
+    VEH_OS4,
+    VEH_POINT,
+    DesignQuadrotors,
+    OS4Quadrotors,
+    PointMasses,
+)
+from slungload.simulation.team_kernel import (
+    ADV_BAD,
+    contact_modes_core,
+    rk4_advance,
+    team_context,
+    team_guards,
+)
 
 
 @dataclass(frozen=True)
@@ -336,46 +351,48 @@ def _contact_modes(
     force >= 0, a passive constraint not violated, one of the two zero), found among the
     candidates (the active constraints, and the cables at length and the load at the
     surface that do not separate) by trying the current modes first, then every subset."""
-    from itertools import combinations
-
     n = team.n
-    mQ, mL, L, g = team.mQ, team.mL, team.L, team.g
+    rQ, vQ, rL, vL = (np.ascontiguousarray(a, float) for a in _split(y, n))
+    out = np.empty(n, np.bool_)
+    g_new = contact_modes_core(
+        np.ascontiguousarray(FQ, float).reshape(n, 3), np.zeros(3) if DL is None else
+        np.asarray(DL, float), float(mu), np.asarray(team.mQ, float), float(team.mL),
+        np.asarray(team.L, float), float(team.g), float(team.z_surface), rQ, vQ, rL, vL,
+        np.ascontiguousarray(taut, np.bool_), bool(ground), out,
+    )  # fmt: skip
+    return out, bool(g_new)
+
+
+def _vehicle_kind(vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors) -> int:
+    if isinstance(vehicles, OS4Quadrotors):
+        return VEH_OS4
+    return VEH_DESIGN if isinstance(vehicles, DesignQuadrotors) else VEH_POINT
+
+
+def _vehicle_parameters(vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors) -> np.ndarray:
+    P = getattr(vehicles, "P", None)
+    return _NO_DRAG if P is None else np.asarray(P, float)
+
+
+def _python_guards(team, vehicles, t, y, F, taut, ground, wind):
+    """:func:`~slungload.simulation.team_kernel.team_guards` and the derivative for a
+    vehicle model written in Python (its ``forces`` and ``rates``)."""
+    n = team.n
     rQ, vQ, rL, vL = _split(y, n)
-    d, q, ddot, w = cable_directions(rQ, vQ, rL, vL)
-    scale = 1e-9 * (1.0 + np.abs(y[: 6 * n + 6]).max())
-    # a cable at its length closing slower than this (m/s) is at rest on its length for
-    # the modes: otherwise a contact that the forces hold closed would re-trigger its
-    # guard at every restart, microseconds apart (Zeno; the projection at the period's
-    # end then zeroes that speed)
-    v_rest = 1e-6
-    cand = [i for i in range(n) if taut[i] or (d[i] >= L[i] - 1e-9 and ddot[i] >= -v_rest)]
-    surf = ground or (rL[2] <= team.z_surface + 1e-12 and vL[2] <= v_rest)
-    FL = np.array([0.0, 0.0, -mL * g])
-
-    def holds(S: tuple[int, ...], on_ground: bool) -> bool:
-        tt = np.zeros(n, bool)
-        tt[list(S)] = True
+    FL = np.array([0.0, 0.0, -team.mL * team.g])
+    if wind is None:
+        FQ = vehicles.forces(y, F, team.mQ, team.g)
+        aQ, aL, T, N, _ = team_accelerations(FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut, ground)
+        own = vehicles.rates(y, F)
+    else:
+        FQ, DL, vw = team_forces(team, vehicles, y, F, t, wind)
         aQ, aL, T, N, _ = team_accelerations(
-            FQ, FL, mQ, mL, rQ, vQ, rL, vL, tt, on_ground, DL=DL, mu=mu
+            FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut, ground, DL=DL, mu=wind.friction
         )
-        if any(T[i] < 0.0 for i in S) or (on_ground and N < 0.0):
-            return False
-        for i in cand:
-            if i not in S and q[i] @ (aQ[i] - aL) + w[i] > scale:
-                return False  # it would stretch
-        return on_ground or not surf or aL[2] >= -scale  # nor go through the surface
-
-    current = tuple(i for i in range(n) if taut[i])
-    if holds(current, ground):
-        return taut, ground
-    for k in range(len(cand), -1, -1):
-        for S in combinations(cand, k):
-            for on_ground in (True, False) if surf else (False,):
-                if holds(S, on_ground):
-                    tt = np.zeros(n, bool)
-                    tt[list(S)] = True
-                    return tt, on_ground
-    return taut, ground  # (none holds: cannot happen with A positive definite)
+        own = vehicles.rates(y, F, vw)
+    d = np.linalg.norm(rQ - rL, axis=1)
+    gv = np.append(np.where(taut, T, team.L - d), N if ground else rL[2] - team.z_surface)
+    return gv, np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, own]), FQ
 
 
 class _NotFinite(Exception):
@@ -401,6 +418,9 @@ def fly_team_reference(
     vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors | None = None,
     stop: Callable[[float, np.ndarray], tuple[str, str] | None] | None = None,
     wind: TeamWind | None = None,
+    method: str = "dop853",
+    substeps: int = 1,
+    event_tol: float = 1e-9,
 ) -> TeamFlight:
     """Fly a team from ``y0`` to ``t_end`` with exact events.
 
@@ -441,6 +461,16 @@ def fly_team_reference(
     wind : TeamWind or None, optional
         The wind on every body, read at each stage's time, and the load's drag and
         friction (module doc). Default: None (still air, no drag on the load).
+    method : {"dop853", "rk4"}, optional
+        How to advance between stops: scipy's DOP853 at ``rtol``, ``atol`` with its event
+        location (the reference), or the compiled fixed-step RK4 with the Illinois method
+        (``simulation.team_kernel.rk4_advance``, the fast path). Everything else is the
+        same loop. Default: "dop853".
+    substeps : int, optional
+        RK4 steps per period ``dt`` (``integration.substeps``). Default: 1.
+    event_tol : float, optional
+        RK4: how closely a guard's crossing is located (s,
+        ``integration.event_time_tolerance``). Default: 1e-9.
 
     Returns
     -------
@@ -448,6 +478,13 @@ def fly_team_reference(
         Its rows and events.
     """
     from scipy.integrate import solve_ivp
+
+    if method not in ("dop853", "rk4"):
+        raise ValueError(f"method: must be 'dop853' or 'rk4' (got {method!r})")
+    if not (isinstance(substeps, int) and 1 <= substeps <= 10_000):
+        raise ValueError(f"substeps: must be an integer from 1 to 10000 (got {substeps!r})")
+    if not (np.isfinite(event_tol) and 0.0 < event_tol <= 1e-3):
+        raise ValueError(f"event_tol: must be in (0, 1e-3] s (got {event_tol!r})")
 
     vehicles = PointMasses() if vehicles is None else vehicles
     n_own = vehicles.n_states(team.n)
@@ -470,76 +507,89 @@ def fly_team_reference(
     t = 0.0
     recent: list[float] = []
 
-    FL = np.array([0.0, 0.0, -mL * g])
-    # the constrained solve at the last state asked for: the right-hand side and every
-    # guard read it at the same points; the forces and the modes are fixed within one
-    # solve_ivp call, which clears it
+    # the one evaluation both integrators share (simulation.team_kernel), and the
+    # guards at the last state asked for: DOP853's right-hand side and every guard read
+    # them at the same points; the forces and the modes are fixed within one advance
+    c = team_context(
+        _vehicle_kind(vehicles), _vehicle_parameters(vehicles), mQ, mL, L, g, team.z_surface,
+        wind is not None, np.zeros((1, 3)) if wind is None else wind.series,
+        1.0 if wind is None else wind.dt, 0.0 if wind is None else wind.rho,
+        0.0 if wind is None else wind.load_drag_area, 0.0 if wind is None else wind.friction,
+    )  # fmt: skip
+    m_y = y.size
     last: dict[str, object] = {}
 
-    def constrained(yy, F, tt):
-        if wind is None:
-            key = yy.tobytes()
-            if last.get("key") != key:
-                rQ, vQ, rL, vL = _split(yy, n)
-                FQ = vehicles.forces(yy, F, mQ, g)
-                if not (np.isfinite(FQ).all() and np.isfinite(yy).all()):
-                    raise _NotFinite(yy, FQ)
-                last["key"] = key
-                last["val"] = team_accelerations(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground)
-            return last["val"]
-        key = yy.tobytes() + np.float64(tt).tobytes()  # (the wind changes with time)
+    # a vehicle model of the user's own (a subclass of one of models.team_vehicles'):
+    # its Python forces and rates, through the same constrained solve (DOP853 only)
+    builtin = type(vehicles) in (PointMasses, DesignQuadrotors, OS4Quadrotors)
+    if not builtin and method == "rk4":
+        raise ValueError(
+            "vehicles: the rk4 method flies the built-in models only"
+            f" (got {type(vehicles).__name__})"
+        )
+
+    def evaluate(tt, yy, F):
+        key = yy.tobytes() + np.float64(tt).tobytes()
         if last.get("key") != key:
-            rQ, vQ, rL, vL = _split(yy, n)
-            FQ, DL, vw = team_forces(team, vehicles, yy, F, tt, wind)
-            if not (np.isfinite(FQ).all() and np.isfinite(yy).all()):
-                raise _NotFinite(yy, FQ)
+            yy = np.ascontiguousarray(yy, float)
+            gv, dy = np.empty(n + 1), np.empty(m_y)
+            if builtin:
+                Fv, T = np.empty((n, 3)), np.zeros(n)
+                team_guards(tt, yy, F, taut, ground, c, gv, dy, Fv, T)
+            else:
+                gv, dy, Fv = _python_guards(team, vehicles, tt, yy, F, taut, ground, wind)
+            if not (np.isfinite(Fv).all() and np.isfinite(yy).all()):
+                raise _NotFinite(yy, Fv)
             last["key"] = key
-            last["wind"] = vw
-            last["val"] = team_accelerations(
-                FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, DL=DL, mu=wind.friction
-            )
+            last["val"] = (gv, dy)
         return last["val"]
 
     def rhs(_t, yy, F):
-        _, vQ, _, vL = _split(yy, n)
-        aQ, aL, _, _, _ = constrained(yy, F, _t)
-        own = vehicles.rates(yy, F) if wind is None else vehicles.rates(yy, F, last["wind"])
-        return np.concatenate([vQ.ravel(), aQ.ravel(), vL, aL, own])
+        return evaluate(_t, yy, F)[1]
 
     quiet: set[int] = set()  # guards that just stopped without a change: off until the period ends
 
     def guards(F):
         """One event function per cable (its tension, or its length) and the surface."""
-        fns = []
 
-        def make(i):  # (solve_ivp passes the rhs's args to the events too)
-            def cable(_t, yy, *_args):
-                if taut[i]:  # the tension falls to zero
-                    return constrained(yy, F, _t)[2][i]
-                rQ, _, rL, _ = _split(yy, n)
-                return L[i] - np.linalg.norm(rQ[i] - rL)  # the cable reaches its length
+        def make(j):  # (solve_ivp passes the rhs's args to the events too)
+            def guard(_t, yy, *_args):
+                return evaluate(_t, yy, F)[0][j]
 
-            cable.terminal = True
-            cable.direction = -1.0
-            return cable
-
-        for i in range(n):
-            fns.append(make(i))
+            guard.terminal = True
+            guard.direction = -1.0
+            return guard
 
         def off(_t, yy, *_args):
             return 1.0
 
         off.terminal = True
+        return [off if j in quiet else make(j) for j in range(n + 1)]
 
-        def surface(_t, yy, *_args):
-            if ground:  # the normal force falls to zero
-                return constrained(yy, F, _t)[3]
-            return yy[6 * n + 2] - team.z_surface  # the load reaches the surface
+    h_rk4 = dt / substeps
 
-        surface.terminal = True
-        surface.direction = -1.0
-        fns.append(surface)
-        return [off if j in quiet else fn for j, fn in enumerate(fns)]
+    def advance(t0: float, t1: float, y0: np.ndarray, F: np.ndarray):
+        """To ``t1`` or the first guard: ``(t, y, guard or -1, failure message or None)``."""
+        if method == "rk4":
+            q = np.zeros(n + 1, np.bool_)
+            q[list(quiet)] = True
+            yo = np.empty(m_y)
+            te, outcome, k = rk4_advance(
+                t0, t1, h_rk4, np.ascontiguousarray(y0), np.ascontiguousarray(F, float),
+                taut, ground, q, c, event_tol, yo,
+            )  # fmt: skip
+            if outcome == ADV_BAD:
+                return te, yo, -1, "the state or the vehicles' forces are not finite"
+            return te, yo, k, None
+        sol = solve_ivp(
+            rhs, (t0, t1), y0, method="DOP853", args=(F,), events=guards(F),
+            rtol=rtol, atol=atol,
+        )  # fmt: skip
+        yo = sol.y[:, -1].copy()
+        if sol.status < 0:
+            return float(sol.t[-1]), yo, -1, sol.message
+        k = next((j for j, te in enumerate(sol.t_events) if len(te)), -1) if sol.status == 1 else -1
+        return float(sol.t[-1]), yo, k, None
 
     F = np.zeros((n, 3))
     t_next = 0.0
@@ -585,11 +635,9 @@ def fly_team_reference(
             out.events.append((t, "landing" if ground_new else "liftoff", -1))
         taut, ground = taut_new, ground_new
         last.clear()  # (new forces or modes)
+        taut = np.ascontiguousarray(taut, np.bool_)
         try:
-            sol = solve_ivp(
-                rhs, (t, t_next), y, method="DOP853", args=(F,), events=guards(F),
-                rtol=rtol, atol=atol,
-            )  # fmt: skip
+            t, y, k, failed = advance(t, t_next, y, F)
         except _NotFinite as bad:  # (within the period from t: the integrator's trial state)
             out.status = "diverged"
             out.message = (
@@ -599,12 +647,10 @@ def fly_team_reference(
                 f" forces there {bad.forces.tolist()}"
             )
             break
-        t = float(sol.t[-1])
-        y = sol.y[:, -1].copy()
-        if sol.status < 0 or not np.isfinite(y).all():
+        if failed is not None or not np.isfinite(y).all():
             out.status = "diverged"
             out.message = (
-                f"diverged at t = {t:.6f} s ({sol.message}); cables taut {taut.tolist()},"
+                f"diverged at t = {t:.6f} s ({failed}); cables taut {taut.tolist()},"
                 f" load on the surface {ground}; r_L = {y[6 * n : 6 * n + 3]}"
             )
             break
@@ -626,9 +672,8 @@ def fly_team_reference(
                 f" {taut.tolist()}"
             )
             break
-        if sol.status != 1:
+        if k < 0:
             continue
-        k = next(j for j, te in enumerate(sol.t_events) if len(te))
         rQ, vQ, rL, vL = _split(y, n)
         if k < n and taut[k]:
             taut[k] = False

@@ -1,0 +1,376 @@
+"""The team's compiled right-hand side and its fast integrator (issue 20, docs/team.md).
+
+One evaluation of a team's flight between events, shared by both integrators of
+:func:`slungload.simulation.team_reference.fly_team_reference`:
+
+- :func:`team_deriv`: the vehicles (:func:`slungload.models.team_vehicles.vehicle_forces`),
+  the wind read at the stage's time (``disturbances.wind.wind_at``), the load's drag and
+  the resting load's friction, and the constrained solve of the taut cables and the
+  surface (:func:`slungload.models.team_contact.drag_core`);
+- :func:`team_guards`: one guard per cable (its tension while taut, ``L_i - d_i`` while
+  slack) and one for the surface (the normal force while the load rests, its height
+  above the surface in the air), each stopping the integration where it falls through
+  zero;
+- :func:`rk4_advance`: fixed RK4 steps of ``h`` to the period's end or to the first
+  crossing of a guard, located inside the step by the Illinois method on the step
+  length (as the single vehicle's kernel does, ``simulation.kernel.locate_ws``).
+
+DOP853 (the reference) calls :func:`team_deriv` and :func:`team_guards` through scipy's
+``solve_ivp``; the fast integrator calls :func:`rk4_advance`. Everything else, the
+modes at a period's start, the impulse, the projection and the bookkeeping, is the
+one loop both share.
+
+The context ``c`` is a tuple built once per flight by :func:`team_context`: the vehicle
+model, its parameters, the masses, cable lengths, gravity, the surface's height and the
+wind (its series, sample period, air density, the load's drag area and friction).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from slungload.disturbances.wind import drag_force_t, wind_at_t
+from slungload.models.team_contact import drag_core
+from slungload.models.team_vehicles import vehicle_forces
+
+#: rk4_advance's outcomes: reached the stop time, stopped on a guard, not finite
+ADV_END, ADV_EVENT, ADV_BAD = 0, 1, 2
+
+
+def team_context(
+    kind: int,
+    P: np.ndarray,
+    mQ: np.ndarray,
+    mL: float,
+    L: np.ndarray,
+    g: float,
+    z_surface: float,
+    wind_on: bool,
+    series: np.ndarray,
+    wind_dt: float,
+    rho: float,
+    load_drag_area: float,
+    friction: float,
+) -> tuple:
+    """The compiled functions' context for one flight.
+
+    Parameters
+    ----------
+    kind : int
+        ``models.team_vehicles.VEH_POINT``, ``VEH_DESIGN`` or ``VEH_OS4``.
+    P : numpy.ndarray
+        The vehicles' parameters (their model's layout).
+    mQ : numpy.ndarray
+        Vehicle masses (kg), shape (n,).
+    mL : float
+        Load mass (kg).
+    L : numpy.ndarray
+        Cable lengths (m), shape (n,).
+    g : float
+        Gravity (m/s²).
+    z_surface : float
+        The surface's height (m).
+    wind_on : bool
+        A wind blows (then the airframes' and the load's drag and the friction act).
+    series : numpy.ndarray
+        The wind (m/s), shape (k, 3), sampled every ``wind_dt`` from t = 0.
+    wind_dt : float
+        Its sample period (s).
+    rho : float
+        Air density (kg/m³).
+    load_drag_area : float
+        The load's C_d A (m²); 0: none.
+    friction : float
+        The resting load's friction coefficient against the wind's drag.
+
+    Returns
+    -------
+    tuple
+        The context.
+    """
+    return (
+        int(kind), np.ascontiguousarray(P, float), np.ascontiguousarray(mQ, float), float(mL),
+        np.ascontiguousarray(L, float), float(g), float(z_surface), bool(wind_on),
+        np.ascontiguousarray(series, float).reshape(-1, 3), float(wind_dt), float(rho),
+        float(load_drag_area), float(friction),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def team_deriv(t, y, u, taut, ground, c, dy, F, T):
+    """The team's state derivative at ``(t, y)`` under the held input ``u`` with the
+    modes ``taut`` (n,) and ``ground``: writes ``dy``, the vehicles' forces ``F`` (N,
+    (n, 3)) and the tensions ``T`` (N, (n,)); returns the surface's normal force on the
+    load (N). The state is ``(r_Q1..n, v_Q1..n, r_L, v_L, own)``."""
+    kind, P, mQ, mL, g = c[0], c[1], c[2], c[3], c[5]
+    wind_on, series, wdt, rho, cdaL, mu = c[7], c[8], c[9], c[10], c[11], c[12]
+    n = mQ.shape[0]
+    b = 6 * n + 6
+    vw = np.zeros(3)
+    if wind_on:
+        w0, w1, w2 = wind_at_t(t, series, wdt)
+        vw[0], vw[1], vw[2] = w0, w1, w2
+    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, dy[b:])
+    rQ = y[: 3 * n].reshape(n, 3)
+    vQ = y[3 * n : 6 * n].reshape(n, 3)
+    rL = y[6 * n : 6 * n + 3]
+    vL = y[6 * n + 3 : 6 * n + 6]
+    FL = np.array([0.0, 0.0, -mL * g])
+    DL = np.zeros(3)
+    if wind_on and cdaL > 0.0:
+        d0, d1, d2 = drag_force_t(vL[0], vL[1], vL[2], vw, rho, cdaL)
+        DL[0], DL[1], DL[2] = d0, d1, d2
+    aQ = np.empty((n, 3))
+    aL = np.empty(3)
+    NQ = np.zeros(n)
+    N = drag_core(
+        F, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, np.zeros(n, np.bool_), DL,
+        mu if wind_on else 0.0, aQ, aL, T, NQ,
+    )  # fmt: skip
+    for i in range(n):
+        for k in range(3):
+            dy[3 * i + k] = y[3 * n + 3 * i + k]
+            dy[3 * n + 3 * i + k] = aQ[i, k]
+    for k in range(3):
+        dy[6 * n + k] = vL[k]
+        dy[6 * n + 3 + k] = aL[k]
+    return N
+
+
+@numba.njit(cache=True)
+def team_guards(t, y, u, taut, ground, c, gv, dy, F, T):
+    """Each guard at ``(t, y)`` into ``gv`` (n + 1): cable ``i``'s tension (N) while it
+    is taut, else ``L_i - d_i`` (m); then the normal force on the load (N) while it
+    rests, else its height above the surface (m). The flight stops where one falls
+    through zero."""
+    L, z_s = c[4], c[6]
+    n = L.shape[0]
+    N = team_deriv(t, y, u, taut, ground, c, dy, F, T)
+    for i in range(n):
+        if taut[i]:
+            gv[i] = T[i]
+        else:
+            dd = 0.0
+            for k in range(3):
+                e = y[3 * i + k] - y[6 * n + k]
+                dd += e * e
+            gv[i] = L[i] - np.sqrt(dd)
+    gv[n] = N if ground else y[6 * n + 2] - z_s
+
+
+@numba.njit(cache=True)
+def _rk4(t, y, h, u, taut, ground, c, k1, out, k, ys, F, T):
+    """One RK4 step of length ``h`` from ``(t, y)`` into ``out`` (``k1``: the derivative
+    at the start, given)."""
+    m = y.shape[0]
+    for j in range(m):
+        ys[j] = y[j] + 0.5 * h * k1[j]
+    team_deriv(t + 0.5 * h, ys, u, taut, ground, c, k[0], F, T)
+    for j in range(m):
+        ys[j] = y[j] + 0.5 * h * k[0, j]
+    team_deriv(t + 0.5 * h, ys, u, taut, ground, c, k[1], F, T)
+    for j in range(m):
+        ys[j] = y[j] + h * k[1, j]
+    team_deriv(t + h, ys, u, taut, ground, c, k[2], F, T)
+    for j in range(m):
+        out[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k[0, j] + 2.0 * k[1, j] + k[2, j])
+
+
+@numba.njit(cache=True)
+def _finite(y):
+    for v in y.ravel():
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
+    """Integrate from ``(t, y)`` towards ``t_stop`` by RK4 steps of at most ``h`` (s),
+    the state into ``out``, stopping at the first guard (:func:`team_guards`) that falls
+    from ``>= 0`` to ``<= 0`` (``quiet`` (n + 1): guards left out), located to ``tol``
+    seconds by the Illinois method on the step length, on the side past the crossing.
+
+    Returns ``(t_end, outcome, guard)``: :data:`ADV_END` at ``t_stop`` (guard -1),
+    :data:`ADV_EVENT` at guard ``guard``'s crossing, :data:`ADV_BAD` when the state or the
+    vehicles' forces stop being finite (``out`` holds the last finite state, ``t_end``
+    its time)."""
+    m = y.shape[0]
+    n = c[2].shape[0]
+    k1 = np.empty(m)
+    k = np.empty((3, m))
+    ys = np.empty(m)
+    y1 = np.empty(m)
+    yc = np.empty(m)
+    F = np.empty((n, 3))
+    T = np.zeros(n)
+    g0 = np.empty(n + 1)
+    g1 = np.empty(n + 1)
+    gc = np.empty(n + 1)
+    dy = np.empty(m)
+    out[:] = y
+    team_guards(t, out, u, taut, ground, c, g0, k1, F, T)
+    if not (_finite(k1) and _finite(F)):
+        return t, ADV_BAD, -1
+    while t < t_stop:
+        hh = min(h, t_stop - t)
+        if t + hh > t_stop or t_stop - (t + hh) < 1e-12 * max(1.0, abs(t_stop)):
+            hh = t_stop - t
+        _rk4(t, out, hh, u, taut, ground, c, k1, y1, k, ys, F, T)
+        t1 = t_stop if hh == t_stop - t else t + hh
+        team_guards(t1, y1, u, taut, ground, c, g1, dy, F, T)
+        if not (_finite(y1) and _finite(dy) and _finite(F)):
+            return t, ADV_BAD, -1
+        first = -1
+        t_first = hh
+        for i in range(n + 1):
+            if quiet[i] or not (g0[i] >= 0.0 and g1[i] <= 0.0):
+                continue
+            # Illinois on the step length: a (g >= 0) .. b (g <= 0)
+            a, b, ga, gb = 0.0, hh, g0[i], g1[i]
+            side = 0
+            for _ in range(200):
+                if b - a <= tol:
+                    break
+                if gb != ga:
+                    th = b - gb * (b - a) / (gb - ga)
+                else:
+                    th = 0.5 * (a + b)
+                if not (a < th < b):
+                    th = 0.5 * (a + b)
+                _rk4(t, out, th, u, taut, ground, c, k1, yc, k, ys, F, T)
+                team_guards(t + th, yc, u, taut, ground, c, gc, dy, F, T)
+                if gc[i] <= 0.0:
+                    b, gb = th, gc[i]
+                    if side == -1:
+                        ga *= 0.5
+                    side = -1
+                else:
+                    a, ga = th, gc[i]
+                    if side == 1:
+                        gb *= 0.5
+                    side = 1
+            if b < t_first or first < 0:
+                first, t_first = i, b
+        if first >= 0:
+            if t_first < hh:
+                _rk4(t, out, t_first, u, taut, ground, c, k1, yc, k, ys, F, T)
+                out[:] = yc
+                return t + t_first, ADV_EVENT, first
+            out[:] = y1
+            return t1, ADV_EVENT, first
+        out[:] = y1
+        t = t1
+        for i in range(n + 1):
+            g0[i] = g1[i]
+        k1[:] = dy  # (the guards' derivative at the step's end)
+    return t, ADV_END, -1
+
+
+@numba.njit(cache=True)
+def _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, surf, scale):
+    """Whether the modes ``S`` (taut cables) and ``on_ground`` hold under the forces:
+    every active constraint's force >= 0, no candidate left out stretching, the load not
+    pushed through the surface (:func:`contact_modes_core`)."""
+    n = mQ.shape[0]
+    aQ = np.empty((n, 3))
+    aL = np.empty(3)
+    T = np.zeros(n)
+    NQ = np.zeros(n)
+    N = drag_core(
+        FQ, FL, mQ, mL, rQ, vQ, rL, vL, S, on_ground, np.zeros(n, np.bool_), DL, mu, aQ, aL, T, NQ
+    )  # fmt: skip
+    for i in range(n):
+        if S[i] and T[i] < 0.0:
+            return False
+    if on_ground and N < 0.0:
+        return False
+    for i in range(n):
+        if cand[i] and not S[i]:
+            s = w[i]
+            for k in range(3):
+                s += q[i, k] * (aQ[i, k] - aL[k])
+            if s > scale:
+                return False  # it would stretch
+    return on_ground or not surf or aL[2] >= -scale  # nor go through the surface
+
+
+@numba.njit(cache=True)
+def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, ground, out):
+    """The modes at rest that the forces keep: the acceleration-level complementarity of
+    the cables at their length and the surface (tensions and normal force >= 0, a
+    passive constraint not violated, one of the two zero), among the candidates (the
+    active constraints, and the cables at length and the load at the surface that do not
+    separate), trying the current modes first, then every subset from the largest, each
+    size in lexicographic order, on the surface before off it. ``FQ``: the vehicles'
+    forces but the cables (N); ``DL``: the load's drag (N); writes the cables' modes into
+    ``out`` and returns the surface's."""
+    n = mQ.shape[0]
+    FL = np.array([0.0, 0.0, -mL * g])
+    q = np.empty((n, 3))
+    w = np.empty(n)
+    mx = 0.0
+    for i in range(n):
+        for k in range(3):
+            mx = max(mx, abs(rQ[i, k]), abs(vQ[i, k]))
+    for k in range(3):
+        mx = max(mx, abs(rL[k]), abs(vL[k]))
+    scale = 1e-9 * (1.0 + mx)
+    # a cable at its length closing slower than this (m/s) is at rest on its length for
+    # the modes: otherwise a contact that the forces hold closed would re-trigger its
+    # guard at every restart, microseconds apart (Zeno; the projection at the period's
+    # end then zeroes that speed)
+    v_rest = 1e-6
+    cand = np.zeros(n, np.bool_)
+    idx = np.empty(n, np.int64)
+    nc = 0
+    for i in range(n):
+        dd = 0.0
+        for k in range(3):
+            q[i, k] = rQ[i, k] - rL[k]
+            dd += q[i, k] * q[i, k]
+        d = np.sqrt(dd)
+        ee = 0.0
+        dr = 0.0
+        for k in range(3):
+            q[i, k] /= d
+            e = vQ[i, k] - vL[k]
+            ee += e * e
+            dr += e * q[i, k]
+        w[i] = (ee - dr * dr) / d
+        if taut[i] or (d >= L[i] - 1e-9 and dr >= -v_rest):
+            cand[i] = True
+            idx[nc] = i
+            nc += 1
+    surf = ground or (rL[2] <= z_s + 1e-12 and vL[2] <= v_rest)
+    if _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, ground, cand, q, w, surf, scale):
+        out[:] = taut
+        return ground
+    S = np.zeros(n, np.bool_)
+    comb = np.empty(n, np.int64)
+    for size in range(nc, -1, -1):
+        for j in range(size):
+            comb[j] = j
+        while True:
+            S[:] = False
+            for j in range(size):
+                S[idx[comb[j]]] = True
+            for pass_ in range(2 if surf else 1):
+                on_ground = surf and pass_ == 0
+                if _holds(
+                    FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, surf, scale
+                ):
+                    out[:] = S
+                    return on_ground
+            # the next combination of `size` of the nc candidates, lexicographic
+            j = size - 1
+            while j >= 0 and comb[j] == nc - size + j:
+                j -= 1
+            if j < 0:
+                break
+            comb[j] += 1
+            for r in range(j + 1, size):
+                comb[r] = comb[r - 1] + 1
+    out[:] = taut
+    return ground  # (none holds: cannot happen with A positive definite)
