@@ -1,14 +1,19 @@
 """Benchmark: how long a team's mission takes to fly (prints figures, asserts nothing).
 
     python benchmarks/bench_team.py [--n 3] [--models slow design os4] [--horizon S]
+                                    [--methods rk4 dop853]
                                     [--montecarlo RUNS [--jobs 2] [--room]]
 
-Flies issue 20's mission (``slungload mission --team N [--model os4]``) by the hybrid DOP853
-reference, warm (one short flight first, so that imports and compiled code are loaded),
-and prints for each model the wall time, the simulated time over the wall time, and the
-wall time per control period. ``--horizon`` stops each flight at that time (s), for a
-quick look. Issue 20 asks for >= 200x real time at 1 kHz on three vehicles; that is
-for the compiled team kernel, which is not built yet (docs/team.md). ``--montecarlo``
+Flies issue 20's mission (``slungload mission --team N [--model os4]``) by each of
+``--methods`` of the one hybrid loop (``simulation.team_reference.fly_team_reference``:
+the compiled RK4 with the Illinois method, what ``slungload run`` flies, and the DOP853
+reference), side by side, warm (one short flight first, so that imports and compiled
+code are loaded), and prints for each model and method the wall time, the simulated time
+over the wall time, the wall time per control period and, with both methods, the
+largest difference of the bodies' positions between them. ``--horizon`` stops each
+flight at that time (s), for a quick look. Issue 20 asks for >= 200x real time at 1 kHz
+on three vehicles: the controller, still Python, is most of what is left
+(docs/team.md). ``--montecarlo``
 then flies that many runs of each model's team study (``study.team.team_study``, seed 1,
 the default ``[montecarlo]``: wind drawn) in ``--jobs`` worker processes and prints the
 study's throughput: runs per hour, and each run's mean time in its worker. ``--room``
@@ -32,6 +37,7 @@ def main() -> None:
         "--models", nargs="+", default=["slow", "design"], choices=["slow", "design", "os4"]
     )
     ap.add_argument("--horizon", type=float, default=0.0, help="stop at this time (s); 0: all")
+    ap.add_argument("--methods", nargs="+", default=["rk4", "dop853"], choices=["rk4", "dop853"])
     ap.add_argument("--montecarlo", type=int, default=0, help="runs of a team study (0: none)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes of the study")
     ap.add_argument("--room", action="store_true", help="the study with room for the draws")
@@ -52,19 +58,24 @@ def main() -> None:
         warm = m.model_copy(
             update={"integration": m.integration.model_copy(update={"stop_time": 0.05})}
         )
-        fly_team(team_setup(warm, model))
-        setup = team_setup(m, model)
-        t0 = time.perf_counter()
-        f = fly_team(setup)
-        wall = time.perf_counter() - t0
-        sim = f.t[-1]
-        periods = sim / m.integration.control_period
-        print(
-            f"{model}: {a.n} vehicles, {sim:.2f} s flown at"
-            f" {1e3 * m.integration.control_period:g} ms periods ({f.status}):"
-            f" {wall:.2f} s wall, {sim / wall:.2f}x real time,"
-            f" {1e6 * wall / periods:.0f} us per control period"
-        )
+        flights = {}
+        for method in a.methods:
+            fly_team(team_setup(warm, model), method)
+            setup = team_setup(m, model)
+            t0 = time.perf_counter()
+            f = flights[method] = fly_team(setup, method)
+            wall = time.perf_counter() - t0
+            sim = f.t[-1]
+            periods = sim / m.integration.control_period
+            print(
+                f"{model} ({method}): {a.n} vehicles, {sim:.2f} s flown at"
+                f" {1e3 * m.integration.control_period:g} ms periods ({f.status},"
+                f" {len(f.events)} events): {wall:.2f} s wall, {sim / wall:.2f}x real time,"
+                f" {1e6 * wall / periods:.0f} us per control period"
+            )
+        if len(flights) == 2:
+            d = _difference(*flights.values(), a.n)
+            print(f"{model}: rk4 against dop853, the bodies' positions differ by {d:.2e} m")
         if a.montecarlo:
             from slungload.study.team import team_study
 
@@ -85,6 +96,16 @@ def main() -> None:
                 f" {summary['successes']}/{a.montecarlo} succeeded; per run"
                 f" {flown / a.montecarlo:.1f} s in its worker"
             )
+
+
+def _difference(a, b, n: int) -> float:
+    """Largest difference of the bodies' positions (m) at the times both flights have."""
+    import numpy as np
+
+    A = {round(t, 9): y for t, y in zip(a.t, a.y, strict=True)}
+    B = {round(t, 9): y for t, y in zip(b.t, b.y, strict=True)}
+    pos = np.r_[0 : 3 * n, 6 * n : 6 * n + 3]
+    return max(np.abs(A[t][pos] - B[t][pos]).max() for t in sorted(set(A) & set(B)))
 
 
 if __name__ == "__main__":

@@ -206,7 +206,10 @@ def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> 
     with ``weigh_load`` the raise's pull when it left the surface sets the transport's
     mass (measured 1.2025 of the nominal), and the load lifts once and arrives within
     1 cm; without it the transport law under-pulls and the load hops on the surface
-    until the flight stops as chattering (measured: 49 lift-offs)."""
+    (measured by the fast RK4, what fly_team flies: 11 lift-offs and 10 landings, and it
+    arrives 45 mm off; the DOP853 reference parts from it at the 20th event, a tension
+    that dips below zero inside one of its longer steps, and stops as chattering on a
+    train of landings and lift-offs at one instant, 48 lift-offs)."""
     from slungload.simulation.team_mission import (
         fly_team,
         team_metrics,
@@ -225,7 +228,9 @@ def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> 
     assert met["status"] == "ok" and met["liftoffs"] == 1 and met["landings"] == 0
     assert met["transport"]["final_load_error_m"] < 0.01
     assert setup.controller.mL == pytest.approx(1.2 * 0.3, rel=0.02)
-    assert out[False][1]["status"] == "chattering"
+    light = out[False][1]
+    assert light["liftoffs"] > 1 and light["landings"] >= 1  # it hops
+    assert light["status"] == "chattering" or light["transport"]["final_load_error_m"] > 0.01
     assert out[False][0].controller.mL == 0.3
 
 

@@ -8,6 +8,17 @@ import pytest
 
 from slungload.simulation.team_reference import Team, fly_team_reference
 
+#: both integrators of the one hybrid loop: the DOP853 reference and the compiled RK4
+METHODS = pytest.mark.parametrize("method", ["dop853", "rk4"])
+
+
+def _fly(method, *args, **kw):
+    """:func:`fly_team_reference` by ``method``, RK4 in steps of at most 1 ms."""
+    dt = kw.get("dt", 1e-3)
+    return fly_team_reference(
+        *args, method=method, substeps=max(1, round(dt / 1e-3)), event_tol=1e-12, **kw
+    )
+
 
 def _state(rQ, vQ, rL, vL):
     return np.concatenate([np.ravel(rQ), np.ravel(vQ), rL, vL])
@@ -22,7 +33,8 @@ def _energy_momentum(team, y):
     return e, p
 
 
-def test_in_free_space_momentum_is_kept_energy_only_falls_at_jerks_and_cables_keep_length():
+@METHODS
+def test_in_free_space_momentum_is_kept_energy_only_falls_at_jerks_and_cables_keep_length(method):
     """No gravity, no thrust: three vehicles fly apart from a load at rest, their cables
     jerk taut one by one, then the team spins and drifts as one body."""
     team = Team(mQ=np.array([0.6, 0.8, 1.0]), mL=0.4, L=np.array([1.0, 1.2, 0.9]), g=0.0,
@@ -33,7 +45,7 @@ def test_in_free_space_momentum_is_kept_energy_only_falls_at_jerks_and_cables_ke
     rQ = 0.5 * dirs
     vQ = np.array([[1.0, 0.3, 0.0], [-0.2, 1.1, 0.4], [0.1, -0.8, -0.5]])
     y0 = _state(rQ, vQ, rL, np.zeros(3))
-    f = fly_team_reference(team, y0, np.zeros(3, bool), False, lambda t, y: np.zeros((3, 3)),
+    f = _fly(method, team, y0, np.zeros(3, bool), False, lambda t, y: np.zeros((3, 3)),
                            t_end=3.0, dt=0.05)  # fmt: skip
     assert f.status == "ok"
     assert sorted(i for _, k, i in f.events if k == "taut") == [0, 1, 2]
@@ -65,7 +77,8 @@ def _formation(n=3, angle=0.5, L=1.0):
     )
 
 
-def test_three_cables_jerk_taut_at_once_and_lift_the_load_once():
+@METHODS
+def test_three_cables_jerk_taut_at_once_and_lift_the_load_once(method):
     """A symmetric team climbs above a resting load: its three cables reach their length
     at the same instant (one simultaneous impulse) and the load leaves the surface once,
     when the tensions outweigh it."""
@@ -80,7 +93,7 @@ def test_three_cables_jerk_taut_at_once_and_lift_the_load_once():
     def forces(t, y):
         return np.tile([0.0, 0.0, lift], (n, 1)) + 0.0 * q
 
-    f = fly_team_reference(team, y0, np.zeros(n, bool), True, forces, t_end=1.5, dt=0.01)
+    f = _fly(method, team, y0, np.zeros(n, bool), True, forces, t_end=1.5, dt=0.01)
     kinds = [k for _, k, _ in f.events]
     assert f.status == "ok"
     taut = [(t, i) for t, k, i in f.events if k == "taut"]
@@ -92,7 +105,8 @@ def test_three_cables_jerk_taut_at_once_and_lift_the_load_once():
     np.testing.assert_allclose(d, team.L, atol=1e-8)  # all three taut to the end
 
 
-def test_a_vehicle_diving_at_the_load_lets_its_cable_go_slack_and_the_others_carry_it():
+@METHODS
+def test_a_vehicle_diving_at_the_load_lets_its_cable_go_slack_and_the_others_carry_it(method):
     n, mL, angle = 3, 0.3, 0.5
     team = Team(mQ=np.full(n, 0.65), mL=mL, L=np.ones(n), z_surface=-10.0)
     q = _formation(n, angle)
@@ -105,7 +119,7 @@ def test_a_vehicle_diving_at_the_load_lets_its_cable_go_slack_and_the_others_car
             F[0] -= 20.0 * q[0]  # vehicle 0 dives at the load
         return F
 
-    f = fly_team_reference(team, y0, np.ones(n, bool), False, forces, t_end=0.4, dt=0.01)
+    f = _fly(method, team, y0, np.ones(n, bool), False, forces, t_end=0.4, dt=0.01)
     slack = [(t, i) for t, k, i in f.events if k == "slack"]
     assert slack and slack[0][1] == 0 and slack[0][0] == pytest.approx(0.2, abs=1e-6)
     y = f.y[-1]
@@ -140,23 +154,25 @@ def test_bad_input_is_refused_naming_the_field_before_any_work():
             fly_team_reference(**args)
 
 
-def test_a_flight_whose_forces_blow_up_stops_diverged_with_a_report():
+@METHODS
+def test_a_flight_whose_forces_blow_up_stops_diverged_with_a_report(method):
     team = Team(mQ=np.full(1, 0.6), mL=0.3, L=np.ones(1), z_surface=-10.0)
     y0 = _state(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros(3), np.zeros(3))
-    f = fly_team_reference(team, y0, np.ones(1, bool), False,
+    f = _fly(method, team, y0, np.ones(1, bool), False,
                            lambda t, y: np.array([[0.0, 0.0, np.nan if t > 0.05 else 10.0]]),
                            t_end=1.0, dt=0.01)  # fmt: skip
     assert f.status == "diverged" and "t = 0.06" in f.message and "r_L" in f.message
 
 
-def test_a_vehicle_that_falls_to_the_ground_stops_the_flight_as_crashed():
+@METHODS
+def test_a_vehicle_that_falls_to_the_ground_stops_the_flight_as_crashed(method):
     """Two vehicles 0.6 m up with no thrust fall freely (their cables slack, the load
     resting): the flight stops as crashed at the first period that finds one below the
     surface, ``sqrt(2 h / g)`` = 0.350 s after the start, naming it."""
     team = Team(mQ=np.full(2, 0.6), mL=0.3, L=np.ones(2))
     rQ = np.array([[0.5, 0.0, 0.6], [-0.5, 0.0, 0.7]])
     y0 = _state(rQ, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
-    f = fly_team_reference(team, y0, np.zeros(2, bool), True, lambda t, y: np.zeros((2, 3)),
+    f = _fly(method, team, y0, np.zeros(2, bool), True, lambda t, y: np.zeros((2, 3)),
                            t_end=2.0, dt=0.01)  # fmt: skip
     assert f.status == "crashed" and "vehicle 0" in f.message and "t = 0.350000 s" in f.message
     assert f.t[-1] == pytest.approx(np.ceil(np.sqrt(2 * 0.6 / 9.81) / 0.01) * 0.01)
@@ -184,14 +200,15 @@ def test_forces_that_blow_up_within_a_period_stop_the_flight_diverged_with_a_rep
     assert f"t = {f.t[-1]:.6f} s" in f.message and "r_Q" in f.message
 
 
-def test_a_cable_at_its_length_at_rest_goes_taut_when_pulled_without_a_crossing():
+@METHODS
+def test_a_cable_at_its_length_at_rest_goes_taut_when_pulled_without_a_crossing(method):
     """Slack mode, the vehicle exactly a cable's length above the resting load, nothing
     moving: pulled up, the cable must go taut at once (no guard sees a crossing there),
     and the load lifts when the pull outweighs it."""
     team = Team(mQ=np.full(1, 0.6), mL=0.3, L=np.ones(1))
     y0 = _state(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros(3), np.zeros(3))
     up = (0.6 + 0.3) * team.g * 1.1
-    f = fly_team_reference(team, y0, np.zeros(1, bool), True,
+    f = _fly(method, team, y0, np.zeros(1, bool), True,
                            lambda t, y: np.array([[0.0, 0.0, up]]), t_end=0.2, dt=0.01)  # fmt: skip
     assert f.events[0][:2] == (0.0, "taut")
     assert [k for _, k, _ in f.events] == ["taut", "liftoff"]

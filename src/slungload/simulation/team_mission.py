@@ -385,7 +385,7 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
     return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer, wind)
 
 
-def fly_team(setup: TeamSetup, method: str = "dop853") -> TeamFlight:
+def fly_team(setup: TeamSetup, method: str = "rk4") -> TeamFlight:
     """Fly a team's mission to its end: ``transport.hold`` after the transport path,
     or ``integration.stop_time``.
 
@@ -400,8 +400,8 @@ def fly_team(setup: TeamSetup, method: str = "dop853") -> TeamFlight:
         The integrator between stops
         (:func:`~slungload.simulation.team_reference.fly_team_reference`): the DOP853
         reference or the compiled RK4 (``integration.substeps`` steps a control period,
-        events located to ``integration.event_time_tolerance``).
-        Default: "dop853".
+        events located to ``integration.event_time_tolerance``; they agree to 1e-9 m on
+        issue 20's mission, tests/test_team_kernel.py). Default: "rk4".
 
     Returns
     -------
