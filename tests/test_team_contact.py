@@ -207,3 +207,43 @@ def test_the_projection_restores_the_constraints_and_keeps_the_momentum(c):
     e0 = 0.5 * (mQ * (vQ**2).sum(1)).sum() + 0.5 * mL * vL @ vL
     e1 = 0.5 * (mQ * (vQ2**2).sum(1)).sum() + 0.5 * mL * vL2 @ vL2
     assert e1 <= e0 * (1 + 1e-12) + 1e-12
+
+
+def _nnls_impulse(v, Minv, J):
+    """The least-energy impulse as the non-negative least-squares problem
+    ``min |M^-½ Jᵀ Λ + M^½ v|`` over the coordinates that move (scipy's nnls), the
+    independent check of the compiled active-set solution."""
+    from scipy.optimize import nnls
+
+    if J.shape[0] == 0:
+        return np.zeros(0), v.copy()
+    root = np.sqrt(Minv)
+    C = (J * root).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = -np.where(Minv > 0.0, v / root, 0.0)
+    lam, _ = nnls(C, b, maxiter=50 * max(1, J.shape[0]))
+    return lam, v + Minv * (J.T @ lam)
+
+
+@settings(max_examples=300, deadline=None)
+@given(jerks(), st.floats(0.0, 0.5))
+def test_the_compiled_impulse_is_the_least_squares_one(c, resting_speed):
+    """The compiled active-set solution of the impulse (and of its second solve, with a
+    body held on the surface) gives scipy's non-negative least squares' velocities."""
+    vQ, vL, q, at_length, mQ, mL, ground = c
+    vQa, vLa, J, info = tc.team_impulse(
+        vQ, vL, q, at_length, mQ, mL, ground, resting_speed=resting_speed
+    )
+    n = len(mQ)
+    v = np.concatenate([vQ.ravel(), vL])
+    Minv = np.concatenate([np.repeat(1.0 / mQ, 3), np.full(3, 1.0 / mL)])
+    con = tc.constraint_rows(q, at_length, ground, np.zeros(n, bool))
+    lam, vp = _nnls_impulse(v, Minv, con.J)
+    if ground and 0.0 < vp[3 * n + 2] < resting_speed:  # held: its row out, its speed kept
+        assert info["held"] == ["load"]
+        Minv[3 * n + 2] = 0.0
+        lam, vp = _nnls_impulse(v, Minv, con.J[[k != "load" for k, _ in con.kind]])
+    else:
+        assert info["held"] == []
+    scale = 1.0 + np.abs(v).max()
+    np.testing.assert_allclose(np.r_[vQa.ravel(), vLa], vp, atol=1e-9 * scale)

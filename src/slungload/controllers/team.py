@@ -29,15 +29,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from slungload.controllers.attitude import attitude_control
-from slungload.geometry import desired_rotation
-from slungload.jets import jet_normalize_into
-from slungload.models import layout as ly
-from slungload.models.design import allocate_into
-from slungload.trajectories import MinDerivativePath
+from slungload.controllers import cooperative as co
+from slungload.controllers.team_law import TRANSPORT_TERMS, attitude_layer, transport_law
+from slungload.trajectories import MinDerivativePath, evaluate_into
 
 
 def formation_directions(n: int, angle: float, heading: float = 0.0) -> np.ndarray:
@@ -528,13 +524,6 @@ class MotorAwareTeamController(DesignTeamController):
 LIFT_DETECT = 1e-6
 
 
-def _fade(s: float) -> float:
-    """``1 - σ(s)`` with ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (1 before, 0 after):
-    what is left of a quintic hand-over at ``s``, flat at both ends."""
-    s = min(1.0, max(0.0, s))
-    return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
 def formation_tensions(mL: float, g: float, q_f: np.ndarray) -> np.ndarray:
     """Each cable's tension when the load hangs still under the formation ``q_f``.
 
@@ -586,124 +575,6 @@ def tension_distribution(A: np.ndarray, T0: np.ndarray, q_f: np.ndarray) -> np.n
     n = q_f.shape[0]
     base = T0[:, None] * q_f
     return base + (np.asarray(A, float) - base.sum(axis=0)) / n
-
-
-#: the names of :func:`transport_law`'s terms, in its order (the class doc's names)
-TRANSPORT_TERMS = (
-    "u", "mu", "T_d", "a", "q", "omega", "qdot", "q_d", "omega_d", "omega_d_dot", "eps",
-    "e_omega", "omega_dot_c", "e_L", "edot_L",
-)  # fmt: skip
-
-
-@numba.njit(cache=True)
-def _cross(a, b):
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-@numba.njit(cache=True)
-def transport_law(p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw):
-    """:class:`CooperativeController`'s transport law (its doc's equations), compiled.
-
-    ``p``: the load's path and its first four derivatives (m, m/s, ..., shape (5, 3));
-    the state (m, m/s); the masses (kg), gravity (m/s²), the load's gains ``k_x``,
-    ``k_v``, ``k_i`` (N/m, N s/m, N/(m s)) and its error integral ``ξ`` (m s), the
-    formation's tensions ``T_0`` (N) and directions, the cables' ``k_q``, ``k_ω`` (1/s²,
-    1/s). Returns the terms named by :data:`TRANSPORT_TERMS`, in that order."""
-    n = mQ.shape[0]
-    e3 = np.array([0.0, 0.0, 1.0])
-    e = rL - p[0]
-    ed = vL - p[1]
-    q = np.empty((n, 3))
-    qd = np.empty((n, 3))
-    om = np.empty((n, 3))
-    l = np.empty(n)
-    for i in range(n):
-        dr = rQ[i] - rL
-        l[i] = np.sqrt(dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2])
-        q[i] = dr / l[i]
-        dv = (vQ[i] - vL) / l[i]
-        qd[i] = dv - (dv[0] * q[i, 0] + dv[1] * q[i, 1] + dv[2] * q[i, 2]) * q[i]  # (I - q qᵀ)
-        om[i] = _cross(q[i], qd[i])
-    A = mL * (p[2] + g * e3) - kx * e - kv * ed - ki * xi
-    base_sum = np.zeros(3)
-    for i in range(n):
-        base_sum += T0[i] * q_f[i]
-    mu = np.empty((n, 3))
-    Td = np.empty(n)
-    a = np.zeros(3)
-    for i in range(n):
-        mu[i] = T0[i] * q_f[i] + (A - base_sum) / n  # tension_distribution
-        Td[i] = mu[i, 0] * q[i, 0] + mu[i, 1] * q[i, 1] + mu[i, 2] * q[i, 2]
-        a += Td[i] * q[i]
-    a = a / mL - g * e3
-    edd = a - p[2]
-    Adot = mL * p[3] - kx * ed - kv * edd - ki * e
-    mudot = Adot / n
-    adot = np.zeros(3)
-    for i in range(n):
-        Tdot = (mudot[0] * q[i, 0] + mudot[1] * q[i, 1] + mudot[2] * q[i, 2]) + (
-            mu[i, 0] * qd[i, 0] + mu[i, 1] * qd[i, 1] + mu[i, 2] * qd[i, 2]
-        )
-        adot += Tdot * q[i] + Td[i] * qd[i]
-    adot = adot / mL
-    Addot = mL * p[4] - kx * edd - kv * (adot - p[3]) - ki * ed
-    qdes = np.empty((n, 3))
-    omd = np.empty((n, 3))
-    omd_dot = np.empty((n, 3))
-    eps = np.empty((n, 3))
-    e_om = np.empty((n, 3))
-    wdc = np.empty((n, 3))
-    u = np.empty((n, 3))
-    jet = np.empty((3, 3))
-    c = np.empty((3, 3))
-    work = np.empty((3, 3))
-    for i in range(n):
-        jet[0] = mu[i]
-        jet[1] = mudot
-        jet[2] = 0.5 * Addot / n  # Taylor coefficients
-        jet_normalize_into(jet, c, work)
-        qdes[i] = c[0]
-        omd[i] = _cross(c[0], c[1])  # ω_d = q_d × q̇_d
-        omd_dot[i] = _cross(c[0], 2.0 * c[2])  # ω̇_d = q_d × q̈_d
-        eps[i] = _cross(qdes[i], q[i])
-        wq = omd[i, 0] * q[i, 0] + omd[i, 1] * q[i, 1] + omd[i, 2] * q[i, 2]
-        e_om[i] = om[i] - (omd[i] - wq * q[i])
-        wdq = q[i, 0] * omd_dot[i, 0] + q[i, 1] * omd_dot[i, 1] + q[i, 2] * omd_dot[i, 2]
-        wdc[i] = -kq * eps[i] - kw * e_om[i] + omd_dot[i] - wdq * q[i] - wq * qd[i]
-        oo = om[i, 0] * om[i, 0] + om[i, 1] * om[i, 1] + om[i, 2] * om[i, 2]
-        u[i] = (
-            mQ[i] * (a + g * e3)
-            + (Td[i] - mQ[i] * l[i] * oo) * q[i]
-            + mQ[i] * l[i] * _cross(wdc[i], q[i])
-        )
-    return u, mu, Td, a, q, om, qd, qdes, omd, omd_dot, eps, e_om, wdc, e, ed
-
-
-@numba.njit(cache=True)
-def attitude_layer(F, y, P, k, kE, C, yaw, w):
-    """:class:`DesignTeamController`'s layer, compiled: for each vehicle of the team's
-    state ``y`` its thrust ``U_i = F_i · R_i e_3`` (N) and the paper's attitude law
-    (eqs. 34-35 for ``R_d`` from ``F_i/|F_i|`` and ``yaw``, rad; eqs. 37-42 with no
-    ``Ω_d`` feedforward, gains ``k_ψR``, ``k_EψR`` in 1/s and ``C_ψR`` in 1/s²), allocated
-    to its rotors (eq. 1 inverted) into ``w`` (rad/s, (n, 4))."""
-    n = F.shape[0]
-    b = 6 * n + 6
-    J = P[ly.P_JXX : ly.P_JXX + 3].copy()
-    zero = np.zeros(3)
-    R = np.empty((3, 3))
-    Om = np.empty(3)
-    for i in range(n):
-        for r in range(3):
-            for cc in range(3):
-                R[r, cc] = y[b + 9 * i + 3 * r + cc]
-            Om[r] = y[b + 9 * n + 3 * i + r]
-        U = F[i, 0] * R[0, 2] + F[i, 1] * R[1, 2] + F[i, 2] * R[2, 2]
-        nf = np.sqrt(F[i, 0] ** 2 + F[i, 1] ** 2 + F[i, 2] ** 2)
-        Rd = desired_rotation(F[i] / nf, yaw)
-        tau = attitude_control(R, Om, Rd, zero, zero, k, kE, C, J)[0]
-        allocate_into(U, tau, P, w[i])
 
 
 class CooperativeController:
@@ -814,61 +685,165 @@ class CooperativeController:
         vehicle_trim: bool = False,
     ) -> None:
         self.pull_law = TeamController(mission, mQ, mL, g, w_vehicle, w_load)
-        self.m, self.mQ, self.mL, self.g = mission, self.pull_law.mQ, float(mL), g
-        self.n = self.pull_law.n
+        self.m, self.mQ, self.g = mission, self.pull_law.mQ, g
+        n = self.n = self.pull_law.n
         self.q_f = self.pull_law.q
-        self.T0 = formation_tensions(self.mL, g, self.q_f)
-        self.kx, self.kv = self.mL * w_load**2, self.mL * 2.0 * zeta_load * w_load
-        self.kq, self.kw = w_cable**2, 2.0 * zeta_cable * w_cable
         self.lift_height = float(lift_height)
         self.lift_ramp, self.lift_margin = float(lift_ramp), float(lift_margin)
         self.blend = float(switch_blend)
         self.taut_tolerance = float(taut_tolerance)
-        #: when every cable was found taut and the raise began (s; None before)
-        self.t_raise: float | None = None
-        #: each cable's latest load-cell reading (N, shape (n,); None: no load cells)
-        self.tension_reading: np.ndarray | None = None
-        #: when each cable's load cell first read a tension (s, shape (n,); NaN before)
-        self.t_taut = np.full(self.n, np.nan)
-        #: with load cells, each vehicle's own time along its pull and take-up (s): it
-        #: stops while the vehicle's cable reads a tension, and from the raise on
-        self.clock = np.zeros(self.n)
-        #: whether each vehicle's point moves over the period that begins (load cells)
-        self.moving = np.ones(self.n, bool)
-        self._t_clock: float | None = None
-        self._load_now: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
-        #: where the load was at the first call (m): the pull paths go above it
-        self.load_seen: np.ndarray | None = None
-        #: the raise's fraction of ``T_0`` when the load was first seen off the surface
-        #: (None before), and whether the transport takes its mass from it
-        self.f_lift: float | None = None
         self.weigh = bool(weigh_load)
-        self._raise_held: np.ndarray | None = None
         if not (np.isfinite(integral_gain) and integral_gain >= 0.0):
             raise ValueError(f"integral_gain: must be finite and >= 0 1/s³ (got {integral_gain!r})")
         if not (np.isfinite(integral_limit) and integral_limit > 0.0):
             raise ValueError(f"integral_limit: must be finite and > 0 m s (got {integral_limit!r})")
-        self.ki = self.mL * float(integral_gain)
-        self.xi_limit = float(integral_limit)
-        #: the load's error integral ξ (m s), and the last period's time (s)
-        self.xi = np.zeros(3)
-        self._t_last: float | None = None
         k_max = 2.0 * w_vehicle**3
         if not (np.isfinite(vehicle_integral_gain) and 0.0 <= vehicle_integral_gain < k_max):
             raise ValueError(
                 f"vehicle_integral_gain: must be in [0, 2 w_vehicle³ = {k_max:g}) 1/s³"
                 f" (got {vehicle_integral_gain!r})"
             )
+        self.xi_limit = float(integral_limit)
         self.ki_Q = self.mQ * float(vehicle_integral_gain)
         #: the transport keeps each vehicle's integral force as it was at the switch
         self.vehicle_trim = bool(vehicle_trim)
-        #: each vehicle's error integral in the pull, take-up and raise (m s), shape (n, 3)
-        self.xi_Q = np.zeros((self.n, 3))
-        self._t_last_Q: float | None = None
-        #: when the transport began (s): the first period of the take-up that finds the
-        #: load ``lift_height`` above its start (None before)
-        self.t_switch: float | None = None
-        self.transport = self.pull_law.transport
+        self.kq, self.kw = w_cable**2, 2.0 * zeta_cable * w_cable
+        # the compiled state (controllers.cooperative): times not reached yet are NaN
+        sc = np.zeros(co.NSC)
+        sc[[co.S_T_RAISE, co.S_T_SWITCH, co.S_F_LIFT, co.S_T_CLOCK, co.S_T_LAST]] = np.nan
+        sc[co.S_T_LAST_Q] = np.nan
+        mL = float(mL)
+        sc[co.S_ML] = mL
+        sc[co.S_KX], sc[co.S_KV] = mL * w_load**2, mL * 2.0 * zeta_load * w_load
+        sc[co.S_KI] = mL * float(integral_gain)
+        sv = np.zeros((n, co.NSV))
+        sv[:, co.V_MOVING] = 1.0
+        sv[:, co.V_T_TAUT] = np.nan
+        sv[:, co.V_T0] = formation_tensions(mL, g, self.q_f)
+        par = np.zeros(co.NPAR)
+        par[co.P_T_PULL], par[co.P_T_TRANS] = mission.t_pull, mission.t_transport
+        par[co.P_TAKE_UP], par[co.P_GAP] = mission.take_up_speed, mission.pull_gap
+        par[co.P_LIFT_H], par[co.P_LIFT_RAMP] = self.lift_height, self.lift_ramp
+        par[co.P_LIFT_MARGIN], par[co.P_BLEND] = self.lift_margin, self.blend
+        par[co.P_TAUT_TOL], par[co.P_XI_LIMIT], par[co.P_G] = self.taut_tolerance, self.xi_limit, g
+        par[co.P_KQ], par[co.P_KW] = self.kq, self.kw
+        par[co.P_WEIGH], par[co.P_TRIM] = float(self.weigh), float(self.vehicle_trim)
+        par[co.P_LIFT_DETECT] = LIFT_DETECT
+        par[co.P_TARGET : co.P_TARGET + 3] = mission.target
+        pv = np.zeros((n, co.NPV))
+        pv[:, co.Q_MQ], pv[:, co.Q_KQ], pv[:, co.Q_KV] = self.mQ, self.pull_law.kq, self.pull_law.kv
+        pv[:, co.Q_L] = mission.L
+        pv[:, co.Q_QF : co.Q_QF + 3] = self.q_f
+        pv[:, co.Q_KIQ] = self.ki_Q
+        #: the compiled state and parameters: scalars, per vehicle, the pull paths' and the
+        #: transport path's coefficients (``controllers.cooperative``'s layout)
+        self.sc, self.sv, self.par, self.pv = sc, sv, par, pv
+        self.pull_c = np.zeros((n, 3, 8))
+        self.trans_c = np.zeros((3, 12))
+        #: each cable's latest load-cell reading (N, shape (n,); None: no load cells)
+        self.tension_reading: np.ndarray | None = None
+
+    # --- the state, read as the class has always given it ------------------------------
+    def _time(self, slot: int) -> float | None:
+        v = self.sc[slot]
+        return None if np.isnan(v) else float(v)
+
+    @property
+    def t_raise(self) -> float | None:
+        """When every cable was found taut and the raise began (s; None before)."""
+        return self._time(co.S_T_RAISE)
+
+    @property
+    def t_switch(self) -> float | None:
+        """When the transport began (s): the first period of the take-up that finds the
+        load ``lift_height`` above its start (None before)."""
+        return self._time(co.S_T_SWITCH)
+
+    @property
+    def f_lift(self) -> float | None:
+        """The raise's fraction of ``T_0`` when the load was first seen off the surface."""
+        return self._time(co.S_F_LIFT)
+
+    @property
+    def t_taut(self) -> np.ndarray:
+        """When each cable's load cell first read a tension (s, shape (n,); NaN before)."""
+        return self.sv[:, co.V_T_TAUT]
+
+    @property
+    def clock(self) -> np.ndarray:
+        """With load cells, each vehicle's own time along its pull and take-up (s)."""
+        return self.sv[:, co.V_CLOCK]
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Whether each vehicle's point moves over the period that begins (load cells)."""
+        return self.sv[:, co.V_MOVING] != 0.0
+
+    @property
+    def load_seen(self) -> np.ndarray | None:
+        """Where the load was at the first call (m): the pull paths go above it."""
+        return self.sc[co.S_SEEN_AT : co.S_SEEN_AT + 3] if self.sc[co.S_SEEN] else None
+
+    @property
+    def xi(self) -> np.ndarray:
+        """The load's error integral ξ (m s), shape (3,)."""
+        return self.sc[co.S_XI : co.S_XI + 3]
+
+    @property
+    def xi_Q(self) -> np.ndarray:
+        """Each vehicle's error integral in the pull, take-up and raise (m s), (n, 3)."""
+        return self.sv[:, co.V_XIQ : co.V_XIQ + 3]
+
+    @property
+    def mL(self) -> float:
+        """The load mass the transport flies (kg)."""
+        return float(self.sc[co.S_ML])
+
+    @property
+    def T0(self) -> np.ndarray:
+        """The formation's hanging tensions for that mass (N), shape (n,)."""
+        return self.sv[:, co.V_T0]
+
+    @property
+    def kx(self) -> float:
+        return float(self.sc[co.S_KX])
+
+    @property
+    def kv(self) -> float:
+        return float(self.sc[co.S_KV])
+
+    @property
+    def ki(self) -> float:
+        return float(self.sc[co.S_KI])
+
+    @property
+    def transport(self) -> MinDerivativePath:
+        """The load's transport path (eqs. 14-16): from where the load was at the switch
+        (before it: from its planned start) to the target."""
+        start = self.sc[co.S_TRANS_START : co.S_TRANS_START + 3]
+        if self.t_switch is None:
+            return self.pull_law.transport
+        return MinDerivativePath(start.copy(), self.m.target, 6, self.m.t_transport)
+
+    @property
+    def ends(self) -> np.ndarray:
+        """Each vehicle's formation point short of its cable (m), shape (n, 3), as the
+        first call planned it."""
+        if not self.sc[co.S_SEEN]:
+            return self.pull_law.ends
+        return self.sv[:, co.V_END : co.V_END + 3]
+
+    @property
+    def pull(self) -> list[MinDerivativePath]:
+        """Each vehicle's pull path (eqs. 11-13) as the first call planned it."""
+        if not self.sc[co.S_SEEN]:
+            return self.pull_law.pull
+        m = self.m
+        return [
+            MinDerivativePath(self.sv[i, co.V_START : co.V_START + 3].copy(),
+                              self.sv[i, co.V_END : co.V_END + 3].copy(), 4, m.t_pull)
+            for i in range(self.n)
+        ]  # fmt: skip
 
     def sense(self, tensions: np.ndarray) -> None:
         """Take each cable's load-cell reading (N, shape (n,)) for the coming call: a
@@ -888,29 +863,28 @@ class CooperativeController:
         self, t: float, rL: np.ndarray | None = None, vL: np.ndarray | None = None
     ) -> np.ndarray:
         """Each vehicle's reference before the transport (m, m/s, m/s², shape (n, 3, 3)):
-        with load cells on its own clock (:meth:`TeamController.clocked_reference`, every
-        clock stopped from the raise on), the take-up and the raise moved with the load's
-        horizontal slide on the surface since it was first seen (``rL``, ``vL``: m, m/s;
-        None: none); without, along the pull and the take-up, held from the raise on."""
-        if self.tension_reading is None:
-            return self.pull_law.pull_reference(t, self.t_raise)
-        if rL is None or self.load_seen is None:
-            return self.pull_law.clocked_reference(self.clock, self.moving)
-        shift = np.asarray(rL, float) - self.load_seen
-        rate = np.zeros(3) if vL is None else np.array(vL, float)
-        shift[2] = rate[2] = 0.0  # (horizontal: the lift itself is the raise's)
-        return self.pull_law.clocked_reference(self.clock, self.moving, shift, rate)
+        with load cells on its own clock, held still where it does not move, the take-up
+        moved with the load's horizontal slide since it was first seen (``rL``, ``vL``:
+        m, m/s); without, along the pull and the take-up, held from the raise on
+        (:func:`slungload.controllers.cooperative.vehicle_reference`)."""
+        ref = np.empty((self.n, 3, 3))
+        cells = self.tension_reading is not None and rL is not None and self.sc[co.S_SEEN]
+        r = np.zeros(3) if rL is None else np.asarray(rL, float)
+        v = np.zeros(3) if vL is None else np.asarray(vL, float)
+        seen = bool(self.sc[co.S_SEEN])
+        pull_c = self.pull_c if seen else np.array([p.coefficients for p in self.pull])
+        sv = self.sv.copy()
+        if not self.sc[co.S_SEEN]:
+            sv[:, co.V_END : co.V_END + 3] = self.pull_law.ends
+        co.vehicle_reference(t, bool(cells), r, v, self.sc, sv, pull_c, self.par, self.pv, ref)
+        return ref
 
     def start_transport(self, t: float, r_L: np.ndarray) -> None:
         """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
         ``r_L`` (m, where the load is then) to the target, in the mission's time."""
-        self._raise_held = self.raise_pull(t)
-        self.t_switch = float(t)
-        self.transport = MinDerivativePath(
-            np.array(r_L, dtype=float), self.m.target, 6, self.m.t_transport
+        co.start_transport(
+            float(t), np.asarray(r_L, float), self.sc, self.sv, self.trans_c, self.par, self.pv
         )
-        if self.weigh and self.f_lift is not None:  # the raise weighed the load
-            self.set_load_mass(self.f_lift * self.mL)
 
     def set_load_mass(self, mL: float) -> None:
         """Fly the transport for a load of ``mL`` (kg): its hanging tensions ``T_0i``, and
@@ -924,10 +898,7 @@ class CooperativeController:
         """
         if not (np.isfinite(mL) and mL > 0.0):
             raise ValueError(f"mL: must be finite and > 0 kg (got {mL!r})")
-        r = mL / self.mL
-        self.mL = float(mL)
-        self.T0 = formation_tensions(self.mL, self.g, self.q_f)
-        self.kx, self.kv, self.ki = self.kx * r, self.kv * r, self.ki * r
+        co.set_load_mass(float(mL), self.sc, self.sv, self.par, self.pv)
 
     def transport_terms(self, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
         """Every term of the transport law at ``(t, y)`` (the class doc's names): ``u``,
@@ -938,10 +909,11 @@ class CooperativeController:
         vQ = np.ascontiguousarray(y[3 * n : 6 * n]).reshape(n, 3)
         rL = np.ascontiguousarray(y[6 * n : 6 * n + 3])
         vL = np.ascontiguousarray(y[6 * n + 3 : 6 * n + 6])
-        p = self.transport(t - self.t_switch, 4)  # r, v, a, jerk, snap of the load's path
+        p = np.empty((5, 3))  # r, v, a, jerk, snap of the load's path
+        evaluate_into(self.trans_c, self.m.t_transport, t - self.t_switch, 4, p)
         terms = transport_law(
-            p, rQ, vQ, rL, vL, self.mQ, self.mL, self.g, self.kx, self.kv, self.ki, self.xi,
-            self.T0, self.q_f, self.kq, self.kw,
+            p, rQ, vQ, rL, vL, self.mQ, self.mL, self.g, self.kx, self.kv, self.ki,
+            self.xi.copy(), self.T0.copy(), self.q_f, self.kq, self.kw,
         )  # fmt: skip
         return dict(zip(TRANSPORT_TERMS, terms, strict=True))
 
@@ -960,9 +932,9 @@ class CooperativeController:
         """Each vehicle's pull along its cable in the raise (N, shape (n,)): the
         fraction :meth:`raise_fraction` of ``T_0i``, held from the switch on (while it
         fades out over ``switch_blend``)."""
-        if self.t_switch is None or self._raise_held is None:
-            return self.raise_fraction(t) * self.T0
-        return self._raise_held
+        out = np.empty(self.n)
+        co.raise_pull(float(t), self.sc, self.sv, self.par, out)
+        return out
 
     def raise_fraction(self, t: float) -> float:
         """The pull each vehicle adds along its cable in the raise at ``t`` (s), as a
@@ -971,69 +943,14 @@ class CooperativeController:
         ``s³ (10 - 15 s + 6 s²)``, the single vehicle's MA4 ramp); then, while the load
         still rests, on by ``lift_margin`` per ``lift_ramp``, so that a load heavier than
         the controller believes lifts all the same (``team.take_up_limit`` bounds it)."""
-        if self.t_raise is None or t < self.t_raise:
-            return 0.0
-        s = (t - self.t_raise) / self.lift_ramp
-        if s > 1.0:
-            return 1.0 + self.lift_margin * s
-        return (1.0 + self.lift_margin) * (1.0 - _fade(s))
+        return float(co.raise_fraction(float(t), self.sc, self.par))
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        n = self.n
-        rQ = y[: 3 * n].reshape(n, 3)
-        vQ = y[3 * n : 6 * n].reshape(n, 3)
-        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
-        self._load_now = (rL, vL)
-        if self.load_seen is None:  # the pull goes from the vehicles to the load where they are
-            self.load_seen = rL.copy()
-            self.pull_law.replan(rL, rQ)
+        F = np.empty((self.n, 3))
         cells = self.tension_reading
-        if cells is not None:  # each vehicle's clock: on over the period that ended if it moved
-            if self._t_clock is not None:
-                self.clock += (t - self._t_clock) * self.moving
-            self._t_clock = t
-            if self.t_raise is None:
-                found = cells > 0.0  # a taut cable: its vehicle's point held while it is
-                self.t_taut[np.isnan(self.t_taut) & found] = t
-                self.moving = ~found
-        if self.t_switch is None and t >= self.m.t_pull:
-            if self.t_raise is None:
-                if cells is None:  # every cable within taut_tolerance of its believed length
-                    d = np.linalg.norm(rQ - rL, axis=1)
-                    taut = bool((d >= self.m.L - self.taut_tolerance).all())
-                else:  # every cable's load cell reads a tension, now
-                    taut = bool((cells > 0.0).all())
-                if taut:
-                    self.t_raise = t  # raise
-                    self.moving[:] = False
-            else:
-                up = rL[2] - self.load_seen[2]
-                if self.f_lift is None and up > LIFT_DETECT:  # it left: its weight, pulled
-                    self.f_lift = self.raise_fraction(t)
-                if up >= self.lift_height:
-                    self.start_transport(t, rL)
-        if self.t_switch is not None and self.ki > 0.0:  # ξ̇ = e_L, held per period
-            if self._t_last is not None:  # (the error now, against the path now)
-                e = rL - self.transport(t - self.t_switch)[0]
-                self.xi = np.clip(self.xi + (t - self._t_last) * e, -self.xi_limit, self.xi_limit)
-            self._t_last = t
-        if self.t_switch is None:
-            blend = 1.0
-        else:
-            blend = _fade((t - self.t_switch) / self.blend) if self.blend > 0.0 else 0.0
-        if blend > 0.0:  # the pull, the take-up, the raise
-            F = self.pull_law.pull_forces(t, rQ, vQ, ref=self.vehicle_reference(t, rL, vL))
-            if self.ki_Q.any():
-                self._vehicle_integral(t, rQ)
-                F -= self.ki_Q[:, None] * self.xi_Q
-            if self.t_raise is not None:  # each vehicle pulls its cable up to the tension
-                q = (rQ - rL) / np.linalg.norm(rQ - rL, axis=1)[:, None]
-                F += self.raise_pull(t)[:, None] * q
-            if self.t_switch is None:
-                return F
-        u = self.transport_terms(t, y)["u"]
-        if self.vehicle_trim and self.ki_Q.any():  # the weight error the pull learned
-            u = u - self.ki_Q[:, None] * self.xi_Q
-        # handed over smoothly: a step of the thrust vectors would step the attitude
-        # commands (measured: every rotor at a limit for 1-6 ms at the switch)
-        return u if blend == 0.0 else blend * F + (1.0 - blend) * u
+        co.cooperative_step(
+            float(t), np.ascontiguousarray(y, float), cells is not None,
+            np.zeros(self.n) if cells is None else cells, self.sc, self.sv, self.pull_c,
+            self.trans_c, self.par, self.pv, F,
+        )  # fmt: skip
+        return F

@@ -22,7 +22,8 @@ The constraint forces are ``J^T λ`` with ``λ = (T_i, N, N_Qi)``, and with the 
   with ``Λ >= 0``, ``J v⁺ >= 0`` and ``Λ·(J v⁺) = 0``: the linear complementarity
   problem of an inelastic impact. Its solution minimises the kinetic energy
   ``½ |M^½ v⁺|²`` over ``Λ >= 0`` (Gauss's principle), a non-negative least-squares
-  problem, ``min |M^-½ J^T Λ + M^½ v⁻|`` (scipy's ``nnls``). So it never adds energy
+  problem, ``min |M^-½ J^T Λ + M^½ v⁻|``, solved as its complementarity conditions over
+  the active sets (:func:`least_energy_impulse`). So it never adds energy
   (``Λ = 0`` is feasible), conserves the total momentum when only cables act (their rows
   sum to zero over the bodies), changes each body's velocity only along its
   constraints' directions, and leaves no cable stretching.
@@ -406,20 +407,155 @@ def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ,
     return N
 
 
-def _least_energy_impulse(
-    v: np.ndarray, Minv: np.ndarray, J: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Λ >= 0 minimising ½|M^½ v⁺|², v⁺ = v + M⁻¹ Jᵀ Λ, and v⁺ (NNLS, Lawson-Hanson)."""
-    from scipy.optimize import nnls
+@numba.njit(cache=True)
+def _rows(q, at, ground, qground, J, kind, idx):
+    """:func:`constraint_rows` compiled into ``J`` (rows), ``kind`` (0 cable, 1 the load
+    on the surface, 2 a quadrotor's gear) and ``idx`` (the cable or quadrotor, -1 the
+    load); returns the number of rows."""
+    n = q.shape[0]
+    m = 0
+    for i in range(n):
+        if at[i]:
+            J[m, :] = 0.0
+            for k in range(3):
+                J[m, 3 * i + k] = -q[i, k]
+                J[m, 3 * n + k] = q[i, k]
+            kind[m], idx[m] = 0, i
+            m += 1
+    if ground:
+        J[m, :] = 0.0
+        J[m, 3 * n + 2] = 1.0
+        kind[m], idx[m] = 1, -1
+        m += 1
+    for i in range(n):
+        if qground[i]:
+            J[m, :] = 0.0
+            J[m, 3 * i + 2] = 1.0
+            kind[m], idx[m] = 2, i
+            m += 1
+    return m
 
-    if J.shape[0] == 0:
-        return np.zeros(0), v.copy()
-    root = np.sqrt(Minv)  # M^-½ (zero for a held coordinate)
-    C = (J * root).T  # M^-½ Jᵀ
-    with np.errstate(divide="ignore", invalid="ignore"):
-        b = -np.where(Minv > 0.0, v / root, 0.0)  # -M^½ v on the free coordinates
-    lam, _ = nnls(C, b, maxiter=50 * max(1, J.shape[0]))
-    return lam, v + Minv * (J.T @ lam)
+
+@numba.njit(cache=True)
+def least_energy_impulse(v, Minv, J, lam, vp):
+    """``Λ >= 0`` minimising the kinetic energy ``½ Σ m_j (v⁺_j)²`` over the coordinates
+    that can move (``M⁻¹_j > 0``; a held one keeps its velocity), ``v⁺ = v + M⁻¹ Jᵀ Λ``
+    (Gauss's principle; the module doc), into ``lam`` and ``vp``.
+
+    Its optimality conditions are the linear complementarity problem ``A Λ + c >= 0``,
+    ``Λ >= 0``, ``Λ·(A Λ + c) = 0``, with ``A = J M⁻¹ Jᵀ`` (positive definite: the rows
+    are independent) and ``c_k = Σ_j J_kj v_j`` over the coordinates that move: one
+    solution, found among the ``2^m`` active sets (``m <= 2 n + 1`` rows) as the one that
+    meets the conditions best (the least violation, zero but for round-off)."""
+    m = J.shape[0]
+    N = v.shape[0]
+    A = np.zeros((m, m))
+    c = np.zeros(m)
+    for r in range(m):
+        for j in range(N):
+            if Minv[j] > 0.0:
+                c[r] += J[r, j] * v[j]
+        for s in range(m):
+            a = 0.0
+            for j in range(N):
+                a += J[r, j] * Minv[j] * J[s, j]
+            A[r, s] = a
+    best = np.inf
+    lam[:] = 0.0
+    trial = np.zeros(m)
+    S = np.empty(m, np.int64)
+    for mask in range(1 << m):
+        k = 0
+        for r in range(m):
+            if mask >> r & 1:
+                S[k] = r
+                k += 1
+        trial[:] = 0.0
+        if k > 0:
+            As = np.empty((k, k))
+            bs = np.empty(k)
+            for a in range(k):
+                bs[a] = -c[S[a]]
+                for b in range(k):
+                    As[a, b] = A[S[a], S[b]]
+            x = np.linalg.solve(As, bs)
+            for a in range(k):
+                trial[S[a]] = x[a]
+        worst = 0.0
+        for r in range(m):
+            if mask >> r & 1:
+                worst = max(worst, -trial[r])  # an impulse may only push
+            else:
+                g = c[r]
+                for s in range(m):
+                    g += A[r, s] * trial[s]
+                worst = max(worst, -g)  # nor leave a constraint closing
+        if worst < best:
+            best = worst
+            lam[:] = trial
+    for r in range(m):
+        lam[r] = max(lam[r], 0.0)
+    for j in range(N):
+        acc = 0.0
+        for r in range(m):
+            acc += J[r, j] * lam[r]
+        vp[j] = v[j] + Minv[j] * acc
+
+
+@numba.njit(cache=True)
+def impulse_core(vQ, vL, q, at_length, mQ, mL, ground, qground, resting_speed, out, Jc, held, lam0):
+    """:func:`team_impulse` compiled: the velocities after (``out``, ``(v_Q1..n, v_L)``),
+    each cable's impulse (``Jc``, N s), which bodies the surface held (``held``: the
+    load, then each quadrotor's gear) and every row's impulse before any hold
+    (``lam0``, the rows of :func:`constraint_rows`); returns the number of rows."""
+    n = mQ.shape[0]
+    N = 3 * (n + 1)
+    v = np.empty(N)
+    Minv = np.empty(N)
+    for i in range(n):
+        for k in range(3):
+            v[3 * i + k] = vQ[i, k]
+            Minv[3 * i + k] = 1.0 / mQ[i]
+    for k in range(3):
+        v[3 * n + k] = vL[k]
+        Minv[3 * n + k] = 1.0 / mL
+    J = np.zeros((2 * n + 1, N))
+    kind = np.empty(2 * n + 1, np.int64)
+    idx = np.empty(2 * n + 1, np.int64)
+    m = _rows(q, at_length, ground, qground, J, kind, idx)
+    lam = np.zeros(m)
+    least_energy_impulse(v, Minv, J[:m], lam, out)
+    lam0[:m] = lam
+    # bodies lifted too gently stay: hold their vertical velocity, drop their surface row
+    held[:] = False
+    any_held = False
+    if ground and 0.0 < out[3 * n + 2] < resting_speed:
+        held[0] = True
+        Minv[3 * n + 2] = 0.0
+        any_held = True
+    for i in range(n):
+        if qground[i] and 0.0 < out[3 * i + 2] < resting_speed:
+            held[1 + i] = True
+            Minv[3 * i + 2] = 0.0
+            any_held = True
+    if any_held:
+        J2 = np.zeros((m, N))
+        k2 = np.empty(m, np.int64)
+        i2 = np.empty(m, np.int64)
+        m2 = 0
+        for r in range(m):
+            if not ((kind[r] == 1 and held[0]) or (kind[r] == 2 and held[1 + idx[r]])):
+                J2[m2] = J[r]
+                k2[m2], i2[m2] = kind[r], idx[r]
+                m2 += 1
+        lam = np.zeros(m2)
+        least_energy_impulse(v, Minv, J2[:m2], lam, out)
+        kind, idx, m = k2, i2, m2
+    Jc[:] = 0.0
+    for r in range(m):
+        if kind[r] == 0:
+            Jc[idx[r]] = lam[r]
+    return m
 
 
 def team_impulse(
@@ -471,41 +607,25 @@ def team_impulse(
         quadrotor's), before any hold.
     """
     n = _check(vQ, vQ, mQ)
-    qground = np.zeros(n, bool) if qground is None else np.asarray(qground, bool)
-    at_length = np.asarray(at_length, bool)
-    v = np.concatenate([np.asarray(vQ, float).ravel(), np.asarray(vL, float)])
-    Minv = _inverse_masses(mQ, mL)
-    con = constraint_rows(np.asarray(q, float), at_length, ground, qground)
-    lam, vp = _least_energy_impulse(v, Minv, con.J)
+    qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
+    at_length = np.asarray(at_length, np.bool_)
+    q = np.ascontiguousarray(q, float)
+    vp = np.empty(3 * (n + 1))
+    Jc = np.zeros(n)
+    hold = np.zeros(n + 1, np.bool_)
+    lam0 = np.zeros(2 * n + 1)
+    impulse_core(
+        np.ascontiguousarray(vQ, float), np.asarray(vL, float), q, at_length,
+        np.asarray(mQ, float), float(mL), bool(ground), qground, float(resting_speed), vp, Jc,
+        hold, lam0,
+    )  # fmt: skip
+    con = constraint_rows(q, at_length, ground, qground)
     surface = {
         f"{k} {i}" if k == "gear" else k: float(x)
-        for (k, i), x in zip(con.kind, lam, strict=True)
+        for (k, i), x in zip(con.kind, lam0[: len(con.kind)], strict=True)
         if k != "cable"
     }
-    # bodies lifted too gently stay: hold their vertical velocity, drop their surface row
-    held = []
-    hold = Minv.copy()
-    if ground and 0.0 < vp[3 * n + 2] < resting_speed:
-        held.append("load")
-        hold[3 * n + 2] = 0.0
-    for i in range(n):
-        if qground[i] and 0.0 < vp[3 * i + 2] < resting_speed:
-            held.append(f"gear {i}")
-            hold[3 * i + 2] = 0.0
-    if held:
-        keep = [
-            r for r, (k, i) in enumerate(con.kind)
-            if not (k == "load" and "load" in held) and not (k == "gear" and f"gear {i}" in held)
-        ]  # fmt: skip
-        J = con.J[keep]
-        kind = [con.kind[r] for r in keep]
-        lam, vp = _least_energy_impulse(v, hold, J)
-    else:
-        kind = con.kind
-    Jc = np.zeros(n)
-    for (k, i), x in zip(kind, lam, strict=True):
-        if k == "cable":
-            Jc[i] = x
+    held = (["load"] if hold[0] else []) + [f"gear {i}" for i in range(n) if hold[1 + i]]
     return vp[: 3 * n].reshape(n, 3), vp[3 * n :], Jc, {"held": held, "surface_impulse": surface}
 
 

@@ -589,7 +589,7 @@ def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> 
     veh = []
     for i in range(n):
         pre = T < plan.t_pull
-        ref = c.pull_law.pull[i](T[pre])[:, 0] if pre.any() else np.zeros((0, 3))
+        ref = c.pull[i](T[pre])[:, 0] if pre.any() else np.zeros((0, 3))
         d: dict[str, Any] = {
             "max_pull_error_m": float(np.linalg.norm(rQ[pre, i] - ref, axis=1).max())
             if pre.any()
@@ -619,4 +619,4 @@ def formation_points(setup: TeamSetup) -> np.ndarray:
     numpy.ndarray
         The points (m), shape (n, 3).
     """
-    return setup.controller.pull_law.ends.copy()
+    return setup.controller.ends.copy()

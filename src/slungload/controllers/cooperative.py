@@ -1,0 +1,311 @@
+"""Lee, Sreenath and Kumar's cooperative controller, compiled: one period of its state
+machine and laws (issue 20, docs/team.md).
+
+:class:`slungload.controllers.team.CooperativeController` keeps its state in the arrays
+below and calls :func:`cooperative_step` each period; the compiled team flight
+(:mod:`slungload.simulation.team_flight`) calls the same function, so the law has one
+implementation. The class doc gives the equations; the state machine, period by period:
+
+1. the first call plans the pull paths (7th order, eqs. 11-13) from where the vehicles
+   are to their formation points short of each cable's length above the load;
+2. with load cells (``cells_on``), each vehicle's clock runs over the period that ended
+   if its point moved, and before the raise a cable's reading above zero holds its
+   vehicle's point;
+3. after the pull, once every cable is taut (by the readings, or within
+   ``taut_tolerance`` of its believed length without cells), the raise begins: each
+   vehicle pulls along its cable up to ``(1 + lift_margin) T_0i`` over ``lift_ramp``;
+4. once the load is ``lift_height`` above where it rested, the transport begins: the
+   11th-order path (eqs. 14-16) from the load to the target, the raise's pull held and
+   handed over to the transport law over ``switch_blend``;
+5. the load's and the vehicles' error integrals, a rectangle per period.
+
+Times not reached yet are NaN in the state.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from slungload.controllers.team_law import transport_law
+from slungload.trajectories import evaluate_into, min_derivative_coefficients
+
+# --- the scalar state sc ------------------------------------------------------------
+#: when the raise began, the transport began (s), the raise's fraction of T_0 when the
+#: load was first seen off the surface, the last clock update, the last load and
+#: vehicle integral steps (s): NaN until then
+S_T_RAISE, S_T_SWITCH, S_F_LIFT, S_T_CLOCK, S_T_LAST, S_T_LAST_Q = 0, 1, 2, 3, 4, 5
+#: 1 once the first call planned the pull paths; 1 once the raise's pull is held
+S_SEEN, S_HELD = 6, 7
+#: the load mass the transport flies (kg) and its gains k_x, k_v, k_i
+S_ML, S_KX, S_KV, S_KI = 8, 9, 10, 11
+#: where the load was at the first call (m, 3), its error integral ξ (m s, 3), where
+#: the transport path starts (m, 3)
+S_SEEN_AT, S_XI, S_TRANS_START = 12, 15, 18
+NSC = 21
+
+# --- each vehicle's state sv (n, NSV) -------------------------------------------------
+#: its own clock along the pull and take-up (s); whether its point moves (0/1); when its
+#: load cell first read a tension (s, NaN before); the raise's pull held at the switch
+#: (N); its hanging tension T_0 (N); its error integral ξ_Q (m s, 3); its formation
+#: point short of the cable (m, 3); where its pull path starts (m, 3)
+V_CLOCK, V_MOVING, V_T_TAUT, V_HELD, V_T0, V_XIQ, V_END, V_START = 0, 1, 2, 3, 4, 5, 8, 11
+NSV = 14
+
+# --- the parameters par ---------------------------------------------------------------
+(
+    P_T_PULL, P_T_TRANS, P_TAKE_UP, P_LIFT_H, P_LIFT_RAMP, P_LIFT_MARGIN, P_BLEND,
+    P_TAUT_TOL, P_XI_LIMIT, P_G, P_KQ, P_KW, P_WEIGH, P_TRIM, P_GAP, P_LIFT_DETECT,
+    P_TARGET,
+) = range(17)  # fmt: skip
+NPAR = P_TARGET + 3
+
+# --- each vehicle's parameters pv (n, NPV) --------------------------------------------
+#: mass (kg), the pull law's k_q, k_v (N/m, N s/m), its cable's believed length (m),
+#: its formation direction q^f (3), its integral gain m_Q k (N/(m s))
+Q_MQ, Q_KQ, Q_KV, Q_L, Q_QF, Q_KIQ = 0, 1, 2, 3, 4, 7
+NPV = 8
+
+
+@numba.njit(cache=True)
+def fade(s):
+    """``1 - σ(s)``, ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (1 before, 0 after): what
+    is left of a quintic hand-over at ``s``."""
+    s = min(1.0, max(0.0, s))
+    return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+@numba.njit(cache=True)
+def raise_fraction(t, sc, par):
+    """The raise's pull along each cable at ``t`` (s) as a fraction of ``T_0i``: from 0
+    at the raise's start to ``1 + lift_margin`` over ``lift_ramp`` (a quintic), then on
+    by ``lift_margin`` per ``lift_ramp`` while the load still rests."""
+    tr = sc[S_T_RAISE]
+    if np.isnan(tr) or t < tr:
+        return 0.0
+    s = (t - tr) / par[P_LIFT_RAMP]
+    if s > 1.0:
+        return 1.0 + par[P_LIFT_MARGIN] * s
+    return (1.0 + par[P_LIFT_MARGIN]) * (1.0 - fade(s))
+
+
+@numba.njit(cache=True)
+def raise_pull(t, sc, sv, par, out):
+    """Each vehicle's pull along its cable in the raise (N) into ``out`` (n,): the
+    fraction :func:`raise_fraction` of ``T_0i``, held from the switch on."""
+    n = sv.shape[0]
+    if np.isnan(sc[S_T_SWITCH]) or sc[S_HELD] == 0.0:
+        f = raise_fraction(t, sc, par)
+        for i in range(n):
+            out[i] = f * sv[i, V_T0]
+    else:
+        for i in range(n):
+            out[i] = sv[i, V_HELD]
+
+
+@numba.njit(cache=True)
+def set_load_mass(mL, sc, sv, par, pv):
+    """Fly the transport for a load of ``mL`` (kg): its hanging tensions and the load
+    loop's gains, which go with its mass."""
+    n = sv.shape[0]
+    r = mL / sc[S_ML]
+    sc[S_ML] = mL
+    for i in range(n):  # formation_tensions: m_L g / (n q_z^f)
+        sv[i, V_T0] = mL * par[P_G] / (n * pv[0, Q_QF + 2])
+    sc[S_KX] *= r
+    sc[S_KV] *= r
+    sc[S_KI] *= r
+
+
+@numba.njit(cache=True)
+def start_transport(t, rL, sc, sv, trans_c, par, pv):
+    """Begin the transport at ``t`` (s): the 11th-order path from ``rL`` (m) to the
+    target in the mission's time, the raise's pull held, and (``weigh_load``) the mass
+    the raise weighed."""
+    n = sv.shape[0]
+    held = np.empty(n)
+    raise_pull(t, sc, sv, par, held)
+    for i in range(n):
+        sv[i, V_HELD] = held[i]
+    sc[S_HELD] = 1.0
+    sc[S_T_SWITCH] = t
+    z = np.zeros((5, 3))
+    target = par[P_TARGET : P_TARGET + 3].copy()
+    trans_c[:] = min_derivative_coefficients(rL, target, 6, par[P_T_TRANS], z, z)
+    for k in range(3):
+        sc[S_TRANS_START + k] = rL[k]
+    if par[P_WEIGH] != 0.0 and not np.isnan(sc[S_F_LIFT]):
+        set_load_mass(sc[S_F_LIFT] * sc[S_ML], sc, sv, par, pv)
+
+
+@numba.njit(cache=True)
+def plan_pull(rL, rQ, sv, pull_c, par, pv):
+    """The pull paths (7th order) from ``rQ`` (m, (n, 3)) to the formation points
+    ``pull_gap`` short of each cable's length above ``rL`` (m)."""
+    n = sv.shape[0]
+    z = np.zeros((3, 3))
+    for i in range(n):
+        for k in range(3):
+            sv[i, V_END + k] = rL[k] + (pv[i, Q_L] - par[P_GAP]) * pv[i, Q_QF + k]
+            sv[i, V_START + k] = rQ[i, k]
+        pull_c[i] = min_derivative_coefficients(
+            rQ[i].copy(), sv[i, V_END : V_END + 3].copy(), 4, par[P_T_PULL], z, z
+        )
+
+
+@numba.njit(cache=True)
+def vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref):
+    """Each vehicle's reference before the transport into ``ref`` (m, m/s, m/s²,
+    (n, 3, 3)): with load cells on its own clock, held still where it does not move, the
+    take-up moved with the load's horizontal slide since the first call; without, along
+    the pull and the take-up on the flight's clock, held from the raise on."""
+    n = sv.shape[0]
+    t_pull = par[P_T_PULL]
+    shift = np.zeros(3)
+    rate = np.zeros(3)
+    if cells_on:
+        for k in range(2):  # (horizontal: the lift itself is the raise's)
+            shift[k] = rL[k] - sc[S_SEEN_AT + k]
+            rate[k] = vL[k]
+    tr = sc[S_T_RAISE]
+    held = (not cells_on) and t >= t_pull and not np.isnan(tr) and t >= tr
+    row = np.empty((3, 3))
+    for i in range(n):
+        if cells_on:
+            tau, moving = sv[i, V_CLOCK], sv[i, V_MOVING] != 0.0
+        else:
+            tau, moving = (tr if held else t), not held
+        ref[i] = 0.0
+        if tau < t_pull:
+            evaluate_into(pull_c[i], t_pull, tau, 2, row)
+            if moving:
+                ref[i] = row
+            else:
+                ref[i, 0] = row[0]
+        else:
+            for k in range(3):
+                v = par[P_TAKE_UP] * pv[i, Q_QF + k]
+                ref[i, 0, k] = sv[i, V_END + k] + v * (tau - t_pull)
+                if moving:
+                    ref[i, 1, k] = v
+                if cells_on:
+                    ref[i, 0, k] += shift[k]
+                    ref[i, 1, k] += rate[k]
+
+
+@numba.njit(cache=True)
+def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F):
+    """One period of the cooperative controller at ``(t, y)`` (module doc): updates its
+    state and writes each vehicle's thrust vector (N) into ``F`` (n, 3). ``cells``: each
+    cable's load-cell reading (N) when ``cells_on``."""
+    n = sv.shape[0]
+    g = par[P_G]
+    e3 = np.array([0.0, 0.0, 1.0])
+    rQ = y[: 3 * n].reshape(n, 3)
+    vQ = y[3 * n : 6 * n].reshape(n, 3)
+    rL = y[6 * n : 6 * n + 3].copy()
+    vL = y[6 * n + 3 : 6 * n + 6].copy()
+    if sc[S_SEEN] == 0.0:  # the pull goes from the vehicles to the load where they are
+        for k in range(3):
+            sc[S_SEEN_AT + k] = rL[k]
+        sc[S_SEEN] = 1.0
+        plan_pull(rL, rQ, sv, pull_c, par, pv)
+    if cells_on:  # each vehicle's clock: on over the period that ended if it moved
+        if not np.isnan(sc[S_T_CLOCK]):
+            for i in range(n):
+                sv[i, V_CLOCK] += (t - sc[S_T_CLOCK]) * sv[i, V_MOVING]
+        sc[S_T_CLOCK] = t
+        if np.isnan(sc[S_T_RAISE]):
+            for i in range(n):
+                found = cells[i] > 0.0  # a taut cable: its vehicle's point held while it is
+                if found and np.isnan(sv[i, V_T_TAUT]):
+                    sv[i, V_T_TAUT] = t
+                sv[i, V_MOVING] = 0.0 if found else 1.0
+    if np.isnan(sc[S_T_SWITCH]) and t >= par[P_T_PULL]:
+        if np.isnan(sc[S_T_RAISE]):
+            taut = True
+            for i in range(n):
+                if cells_on:  # every cable's load cell reads a tension, now
+                    taut = taut and cells[i] > 0.0
+                else:  # every cable within taut_tolerance of its believed length
+                    d = np.sqrt(np.sum((rQ[i] - rL) ** 2))
+                    taut = taut and d >= pv[i, Q_L] - par[P_TAUT_TOL]
+            if taut:
+                sc[S_T_RAISE] = t
+                for i in range(n):
+                    sv[i, V_MOVING] = 0.0
+        else:
+            up = rL[2] - sc[S_SEEN_AT + 2]
+            if np.isnan(sc[S_F_LIFT]) and up > par[P_LIFT_DETECT]:  # it left: its weight
+                sc[S_F_LIFT] = raise_fraction(t, sc, par)
+            if up >= par[P_LIFT_H]:
+                start_transport(t, rL, sc, sv, trans_c, par, pv)
+    ts = sc[S_T_SWITCH]
+    path = np.empty((5, 3))
+    if not np.isnan(ts) and sc[S_KI] > 0.0:  # ξ̇ = e_L, held per period
+        if not np.isnan(sc[S_T_LAST]):  # (the error now, against the path now)
+            evaluate_into(trans_c, par[P_T_TRANS], t - ts, 0, path)
+            for k in range(3):
+                x = sc[S_XI + k] + (t - sc[S_T_LAST]) * (rL[k] - path[0, k])
+                sc[S_XI + k] = min(par[P_XI_LIMIT], max(-par[P_XI_LIMIT], x))
+        sc[S_T_LAST] = t
+    if np.isnan(ts):
+        blend = 1.0
+    else:
+        blend = fade((t - ts) / par[P_BLEND]) if par[P_BLEND] > 0.0 else 0.0
+    any_kiq = False
+    for i in range(n):
+        any_kiq = any_kiq or pv[i, Q_KIQ] > 0.0
+    Fp = np.zeros((n, 3))
+    if blend > 0.0:  # the pull, the take-up, the raise
+        ref = np.empty((n, 3, 3))
+        vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref)
+        for i in range(n):
+            m = pv[i, Q_MQ]
+            for k in range(3):
+                Fp[i, k] = (
+                    m * (ref[i, 2, k] + g * e3[k])
+                    - pv[i, Q_KQ] * (rQ[i, k] - ref[i, 0, k])
+                    - pv[i, Q_KV] * (vQ[i, k] - ref[i, 1, k])
+                )
+        if any_kiq:
+            if np.isnan(ts):  # ξ̇_Qi = e_i against the pull reference now; frozen from the switch
+                if not np.isnan(sc[S_T_LAST_Q]):
+                    dt = t - sc[S_T_LAST_Q]
+                    for i in range(n):
+                        for k in range(3):
+                            x = sv[i, V_XIQ + k] + dt * (rQ[i, k] - ref[i, 0, k])
+                            sv[i, V_XIQ + k] = min(par[P_XI_LIMIT], max(-par[P_XI_LIMIT], x))
+                sc[S_T_LAST_Q] = t
+            for i in range(n):
+                for k in range(3):
+                    Fp[i, k] -= pv[i, Q_KIQ] * sv[i, V_XIQ + k]
+        if not np.isnan(sc[S_T_RAISE]):  # each vehicle pulls its cable up to the tension
+            pull = np.empty(n)
+            raise_pull(t, sc, sv, par, pull)
+            for i in range(n):
+                dr = rQ[i] - rL
+                d = np.sqrt(np.sum(dr**2))
+                for k in range(3):
+                    Fp[i, k] += pull[i] * (dr[k] / d)
+        if np.isnan(ts):
+            F[:] = Fp
+            return
+    evaluate_into(trans_c, par[P_T_TRANS], t - ts, 4, path)
+    q_f = np.ascontiguousarray(pv[:, Q_QF : Q_QF + 3])
+    u = transport_law(
+        path, np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL,
+        np.ascontiguousarray(pv[:, Q_MQ]), sc[S_ML], g, sc[S_KX], sc[S_KV], sc[S_KI],
+        sc[S_XI : S_XI + 3].copy(), np.ascontiguousarray(sv[:, V_T0]), q_f, par[P_KQ], par[P_KW],
+    )[0]  # fmt: skip
+    if par[P_TRIM] != 0.0 and any_kiq:  # the weight error the pull learned
+        for i in range(n):
+            for k in range(3):
+                u[i, k] -= pv[i, Q_KIQ] * sv[i, V_XIQ + k]
+    # handed over smoothly: a step of the thrust vectors would step the attitude commands
+    if blend == 0.0:
+        F[:] = u
+    else:
+        for i in range(n):
+            for k in range(3):
+                F[i, k] = blend * Fp[i, k] + (1.0 - blend) * u[i, k]
