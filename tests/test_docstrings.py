@@ -150,6 +150,8 @@ API = (
     "slungload.models.team_contact:project_constraints",
     "slungload.models.team_contact:team_accelerations",
     "slungload.models.team_contact:team_impulse",
+    "slungload.simulation.team_flight:fly_setup_compiled",
+    "slungload.simulation.team_kernel:team_context",
     "slungload.simulation.batch:fly_batch",
     "slungload.simulation.kernel:mission_arrays",
     "slungload.simulation.kernel:python_context",

@@ -175,7 +175,7 @@ def _positions_agree(a, b, n):
     return len(common), max(np.abs(A[t][pos] - B[t][pos]).max() for t in common)
 
 
-def _fly_both(model, updates=None):
+def _fly(model, method, updates=None):
     from slungload.config import team_mission
     from slungload.simulation.team_mission import fly_team, team_setup
 
@@ -184,7 +184,74 @@ def _fly_both(model, updates=None):
         m = m.with_updates({"integration": {"control_period": 0.01}})
     if updates:
         m = m.with_updates(updates)
-    return fly_team(team_setup(m, model), "rk4"), fly_team(team_setup(m, model), "dop853")
+    setup = team_setup(m, model)
+    return fly_team(setup, method), setup
+
+
+def _fly_both(model, updates=None):
+    fast = "compiled" if model != "os4" else "rk4"
+    return _fly(model, fast, updates)[0], _fly(model, "dop853", updates)[0]
+
+
+def _same_flight(a, b, n=3):
+    """Two flights with the same rows, modes, inputs and events, to round-off."""
+    assert (a.status, a.message) == (b.status, b.message)
+    assert a.events == b.events or (
+        [e[1:] for e in a.events] == [e[1:] for e in b.events]
+        and np.allclose([e[0] for e in a.events], [e[0] for e in b.events], atol=1e-12)
+    )
+    assert a.modes == b.modes and len(a.t) == len(b.t)
+    np.testing.assert_allclose(a.t, b.t, atol=1e-12)
+    np.testing.assert_allclose(np.array(a.y), np.array(b.y), atol=1e-11)
+    np.testing.assert_allclose(np.array(a.u), np.array(b.u), rtol=1e-11, atol=1e-9)
+
+
+def test_the_compiled_flight_is_the_loop_held_from_python_on_point_masses() -> None:
+    """The whole point-mass team mission in one compiled call (the load cells, the
+    controller's state machine, the modes, the impulses inside it) flies the flight that
+    the loop held from Python flies with the same compiled pieces: the same rows, modes,
+    inputs and events (measured: identical), and the controller ends in the same state."""
+    (a, sa), (b, sb) = _fly("slow", "compiled"), _fly("slow", "rk4")
+    _same_flight(a, b)
+    assert a.status == "ok" and sum(k == "liftoff" for _, k, _ in a.events) == 1
+    ca, cb = sa.controller, sb.controller
+    assert (ca.t_raise, ca.t_switch, ca.f_lift) == (cb.t_raise, cb.t_switch, cb.f_lift)
+    np.testing.assert_array_equal(ca.sv, cb.sv)
+    np.testing.assert_array_equal(ca.trans_c, cb.trans_c)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "updates",
+    [
+        None,
+        {"wind": {"steady": [1.5, 0.5, 0.0], "gust_wind_speed": 1.0, "seed": 3},
+         "motor_fault": {"rotor": 2, "thrust_loss": 0.3, "time": 20.0}},
+        {"team": {"weigh_load": True, "vehicle_integral_gain": 20.0, "vehicle_trim": True,
+                  "integral_gain": 2.0}},
+    ],
+)  # fmt: skip
+def test_the_compiled_flight_is_the_loop_held_from_python_on_quadrotors(updates) -> None:
+    """The same on design-model quadrotors, in still air, in a gusty wind with a rotor
+    losing 30 % at 20 s, and with the controller's integrals and its weighing on."""
+    (a, _), (b, _) = _fly("design", "compiled", updates), _fly("design", "rk4", updates)
+    _same_flight(a, b)
+    assert a.status == "ok"
+
+
+def test_the_compiled_flight_refuses_what_it_does_not_fly() -> None:
+    from slungload.config import team_mission
+    from slungload.simulation.team_mission import fly_team, team_setup
+
+    setup = team_setup(team_mission(2, "os4"), "os4")
+    with pytest.raises(ValueError, match="model: the compiled team flight flies"):
+        fly_team(setup, "compiled")
+    setup = team_setup(team_mission(2, "slow"), "slow")
+    setup.commands = setup.controller
+    with pytest.raises(ValueError, match="method: the compiled flight flies team_setup's"):
+        fly_team(setup, "compiled")
+    with pytest.raises(ValueError, match="method: must be auto, compiled, rk4 or dop853"):
+        fly_team(setup, "euler")
 
 
 def _check_agree(fast, ref):
@@ -198,9 +265,9 @@ def _check_agree(fast, ref):
 
 
 def test_the_fast_integrator_flies_the_point_mass_team_as_dop853() -> None:
-    """Issue 20's mission on point masses (10 ms periods): the compiled RK4 with the
-    Illinois method and the DOP853 reference give the same events, at the same times,
-    and the bodies agree to 1e-6 m over the whole flight (measured: 8e-12 m)."""
+    """Issue 20's mission on point masses (10 ms periods): the compiled flight (RK4 with
+    the Illinois method) and the DOP853 reference give the same events, at the same
+    times, and the bodies agree to 1e-6 m over the whole flight (measured: 8e-12 m)."""
     _check_agree(*_fly_both("slow"))
 
 

@@ -299,6 +299,35 @@ def drag_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ,
 
 
 @numba.njit(cache=True)
+def spd_solve(A, b):
+    """Solve ``A x = b`` for a symmetric positive definite ``A`` (m, m) by Cholesky, in
+    place: ``A`` is overwritten by its factor, ``b`` by ``x``. The Delassus matrices here
+    are at most 2 n + 1 rows: a loop beats a LAPACK call and its copies."""
+    m = A.shape[0]
+    for j in range(m):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        d = np.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, m):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(m):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(m - 1, -1, -1):  # Lᵀ x = y
+        s = b[i]
+        for k in range(i + 1, m):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+
+
+@numba.njit(cache=True)
 def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ):
     """:func:`team_accelerations` compiled: the Delassus matrix written out entry by
     entry (the rows of :func:`constraint_rows`, in their order), ``A = J M⁻¹ Jᵀ``:
@@ -377,7 +406,8 @@ def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ,
                 elif kr == 2 and kc == 2:
                     v = 1.0 / mQ[ir] if ir == ic else 0.0
                 A[r, c] = v
-        lam = np.linalg.solve(A, b)
+        spd_solve(A, b)
+        lam = b
     N = 0.0
     for k in range(3):
         aL[k] = FL[k]
@@ -478,9 +508,9 @@ def least_energy_impulse(v, Minv, J, lam, vp):
                 bs[a] = -c[S[a]]
                 for b in range(k):
                     As[a, b] = A[S[a], S[b]]
-            x = np.linalg.solve(As, bs)
+            spd_solve(As, bs)
             for a in range(k):
-                trial[S[a]] = x[a]
+                trial[S[a]] = bs[a]
         worst = 0.0
         for r in range(m):
             if mask >> r & 1:
@@ -740,10 +770,12 @@ def project_core(r, v, mQ, mL, L, taut, ground, z_surface):
         gap[row] = z_surface - r[3 * n + 2]
     Jm = J[:m]
     A = (Jm * Minv) @ Jm.T
-    lam = np.linalg.solve(A, gap)
+    spd_solve(A, gap)
+    lam = gap
     r += Minv * (Jm.T @ lam)
     m = _rows_into(r, taut, ground, n, J, d)
     Jm = J[:m]
     A = (Jm * Minv) @ Jm.T
-    lam = np.linalg.solve(A, Jm @ v)
+    lam = Jm @ v
+    spd_solve(A, lam)
     v -= Minv * (Jm.T @ lam)

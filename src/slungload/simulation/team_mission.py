@@ -101,6 +101,9 @@ class TeamSetup:
         command filters and torque observers); None on point masses.
     wind : TeamWind or None
         The plant's wind, the load's drag and friction (:func:`team_wind`).
+    fault : tuple or None
+        ``(vehicle, rotor, thrust_loss, time)`` of the plant's ``[motor_fault]`` on a
+        rotor vehicle; None without one.
     """
 
     mission: Mission
@@ -113,6 +116,9 @@ class TeamSetup:
     y0: np.ndarray
     layer: DesignTeamController | None = None
     wind: TeamWind | None = None
+    fault: tuple[int, int, float, float] | None = None
+    #: the commands team_setup built: the compiled flight flies them (and only them)
+    built: Any = None
 
     @property
     def n(self) -> int:
@@ -382,10 +388,13 @@ def team_setup(m: Mission, model: str = "design", plant: Mission | None = None) 
         y0 = np.concatenate([y0, vehicles.initial_states(n, w0)])
     wind = team_wind(p)
     commands = LoadCells(commands, ctrl, team, vehicles, wind)
-    return TeamSetup(m, model, team, plan, ctrl, commands, vehicles, y0, layer, wind)
+    fault_on = fault if faulty and model != "slow" else None
+    return TeamSetup(
+        m, model, team, plan, ctrl, commands, vehicles, y0, layer, wind, fault_on, commands
+    )
 
 
-def fly_team(setup: TeamSetup, method: str = "rk4") -> TeamFlight:
+def fly_team(setup: TeamSetup, method: str = "auto") -> TeamFlight:
     """Fly a team's mission to its end: ``transport.hold`` after the transport path,
     or ``integration.stop_time``.
 
@@ -396,18 +405,36 @@ def fly_team(setup: TeamSetup, method: str = "rk4") -> TeamFlight:
     ----------
     setup : TeamSetup
         From :func:`team_setup`.
-    method : {"dop853", "rk4"}, optional
-        The integrator between stops
-        (:func:`~slungload.simulation.team_reference.fly_team_reference`): the DOP853
-        reference or the compiled RK4 (``integration.substeps`` steps a control period,
-        events located to ``integration.event_time_tolerance``; they agree to 1e-9 m on
-        issue 20's mission, tests/test_team_kernel.py). Default: "rk4".
+    method : {"auto", "compiled", "rk4", "dop853"}, optional
+        ``"compiled"``: the whole flight in one compiled call
+        (:func:`slungload.simulation.team_flight.fly_team_compiled`; point masses and the
+        design model). ``"rk4"`` and ``"dop853"``: the loop held from Python
+        (:func:`~slungload.simulation.team_reference.fly_team_reference`), advancing by
+        the compiled RK4 (``integration.substeps`` steps a control period, events located
+        to ``integration.event_time_tolerance``) or by the DOP853 reference. They agree to
+        1e-9 m on issue 20's mission (tests/test_team_kernel.py). ``"auto"``: compiled
+        where it flies, else RK4 (OS4, or ``setup.commands`` replaced by the caller's).
+        Default: "auto".
 
     Returns
     -------
     TeamFlight
         Rows, inputs, modes and events.
     """
+    if method not in ("auto", "compiled", "rk4", "dop853"):
+        raise ValueError(f"method: must be auto, compiled, rk4 or dop853 (got {method!r})")
+    own = setup.commands is setup.built  # (not replaced by the caller's own)
+    if method == "auto":
+        method = "compiled" if setup.model in ("design", "slow") and own else "rk4"
+    if method == "compiled":
+        if not own:
+            raise ValueError(
+                "method: the compiled flight flies team_setup's own commands; commands"
+                " replaced by the caller's fly method='rk4'"
+            )
+        from slungload.simulation.team_flight import fly_setup_compiled
+
+        return fly_setup_compiled(setup, _longest_s(setup.mission))
     m, c = setup.mission, setup.controller
     t_end = _longest_s(m)
 

@@ -1,0 +1,444 @@
+"""A team's whole flight in one compiled call (issue 20, docs/team.md): the hybrid loop
+of :func:`slungload.simulation.team_reference.fly_team_reference` with the cooperative
+controller, its load cells and its vehicles' layer inside it.
+
+It flies point-mass vehicles (the slow model) and design-model quadrotors (with a rotor
+fault, in the wind); OS4's motor-aware layer is still Python, so an OS4 team flies the
+loop held from Python (``method="rk4"``). Each period, as that loop:
+
+1. the load cells read each cable's tension (the plant's, in the modes the forces held
+   over the period that ended keep) until the raise begins;
+2. the controller (:func:`slungload.controllers.cooperative.cooperative_step`) and, on
+   quadrotors, the attitude layer (:func:`slungload.controllers.team_law.attitude_layer`)
+   give the held input; a degraded rotor turns at ``ω √(1 - loss)`` from its fault on;
+3. the mission stops as ``"ok"`` after the transport and its hold, or ``"no-liftoff"``
+   when the take-up has not lifted the load within ``take_up_limit``;
+4. the modes at the period's start (``team_kernel.contact_modes_core``), RK4 to the
+   period's end or the first guard (``team_kernel.rk4_advance``), the projection onto
+   the constraints, and at a guard the mode switch or the simultaneous impulse
+   (:func:`slungload.models.team_contact.impulse_core`);
+5. the stops: diverged, crashed, chattering, and a full log.
+
+The same compiled functions serve both paths, so they differ only in who runs the loop;
+tests/test_team_kernel.py checks that they fly the same flight.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from slungload.controllers.cooperative import S_T_RAISE, S_T_SWITCH, cooperative_step
+from slungload.controllers.team_law import attitude_layer
+from slungload.disturbances.wind import drag_force_t, wind_at_t
+from slungload.models.team_contact import drag_core, impulse_core, project_core
+from slungload.models.team_vehicles import VEH_DESIGN, vehicle_forces
+from slungload.simulation.team_kernel import ADV_BAD, contact_modes_core, rk4_advance
+
+#: the flight's outcomes
+(
+    FL_RUNNING, FL_OK, FL_NO_LIFTOFF, FL_BAD_INPUT, FL_DIVERGED, FL_CRASHED, FL_CHATTER,
+    FL_LOGFULL,
+) = range(8)  # fmt: skip
+#: event kinds
+EV_TAUT, EV_SLACK, EV_LIFTOFF, EV_LANDING = 0, 1, 2, 3
+EVENT_NAMES = ("taut", "slack", "liftoff", "landing")
+
+
+@numba.njit(cache=True)
+def _forces_at(t, y, u, c, FQ, DL, own):
+    """The vehicles' forces (N) into ``FQ`` and the load's drag (N) into ``DL`` at
+    ``(t, y)`` under the input ``u``: what :func:`team_deriv` gives its solve."""
+    kind, P, mQ, g = c[0], c[1], c[2], c[5]
+    wind_on, series, wdt, rho, cdaL = c[7], c[8], c[9], c[10], c[11]
+    n = mQ.shape[0]
+    vw = np.zeros(3)
+    if wind_on:
+        w0, w1, w2 = wind_at_t(t, series, wdt)
+        vw[0], vw[1], vw[2] = w0, w1, w2
+    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, FQ, own)
+    DL[:] = 0.0
+    if wind_on and cdaL > 0.0:
+        d0, d1, d2 = drag_force_t(y[6 * n + 3], y[6 * n + 4], y[6 * n + 5], vw, rho, cdaL)
+        DL[0], DL[1], DL[2] = d0, d1, d2
+
+
+@numba.njit(cache=True)
+def _read_cells(t, y, held, c, resting, cells, FQ, DL, own):
+    """The load cells (``simulation.team_mission.LoadCells.read``): each cable's tension
+    (N) at ``y`` under the input held over the period that ended, in the modes those
+    forces keep; 0 for a slack cable."""
+    mQ, mL, L, g, z_s, mu = c[2], c[3], c[4], c[5], c[6], c[12]
+    n = mQ.shape[0]
+    cells[:] = 0.0
+    _forces_at(t, y, held, c, FQ, DL, own)
+    rQ = y[: 3 * n].reshape(n, 3)
+    vQ = y[3 * n : 6 * n].reshape(n, 3)
+    rL = y[6 * n : 6 * n + 3].copy()
+    vL = y[6 * n + 3 : 6 * n + 6].copy()
+    at = np.empty(n, np.bool_)
+    for i in range(n):
+        at[i] = np.sqrt(np.sum((rQ[i] - rL) ** 2)) >= L[i] - 1e-9  # (a taut cable's, projected)
+    ground = rL[2] <= z_s + 1e-12 and vL[2] <= 1e-6
+    taut = np.empty(n, np.bool_)
+    gr = contact_modes_core(FQ, DL, mu if c[7] else 0.0, mQ, mL, L, g, z_s,
+                            np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL, at,
+                            ground, taut)  # fmt: skip
+    if not taut.any():
+        return
+    aQ = np.empty((n, 3))
+    aL = np.empty(3)
+    T = np.zeros(n)
+    NQ = np.zeros(n)
+    drag_core(FQ, np.array([0.0, 0.0, -mL * g]), mQ, mL, np.ascontiguousarray(rQ),
+              np.ascontiguousarray(vQ), rL, vL, taut, gr, np.zeros(n, np.bool_), DL,
+              mu if c[7] else 0.0, aQ, aL, T, NQ)  # fmt: skip
+    for i in range(n):
+        cells[i] = max(T[i], 0.0) if taut[i] else 0.0
+
+
+@numba.njit(cache=True)
+def fly_team_compiled(
+    y0, c, resting, ctl, layer, fault, timing, tlog, ylog, ulog, mlog, events, out_int
+):
+    """The flight (module doc). ``ctl = (sc, sv, pull_c, trans_c, par, pv)``: the
+    controller's state (updated in place) and parameters; ``layer = (P, k, kE, C, yaw)``
+    of the attitude layer (design model; ignored on point masses); ``fault = (vehicle,
+    rotor index 0-3 or -1, speed scale, time)``; ``timing = (t_end, dt, h, event_tol,
+    chatter_window, max_events, t_pull + take_up_limit, transport + hold)``. Writes the
+    rows (``tlog``, ``ylog``, ``ulog``, ``mlog``: each cable taut, then the load on the
+    surface) and the events (``events``: time, kind, index); ``out_int`` gets the number
+    of rows, of events and the outcome. Returns the time the flight stopped."""
+    sc, sv, pull_c, trans_c, par, pv = ctl
+    P_c, k_att, kE_att, C_att, yaw = layer
+    f_veh, f_rot, f_scale, f_time = fault
+    t_end, dt, h, ev_tol, window, max_events, t_lift_limit, t_after = timing
+    kind, mQ, mL, L, z_s = c[0], c[2], c[3], c[4], c[6]
+    n = mQ.shape[0]
+    ni = 4 if kind == VEH_DESIGN else 3
+    my = y0.shape[0]
+    R = tlog.shape[0]
+    E = events.shape[0]
+    y = y0.copy()
+    yn = np.empty(my)
+    taut = np.zeros(n, np.bool_)
+    tn = np.empty(n, np.bool_)
+    ground = True
+    u = np.zeros((n, ni))
+    held = np.zeros((n, ni))
+    has_held = False
+    cells = np.zeros(n)
+    Fq = np.empty((n, 3))
+    FQ = np.empty((n, 3))
+    DL = np.zeros(3)
+    own = np.empty(my - 6 * n - 6)
+    quiet = np.zeros(n + 1, np.bool_)
+    jerked_t = -1.0
+    jerked = np.zeros(n, np.bool_)
+    recent = np.empty(int(max_events) + 2)
+    n_recent = 0
+    vp = np.empty(3 * (n + 1))
+    Jc = np.zeros(n)
+    hold = np.zeros(n + 1, np.bool_)
+    lam0 = np.zeros(2 * n + 1)
+    nrow, nev = 1, 0
+    tlog[0] = 0.0
+    ylog[0] = y
+    status = FL_RUNNING
+    t = 0.0
+    t_next = 0.0
+    first = True
+    while t < t_end - 1e-12:
+        if nrow + 3 > R or nev + 2 * n + 4 > E:
+            status = FL_LOGFULL
+            break
+        if t >= t_next - 1e-12:  # a new period: sample the inputs and hold them over it
+            t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
+            if np.isnan(sc[S_T_RAISE]):  # the load cells, until the raise
+                if has_held:
+                    _read_cells(t, y, held, c, resting, cells, FQ, DL, own)
+                else:
+                    cells[:] = 0.0
+            cooperative_step(t, y, True, cells, sc, sv, pull_c, trans_c, par, pv, Fq)
+            if kind == VEH_DESIGN:
+                attitude_layer(Fq, y, P_c, k_att, kE_att, C_att, yaw, u)
+                if f_rot >= 0 and t >= f_time:
+                    u[f_veh, f_rot] *= f_scale
+            else:
+                u[:] = Fq
+            held[:] = u
+            has_held = True
+            quiet[:] = False
+            if first:
+                ulog[0] = u.ravel()
+                for i in range(n):
+                    mlog[0, i] = taut[i]
+                mlog[0, n] = ground
+                first = False
+            ts = sc[S_T_SWITCH]
+            if np.isnan(ts):
+                if t > t_lift_limit:
+                    status = FL_NO_LIFTOFF
+                    break
+            elif t >= ts + t_after - 1e-9:
+                status = FL_OK
+                break
+        if not np.isfinite(u).all():
+            status = FL_BAD_INPUT
+            break
+        # the modes the forces keep at the period's start (or after a stop)
+        _forces_at(t, y, u, c, FQ, DL, own)
+        rQ = np.ascontiguousarray(y[: 3 * n]).reshape(n, 3)
+        vQ = np.ascontiguousarray(y[3 * n : 6 * n]).reshape(n, 3)
+        gn = contact_modes_core(FQ, DL, c[12] if c[7] else 0.0, mQ, mL, L, c[5], z_s, rQ, vQ,
+                                y[6 * n : 6 * n + 3].copy(), y[6 * n + 3 : 6 * n + 6].copy(),
+                                taut, ground, tn)  # fmt: skip
+        for i in range(n):
+            if tn[i] != taut[i]:
+                events[nev, 0], events[nev, 2] = t, i
+                events[nev, 1] = EV_TAUT if tn[i] else EV_SLACK
+                nev += 1
+                if not tn[i] and jerked_t == t and jerked[i]:
+                    quiet[i] = True  # jerked taut and left at once: a grazing contact
+        if gn != ground:
+            events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LANDING if gn else EV_LIFTOFF, -1
+            nev += 1
+        taut[:] = tn
+        ground = gn
+        te, outcome, k = rk4_advance(t, t_next, h, y, u, taut, ground, quiet, c, ev_tol, yn)
+        if outcome == ADV_BAD:
+            y[:] = yn
+            t = te
+            status = FL_DIVERGED
+            break
+        t = te
+        y[:] = yn
+        if taut.any() or ground:  # back on the constraints (the integrator's drift)
+            r = np.concatenate((y[: 3 * n], y[6 * n : 6 * n + 3]))
+            v = np.concatenate((y[3 * n : 6 * n], y[6 * n + 3 : 6 * n + 6]))
+            project_core(r, v, mQ, mL, L, taut, ground, z_s)
+            y[: 3 * n] = r[: 3 * n]
+            y[6 * n : 6 * n + 3] = r[3 * n :]
+            y[3 * n : 6 * n] = v[: 3 * n]
+            y[6 * n + 3 : 6 * n + 6] = v[3 * n :]
+        tlog[nrow], ylog[nrow], ulog[nrow] = t, y, u.ravel()
+        for i in range(n):
+            mlog[nrow, i] = taut[i]
+        mlog[nrow, n] = ground
+        nrow += 1
+        crashed = False
+        for i in range(n):
+            crashed = crashed or y[3 * i + 2] < z_s
+        if crashed:
+            status = FL_CRASHED
+            break
+        if k < 0:
+            continue
+        if k < n and taut[k]:
+            taut[k] = False
+            events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_SLACK, k
+            nev += 1
+        elif k == n and ground:
+            ground = False
+            events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LIFTOFF, -1
+            nev += 1
+        else:
+            before = taut.copy()
+            if k < n:
+                taut[k] = True
+            else:
+                events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LANDING, -1
+                nev += 1
+                y[6 * n + 2] = z_s
+                ground = True
+            q = np.empty((n, 3))
+            at = np.empty(n, np.bool_)
+            for i in range(n):
+                dr = y[3 * i : 3 * i + 3] - y[6 * n : 6 * n + 3]
+                d = np.sqrt(np.sum(dr**2))
+                q[i] = dr / d
+                at[i] = taut[i] or d >= L[i] - 1e-9
+            vQ0 = y[3 * n : 6 * n].copy().reshape(n, 3)
+            vL0 = y[6 * n + 3 : 6 * n + 6].copy()
+            impulse_core(vQ0, vL0, q, at, mQ, mL, ground, np.zeros(n, np.bool_), resting, vp,
+                         Jc, hold, lam0)  # fmt: skip
+            scale = 1.0 + np.abs(vQ0).max() + np.abs(vL0).max()
+            # a cable at its length stays taut if it took an impulse or does not separate;
+            # one the jerk leaves shortening goes slack at once
+            for i in range(n):
+                dd = 0.0
+                for kk in range(3):
+                    dd += (vp[3 * i + kk] - vp[3 * n + kk]) * q[i, kk]
+                taut[i] = at[i] and (Jc[i] > 0.0 or dd >= -1e-9 * scale)
+            for i in range(n):
+                if taut[i] != before[i]:
+                    events[nev, 0], events[nev, 1] = t, EV_TAUT if taut[i] else EV_SLACK
+                    events[nev, 2] = i
+                    nev += 1
+            jerked_t = t
+            for i in range(n):
+                jerked[i] = taut[i] and not before[i]
+            if k < n and not taut[k]:
+                quiet[k] = True  # its length reached at a standstill and left at once
+            y[3 * n : 6 * n] = vp[: 3 * n]
+            y[6 * n + 3 : 6 * n + 6] = vp[3 * n :]
+            if ground and not hold[0] and vp[3 * n + 2] > 0.0:
+                ground = False  # the jerk threw the load up
+                events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LIFTOFF, -1
+                nev += 1
+            tlog[nrow], ylog[nrow], ulog[nrow] = t, y, u.ravel()
+            for i in range(n):
+                mlog[nrow, i] = taut[i]
+            mlog[nrow, n] = ground
+            nrow += 1
+        # the chatter window: more stops on a guard than max_events within it
+        j = 0
+        for i in range(n_recent):
+            if recent[i] > t - window:
+                recent[j] = recent[i]
+                j += 1
+        recent[j] = t
+        n_recent = j + 1
+        if n_recent > max_events:
+            status = FL_CHATTER
+            break
+    if status == FL_RUNNING:
+        status = FL_OK
+    out_int[0], out_int[1], out_int[2], out_int[3] = nrow, nev, status, n_recent
+    return t
+
+
+def fly_setup_compiled(setup, t_end: float):
+    """Fly a team's mission (``simulation.team_mission.team_setup``) by
+    :func:`fly_team_compiled` to ``t_end`` (s) at most, as a
+    :class:`~slungload.simulation.team_reference.TeamFlight`; the setup's controller
+    holds its final state afterwards, as after the loop held from Python.
+
+    Parameters
+    ----------
+    setup : TeamSetup
+        Point masses or design-model quadrotors.
+    t_end : float
+        The mission's longest time (s).
+
+    Returns
+    -------
+    TeamFlight
+        Its rows and events.
+
+    Raises
+    ------
+    ValueError
+        On OS4 (its motor-aware layer is Python: ``method="rk4"``), or with a controller
+        already flown.
+    """
+    from slungload.models import layout as ly
+    from slungload.models.team_vehicles import VEH_POINT
+    from slungload.simulation.team_kernel import team_context
+    from slungload.simulation.team_reference import MAX_PERIODS, TeamFlight, start_error
+
+    if setup.model not in ("design", "slow"):
+        raise ValueError(
+            f"model: the compiled team flight flies 'design' and 'slow' (got {setup.model!r});"
+            " OS4 flies method='rk4'"
+        )
+    ctrl, m, team, wind = setup.controller, setup.mission, setup.team, setup.wind
+    if ctrl.sc[0 + 6]:  # S_SEEN
+        raise ValueError("controller: already flown (a fresh team_setup is needed)")
+    n = team.n
+    kind = VEH_DESIGN if setup.model == "design" else VEH_POINT
+    n_own = setup.vehicles.n_states(n)
+    if msg := start_error(team, setup.y0, np.zeros(n, bool), True, n_own):
+        raise ValueError(msg)
+    integ = m.integration
+    dt = integ.control_period
+    if t_end / dt > MAX_PERIODS:
+        raise ValueError(f"t_end / dt: at most {MAX_PERIODS:,} periods (got {t_end / dt:,.0f})")
+    P = setup.vehicles.P if setup.vehicles.P is not None else np.zeros(ly.NP)
+    c = team_context(
+        kind, P, team.mQ, team.mL, team.L, team.g, team.z_surface, wind is not None,
+        np.zeros((1, 3)) if wind is None else wind.series, 1.0 if wind is None else wind.dt,
+        0.0 if wind is None else wind.rho, 0.0 if wind is None else wind.load_drag_area,
+        0.0 if wind is None else wind.friction,
+    )  # fmt: skip
+    if setup.layer is not None:
+        k, kE, C = setup.layer.gains
+        layer = (setup.layer.P, float(k), float(kE), float(C), float(setup.layer.yaw))
+    else:
+        layer = (np.zeros(ly.NP), 0.0, 0.0, 0.0, 0.0)
+    if setup.fault is not None:
+        veh, rotor, loss, when = setup.fault
+        fault = (int(veh), int(rotor) - 1, float(np.sqrt(1.0 - loss)), float(when))
+    else:
+        fault = (0, -1, 1.0, np.inf)
+    timing = (
+        float(t_end), float(dt), float(dt / integ.substeps), float(integ.event_time_tolerance),
+        float(integ.chatter_window), float(integ.chatter_max_events),
+        float(m.pull.duration + m.team.take_up_limit),
+        float(m.transport.duration + m.transport.hold),
+    )  # fmt: skip
+    periods = int(np.ceil(t_end / dt)) + 2
+    ev_cap = 8192 + periods // 4
+    rows = periods + 2 * ev_cap + 4
+    ni = 4 if kind == VEH_DESIGN else 3
+    tlog, ylog = np.empty(rows), np.empty((rows, setup.y0.size))
+    ulog, mlog = np.empty((rows, n * ni)), np.zeros((rows, n + 1), np.bool_)
+    events = np.empty((ev_cap, 3))
+    out = np.zeros(4, np.int64)
+    ctl = (ctrl.sc, ctrl.sv, ctrl.pull_c, ctrl.trans_c, ctrl.par, ctrl.pv)
+    ctrl.tension_reading = np.zeros(n)  # (the load cells: read from the first period)
+    t = fly_team_compiled(
+        np.ascontiguousarray(setup.y0, float), c, float(team.resting_speed), ctl, layer,
+        fault, timing, tlog, ylog, ulog, mlog, events, out,
+    )  # fmt: skip
+    nrow, nev, status, n_recent = (int(v) for v in out)
+    f = TeamFlight(
+        t=tlog[:nrow].tolist(), y=list(ylog[:nrow]),
+        events=[(float(e[0]), EVENT_NAMES[int(e[1])], int(e[2])) for e in events[:nev]],
+        u=[r.reshape(n, ni) for r in ulog[:nrow]],
+        modes=[(tuple(bool(b) for b in r[:n]), bool(r[n])) for r in mlog[:nrow]],
+    )  # fmt: skip
+    y = ylog[nrow - 1]
+    taut = mlog[nrow - 1, :n].tolist()
+    ground = bool(mlog[nrow - 1, n])
+    rL = y[6 * n : 6 * n + 3]
+    if status == FL_NO_LIFTOFF:
+        f.status, f.message = (
+            "no-liftoff",
+            (
+                f"the take-up did not lift the load within team.take_up_limit ="
+                f" {m.team.take_up_limit:g} s (t = {t:.3f} s)"
+            ),
+        )
+    elif status in (FL_BAD_INPUT, FL_DIVERGED):
+        f.status, f.message = (
+            "diverged",
+            (
+                f"the state or the vehicles' forces are not finite within the period from"
+                f" t = {t:.6f} s; cables taut {taut}, load on the surface {ground};"
+                f" r_L = {rL}, r_Q = {y[: 3 * n].tolist()}"
+            ),
+        )
+    elif status == FL_CRASHED:
+        low = int(np.flatnonzero(y[2 : 3 * n : 3] < team.z_surface)[0])
+        f.status, f.message = (
+            "crashed",
+            (
+                f"vehicle {low} went below the surface (z = {team.z_surface:g} m) at"
+                f" t = {t:.6f} s: r_Q = {y[3 * low : 3 * low + 3]}; cables taut {taut}"
+            ),
+        )
+    elif status == FL_CHATTER:
+        f.status, f.message = (
+            "chattering",
+            (f"{n_recent} stops on a guard within {integ.chatter_window:g} s at t = {t:.6f} s"),
+        )
+    elif status == FL_LOGFULL:
+        f.status, f.message = (
+            "log-full",
+            (
+                f"the compiled flight's log ({rows} rows, {ev_cap} events) filled at t = {t:.6f} s;"
+                " fly it with method='rk4'"
+            ),
+        )
+    return f
