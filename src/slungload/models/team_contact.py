@@ -257,25 +257,34 @@ def _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, m
 
 @numba.njit(cache=True)
 def drag_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, aL, T, NQ):
+    """:func:`drag_ws` with a workspace of its own."""
+    return drag_ws(
+        FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, aL, T, NQ,
+        constrained_workspace(mQ.shape[0]),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def drag_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, aL, T, NQ, ws):
     """:func:`team_accelerations` with the load's drag ``DL`` (N) and friction ``mu``,
     compiled (the fast integrator's and the reference's one solve): in the air the whole
     drag; at rest its vertical part while friction holds the horizontal one up to
     ``mu N``, else ``N = N_D/(1 + mu s)`` (:func:`team_accelerations`' doc). Writes
-    ``aQ``, ``aL``, ``T``, ``NQ``; returns ``N``."""
-    F2 = np.empty(3)
+    ``aQ``, ``aL``, ``T``, ``NQ``; returns ``N``. ``ws``: :func:`constrained_workspace`."""
+    F2 = ws[13]
     if DL[0] == 0.0 and DL[1] == 0.0 and DL[2] == 0.0:
-        return _constrained_core(
-            FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ
+        return constrained_ws(
+            FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ, ws
         )
     if not ground:  # in the air the whole drag acts
         for k in range(3):
             F2[k] = FL[k] + DL[k]
-        return _constrained_core(
-            FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, False, qground, aQ, aL, T, NQ
+        return constrained_ws(
+            FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, False, qground, aQ, aL, T, NQ, ws
         )
     F2[0], F2[1], F2[2] = FL[0], FL[1], FL[2] + DL[2]
     # friction holds the horizontal drag, unless it cannot (below)
-    N_h = _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ)
+    N_h = constrained_ws(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ, ws)
     dh = np.hypot(DL[0], DL[1])
     if not (dh > mu * N_h and dh > 0.0):
         return N_h
@@ -299,11 +308,13 @@ def drag_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ,
 
 
 @numba.njit(cache=True)
-def spd_solve(A, b):
-    """Solve ``A x = b`` for a symmetric positive definite ``A`` (m, m) by Cholesky, in
-    place: ``A`` is overwritten by its factor, ``b`` by ``x``. The Delassus matrices here
-    are at most 2 n + 1 rows: a loop beats a LAPACK call and its copies."""
-    m = A.shape[0]
+def spd_solve(A, b, m=-1):
+    """Solve ``A x = b`` for a symmetric positive definite ``A`` by Cholesky, in place on
+    its leading ``m`` rows and columns (all if ``m < 0``): ``A`` is overwritten by its
+    factor, ``b`` by ``x``. The Delassus matrices here are at most 2 n + 1 rows: a loop
+    beats a LAPACK call and its copies."""
+    if m < 0:
+        m = A.shape[0]
     for j in range(m):
         d = A[j, j]
         for k in range(j):
@@ -329,14 +340,38 @@ def spd_solve(A, b):
 
 @numba.njit(cache=True)
 def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ):
+    """:func:`constrained_ws` with a workspace of its own."""
+    return constrained_ws(
+        FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ,
+        constrained_workspace(mQ.shape[0]),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def constrained_workspace(n):
+    """Scratch for :func:`constrained_ws` and the team's derivative
+    (``simulation.team_kernel.team_deriv``) of ``n`` vehicles: ``q`` (n, 3), ``w`` (n),
+    the rows' kinds and indices (2 n + 1), the Delassus matrix and its right side, the
+    wind, the load's weight and drag (3 each), ``a_Q`` (n, 3), ``a_L``, ``N_Q`` (n), no
+    quadrotor on its gear (n), and a force (3)."""
+    M = 2 * n + 1
+    return (
+        np.empty((n, 3)), np.empty(n), np.empty(M, np.int64), np.empty(M, np.int64),
+        np.empty((M, M)), np.empty(M), np.zeros(3), np.zeros(3), np.zeros(3),
+        np.empty((n, 3)), np.empty(3), np.zeros(n), np.zeros(n, np.bool_), np.zeros(3),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def constrained_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ, ws):
     """:func:`team_accelerations` compiled: the Delassus matrix written out entry by
     entry (the rows of :func:`constraint_rows`, in their order), ``A = J M⁻¹ Jᵀ``:
     cable-cable ``q_i·q_j/m_L + δ_ij/m_Qi``, cable-load ``q_iz/m_L``, cable-gear
     ``-δ_ij q_iz/m_Qi``, load-load ``1/m_L``, gear-gear ``δ_ij/m_Qi``; the right side
-    ``c - J M⁻¹ F``. Writes ``aQ``, ``aL``, ``T``, ``NQ``; returns ``N``."""
+    ``c - J M⁻¹ F``, solved in place. Writes ``aQ``, ``aL``, ``T``, ``NQ``; returns
+    ``N``. ``ws``: :func:`constrained_workspace` (nothing allocated)."""
     n = mQ.shape[0]
-    q = np.empty((n, 3))
-    w = np.empty(n)
+    q, w = ws[0], ws[1]
     for i in range(n):
         d2 = 0.0
         for k in range(3):
@@ -352,8 +387,7 @@ def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ,
             dd += e * q[i, k]
         w[i] = (ee - dd * dd) / d
     # the active rows: kind 0 cable i, 1 the load on the surface, 2 quadrotor i's gear
-    kind = np.empty(2 * n + 1, np.int64)
-    idx = np.empty(2 * n + 1, np.int64)
+    kind, idx = ws[2], ws[3]
     m = 0
     for i in range(n):
         if taut[i]:
@@ -369,10 +403,9 @@ def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ,
             kind[m] = 2
             idx[m] = i
             m += 1
-    lam = np.zeros(m)
+    A, lam = ws[4], ws[5]
     if m > 0:
-        A = np.zeros((m, m))
-        b = np.empty(m)
+        b = lam
         for r in range(m):
             kr, ir = kind[r], idx[r]
             if kr == 0:
@@ -406,8 +439,7 @@ def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ,
                 elif kr == 2 and kc == 2:
                     v = 1.0 / mQ[ir] if ir == ic else 0.0
                 A[r, c] = v
-        spd_solve(A, b)
-        lam = b
+        spd_solve(A, b, m)
     N = 0.0
     for k in range(3):
         aL[k] = FL[k]

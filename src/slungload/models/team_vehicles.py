@@ -38,8 +38,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from slungload.disturbances.wind import drag_force_t
 from slungload.models import layout as ly
-from slungload.models.design import airframe_drag_t, rotor_wrench, rotor_wrench_t
+from slungload.models.design import rotor_wrench, rotor_wrench_t
 from slungload.models.os4 import (
     OS4_WORK,
     os4_actuator_trim,
@@ -323,15 +324,13 @@ def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own):
             F[i, 0], F[i, 1], F[i, 2] = u[i, 0], u[i, 1], u[i, 2] - mQ[i] * g
     else:
         b = 6 * n + 6
-        tau = np.empty((n, 3))
         for i in range(n):
             U, t3 = rotor_wrench_t(u[i], P)
-            tau[i, 0], tau[i, 1], tau[i, 2] = t3
             r = b + 9 * i  # R row-major: its third column is R[0, 2], R[1, 2], R[2, 2]
             F[i, 0] = U * y[r + 2]
             F[i, 1] = U * y[r + 5]
             F[i, 2] = U * y[r + 8] - mQ[i] * g
-        _attitude_rates(y[b:], P[ly.P_JXX : ly.P_JXX + 3], tau, own)
+            _attitude_rates_one(y, b, i, n, P[ly.P_JXX], P[ly.P_JXX + 1], P[ly.P_JXX + 2], t3, own)
     if drag:
         _airframe_drag(y, n, F, wind, P)
 
@@ -341,11 +340,12 @@ def _airframe_drag(y, n, F, wind, P):
     """Add each vehicle's airframe drag in ``wind`` (m/s) to its force ``F[i]`` (N): the
     single vehicle's :func:`slungload.models.design.airframe_drag_t` at vehicle ``i``'s
     velocity (drag area ``P_CDA_Q``; nothing if 0)."""
-    x = np.zeros(ly.NX)
-    for i in range(n):
-        for k in range(3):
-            x[ly.VQ + k] = y[3 * n + 3 * i + k]
-        F[i, 0], F[i, 1], F[i, 2] = airframe_drag_t(x, (F[i, 0], F[i, 1], F[i, 2]), wind, P)
+    if P[ly.P_CDA_Q] <= 0.0:
+        return
+    for i in range(n):  # (airframe_drag_t's, at vehicle i's velocity)
+        v = 3 * n + 3 * i
+        D = drag_force_t(y[v], y[v + 1], y[v + 2], wind, P[ly.P_RHO], P[ly.P_CDA_Q])
+        F[i, 0], F[i, 1], F[i, 2] = F[i, 0] + D[0], F[i, 1] + D[1], F[i, 2] + D[2]
 
 
 @numba.njit(cache=True)
@@ -383,24 +383,22 @@ def _os4_team_speeds(y, u, P, w, wind):
 
 
 @numba.njit(cache=True)
-def _attitude_rates(a, J, tau, out):
-    """:meth:`DesignQuadrotors.rates` compiled: ``a`` holds every ``R`` (row-major) then
-    every ``Ω``; writes ``Ṙ = R Ω̂`` and ``Ω̇ = J⁻¹ (τ - Ω × J Ω)`` in the same layout."""
-    n = tau.shape[0]
-    for i in range(n):
-        r = 9 * i
-        o = 9 * n + 3 * i
-        w0, w1, w2 = a[o], a[o + 1], a[o + 2]
-        for row in range(3):
-            R0, R1, R2 = a[r + 3 * row], a[r + 3 * row + 1], a[r + 3 * row + 2]
-            # (R Ω̂)[row] = [R1 w2 - R2 w1, R2 w0 - R0 w2, R0 w1 - R1 w0]
-            out[r + 3 * row] = R1 * w2 - R2 * w1
-            out[r + 3 * row + 1] = R2 * w0 - R0 * w2
-            out[r + 3 * row + 2] = R0 * w1 - R1 * w0
-        j0, j1, j2 = J[0] * w0, J[1] * w1, J[2] * w2
-        out[o] = (tau[i, 0] - (w1 * j2 - w2 * j1)) / J[0]
-        out[o + 1] = (tau[i, 1] - (w2 * j0 - w0 * j2)) / J[1]
-        out[o + 2] = (tau[i, 2] - (w0 * j1 - w1 * j0)) / J[2]
+def _attitude_rates_one(y, b, i, n, J0, J1, J2, tau, out):
+    """Vehicle ``i``'s ``Ṙ = R Ω̂`` and ``Ω̇ = J⁻¹ (τ - Ω × J Ω)`` into ``out`` (every
+    ``R`` row-major, then every ``Ω``), its ``R`` and ``Ω`` read from ``y`` at ``b``."""
+    r = 9 * i
+    o = 9 * n + 3 * i
+    w0, w1, w2 = y[b + o], y[b + o + 1], y[b + o + 2]
+    for row in range(3):
+        R0, R1, R2 = y[b + r + 3 * row], y[b + r + 3 * row + 1], y[b + r + 3 * row + 2]
+        # (R Ω̂)[row] = [R1 w2 - R2 w1, R2 w0 - R0 w2, R0 w1 - R1 w0]
+        out[r + 3 * row] = R1 * w2 - R2 * w1
+        out[r + 3 * row + 1] = R2 * w0 - R0 * w2
+        out[r + 3 * row + 2] = R0 * w1 - R1 * w0
+    j0, j1, j2 = J0 * w0, J1 * w1, J2 * w2
+    out[o] = (tau[0] - (w1 * j2 - w2 * j1)) / J0
+    out[o + 1] = (tau[1] - (w2 * j0 - w0 * j2)) / J1
+    out[o + 2] = (tau[2] - (w0 * j1 - w1 * j0)) / J2
 
 
 def _check_fault(vehicle: int, rotor: int, thrust_loss: float, time: float) -> None:

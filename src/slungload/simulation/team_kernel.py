@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from slungload.disturbances.wind import drag_force_t, wind_at_t
-from slungload.models.team_contact import drag_core
+from slungload.models.team_contact import constrained_workspace, drag_core, drag_ws
 from slungload.models.team_vehicles import vehicle_forces
 
 #: rk4_advance's outcomes: reached the stop time, stopped on a guard, not finite
@@ -87,13 +87,14 @@ def team_context(
     Returns
     -------
     tuple
-        The context.
+        The context, with a workspace of its own (one flight's: not shared across
+        threads).
     """
     return (
         int(kind), np.ascontiguousarray(P, float), np.ascontiguousarray(mQ, float), float(mL),
         np.ascontiguousarray(L, float), float(g), float(z_surface), bool(wind_on),
         np.ascontiguousarray(series, float).reshape(-1, 3), float(wind_dt), float(rho),
-        float(load_drag_area), float(friction),
+        float(load_drag_area), float(friction), constrained_workspace(np.shape(mQ)[0]),
     )  # fmt: skip
 
 
@@ -105,9 +106,11 @@ def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     load (N). The state is ``(r_Q1..n, v_Q1..n, r_L, v_L, own)``."""
     kind, P, mQ, mL, g = c[0], c[1], c[2], c[3], c[5]
     wind_on, series, wdt, rho, cdaL, mu = c[7], c[8], c[9], c[10], c[11], c[12]
+    ws = c[13]
     n = mQ.shape[0]
     b = 6 * n + 6
-    vw = np.zeros(3)
+    vw, FL, DL, aQ, aL, NQ, qg = ws[6], ws[7], ws[8], ws[9], ws[10], ws[11], ws[12]
+    vw[0] = vw[1] = vw[2] = 0.0
     if wind_on:
         w0, w1, w2 = wind_at_t(t, series, wdt)
         vw[0], vw[1], vw[2] = w0, w1, w2
@@ -116,17 +119,14 @@ def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     vQ = y[3 * n : 6 * n].reshape(n, 3)
     rL = y[6 * n : 6 * n + 3]
     vL = y[6 * n + 3 : 6 * n + 6]
-    FL = np.array([0.0, 0.0, -mL * g])
-    DL = np.zeros(3)
+    FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
+    DL[0] = DL[1] = DL[2] = 0.0
     if wind_on and cdaL > 0.0:
         d0, d1, d2 = drag_force_t(vL[0], vL[1], vL[2], vw, rho, cdaL)
         DL[0], DL[1], DL[2] = d0, d1, d2
-    aQ = np.empty((n, 3))
-    aL = np.empty(3)
-    NQ = np.zeros(n)
-    N = drag_core(
-        F, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, np.zeros(n, np.bool_), DL,
-        mu if wind_on else 0.0, aQ, aL, T, NQ,
+    N = drag_ws(
+        F, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qg, DL, mu if wind_on else 0.0, aQ, aL,
+        T, NQ, ws,
     )  # fmt: skip
     for i in range(n):
         for k in range(3):
