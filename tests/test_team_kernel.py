@@ -11,7 +11,7 @@ import pytest
 
 from slungload.models import layout as ly
 from slungload.models.design import physical_parameters, rotor_wrench
-from slungload.models.team_contact import team_accelerations
+from slungload.models.team_contact import constrained_workspace, team_accelerations
 from slungload.models.team_vehicles import VEH_DESIGN, VEH_POINT
 from slungload.simulation.team_kernel import contact_modes_core, team_context, team_deriv
 
@@ -159,7 +159,10 @@ def test_the_modes_at_rest_are_the_first_subset_that_holds() -> None:
         taut = (rng.random(n) < 0.5) & np.isclose(np.linalg.norm(rQ - rL, axis=1), L)
         ground = bool(rng.random() < 0.7)
         out = np.empty(n, np.bool_)
-        gk = contact_modes_core(FQ, DL, mu, mQ, mL, L, g, 0.0, rQ, vQ, rL, vL, taut, ground, out)
+        ws = constrained_workspace(n)
+        gk = contact_modes_core(
+            FQ, DL, mu, mQ, mL, L, g, 0.0, rQ, vQ, rL, vL, taut, ground, out, ws
+        )
         tb, gb = _modes_brute_force(FQ, DL, mu, mQ, mL, L, g, rQ, vQ, rL, vL, taut, ground)
         assert (out == tb).all() and gk == gb
         seen.add((int(out.sum()), bool(gk)))

@@ -27,8 +27,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from slungload.controllers.team_law import transport_law
-from slungload.trajectories import evaluate_into, min_derivative_coefficients
+from slungload._jit import njit_noalloc
+from slungload.controllers.team_law import law_workspace, transport_law_into
+from slungload.trajectories import evaluate_into, min_derivative_coefficients_into
 
 # --- the scalar state sc ------------------------------------------------------------
 #: when the raise began, the transport began (s), the raise's fraction of T_0 when the
@@ -67,7 +68,7 @@ Q_MQ, Q_KQ, Q_KV, Q_L, Q_QF, Q_KIQ = 0, 1, 2, 3, 4, 7
 NPV = 8
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def fade(s):
     """``1 - σ(s)``, ``σ(s) = s³ (10 - 15 s + 6 s²)`` on [0, 1] (1 before, 0 after): what
     is left of a quintic hand-over at ``s``."""
@@ -75,7 +76,7 @@ def fade(s):
     return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def raise_fraction(t, sc, par):
     """The raise's pull along each cable at ``t`` (s) as a fraction of ``T_0i``: from 0
     at the raise's start to ``1 + lift_margin`` over ``lift_ramp`` (a quintic), then on
@@ -89,7 +90,7 @@ def raise_fraction(t, sc, par):
     return (1.0 + par[P_LIFT_MARGIN]) * (1.0 - fade(s))
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def raise_pull(t, sc, sv, par, out):
     """Each vehicle's pull along its cable in the raise (N) into ``out`` (n,): the
     fraction :func:`raise_fraction` of ``T_0i``, held from the switch on."""
@@ -103,7 +104,7 @@ def raise_pull(t, sc, sv, par, out):
             out[i] = sv[i, V_HELD]
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def set_load_mass(mL, sc, sv, par, pv):
     """Fly the transport for a load of ``mL`` (kg): its hanging tensions and the load
     loop's gains, which go with its mass."""
@@ -117,71 +118,86 @@ def set_load_mass(mL, sc, sv, par, pv):
     sc[S_KI] *= r
 
 
-@numba.njit(cache=True)
-def start_transport(t, rL, sc, sv, trans_c, par, pv):
+@njit_noalloc(python=True)
+def start_transport(t, rL, sc, sv, trans_c, par, pv, cw):
     """Begin the transport at ``t`` (s): the 11th-order path from ``rL`` (m) to the
     target in the mission's time, the raise's pull held, and (``weigh_load``) the mass
-    the raise weighed."""
+    the raise weighed. ``cw``: :func:`step_workspace`."""
     n = sv.shape[0]
-    held = np.empty(n)
+    held, pw = cw[10], cw[12]
     raise_pull(t, sc, sv, par, held)
     for i in range(n):
         sv[i, V_HELD] = held[i]
     sc[S_HELD] = 1.0
     sc[S_T_SWITCH] = t
-    z = np.zeros((5, 3))
-    target = par[P_TARGET : P_TARGET + 3].copy()
-    trans_c[:] = min_derivative_coefficients(rL, target, 6, par[P_T_TRANS], z, z)
     for k in range(3):
         sc[S_TRANS_START + k] = rL[k]
+    _path_coefficients(sc[S_TRANS_START : S_TRANS_START + 3], par[P_TARGET : P_TARGET + 3], 6,
+                       par[P_T_TRANS], trans_c, pw)  # fmt: skip
     if par[P_WEIGH] != 0.0 and not np.isnan(sc[S_F_LIFT]):
         set_load_mass(sc[S_F_LIFT] * sc[S_ML], sc, sv, par, pv)
 
 
-@numba.njit(cache=True)
-def plan_pull(rL, rQ, sv, pull_c, par, pv):
+@njit_noalloc(python=True)
+def plan_pull(rL, rQ, sv, pull_c, par, pv, cw):
     """The pull paths (7th order) from ``rQ`` (m, (n, 3)) to the formation points
     ``pull_gap`` short of each cable's length above ``rL`` (m)."""
     n = sv.shape[0]
-    z = np.zeros((3, 3))
     for i in range(n):
         for k in range(3):
             sv[i, V_END + k] = rL[k] + (pv[i, Q_L] - par[P_GAP]) * pv[i, Q_QF + k]
             sv[i, V_START + k] = rQ[i, k]
-        pull_c[i] = min_derivative_coefficients(
-            rQ[i].copy(), sv[i, V_END : V_END + 3].copy(), 4, par[P_T_PULL], z, z
-        )
+        _path_coefficients(sv[i, V_START : V_START + 3], sv[i, V_END : V_END + 3], 4,
+                           par[P_T_PULL], pull_c[i], cw[12])  # fmt: skip
 
 
-@numba.njit(cache=True)
-def vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref):
+@njit_noalloc
+def _path_coefficients(p0, pf, order, duration, coeffs, pw):
+    """A rest-to-rest minimum-``order``-derivative path's coefficients into ``coeffs``
+    (``trajectories.min_derivative_coefficients_into`` on the scratch ``pw``)."""
+    z, A, rhs, start, end = pw
+    for i in range(z.shape[0]):
+        for k in range(3):
+            z[i, k] = 0.0
+    for i in range(coeffs.shape[0]):
+        for j in range(coeffs.shape[1]):
+            coeffs[i, j] = 0.0
+    n = order
+    min_derivative_coefficients_into(
+        p0, pf, n, duration, z, z, coeffs, A[:n, :n], rhs[:n], start[:n], end[:n]
+    )
+
+
+@njit_noalloc(python=True)
+def vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref, cw):
     """Each vehicle's reference before the transport into ``ref`` (m, m/s, m/s²,
     (n, 3, 3)): with load cells on its own clock, held still where it does not move, the
     take-up moved with the load's horizontal slide since the first call; without, along
     the pull and the take-up on the flight's clock, held from the raise on."""
     n = sv.shape[0]
     t_pull = par[P_T_PULL]
-    shift = np.zeros(3)
-    rate = np.zeros(3)
+    shift, rate, row = cw[13], cw[14], cw[15]
+    for k in range(3):
+        shift[k] = rate[k] = 0.0
     if cells_on:
         for k in range(2):  # (horizontal: the lift itself is the raise's)
             shift[k] = rL[k] - sc[S_SEEN_AT + k]
             rate[k] = vL[k]
     tr = sc[S_T_RAISE]
     held = (not cells_on) and t >= t_pull and not np.isnan(tr) and t >= tr
-    row = np.empty((3, 3))
     for i in range(n):
         if cells_on:
             tau, moving = sv[i, V_CLOCK], sv[i, V_MOVING] != 0.0
         else:
             tau, moving = (tr if held else t), not held
-        ref[i] = 0.0
+        for a in range(3):
+            for k in range(3):
+                ref[i, a, k] = 0.0
         if tau < t_pull:
             evaluate_into(pull_c[i], t_pull, tau, 2, row)
-            if moving:
-                ref[i] = row
-            else:
-                ref[i, 0] = row[0]
+            for a in range(3 if moving else 1):
+                for k in range(3):
+                    ref[i, a, k] = row[a, k]
         else:
             for k in range(3):
                 v = par[P_TAKE_UP] * pv[i, Q_QF + k]
@@ -194,22 +210,61 @@ def vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref):
 
 
 @numba.njit(cache=True)
-def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F):
+def step_workspace(n):
+    """Scratch for :func:`cooperative_step`: the load's path and four derivatives
+    (5, 3), the pull's forces (n, 3), the vehicles' references (n, 3, 3), the raise's
+    pulls (n), the transport law's terms (:data:`~slungload.controllers.team_law.TRANSPORT_TERMS`)
+    and its own scratch, copies of the masses, tensions, directions and ξ, the held
+    pulls (n), the vehicles' velocities (n, 3), a path's solve, the take-up's shift and
+    its rate, a path row (3, 3), the vehicles' positions (n, 3) and the load's (3, 3)."""
+    law = (
+        np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(3), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
+        np.empty(3),
+    )  # fmt: skip
+    paths = (np.zeros((5, 3)), np.zeros((6, 6)), np.zeros((6, 3)), np.zeros((6, 3)),
+             np.zeros((6, 3)))  # fmt: skip
+    return (
+        np.empty((5, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n), law,
+        law_workspace(n), np.empty(n), np.empty(n), np.empty((n, 3)), np.empty(3),
+        np.empty(n), np.empty((n, 3)), paths, np.zeros(3), np.zeros(3), np.empty((3, 3)),
+        np.empty((n, 3)), np.empty(3), np.empty(3),
+    )  # fmt: skip
+
+
+@njit_noalloc(python=True)
+def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F, cw):
     """One period of the cooperative controller at ``(t, y)`` (module doc): updates its
     state and writes each vehicle's thrust vector (N) into ``F`` (n, 3). ``cells``: each
-    cable's load-cell reading (N) when ``cells_on``."""
+    cable's load-cell reading (N) when ``cells_on``; ``cw``: :func:`step_workspace`."""
+    path, Fp, ref, pull, law, lw, mQ, T0, q_f, xi = (
+        cw[0],
+        cw[1],
+        cw[2],
+        cw[3],
+        cw[4],
+        cw[5],
+        cw[6],
+        cw[7],
+        cw[8],
+        cw[9],
+    )
+    vQ, rQ, rL, vL = cw[11], cw[16], cw[17], cw[18]
     n = sv.shape[0]
     g = par[P_G]
-    e3 = np.array([0.0, 0.0, 1.0])
-    rQ = y[: 3 * n].reshape(n, 3)
-    vQ = y[3 * n : 6 * n].reshape(n, 3)
-    rL = y[6 * n : 6 * n + 3].copy()
-    vL = y[6 * n + 3 : 6 * n + 6].copy()
+    for i in range(n):
+        for k in range(3):
+            rQ[i, k] = y[3 * i + k]
+            vQ[i, k] = y[3 * n + 3 * i + k]
+    for k in range(3):
+        rL[k] = y[6 * n + k]
+        vL[k] = y[6 * n + 3 + k]
     if sc[S_SEEN] == 0.0:  # the pull goes from the vehicles to the load where they are
         for k in range(3):
             sc[S_SEEN_AT + k] = rL[k]
         sc[S_SEEN] = 1.0
-        plan_pull(rL, rQ, sv, pull_c, par, pv)
+        plan_pull(rL, rQ, sv, pull_c, par, pv, cw)
     if cells_on:  # each vehicle's clock: on over the period that ended if it moved
         if not np.isnan(sc[S_T_CLOCK]):
             for i in range(n):
@@ -228,7 +283,9 @@ def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F)
                 if cells_on:  # every cable's load cell reads a tension, now
                     taut = taut and cells[i] > 0.0
                 else:  # every cable within taut_tolerance of its believed length
-                    d = np.sqrt(np.sum((rQ[i] - rL) ** 2))
+                    d = np.sqrt(
+                        (rQ[i, 0] - rL[0]) ** 2 + (rQ[i, 1] - rL[1]) ** 2 + (rQ[i, 2] - rL[2]) ** 2
+                    )
                     taut = taut and d >= pv[i, Q_L] - par[P_TAUT_TOL]
             if taut:
                 sc[S_T_RAISE] = t
@@ -239,9 +296,8 @@ def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F)
             if np.isnan(sc[S_F_LIFT]) and up > par[P_LIFT_DETECT]:  # it left: its weight
                 sc[S_F_LIFT] = raise_fraction(t, sc, par)
             if up >= par[P_LIFT_H]:
-                start_transport(t, rL, sc, sv, trans_c, par, pv)
+                start_transport(t, rL, sc, sv, trans_c, par, pv, cw)
     ts = sc[S_T_SWITCH]
-    path = np.empty((5, 3))
     if not np.isnan(ts) and sc[S_KI] > 0.0:  # ξ̇ = e_L, held per period
         if not np.isnan(sc[S_T_LAST]):  # (the error now, against the path now)
             evaluate_into(trans_c, par[P_T_TRANS], t - ts, 0, path)
@@ -256,15 +312,16 @@ def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F)
     any_kiq = False
     for i in range(n):
         any_kiq = any_kiq or pv[i, Q_KIQ] > 0.0
-    Fp = np.zeros((n, 3))
+    for i in range(n):
+        for k in range(3):
+            Fp[i, k] = 0.0
     if blend > 0.0:  # the pull, the take-up, the raise
-        ref = np.empty((n, 3, 3))
-        vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref)
+        vehicle_reference(t, cells_on, rL, vL, sc, sv, pull_c, par, pv, ref, cw)
         for i in range(n):
             m = pv[i, Q_MQ]
             for k in range(3):
                 Fp[i, k] = (
-                    m * (ref[i, 2, k] + g * e3[k])
+                    m * (ref[i, 2, k] + (g if k == 2 else 0.0))
                     - pv[i, Q_KQ] * (rQ[i, k] - ref[i, 0, k])
                     - pv[i, Q_KV] * (vQ[i, k] - ref[i, 1, k])
                 )
@@ -281,30 +338,39 @@ def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F)
                 for k in range(3):
                     Fp[i, k] -= pv[i, Q_KIQ] * sv[i, V_XIQ + k]
         if not np.isnan(sc[S_T_RAISE]):  # each vehicle pulls its cable up to the tension
-            pull = np.empty(n)
             raise_pull(t, sc, sv, par, pull)
             for i in range(n):
-                dr = rQ[i] - rL
-                d = np.sqrt(np.sum(dr**2))
+                d = np.sqrt(
+                    (rQ[i, 0] - rL[0]) ** 2 + (rQ[i, 1] - rL[1]) ** 2 + (rQ[i, 2] - rL[2]) ** 2
+                )
                 for k in range(3):
-                    Fp[i, k] += pull[i] * (dr[k] / d)
+                    Fp[i, k] += pull[i] * ((rQ[i, k] - rL[k]) / d)
         if np.isnan(ts):
-            F[:] = Fp
+            for i in range(n):
+                for k in range(3):
+                    F[i, k] = Fp[i, k]
             return
     evaluate_into(trans_c, par[P_T_TRANS], t - ts, 4, path)
-    q_f = np.ascontiguousarray(pv[:, Q_QF : Q_QF + 3])
-    u = transport_law(
-        path, np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL,
-        np.ascontiguousarray(pv[:, Q_MQ]), sc[S_ML], g, sc[S_KX], sc[S_KV], sc[S_KI],
-        sc[S_XI : S_XI + 3].copy(), np.ascontiguousarray(sv[:, V_T0]), q_f, par[P_KQ], par[P_KW],
-    )[0]  # fmt: skip
+    for i in range(n):
+        mQ[i], T0[i] = pv[i, Q_MQ], sv[i, V_T0]
+        for k in range(3):
+            q_f[i, k] = pv[i, Q_QF + k]
+    for k in range(3):
+        xi[k] = sc[S_XI + k]
+    transport_law_into(
+        path, rQ, vQ, rL, vL, mQ, sc[S_ML], g, sc[S_KX], sc[S_KV], sc[S_KI], xi, T0, q_f,
+        par[P_KQ], par[P_KW], law, lw,
+    )  # fmt: skip
+    u = law[0]
     if par[P_TRIM] != 0.0 and any_kiq:  # the weight error the pull learned
         for i in range(n):
             for k in range(3):
                 u[i, k] -= pv[i, Q_KIQ] * sv[i, V_XIQ + k]
     # handed over smoothly: a step of the thrust vectors would step the attitude commands
     if blend == 0.0:
-        F[:] = u
+        for i in range(n):
+            for k in range(3):
+                F[i, k] = u[i, k]
     else:
         for i in range(n):
             for k in range(3):

@@ -740,6 +740,8 @@ class CooperativeController:
         self.sc, self.sv, self.par, self.pv = sc, sv, par, pv
         self.pull_c = np.zeros((n, 3, 8))
         self.trans_c = np.zeros((3, 12))
+        #: the compiled step's scratch
+        self.cw = co.step_workspace(n)
         #: each cable's latest load-cell reading (N, shape (n,); None: no load cells)
         self.tension_reading: np.ndarray | None = None
 
@@ -876,15 +878,18 @@ class CooperativeController:
         sv = self.sv.copy()
         if not self.sc[co.S_SEEN]:
             sv[:, co.V_END : co.V_END + 3] = self.pull_law.ends
-        co.vehicle_reference(t, bool(cells), r, v, self.sc, sv, pull_c, self.par, self.pv, ref)
+        co.vehicle_reference(
+            t, bool(cells), r, v, self.sc, sv, pull_c, self.par, self.pv, ref, self.cw
+        )
         return ref
 
     def start_transport(self, t: float, r_L: np.ndarray) -> None:
         """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
         ``r_L`` (m, where the load is then) to the target, in the mission's time."""
         co.start_transport(
-            float(t), np.asarray(r_L, float), self.sc, self.sv, self.trans_c, self.par, self.pv
-        )
+            float(t), np.asarray(r_L, float), self.sc, self.sv, self.trans_c, self.par, self.pv,
+            self.cw,
+        )  # fmt: skip
 
     def set_load_mass(self, mL: float) -> None:
         """Fly the transport for a load of ``mL`` (kg): its hanging tensions ``T_0i``, and
@@ -951,6 +956,6 @@ class CooperativeController:
         co.cooperative_step(
             float(t), np.ascontiguousarray(y, float), cells is not None,
             np.zeros(self.n) if cells is None else cells, self.sc, self.sv, self.pull_c,
-            self.trans_c, self.par, self.pv, F,
+            self.trans_c, self.par, self.pv, F, self.cw,
         )  # fmt: skip
         return F

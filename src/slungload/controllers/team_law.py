@@ -9,8 +9,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from slungload.controllers.attitude import attitude_control
-from slungload.geometry import desired_rotation
+from slungload._jit import njit_noalloc
+from slungload.controllers.attitude import ATTITUDE_ROWS, attitude_control_into
+from slungload.geometry import desired_rotation_into
 from slungload.jets import jet_normalize_into
 from slungload.models import layout as ly
 from slungload.models.design import allocate_into
@@ -23,13 +24,6 @@ TRANSPORT_TERMS = (
 
 
 @numba.njit(cache=True)
-def _cross(a, b):
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-@numba.njit(cache=True)
 def transport_law(p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw):
     """:class:`CooperativeController`'s transport law (its doc's equations), compiled.
 
@@ -37,75 +31,121 @@ def transport_law(p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw)
     the state (m, m/s); the masses (kg), gravity (m/s²), the load's gains ``k_x``,
     ``k_v``, ``k_i`` (N/m, N s/m, N/(m s)) and its error integral ``ξ`` (m s), the
     formation's tensions ``T_0`` (N) and directions, the cables' ``k_q``, ``k_ω`` (1/s²,
-    1/s). Returns the terms named by :data:`TRANSPORT_TERMS`, in that order."""
+    1/s). Returns the terms named by :data:`TRANSPORT_TERMS`, in that order
+    (:func:`transport_law_into` on arrays of its own)."""
     n = mQ.shape[0]
-    e3 = np.array([0.0, 0.0, 1.0])
-    e = rL - p[0]
-    ed = vL - p[1]
-    q = np.empty((n, 3))
-    qd = np.empty((n, 3))
-    om = np.empty((n, 3))
-    l = np.empty(n)
+    out = (
+        np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(3), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
+        np.empty(3),
+    )  # fmt: skip
+    transport_law_into(
+        p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw, out, law_workspace(n)
+    )
+    return out
+
+
+@numba.njit(cache=True)
+def law_workspace(n):
+    """Scratch for :func:`transport_law_into`: the cables' lengths (n), the load's
+    desired force and its two rates, the formation's sum, the acceleration's rates
+    (3 each), a jet and its normalisation (3, 3 each)."""
+    return (
+        np.empty(n), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+        np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+    )  # fmt: skip
+
+
+@njit_noalloc
+def _cross_into(a, b, out):
+    """``out = a × b`` (np.cross's arithmetic), rows of 3."""
+    x = a[1] * b[2] - a[2] * b[1]
+    y = a[2] * b[0] - a[0] * b[2]
+    z = a[0] * b[1] - a[1] * b[0]
+    out[0], out[1], out[2] = x, y, z
+
+
+@njit_noalloc
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit_noalloc(python=True)
+def transport_law_into(p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw, out, ws):
+    """:func:`transport_law` into ``out`` (its terms' arrays, in
+    :data:`TRANSPORT_TERMS`' order) on the scratch ``ws`` (:func:`law_workspace`):
+    nothing allocated."""
+    u, mu, Td, a, q, om, qd, qdes, omd, omd_dot, eps, e_om, wdc, e, ed = out
+    l, A, Adot, Addot, base, adot, edd, jet, cj, work = ws
+    n = mQ.shape[0]
+    for k in range(3):
+        e[k] = rL[k] - p[0, k]
+        ed[k] = vL[k] - p[1, k]
     for i in range(n):
-        dr = rQ[i] - rL
-        l[i] = np.sqrt(dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2])
-        q[i] = dr / l[i]
-        dv = (vQ[i] - vL) / l[i]
-        qd[i] = dv - (dv[0] * q[i, 0] + dv[1] * q[i, 1] + dv[2] * q[i, 2]) * q[i]  # (I - q qᵀ)
-        om[i] = _cross(q[i], qd[i])
-    A = mL * (p[2] + g * e3) - kx * e - kv * ed - ki * xi
-    base_sum = np.zeros(3)
+        l[i] = np.sqrt((rQ[i, 0] - rL[0]) ** 2 + (rQ[i, 1] - rL[1]) ** 2 + (rQ[i, 2] - rL[2]) ** 2)
+        for k in range(3):
+            q[i, k] = (rQ[i, k] - rL[k]) / l[i]
+        dq = 0.0
+        for k in range(3):
+            dq += (vQ[i, k] - vL[k]) / l[i] * q[i, k]
+        for k in range(3):  # q̇ = (I - q qᵀ) (v_Q - v_L)/l
+            qd[i, k] = (vQ[i, k] - vL[k]) / l[i] - dq * q[i, k]
+        _cross_into(q[i], qd[i], om[i])
+    for k in range(3):
+        A[k] = mL * (p[2, k] + (g if k == 2 else 0.0)) - kx * e[k] - kv * ed[k] - ki * xi[k]
+        base[k] = 0.0
+        a[k] = 0.0
     for i in range(n):
-        base_sum += T0[i] * q_f[i]
-    mu = np.empty((n, 3))
-    Td = np.empty(n)
-    a = np.zeros(3)
+        for k in range(3):
+            base[k] += T0[i] * q_f[i, k]
     for i in range(n):
-        mu[i] = T0[i] * q_f[i] + (A - base_sum) / n  # tension_distribution
-        Td[i] = mu[i, 0] * q[i, 0] + mu[i, 1] * q[i, 1] + mu[i, 2] * q[i, 2]
-        a += Td[i] * q[i]
-    a = a / mL - g * e3
-    edd = a - p[2]
-    Adot = mL * p[3] - kx * ed - kv * edd - ki * e
-    mudot = Adot / n
-    adot = np.zeros(3)
+        for k in range(3):
+            mu[i, k] = T0[i] * q_f[i, k] + (A[k] - base[k]) / n  # tension_distribution
+        Td[i] = _dot(mu[i], q[i])
+        for k in range(3):
+            a[k] += Td[i] * q[i, k]
+    for k in range(3):
+        a[k] = a[k] / mL - (g if k == 2 else 0.0)
+        edd[k] = a[k] - p[2, k]
+        Adot[k] = mL * p[3, k] - kx * ed[k] - kv * edd[k] - ki * e[k]
+        adot[k] = 0.0
     for i in range(n):
-        Tdot = (mudot[0] * q[i, 0] + mudot[1] * q[i, 1] + mudot[2] * q[i, 2]) + (
-            mu[i, 0] * qd[i, 0] + mu[i, 1] * qd[i, 1] + mu[i, 2] * qd[i, 2]
+        Tdot = (Adot[0] / n * q[i, 0] + Adot[1] / n * q[i, 1] + Adot[2] / n * q[i, 2]) + _dot(
+            mu[i], qd[i]
         )
-        adot += Tdot * q[i] + Td[i] * qd[i]
-    adot = adot / mL
-    Addot = mL * p[4] - kx * edd - kv * (adot - p[3]) - ki * ed
-    qdes = np.empty((n, 3))
-    omd = np.empty((n, 3))
-    omd_dot = np.empty((n, 3))
-    eps = np.empty((n, 3))
-    e_om = np.empty((n, 3))
-    wdc = np.empty((n, 3))
-    u = np.empty((n, 3))
-    jet = np.empty((3, 3))
-    c = np.empty((3, 3))
-    work = np.empty((3, 3))
+        for k in range(3):
+            adot[k] += Tdot * q[i, k] + Td[i] * qd[i, k]
+    for k in range(3):
+        adot[k] = adot[k] / mL
+        Addot[k] = mL * p[4, k] - kx * edd[k] - kv * (adot[k] - p[3, k]) - ki * ed[k]
     for i in range(n):
-        jet[0] = mu[i]
-        jet[1] = mudot
-        jet[2] = 0.5 * Addot / n  # Taylor coefficients
-        jet_normalize_into(jet, c, work)
-        qdes[i] = c[0]
-        omd[i] = _cross(c[0], c[1])  # ω_d = q_d × q̇_d
-        omd_dot[i] = _cross(c[0], 2.0 * c[2])  # ω̇_d = q_d × q̈_d
-        eps[i] = _cross(qdes[i], q[i])
-        wq = omd[i, 0] * q[i, 0] + omd[i, 1] * q[i, 1] + omd[i, 2] * q[i, 2]
-        e_om[i] = om[i] - (omd[i] - wq * q[i])
-        wdq = q[i, 0] * omd_dot[i, 0] + q[i, 1] * omd_dot[i, 1] + q[i, 2] * omd_dot[i, 2]
-        wdc[i] = -kq * eps[i] - kw * e_om[i] + omd_dot[i] - wdq * q[i] - wq * qd[i]
-        oo = om[i, 0] * om[i, 0] + om[i, 1] * om[i, 1] + om[i, 2] * om[i, 2]
-        u[i] = (
-            mQ[i] * (a + g * e3)
-            + (Td[i] - mQ[i] * l[i] * oo) * q[i]
-            + mQ[i] * l[i] * _cross(wdc[i], q[i])
-        )
-    return u, mu, Td, a, q, om, qd, qdes, omd, omd_dot, eps, e_om, wdc, e, ed
+        for k in range(3):
+            jet[0, k] = mu[i, k]
+            jet[1, k] = Adot[k] / n
+            jet[2, k] = 0.5 * Addot[k] / n  # Taylor coefficients
+        jet_normalize_into(jet, cj, work)
+        for k in range(3):
+            qdes[i, k] = cj[0, k]
+            jet[2, k] = 2.0 * cj[2, k]
+        _cross_into(cj[0], cj[1], omd[i])  # ω_d = q_d × q̇_d
+        _cross_into(cj[0], jet[2], omd_dot[i])  # ω̇_d = q_d × q̈_d
+        _cross_into(qdes[i], q[i], eps[i])
+        wq = _dot(omd[i], q[i])
+        wdq = _dot(q[i], omd_dot[i])
+        oo = _dot(om[i], om[i])
+        for k in range(3):
+            e_om[i, k] = om[i, k] - (omd[i, k] - wq * q[i, k])
+            wdc[i, k] = (
+                -kq * eps[i, k] - kw * e_om[i, k] + omd_dot[i, k] - wdq * q[i, k] - wq * qd[i, k]
+            )
+        _cross_into(wdc[i], q[i], jet[0])
+        for k in range(3):
+            u[i, k] = (
+                mQ[i] * (a[k] + (g if k == 2 else 0.0))
+                + (Td[i] - mQ[i] * l[i] * oo) * q[i, k]
+                + mQ[i] * l[i] * jet[0, k]
+            )
 
 
 @numba.njit(cache=True)
@@ -117,10 +157,16 @@ def attitude_layer(F, y, P, k, kE, C, yaw, w):
     to its rotors (eq. 1 inverted) into ``w`` (rad/s, (n, 4))."""
     n = F.shape[0]
     b = 6 * n + 6
-    J = P[ly.P_JXX : ly.P_JXX + 3].copy()
+    J = np.empty(3)
+    for k3 in range(3):
+        J[k3] = P[ly.P_JXX + k3]
     zero = np.zeros(3)
     R = np.empty((3, 3))
+    Rd = np.empty((3, 3))
     Om = np.empty(3)
+    b3 = np.empty(3)
+    tau = np.empty(3)
+    work = np.empty((ATTITUDE_ROWS, 3))
     for i in range(n):
         for r in range(3):
             for cc in range(3):
@@ -128,6 +174,8 @@ def attitude_layer(F, y, P, k, kE, C, yaw, w):
             Om[r] = y[b + 9 * n + 3 * i + r]
         U = F[i, 0] * R[0, 2] + F[i, 1] * R[1, 2] + F[i, 2] * R[2, 2]
         nf = np.sqrt(F[i, 0] ** 2 + F[i, 1] ** 2 + F[i, 2] ** 2)
-        Rd = desired_rotation(F[i] / nf, yaw)
-        tau = attitude_control(R, Om, Rd, zero, zero, k, kE, C, J)[0]
+        for r in range(3):
+            b3[r] = F[i, r] / nf
+        desired_rotation_into(b3, yaw, Rd)
+        attitude_control_into(R, Om, Rd, zero, zero, k, kE, C, J, tau, work)
         allocate_into(U, tau, P, w[i])

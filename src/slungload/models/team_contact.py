@@ -40,6 +40,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from slungload._jit import njit_noalloc
+from slungload.models.layout import NX_OS4
+from slungload.models.os4 import OS4_WORK
+
 
 def _check(rQ: np.ndarray, vQ: np.ndarray, mQ: np.ndarray) -> int:
     rQ = np.asarray(rQ)
@@ -264,7 +268,7 @@ def drag_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ,
     )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def drag_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, aL, T, NQ, ws):
     """:func:`team_accelerations` with the load's drag ``DL`` (N) and friction ``mu``,
     compiled (the fast integrator's and the reference's one solve): in the air the whole
@@ -288,26 +292,21 @@ def drag_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu, aQ, a
     dh = np.hypot(DL[0], DL[1])
     if not (dh > mu * N_h and dh > 0.0):
         return N_h
-    n = mQ.shape[0]
-    u = np.array([DL[0] / dh, DL[1] / dh, 0.0])
-    sQ = np.empty((n, 3))
-    sL = np.empty(3)
-    sT = np.empty(n)
-    sN = np.empty(n)
+    sQ, sL, sT, sN, z, u, z3 = ws[14], ws[15], ws[16], ws[17], ws[18], ws[19], ws[20]
+    u[0], u[1], u[2] = DL[0] / dh, DL[1] / dh, 0.0
     for k in range(3):
         F2[k] = FL[k] + DL[k]
-    N_D = _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, sQ, sL, sT, sN)
-    z = np.zeros((n, 3))
+    N_D = constrained_ws(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, sQ, sL, sT, sN, ws)
     # the normal force that u alone gives: the solve's part linear in the load's force
-    s = _constrained_core(z, u, mQ, mL, rQ, z, rL, np.zeros(3), taut, True, qground, sQ, sL, sT, sN)
+    s = constrained_ws(z, u, mQ, mL, rQ, z, rL, z3, taut, True, qground, sQ, sL, sT, sN, ws)
     N = N_D / (1.0 + mu * s)
     f = mu * max(N, 0.0)
     for k in range(3):
         F2[k] = FL[k] + DL[k] - f * u[k]
-    return _constrained_core(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ)
+    return constrained_ws(FQ, F2, mQ, mL, rQ, vQ, rL, vL, taut, True, qground, aQ, aL, T, NQ, ws)
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def spd_solve(A, b, m=-1):
     """Solve ``A x = b`` for a symmetric positive definite ``A`` by Cholesky, in place on
     its leading ``m`` rows and columns (all if ``m < 0``): ``A`` is overwritten by its
@@ -353,16 +352,28 @@ def constrained_workspace(n):
     (``simulation.team_kernel.team_deriv``) of ``n`` vehicles: ``q`` (n, 3), ``w`` (n),
     the rows' kinds and indices (2 n + 1), the Delassus matrix and its right side, the
     wind, the load's weight and drag (3 each), ``a_Q`` (n, 3), ``a_L``, ``N_Q`` (n), no
-    quadrotor on its gear (n), and a force (3)."""
+    quadrotor on its gear (n), a force (3), the friction's scratch and OS4's."""
     M = 2 * n + 1
     return (
         np.empty((n, 3)), np.empty(n), np.empty(M, np.int64), np.empty(M, np.int64),
         np.empty((M, M)), np.empty(M), np.zeros(3), np.zeros(3), np.zeros(3),
         np.empty((n, 3)), np.empty(3), np.zeros(n), np.zeros(n, np.bool_), np.zeros(3),
+        # 14-20: the friction's solves (a_Q, a_L, T, N_Q, zero forces, u, a zero), and
+        # 21-23: OS4's single-vehicle state, its derivative and its rotors' scratch
+        np.empty((n, 3)), np.empty(3), np.empty(n), np.empty(n), np.zeros((n, 3)),
+        np.zeros(3), np.zeros(3), np.zeros(NX_OS4), np.zeros(NX_OS4), np.empty(OS4_WORK),
+        # 24-27: the bodies' positions and velocities, (n, 3) and 3 each; 28: tensions
+        np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3), np.zeros(n),
+        # 29-34: the modes' search (directions, centripetal terms, candidates, their
+        # indices, a subset, a combination); 35-38: the projection's (M⁻¹, rows, lengths,
+        # gaps)
+        np.empty((n, 3)), np.empty(n), np.zeros(n, np.bool_), np.zeros(n, np.int64),
+        np.zeros(n, np.bool_), np.zeros(n, np.int64), np.empty(3 * (n + 1)),
+        np.empty((n + 1, 3 * (n + 1))), np.empty(n), np.empty(n + 1),
     )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@njit_noalloc(forceinline=True)
 def constrained_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ, ws):
     """:func:`team_accelerations` compiled: the Delassus matrix written out entry by
     entry (the rows of :func:`constraint_rows`, in their order), ``A = J M⁻¹ Jᵀ``:
@@ -741,12 +752,12 @@ def project_constraints(
     v = np.concatenate([np.asarray(vQ, float).ravel(), np.asarray(vL, float)])
     project_core(
         r, v, np.asarray(mQ, float), float(mL), np.asarray(L, float),
-        np.asarray(taut, np.bool_), bool(ground), float(z_surface),
+        np.asarray(taut, np.bool_), bool(ground), float(z_surface), constrained_workspace(n),
     )  # fmt: skip
     return r[: 3 * n].reshape(n, 3), v[: 3 * n].reshape(n, 3), r[3 * n :], v[3 * n :]
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _rows_into(r, taut, ground, n, J, d):
     """The active rows of :func:`constraint_rows` (the taut cables, then the resting
     load; no gear) at the positions ``r = (r_Q1..n, r_L)`` into ``J``; each cable's
@@ -774,25 +785,43 @@ def _rows_into(r, taut, ground, n, J, d):
     return m
 
 
-@numba.njit(cache=True)
-def project_core(r, v, mQ, mL, L, taut, ground, z_surface):
+@njit_noalloc
+def _delassus(J, Minv, m, A):
+    """``A = J M⁻¹ Jᵀ`` of the first ``m`` rows of ``J`` into ``A``'s leading block."""
+    for a in range(m):
+        for b in range(m):
+            acc = 0.0
+            for j in range(J.shape[1]):
+                acc += J[a, j] * Minv[j] * J[b, j]
+            A[a, b] = acc
+
+
+@njit_noalloc
+def _apply(J, Minv, lam, m, x, sign):
+    """``x += sign M⁻¹ Jᵀ λ`` over the first ``m`` rows of ``J``."""
+    for j in range(J.shape[1]):
+        acc = 0.0
+        for a in range(m):
+            acc += J[a, j] * lam[a]
+        x[j] += sign * Minv[j] * acc
+
+
+@njit_noalloc(python=True)
+def project_core(r, v, mQ, mL, L, taut, ground, z_surface, ws):
     """:func:`project_constraints` compiled, in place on ``r = (r_Q1..n, r_L)`` (m) and
     ``v`` (m/s): ``Δr = M⁻¹ Jᵀ A⁻¹ g``, then ``Δv = -M⁻¹ Jᵀ A⁻¹ J v`` at the projected
-    positions."""
+    positions. ``ws``: :func:`constrained_workspace`."""
     n = mQ.shape[0]
     N = 3 * (n + 1)
-    Minv = np.empty(N)
+    Minv, J, d, gap, A, lam = ws[35], ws[36], ws[37], ws[38], ws[4], ws[5]
     for i in range(n):
         for k in range(3):
             Minv[3 * i + k] = 1.0 / mQ[i]
     for k in range(3):
         Minv[3 * n + k] = 1.0 / mL
-    J = np.empty((n + 1, N))
-    d = np.empty(n)
     m = _rows_into(r, taut, ground, n, J, d)
     if m == 0:
         return
-    gap = np.empty(m)
     row = 0
     for i in range(n):
         if taut[i]:
@@ -800,14 +829,15 @@ def project_core(r, v, mQ, mL, L, taut, ground, z_surface):
             row += 1
     if ground:
         gap[row] = z_surface - r[3 * n + 2]
-    Jm = J[:m]
-    A = (Jm * Minv) @ Jm.T
-    spd_solve(A, gap)
-    lam = gap
-    r += Minv * (Jm.T @ lam)
+    _delassus(J, Minv, m, A)
+    spd_solve(A, gap, m)
+    _apply(J, Minv, gap, m, r, 1.0)  # r += M⁻¹ Jᵀ λ
     m = _rows_into(r, taut, ground, n, J, d)
-    Jm = J[:m]
-    A = (Jm * Minv) @ Jm.T
-    lam = Jm @ v
-    spd_solve(A, lam)
-    v -= Minv * (Jm.T @ lam)
+    _delassus(J, Minv, m, A)
+    for a in range(m):
+        acc = 0.0
+        for j in range(N):
+            acc += J[a, j] * v[j]
+        lam[a] = acc
+    spd_solve(A, lam, m)
+    _apply(J, Minv, lam, m, v, -1.0)  # v -= M⁻¹ Jᵀ λ

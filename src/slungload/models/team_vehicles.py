@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t
 from slungload.models import layout as ly
 from slungload.models.design import rotor_wrench, rotor_wrench_t
@@ -47,6 +48,7 @@ from slungload.models.os4 import (
     os4_plant_forces_into,
     os4_rotors_into,
 )
+from slungload.models.team_contact import constrained_workspace
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -143,7 +145,7 @@ class DesignQuadrotors:
         out = np.empty(12 * n)
         vehicle_forces(
             VEH_DESIGN, np.ascontiguousarray(y, float), np.ascontiguousarray(u, float),
-            np.full(n, 1.0), 0.0, _STILL, False, self.P, F, out,
+            np.full(n, 1.0), 0.0, _STILL, False, self.P, F, out, constrained_workspace(n),
         )  # fmt: skip
         return out
 
@@ -266,7 +268,7 @@ class OS4Quadrotors:
         return np.concatenate([np.tile(np.eye(3).ravel(), n), np.zeros(3 * n), np.tile(mot, n)])
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _os4_slots(y, i, n, x):
     """Vehicle ``i``'s position, velocity, ``R``, ``Ω`` and motor states from the
     team's state ``y`` into the single vehicle's slots of ``x`` (``layout``)."""
@@ -298,13 +300,13 @@ def _forces(kind: int, P: np.ndarray | None, y, u, mQ, g, wind) -> np.ndarray:
     vehicle_forces(
         kind, np.ascontiguousarray(y, float), np.ascontiguousarray(u, float).reshape(n, -1),
         np.asarray(mQ, float), float(g), _STILL if wind is None else np.asarray(wind, float),
-        wind is not None, _NO_DRAG if P is None else P, F, own,
+        wind is not None, _NO_DRAG if P is None else P, F, own, constrained_workspace(n),
     )  # fmt: skip
     return F
 
 
-@numba.njit(cache=True)
-def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own):
+@njit_noalloc(python=True)
+def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own, ws):
     """Every vehicle's force but its cable (N) into ``F`` (n, 3), and its own states'
     rates into ``own``: the one evaluation of the vehicles that the fast integrator, the
     reference and the classes above share.
@@ -314,10 +316,11 @@ def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own):
     ``Ṙ = R Ω̂`` and Euler's equation into ``own``, 12 n) or :data:`VEH_OS4` (input:
     commands and thrust fractions; :func:`_os4_team`, ``own`` 24 n; ``mQ`` and ``g`` are
     OS4's in ``P``). ``drag``: the airframe's drag in the wind ``wind`` (m/s) on point
-    masses and the design model (``P_CDA_Q``; none if 0); OS4 always feels ``wind``."""
+    masses and the design model (``P_CDA_Q``; none if 0); OS4 always feels ``wind``.
+    ``ws``: ``models.team_contact.constrained_workspace`` (OS4's scratch)."""
     n = u.shape[0]
     if kind == VEH_OS4:
-        _os4_team(y, u, P, F, own, wind)
+        _os4_team_ws(y, u, P, F, own, wind, ws[21], ws[22], ws[23])
         return
     if kind == VEH_POINT:
         for i in range(n):
@@ -335,7 +338,7 @@ def vehicle_forces(kind, y, u, mQ, g, wind, drag, P, F, own):
         _airframe_drag(y, n, F, wind, P)
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _airframe_drag(y, n, F, wind, P):
     """Add each vehicle's airframe drag in ``wind`` (m/s) to its force ``F[i]`` (N): the
     single vehicle's :func:`slungload.models.design.airframe_drag_t` at vehicle ``i``'s
@@ -352,11 +355,17 @@ def _airframe_drag(y, n, F, wind, P):
 def _os4_team(y, u, P, F, rates, wind):
     """:class:`OS4Quadrotors`'s forces ``F`` (n, 3) and own-state rates (24 n) at the
     team's state ``y`` with inputs ``u`` (n, 8) in the wind ``wind`` (m/s): one OS4
-    evaluation per vehicle."""
+    evaluation per vehicle (:func:`_os4_team_ws` with scratch of its own)."""
+    _os4_team_ws(
+        y, u, P, F, rates, wind, np.zeros(ly.NX_OS4), np.zeros(ly.NX_OS4), np.empty(OS4_WORK)
+    )
+
+
+@njit_noalloc
+def _os4_team_ws(y, u, P, F, rates, wind, x, dx, work):
+    """:func:`_os4_team` on the scratch ``x``, ``dx`` (``NX_OS4``) and ``work``."""
     n = u.shape[0]
-    x = np.zeros(ly.NX_OS4)
-    dx = np.zeros(ly.NX_OS4)
-    work = np.empty(OS4_WORK)
+    x[:] = 0.0
     for i in range(n):
         _os4_slots(y, i, n, x)
         dx[:] = 0.0
@@ -382,7 +391,7 @@ def _os4_team_speeds(y, u, P, w, wind):
         os4_rotors_into(x, u[i, :4], u[i, :4], P, wind, u[i, 4:], w[i])
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _attitude_rates_one(y, b, i, n, J0, J1, J2, tau, out):
     """Vehicle ``i``'s ``Ṙ = R Ω̂`` and ``Ω̇ = J⁻¹ (τ - Ω × J Ω)`` into ``out`` (every
     ``R`` row-major, then every ``Ω``), its ``R`` and ``Ω`` read from ``y`` at ``b``."""

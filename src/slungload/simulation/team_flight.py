@@ -28,10 +28,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from slungload._jit import njit_noalloc
 from slungload.controllers.cooperative import S_T_RAISE, S_T_SWITCH, cooperative_step
 from slungload.controllers.team_law import attitude_layer
 from slungload.disturbances.wind import drag_force_t, wind_at_t
-from slungload.models.team_contact import drag_core, impulse_core, project_core
+from slungload.models.team_contact import drag_ws, impulse_core, project_core
 from slungload.models.team_vehicles import VEH_DESIGN, vehicle_forces
 from slungload.simulation.team_kernel import ADV_BAD, contact_modes_core, rk4_advance
 
@@ -45,18 +46,19 @@ EV_TAUT, EV_SLACK, EV_LIFTOFF, EV_LANDING = 0, 1, 2, 3
 EVENT_NAMES = ("taut", "slack", "liftoff", "landing")
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _forces_at(t, y, u, c, FQ, DL, own):
     """The vehicles' forces (N) into ``FQ`` and the load's drag (N) into ``DL`` at
     ``(t, y)`` under the input ``u``: what :func:`team_deriv` gives its solve."""
     kind, P, mQ, g = c[0], c[1], c[2], c[5]
     wind_on, series, wdt, rho, cdaL = c[7], c[8], c[9], c[10], c[11]
     n = mQ.shape[0]
-    vw = np.zeros(3)
+    vw = c[13][6]
+    vw[0] = vw[1] = vw[2] = 0.0
     if wind_on:
         w0, w1, w2 = wind_at_t(t, series, wdt)
         vw[0], vw[1], vw[2] = w0, w1, w2
-    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, FQ, own)
+    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, FQ, own, c[13])
     DL[:] = 0.0
     if wind_on and cdaL > 0.0:
         d0, d1, d2 = drag_force_t(y[6 * n + 3], y[6 * n + 4], y[6 * n + 5], vw, rho, cdaL)
@@ -83,16 +85,15 @@ def _read_cells(t, y, held, c, resting, cells, FQ, DL, own):
     taut = np.empty(n, np.bool_)
     gr = contact_modes_core(FQ, DL, mu if c[7] else 0.0, mQ, mL, L, g, z_s,
                             np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL, at,
-                            ground, taut)  # fmt: skip
+                            ground, taut, c[13])  # fmt: skip
     if not taut.any():
         return
-    aQ = np.empty((n, 3))
-    aL = np.empty(3)
-    T = np.zeros(n)
-    NQ = np.zeros(n)
-    drag_core(FQ, np.array([0.0, 0.0, -mL * g]), mQ, mL, np.ascontiguousarray(rQ),
-              np.ascontiguousarray(vQ), rL, vL, taut, gr, np.zeros(n, np.bool_), DL,
-              mu if c[7] else 0.0, aQ, aL, T, NQ)  # fmt: skip
+    ws = c[13]
+    FL = ws[7]
+    FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
+    T = ws[28]
+    drag_ws(FQ, FL, mQ, mL, np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL, taut,
+            gr, ws[12], DL, mu if c[7] else 0.0, ws[9], ws[10], T, ws[11], ws)  # fmt: skip
     for i in range(n):
         cells[i] = max(T[i], 0.0) if taut[i] else 0.0
 
@@ -109,11 +110,13 @@ def fly_team_compiled(
     rows (``tlog``, ``ylog``, ``ulog``, ``mlog``: each cable taut, then the load on the
     surface) and the events (``events``: time, kind, index); ``out_int`` gets the number
     of rows, of events and the outcome. Returns the time the flight stopped."""
-    sc, sv, pull_c, trans_c, par, pv = ctl
+    sc, sv, pull_c, trans_c, par, pv, cw = ctl
     P_c, k_att, kE_att, C_att, yaw = layer
     f_veh, f_rot, f_scale, f_time = fault
     t_end, dt, h, ev_tol, window, max_events, t_lift_limit, t_after = timing
     kind, mQ, mL, L, z_s = c[0], c[2], c[3], c[4], c[6]
+    ws, g_ = c[13], c[5]
+    mu_w = c[12] if c[7] else 0.0
     n = mQ.shape[0]
     ni = 4 if kind == VEH_DESIGN else 3
     my = y0.shape[0]
@@ -141,6 +144,9 @@ def fly_team_compiled(
     Jc = np.zeros(n)
     hold = np.zeros(n + 1, np.bool_)
     lam0 = np.zeros(2 * n + 1)
+    rQ, vQ = np.empty((n, 3)), np.empty((n, 3))
+    rL, vL = np.empty(3), np.empty(3)
+    pr, pv_ = np.empty(3 * (n + 1)), np.empty(3 * (n + 1))
     nrow, nev = 1, 0
     tlog[0] = 0.0
     ylog[0] = y
@@ -159,7 +165,7 @@ def fly_team_compiled(
                     _read_cells(t, y, held, c, resting, cells, FQ, DL, own)
                 else:
                     cells[:] = 0.0
-            cooperative_step(t, y, True, cells, sc, sv, pull_c, trans_c, par, pv, Fq)
+            cooperative_step(t, y, True, cells, sc, sv, pull_c, trans_c, par, pv, Fq, cw)
             if kind == VEH_DESIGN:
                 attitude_layer(Fq, y, P_c, k_att, kE_att, C_att, yaw, u)
                 if f_rot >= 0 and t >= f_time:
@@ -183,16 +189,24 @@ def fly_team_compiled(
             elif t >= ts + t_after - 1e-9:
                 status = FL_OK
                 break
-        if not np.isfinite(u).all():
+        bad = False
+        for i in range(n):
+            for j in range(ni):
+                bad = bad or not np.isfinite(u[i, j])
+        if bad:
             status = FL_BAD_INPUT
             break
         # the modes the forces keep at the period's start (or after a stop)
         _forces_at(t, y, u, c, FQ, DL, own)
-        rQ = np.ascontiguousarray(y[: 3 * n]).reshape(n, 3)
-        vQ = np.ascontiguousarray(y[3 * n : 6 * n]).reshape(n, 3)
-        gn = contact_modes_core(FQ, DL, c[12] if c[7] else 0.0, mQ, mL, L, c[5], z_s, rQ, vQ,
-                                y[6 * n : 6 * n + 3].copy(), y[6 * n + 3 : 6 * n + 6].copy(),
-                                taut, ground, tn)  # fmt: skip
+        for i in range(n):
+            for kk in range(3):
+                rQ[i, kk] = y[3 * i + kk]
+                vQ[i, kk] = y[3 * n + 3 * i + kk]
+        for kk in range(3):
+            rL[kk] = y[6 * n + kk]
+            vL[kk] = y[6 * n + 3 + kk]
+        gn = contact_modes_core(FQ, DL, mu_w, mQ, mL, L, g_, z_s, rQ, vQ, rL, vL, taut, ground,
+                                tn, ws)  # fmt: skip
         for i in range(n):
             if tn[i] != taut[i]:
                 events[nev, 0], events[nev, 2] = t, i
@@ -214,14 +228,20 @@ def fly_team_compiled(
         t = te
         y[:] = yn
         if taut.any() or ground:  # back on the constraints (the integrator's drift)
-            r = np.concatenate((y[: 3 * n], y[6 * n : 6 * n + 3]))
-            v = np.concatenate((y[3 * n : 6 * n], y[6 * n + 3 : 6 * n + 6]))
-            project_core(r, v, mQ, mL, L, taut, ground, z_s)
-            y[: 3 * n] = r[: 3 * n]
-            y[6 * n : 6 * n + 3] = r[3 * n :]
-            y[3 * n : 6 * n] = v[: 3 * n]
-            y[6 * n + 3 : 6 * n + 6] = v[3 * n :]
-        tlog[nrow], ylog[nrow], ulog[nrow] = t, y, u.ravel()
+            for j in range(3 * n):
+                pr[j], pv_[j] = y[j], y[3 * n + j]
+            for kk in range(3):
+                pr[3 * n + kk], pv_[3 * n + kk] = y[6 * n + kk], y[6 * n + 3 + kk]
+            project_core(pr, pv_, mQ, mL, L, taut, ground, z_s, ws)
+            for j in range(3 * n):
+                y[j], y[3 * n + j] = pr[j], pv_[j]
+            for kk in range(3):
+                y[6 * n + kk], y[6 * n + 3 + kk] = pr[3 * n + kk], pv_[3 * n + kk]
+        tlog[nrow] = t
+        ylog[nrow] = y
+        for i in range(n):
+            for j in range(ni):
+                ulog[nrow, i * ni + j] = u[i, j]
         for i in range(n):
             mlog[nrow, i] = taut[i]
         mlog[nrow, n] = ground
@@ -385,18 +405,20 @@ def fly_setup_compiled(setup, t_end: float):
     ulog, mlog = np.empty((rows, n * ni)), np.zeros((rows, n + 1), np.bool_)
     events = np.empty((ev_cap, 3))
     out = np.zeros(4, np.int64)
-    ctl = (ctrl.sc, ctrl.sv, ctrl.pull_c, ctrl.trans_c, ctrl.par, ctrl.pv)
+    ctl = (ctrl.sc, ctrl.sv, ctrl.pull_c, ctrl.trans_c, ctrl.par, ctrl.pv, ctrl.cw)
     ctrl.tension_reading = np.zeros(n)  # (the load cells: read from the first period)
     t = fly_team_compiled(
         np.ascontiguousarray(setup.y0, float), c, float(team.resting_speed), ctl, layer,
         fault, timing, tlog, ylog, ulog, mlog, events, out,
     )  # fmt: skip
     nrow, nev, status, n_recent = (int(v) for v in out)
+    codes = mlog[:nrow] @ (1 << np.arange(n + 1))  # (each row's modes as one number)
+    kinds = {int(k): (tuple(bool(k >> i & 1) for i in range(n)), bool(k >> n & 1))
+             for k in np.unique(codes)}  # fmt: skip
     f = TeamFlight(
         t=tlog[:nrow].tolist(), y=list(ylog[:nrow]),
         events=[(float(e[0]), EVENT_NAMES[int(e[1])], int(e[2])) for e in events[:nev]],
-        u=[r.reshape(n, ni) for r in ulog[:nrow]],
-        modes=[(tuple(bool(b) for b in r[:n]), bool(r[n])) for r in mlog[:nrow]],
+        u=list(ulog[:nrow].reshape(nrow, n, ni)), modes=[kinds[k] for k in codes.tolist()],
     )  # fmt: skip
     y = ylog[nrow - 1]
     taut = mlog[nrow - 1, :n].tolist()

@@ -30,9 +30,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t, wind_at_t
-from slungload.models.team_contact import constrained_workspace, drag_core, drag_ws
-from slungload.models.team_vehicles import vehicle_forces
+from slungload.models.team_contact import constrained_workspace, drag_ws
+from slungload.models.team_vehicles import VEH_DESIGN, VEH_OS4, VEH_POINT, vehicle_forces
 
 #: rk4_advance's outcomes: reached the stop time, stopped on a guard, not finite
 ADV_END, ADV_EVENT, ADV_BAD = 0, 1, 2
@@ -52,6 +53,7 @@ def team_context(
     rho: float,
     load_drag_area: float,
     friction: float,
+    n_own: int = -1,
 ) -> tuple:
     """The compiled functions' context for one flight.
 
@@ -83,6 +85,8 @@ def team_context(
         The load's C_d A (m²); 0: none.
     friction : float
         The resting load's friction coefficient against the wind's drag.
+    n_own : int, optional
+        The vehicles' own states (-1: their model's, 0, 12 n or 24 n).
 
     Returns
     -------
@@ -90,15 +94,19 @@ def team_context(
         The context, with a workspace of its own (one flight's: not shared across
         threads).
     """
+    n = int(np.shape(mQ)[0])
+    if n_own < 0:
+        n_own = {VEH_POINT: 0, VEH_DESIGN: 12 * n, VEH_OS4: 24 * n}[int(kind)]
     return (
         int(kind), np.ascontiguousarray(P, float), np.ascontiguousarray(mQ, float), float(mL),
         np.ascontiguousarray(L, float), float(g), float(z_surface), bool(wind_on),
         np.ascontiguousarray(series, float).reshape(-1, 3), float(wind_dt), float(rho),
-        float(load_drag_area), float(friction), constrained_workspace(np.shape(mQ)[0]),
+        float(load_drag_area), float(friction), constrained_workspace(n),
+        advance_workspace(n, 6 * n + 6 + n_own),
     )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True, forceinline=True)
 def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     """The team's state derivative at ``(t, y)`` under the held input ``u`` with the
     modes ``taut`` (n,) and ``ground``: writes ``dy``, the vehicles' forces ``F`` (N,
@@ -114,11 +122,14 @@ def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     if wind_on:
         w0, w1, w2 = wind_at_t(t, series, wdt)
         vw[0], vw[1], vw[2] = w0, w1, w2
-    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, dy[b:])
-    rQ = y[: 3 * n].reshape(n, 3)
-    vQ = y[3 * n : 6 * n].reshape(n, 3)
-    rL = y[6 * n : 6 * n + 3]
-    vL = y[6 * n + 3 : 6 * n + 6]
+    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, dy[b:], ws)
+    rQ, vQ, rL, vL = ws[24], ws[25], ws[26], ws[27]
+    for k in range(3):
+        for i in range(n):
+            rQ[i, k] = y[3 * i + k]
+            vQ[i, k] = y[3 * n + 3 * i + k]
+        rL[k] = y[6 * n + k]
+        vL[k] = y[6 * n + 3 + k]
     FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
     DL[0] = DL[1] = DL[2] = 0.0
     if wind_on and cdaL > 0.0:
@@ -138,7 +149,7 @@ def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     return N
 
 
-@numba.njit(cache=True)
+@njit_noalloc(python=True)
 def team_guards(t, y, u, taut, ground, c, gv, dy, F, T):
     """Each guard at ``(t, y)`` into ``gv`` (n + 1): cable ``i``'s tension (N) while it
     is taut, else ``L_i - d_i`` (m); then the normal force on the load (N) while it
@@ -159,7 +170,7 @@ def team_guards(t, y, u, taut, ground, c, gv, dy, F, T):
     gv[n] = N if ground else y[6 * n + 2] - z_s
 
 
-@numba.njit(cache=True)
+@njit_noalloc
 def _rk4(t, y, h, u, taut, ground, c, k1, out, k, ys, F, T):
     """One RK4 step of length ``h`` from ``(t, y)`` into ``out`` (``k1``: the derivative
     at the start, given)."""
@@ -177,15 +188,41 @@ def _rk4(t, y, h, u, taut, ground, c, k1, out, k, ys, F, T):
         out[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k[0, j] + 2.0 * k[1, j] + k[2, j])
 
 
-@numba.njit(cache=True)
+@njit_noalloc
+def _copy(dst, src):
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@njit_noalloc
 def _finite(y):
-    for v in y.ravel():
+    for v in y:
         if not np.isfinite(v):
             return False
     return True
 
 
+@njit_noalloc
+def _finite2(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not np.isfinite(a[i, j]):
+                return False
+    return True
+
+
 @numba.njit(cache=True)
+def advance_workspace(n, m):
+    """Scratch for :func:`rk4_advance`: the stages (m each, three in one), the trial
+    states and a derivative, the vehicles' forces (n, 3), the tensions (n) and the
+    guards at three points (n + 1 each)."""
+    return (
+        np.empty(m), np.empty((3, m)), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+        np.empty((n, 3)), np.zeros(n), np.empty(n + 1), np.empty(n + 1), np.empty(n + 1),
+    )  # fmt: skip
+
+
+@njit_noalloc(python=True)
 def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
     """Integrate from ``(t, y)`` towards ``t_stop`` by RK4 steps of at most ``h`` (s),
     the state into ``out``, stopping at the first guard (:func:`team_guards`) that falls
@@ -196,22 +233,13 @@ def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
     :data:`ADV_EVENT` at guard ``guard``'s crossing, :data:`ADV_BAD` when the state or the
     vehicles' forces stop being finite (``out`` holds the last finite state, ``t_end``
     its time)."""
-    m = y.shape[0]
-    n = c[2].shape[0]
-    k1 = np.empty(m)
-    k = np.empty((3, m))
-    ys = np.empty(m)
-    y1 = np.empty(m)
-    yc = np.empty(m)
-    F = np.empty((n, 3))
-    T = np.zeros(n)
-    g0 = np.empty(n + 1)
-    g1 = np.empty(n + 1)
-    gc = np.empty(n + 1)
-    dy = np.empty(m)
-    out[:] = y
+    aw = c[14]  # (advance_workspace)
+    k1, k, ys, y1, yc, dy = aw[0], aw[1], aw[2], aw[3], aw[4], aw[5]
+    F, T, g0, g1, gc = aw[6], aw[7], aw[8], aw[9], aw[10]
+    n = F.shape[0]
+    _copy(out, y)
     team_guards(t, out, u, taut, ground, c, g0, k1, F, T)
-    if not (_finite(k1) and _finite(F)):
+    if not (_finite(k1) and _finite2(F)):
         return t, ADV_BAD, -1
     while t < t_stop:
         hh = min(h, t_stop - t)
@@ -220,7 +248,7 @@ def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
         _rk4(t, out, hh, u, taut, ground, c, k1, y1, k, ys, F, T)
         t1 = t_stop if hh == t_stop - t else t + hh
         team_guards(t1, y1, u, taut, ground, c, g1, dy, F, T)
-        if not (_finite(y1) and _finite(dy) and _finite(F)):
+        if not (_finite(y1) and _finite(dy) and _finite2(F)):
             return t, ADV_BAD, -1
         first = -1
         t_first = hh
@@ -256,31 +284,27 @@ def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
         if first >= 0:
             if t_first < hh:
                 _rk4(t, out, t_first, u, taut, ground, c, k1, yc, k, ys, F, T)
-                out[:] = yc
+                _copy(out, yc)
                 return t + t_first, ADV_EVENT, first
-            out[:] = y1
+            _copy(out, y1)
             return t1, ADV_EVENT, first
-        out[:] = y1
+        _copy(out, y1)
         t = t1
         for i in range(n + 1):
             g0[i] = g1[i]
-        k1[:] = dy  # (the guards' derivative at the step's end)
+        _copy(k1, dy)  # (the guards' derivative at the step's end)
     return t, ADV_END, -1
 
 
-@numba.njit(cache=True)
-def _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, surf, scale):
+@njit_noalloc
+def _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, surf, scale, ws):
     """Whether the modes ``S`` (taut cables) and ``on_ground`` hold under the forces:
     every active constraint's force >= 0, no candidate left out stretching, the load not
     pushed through the surface (:func:`contact_modes_core`)."""
     n = mQ.shape[0]
-    aQ = np.empty((n, 3))
-    aL = np.empty(3)
-    T = np.zeros(n)
-    NQ = np.zeros(n)
-    N = drag_core(
-        FQ, FL, mQ, mL, rQ, vQ, rL, vL, S, on_ground, np.zeros(n, np.bool_), DL, mu, aQ, aL, T, NQ
-    )  # fmt: skip
+    aQ, aL, NQ, qg = ws[9], ws[10], ws[11], ws[12]
+    T = ws[28]
+    N = drag_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, S, on_ground, qg, DL, mu, aQ, aL, T, NQ, ws)
     for i in range(n):
         if S[i] and T[i] < 0.0:
             return False
@@ -296,8 +320,8 @@ def _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, sur
     return on_ground or not surf or aL[2] >= -scale  # nor go through the surface
 
 
-@numba.njit(cache=True)
-def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, ground, out):
+@njit_noalloc(python=True)
+def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, ground, out, ws):
     """The modes at rest that the forces keep: the acceleration-level complementarity of
     the cables at their length and the surface (tensions and normal force >= 0, a
     passive constraint not violated, one of the two zero), among the candidates (the
@@ -305,11 +329,12 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
     separate), trying the current modes first, then every subset from the largest, each
     size in lexicographic order, on the surface before off it. ``FQ``: the vehicles'
     forces but the cables (N); ``DL``: the load's drag (N); writes the cables' modes into
-    ``out`` and returns the surface's."""
+    ``out`` and returns the surface's. ``ws``: ``models.team_contact.constrained_workspace``
+    (its solves' scratch; the load's weight in slot 7)."""
     n = mQ.shape[0]
-    FL = np.array([0.0, 0.0, -mL * g])
-    q = np.empty((n, 3))
-    w = np.empty(n)
+    FL = ws[7]
+    FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
+    q, w, cand, idx, S, comb = ws[29], ws[30], ws[31], ws[32], ws[33], ws[34]
     mx = 0.0
     for i in range(n):
         for k in range(3):
@@ -322,8 +347,6 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
     # guard at every restart, microseconds apart (Zeno; the projection at the period's
     # end then zeroes that speed)
     v_rest = 1e-6
-    cand = np.zeros(n, np.bool_)
-    idx = np.empty(n, np.int64)
     nc = 0
     for i in range(n):
         dd = 0.0
@@ -339,29 +362,46 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
             ee += e * e
             dr += e * q[i, k]
         w[i] = (ee - dr * dr) / d
+        cand[i] = False
         if taut[i] or (d >= L[i] - 1e-9 and dr >= -v_rest):
             cand[i] = True
             idx[nc] = i
             nc += 1
     surf = ground or (rL[2] <= z_s + 1e-12 and vL[2] <= v_rest)
-    if _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, ground, cand, q, w, surf, scale):
-        out[:] = taut
+    if _holds(FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, taut, ground, cand, q, w, surf, scale, ws):
+        _copy(out, taut)
         return ground
-    S = np.zeros(n, np.bool_)
-    comb = np.empty(n, np.int64)
     for size in range(nc, -1, -1):
         for j in range(size):
             comb[j] = j
         while True:
-            S[:] = False
+            for i in range(n):
+                S[i] = False
             for j in range(size):
                 S[idx[comb[j]]] = True
             for pass_ in range(2 if surf else 1):
                 on_ground = surf and pass_ == 0
                 if _holds(
-                    FQ, FL, DL, mu, mQ, mL, rQ, vQ, rL, vL, S, on_ground, cand, q, w, surf, scale
+                    FQ,
+                    FL,
+                    DL,
+                    mu,
+                    mQ,
+                    mL,
+                    rQ,
+                    vQ,
+                    rL,
+                    vL,
+                    S,
+                    on_ground,
+                    cand,
+                    q,
+                    w,
+                    surf,
+                    scale,
+                    ws,
                 ):
-                    out[:] = S
+                    _copy(out, S)
                     return on_ground
             # the next combination of `size` of the nc candidates, lexicographic
             j = size - 1
@@ -372,5 +412,5 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
             comb[j] += 1
             for r in range(j + 1, size):
                 comb[r] = comb[r - 1] + 1
-    out[:] = taut
+    _copy(out, taut)
     return ground  # (none holds: cannot happen with A positive definite)

@@ -42,6 +42,7 @@ import numpy as np
 from slungload.disturbances.wind import drag_force, wind_at
 from slungload.models.team_contact import (
     cable_directions,
+    constrained_workspace,
     project_constraints,
     team_accelerations,
     team_impulse,
@@ -358,7 +359,7 @@ def _contact_modes(
         np.ascontiguousarray(FQ, float).reshape(n, 3), np.zeros(3) if DL is None else
         np.asarray(DL, float), float(mu), np.asarray(team.mQ, float), float(team.mL),
         np.asarray(team.L, float), float(team.g), float(team.z_surface), rQ, vQ, rL, vL,
-        np.ascontiguousarray(taut, np.bool_), bool(ground), out,
+        np.ascontiguousarray(taut, np.bool_), bool(ground), out, constrained_workspace(n),
     )  # fmt: skip
     return out, bool(g_new)
 
