@@ -195,7 +195,7 @@ def _copy(dst, src):
 
 
 @njit_noalloc
-def _finite(y):
+def _all_finite(y):
     for v in y:
         if not np.isfinite(v):
             return False
@@ -203,7 +203,7 @@ def _finite(y):
 
 
 @njit_noalloc
-def _finite2(a):
+def _all_finite_2d(a):
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
             if not np.isfinite(a[i, j]):
@@ -239,7 +239,7 @@ def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
     n = F.shape[0]
     _copy(out, y)
     team_guards(t, out, u, taut, ground, c, g0, k1, F, T)
-    if not (_finite(k1) and _finite2(F)):
+    if not (_all_finite(k1) and _all_finite_2d(F)):
         return t, ADV_BAD, -1
     while t < t_stop:
         hh = min(h, t_stop - t)
@@ -248,7 +248,7 @@ def rk4_advance(t, t_stop, h, y, u, taut, ground, quiet, c, tol, out):
         _rk4(t, out, hh, u, taut, ground, c, k1, y1, k, ys, F, T)
         t1 = t_stop if hh == t_stop - t else t + hh
         team_guards(t1, y1, u, taut, ground, c, g1, dy, F, T)
-        if not (_finite(y1) and _finite(dy) and _finite2(F)):
+        if not (_all_finite(y1) and _all_finite(dy) and _all_finite_2d(F)):
             return t, ADV_BAD, -1
         first = -1
         t_first = hh
