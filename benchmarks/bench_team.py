@@ -5,15 +5,15 @@
                                     [--montecarlo RUNS [--jobs 2] [--room]]
 
 Flies issue 20's mission (``slungload mission --team N [--model os4]``) by each of
-``--methods`` of the one hybrid loop (``simulation.team_reference.fly_team_reference``:
-the compiled RK4 with the Illinois method, what ``slungload run`` flies, and the DOP853
-reference), side by side, warm (one short flight first, so that imports and compiled
+``--methods``, side by side: the whole flight in one compiled call
+(``simulation.team_flight``, what ``slungload run`` flies on point masses and the design
+model; OS4 flies the loop held from Python, ``rk4``), the loop held from Python with the
+compiled RK4, and the DOP853 reference; warm (one short flight first, so that imports and compiled
 code are loaded), and prints for each model and method the wall time, the simulated time
 over the wall time, the wall time per control period and, with both methods, the
 largest difference of the bodies' positions between them. ``--horizon`` stops each
 flight at that time (s), for a quick look. Issue 20 asks for >= 200x real time at 1 kHz
-on three vehicles: the controller, still Python, is most of what is left
-(docs/team.md). ``--montecarlo``
+on three vehicles (docs/team.md). ``--montecarlo``
 then flies that many runs of each model's team study (``study.team.team_study``, seed 1,
 the default ``[montecarlo]``: wind drawn) in ``--jobs`` worker processes and prints the
 study's throughput: runs per hour, and each run's mean time in its worker. ``--room``
@@ -37,7 +37,10 @@ def main() -> None:
         "--models", nargs="+", default=["slow", "design"], choices=["slow", "design", "os4"]
     )
     ap.add_argument("--horizon", type=float, default=0.0, help="stop at this time (s); 0: all")
-    ap.add_argument("--methods", nargs="+", default=["rk4", "dop853"], choices=["rk4", "dop853"])
+    ap.add_argument(
+        "--methods", nargs="+", default=["compiled", "dop853"],
+        choices=["compiled", "rk4", "dop853"],
+    )  # fmt: skip
     ap.add_argument("--montecarlo", type=int, default=0, help="runs of a team study (0: none)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes of the study")
     ap.add_argument("--room", action="store_true", help="the study with room for the draws")
@@ -60,6 +63,8 @@ def main() -> None:
         )
         flights = {}
         for method in a.methods:
+            if method == "compiled" and model == "os4":
+                method = "rk4"  # (OS4's motor-aware layer is Python: the loop held from it)
             fly_team(team_setup(warm, model), method)
             setup = team_setup(m, model)
             t0 = time.perf_counter()
@@ -75,7 +80,8 @@ def main() -> None:
             )
         if len(flights) == 2:
             d = _difference(*flights.values(), a.n)
-            print(f"{model}: rk4 against dop853, the bodies' positions differ by {d:.2e} m")
+            names = " against ".join(flights)
+            print(f"{model}: {names}, the bodies' positions differ by {d:.2e} m")
         if a.montecarlo:
             from slungload.study.team import team_study
 

@@ -101,7 +101,11 @@ def test_compile_cost_prints_the_generated_codes_cost():
 @pytest.mark.slow
 def test_bench_team_runs():
     out = _run("bench_team.py", "--n", "2", "--horizon", "0.2")
-    assert "slow: 2 vehicles" in out and "design: 2 vehicles" in out and "x real time" in out
+    for model in ("slow", "design"):
+        for method in ("compiled", "dop853"):
+            assert f"{model} ({method}): 2 vehicles" in out, out
+        assert f"{model}: compiled against dop853, the bodies' positions differ by" in out
+    assert "x real time" in out
     out = _run("bench_team.py", "--n", "2", "--horizon", "0.2", "--models", "slow",
                "--montecarlo", "2", "--jobs", "1")  # fmt: skip
     assert "slow: team study, 2 runs in 1 processes" in out and "runs/hour" in out
