@@ -28,7 +28,8 @@ import numba
 import numpy as np
 
 from slungload._jit import njit_noalloc
-from slungload.controllers.team_law import law_workspace, transport_law_into
+from slungload.controllers.team_law import law_terms, law_workspace, transport_law_into
+from slungload.models.team_contact import split_state_into
 from slungload.trajectories import evaluate_into, min_derivative_coefficients_into
 
 # --- the scalar state sc ------------------------------------------------------------
@@ -217,12 +218,7 @@ def step_workspace(n):
     and its own scratch, copies of the masses, tensions, directions and ξ, the held
     pulls (n), the vehicles' velocities (n, 3), a path's solve, the take-up's shift and
     its rate, a path row (3, 3), the vehicles' positions (n, 3) and the load's (3, 3)."""
-    law = (
-        np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(3), np.empty((n, 3)),
-        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
-        np.empty(3),
-    )  # fmt: skip
+    law = law_terms(n)
     paths = (np.zeros((5, 3)), np.zeros((6, 6)), np.zeros((6, 3)), np.zeros((6, 3)),
              np.zeros((6, 3)))  # fmt: skip
     return (
@@ -253,13 +249,7 @@ def cooperative_step(t, y, cells_on, cells, sc, sv, pull_c, trans_c, par, pv, F,
     vQ, rQ, rL, vL = cw[11], cw[16], cw[17], cw[18]
     n = sv.shape[0]
     g = par[P_G]
-    for i in range(n):
-        for k in range(3):
-            rQ[i, k] = y[3 * i + k]
-            vQ[i, k] = y[3 * n + 3 * i + k]
-    for k in range(3):
-        rL[k] = y[6 * n + k]
-        vL[k] = y[6 * n + 3 + k]
+    split_state_into(y, rQ, vQ, rL, vL)
     if sc[S_SEEN] == 0.0:  # the pull goes from the vehicles to the load where they are
         for k in range(3):
             sc[S_SEEN_AT + k] = rL[k]

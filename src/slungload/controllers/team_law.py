@@ -34,16 +34,22 @@ def transport_law(p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw)
     1/s). Returns the terms named by :data:`TRANSPORT_TERMS`, in that order
     (:func:`transport_law_into` on arrays of its own)."""
     n = mQ.shape[0]
-    out = (
+    out = law_terms(n)
+    transport_law_into(
+        p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw, out, law_workspace(n)
+    )
+    return out
+
+
+@numba.njit(cache=True)
+def law_terms(n):
+    """Arrays for :func:`transport_law_into`'s terms, in :data:`TRANSPORT_TERMS`' order."""
+    return (
         np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(3), np.empty((n, 3)),
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
         np.empty(3),
     )  # fmt: skip
-    transport_law_into(
-        p, rQ, vQ, rL, vL, mQ, mL, g, kx, kv, ki, xi, T0, q_f, kq, kw, out, law_workspace(n)
-    )
-    return out
 
 
 @numba.njit(cache=True)

@@ -226,25 +226,6 @@ def team_accelerations(
         Normal forces on the quadrotors (N), shape (n,).
     """
     n = _check(rQ, vQ, mQ)
-    if DL is not None and np.any(np.asarray(DL, float) != 0.0):
-        return _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu)
-    qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
-    aQ = np.empty((n, 3))
-    aL = np.empty(3)
-    T = np.zeros(n)
-    NQ = np.zeros(n)
-    N = _constrained_core(
-        np.asarray(FQ, float).reshape(n, 3), np.asarray(FL, float), np.asarray(mQ, float),
-        float(mL), np.asarray(rQ, float), np.asarray(vQ, float), np.asarray(rL, float),
-        np.asarray(vL, float), np.asarray(taut, np.bool_), bool(ground), qground, aQ, aL, T, NQ,
-    )  # fmt: skip
-    return aQ, aL, T, N, NQ
-
-
-def _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, mu):
-    """:func:`team_accelerations` with the load's drag ``DL`` (N) and the resting load's
-    friction ``mu`` (its doc), by the compiled :func:`drag_core`."""
-    n = np.shape(rQ)[0]
     qground = np.zeros(n, np.bool_) if qground is None else np.asarray(qground, np.bool_)
     aQ = np.empty((n, 3))
     aL = np.empty(3)
@@ -254,7 +235,7 @@ def _with_load_drag(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, DL, m
         np.asarray(FQ, float).reshape(n, 3), np.asarray(FL, float), np.asarray(mQ, float),
         float(mL), np.asarray(rQ, float), np.asarray(vQ, float), np.asarray(rL, float),
         np.asarray(vL, float), np.asarray(taut, np.bool_), bool(ground), qground,
-        np.asarray(DL, float), float(mu), aQ, aL, T, NQ,
+        np.zeros(3) if DL is None else np.asarray(DL, float), float(mu), aQ, aL, T, NQ,
     )  # fmt: skip
     return aQ, aL, T, N, NQ
 
@@ -370,7 +351,43 @@ def constrained_workspace(n):
         np.empty((n, 3)), np.empty(n), np.zeros(n, np.bool_), np.zeros(n, np.int64),
         np.zeros(n, np.bool_), np.zeros(n, np.int64), np.empty(3 * (n + 1)),
         np.empty((n + 1, 3 * (n + 1))), np.empty(n), np.empty(n + 1),
+        # 39-40: the cables' lengths and their rates
+        np.empty(n), np.empty(n),
     )  # fmt: skip
+
+
+@njit_noalloc
+def cable_terms_into(rQ, vQ, rL, vL, q, w, d, ddot):
+    """:func:`cable_directions` compiled into ``q`` (n, 3), ``w`` (the centripetal terms,
+    m/s²), ``d`` (m) and ``ddot`` (m/s)."""
+    for i in range(rQ.shape[0]):
+        d2 = 0.0
+        for k in range(3):
+            q[i, k] = rQ[i, k] - rL[k]
+            d2 += q[i, k] * q[i, k]
+        d[i] = np.sqrt(d2)
+        ee = 0.0
+        dd = 0.0
+        for k in range(3):
+            q[i, k] /= d[i]
+            e = vQ[i, k] - vL[k]
+            ee += e * e
+            dd += e * q[i, k]
+        ddot[i] = dd
+        w[i] = (ee - dd * dd) / d[i]
+
+
+@njit_noalloc
+def split_state_into(y, rQ, vQ, rL, vL):
+    """A team's state ``(r_Q1..n, v_Q1..n, r_L, v_L, ...)`` into ``rQ``, ``vQ`` (n, 3),
+    ``rL`` and ``vL`` (3)."""
+    n = rQ.shape[0]
+    for k in range(3):
+        for i in range(n):
+            rQ[i, k] = y[3 * i + k]
+            vQ[i, k] = y[3 * n + 3 * i + k]
+        rL[k] = y[6 * n + k]
+        vL[k] = y[6 * n + 3 + k]
 
 
 @njit_noalloc(forceinline=True)
@@ -383,20 +400,7 @@ def constrained_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL
     ``N``. ``ws``: :func:`constrained_workspace` (nothing allocated)."""
     n = mQ.shape[0]
     q, w = ws[0], ws[1]
-    for i in range(n):
-        d2 = 0.0
-        for k in range(3):
-            q[i, k] = rQ[i, k] - rL[k]
-            d2 += q[i, k] * q[i, k]
-        d = np.sqrt(d2)
-        ee = 0.0
-        dd = 0.0
-        for k in range(3):
-            q[i, k] /= d
-            e = vQ[i, k] - vL[k]
-            ee += e * e
-            dd += e * q[i, k]
-        w[i] = (ee - dd * dd) / d
+    cable_terms_into(rQ, vQ, rL, vL, q, w, ws[39], ws[40])
     # the active rows: kind 0 cable i, 1 the load on the surface, 2 quadrotor i's gear
     kind, idx = ws[2], ws[3]
     m = 0

@@ -32,7 +32,12 @@ from slungload._jit import njit_noalloc
 from slungload.controllers.cooperative import S_T_RAISE, S_T_SWITCH, cooperative_step
 from slungload.controllers.team_law import attitude_layer
 from slungload.disturbances.wind import drag_force_t, wind_at_t
-from slungload.models.team_contact import drag_ws, impulse_core, project_core
+from slungload.models.team_contact import (
+    drag_ws,
+    impulse_core,
+    project_core,
+    split_state_into,
+)
 from slungload.models.team_vehicles import VEH_DESIGN, vehicle_forces
 from slungload.simulation.team_kernel import ADV_BAD, contact_modes_core, rk4_advance
 
@@ -198,13 +203,7 @@ def fly_team_compiled(
             break
         # the modes the forces keep at the period's start (or after a stop)
         _forces_at(t, y, u, c, FQ, DL, own)
-        for i in range(n):
-            for kk in range(3):
-                rQ[i, kk] = y[3 * i + kk]
-                vQ[i, kk] = y[3 * n + 3 * i + kk]
-        for kk in range(3):
-            rL[kk] = y[6 * n + kk]
-            vL[kk] = y[6 * n + 3 + kk]
+        split_state_into(y, rQ, vQ, rL, vL)
         gn = contact_modes_core(FQ, DL, mu_w, mQ, mL, L, g_, z_s, rQ, vQ, rL, vL, taut, ground,
                                 tn, ws)  # fmt: skip
         for i in range(n):

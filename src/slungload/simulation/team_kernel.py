@@ -32,7 +32,12 @@ import numpy as np
 
 from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t, wind_at_t
-from slungload.models.team_contact import constrained_workspace, drag_ws
+from slungload.models.team_contact import (
+    cable_terms_into,
+    constrained_workspace,
+    drag_ws,
+    split_state_into,
+)
 from slungload.models.team_vehicles import VEH_DESIGN, VEH_OS4, VEH_POINT, vehicle_forces
 
 #: rk4_advance's outcomes: reached the stop time, stopped on a guard, not finite
@@ -124,12 +129,7 @@ def team_deriv(t, y, u, taut, ground, c, dy, F, T):
         vw[0], vw[1], vw[2] = w0, w1, w2
     vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, dy[b:], ws)
     rQ, vQ, rL, vL = ws[24], ws[25], ws[26], ws[27]
-    for k in range(3):
-        for i in range(n):
-            rQ[i, k] = y[3 * i + k]
-            vQ[i, k] = y[3 * n + 3 * i + k]
-        rL[k] = y[6 * n + k]
-        vL[k] = y[6 * n + 3 + k]
+    split_state_into(y, rQ, vQ, rL, vL)
     FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
     DL[0] = DL[1] = DL[2] = 0.0
     if wind_on and cdaL > 0.0:
@@ -348,22 +348,11 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
     # end then zeroes that speed)
     v_rest = 1e-6
     nc = 0
+    d, dr = ws[39], ws[40]
+    cable_terms_into(rQ, vQ, rL, vL, q, w, d, dr)
     for i in range(n):
-        dd = 0.0
-        for k in range(3):
-            q[i, k] = rQ[i, k] - rL[k]
-            dd += q[i, k] * q[i, k]
-        d = np.sqrt(dd)
-        ee = 0.0
-        dr = 0.0
-        for k in range(3):
-            q[i, k] /= d
-            e = vQ[i, k] - vL[k]
-            ee += e * e
-            dr += e * q[i, k]
-        w[i] = (ee - dr * dr) / d
         cand[i] = False
-        if taut[i] or (d >= L[i] - 1e-9 and dr >= -v_rest):
+        if taut[i] or (d[i] >= L[i] - 1e-9 and dr[i] >= -v_rest):
             cand[i] = True
             idx[nc] = i
             nc += 1
