@@ -206,10 +206,11 @@ def test_the_raise_weighs_the_load_so_a_heavier_one_lifts_once_and_arrives() -> 
     with ``weigh_load`` the raise's pull when it left the surface sets the transport's
     mass (measured 1.2025 of the nominal), and the load lifts once and arrives within
     1 cm; without it the transport law under-pulls and the load hops on the surface
-    (measured by the fast RK4, what fly_team flies: 11 lift-offs and 10 landings, and it
-    arrives 45 mm off; the DOP853 reference parts from it at the 20th event, a tension
-    that dips below zero inside one of its longer steps, and stops as chattering on a
-    train of landings and lift-offs at one instant, 48 lift-offs)."""
+    (measured by the compiled flight, what fly_team flies: 14 lift-offs and 13 landings,
+    and it arrives 45.1 mm off; the DOP853 reference parts from it at the 22nd event, a
+    tension that dips below zero inside one of its longer steps, and hops 10 times to
+    arrive 45.1 mm off too; before session 21's solvers it stopped as chattering on a
+    train of landings and lift-offs at one instant, a round-off's difference away)."""
     from slungload.simulation.team_mission import (
         fly_team,
         team_metrics,
