@@ -151,6 +151,8 @@ API = (
     "slungload.models.team_contact:team_accelerations",
     "slungload.models.team_contact:team_impulse",
     "slungload.simulation.team_flight:fly_setup_compiled",
+    "slungload.tuning.team:flight_score",
+    "slungload.tuning.team:tune_team",
     "slungload.simulation.team_kernel:team_context",
     "slungload.simulation.batch:fly_batch",
     "slungload.simulation.kernel:mission_arrays",

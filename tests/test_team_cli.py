@@ -254,16 +254,16 @@ def test_the_html_view_of_a_flown_team_shows_each_cable_slack_then_taut_as_its_c
     "command",
     [
         ("margins",),
-        ("tune", "--max-evals", "2", "--out", "OUT.toml"),
         ("reproduce", "--out", "OUT"),
     ],  # fmt: skip
-    ids=["margins", "tune", "reproduce"],
+    ids=["margins", "reproduce"],
 )
 def test_commands_that_fly_one_vehicle_refuse_a_team_mission(tmp_path, command) -> None:
     """A team's file given to a command that flies one vehicle is refused in one line
     naming [[quadrotors]], before anything is flown or written (it used to fly the single
     vehicle of the file's [quadrotor], silently; `montecarlo` flies a team's study,
-    tests/test_team_montecarlo.py)."""
+    tests/test_team_montecarlo.py, and `tune` tunes its [team] gains,
+    tests/test_team_tune.py)."""
     f = _write(tmp_path, _short())
     args = [a.replace("OUT", str(tmp_path / "out")) for a in command]
     r = invoke(*args, "--mission", str(f))

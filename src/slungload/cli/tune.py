@@ -189,10 +189,15 @@ def tune_command(
     except MissionError as e:
         fail(str(e))
     model = resolve_model(model, m)
-    from slungload.simulation.mission import flight_error
 
-    if m.quadrotors and (msg := flight_error(m, model, start=False)):
-        fail(f"--mission: {mission}: {msg}")  # (tuning a team is not built)
+    if m.quadrotors:  # a team: its transport gains, by its own flights (tuning.team)
+        if start is not None or min_phase_margin or min_delay_margin or min_damping:
+            fail(
+                "--start, --min-*-margin, --min-damping: a team tunes its [team] gains from"
+                " the mission file's, by flights (no margins yet)"
+            )
+        _tune_team(m, model, max_evals, robust, robust_seed, out, mission, quiet)
+        return
     if (min_phase_margin or min_delay_margin or min_damping) and not plant_spec(model).attitude:
         ok = ", ".join(p.name for p in PLANTS if p.attitude)
         fail(f"--model: margin constraints need a model with an attitude: {ok} (got {model!r})")
@@ -254,6 +259,53 @@ def tune_command(
             markup=False,
             soft_wrap=True,
         )
+
+
+def _tune_team(
+    m: Any, model: str, max_evals: int, robust: int, robust_seed: int, out: Path,
+    mission: Path | None, quiet: bool,
+) -> None:  # fmt: skip
+    """``slungload tune`` on a team's mission file (:func:`slungload.tuning.team.tune_team`):
+    writes the mission with the tuned ``[team]`` gains to ``out``."""
+    from rich.console import Console
+
+    from slungload._progress import progress_bar
+    from slungload.analysis.io import atomic_write_text
+    from slungload.config.toml import mission_to_toml
+    from slungload.simulation.team_mission import team_error
+    from slungload.tuning.team import tune_team
+
+    if msg := team_error(m, model):
+        fail(f"--mission: {mission}: {msg}")
+    if robust > 100:
+        fail(f"--robust: a team tunes over at most 100 sampled plants (got {robust})")
+    check_out_file(out)
+    with progress_bar(
+        err, "tuning the team", max_evals, quiet=quiet, count=True,
+        detail="best {task.fields[best]}", best="-",
+    ) as update:  # fmt: skip
+        report = None
+        if update is not None:
+
+            def report(i: int, best: float) -> None:
+                update(i, best=f"{best:.4g}")
+
+        r = tune_team(m, model, max_evals, robust, robust_seed, report)
+    atomic_write_text(out, mission_to_toml(r.mission))
+    o = Console()
+    o.print(
+        f"team gains ({model}, the nominal plant and {robust} drawn, seed {robust_seed}):"
+        f" score {1e3 * r.start_score:.4g} -> {1e3 * r.best_score:.4g} mm"
+        " (the worst flight's transport error, plus 1 m per failed requirement)",
+        highlight=False, markup=False,
+    )  # fmt: skip
+    for k, v in r.best.items():
+        o.print(f"  {k}: {r.start[k]:.4g} -> {v:.4g}", highlight=False, markup=False)
+    o.print(
+        f"wrote {out} ({r.evaluations} evaluations, {r.flights} flights, {r.wall_time_s:.1f} s);"
+        f" fly it with: slungload run --mission {out}",
+        highlight=False, markup=False,
+    )  # fmt: skip
 
 
 #: most SLSQP iterations of a state feedback's refinement (--max-evals)
