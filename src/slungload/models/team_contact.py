@@ -151,10 +151,6 @@ def constraint_rows(
     return Constraints(J, kind)
 
 
-def _inverse_masses(mQ: np.ndarray, mL: float) -> np.ndarray:
-    return np.concatenate([np.repeat(1.0 / np.asarray(mQ, float), 3), np.full(3, 1.0 / mL)])
-
-
 def team_accelerations(
     FQ: np.ndarray,
     FL: np.ndarray,
@@ -319,15 +315,6 @@ def spd_solve(A, b, m=-1):
 
 
 @numba.njit(cache=True)
-def _constrained_core(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ):
-    """:func:`constrained_ws` with a workspace of its own."""
-    return constrained_ws(
-        FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL, T, NQ,
-        constrained_workspace(mQ.shape[0]),
-    )  # fmt: skip
-
-
-@numba.njit(cache=True)
 def constrained_workspace(n):
     """Scratch for :func:`constrained_ws` and the team's derivative
     (``simulation.team_kernel.team_deriv``) of ``n`` vehicles: ``q`` (n, 3), ``w`` (n),
@@ -484,7 +471,24 @@ def constrained_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qground, aQ, aL
     return N
 
 
-@numba.njit(cache=True)
+@njit_noalloc
+def _zero_row(J, m):
+    for c in range(J.shape[1]):
+        J[m, c] = 0.0
+
+
+@njit_noalloc
+def _inverse_masses_into(mQ, mL, Minv):
+    """``M⁻¹``'s diagonal over ``(v_Q1, ..., v_Qn, v_L)`` (1/kg) into ``Minv``."""
+    n = mQ.shape[0]
+    for i in range(n):
+        for k in range(3):
+            Minv[3 * i + k] = 1.0 / mQ[i]
+    for k in range(3):
+        Minv[3 * n + k] = 1.0 / mL
+
+
+@njit_noalloc
 def _rows(q, at, ground, qground, J, kind, idx):
     """:func:`constraint_rows` compiled into ``J`` (rows), ``kind`` (0 cable, 1 the load
     on the surface, 2 a quadrotor's gear) and ``idx`` (the cable or quadrotor, -1 the
@@ -493,20 +497,20 @@ def _rows(q, at, ground, qground, J, kind, idx):
     m = 0
     for i in range(n):
         if at[i]:
-            J[m, :] = 0.0
+            _zero_row(J, m)
             for k in range(3):
                 J[m, 3 * i + k] = -q[i, k]
                 J[m, 3 * n + k] = q[i, k]
             kind[m], idx[m] = 0, i
             m += 1
     if ground:
-        J[m, :] = 0.0
+        _zero_row(J, m)
         J[m, 3 * n + 2] = 1.0
         kind[m], idx[m] = 1, -1
         m += 1
     for i in range(n):
         if qground[i]:
-            J[m, :] = 0.0
+            _zero_row(J, m)
             J[m, 3 * i + 2] = 1.0
             kind[m], idx[m] = 2, i
             m += 1
@@ -527,16 +531,12 @@ def least_energy_impulse(v, Minv, J, lam, vp):
     m = J.shape[0]
     N = v.shape[0]
     A = np.zeros((m, m))
+    _delassus(J, Minv, m, A)
     c = np.zeros(m)
     for r in range(m):
         for j in range(N):
             if Minv[j] > 0.0:
                 c[r] += J[r, j] * v[j]
-        for s in range(m):
-            a = 0.0
-            for j in range(N):
-                a += J[r, j] * Minv[j] * J[s, j]
-            A[r, s] = a
     best = np.inf
     lam[:] = 0.0
     trial = np.zeros(m)
@@ -573,10 +573,8 @@ def least_energy_impulse(v, Minv, J, lam, vp):
     for r in range(m):
         lam[r] = max(lam[r], 0.0)
     for j in range(N):
-        acc = 0.0
-        for r in range(m):
-            acc += J[r, j] * lam[r]
-        vp[j] = v[j] + Minv[j] * acc
+        vp[j] = v[j]
+    _apply(J, Minv, lam, m, vp, 1.0)
 
 
 @numba.njit(cache=True)
@@ -592,10 +590,9 @@ def impulse_core(vQ, vL, q, at_length, mQ, mL, ground, qground, resting_speed, o
     for i in range(n):
         for k in range(3):
             v[3 * i + k] = vQ[i, k]
-            Minv[3 * i + k] = 1.0 / mQ[i]
     for k in range(3):
         v[3 * n + k] = vL[k]
-        Minv[3 * n + k] = 1.0 / mL
+    _inverse_masses_into(mQ, mL, Minv)
     J = np.zeros((2 * n + 1, N))
     kind = np.empty(2 * n + 1, np.int64)
     idx = np.empty(2 * n + 1, np.int64)
@@ -615,19 +612,10 @@ def impulse_core(vQ, vL, q, at_length, mQ, mL, ground, qground, resting_speed, o
             held[1 + i] = True
             Minv[3 * i + 2] = 0.0
             any_held = True
-    if any_held:
-        J2 = np.zeros((m, N))
-        k2 = np.empty(m, np.int64)
-        i2 = np.empty(m, np.int64)
-        m2 = 0
-        for r in range(m):
-            if not ((kind[r] == 1 and held[0]) or (kind[r] == 2 and held[1 + idx[r]])):
-                J2[m2] = J[r]
-                k2[m2], i2[m2] = kind[r], idx[r]
-                m2 += 1
-        lam = np.zeros(m2)
-        least_energy_impulse(v, Minv, J2[:m2], lam, out)
-        kind, idx, m = k2, i2, m2
+    if any_held:  # the same rows but the held bodies' surface rows
+        m = _rows(q, at_length, ground and not held[0], qground & ~held[1:], J, kind, idx)
+        lam = np.zeros(m)
+        least_energy_impulse(v, Minv, J[:m], lam, out)
     Jc[:] = 0.0
     for r in range(m):
         if kind[r] == 0:
@@ -762,31 +750,21 @@ def project_constraints(
 
 
 @njit_noalloc
-def _rows_into(r, taut, ground, n, J, d):
-    """The active rows of :func:`constraint_rows` (the taut cables, then the resting
-    load; no gear) at the positions ``r = (r_Q1..n, r_L)`` into ``J``; each cable's
-    length into ``d``. Returns the number of rows."""
-    m = 0
+def _rows_into(r, taut, ground, J, d, ws):
+    """The active rows (:func:`_rows`: the taut cables, then the resting load; no gear)
+    at the positions ``r = (r_Q1..n, r_L)`` into ``J``, each cable's length into ``d``;
+    returns the number of rows."""
+    q, kind, idx, no_gear = ws[29], ws[2], ws[3], ws[12]
+    n = q.shape[0]
     for i in range(n):
         dd = 0.0
         for k in range(3):
-            e = r[3 * i + k] - r[3 * n + k]
-            dd += e * e
+            q[i, k] = r[3 * i + k] - r[3 * n + k]
+            dd += q[i, k] * q[i, k]
         d[i] = np.sqrt(dd)
-        if taut[i]:
-            for c in range(3 * (n + 1)):
-                J[m, c] = 0.0
-            for k in range(3):
-                qk = (r[3 * i + k] - r[3 * n + k]) / d[i]
-                J[m, 3 * i + k] = -qk
-                J[m, 3 * n + k] = qk
-            m += 1
-    if ground:
-        for c in range(3 * (n + 1)):
-            J[m, c] = 0.0
-        J[m, 3 * n + 2] = 1.0
-        m += 1
-    return m
+        for k in range(3):
+            q[i, k] /= d[i]
+    return _rows(q, taut, ground, no_gear, J, kind, idx)
 
 
 @njit_noalloc
@@ -818,12 +796,8 @@ def project_core(r, v, mQ, mL, L, taut, ground, z_surface, ws):
     n = mQ.shape[0]
     N = 3 * (n + 1)
     Minv, J, d, gap, A, lam = ws[35], ws[36], ws[37], ws[38], ws[4], ws[5]
-    for i in range(n):
-        for k in range(3):
-            Minv[3 * i + k] = 1.0 / mQ[i]
-    for k in range(3):
-        Minv[3 * n + k] = 1.0 / mL
-    m = _rows_into(r, taut, ground, n, J, d)
+    _inverse_masses_into(mQ, mL, Minv)
+    m = _rows_into(r, taut, ground, J, d, ws)
     if m == 0:
         return
     row = 0
@@ -836,7 +810,7 @@ def project_core(r, v, mQ, mL, L, taut, ground, z_surface, ws):
     _delassus(J, Minv, m, A)
     spd_solve(A, gap, m)
     _apply(J, Minv, gap, m, r, 1.0)  # r += M⁻¹ Jᵀ λ
-    m = _rows_into(r, taut, ground, n, J, d)
+    m = _rows_into(r, taut, ground, J, d, ws)
     _delassus(J, Minv, m, A)
     for a in range(m):
         acc = 0.0
