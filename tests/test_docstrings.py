@@ -154,6 +154,7 @@ API = (
     "slungload.tuning.team:flight_score",
     "slungload.tuning.team:tune_team",
     "slungload.simulation.team_kernel:team_context",
+    "slungload.simulation.team_reference:flight_context",
     "slungload.simulation.batch:fly_batch",
     "slungload.simulation.kernel:mission_arrays",
     "slungload.simulation.kernel:python_context",

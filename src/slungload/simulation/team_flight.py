@@ -29,17 +29,22 @@ import numba
 import numpy as np
 
 from slungload._jit import njit_noalloc
-from slungload.controllers.cooperative import S_T_RAISE, S_T_SWITCH, cooperative_step
+from slungload.controllers.cooperative import S_SEEN, S_T_RAISE, S_T_SWITCH, cooperative_step
 from slungload.controllers.team_law import attitude_layer
-from slungload.disturbances.wind import drag_force_t, wind_at_t
 from slungload.models.team_contact import (
-    drag_ws,
+    cable_terms_into,
     impulse_core,
     project_core,
     split_state_into,
 )
-from slungload.models.team_vehicles import VEH_DESIGN, vehicle_forces
-from slungload.simulation.team_kernel import ADV_BAD, contact_modes_core, rk4_advance
+from slungload.models.team_vehicles import VEH_DESIGN
+from slungload.simulation.team_kernel import (
+    ADV_BAD,
+    contact_modes_core,
+    external_forces,
+    load_cells,
+    rk4_advance,
+)
 
 #: the flight's outcomes
 (
@@ -52,55 +57,18 @@ EVENT_NAMES = ("taut", "slack", "liftoff", "landing")
 
 
 @njit_noalloc
-def _forces_at(t, y, u, c, FQ, DL, own):
-    """The vehicles' forces (N) into ``FQ`` and the load's drag (N) into ``DL`` at
-    ``(t, y)`` under the input ``u``: what :func:`team_deriv` gives its solve."""
-    kind, P, mQ, g = c[0], c[1], c[2], c[5]
-    wind_on, series, wdt, rho, cdaL = c[7], c[8], c[9], c[10], c[11]
-    n = mQ.shape[0]
-    vw = c[13][6]
-    vw[0] = vw[1] = vw[2] = 0.0
-    if wind_on:
-        w0, w1, w2 = wind_at_t(t, series, wdt)
-        vw[0], vw[1], vw[2] = w0, w1, w2
-    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, FQ, own, c[13])
-    DL[:] = 0.0
-    if wind_on and cdaL > 0.0:
-        d0, d1, d2 = drag_force_t(y[6 * n + 3], y[6 * n + 4], y[6 * n + 5], vw, rho, cdaL)
-        DL[0], DL[1], DL[2] = d0, d1, d2
-
-
-@numba.njit(cache=True)
-def _read_cells(t, y, held, c, resting, cells, FQ, DL, own):
-    """The load cells (``simulation.team_mission.LoadCells.read``): each cable's tension
-    (N) at ``y`` under the input held over the period that ended, in the modes those
-    forces keep; 0 for a slack cable."""
-    mQ, mL, L, g, z_s, mu = c[2], c[3], c[4], c[5], c[6], c[12]
-    n = mQ.shape[0]
-    cells[:] = 0.0
-    _forces_at(t, y, held, c, FQ, DL, own)
-    rQ = y[: 3 * n].reshape(n, 3)
-    vQ = y[3 * n : 6 * n].reshape(n, 3)
-    rL = y[6 * n : 6 * n + 3].copy()
-    vL = y[6 * n + 3 : 6 * n + 6].copy()
-    at = np.empty(n, np.bool_)
+def _log_row(tlog, ylog, ulog, mlog, row, t, y, u, taut, ground):
+    """Row ``row`` of the flight's log: the time, the state, the held input and the
+    modes (each cable taut, then the load on the surface)."""
+    n, ni = u.shape[0], u.shape[1]
+    tlog[row] = t
+    for j in range(y.shape[0]):
+        ylog[row, j] = y[j]
     for i in range(n):
-        at[i] = np.sqrt(np.sum((rQ[i] - rL) ** 2)) >= L[i] - 1e-9  # (a taut cable's, projected)
-    ground = rL[2] <= z_s + 1e-12 and vL[2] <= 1e-6
-    taut = np.empty(n, np.bool_)
-    gr = contact_modes_core(FQ, DL, mu if c[7] else 0.0, mQ, mL, L, g, z_s,
-                            np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL, at,
-                            ground, taut, c[13])  # fmt: skip
-    if not taut.any():
-        return
-    ws = c[13]
-    FL = ws[7]
-    FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
-    T = ws[28]
-    drag_ws(FQ, FL, mQ, mL, np.ascontiguousarray(rQ), np.ascontiguousarray(vQ), rL, vL, taut,
-            gr, ws[12], DL, mu if c[7] else 0.0, ws[9], ws[10], T, ws[11], ws)  # fmt: skip
-    for i in range(n):
-        cells[i] = max(T[i], 0.0) if taut[i] else 0.0
+        for j in range(ni):
+            ulog[row, i * ni + j] = u[i, j]
+        mlog[row, i] = taut[i]
+    mlog[row, n] = ground
 
 
 @numba.njit(cache=True)
@@ -132,9 +100,7 @@ def fly_team_compiled(
     taut = np.zeros(n, np.bool_)
     tn = np.empty(n, np.bool_)
     ground = True
-    u = np.zeros((n, ni))
-    held = np.zeros((n, ni))
-    has_held = False
+    u = np.zeros((n, ni))  # (held over the period, and read by the cells at the next)
     cells = np.zeros(n)
     Fq = np.empty((n, 3))
     FQ = np.empty((n, 3))
@@ -151,6 +117,10 @@ def fly_team_compiled(
     lam0 = np.zeros(2 * n + 1)
     rQ, vQ = np.empty((n, 3)), np.empty((n, 3))
     rL, vL = np.empty(3), np.empty(3)
+    q, w, d, ddot = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+    at = np.empty(n, np.bool_)
+    before = np.empty(n, np.bool_)
+    vQ0 = np.empty((n, 3))
     pr, pv_ = np.empty(3 * (n + 1)), np.empty(3 * (n + 1))
     nrow, nev = 1, 0
     tlog[0] = 0.0
@@ -165,11 +135,8 @@ def fly_team_compiled(
             break
         if t >= t_next - 1e-12:  # a new period: sample the inputs and hold them over it
             t_next = min(t_end, (np.floor(t / dt + 1e-9) + 1.0) * dt)
-            if np.isnan(sc[S_T_RAISE]):  # the load cells, until the raise
-                if has_held:
-                    _read_cells(t, y, held, c, resting, cells, FQ, DL, own)
-                else:
-                    cells[:] = 0.0
+            if np.isnan(sc[S_T_RAISE]) and not first:  # the load cells, until the raise
+                load_cells(t, y, u, c, cells, FQ, own)
             cooperative_step(t, y, True, cells, sc, sv, pull_c, trans_c, par, pv, Fq, cw)
             if kind == VEH_DESIGN:
                 attitude_layer(Fq, y, P_c, k_att, kE_att, C_att, yaw, u)
@@ -177,14 +144,9 @@ def fly_team_compiled(
                     u[f_veh, f_rot] *= f_scale
             else:
                 u[:] = Fq
-            held[:] = u
-            has_held = True
             quiet[:] = False
-            if first:
-                ulog[0] = u.ravel()
-                for i in range(n):
-                    mlog[0, i] = taut[i]
-                mlog[0, n] = ground
+            if first:  # (the first row's input and modes come with the first period)
+                _log_row(tlog, ylog, ulog, mlog, 0, t, y, u, taut, ground)
                 first = False
             ts = sc[S_T_SWITCH]
             if np.isnan(ts):
@@ -202,7 +164,7 @@ def fly_team_compiled(
             status = FL_BAD_INPUT
             break
         # the modes the forces keep at the period's start (or after a stop)
-        _forces_at(t, y, u, c, FQ, DL, own)
+        external_forces(t, y, u, c, FQ, DL, own)
         split_state_into(y, rQ, vQ, rL, vL)
         gn = contact_modes_core(FQ, DL, mu_w, mQ, mL, L, g_, z_s, rQ, vQ, rL, vL, taut, ground,
                                 tn, ws)  # fmt: skip
@@ -236,14 +198,7 @@ def fly_team_compiled(
                 y[j], y[3 * n + j] = pr[j], pv_[j]
             for kk in range(3):
                 y[6 * n + kk], y[6 * n + 3 + kk] = pr[3 * n + kk], pv_[3 * n + kk]
-        tlog[nrow] = t
-        ylog[nrow] = y
-        for i in range(n):
-            for j in range(ni):
-                ulog[nrow, i * ni + j] = u[i, j]
-        for i in range(n):
-            mlog[nrow, i] = taut[i]
-        mlog[nrow, n] = ground
+        _log_row(tlog, ylog, ulog, mlog, nrow, t, y, u, taut, ground)
         nrow += 1
         crashed = False
         for i in range(n):
@@ -262,7 +217,7 @@ def fly_team_compiled(
             events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LIFTOFF, -1
             nev += 1
         else:
-            before = taut.copy()
+            before[:] = taut
             if k < n:
                 taut[k] = True
             else:
@@ -270,18 +225,13 @@ def fly_team_compiled(
                 nev += 1
                 y[6 * n + 2] = z_s
                 ground = True
-            q = np.empty((n, 3))
-            at = np.empty(n, np.bool_)
+            split_state_into(y, rQ, vQ0, rL, vL)
+            cable_terms_into(rQ, vQ0, rL, vL, q, w, d, ddot)
             for i in range(n):
-                dr = y[3 * i : 3 * i + 3] - y[6 * n : 6 * n + 3]
-                d = np.sqrt(np.sum(dr**2))
-                q[i] = dr / d
-                at[i] = taut[i] or d >= L[i] - 1e-9
-            vQ0 = y[3 * n : 6 * n].copy().reshape(n, 3)
-            vL0 = y[6 * n + 3 : 6 * n + 6].copy()
-            impulse_core(vQ0, vL0, q, at, mQ, mL, ground, np.zeros(n, np.bool_), resting, vp,
+                at[i] = taut[i] or d[i] >= L[i] - 1e-9
+            impulse_core(vQ0, vL, q, at, mQ, mL, ground, np.zeros(n, np.bool_), resting, vp,
                          Jc, hold, lam0)  # fmt: skip
-            scale = 1.0 + np.abs(vQ0).max() + np.abs(vL0).max()
+            scale = 1.0 + np.abs(vQ0).max() + np.abs(vL).max()
             # a cable at its length stays taut if it took an impulse or does not separate;
             # one the jerk leaves shortening goes slack at once
             for i in range(n):
@@ -305,10 +255,7 @@ def fly_team_compiled(
                 ground = False  # the jerk threw the load up
                 events[nev, 0], events[nev, 1], events[nev, 2] = t, EV_LIFTOFF, -1
                 nev += 1
-            tlog[nrow], ylog[nrow], ulog[nrow] = t, y, u.ravel()
-            for i in range(n):
-                mlog[nrow, i] = taut[i]
-            mlog[nrow, n] = ground
+            _log_row(tlog, ylog, ulog, mlog, nrow, t, y, u, taut, ground)
             nrow += 1
         # the chatter window: more stops on a guard than max_events within it
         j = 0
@@ -353,8 +300,12 @@ def fly_setup_compiled(setup, t_end: float):
     """
     from slungload.models import layout as ly
     from slungload.models.team_vehicles import VEH_POINT
-    from slungload.simulation.team_kernel import team_context
-    from slungload.simulation.team_reference import MAX_PERIODS, TeamFlight, start_error
+    from slungload.simulation.team_reference import (
+        MAX_PERIODS,
+        TeamFlight,
+        flight_context,
+        start_error,
+    )
 
     if setup.model not in ("design", "slow"):
         raise ValueError(
@@ -362,7 +313,7 @@ def fly_setup_compiled(setup, t_end: float):
             " OS4 flies method='rk4'"
         )
     ctrl, m, team, wind = setup.controller, setup.mission, setup.team, setup.wind
-    if ctrl.sc[0 + 6]:  # S_SEEN
+    if ctrl.sc[S_SEEN]:
         raise ValueError("controller: already flown (a fresh team_setup is needed)")
     n = team.n
     kind = VEH_DESIGN if setup.model == "design" else VEH_POINT
@@ -373,13 +324,7 @@ def fly_setup_compiled(setup, t_end: float):
     dt = integ.control_period
     if t_end / dt > MAX_PERIODS:
         raise ValueError(f"t_end / dt: at most {MAX_PERIODS:,} periods (got {t_end / dt:,.0f})")
-    P = setup.vehicles.P if setup.vehicles.P is not None else np.zeros(ly.NP)
-    c = team_context(
-        kind, P, team.mQ, team.mL, team.L, team.g, team.z_surface, wind is not None,
-        np.zeros((1, 3)) if wind is None else wind.series, 1.0 if wind is None else wind.dt,
-        0.0 if wind is None else wind.rho, 0.0 if wind is None else wind.load_drag_area,
-        0.0 if wind is None else wind.friction,
-    )  # fmt: skip
+    c = flight_context(team, setup.vehicles, wind)
     if setup.layer is not None:
         k, kE, C = setup.layer.gains
         layer = (setup.layer.P, float(k), float(kE), float(C), float(setup.layer.yaw))

@@ -111,30 +111,41 @@ def team_context(
     )  # fmt: skip
 
 
+@njit_noalloc(forceinline=True)
+def external_forces(t, y, u, c, F, DL, own):
+    """The external forces at ``(t, y)`` under the input ``u``, cables and surface aside:
+    the vehicles' (N, into ``F``, their own states' rates into ``own``) and the wind's drag
+    on the load (N, into ``DL``), the wind read at ``t`` (the team reference's
+    ``team_forces``)."""
+    kind, P, mQ, g = c[0], c[1], c[2], c[5]
+    wind_on, series, wdt, rho, cdaL = c[7], c[8], c[9], c[10], c[11]
+    n = mQ.shape[0]
+    vw = c[13][6]
+    vw[0] = vw[1] = vw[2] = 0.0
+    if wind_on:
+        w0, w1, w2 = wind_at_t(t, series, wdt)
+        vw[0], vw[1], vw[2] = w0, w1, w2
+    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, own, c[13])
+    DL[0] = DL[1] = DL[2] = 0.0
+    if wind_on and cdaL > 0.0:
+        d0, d1, d2 = drag_force_t(y[6 * n + 3], y[6 * n + 4], y[6 * n + 5], vw, rho, cdaL)
+        DL[0], DL[1], DL[2] = d0, d1, d2
+
+
 @njit_noalloc(python=True, forceinline=True)
 def team_deriv(t, y, u, taut, ground, c, dy, F, T):
     """The team's state derivative at ``(t, y)`` under the held input ``u`` with the
     modes ``taut`` (n,) and ``ground``: writes ``dy``, the vehicles' forces ``F`` (N,
     (n, 3)) and the tensions ``T`` (N, (n,)); returns the surface's normal force on the
     load (N). The state is ``(r_Q1..n, v_Q1..n, r_L, v_L, own)``."""
-    kind, P, mQ, mL, g = c[0], c[1], c[2], c[3], c[5]
-    wind_on, series, wdt, rho, cdaL, mu = c[7], c[8], c[9], c[10], c[11], c[12]
+    mQ, mL, g, wind_on, mu = c[2], c[3], c[5], c[7], c[12]
     ws = c[13]
     n = mQ.shape[0]
-    b = 6 * n + 6
-    vw, FL, DL, aQ, aL, NQ, qg = ws[6], ws[7], ws[8], ws[9], ws[10], ws[11], ws[12]
-    vw[0] = vw[1] = vw[2] = 0.0
-    if wind_on:
-        w0, w1, w2 = wind_at_t(t, series, wdt)
-        vw[0], vw[1], vw[2] = w0, w1, w2
-    vehicle_forces(kind, y, u, mQ, g, vw, wind_on, P, F, dy[b:], ws)
+    FL, DL, aQ, aL, NQ, qg = ws[7], ws[8], ws[9], ws[10], ws[11], ws[12]
+    external_forces(t, y, u, c, F, DL, dy[6 * n + 6 :])
     rQ, vQ, rL, vL = ws[24], ws[25], ws[26], ws[27]
     split_state_into(y, rQ, vQ, rL, vL)
     FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
-    DL[0] = DL[1] = DL[2] = 0.0
-    if wind_on and cdaL > 0.0:
-        d0, d1, d2 = drag_force_t(vL[0], vL[1], vL[2], vw, rho, cdaL)
-        DL[0], DL[1], DL[2] = d0, d1, d2
     N = drag_ws(
         F, FL, mQ, mL, rQ, vQ, rL, vL, taut, ground, qg, DL, mu if wind_on else 0.0, aQ, aL,
         T, NQ, ws,
@@ -403,3 +414,35 @@ def contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, taut, grou
                 comb[r] = comb[r - 1] + 1
     _copy(out, taut)
     return ground  # (none holds: cannot happen with A positive definite)
+
+
+@numba.njit(cache=True)
+def load_cells(t, y, u, c, cells, FQ, own):
+    """Each cable's load-cell reading (N) into ``cells``: its tension at ``y`` under the
+    input ``u`` held over the period that ended, in the modes those forces keep
+    (:func:`contact_modes_core`, from the cables at their length and the load at rest on
+    the surface); 0 for a slack cable (``simulation.team_mission.LoadCells``). ``FQ``
+    (n, 3) and ``own`` are scratch."""
+    mQ, mL, L, g, z_s = c[2], c[3], c[4], c[5], c[6]
+    mu = c[12] if c[7] else 0.0
+    ws = c[13]
+    n = mQ.shape[0]
+    DL = ws[8]
+    external_forces(t, y, u, c, FQ, DL, own)
+    rQ, vQ, rL, vL = ws[24], ws[25], ws[26], ws[27]
+    split_state_into(y, rQ, vQ, rL, vL)
+    at = np.empty(n, np.bool_)
+    for i in range(n):  # (a taut cable's, projected)
+        at[i] = np.sqrt(np.sum((rQ[i] - rL) ** 2)) >= L[i] - 1e-9
+    ground = rL[2] <= z_s + 1e-12 and vL[2] <= 1e-6
+    taut = np.empty(n, np.bool_)
+    gr = contact_modes_core(FQ, DL, mu, mQ, mL, L, g, z_s, rQ, vQ, rL, vL, at, ground, taut, ws)
+    cells[:] = 0.0
+    if not taut.any():
+        return
+    FL, T = ws[7], ws[28]
+    FL[0], FL[1], FL[2] = 0.0, 0.0, -mL * g
+    drag_ws(FQ, FL, mQ, mL, rQ, vQ, rL, vL, taut, gr, ws[12], DL, mu, ws[9], ws[10], T, ws[11],
+            ws)  # fmt: skip
+    for i in range(n):
+        cells[i] = max(T[i], 0.0) if taut[i] else 0.0

@@ -58,12 +58,13 @@ from slungload.models.team_vehicles import (
     os4_inputs,
     rotor_fault,
 )
+from slungload.simulation.team_kernel import load_cells
 from slungload.simulation.team_reference import (
     MAX_PERIODS,
     Team,
     TeamFlight,
     TeamWind,
-    _contact_modes,
+    flight_context,
     fly_team_reference,
     team_forces,
 )
@@ -133,7 +134,7 @@ class LoadCells:
     The reading at a period's start is the tension the plant's cable carries just before
     it (the state there and the input held over the period that ends), from the team's
     constrained solve in the modes those forces keep (the reference's own rule,
-    ``team_reference._contact_modes``): 0 for a slack cable. What it stands for is a load
+    ``team_kernel.contact_modes_core``): 0 for a slack cable. What it stands for is a load
     cell between each cable and its vehicle, read once a period; the controller does not
     learn the cable's length from it. Read until the raise begins (the controller uses
     it no longer; it costs a constrained solve a period).
@@ -159,10 +160,12 @@ class LoadCells:
             commands, controller, team, vehicles, wind
         )  # fmt: skip
         self.held: np.ndarray | None = None  # the input held over the period that ends
+        self._context = flight_context(team, vehicles, wind)  # (the compiled reading's)
 
     def read(self, y: np.ndarray, u: np.ndarray | None, t: float = 0.0) -> np.ndarray:
         """Each cable's tension (N, shape (n,)) at state ``y`` and time ``t`` with input
-        ``u`` held (None: before the first period, every cable reads 0).
+        ``u`` held (None: before the first period, every cable reads 0), as the compiled
+        flight reads it (``simulation.team_kernel.load_cells``).
 
         Parameters
         ----------
@@ -178,22 +181,16 @@ class LoadCells:
         numpy.ndarray
             The tensions (N), 0 for a slack cable.
         """
-        team, n = self.team, self.team.n
+        n = self.team.n
+        cells = np.zeros(n)
         if u is None:
-            return np.zeros(n)
-        rQ, vQ = y[: 3 * n].reshape(n, 3), y[3 * n : 6 * n].reshape(n, 3)
-        rL, vL = y[6 * n : 6 * n + 3], y[6 * n + 3 : 6 * n + 6]
-        FQ, DL, _ = team_forces(team, self.vehicles, y, u, t, self.wind)
-        at = np.linalg.norm(rQ - rL, axis=1) >= team.L - 1e-9  # (a taut cable's, projected)
-        ground = bool(rL[2] <= team.z_surface + 1e-12 and vL[2] <= 1e-6)
-        taut, ground = _contact_modes(team, y, FQ, at, ground, DL, self.wind.friction)
-        if not taut.any():
-            return np.zeros(n)
-        FL = np.array([0.0, 0.0, -team.mL * team.g])
-        T = team_accelerations(
-            FQ, FL, team.mQ, team.mL, rQ, vQ, rL, vL, taut, ground, DL=DL, mu=self.wind.friction
-        )[2]
-        return np.where(taut, np.maximum(T, 0.0), 0.0)
+            return cells
+        y = np.ascontiguousarray(y, float)
+        load_cells(
+            float(t), y, np.ascontiguousarray(u, float).reshape(n, -1), self._context, cells,
+            np.empty((n, 3)), np.empty(y.size - 6 * n - 6),
+        )  # fmt: skip
+        return cells
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         c = self.controller

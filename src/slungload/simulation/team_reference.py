@@ -364,6 +364,37 @@ def _contact_modes(
     return out, bool(g_new)
 
 
+def flight_context(
+    team: Team,
+    vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors,
+    wind: TeamWind | None,
+) -> tuple:
+    """The compiled functions' context (``simulation.team_kernel.team_context``) of a
+    team flying ``vehicles`` in ``wind``, with a workspace of its own.
+
+    Parameters
+    ----------
+    team : Team
+        Bodies and cables.
+    vehicles : PointMasses or DesignQuadrotors or OS4Quadrotors
+        What an input does to a vehicle.
+    wind : TeamWind or None
+        The air (None: still air, no drag or friction).
+
+    Returns
+    -------
+    tuple
+        The context.
+    """
+    return team_context(
+        _vehicle_kind(vehicles), _vehicle_parameters(vehicles), team.mQ, team.mL, team.L,
+        team.g, team.z_surface, wind is not None,
+        np.zeros((1, 3)) if wind is None else wind.series, 1.0 if wind is None else wind.dt,
+        0.0 if wind is None else wind.rho, 0.0 if wind is None else wind.load_drag_area,
+        0.0 if wind is None else wind.friction,
+    )  # fmt: skip
+
+
 def _vehicle_kind(vehicles: PointMasses | DesignQuadrotors | OS4Quadrotors) -> int:
     if isinstance(vehicles, OS4Quadrotors):
         return VEH_OS4
@@ -511,12 +542,7 @@ def fly_team_reference(
     # the one evaluation both integrators share (simulation.team_kernel), and the
     # guards at the last state asked for: DOP853's right-hand side and every guard read
     # them at the same points; the forces and the modes are fixed within one advance
-    c = team_context(
-        _vehicle_kind(vehicles), _vehicle_parameters(vehicles), mQ, mL, L, g, team.z_surface,
-        wind is not None, np.zeros((1, 3)) if wind is None else wind.series,
-        1.0 if wind is None else wind.dt, 0.0 if wind is None else wind.rho,
-        0.0 if wind is None else wind.load_drag_area, 0.0 if wind is None else wind.friction,
-    )  # fmt: skip
+    c = flight_context(team, vehicles, wind)
     m_y = y.size
     last: dict[str, object] = {}
 
