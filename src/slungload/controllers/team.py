@@ -161,21 +161,19 @@ class TeamController:
         )
         self.Q = self.q.T  # (3, n): F^d = Q T^d
 
-    def replan(self, load_start: np.ndarray, quad_start: np.ndarray | None = None) -> None:
+    def replan(self, load_start: np.ndarray) -> None:
         """The pull paths (7th order, eqs. 11-13, from each vehicle's start) to the
         formation points ``pull_gap`` short of each cable's length above ``load_start``
-        (m): the load's position as planned, or as measured at the start.
+        (m), the load's position as planned (the cooperative controller plans from where
+        the load and the vehicles are at its first call, ``controllers.cooperative``).
 
         Parameters
         ----------
         load_start : numpy.ndarray
             Where the load rests (m), shape (3,).
-        quad_start : numpy.ndarray or None, optional
-            Where the vehicles start (m), shape (n, 3): as measured at the start. Default:
-            None (the mission's ``quad_start``).
         """
         ms = self.m
-        start = ms.quad_start if quad_start is None else np.asarray(quad_start, float)
+        start = ms.quad_start
         self.ends = np.asarray(load_start, float) + (ms.L - ms.pull_gap)[:, None] * self.q
         self.pull = [MinDerivativePath(start[i], self.ends[i], 4, ms.t_pull) for i in range(self.n)]
 
@@ -189,56 +187,22 @@ class TeamController:
         """Each vehicle's reference (m, m/s, m/s², shape (n, 3, 3): position, velocity,
         acceleration) along its pull path, and from ``t_pull`` on along the take-up (along
         its formation direction at ``take_up_speed``); from ``t_hold`` (s) on the
-        take-up's point is held still (:meth:`clocked_reference` with one clock for all)."""
+        take-up's point is held still (the cooperative controller's references, with a
+        clock of each vehicle's own, are ``controllers.cooperative.vehicle_reference``)."""
         held = t >= self.m.t_pull and t_hold is not None and t >= t_hold
-        clock = np.full(self.n, t_hold if held else t)
-        return self.clocked_reference(clock, np.full(self.n, not held))
-
-    def clocked_reference(
-        self,
-        clock: np.ndarray,
-        moving: np.ndarray,
-        shift: np.ndarray | None = None,
-        shift_rate: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """:meth:`pull_reference` with each vehicle on its own clock: vehicle ``i`` at
-        its pull path's or take-up's point of time ``clock[i]`` (s), held still (no
-        velocity or acceleration of its own) where ``moving[i]`` is false. A vehicle whose
-        clock stops while its cable is taut and goes on when it slackens holds its point,
-        and then goes on from it. The take-up's points (not the pull paths') move by
-        ``shift`` (m) at ``shift_rate`` (m/s): how far the load has slid from where it was
-        planned, so that the take-up climbs along each cable from the load where it is.
-
-        Parameters
-        ----------
-        clock : numpy.ndarray
-            Each vehicle's time along its pull and take-up (s), shape (n,).
-        moving : numpy.ndarray
-            Whether each vehicle's point moves, shape (n,), bool.
-        shift, shift_rate : numpy.ndarray or None, optional
-            The take-up's shift (m) and its rate (m/s), shape (3,). Default: None (none).
-
-        Returns
-        -------
-        numpy.ndarray
-            Position, velocity, acceleration (m, m/s, m/s²), shape (n, 3, 3).
-        """
+        tau = t_hold if held else t
         out = np.zeros((self.n, 3, 3))
         for i in range(self.n):
-            tau = float(clock[i])
             if tau < self.m.t_pull:
-                if moving[i]:
-                    out[i] = self.pull[i](tau, 2)
-                else:
+                if held:
                     out[i, 0] = self.pull[i](tau)[0]
+                else:
+                    out[i] = self.pull[i](tau, 2)
             else:
                 v = self.m.take_up_speed * self.q[i]
                 out[i, 0] = self.ends[i] + v * (tau - self.m.t_pull)
-                if moving[i]:
+                if not held:
                     out[i, 1] = v
-                if shift is not None:
-                    out[i, 0] += shift
-                    out[i, 1] += shift_rate
         return out
 
     def pull_forces(
@@ -247,12 +211,10 @@ class TeamController:
         rQ: np.ndarray,
         vQ: np.ndarray,
         t_hold: float | None = None,
-        ref: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Each vehicle's position law (N, shape (n, 3)) along :meth:`pull_reference`
-        (or along ``ref``, shape (n, 3, 3), when given):
+        """Each vehicle's position law (N, shape (n, 3)) along :meth:`pull_reference`:
         ``F_i = m_Qi (r̈_i^d + g e_3) - k_q e_i - k_v ė_i``."""
-        p = self.pull_reference(t, t_hold) if ref is None else ref
+        p = self.pull_reference(t, t_hold)
         e3 = np.array([0.0, 0.0, 1.0])
         return (
             self.mQ[:, None] * (p[:, 2] + self.g * e3)
@@ -861,28 +823,6 @@ class CooperativeController:
             raise ValueError(f"tensions: must be one reading per cable ({self.n}, got {T.shape})")
         self.tension_reading = T
 
-    def vehicle_reference(
-        self, t: float, rL: np.ndarray | None = None, vL: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Each vehicle's reference before the transport (m, m/s, m/s², shape (n, 3, 3)):
-        with load cells on its own clock, held still where it does not move, the take-up
-        moved with the load's horizontal slide since it was first seen (``rL``, ``vL``:
-        m, m/s); without, along the pull and the take-up, held from the raise on
-        (:func:`slungload.controllers.cooperative.vehicle_reference`)."""
-        ref = np.empty((self.n, 3, 3))
-        cells = self.tension_reading is not None and rL is not None and self.sc[co.S_SEEN]
-        r = np.zeros(3) if rL is None else np.asarray(rL, float)
-        v = np.zeros(3) if vL is None else np.asarray(vL, float)
-        seen = bool(self.sc[co.S_SEEN])
-        pull_c = self.pull_c if seen else np.array([p.coefficients for p in self.pull])
-        sv = self.sv.copy()
-        if not self.sc[co.S_SEEN]:
-            sv[:, co.V_END : co.V_END + 3] = self.pull_law.ends
-        co.vehicle_reference(
-            t, bool(cells), r, v, self.sc, sv, pull_c, self.par, self.pv, ref, self.cw
-        )
-        return ref
-
     def start_transport(self, t: float, r_L: np.ndarray) -> None:
         """Begin the transport at ``t`` (s): the load's 11th-order path (eqs. 14-16) from
         ``r_L`` (m, where the load is then) to the target, in the mission's time."""
@@ -921,34 +861,6 @@ class CooperativeController:
             self.xi.copy(), self.T0.copy(), self.q_f, self.kq, self.kw,
         )  # fmt: skip
         return dict(zip(TRANSPORT_TERMS, terms, strict=True))
-
-    def _vehicle_integral(self, t: float, rQ: np.ndarray) -> None:
-        """``ξ̇_Qi = e_i``, the vehicle's error against its pull reference now, a
-        rectangle per period; frozen from the switch on (its force fades out with the
-        pull law's, over ``switch_blend``)."""
-        if self.t_switch is None:
-            if self._t_last_Q is not None:
-                e = rQ - self.vehicle_reference(t, *self._load_now)[:, 0]
-                dt = t - self._t_last_Q
-                self.xi_Q = np.clip(self.xi_Q + dt * e, -self.xi_limit, self.xi_limit)
-            self._t_last_Q = t
-
-    def raise_pull(self, t: float) -> np.ndarray:
-        """Each vehicle's pull along its cable in the raise (N, shape (n,)): the
-        fraction :meth:`raise_fraction` of ``T_0i``, held from the switch on (while it
-        fades out over ``switch_blend``)."""
-        out = np.empty(self.n)
-        co.raise_pull(float(t), self.sc, self.sv, self.par, out)
-        return out
-
-    def raise_fraction(self, t: float) -> float:
-        """The pull each vehicle adds along its cable in the raise at ``t`` (s), as a
-        fraction of its hanging tension ``T_0i``: from 0 at ``t_raise`` to
-        ``1 + lift_margin`` over ``lift_ramp`` (a quintic smoothstep,
-        ``s³ (10 - 15 s + 6 s²)``, the single vehicle's MA4 ramp); then, while the load
-        still rests, on by ``lift_margin`` per ``lift_ramp``, so that a load heavier than
-        the controller believes lifts all the same (``team.take_up_limit`` bounds it)."""
-        return float(co.raise_fraction(float(t), self.sc, self.par))
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         F = np.empty((self.n, 3))

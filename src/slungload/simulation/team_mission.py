@@ -631,7 +631,7 @@ def team_metrics(setup: TeamSetup, f: TeamFlight, ts: dict[str, np.ndarray]) -> 
 def formation_points(setup: TeamSetup) -> np.ndarray:
     """Where each vehicle's pull path ends: ``pull_gap`` short of its cable's length
     along the formation, above the resting load (as planned; once flown, above where the
-    controller found it, ``TeamController.replan``).
+    controller found it, ``controllers.cooperative.plan_pull``).
 
     Parameters
     ----------
