@@ -151,6 +151,7 @@ API = (
     "slungload.models.team_contact:team_accelerations",
     "slungload.models.team_contact:team_impulse",
     "slungload.simulation.team_flight:fly_setup_compiled",
+    "slungload.study.team:flight_columns",
     "slungload.tuning.team:flight_score",
     "slungload.tuning.team:tune_team",
     "slungload.simulation.team_kernel:team_context",

@@ -41,7 +41,7 @@ import numpy as np
 from slungload._jit import njit_noalloc
 from slungload.disturbances.wind import drag_force_t
 from slungload.models import layout as ly
-from slungload.models.design import rotor_wrench, rotor_wrench_t
+from slungload.models.design import rotor_wrench_t
 from slungload.models.os4 import (
     OS4_WORK,
     os4_actuator_trim,
@@ -108,22 +108,6 @@ class DesignQuadrotors:
     def n_states(self, n: int) -> int:
         """Own states per team of ``n``: ``R`` (9) and ``Ω`` (3) each."""
         return 12 * n
-
-    def _attitude(self, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        return attitudes(y, n)
-
-    def wrenches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each vehicle's thrust (N, shape (n,)) and torque (N m, shape (n, 3)) from its
-        rotor speeds (eq. 1). The input is held over a period, so the last one is kept:
-        the right-hand side and the guards ask for it at every stage."""
-        key = u.tobytes()
-        if getattr(self, "_key", None) != key:
-            w = [rotor_wrench(np.ascontiguousarray(u[i]), self.P) for i in range(u.shape[0])]
-            U = np.array([x[0] for x in w])
-            tau = np.array([x[1] for x in w])
-            object.__setattr__(self, "_key", key)  # (a cache, not a field: frozen)
-            object.__setattr__(self, "_val", (U, tau))
-        return self._val
 
     def forces(
         self,

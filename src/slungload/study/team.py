@@ -306,16 +306,36 @@ def fly_team_run(m: Mission, model: str, seed: int, run: int) -> dict[str, Any]:
         "fault_time_s": d.fault_time_s if d.fault else math.nan,
         **_wind_row(m, d),
         **_vehicle_row(m, d, model),
-        "status": met["status"],
+        **flight_columns(met),
         "success": int(ok and final < m.montecarlo.success_final_error),
         "final_load_error_m": math.nan if final is None else final,
-        "max_load_error_m": tr.get("max_load_error_m", math.nan),
+        "wall_s": time.perf_counter() - t0, "message": met.get("message", ""),
+    }  # fmt: skip
+    return {k: row[k] for k in TEAM_RUN_COLUMNS}
+
+
+def flight_columns(met: dict[str, Any]) -> dict[str, Any]:
+    """A team flight's outcome as a run's columns: its status, the transport's max load
+    error (m; NaN without a transport), the closest two vehicles (m; NaN if none), the
+    cables' slack episodes after the lift-off, the lift-offs and the landings.
+
+    Parameters
+    ----------
+    met : dict
+        ``simulation.team_mission.team_metrics`` of the flight (or a refused sample's).
+
+    Returns
+    -------
+    dict
+        The columns, keyed as :data:`TEAM_RUN_COLUMNS`.
+    """
+    return {
+        "status": met["status"],
+        "max_load_error_m": met.get("transport", {}).get("max_load_error_m", math.nan),
         "min_vehicle_distance_m": met["min_vehicle_distance_m"] or math.nan,
         "slack_after_liftoff": int(sum(met["slack_after_liftoff"])),
         "liftoffs": met["liftoffs"], "landings": met["landings"],
-        "wall_s": time.perf_counter() - t0, "message": met.get("message", ""),
     }  # fmt: skip
-    return row
 
 
 def _fly_one(args: tuple[Mission, str, int, int]) -> dict[str, Any]:

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from slungload.config import Mission
+from slungload.config import Mission, MissionError
 
 #: the tuned ``[team]`` gains and their ranges (rad/s, or a damping ratio)
 BOUNDS = {
@@ -170,7 +170,7 @@ def tune_team(
         g = gains_of(x)
         try:
             mm = _with(m, g)
-        except Exception:  # (a point the schema refuses, e.g. the integral's bound)
+        except MissionError:  # (a point the schema refuses, e.g. the integral's bound)
             s = 100.0
         else:
             rows = [_nominal_row(mm, model)]
@@ -208,14 +208,8 @@ def _nominal_row(m: Mission, model: str) -> dict[str, Any]:
         team_setup,
         team_timeseries,
     )
+    from slungload.study.team import flight_columns
 
     setup = team_setup(m, model)
     f = fly_team(setup)
-    met = team_metrics(setup, f, team_timeseries(setup, f))
-    return {
-        "status": met["status"],
-        "max_load_error_m": met.get("transport", {}).get("max_load_error_m", math.nan),
-        "slack_after_liftoff": int(sum(met["slack_after_liftoff"])),
-        "liftoffs": met["liftoffs"], "landings": met["landings"],
-        "min_vehicle_distance_m": met["min_vehicle_distance_m"] or math.nan,
-    }  # fmt: skip
+    return flight_columns(team_metrics(setup, f, team_timeseries(setup, f)))
