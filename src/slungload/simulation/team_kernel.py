@@ -169,15 +169,9 @@ def team_guards(t, y, u, taut, ground, c, gv, dy, F, T):
     L, z_s = c[4], c[6]
     n = L.shape[0]
     N = team_deriv(t, y, u, taut, ground, c, dy, F, T)
+    d = c[13][39]  # (each cable's length, from the derivative's constrained solve)
     for i in range(n):
-        if taut[i]:
-            gv[i] = T[i]
-        else:
-            dd = 0.0
-            for k in range(3):
-                e = y[3 * i + k] - y[6 * n + k]
-                dd += e * e
-            gv[i] = L[i] - np.sqrt(dd)
+        gv[i] = T[i] if taut[i] else L[i] - d[i]
     gv[n] = N if ground else y[6 * n + 2] - z_s
 
 
